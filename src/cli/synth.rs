@@ -1,0 +1,1 @@
+//! `regseg synth`.

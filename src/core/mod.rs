@@ -1,0 +1,17 @@
+//! The pure core: samples, masks and their codecs, projects, import, categories, status.
+//! Nothing in here depends on egui or tch.
+
+pub mod atomic_file;
+pub mod category;
+pub mod import_report;
+pub mod length_bucket;
+pub mod mask;
+pub mod mask_png;
+pub mod mask_store;
+pub mod project;
+pub mod rle;
+pub mod sample;
+pub mod sample_project;
+pub mod sample_state;
+pub mod status;
+pub mod talk2car_import;

@@ -1,0 +1,359 @@
+//! A project folder on disk (see `spec/workflow.md`):
+//!
+//! ```text
+//! project.json          schema version, name, settings, initial roster, image folders
+//! samples/samples.jsonl the imported samples, one per line, written once at import
+//! events/               per-user append-only logs
+//! masks/                content-addressed mask PNGs
+//! drafts/               autosaved unfinished work
+//! ```
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs;
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::atomic_file::{sync_dir, write_atomic};
+use super::mask_store::MaskStore;
+use super::sample::Sample;
+
+/// The newest `project.json` schema this build reads and writes.
+pub const SCHEMA_VERSION: u32 = 1;
+
+pub const PROJECT_FILE: &str = "project.json";
+pub const SAMPLES_FILE: &str = "samples/samples.jsonl";
+
+#[derive(Debug, Error)]
+pub enum ProjectError {
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: io::Error },
+    #[error("{path}: not a regseg project (no project.json); create one with `regseg import`")]
+    NotAProject { path: PathBuf },
+    #[error("{path}: invalid JSON: {source}")]
+    Json { path: PathBuf, source: serde_json::Error },
+    #[error("{path}: line {line}: invalid sample record: {message}")]
+    BadSample { path: PathBuf, line: usize, message: String },
+    #[error(
+        "{path}: the project has schema version {found}, newer than this regseg understands ({supported}); \
+         open it with a newer regseg (nothing was changed)"
+    )]
+    NewerSchema { path: PathBuf, found: u32, supported: u32 },
+    #[error("{path}: line {line}: sample token {token:?} appears twice")]
+    DuplicateToken { path: PathBuf, line: usize, token: String },
+    #[error("{path}: refusing to create a project in a folder that is not empty")]
+    NotEmpty { path: PathBuf },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(io::Error) -> ProjectError + '_ {
+    move |source| ProjectError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Review panel settings.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Settings {
+    /// Reviewers per revision (N).
+    pub panel_size: u32,
+    /// Accepts needed to accept a revision (Q).
+    pub quorum: u32,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            panel_size: 3,
+            quorum: 2,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    Annotator,
+    Reviewer,
+    Maintainer,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Member {
+    pub name: String,
+    pub roles: Vec<Role>,
+}
+
+/// The contents of `project.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProjectFile {
+    pub schema_version: u32,
+    pub name: String,
+    /// RFC 3339 UTC.
+    pub created: String,
+    pub settings: Settings,
+    /// The roster at creation; later changes are events.
+    pub roster: Vec<Member>,
+    /// Named image folders; a sample's `image` is relative to one of them (`main` unless
+    /// the sample says otherwise). Relative folders are relative to the project folder.
+    pub image_roots: BTreeMap<String, String>,
+}
+
+/// Only the version, read first so a newer file is refused before anything else is parsed.
+#[derive(Deserialize)]
+struct VersionProbe {
+    schema_version: u32,
+}
+
+/// An open project: its settings and samples, indexed by token.
+#[derive(Debug)]
+pub struct Project {
+    root: PathBuf,
+    pub file: ProjectFile,
+    samples: Vec<Sample>,
+    by_token: HashMap<String, usize>,
+}
+
+impl Project {
+    /// Creates a project folder with its samples. The folder must not exist or be empty.
+    pub fn create(root: &Path, file: ProjectFile, samples: &[Sample]) -> Result<Project, ProjectError> {
+        if root.exists() {
+            let mut entries = fs::read_dir(root).map_err(io_err(root))?;
+            if entries.next().is_some() {
+                return Err(ProjectError::NotEmpty {
+                    path: root.to_path_buf(),
+                });
+            }
+        }
+        for sub in ["samples", "events", "masks", "drafts"] {
+            let dir = root.join(sub);
+            fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+        }
+        let samples_path = root.join(SAMPLES_FILE);
+        write_samples(&samples_path, samples)?;
+        // project.json last: a folder without it is not a project, so a crash mid-import
+        // never leaves something that opens as a complete project.
+        let project_path = root.join(PROJECT_FILE);
+        let json = serde_json::to_vec_pretty(&file).map_err(|source| ProjectError::Json {
+            path: project_path.clone(),
+            source,
+        })?;
+        write_atomic(&project_path, &json).map_err(io_err(&project_path))?;
+        Project::open(root)
+    }
+
+    /// Opens a project folder, refusing schema versions newer than this build's.
+    pub fn open(root: &Path) -> Result<Project, ProjectError> {
+        let project_path = root.join(PROJECT_FILE);
+        let bytes = match fs::read(&project_path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                return Err(ProjectError::NotAProject {
+                    path: root.to_path_buf(),
+                });
+            }
+            Err(e) => return Err(io_err(&project_path)(e)),
+        };
+        let probe: VersionProbe = serde_json::from_slice(&bytes).map_err(|source| ProjectError::Json {
+            path: project_path.clone(),
+            source,
+        })?;
+        if probe.schema_version > SCHEMA_VERSION {
+            return Err(ProjectError::NewerSchema {
+                path: project_path,
+                found: probe.schema_version,
+                supported: SCHEMA_VERSION,
+            });
+        }
+        let file: ProjectFile = serde_json::from_slice(&bytes).map_err(|source| ProjectError::Json {
+            path: project_path.clone(),
+            source,
+        })?;
+        let samples_path = root.join(SAMPLES_FILE);
+        let samples = read_samples(&samples_path)?;
+        let mut by_token = HashMap::with_capacity(samples.len());
+        for (i, s) in samples.iter().enumerate() {
+            if by_token.insert(s.token.clone(), i).is_some() {
+                return Err(ProjectError::DuplicateToken {
+                    path: samples_path,
+                    line: i + 1,
+                    token: s.token.clone(),
+                });
+            }
+        }
+        Ok(Project {
+            root: root.to_path_buf(),
+            file,
+            samples,
+            by_token,
+        })
+    }
+
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+    pub fn sample(&self, token: &str) -> Option<&Sample> {
+        self.by_token.get(token).map(|&i| &self.samples[i])
+    }
+    pub fn sample_index(&self, token: &str) -> Option<usize> {
+        self.by_token.get(token).copied()
+    }
+    pub fn masks(&self) -> MaskStore {
+        MaskStore::new(self.root.join("masks"))
+    }
+    pub fn events_dir(&self) -> PathBuf {
+        self.root.join("events")
+    }
+    pub fn drafts_dir(&self) -> PathBuf {
+        self.root.join("drafts")
+    }
+
+    /// Where a sample's image lives on this machine.
+    pub fn image_path(&self, sample: &Sample) -> PathBuf {
+        let root = self
+            .file
+            .image_roots
+            .get(sample.image_root())
+            .map(String::as_str)
+            .unwrap_or(".");
+        let root = Path::new(root);
+        let root = if root.is_absolute() {
+            root.to_path_buf()
+        } else {
+            self.root.join(root)
+        };
+        root.join(&sample.image)
+    }
+}
+
+fn write_samples(path: &Path, samples: &[Sample]) -> Result<(), ProjectError> {
+    let tmp = path.with_extension("jsonl.tmp");
+    let file = fs::File::create(&tmp).map_err(io_err(&tmp))?;
+    let mut out = BufWriter::new(file);
+    for s in samples {
+        serde_json::to_writer(&mut out, s).map_err(|source| ProjectError::Json {
+            path: tmp.clone(),
+            source,
+        })?;
+        out.write_all(b"\n").map_err(io_err(&tmp))?;
+    }
+    let file = out.into_inner().map_err(|e| io_err(&tmp)(e.into_error()))?;
+    file.sync_all().map_err(io_err(&tmp))?;
+    fs::rename(&tmp, path).map_err(io_err(path))?;
+    if let Some(dir) = path.parent() {
+        sync_dir(dir).map_err(io_err(dir))?;
+    }
+    Ok(())
+}
+
+fn read_samples(path: &Path) -> Result<Vec<Sample>, ProjectError> {
+    let text = fs::read(path).map_err(io_err(path))?;
+    let mut samples = Vec::with_capacity(text.len() / 400);
+    for (i, line) in text.split(|&b| b == b'\n').enumerate() {
+        if line.iter().all(u8::is_ascii_whitespace) {
+            continue;
+        }
+        let sample = serde_json::from_slice(line).map_err(|e| ProjectError::BadSample {
+            path: path.to_path_buf(),
+            line: i + 1,
+            message: e.to_string(),
+        })?;
+        samples.push(sample);
+    }
+    Ok(samples)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::category::Category;
+    use crate::core::sample::Split;
+
+    fn sample(token: &str) -> Sample {
+        Sample {
+            token: token.into(),
+            split: Split::Val,
+            image: "img_val_0.jpg".into(),
+            image_root: None,
+            image_size: Some([1600, 900]),
+            command: "park behind the van".into(),
+            box2d: None,
+            box3d: None,
+            object_class: None,
+            nuscenes: Default::default(),
+            rnr_index: None,
+            proposals: vec![],
+            suggested_category: Category::StopPark,
+        }
+    }
+
+    pub(crate) fn project_file() -> ProjectFile {
+        ProjectFile {
+            schema_version: SCHEMA_VERSION,
+            name: "t".into(),
+            created: "2026-12-13T00:00:00Z".into(),
+            settings: Settings::default(),
+            roster: vec![Member {
+                name: "ann".into(),
+                roles: vec![Role::Annotator],
+            }],
+            image_roots: BTreeMap::from([("main".to_string(), "images".to_string())]),
+        }
+    }
+
+    #[test]
+    fn create_then_open_round_trips() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path().join("p");
+        let p = Project::create(&root, project_file(), &[sample("a"), sample("b")]).unwrap();
+        assert_eq!(p.samples().len(), 2);
+        let p = Project::open(&root).unwrap();
+        assert_eq!(p.sample("b").unwrap().token, "b");
+        assert_eq!(p.image_path(p.sample("a").unwrap()), root.join("images/img_val_0.jpg"));
+        for sub in ["events", "masks", "drafts"] {
+            assert!(root.join(sub).is_dir());
+        }
+    }
+
+    #[test]
+    fn newer_schema_is_refused_with_a_clear_message() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        Project::create(root, project_file(), &[sample("a")]).unwrap();
+        let mut v: serde_json::Value =
+            serde_json::from_slice(&fs::read(root.join(PROJECT_FILE)).unwrap()).unwrap();
+        v["schema_version"] = 99.into();
+        v["a_field_from_the_future"] = true.into();
+        fs::write(root.join(PROJECT_FILE), v.to_string()).unwrap();
+        let msg = Project::open(root).unwrap_err().to_string();
+        assert!(msg.contains("schema version 99") && msg.contains("newer"), "{msg}");
+    }
+
+    #[test]
+    fn refuses_non_empty_folder_and_missing_project() {
+        let dir = tempfile::tempdir().unwrap();
+        fs::write(dir.path().join("x"), "x").unwrap();
+        assert!(matches!(
+            Project::create(dir.path(), project_file(), &[]),
+            Err(ProjectError::NotEmpty { .. })
+        ));
+        assert!(matches!(Project::open(dir.path()), Err(ProjectError::NotAProject { .. })));
+    }
+
+    #[test]
+    fn a_broken_sample_line_names_file_and_line() {
+        let dir = tempfile::tempdir().unwrap();
+        Project::create(dir.path(), project_file(), &[sample("a")]).unwrap();
+        let p = dir.path().join(SAMPLES_FILE);
+        let mut text = fs::read_to_string(&p).unwrap();
+        text.push_str("{\"token\": 5}\n");
+        fs::write(&p, text).unwrap();
+        let msg = Project::open(dir.path()).unwrap_err().to_string();
+        assert!(msg.contains("samples.jsonl: line 2"), "{msg}");
+    }
+}

@@ -1,0 +1,95 @@
+//! The embedded sample project (`dataset/sample/`) and the working copy the app opens,
+//! so the repository's copy stays pristine.
+
+use std::fs;
+use std::io;
+use std::path::{Path, PathBuf};
+
+/// Where the repository's sample project is: `$REGSEG_SAMPLE_DIR`, else `dataset/sample`
+/// beside the executable's repository (the build's source tree).
+pub fn bundled_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("REGSEG_SAMPLE_DIR") {
+        return PathBuf::from(dir);
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("dataset/sample")
+}
+
+/// regseg's per-user data folder: `$REGSEG_HOME`, `$XDG_DATA_HOME/regseg`, or
+/// `~/.local/share/regseg`.
+pub fn data_home() -> PathBuf {
+    if let Some(dir) = std::env::var_os("REGSEG_HOME") {
+        return PathBuf::from(dir);
+    }
+    if let Some(dir) = std::env::var_os("XDG_DATA_HOME") {
+        return PathBuf::from(dir).join("regseg");
+    }
+    let home = std::env::var_os("HOME").map(PathBuf::from).unwrap_or_else(|| ".".into());
+    home.join(".local/share/regseg")
+}
+
+/// Copies the bundled sample project to `dest` unless a copy is already there (work done
+/// in it is kept). Returns `dest`.
+pub fn ensure_working_copy(bundled: &Path, dest: &Path) -> io::Result<PathBuf> {
+    if dest.join("project.json").is_file() {
+        return Ok(dest.to_path_buf());
+    }
+    if !bundled.join("project.json").is_file() {
+        return Err(io::Error::new(
+            io::ErrorKind::NotFound,
+            format!("{}: the sample project is not there (no project.json)", bundled.display()),
+        ));
+    }
+    // Copy beside, then rename: an interrupted copy never looks like a project.
+    let partial = dest.with_extension("partial");
+    if partial.exists() {
+        fs::remove_dir_all(&partial)?;
+    }
+    copy_tree(bundled, &partial)?;
+    if let Some(parent) = dest.parent() {
+        fs::create_dir_all(parent)?;
+    }
+    fs::rename(&partial, dest)?;
+    Ok(dest.to_path_buf())
+}
+
+fn copy_tree(from: &Path, to: &Path) -> io::Result<()> {
+    fs::create_dir_all(to)?;
+    for entry in fs::read_dir(from)? {
+        let entry = entry?;
+        let target = to.join(entry.file_name());
+        if entry.file_type()?.is_dir() {
+            copy_tree(&entry.path(), &target)?;
+        } else {
+            fs::copy(entry.path(), &target)?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn copies_once_and_keeps_later_work() {
+        let dir = tempfile::tempdir().unwrap();
+        let bundled = dir.path().join("bundled");
+        fs::create_dir_all(bundled.join("samples")).unwrap();
+        fs::write(bundled.join("project.json"), "{}").unwrap();
+        fs::write(bundled.join("samples/samples.jsonl"), "").unwrap();
+        let dest = dir.path().join("home/sample");
+        ensure_working_copy(&bundled, &dest).unwrap();
+        assert!(dest.join("samples/samples.jsonl").is_file());
+        fs::write(dest.join("events.txt"), "work").unwrap();
+        ensure_working_copy(&bundled, &dest).unwrap();
+        assert!(dest.join("events.txt").is_file(), "a second call must not replace the copy");
+        assert!(!bundled.join("events.txt").exists());
+    }
+
+    #[test]
+    fn missing_bundle_is_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let err = ensure_working_copy(&dir.path().join("nope"), &dir.path().join("d")).unwrap_err();
+        assert!(err.to_string().contains("sample project is not there"));
+    }
+}

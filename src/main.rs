@@ -1,0 +1,42 @@
+//! The `regseg` binary: the app (no subcommand, or `gui`) and the CLI.
+
+use clap::{Parser, Subcommand};
+use regseg::cli;
+
+#[derive(Parser, Debug)]
+#[command(name = "regseg", version, about = "Build, review and evaluate Referring Navigable Region datasets")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Open the app window (the default when no subcommand is given).
+    Gui(cli::gui::Args),
+    /// Import Talk2Car / Talk2Car-RegSeg files into a new project.
+    Import(cli::import::Args),
+    /// Progress counts by state, split and category.
+    Status(cli::status::Args),
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::from_env("REGSEG_LOG"))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        None => cli::gui::run(&cli::gui::Args::default()),
+        Some(Command::Gui(a)) => cli::gui::run(a),
+        Some(Command::Import(a)) => cli::import::run(a),
+        Some(Command::Status(a)) => cli::status::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("regseg: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! Synthetic front-camera driving scenes with exactly known navigable regions.
