@@ -6,4 +6,5 @@
 pub mod app;
 pub mod cli;
 pub mod core;
+pub mod model;
 pub mod synth;

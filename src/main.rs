@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand};
 use regseg::cli;
 
 #[derive(Parser, Debug)]
-#[command(name = "regseg", version, about = "Build, review and evaluate Referring Navigable Region datasets")]
+#[command(name = "regseg", version, long_version = long_version(), about = "Build, review and evaluate Referring Navigable Region datasets")]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -18,6 +18,10 @@ enum Command {
     Import(cli::import::Args),
     /// Progress counts by state, split and category.
     Status(cli::status::Args),
+}
+
+fn long_version() -> String {
+    format!("{}\n{}", env!("CARGO_PKG_VERSION"), regseg::model::device::describe())
 }
 
 fn main() -> std::process::ExitCode {

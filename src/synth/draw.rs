@@ -1,0 +1,532 @@
+//! Anti-aliased painting with tiny-skia: the painter's primitives (projected polygons,
+//! shaded boxes with decals, discs, glows) and the street itself (sky, ground, sidewalks,
+//! road, curbs, markings, facades). Objects are painted by `props`, far to near.
+
+use tiny_skia::{
+    Color, FillRule, GradientStop, LinearGradient, Paint, PathBuilder, Pixmap, Point,
+    RadialGradient, Shader, SpreadMode, Transform,
+};
+
+use super::camera::Camera;
+use super::geom::{Block, Face, FaceQuad, GroundRect, Vec3};
+use super::layout::{CURB_HEIGHT, ROAD_FAR, SIDE_FAR, Side, Wall, World};
+use super::props;
+use super::rng::Rng;
+
+/// A unit 12-gon, written out so discs never depend on the platform's sin/cos.
+const UNIT_12: [(f64, f64); 12] = [
+    (1.0, 0.0),
+    (0.866_025_403_784_438_6, 0.5),
+    (0.5, 0.866_025_403_784_438_6),
+    (0.0, 1.0),
+    (-0.5, 0.866_025_403_784_438_6),
+    (-0.866_025_403_784_438_6, 0.5),
+    (-1.0, 0.0),
+    (-0.866_025_403_784_438_6, -0.5),
+    (-0.5, -0.866_025_403_784_438_6),
+    (0.0, -1.0),
+    (0.5, -0.866_025_403_784_438_6),
+    (0.866_025_403_784_438_6, -0.5),
+];
+
+/// Which faces of a block a decal goes on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum On {
+    Rear,
+    Front,
+    /// Left and right.
+    Sides,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub enum DecalShape {
+    /// The face-coordinate rectangle `u0..u1` x `v0..v1`.
+    Quad,
+    /// A disc centred in the rectangle, `radius` metres.
+    Disc(f64),
+}
+
+/// A window, light, wheel... painted on a face in face coordinates (u along, v up, 0..1).
+#[derive(Clone, Copy, Debug)]
+pub struct Decal {
+    pub on: On,
+    pub u: (f64, f64),
+    pub v: (f64, f64),
+    pub rgb: [u8; 3],
+    pub shape: DecalShape,
+    /// Emissive at night: drawn unlit-dimmed, with a glow of this colour.
+    pub glow: Option<[u8; 3]>,
+}
+
+impl Decal {
+    pub fn quad(on: On, u: (f64, f64), v: (f64, f64), rgb: [u8; 3]) -> Decal {
+        Decal {
+            on,
+            u,
+            v,
+            rgb,
+            shape: DecalShape::Quad,
+            glow: None,
+        }
+    }
+    pub fn light(on: On, u: (f64, f64), v: (f64, f64), rgb: [u8; 3]) -> Decal {
+        Decal {
+            glow: Some(rgb),
+            ..Decal::quad(on, u, v, rgb)
+        }
+    }
+}
+
+pub struct Painter<'a> {
+    pub pix: Pixmap,
+    pub cam: &'a Camera,
+    pub night: bool,
+    /// Global light level multiplying every non-emissive colour.
+    level: f64,
+    /// Direction towards the sun (or, at night, straight up).
+    light: Vec3,
+}
+
+fn colour(rgb: [u8; 3], f: f64, alpha: f64) -> Color {
+    let c = |v: u8| ((v as f64 * f).clamp(0.0, 255.0) / 255.0) as f32;
+    Color::from_rgba(c(rgb[0]), c(rgb[1]), c(rgb[2]), alpha.clamp(0.0, 1.0) as f32)
+        .unwrap_or(Color::BLACK)
+}
+
+fn path(pts: &[(f64, f64)]) -> Option<tiny_skia::Path> {
+    if pts.len() < 3 {
+        return None;
+    }
+    let mut pb = PathBuilder::new();
+    pb.move_to(pts[0].0 as f32, pts[0].1 as f32);
+    for p in &pts[1..] {
+        pb.line_to(p.0 as f32, p.1 as f32);
+    }
+    pb.close();
+    pb.finish()
+}
+
+impl<'a> Painter<'a> {
+    pub fn new(cam: &'a Camera, night: bool, overcast: bool) -> Option<Painter<'a>> {
+        let light = if night {
+            Vec3::new(0.0, -1.0, 0.0)
+        } else {
+            let l = Vec3::new(0.35, -0.85, -0.4);
+            l * (1.0 / l.length())
+        };
+        Some(Painter {
+            pix: Pixmap::new(cam.width, cam.height)?,
+            cam,
+            night,
+            level: match (night, overcast) {
+                (true, _) => 0.3,
+                (false, true) => 0.9,
+                (false, false) => 1.0,
+            },
+            light,
+        })
+    }
+
+    /// Fills an image-space polygon; `emissive` colours ignore the light level.
+    pub fn fill(&mut self, pts: &[(f64, f64)], rgb: [u8; 3], alpha: f64, emissive: bool) {
+        let Some(p) = path(pts) else {
+            return;
+        };
+        let mut paint = Paint::default();
+        paint.anti_alias = true;
+        let f = if emissive { 1.0 } else { self.level };
+        paint.set_color(colour(rgb, f, alpha));
+        self.pix
+            .fill_path(&p, &paint, FillRule::Winding, Transform::identity(), None);
+    }
+
+    /// Fills a planar 3-D polygon.
+    pub fn fill_3d(&mut self, poly: &[Vec3], rgb: [u8; 3], alpha: f64) {
+        let pts = self.cam.project_polygon(poly);
+        self.fill(&pts, rgb, alpha, false);
+    }
+
+    pub fn ground(&mut self, r: &GroundRect, lift: f64, rgb: [u8; 3]) {
+        let pts = self.cam.project_ground_rect(r, lift);
+        self.fill(&pts, rgb, 1.0, false);
+    }
+
+    /// Shade of a face from its outward normal.
+    fn shade(&self, normal: Vec3) -> f64 {
+        let d = normal.dot(self.light).max(0.0);
+        if self.night {
+            0.75 + 0.25 * d
+        } else {
+            0.58 + 0.45 * d
+        }
+    }
+
+    /// A shaded box with decals on its visible faces.
+    pub fn block(&mut self, b: &Block, rgb: [u8; 3], decals: &[Decal]) {
+        let faces = b.visible_faces(self.cam.mount_height);
+        for f in &faces {
+            let s = self.shade(f.normal);
+            let pts = self.cam.project_polygon(&f.quad);
+            self.fill(&pts, scale(rgb, s), 1.0, false);
+        }
+        for f in &faces {
+            let s = self.shade(f.normal);
+            for d in decals {
+                let hit = match (d.on, f.face) {
+                    (On::Rear, Face::Rear) | (On::Front, Face::Front) => true,
+                    (On::Sides, Face::Left | Face::Right) => true,
+                    _ => false,
+                };
+                if hit {
+                    self.decal(f, d, s);
+                }
+            }
+        }
+    }
+
+    fn decal(&mut self, f: &FaceQuad, d: &Decal, shade: f64) {
+        let poly: Vec<Vec3> = match d.shape {
+            DecalShape::Quad => vec![
+                f.at(d.u.0, d.v.0),
+                f.at(d.u.1, d.v.0),
+                f.at(d.u.1, d.v.1),
+                f.at(d.u.0, d.v.1),
+            ],
+            DecalShape::Disc(r) => {
+                let [a, b, _, top] = f.quad;
+                let (len, h) = ((b - a).length(), (top - a).length());
+                let (cu, cv) = ((d.u.0 + d.u.1) / 2.0, (d.v.0 + d.v.1) / 2.0);
+                UNIT_12
+                    .iter()
+                    .map(|&(c, s)| f.at(cu + c * r / len, cv + s * r / h))
+                    .collect()
+            }
+        };
+        let pts = self.cam.project_polygon(&poly);
+        match (d.glow, self.night) {
+            (Some(g), true) => {
+                self.fill(&pts, g, 1.0, true);
+                let c = f.at((d.u.0 + d.u.1) / 2.0, (d.v.0 + d.v.1) / 2.0);
+                self.glow(c, 0.9, g, 0.55);
+            }
+            _ => self.fill(&pts, scale(d.rgb, shade), 1.0, false),
+        }
+    }
+
+    /// A disc of `radius` metres facing the camera, centred on a 3-D point.
+    pub fn disc(&mut self, centre: Vec3, radius: f64, rgb: [u8; 3]) {
+        if centre.z <= super::camera::NEAR {
+            return;
+        }
+        let (x, y) = self.cam.project(centre);
+        let r = self.cam.scale_at(centre.z) * radius;
+        let pts: Vec<(f64, f64)> = UNIT_12
+            .iter()
+            .map(|&(c, s)| (x + c * r, y + s * r))
+            .collect();
+        self.fill(&pts, rgb, 1.0, false);
+    }
+
+    /// A soft radial light around a 3-D point (night only has any visible effect).
+    pub fn glow(&mut self, centre: Vec3, radius: f64, rgb: [u8; 3], strength: f64) {
+        if centre.z <= super::camera::NEAR {
+            return;
+        }
+        let (x, y) = self.cam.project(centre);
+        let r = (self.cam.scale_at(centre.z) * radius).max(2.0);
+        self.radial(x, y, r, 1.0, rgb, strength);
+    }
+
+    /// A radial gradient ellipse (radii `r` and `r * squash`) fading to transparent.
+    pub fn radial(&mut self, x: f64, y: f64, r: f64, squash: f64, rgb: [u8; 3], strength: f64) {
+        let (w, h) = (self.cam.width as f64, self.cam.height as f64);
+        if x + r < 0.0 || x - r > w || y + r * squash < 0.0 || y - r * squash > h {
+            return;
+        }
+        let stops = vec![
+            GradientStop::new(0.0, colour(rgb, 1.0, strength)),
+            GradientStop::new(1.0, colour(rgb, 1.0, 0.0)),
+        ];
+        let ts = Transform::from_row(1.0, 0.0, 0.0, squash as f32, 0.0, (y * (1.0 - squash)) as f32);
+        let c = Point::from_xy(x as f32, y as f32);
+        let Some(shader) = RadialGradient::new(c, c, r as f32, stops, SpreadMode::Pad, ts) else {
+            return;
+        };
+        let Some(rect) = tiny_skia::Rect::from_ltrb(
+            (x - r) as f32,
+            (y - r * squash) as f32,
+            (x + r) as f32,
+            (y + r * squash) as f32,
+        ) else {
+            return;
+        };
+        let paint = Paint {
+            shader,
+            anti_alias: true,
+            ..Paint::default()
+        };
+        self.pix.fill_rect(rect, &paint, Transform::identity(), None);
+    }
+
+    /// A vertical linear gradient over an image rectangle.
+    fn vertical_gradient(&mut self, y0: f64, y1: f64, top: [u8; 3], bottom: [u8; 3]) {
+        let w = self.cam.width as f32;
+        let stops = vec![
+            GradientStop::new(0.0, colour(top, self.level, 1.0)),
+            GradientStop::new(1.0, colour(bottom, self.level, 1.0)),
+        ];
+        let shader = LinearGradient::new(
+            Point::from_xy(0.0, y0 as f32),
+            Point::from_xy(0.0, y1 as f32),
+            stops,
+            SpreadMode::Pad,
+            Transform::identity(),
+        )
+        .unwrap_or(Shader::SolidColor(colour(bottom, self.level, 1.0)));
+        if let Some(rect) = tiny_skia::Rect::from_ltrb(0.0, y0 as f32, w, y1 as f32) {
+            let paint = Paint {
+                shader,
+                ..Paint::default()
+            };
+            self.pix.fill_rect(rect, &paint, Transform::identity(), None);
+        }
+    }
+
+    /// RGB bytes, row-major (every pixel is opaque, so premultiplied equals straight).
+    pub fn into_rgb(self) -> Vec<u8> {
+        self.pix
+            .data()
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect()
+    }
+}
+
+pub fn scale(rgb: [u8; 3], f: f64) -> [u8; 3] {
+    rgb.map(|v| (v as f64 * f).clamp(0.0, 255.0) as u8)
+}
+
+const ASPHALT: [u8; 3] = [88, 90, 94];
+const SIDEWALK: [u8; 3] = [168, 165, 158];
+const CURB: [u8; 3] = [196, 194, 188];
+const GRASS: [u8; 3] = [86, 122, 58];
+const MARK_WHITE: [u8; 3] = [236, 236, 230];
+const MARK_YELLOW: [u8; 3] = [228, 184, 40];
+
+/// Paints the whole scene and returns RGB bytes; `None` only for a zero-sized image.
+pub fn paint(world: &World, cam: &Camera) -> Option<Vec<u8>> {
+    let mut p = Painter::new(cam, world.night, world.overcast)?;
+    sky_and_ground(&mut p, world);
+    street(&mut p, world);
+    markings(&mut p, world);
+    if world.night {
+        props::street_light_pools(&mut p, world);
+    }
+    let mut walls: Vec<&Wall> = world.walls.iter().collect();
+    walls.sort_by(|a, b| wall_distance(b).total_cmp(&wall_distance(a)));
+    for w in walls {
+        wall(&mut p, w);
+    }
+    for i in painter_order(world) {
+        props::object(&mut p, world, &world.objects[i]);
+    }
+    Some(p.into_rgb())
+}
+
+/// Object indices far to near: the order they are painted (and occlude each other) in.
+pub fn painter_order(world: &World) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..world.objects.len()).collect();
+    let d: Vec<f64> = world.objects.iter().map(|o| o.foot.distance()).collect();
+    order.sort_by(|&a, &b| d[b].total_cmp(&d[a]).then(a.cmp(&b)));
+    order
+}
+
+fn sky_and_ground(p: &mut Painter, world: &World) {
+    let (h, horizon) = (p.cam.height as f64, p.cam.cy);
+    let (top, low) = match (world.night, world.overcast) {
+        (true, _) => ([20, 26, 60], [70, 74, 100]),
+        (false, true) => ([150, 158, 170], [206, 210, 214]),
+        (false, false) => ([92, 146, 212], [196, 216, 236]),
+    };
+    p.vertical_gradient(0.0, horizon + 1.0, top, low);
+    let far = if world.urban { SIDEWALK } else { GRASS };
+    p.vertical_gradient(horizon, h, scale(far, 1.05), scale(far, 0.92));
+}
+
+fn street(p: &mut Painter, world: &World) {
+    let road = &world.road;
+    let sw = road.sidewalk;
+    let raised = CURB_HEIGHT;
+    for side in Side::BOTH {
+        let c = road.curb(side);
+        let x_out = c + side.sign() * sw;
+        let (x0, x1) = (c.min(x_out), c.max(x_out));
+        let spans: Vec<(f64, f64)> = match road.side_road(side) {
+            Some(s) => vec![(-1.0, s.z0), (s.z1, ROAD_FAR)],
+            None => vec![(-1.0, ROAD_FAR)],
+        };
+        for &(z0, z1) in &spans {
+            p.ground(&GroundRect::new(x0, x1, z0, z1), raised, SIDEWALK);
+        }
+        if let Some(s) = road.side_road(side) {
+            let far = c + side.sign() * SIDE_FAR;
+            let (a, b) = (c.min(far), c.max(far));
+            p.ground(&GroundRect::new(a, b, s.z0 - sw, s.z0), raised, SIDEWALK);
+            p.ground(&GroundRect::new(a, b, s.z1, s.z1 + sw), raised, SIDEWALK);
+        }
+    }
+    let surface = road.surface();
+    for r in &surface {
+        p.ground(r, 0.0, ASPHALT);
+    }
+    // Curb faces the camera sees: along the main road, and the far side of each side road.
+    for side in Side::BOTH {
+        let c = road.curb(side);
+        let spans: Vec<(f64, f64)> = match road.side_road(side) {
+            Some(s) => vec![(-1.0, s.z0), (s.z1, ROAD_FAR)],
+            None => vec![(-1.0, ROAD_FAR)],
+        };
+        for (z0, z1) in spans {
+            let g = |z, lift| p.cam.ground(c, z, lift);
+            let quad = [g(z0, 0.0), g(z1, 0.0), g(z1, raised), g(z0, raised)];
+            p.fill_3d(&quad, CURB, 1.0);
+        }
+        if let Some(s) = road.side_road(side) {
+            let far = c + side.sign() * SIDE_FAR;
+            let g = |x, lift| p.cam.ground(x, s.z1, lift);
+            let quad = [g(c, 0.0), g(far, 0.0), g(far, raised), g(c, raised)];
+            p.fill_3d(&quad, CURB, 1.0);
+        }
+    }
+}
+
+/// Dashes of `len` every 9 m along z, skipping the intersection box.
+fn dashes(p: &mut Painter, world: &World, x: f64, width: f64, len: f64, rgb: [u8; 3]) {
+    let mut z = world.road.dash_phase - 9.0;
+    while z < 110.0 {
+        if !in_box(world, z, z + len) {
+            let r = GroundRect::new(x - width / 2.0, x + width / 2.0, z.max(0.6), z + len);
+            if r.z1 > r.z0 {
+                p.ground(&r, 0.0, rgb);
+            }
+        }
+        z += 9.0;
+    }
+}
+
+/// A solid line along z from near to far, broken across the intersection box.
+fn solid(p: &mut Painter, world: &World, x: f64, width: f64, rgb: [u8; 3], side: Option<Side>) {
+    let boxed: Vec<(f64, f64)> = world
+        .road
+        .side_roads
+        .iter()
+        .filter(|s| side.is_none_or(|sd| sd == s.side))
+        .map(|s| (s.z0, s.z1))
+        .collect();
+    let spans = match boxed.first() {
+        Some(&(z0, z1)) => vec![(0.6, z0), (z1, 110.0)],
+        None => vec![(0.6, 110.0)],
+    };
+    for (z0, z1) in spans {
+        p.ground(&GroundRect::new(x - width / 2.0, x + width / 2.0, z0, z1), 0.0, rgb);
+    }
+}
+
+fn in_box(world: &World, z0: f64, z1: f64) -> bool {
+    world
+        .road
+        .side_roads
+        .iter()
+        .any(|s| z1 > s.z0 && z0 < s.z1)
+}
+
+fn markings(p: &mut Painter, world: &World) {
+    let road = &world.road;
+    for pair in road.lanes.windows(2) {
+        let x = pair[0].x1;
+        if pair[0].oncoming == pair[1].oncoming {
+            dashes(p, world, x, 0.15, 3.0, MARK_WHITE);
+        } else {
+            solid(p, world, x - 0.11, 0.12, MARK_YELLOW, None);
+            solid(p, world, x + 0.11, 0.12, MARK_YELLOW, None);
+        }
+    }
+    for side in Side::BOTH {
+        if let Some((x0, x1)) = road.strip(side) {
+            let x = if side == Side::Left { x1 } else { x0 };
+            solid(p, world, x, 0.12, MARK_WHITE, Some(side));
+        }
+    }
+    let Some(first) = road.side_roads.first() else {
+        return;
+    };
+    let (lc, rc) = (road.left_curb, road.right_curb);
+    let ways = road.same_way();
+    if let (Some(&a), Some(&b)) = (ways.first(), ways.last()) {
+        let (x0, x1) = (road.lanes[a].x0, road.lanes[b].x1);
+        let z = first.z0 - if road.crosswalk { 5.2 } else { 1.5 };
+        p.ground(&GroundRect::new(x0, x1, z - 0.45, z), 0.0, MARK_WHITE);
+    }
+    if road.crosswalk {
+        let mut x = lc + 0.3;
+        while x + 0.5 < rc {
+            p.ground(&GroundRect::new(x, x + 0.5, first.z0 - 4.2, first.z0 - 1.0), 0.0, MARK_WHITE);
+            x += 1.1;
+        }
+    }
+    for s in &road.side_roads {
+        let c = road.curb(s.side);
+        let mut out = 3.0;
+        while out < SIDE_FAR - 3.0 {
+            let (a, b) = (c + s.side.sign() * out, c + s.side.sign() * (out + 3.0));
+            let r = GroundRect::new(a.min(b), a.max(b), s.mid() - 0.07, s.mid() + 0.07);
+            p.ground(&r, 0.0, MARK_WHITE);
+            out += 9.0;
+        }
+    }
+}
+
+fn wall_distance(w: &Wall) -> f64 {
+    // Nearest point of the segment to the camera, on the ground.
+    let (ax, az, bx, bz) = (w.a.0, w.a.1, w.b.0, w.b.1);
+    let (dx, dz) = (bx - ax, bz - az);
+    let t = (-(ax * dx + az * dz) / (dx * dx + dz * dz)).clamp(0.0, 1.0);
+    let (x, z) = (ax + dx * t, az + dz * t);
+    (x * x + z * z).sqrt()
+}
+
+/// A facade with rows of windows (lit at random at night).
+fn wall(p: &mut Painter, w: &Wall) {
+    let g = |(x, z): (f64, f64), lift| p.cam.ground(x, z, lift);
+    let face = FaceQuad {
+        face: Face::Rear,
+        quad: [g(w.a, 0.0), g(w.b, 0.0), g(w.b, w.height), g(w.a, w.height)],
+        normal: Vec3::new(0.0, 0.0, 0.0),
+    };
+    // Facades along the street are seen at a grazing angle: darker than those facing us.
+    let along = (w.b.0 - w.a.0).abs() < (w.b.1 - w.a.1).abs();
+    let shade = if along { 0.86 } else { 1.0 };
+    let pts = p.cam.project_polygon(&face.quad);
+    p.fill(&pts, scale(w.rgb, shade), 1.0, false);
+    if wall_distance(w) > 90.0 {
+        return;
+    }
+    let (dx, dz) = (w.b.0 - w.a.0, w.b.1 - w.a.1);
+    let len = (dx * dx + dz * dz).sqrt();
+    let (cols, floors) = ((len / 3.0).floor() as usize, ((w.height - 1.0) / 3.2) as usize);
+    let glass = if p.night { [22, 24, 30] } else { [64, 78, 94] };
+    let mut lit = Rng::new(w.variant);
+    for f in 0..floors {
+        let (v0, v1) = ((1.0 + f as f64 * 3.2) / w.height, (2.6 + f as f64 * 3.2) / w.height);
+        for c in 0..cols {
+            let (u0, u1) = ((0.85 + c as f64 * 3.0) / len, (2.15 + c as f64 * 3.0) / len);
+            let quad = [face.at(u0, v0), face.at(u1, v0), face.at(u1, v1), face.at(u0, v1)];
+            let pts = p.cam.project_polygon(&quad);
+            if p.night && lit.chance(0.4) {
+                p.fill(&pts, [255, 214, 140], 0.9, true);
+            } else {
+                p.fill(&pts, scale(glass, shade), 1.0, false);
+            }
+        }
+    }
+}
