@@ -301,3 +301,34 @@ fn cli_status_refuses_a_newer_schema() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("schema version 7") && err.contains("newer"), "{err}");
 }
+
+#[test]
+fn cli_import_with_copy_images_makes_a_self_contained_project() {
+    let dir = tempfile::tempdir().unwrap();
+    let imgs = dir.path().join("imgs");
+    fs::create_dir_all(&imgs).unwrap();
+    image::RgbImage::new(64, 36).save(imgs.join("img_val_0.jpg")).unwrap();
+    let f = commands_file(
+        dir.path(),
+        "val_commands.json",
+        vec![record("c1", "park behind the van", "img_val_0.jpg"), record("c2", "follow the van", "img_val_9.jpg")],
+    );
+    let project = dir.path().join("proj");
+    let out = regseg()
+        .args(["import", "talk2car", "--copy-images", "--commands"])
+        .arg(&f)
+        .arg("--images")
+        .arg(&imgs)
+        .arg("--out")
+        .arg(&project)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("Images missing: 1"), "{text}");
+    fs::remove_dir_all(&imgs).unwrap();
+    let p = Project::open(&project).unwrap();
+    let s = p.sample("c1").unwrap();
+    assert_eq!(s.image_size, Some([64, 36]));
+    assert!(p.image_path(s).is_file(), "the copy lives inside the project");
+}

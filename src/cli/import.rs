@@ -43,6 +43,9 @@ pub struct Talk2carArgs {
     /// Project name (default: the folder's name).
     #[arg(long)]
     pub name: Option<String>,
+    /// Copy the images into `<out>/images/` so the project folder is self-contained.
+    #[arg(long)]
+    pub copy_images: bool,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -63,6 +66,26 @@ fn image_root_for(project: &Path, dir: &Path) -> String {
         Ok(rel) => rel.display().to_string(),
         Err(_) => dir.display().to_string(),
     }
+}
+
+/// Copies every sample's image that exists into the project's own image folders.
+fn copy_images(project: &Project, folders: &ImageFolders) -> anyhow::Result<()> {
+    for sample in project.samples() {
+        let source_dir = match (sample.image_root(), &folders.regseg_test) {
+            ("regseg_test", Some(dir)) => dir,
+            _ => &folders.main,
+        };
+        let from = source_dir.join(&sample.image);
+        if !from.is_file() {
+            continue; // reported as missing by the import already
+        }
+        let to = project.image_path(sample);
+        if let Some(dir) = to.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        std::fs::copy(&from, &to).with_context(|| format!("copying {} to {}", from.display(), to.display()))?;
+    }
+    Ok(())
 }
 
 fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
@@ -86,9 +109,17 @@ fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
         .or_else(|| std::env::var("USER").ok())
         .filter(|u| !u.trim().is_empty())
         .unwrap_or_else(|| "maintainer".into());
-    let mut image_roots = BTreeMap::from([("main".to_string(), image_root_for(&a.out, &a.images))]);
-    if let Some(dir) = &a.regseg_test_images {
-        image_roots.insert("regseg_test".into(), image_root_for(&a.out, dir));
+    let mut image_roots = BTreeMap::new();
+    if a.copy_images {
+        image_roots.insert("main".to_string(), "images".to_string());
+        if a.regseg_test_images.is_some() {
+            image_roots.insert("regseg_test".into(), "images-regseg-test".into());
+        }
+    } else {
+        image_roots.insert("main".to_string(), image_root_for(&a.out, &a.images));
+        if let Some(dir) = &a.regseg_test_images {
+            image_roots.insert("regseg_test".into(), image_root_for(&a.out, dir));
+        }
     }
     let name = a.name.clone().unwrap_or_else(|| {
         a.out
@@ -109,6 +140,9 @@ fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
     };
     let project = Project::create(&a.out, file, &outcome.samples)
         .with_context(|| format!("creating the project in {}", a.out.display()))?;
+    if a.copy_images {
+        copy_images(&project, &folders)?;
+    }
     let report_path = project.root().join("samples/import-report.json");
     write_atomic(&report_path, &serde_json::to_vec_pretty(report)?)
         .with_context(|| format!("writing {}", report_path.display()))?;
