@@ -274,6 +274,20 @@ impl Fields<'_> {
         }
     }
 
+    /// The two fields every record needs: a non-empty command and an image name. Skips
+    /// the record (with the reason) when either is missing.
+    fn command_and_image(&self, report: &mut ImportReport, image_key: &str) -> Option<(String, String)> {
+        let reason = match (self.string(report, "command"), self.string(report, image_key)) {
+            (None, _) => "no command text".to_string(),
+            (Some(c), _) if c.trim().is_empty() => "empty command".to_string(),
+            (_, None) => format!("no image name ({image_key})"),
+            (_, Some(i)) if i.trim().is_empty() => format!("no image name ({image_key})"),
+            (Some(c), Some(i)) => return Some((c, i)),
+        };
+        report.skip(self.file, self.record, reason);
+        None
+    }
+
     /// A fixed-length list of numbers (numbers written as strings are accepted, as in
     /// Talk2Car's quaternions).
     fn numbers<const N: usize>(&self, report: &mut ImportReport, key: &str) -> Option<[f64; N]> {
@@ -357,16 +371,7 @@ fn read_talk2car(c: &mut Collector, obj: &Map<String, Value>, path: &Path, name:
             c.report.skip(name, token_hint, "no command_token (the sample's identity)");
             continue;
         };
-        let Some(command) = f.string(&mut c.report, "command") else {
-            c.report.skip(name, token_hint, "no command text");
-            continue;
-        };
-        if command.trim().is_empty() {
-            c.report.skip(name, token_hint, "empty command");
-            continue;
-        }
-        let Some(image) = f.string(&mut c.report, "t2c_img").filter(|s| !s.trim().is_empty()) else {
-            c.report.skip(name, token_hint, "no image name (t2c_img)");
+        let Some((command, image)) = f.command_and_image(&mut c.report, "t2c_img") else {
             continue;
         };
         let Some(split) = file_split.or_else(|| split_from_image_name(&image)) else {
@@ -456,16 +461,7 @@ fn read_rnr(c: &mut Collector, obj: &Map<String, Value>, name: &str, test_file: 
                 file: name,
                 record: &label,
             };
-            let Some(command) = f.string(&mut c.report, "command") else {
-                c.report.skip(name, label, "no command text");
-                continue;
-            };
-            if command.trim().is_empty() {
-                c.report.skip(name, label, "empty command");
-                continue;
-            }
-            let Some(image) = f.string(&mut c.report, "img").filter(|s| !s.trim().is_empty()) else {
-                c.report.skip(name, label, "no image name (img)");
+            let Some((command, image)) = f.command_and_image(&mut c.report, "img") else {
                 continue;
             };
             // Test-RegSeg records carry no token: derive a stable one from the index.

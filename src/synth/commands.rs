@@ -96,7 +96,10 @@ pub fn choose(world: &World, cam: &Camera, usable: &[bool], rng: &mut Rng) -> Ve
         if mask.count_foreground() < min_pixels {
             continue;
         }
-        if out.iter().any(|o| o.object != c.object && o.region == mask) {
+        if out
+            .iter()
+            .any(|o| o.object != c.object && o.region.as_bytes() == mask.as_bytes())
+        {
             continue;
         }
         out.push(Chosen {
@@ -276,6 +279,7 @@ impl Ctx<'_, '_> {
         let back = rear - 1.5 - self.rng.range(10.0, 15.0);
         if let Some(r) = span(self.world, band, rear - 1.5, back.max(near), Some(self.i), 3.0) {
             let t = self.the();
+            let n = self.name();
             self.push(
                 Category::Follow,
                 &[
@@ -286,14 +290,15 @@ impl Ctx<'_, '_> {
                     "keep following {o}",
                     "tail {o}",
                 ],
-                &[("{o}", &t), ("{n}", &self.name())],
+                &[("{o}", &t), ("{n}", &n)],
                 r,
             );
         }
         let ego_band = lane_band(&road, road.ego);
         if k == road.ego && clear(self.world, ego_band, MIN_Z, rear, Some(self.i)) {
             let t = self.the();
-            if let Some(r) = span(self.world, ego_band, rear - 1.5, (rear - 7.5).max(MIN_Z), None, 3.0) {
+            let stop_at = (rear - 7.5).max(MIN_Z);
+            if let Some(r) = span(self.world, ego_band, rear - 1.5, stop_at, Some(self.i), 3.0) {
                 self.push(
                     Category::StopPark,
                     &["stop behind {o}", "come to a stop behind {o}", "halt right behind {o}"],
@@ -517,8 +522,7 @@ fn lane_name(road: &Road, k: usize, rng: &mut Rng) -> String {
     };
     let s = side_of(road, k).word();
     match absolute {
-        Some(a) if k != road.ego && rng.chance(0.6) => a.to_string(),
-        Some(a) if k == road.ego => a.to_string(),
+        Some(a) if rng.chance(0.6) => a.to_string(),
         _ => rng.pick(&["lane to our {s}", "next lane on the {s}"]).replace("{s}", s),
     }
 }
