@@ -18,6 +18,8 @@ enum Command {
     Import(cli::import::Args),
     /// Progress counts by state, split and category.
     Status(cli::status::Args),
+    /// Render synthetic driving scenes with exactly known navigable regions.
+    Synth(cli::synth::Args),
 }
 
 fn long_version() -> String {
@@ -35,6 +37,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Gui(a)) => cli::gui::run(a),
         Some(Command::Import(a)) => cli::import::run(a),
         Some(Command::Status(a)) => cli::status::run(a),
+        Some(Command::Synth(a)) => cli::synth::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

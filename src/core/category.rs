@@ -93,7 +93,7 @@ const RULE_TABLE: &[(&str, Category, &str)] = &[
     (
         "park",
         Category::StopPark,
-        r"\b(park|parks|parked|parking|pull (over|up|in|into|off|alongside|next|beside|closer|near|to)|pulling (over|up)|drop (me|us|him|her|them)|drop off|dropping|let (me|us|him|her|them) (get )?(out|off|in)|get out|pick (up|him|her|them|me|us|my|that|the|this)|pickup|picking up|halt|stop|stops|stopping|stopped|make a stop|come to a stop|find (me )?a (spot|space|place)|leave me|destination|take me to|bring me to)\b",
+        r"\b(park|parks|parking|pull (over|up|in|into|off|alongside|next|beside|closer|near|to)|pulling (over|up)|drop (me|us|him|her|them)|drop off|dropping|let (me|us|him|her|them) (get )?(out|off|in)|get out|pick (up|him|her|them|me|us|my|that|the|this)|pickup|picking up|halt|stop|stops|stopping|stopped|make a stop|come to a stop|find (me )?a (spot|space|place)|leave me|destination|take me to|bring me to)\b",
     ),
     // A lane change names the lane the car ends in, even when a turn word follows.
     (
@@ -235,6 +235,8 @@ mod tests {
         assert_eq!(cat("the police officer is telling us to stop. stop next to him."), StopPark);
         assert_eq!(cat("make a stop here near mike"), StopPark);
         assert_eq!(cat("stay in the left lane"), MaintainCourse);
+        // "parked" describes the van; it does not ask the car to park.
+        assert_eq!(cat("continue straight past the green van parked on the left"), MaintainCourse);
     }
 
     #[test]

@@ -76,26 +76,37 @@ pub fn encode(mask: &Mask) -> Rle {
 pub fn decode(rle: &Rle) -> Result<Mask, RleError> {
     rle.check_sum()?;
     let (h, w) = (rle.height as usize, rle.width as usize);
-    let mut bits = ColumnBits::zeroed(h, w);
-    // Walk the runs with a (column, row) cursor instead of dividing each position by h.
-    let (mut x, mut y) = (0usize, 0usize);
-    for (j, &count) in rle.counts.iter().enumerate() {
-        let mut left = count as usize;
-        let ones = j % 2 == 1;
-        while left > 0 {
-            let take = left.min(h - y);
-            if ones {
-                bits.set_run(x, y, y + take);
-            }
-            left -= take;
-            y += take;
-            if y == h {
-                y = 0;
-                x += 1;
-            }
-        }
+    // Mark the end of every run (where the value flips) in one flat column-major bit
+    // string; a running XOR then turns the marks into pixels. This has no branch per run,
+    // and an empty run marks the same bit twice, which cancels out as it should. Two
+    // spare words hold the mark at the very end and let `from_flat` read one word ahead.
+    let mut flat = vec![0u64; h * w / 64 + 2];
+    let mut pos = 0usize;
+    for &c in &rle.counts {
+        pos += c as usize;
+        flat[pos / 64] ^= 1 << (pos % 64);
     }
-    Ok(bits.to_mask())
+    prefix_xor(&mut flat);
+    Ok(ColumnBits::from_flat(&flat, h, w).to_mask())
+}
+
+/// Replaces every bit with the XOR of itself and all bits before it (in word order, low
+/// bit first).
+fn prefix_xor(words: &mut [u64]) {
+    // All ones when the last bit so far was set.
+    let mut carry = 0u64;
+    for word in words {
+        let mut x = *word;
+        x ^= x << 1;
+        x ^= x << 2;
+        x ^= x << 4;
+        x ^= x << 8;
+        x ^= x << 16;
+        x ^= x << 32;
+        x ^= carry;
+        carry = ((x as i64) >> 63) as u64;
+        *word = x;
+    }
 }
 
 impl Rle {
@@ -108,6 +119,11 @@ impl Rle {
             let mut x = c as i64;
             if i > 2 {
                 x -= self.counts[i - 2] as i64;
+            }
+            // Most differences fit one character (-16..16); skip the loop for them.
+            if (-16..16).contains(&x) {
+                s.push((x & 0x1f) as u8 + 48);
+                continue;
             }
             loop {
                 let mut ch = (x & 0x1f) as u8;
@@ -151,9 +167,9 @@ impl Rle {
                 p += 1;
                 k += 1;
                 if c & 0x20 == 0 {
-                    if c & 0x10 != 0 {
-                        x |= -1i64 << (5 * k);
-                    }
+                    // Sign-extend from bit 4 of the last group, without a branch: the sign
+                    // of small differences is as random as the mask.
+                    x |= -((c >> 4) & 1) << (5 * k);
                     break;
                 }
             }
@@ -308,20 +324,51 @@ impl ColumnBits {
         let (h, w) = (mask.height() as usize, mask.width() as usize);
         let mut cb = ColumnBits::zeroed(h, w);
         let data = mask.as_bytes();
-        let col_bytes = cb.col_bytes;
-        for g in 0..h.div_ceil(8) {
-            let y0 = 8 * g;
-            let rows = (h - y0).min(8);
-            for x0 in (0..w).step_by(8) {
-                let cols = (w - x0).min(8);
-                let mut r = 0u64;
+        let cbytes = cb.col_bytes;
+        for_each_block(h, w, |g, x0, rows, cols| {
+            let start = 8 * g * w + x0;
+            let mut r = 0u64;
+            // Whole blocks get fixed-length loops, which the compiler unrolls.
+            if rows == 8 && cols == 8 {
+                for i in 0..8 {
+                    r |= load8(&data[start + i * w..][..8]) << i;
+                }
+                let out = &mut cb.bits[x0 * cbytes + g..];
+                for c in 0..8 {
+                    out[c * cbytes] = (r >> (8 * c)) as u8;
+                }
+            } else {
                 for i in 0..rows {
-                    let start = (y0 + i) * w + x0;
-                    r |= load8(&data[start..start + cols]) << i;
+                    r |= load8(&data[start + i * w..][..cols]) << i;
                 }
                 for c in 0..cols {
-                    cb.bits[(x0 + c) * col_bytes + g] = (r >> (8 * c)) as u8;
+                    cb.bits[(x0 + c) * cbytes + g] = (r >> (8 * c)) as u8;
                 }
+            }
+        });
+        cb
+    }
+
+    /// Splits a flat column-major bit string (pixel `p` at bit `p % 64` of word `p / 64`,
+    /// at least one word past the last pixel) into columns.
+    fn from_flat(flat: &[u64], h: usize, w: usize) -> ColumnBits {
+        let mut cb = ColumnBits::zeroed(h, w);
+        if h == 0 {
+            return cb;
+        }
+        for (x, col) in cb.bits.chunks_exact_mut(cb.col_bytes).enumerate() {
+            for (k, out) in col.chunks_exact_mut(8).enumerate() {
+                let at = x * h + 64 * k;
+                let (i, s) = (at / 64, at % 64);
+                let mut word = flat[i] >> s;
+                if s != 0 {
+                    word |= flat[i + 1] << (64 - s);
+                }
+                let valid = (h - 64 * k).min(64);
+                if valid < 64 {
+                    word &= (1u64 << valid) - 1;
+                }
+                out.copy_from_slice(&word.to_le_bytes());
             }
         }
         cb
@@ -332,38 +379,30 @@ impl ColumnBits {
     fn to_mask(&self) -> Mask {
         let (h, w) = (self.height, self.width);
         let mut data = vec![0u8; h * w];
-        for g in 0..h.div_ceil(8) {
-            let y0 = 8 * g;
-            let rows = (h - y0).min(8);
-            for x0 in (0..w).step_by(8) {
-                let cols = (w - x0).min(8);
-                let mut r = 0u64;
+        let cbytes = self.col_bytes;
+        for_each_block(h, w, |g, x0, rows, cols| {
+            let start = 8 * g * w + x0;
+            let mut r = 0u64;
+            if rows == 8 && cols == 8 {
+                let src = &self.bits[x0 * cbytes + g..];
+                for c in 0..8 {
+                    r |= (src[c * cbytes] as u64) << (8 * c);
+                }
+                for i in 0..8 {
+                    let row = ((r >> i) & LOW_BITS).to_le_bytes();
+                    data[start + i * w..][..8].copy_from_slice(&row);
+                }
+            } else {
                 for c in 0..cols {
-                    r |= (self.bits[(x0 + c) * self.col_bytes + g] as u64) << (8 * c);
+                    r |= (self.bits[(x0 + c) * cbytes + g] as u64) << (8 * c);
                 }
                 for i in 0..rows {
-                    let start = (y0 + i) * w + x0;
                     let row = ((r >> i) & LOW_BITS).to_le_bytes();
-                    data[start..start + cols].copy_from_slice(&row[..cols]);
+                    data[start + i * w..][..cols].copy_from_slice(&row[..cols]);
                 }
             }
-        }
+        });
         Mask::from_vec(w as u32, h as u32, data).expect("buffer sized width * height")
-    }
-
-    /// Sets rows `y0..y1` of column `x`.
-    fn set_run(&mut self, x: usize, y0: usize, y1: usize) {
-        let col = &mut self.bits[x * self.col_bytes..][..self.col_bytes];
-        let (b0, b1) = (y0 / 8, (y1 - 1) / 8);
-        let first = 0xffu8 << (y0 % 8);
-        let last = 0xffu8 >> (7 - (y1 - 1) % 8);
-        if b0 == b1 {
-            col[b0] |= first & last;
-        } else {
-            col[b0] |= first;
-            col[b0 + 1..b1].fill(0xff);
-            col[b1] |= last;
-        }
     }
 
     /// Calls `f(base, t)` for every 64-row word of every column in column-major order,
@@ -391,6 +430,21 @@ impl ColumnBits {
                 }
                 base += valid as u32;
                 rows_left -= valid;
+            }
+        }
+    }
+}
+
+/// Visits the 8 x 8 blocks of an `h x w` mask as `f(row group, first column, rows,
+/// columns)` (fewer than 8 at the bottom and right edges), in strips 64 columns wide so
+/// that both the rows read and the 64 columns written stay in the L1 cache.
+fn for_each_block(h: usize, w: usize, mut f: impl FnMut(usize, usize, usize, usize)) {
+    for strip in (0..w).step_by(64) {
+        let strip_end = (strip + 64).min(w);
+        for g in 0..h.div_ceil(8) {
+            let rows = (h - 8 * g).min(8);
+            for x0 in (strip..strip_end).step_by(8) {
+                f(g, x0, rows, (strip_end - x0).min(8));
             }
         }
     }

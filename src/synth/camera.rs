@@ -233,7 +233,10 @@ mod tests {
         let horizon = cam.cy.floor() as u32;
         assert!(m.count_foreground() > 100);
         for y in 0..=horizon {
-            assert!(m.row(y).iter().all(|&b| b == 0), "row {y} above the horizon");
+            assert!(
+                m.row(y).iter().all(|&b| b == 0),
+                "row {y} above the horizon"
+            );
         }
         assert!(m.get(80, 89), "bottom centre is road");
     }

@@ -3,6 +3,7 @@
 //! surface (rasterised later by the camera). Then the choice of 2 to 5 per scene.
 
 use super::camera::Camera;
+use super::draw::Coverage;
 use super::geom::GroundRect;
 use super::layout::{Kind, Object, Road, Side, Spot, World};
 use super::rng::Rng;
@@ -62,13 +63,22 @@ const MIN_Z: f64 = 1.0;
 const MAX_Z: f64 = 95.0;
 /// Lateral margin inside a lane, so regions stay strictly on the road.
 const LANE_INSET: f64 = 0.25;
+/// The least share of a region's pixels that no object may cover.
+const MIN_OPEN: f64 = 0.3;
 /// At most this many commands of one category in a scene.
 const PER_CATEGORY: usize = 2;
 
 /// Picks 2 to 5 commands (fewer only when the scene offers fewer): categories as varied as
 /// the scene allows, each region non-empty at this image size, and commands about different
-/// objects never sharing a region. `usable[i]` says whether object i may be referred to.
-pub fn choose(world: &World, cam: &Camera, usable: &[bool], rng: &mut Rng) -> Vec<Chosen> {
+/// objects never sharing a region, and each region at least partly in view (a slot wholly
+/// behind a van says little). `usable[i]` says whether object i may be referred to.
+pub fn choose(
+    world: &World,
+    cam: &Camera,
+    usable: &[bool],
+    coverage: &Coverage,
+    rng: &mut Rng,
+) -> Vec<Chosen> {
     let mut cands = candidates(world, usable, rng);
     rng.shuffle(&mut cands);
     let want = rng.int(2, 5);
@@ -79,7 +89,8 @@ pub fn choose(world: &World, cam: &Camera, usable: &[bool], rng: &mut Rng) -> Ve
         .iter()
         .filter_map(|c| cands.iter().position(|k| k.category == *c))
         .collect();
-    order.extend((0..cands.len()).filter(|i| !order.contains(i)));
+    let rest: Vec<usize> = (0..cands.len()).filter(|i| !order.contains(i)).collect();
+    order.extend(rest);
     let min_pixels = ((cam.width as u64 * cam.height as u64) / 4000).max(16);
     let mut out: Vec<Chosen> = Vec::new();
     for i in order {
@@ -93,7 +104,7 @@ pub fn choose(world: &World, cam: &Camera, usable: &[bool], rng: &mut Rng) -> Ve
         }
         let mut mask = Mask::new(cam.width, cam.height);
         cam.fill_ground_rects(&mut mask, &c.region);
-        if mask.count_foreground() < min_pixels {
+        if mask.count_foreground() < min_pixels || coverage.open_share(&mask) < MIN_OPEN {
             continue;
         }
         if out
@@ -151,7 +162,13 @@ impl Ctx<'_, '_> {
         &self.world.road
     }
 
-    fn push(&mut self, category: Category, templates: &[&str], args: &[(&str, &str)], region: GroundRect) {
+    fn push(
+        &mut self,
+        category: Category,
+        templates: &[&str],
+        args: &[(&str, &str)],
+        region: GroundRect,
+    ) {
         self.push_rects(category, templates, args, vec![region]);
     }
 
@@ -202,15 +219,20 @@ impl Ctx<'_, '_> {
 
     /// Where the object is, as a phrase ("parked on the right", "in the left lane").
     fn place(&mut self) -> String {
+        let road = &self.world.road;
         match self.o.spot {
+            Spot::Parked(s) if self.o.kind == Kind::Cone => format!("on the {}", s.word()),
             Spot::Parked(s) => format!("{}on the {}", self.rng.pick(&["", "parked "]), s.word()),
-            Spot::Lane(k) if k == self.road().ego => {
-                self.rng.pick(&["ahead of us", "in our lane", "in front of us"]).to_string()
-            }
-            Spot::Lane(k) if self.road().lanes[k].oncoming => "coming towards us".to_string(),
-            Spot::Lane(k) => format!("in the {}", lane_name(self.road(), k, self.rng)),
+            Spot::Lane(k) if k == road.ego => self
+                .rng
+                .pick(&["ahead of us", "in our lane", "in front of us"])
+                .to_string(),
+            Spot::Lane(k) if road.lanes[k].oncoming => "coming towards us".to_string(),
+            Spot::Lane(k) => format!("in the {}", lane_name(road, k, self.rng)),
             Spot::SideRoad(s) => format!("on the side street to the {}", s.word()),
-            Spot::Sidewalk(s) => format!("on the {}{}", s.word(), self.rng.pick(&["", " sidewalk"])),
+            Spot::Sidewalk(s) => {
+                format!("on the {}{}", s.word(), self.rng.pick(&["", " sidewalk"]))
+            }
             Spot::Scenery => String::new(),
         }
     }
@@ -232,11 +254,14 @@ impl Ctx<'_, '_> {
             return;
         };
         let (rear, front) = self.o.rear_front_z();
-        let dir = if self.o.foot.heading.z >= 0.0 { 1.0 } else { -1.0 };
+        let dir = if self.o.foot.heading.z >= 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
         let len = self.rng.range(5.5, 7.0);
         let behind = slot(self.world, band, rear - dir * 0.8, -dir, len, Some(self.i));
         let ahead = slot(self.world, band, front + dir * 0.8, dir, len, Some(self.i));
-        let s = side.word();
         if let Some(r) = behind {
             let t = self.the();
             self.push(
@@ -245,10 +270,10 @@ impl Ctx<'_, '_> {
                     "park behind {o}",
                     "pull over behind {o}",
                     "find a spot behind {o} and park there",
-                    "stop behind {o} on the {s}",
+                    "stop behind {o} and park",
                     "drop me off right behind {o}",
                 ],
-                &[("{o}", &t), ("{s}", s)],
+                &[("{o}", &t)],
                 r,
             );
         }
@@ -259,11 +284,11 @@ impl Ctx<'_, '_> {
                 &[
                     "park in front of {o}",
                     "pull in ahead of {o}",
-                    "stop in front of {o} on the {s}",
+                    "stop just in front of {o}",
                     "drop me off in front of {o}",
                     "park just past {o}",
                 ],
-                &[("{o}", &t), ("{s}", s)],
+                &[("{o}", &t)],
                 r,
             );
         }
@@ -277,7 +302,14 @@ impl Ctx<'_, '_> {
         let band = lane_band(&road, k);
         let near = if k == road.ego { MIN_Z } else { 4.0 };
         let back = rear - 1.5 - self.rng.range(10.0, 15.0);
-        if let Some(r) = span(self.world, band, rear - 1.5, back.max(near), Some(self.i), 3.0) {
+        if let Some(r) = span(
+            self.world,
+            band,
+            rear - 1.5,
+            back.max(near),
+            Some(self.i),
+            3.0,
+        ) {
             let t = self.the();
             let n = self.name();
             self.push(
@@ -301,7 +333,11 @@ impl Ctx<'_, '_> {
             if let Some(r) = span(self.world, ego_band, rear - 1.5, stop_at, Some(self.i), 3.0) {
                 self.push(
                     Category::StopPark,
-                    &["stop behind {o}", "come to a stop behind {o}", "halt right behind {o}"],
+                    &[
+                        "stop behind {o}",
+                        "come to a stop behind {o}",
+                        "halt right behind {o}",
+                    ],
                     &[("{o}", &t)],
                     r,
                 );
@@ -326,8 +362,15 @@ impl Ctx<'_, '_> {
                 let lb = lane_band(&road, l);
                 let lane = lane_name(&road, l, self.rng);
                 let s = side.word();
-                if let Some(r) = span(self.world, lb, (rear - 3.0).max(4.0), front + 8.0, None, 0.0)
-                    .filter(|r| r.z1 >= front + 3.0)
+                if let Some(r) = span(
+                    self.world,
+                    lb,
+                    (rear - 3.0).max(4.0),
+                    front + 8.0,
+                    None,
+                    0.0,
+                )
+                .filter(|r| r.z1 >= front + 3.0)
                 {
                     self.push(
                         Category::GoSlowFast,
@@ -347,7 +390,7 @@ impl Ctx<'_, '_> {
                         &[
                             "change to the {l} to get around {o}",
                             "switch to the {l}, {o} is too slow",
-                            "move over to the {l} and leave {o} behind",
+                            "move over to the {l} and get around {o}",
                         ],
                         &[("{o}", &t), ("{l}", &lane)],
                         r,
@@ -359,7 +402,14 @@ impl Ctx<'_, '_> {
         if adjacent {
             let lane = lane_name(&road, k, self.rng);
             let n = self.name();
-            if let Some(r) = span(self.world, band, rear - 2.0, (rear - 16.0).max(4.0), Some(self.i), 4.0) {
+            if let Some(r) = span(
+                self.world,
+                band,
+                rear - 2.0,
+                (rear - 16.0).max(4.0),
+                Some(self.i),
+                4.0,
+            ) {
                 self.push(
                     Category::ChangeLanes,
                     &[
@@ -382,7 +432,11 @@ impl Ctx<'_, '_> {
                         "go faster and get ahead of the {n}",
                         "accelerate past the {n} on our {s}",
                     ],
-                    &[("{n}", &n), ("{l}", &lane), ("{s}", side_of(&road, k).word())],
+                    &[
+                        ("{n}", &n),
+                        ("{l}", &lane),
+                        ("{s}", side_of(&road, k).word()),
+                    ],
                     r,
                 );
             }
@@ -410,12 +464,12 @@ impl Ctx<'_, '_> {
                         "pull over by {o}",
                         "pick up {o}",
                         "let me out next to {o}",
-                        "park near {o} on the {s}",
+                        "park near {o}",
                     ]
                 } else {
-                    &["stop next to {o}", "pull over by {o}", "park next to {o} on the {s}"]
+                    &["stop next to {o}", "pull over by {o}", "park next to {o}"]
                 };
-                self.push(Category::StopPark, pick_up, &[("{o}", &t), ("{s}", side.word())], r);
+                self.push(Category::StopPark, pick_up, &[("{o}", &t)], r);
             }
         }
         let ego = lane_band(&road, road.ego);
@@ -480,10 +534,18 @@ impl Ctx<'_, '_> {
             let reach = self.rng.range(10.0, 16.0);
             // From our lane across the intersection into the side road's outgoing lane: the
             // near half of a road on the right, the far half of one on the left.
-            let r = match s.side {
-                Side::Right => GroundRect::new(ego.x0 + LANE_INSET, c + reach, s.z0 + 0.3, s.mid() - 0.2),
-                Side::Left => GroundRect::new(c - reach, ego.x1 - LANE_INSET, s.mid() + 0.2, s.z1 - 0.3),
+            let turn = match s.side {
+                Side::Right => {
+                    GroundRect::new(ego.x0 + LANE_INSET, c + reach, s.z0 + 0.3, s.mid() - 0.2)
+                }
+                Side::Left => {
+                    GroundRect::new(c - reach, ego.x1 - LANE_INSET, s.mid() + 0.2, s.z1 - 0.3)
+                }
             };
+            // Plus our lane from a little before the intersection up to where the turn
+            // begins (across the near half first for a left turn).
+            let (x0, x1) = lane_band(&road, road.ego);
+            let lead_in = GroundRect::new(x0, x1, (s.z0 - 8.0).max(MIN_Z), turn.z0 + 0.2);
             let t = self.the();
             let templates: &[&str] = if self.o.spot == Spot::SideRoad(s.side) {
                 &[
@@ -495,19 +557,24 @@ impl Ctx<'_, '_> {
                 &[
                     "turn {s} at the intersection near {o}",
                     "take the next {s} by {o}",
-                    "turn {s} where {o} is",
+                    "turn {s} just after {o}",
                     "make a {s} turn at the crossing after {o}",
                     "turn {s} into the side street next to {o}",
                 ]
             };
-            self.push(Category::Turn, templates, &[("{o}", &t), ("{s}", s.side.word())], r);
+            let args = [("{o}", t.as_str()), ("{s}", s.side.word())];
+            self.push_rects(Category::Turn, templates, &args, vec![lead_in, turn]);
         }
     }
 }
 
 /// Which side of our lane lane `k` is on.
 fn side_of(road: &Road, k: usize) -> Side {
-    if k < road.ego { Side::Left } else { Side::Right }
+    if k < road.ego {
+        Side::Left
+    } else {
+        Side::Right
+    }
 }
 
 /// "left lane", "middle lane", "lane to our right", ... for a lane running our way.
@@ -523,7 +590,9 @@ fn lane_name(road: &Road, k: usize, rng: &mut Rng) -> String {
     let s = side_of(road, k).word();
     match absolute {
         Some(a) if rng.chance(0.6) => a.to_string(),
-        _ => rng.pick(&["lane to our {s}", "next lane on the {s}"]).replace("{s}", s),
+        _ => rng
+            .pick(&["lane to our {s}", "next lane on the {s}"])
+            .replace("{s}", s),
     }
 }
 

@@ -9,9 +9,10 @@ use tiny_skia::{
 
 use super::camera::Camera;
 use super::geom::{Block, Face, FaceQuad, GroundRect, Vec3};
-use super::layout::{CURB_HEIGHT, ROAD_FAR, SIDE_FAR, Side, Wall, World};
+use super::layout::{CURB_HEIGHT, Kind, ROAD_FAR, SIDE_FAR, Side, Wall, World};
 use super::props;
 use super::rng::Rng;
+use crate::core::mask::Mask;
 
 /// A unit 12-gon, written out so discs never depend on the platform's sin/cos.
 const UNIT_12: [(f64, f64); 12] = [
@@ -69,12 +70,6 @@ impl Decal {
             glow: None,
         }
     }
-    pub fn light(on: On, u: (f64, f64), v: (f64, f64), rgb: [u8; 3]) -> Decal {
-        Decal {
-            glow: Some(rgb),
-            ..Decal::quad(on, u, v, rgb)
-        }
-    }
 }
 
 pub struct Painter<'a> {
@@ -89,8 +84,13 @@ pub struct Painter<'a> {
 
 fn colour(rgb: [u8; 3], f: f64, alpha: f64) -> Color {
     let c = |v: u8| ((v as f64 * f).clamp(0.0, 255.0) / 255.0) as f32;
-    Color::from_rgba(c(rgb[0]), c(rgb[1]), c(rgb[2]), alpha.clamp(0.0, 1.0) as f32)
-        .unwrap_or(Color::BLACK)
+    Color::from_rgba(
+        c(rgb[0]),
+        c(rgb[1]),
+        c(rgb[2]),
+        alpha.clamp(0.0, 1.0) as f32,
+    )
+    .unwrap_or(Color::BLACK)
 }
 
 fn path(pts: &[(f64, f64)]) -> Option<tiny_skia::Path> {
@@ -247,7 +247,14 @@ impl<'a> Painter<'a> {
             GradientStop::new(0.0, colour(rgb, 1.0, strength)),
             GradientStop::new(1.0, colour(rgb, 1.0, 0.0)),
         ];
-        let ts = Transform::from_row(1.0, 0.0, 0.0, squash as f32, 0.0, (y * (1.0 - squash)) as f32);
+        let ts = Transform::from_row(
+            1.0,
+            0.0,
+            0.0,
+            squash as f32,
+            0.0,
+            (y * (1.0 - squash)) as f32,
+        );
         let c = Point::from_xy(x as f32, y as f32);
         let Some(shader) = RadialGradient::new(c, c, r as f32, stops, SpreadMode::Pad, ts) else {
             return;
@@ -265,7 +272,8 @@ impl<'a> Painter<'a> {
             anti_alias: true,
             ..Paint::default()
         };
-        self.pix.fill_rect(rect, &paint, Transform::identity(), None);
+        self.pix
+            .fill_rect(rect, &paint, Transform::identity(), None);
     }
 
     /// A vertical linear gradient over an image rectangle.
@@ -288,7 +296,8 @@ impl<'a> Painter<'a> {
                 shader,
                 ..Paint::default()
             };
-            self.pix.fill_rect(rect, &paint, Transform::identity(), None);
+            self.pix
+                .fill_rect(rect, &paint, Transform::identity(), None);
         }
     }
 
@@ -428,16 +437,16 @@ fn solid(p: &mut Painter, world: &World, x: f64, width: f64, rgb: [u8; 3], side:
         None => vec![(0.6, 110.0)],
     };
     for (z0, z1) in spans {
-        p.ground(&GroundRect::new(x - width / 2.0, x + width / 2.0, z0, z1), 0.0, rgb);
+        p.ground(
+            &GroundRect::new(x - width / 2.0, x + width / 2.0, z0, z1),
+            0.0,
+            rgb,
+        );
     }
 }
 
 fn in_box(world: &World, z0: f64, z1: f64) -> bool {
-    world
-        .road
-        .side_roads
-        .iter()
-        .any(|s| z1 > s.z0 && z0 < s.z1)
+    world.road.side_roads.iter().any(|s| z1 > s.z0 && z0 < s.z1)
 }
 
 fn markings(p: &mut Painter, world: &World) {
@@ -470,7 +479,11 @@ fn markings(p: &mut Painter, world: &World) {
     if road.crosswalk {
         let mut x = lc + 0.3;
         while x + 0.5 < rc {
-            p.ground(&GroundRect::new(x, x + 0.5, first.z0 - 4.2, first.z0 - 1.0), 0.0, MARK_WHITE);
+            p.ground(
+                &GroundRect::new(x, x + 0.5, first.z0 - 4.2, first.z0 - 1.0),
+                0.0,
+                MARK_WHITE,
+            );
             x += 1.1;
         }
     }
@@ -513,20 +526,122 @@ fn wall(p: &mut Painter, w: &Wall) {
     }
     let (dx, dz) = (w.b.0 - w.a.0, w.b.1 - w.a.1);
     let len = (dx * dx + dz * dz).sqrt();
-    let (cols, floors) = ((len / 3.0).floor() as usize, ((w.height - 1.0) / 3.2) as usize);
+    let (cols, floors) = (
+        (len / 3.0).floor() as usize,
+        ((w.height - 1.0) / 3.2) as usize,
+    );
     let glass = if p.night { [22, 24, 30] } else { [64, 78, 94] };
     let mut lit = Rng::new(w.variant);
     for f in 0..floors {
-        let (v0, v1) = ((1.0 + f as f64 * 3.2) / w.height, (2.6 + f as f64 * 3.2) / w.height);
+        let (v0, v1) = (
+            (1.0 + f as f64 * 3.2) / w.height,
+            (2.6 + f as f64 * 3.2) / w.height,
+        );
         for c in 0..cols {
             let (u0, u1) = ((0.85 + c as f64 * 3.0) / len, (2.15 + c as f64 * 3.0) / len);
-            let quad = [face.at(u0, v0), face.at(u1, v0), face.at(u1, v1), face.at(u0, v1)];
+            let quad = [
+                face.at(u0, v0),
+                face.at(u1, v0),
+                face.at(u1, v1),
+                face.at(u0, v1),
+            ];
             let pts = p.cam.project_polygon(&quad);
             if p.night && lit.chance(0.4) {
                 p.fill(&pts, [255, 214, 140], 0.9, true);
             } else {
                 p.fill(&pts, scale(glass, shade), 1.0, false);
             }
+        }
+    }
+}
+
+/// Which object's 2-D box is in front at each cell of a coarse grid, boxes painted in
+/// painter's order. Boxes over-cover silhouettes, so what it says errs towards "hidden".
+/// Poles and lights are too thin to hide anything and are left out.
+pub struct Coverage {
+    cell: u32,
+    gw: u32,
+    gh: u32,
+    owner: Vec<usize>,
+    /// Grid cells of each object's box.
+    cells: Vec<Vec<usize>>,
+}
+
+impl Coverage {
+    pub fn new(world: &World, cam: &Camera) -> Coverage {
+        let cell = (cam.width / 200).max(2);
+        let (gw, gh) = (cam.width.div_ceil(cell), cam.height.div_ceil(cell));
+        let mut owner = vec![usize::MAX; gw as usize * gh as usize];
+        let mut cells: Vec<Vec<usize>> = vec![Vec::new(); world.objects.len()];
+        for i in painter_order(world) {
+            let o = &world.objects[i];
+            let block = match o.kind {
+                Kind::StreetLight | Kind::TrafficLight => continue,
+                // The crown is what hides things behind a tree.
+                Kind::Tree => {
+                    let d = 0.54 * o.height;
+                    let crown = o.foot.scaled(d / o.foot.length, d / o.foot.width);
+                    Block::new(crown, 0.0, o.height)
+                }
+                _ => o.block(),
+            };
+            let Some([x, y, w, h]) = cam.box_2d(&block.corners(cam.mount_height)) else {
+                continue;
+            };
+            for cy in y / cell..(y + h).div_ceil(cell).min(gh) {
+                for cx in x / cell..(x + w).div_ceil(cell).min(gw) {
+                    let k = (cy * gw + cx) as usize;
+                    owner[k] = i;
+                    cells[i].push(k);
+                }
+            }
+        }
+        Coverage {
+            cell,
+            gw,
+            gh,
+            owner,
+            cells,
+        }
+    }
+
+    /// The share of each object's box not hidden by nearer objects.
+    pub fn visible_fractions(&self) -> Vec<f64> {
+        self.cells
+            .iter()
+            .enumerate()
+            .map(|(i, ks)| {
+                let mine = ks.iter().filter(|&&k| self.owner[k] == i).count();
+                if ks.is_empty() {
+                    0.0
+                } else {
+                    mine as f64 / ks.len() as f64
+                }
+            })
+            .collect()
+    }
+
+    /// The share of a mask's pixels that no object's box covers (1 for an empty mask).
+    pub fn open_share(&self, mask: &Mask) -> f64 {
+        let Some(r) = mask.dirty() else {
+            return 1.0;
+        };
+        let (mut all, mut open) = (0u64, 0u64);
+        for y in r.y0..r.y1 {
+            let row = mask.row(y);
+            let gy = (y / self.cell).min(self.gh - 1);
+            for x in r.x0..r.x1 {
+                if row[x as usize] != 0 {
+                    all += 1;
+                    let k = (gy * self.gw + (x / self.cell).min(self.gw - 1)) as usize;
+                    open += (self.owner[k] == usize::MAX) as u64;
+                }
+            }
+        }
+        if all == 0 {
+            1.0
+        } else {
+            open as f64 / all as f64
         }
     }
 }

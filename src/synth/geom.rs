@@ -140,7 +140,10 @@ pub struct Footprint {
 impl Footprint {
     /// Corners rear-left, rear-right, front-right, front-left, as (x, z).
     pub fn corners(&self) -> [(f64, f64); 4] {
-        let (hx, hz) = (self.heading.x * self.length / 2.0, self.heading.z * self.length / 2.0);
+        let (hx, hz) = (
+            self.heading.x * self.length / 2.0,
+            self.heading.z * self.length / 2.0,
+        );
         let (rx, rz) = self.heading.right();
         let (rx, rz) = (rx * self.width / 2.0, rz * self.width / 2.0);
         [
@@ -154,9 +157,11 @@ impl Footprint {
     pub fn bounds(&self) -> GroundRect {
         let c = self.corners();
         let (x, z) = c[0];
-        c[1..].iter().fold(GroundRect::new(x, x, z, z), |r, &(x, z)| {
-            GroundRect::new(r.x0.min(x), r.x1.max(x), r.z0.min(z), r.z1.max(z))
-        })
+        c[1..]
+            .iter()
+            .fold(GroundRect::new(x, x, z, z), |r, &(x, z)| {
+                GroundRect::new(r.x0.min(x), r.x1.max(x), r.z0.min(z), r.z1.max(z))
+            })
     }
 
     /// The same footprint scaled about its centre, e.g. an underbody or a shadow.
@@ -181,7 +186,13 @@ impl Footprint {
     /// the painter's order key (farther objects are drawn first).
     pub fn distance(&self) -> f64 {
         let b = self.bounds();
-        let dx = if b.x0 > 0.0 { b.x0 } else if b.x1 < 0.0 { -b.x1 } else { 0.0 };
+        let dx = if b.x0 > 0.0 {
+            b.x0
+        } else if b.x1 < 0.0 {
+            -b.x1
+        } else {
+            0.0
+        };
         let dz = b.z0.max(0.0);
         (dx * dx + dz * dz).sqrt()
     }
@@ -290,9 +301,21 @@ mod tests {
     fn rotate(q: [f64; 4], v: Vec3) -> Vec3 {
         let [w, x, y, z] = q;
         let r = [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+            [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y - z * w),
+                2.0 * (x * z + y * w),
+            ],
+            [
+                2.0 * (x * y + z * w),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z - x * w),
+            ],
+            [
+                2.0 * (x * z - y * w),
+                2.0 * (y * z + x * w),
+                1.0 - 2.0 * (x * x + y * y),
+            ],
         ];
         Vec3::new(
             r[0][0] * v.x + r[0][1] * v.y + r[0][2] * v.z,

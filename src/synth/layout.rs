@@ -104,14 +104,24 @@ impl Road {
     }
     /// Lanes running our way, left to right.
     pub fn same_way(&self) -> Vec<usize> {
-        (0..self.lanes.len()).filter(|&i| !self.lanes[i].oncoming).collect()
+        (0..self.lanes.len())
+            .filter(|&i| !self.lanes[i].oncoming)
+            .collect()
     }
     /// The drivable surface (carriageway and side roads) as ground rectangles.
     pub fn surface(&self) -> Vec<GroundRect> {
-        let mut out = vec![GroundRect::new(self.left_curb, self.right_curb, 0.0, ROAD_FAR)];
+        let mut out = vec![GroundRect::new(
+            self.left_curb,
+            self.right_curb,
+            0.0,
+            ROAD_FAR,
+        )];
         for s in &self.side_roads {
             let c = self.curb(s.side);
-            let (a, b) = (c - s.side.sign() * SIDE_OVERLAP, c + s.side.sign() * SIDE_FAR);
+            let (a, b) = (
+                c - s.side.sign() * SIDE_OVERLAP,
+                c + s.side.sign() * SIDE_FAR,
+            );
             out.push(GroundRect::new(a.min(b), a.max(b), s.z0, s.z1));
         }
         out
@@ -320,7 +330,7 @@ fn build_road(rng: &mut Rng) -> Road {
     let right_curb = inner_r + right_w.unwrap_or(0.0);
     let mut side_roads = Vec::new();
     if rng.chance(0.45) {
-        let (mid, width) = (rng.range(18.0, 36.0), rng.range(7.0, 9.0));
+        let (mid, width) = (rng.range(14.0, 32.0), rng.range(7.0, 9.0));
         let sides: &[Side] = match rng.weighted(&[0.35, 0.35, 0.3]) {
             0 => &[Side::Left],
             1 => &[Side::Right],
@@ -353,10 +363,22 @@ fn build_road(rng: &mut Rng) -> Road {
 /// (width, length, height) of a vehicle kind, with some spread.
 fn vehicle_size(kind: Kind, rng: &mut Rng) -> (f64, f64, f64) {
     match kind {
-        Kind::Van => (rng.range(1.95, 2.05), rng.range(4.9, 5.4), rng.range(1.9, 2.3)),
-        Kind::Truck => (rng.range(2.4, 2.55), rng.range(6.5, 9.0), rng.range(3.0, 3.6)),
+        Kind::Van => (
+            rng.range(1.95, 2.05),
+            rng.range(4.9, 5.4),
+            rng.range(1.9, 2.3),
+        ),
+        Kind::Truck => (
+            rng.range(2.4, 2.55),
+            rng.range(6.5, 9.0),
+            rng.range(3.0, 3.6),
+        ),
         Kind::Bus => (2.55, rng.range(10.5, 12.2), rng.range(3.0, 3.3)),
-        _ => (rng.range(1.75, 1.9), rng.range(4.3, 4.8), rng.range(1.45, 1.6)),
+        _ => (
+            rng.range(1.75, 1.9),
+            rng.range(4.3, 4.8),
+            rng.range(1.45, 1.6),
+        ),
     }
 }
 
@@ -375,7 +397,12 @@ impl World {
     fn fresh_colour(&self, kind: Kind, rng: &mut Rng) -> Option<Colour> {
         let free: Vec<Colour> = Colour::ALL
             .into_iter()
-            .filter(|c| !self.objects.iter().any(|o| o.kind == kind && o.colour == *c))
+            .filter(|c| {
+                !self
+                    .objects
+                    .iter()
+                    .any(|o| o.kind == kind && o.colour == *c)
+            })
             .collect();
         (!free.is_empty()).then(|| *rng.pick(&free))
     }
@@ -571,7 +598,12 @@ fn place_sidewalk_objects(w: &mut World, rng: &mut Rng) {
     }
     for _ in 0..rng.int(1, 4) {
         let side = *rng.pick(&Side::BOTH);
-        spots.push((side, rng.range(0.6, sw - 0.4), rng.range(5.0, 50.0), Kind::Pedestrian));
+        spots.push((
+            side,
+            rng.range(0.6, sw - 0.4),
+            rng.range(5.0, 50.0),
+            Kind::Pedestrian,
+        ));
     }
     for _ in 0..rng.int(0, 2) {
         let side = *rng.pick(&Side::BOTH);
@@ -592,7 +624,12 @@ fn place_sidewalk_objects(w: &mut World, rng: &mut Rng) {
                     Heading::LEFT,
                     Heading::RIGHT,
                 ]);
-                (rng.range(0.5, 0.65), rng.range(0.45, 0.6), rng.range(1.55, 1.9), h)
+                (
+                    rng.range(0.5, 0.65),
+                    rng.range(0.45, 0.6),
+                    rng.range(1.55, 1.9),
+                    h,
+                )
             }
             _ => (0.58, 0.72, 1.05, Heading::FORWARD),
         };

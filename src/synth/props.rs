@@ -16,13 +16,13 @@ const LAMP_GLOW: [u8; 3] = [255, 212, 146];
 
 pub fn object(p: &mut Painter, world: &World, o: &Object) {
     match o.kind {
-        Kind::Car | Kind::Van | Kind::Truck | Kind::Bus => vehicle(p, o),
+        k if k.is_vehicle() => vehicle(p, o),
         Kind::Pedestrian => pedestrian(p, o),
         Kind::Bin => bin(p, o),
         Kind::Cone => cone(p, o),
         Kind::Tree => tree(p, o),
         Kind::StreetLight => street_light(p, o, towards_road(world, o)),
-        Kind::TrafficLight => traffic_light(p, o),
+        _ => traffic_light(p, o),
     }
 }
 
@@ -33,7 +33,9 @@ fn towards_road(world: &World, o: &Object) -> f64 {
 }
 
 fn shadow(p: &mut Painter, f: &Footprint, grow: f64) {
-    let corners = f.scaled(1.0 + grow / f.length, 1.0 + grow / f.width).corners();
+    let corners = f
+        .scaled(1.0 + grow / f.length, 1.0 + grow / f.width)
+        .corners();
     let poly: Vec<_> = corners
         .iter()
         .map(|&(x, z)| p.cam.ground(x, z, 0.01))
@@ -47,10 +49,19 @@ fn glass(p: &Painter) -> [u8; 3] {
     if p.night { [12, 14, 18] } else { [50, 64, 80] }
 }
 
-/// A pair of mirrored rectangles across a face (lights, usually).
-fn pair(on: On, u: (f64, f64), v: (f64, f64), rgb: [u8; 3], lit: bool) -> [Decal; 2] {
-    let make = if lit { Decal::light } else { Decal::quad };
-    [make(on, u, v, rgb), make(on, (1.0 - u.1, 1.0 - u.0), v, rgb)]
+/// A pair of lights mirrored across a face, glowing at night when `glow` is given.
+fn pair(on: On, u: (f64, f64), v: (f64, f64), rgb: [u8; 3], glow: Option<[u8; 3]>) -> [Decal; 2] {
+    let d = Decal {
+        glow,
+        ..Decal::quad(on, u, v, rgb)
+    };
+    [
+        d,
+        Decal {
+            u: (1.0 - u.1, 1.0 - u.0),
+            ..d
+        },
+    ]
 }
 
 fn wheel(u: f64, v: f64, radius: f64) -> Decal {
@@ -64,6 +75,7 @@ fn vehicle(p: &mut Painter, o: &Object) {
     let (f, h, l) = (o.foot, o.height, o.foot.length);
     let paint = o.colour.rgb();
     let moving = matches!(o.spot, Spot::Lane(_) | Spot::SideRoad(_));
+    let (tail, head) = (moving.then_some(TAIL_GLOW), moving.then_some(HEAD_GLOW));
     let g = glass(p);
     shadow(p, &f, 0.25);
     let clearance = match o.kind {
@@ -87,8 +99,8 @@ fn vehicle(p: &mut Painter, o: &Object) {
                 Decal::quad(On::Rear, (0.38, 0.62), (0.18, 0.42), [196, 196, 186]),
                 Decal::quad(On::Front, (0.3, 0.7), (0.28, 0.55), [40, 40, 44]),
             ];
-            body.extend(pair(On::Rear, (0.05, 0.21), (0.5, 0.8), TAIL, moving));
-            body.extend(pair(On::Front, (0.05, 0.22), (0.5, 0.76), HEAD, moving));
+            body.extend(pair(On::Rear, (0.05, 0.21), (0.5, 0.8), TAIL, tail));
+            body.extend(pair(On::Front, (0.05, 0.22), (0.5, 0.76), HEAD, head));
             p.block(&Block::new(f, clearance, top), paint, &body);
             let cabin = [
                 Decal::quad(On::Rear, (0.08, 0.92), (0.1, 0.9), g),
@@ -109,8 +121,8 @@ fn vehicle(p: &mut Painter, o: &Object) {
                 Decal::quad(On::Front, (0.06, 0.94), (0.52, 0.92), g),
                 Decal::quad(On::Sides, (0.05, 0.95), (0.6, 0.9), g),
             ];
-            d.extend(pair(On::Rear, (0.03, 0.12), (0.25, 0.52), TAIL, moving));
-            d.extend(pair(On::Front, (0.05, 0.2), (0.18, 0.3), HEAD, moving));
+            d.extend(pair(On::Rear, (0.03, 0.12), (0.25, 0.52), TAIL, tail));
+            d.extend(pair(On::Front, (0.05, 0.2), (0.18, 0.3), HEAD, head));
             p.block(&Block::new(f, clearance, h), paint, &d);
         }
         Kind::Truck => {
@@ -130,7 +142,7 @@ fn vehicle(p: &mut Painter, o: &Object) {
                 Decal::quad(On::Front, (0.06, 0.94), (0.55, 0.92), g),
                 Decal::quad(On::Sides, (0.15, 0.85), (0.55, 0.9), g),
             ];
-            cab_d.extend(pair(On::Front, (0.05, 0.2), (0.1, 0.22), HEAD, moving));
+            cab_d.extend(pair(On::Front, (0.05, 0.2), (0.1, 0.22), HEAD, head));
             let cargo_bottom = 0.7;
             let wv = (r - cargo_bottom) / (h - cargo_bottom);
             let mut cargo_d = vec![
@@ -138,7 +150,7 @@ fn vehicle(p: &mut Painter, o: &Object) {
                 wheel(0.86, wv, r),
                 Decal::quad(On::Rear, (0.495, 0.505), (0.03, 0.97), [40, 40, 40]),
             ];
-            cargo_d.extend(pair(On::Rear, (0.03, 0.12), (0.03, 0.12), TAIL, moving));
+            cargo_d.extend(pair(On::Rear, (0.03, 0.12), (0.03, 0.12), TAIL, tail));
             let box_rgb = scale(paint, 0.95);
             let parts = [
                 (Block::new(cab, clearance, cab_top), paint, cab_d),
@@ -161,8 +173,8 @@ fn vehicle(p: &mut Painter, o: &Object) {
                 Decal::quad(On::Rear, (0.1, 0.9), (0.6, 0.9), g),
                 Decal::quad(On::Front, (0.04, 0.96), (0.4, 0.93), g),
             ];
-            d.extend(pair(On::Rear, (0.04, 0.14), (0.1, 0.28), TAIL, moving));
-            d.extend(pair(On::Front, (0.06, 0.2), (0.08, 0.18), HEAD, moving));
+            d.extend(pair(On::Rear, (0.04, 0.14), (0.1, 0.28), TAIL, tail));
+            d.extend(pair(On::Front, (0.06, 0.2), (0.08, 0.18), HEAD, head));
             p.block(&Block::new(f, clearance, h), paint, &d);
         }
     }
@@ -183,8 +195,16 @@ fn pedestrian(p: &mut Painter, o: &Object) {
     let skin = *r.pick(&[[224, 184, 152], [192, 142, 106], [122, 86, 62]]);
     let hair = *r.pick(&[[30, 24, 20], [90, 64, 40], [60, 60, 60]]);
     shadow(p, &f, 0.25);
-    p.block(&Block::new(f.scaled(0.6, 0.55), 0.0, 0.47 * h), trousers, &[]);
-    p.block(&Block::new(f.scaled(0.7, 0.9), 0.47 * h, 0.82 * h), o.colour.rgb(), &[]);
+    p.block(
+        &Block::new(f.scaled(0.6, 0.55), 0.0, 0.47 * h),
+        trousers,
+        &[],
+    );
+    p.block(
+        &Block::new(f.scaled(0.7, 0.9), 0.47 * h, 0.82 * h),
+        o.colour.rgb(),
+        &[],
+    );
     let head = p.cam.ground(f.x, f.z, 0.9 * h);
     p.disc(head, 0.07 * h, skin);
     let crown = p.cam.ground(f.x, f.z, 0.935 * h);
@@ -208,7 +228,12 @@ fn cone(p: &mut Painter, o: &Object) {
     let (tx, ty) = p.cam.project(tip);
     let hw = p.cam.scale_at(f.z) * 0.16;
     let at = |t: f64| (bx + (tx - bx) * t, by + (ty - by) * t, hw * (1.0 - t));
-    p.fill(&[(bx - hw, by), (bx + hw, by), (tx, ty)], [240, 108, 20], 1.0, false);
+    p.fill(
+        &[(bx - hw, by), (bx + hw, by), (tx, ty)],
+        [240, 108, 20],
+        1.0,
+        false,
+    );
     let ((x0, y0, w0), (x1, y1, w1)) = (at(0.45), at(0.62));
     p.fill(
         &[(x0 - w0, y0), (x0 + w0, y0), (x1 + w1, y1), (x1 - w1, y1)],
@@ -249,7 +274,7 @@ fn street_light(p: &mut Painter, o: &Object, towards: f64) {
     p.block(&lamp, lamp_rgb, &[]);
     if p.night {
         let c = p.cam.ground(f.x + towards * 1.7, f.z, h - 0.32);
-        p.glow(c, 1.8, LAMP_GLOW, 0.75);
+        p.glow(c, 1.1, LAMP_GLOW, 0.7);
     }
 }
 
