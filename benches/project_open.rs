@@ -25,7 +25,12 @@ fn samples(n: usize) -> Vec<Sample> {
                 image_size: Some([1600, 900]),
                 suggested_category: category::suggest(&command).category,
                 command,
-                box2d: Some(Box2d { x: 800.0, y: 450.0, w: 60.0, h: 40.0 }),
+                box2d: Some(Box2d {
+                    x: 800.0,
+                    y: 450.0,
+                    w: 60.0,
+                    h: 40.0,
+                }),
                 box3d: Some(Box3d {
                     translation: [1.2, 1.5, 23.4],
                     size: [1.9, 4.6, 1.7],
@@ -52,14 +57,21 @@ fn open_project(c: &mut Criterion) {
         name: "bench".into(),
         created: "2026-12-13T00:00:00Z".into(),
         settings: Settings::default(),
-        roster: vec![Member { name: "m".into(), roles: vec![Role::Maintainer] }],
+        roster: vec![Member {
+            name: "m".into(),
+            roles: vec![Role::Maintainer],
+        }],
         image_roots: BTreeMap::from([("main".into(), "images".into())]),
     };
     Project::create(&root, file, &samples(10_000)).expect("create");
     c.bench_function("project_open_10k_samples", |b| {
         b.iter(|| {
             let p = Project::open(&root).expect("open");
-            let n = p.samples().iter().filter(|s| s.suggested_category != Category::Other).count();
+            let n = p
+                .samples()
+                .iter()
+                .filter(|s| s.suggested_category != Category::Other)
+                .count();
             std::hint::black_box(n)
         })
     });

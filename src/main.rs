@@ -23,7 +23,11 @@ enum Command {
 }
 
 fn long_version() -> String {
-    format!("{}\n{}", env!("CARGO_PKG_VERSION"), regseg::model::device::describe())
+    format!(
+        "{}\n{}",
+        env!("CARGO_PKG_VERSION"),
+        regseg::model::device::describe()
+    )
 }
 
 fn main() -> std::process::ExitCode {

@@ -19,7 +19,12 @@ fn sample(token: &str, image: &str, command: &str) -> Sample {
         image_root: None,
         image_size: None,
         command: command.into(),
-        box2d: Some(Box2d { x: 10.0, y: 10.0, w: 30.0, h: 20.0 }),
+        box2d: Some(Box2d {
+            x: 10.0,
+            y: 10.0,
+            w: 30.0,
+            h: 20.0,
+        }),
         box3d: None,
         object_class: Some("vehicle.car".into()),
         nuscenes: Default::default(),
@@ -40,7 +45,10 @@ fn project(dir: &std::path::Path) -> Project {
         name: "gui-test".into(),
         created: "2026-12-13T00:00:00Z".into(),
         settings: Settings::default(),
-        roster: vec![Member { name: "ann".into(), roles: vec![Role::Annotator] }],
+        roster: vec![Member {
+            name: "ann".into(),
+            roles: vec![Role::Annotator],
+        }],
         image_roots: BTreeMap::from([("main".into(), images.display().to_string())]),
     };
     let samples = [
@@ -54,7 +62,8 @@ fn project(dir: &std::path::Path) -> Project {
 fn shows(harness: &Harness<'_, RegsegApp>, text: &str) -> bool {
     harness
         .query_all(By::new().predicate(move |n| {
-            n.label().is_some_and(|l| l.contains(text)) || n.value().is_some_and(|v| v.contains(text))
+            n.label().is_some_and(|l| l.contains(text))
+                || n.value().is_some_and(|v| v.contains(text))
         }))
         .next()
         .is_some()
@@ -95,7 +104,9 @@ fn shows_command_and_image_then_a_clear_message_for_a_missing_image() {
     assert_shows(&harness, "sample s1 (2/2)");
 
     // The queue still works after the failure: back to the first sample by clicking it.
-    harness.get_by_label_contains("val · Stop/Park · park behind the grey van").click();
+    harness
+        .get_by_label_contains("val · Stop/Park · park behind the grey van")
+        .click();
     step_until(&mut harness, "image 160 x 90");
     assert_shows(&harness, "sample s0 (1/2)");
 }

@@ -6,7 +6,9 @@ use crate::core::sample::Sample;
 
 pub fn show(ui: &mut Ui, texture: &TextureHandle, size: [u32; 2], sample: &Sample) {
     let avail = ui.available_size();
-    let scale = (avail.x / size[0] as f32).min(avail.y / size[1] as f32).max(0.01);
+    let scale = (avail.x / size[0] as f32)
+        .min(avail.y / size[1] as f32)
+        .max(0.01);
     let shown = vec2(size[0] as f32 * scale, size[1] as f32 * scale);
     let (rect, _response) = ui.allocate_exact_size(shown, Sense::hover());
     let painter = ui.painter_at(rect);

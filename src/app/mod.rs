@@ -70,7 +70,8 @@ impl RegsegApp {
                         [img.width as usize, img.height as usize],
                         &img.rgba,
                     );
-                    let tex = ctx.load_texture(format!("image:{key}"), color, TextureOptions::LINEAR);
+                    let tex =
+                        ctx.load_texture(format!("image:{key}"), color, TextureOptions::LINEAR);
                     ImageSlot::Ready(tex, [img.width, img.height])
                 }
                 Err(message) => ImageSlot::Failed(message),
@@ -90,7 +91,8 @@ impl eframe::App for RegsegApp {
         let ctx = ui.ctx().clone();
         self.receive_images(&ctx);
         let n = self.project.samples().len();
-        let (next, prev) = ctx.input(|i| (i.key_pressed(egui::Key::N), i.key_pressed(egui::Key::P)));
+        let (next, prev) =
+            ctx.input(|i| (i.key_pressed(egui::Key::N), i.key_pressed(egui::Key::P)));
         if next && self.selected + 1 < n {
             self.select(self.selected + 1);
         }
@@ -102,7 +104,10 @@ impl eframe::App for RegsegApp {
         egui::Panel::top("top_bar").show(ui, |ui| {
             ui.horizontal(|ui| {
                 ui.heading("regseg");
-                ui.label(format!("project {} · {} samples", self.project.file.name, n));
+                ui.label(format!(
+                    "project {} · {} samples",
+                    self.project.file.name, n
+                ));
                 ui.label(format!("user {}", self.user));
             });
         });

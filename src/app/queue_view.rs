@@ -8,19 +8,21 @@ pub fn show(ui: &mut Ui, samples: &[Sample], selected: usize) -> Option<usize> {
     let mut clicked = None;
     ui.heading("Queue");
     let row_height = ui.text_style_height(&egui::TextStyle::Body) + 4.0;
-    egui::ScrollArea::vertical().auto_shrink([false, false]).show_rows(
-        ui,
-        row_height,
-        samples.len(),
-        |ui, rows| {
+    egui::ScrollArea::vertical()
+        .auto_shrink([false, false])
+        .show_rows(ui, row_height, samples.len(), |ui, rows| {
             for i in rows {
                 let s = &samples[i];
-                let text = format!("{} · {} · {}", s.split, s.suggested_category.label(), s.command);
+                let text = format!(
+                    "{} · {} · {}",
+                    s.split,
+                    s.suggested_category.label(),
+                    s.command
+                );
                 if ui.selectable_label(i == selected, text).clicked() {
                     clicked = Some(i);
                 }
             }
-        },
-    );
+        });
     clicked
 }

@@ -23,8 +23,14 @@ pub fn resolve_project(args: &Args) -> anyhow::Result<PathBuf> {
         Some(p) => Ok(p.clone()),
         None => {
             let dest = sample_project::data_home().join("sample-project");
-            sample_project::ensure_working_copy(&sample_project::bundled_dir(), &dest)
-                .with_context(|| format!("preparing the sample project's working copy in {}", dest.display()))
+            sample_project::ensure_working_copy(&sample_project::bundled_dir(), &dest).with_context(
+                || {
+                    format!(
+                        "preparing the sample project's working copy in {}",
+                        dest.display()
+                    )
+                },
+            )
         }
     }
 }

@@ -26,7 +26,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&counts)?);
     } else {
-        println!("Project {} ({})", project.file.name, project.root().display());
+        println!(
+            "Project {} ({})",
+            project.file.name,
+            project.root().display()
+        );
         print!("{}", counts.to_text());
     }
     Ok(())

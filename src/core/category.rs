@@ -148,13 +148,14 @@ static RULES: LazyLock<Vec<Rule>> = LazyLock::new(|| {
 static NON_WORD: LazyLock<Regex> =
     LazyLock::new(|| Regex::new(r"[^a-z0-9']+").expect("valid pattern"));
 /// "do not turn", "don't stop": the negated verb says what not to do.
-static NEGATED: LazyLock<Regex> = LazyLock::new(|| {
-    Regex::new(r"\b(do not|don't|dont|never|not) \w+").expect("valid pattern")
-});
+static NEGATED: LazyLock<Regex> =
+    LazyLock::new(|| Regex::new(r"\b(do not|don't|dont|never|not) \w+").expect("valid pattern"));
 /// "stop" as a noun does not ask the car to stop.
 static STOP_NOUN: LazyLock<Regex> = LazyLock::new(|| {
-    Regex::new(r"\b(next|bus|its|it's|it is|their|the) (stop|stops)\b|\bstop (sign|light|lights|signs)\b")
-        .expect("valid pattern")
+    Regex::new(
+        r"\b(next|bus|its|it's|it is|their|the) (stop|stops)\b|\bstop (sign|light|lights|signs)\b",
+    )
+    .expect("valid pattern")
 });
 
 fn normalise(command: &str) -> String {
@@ -220,23 +221,41 @@ mod tests {
     fn the_deciding_verb_wins() {
         use Category::*;
         assert_eq!(cat("slow down and park behind the car"), StopPark);
-        assert_eq!(cat("i know that white car, please turn left and follow the vehicle"), Turn);
+        assert_eq!(
+            cat("i know that white car, please turn left and follow the vehicle"),
+            Turn
+        );
         assert_eq!(cat("keep following the car in front of us."), Follow);
-        assert_eq!(cat("change lanes so that we are behind the red caravan."), ChangeLanes);
-        assert_eq!(cat("Slow down and stop next to this man on the left."), StopPark);
+        assert_eq!(
+            cat("change lanes so that we are behind the red caravan."),
+            ChangeLanes
+        );
+        assert_eq!(
+            cat("Slow down and stop next to this man on the left."),
+            StopPark
+        );
     }
 
     #[test]
     fn negations_and_noun_stops_are_not_verbs() {
         use Category::*;
         assert_eq!(cat("follow this bus to it is next stop"), Follow);
-        assert_eq!(cat("do not turn. there is a pedestrian crossing, continue"), MaintainCourse);
+        assert_eq!(
+            cat("do not turn. there is a pedestrian crossing, continue"),
+            MaintainCourse
+        );
         assert_eq!(cat("Don't stop, keep going"), MaintainCourse);
-        assert_eq!(cat("the police officer is telling us to stop. stop next to him."), StopPark);
+        assert_eq!(
+            cat("the police officer is telling us to stop. stop next to him."),
+            StopPark
+        );
         assert_eq!(cat("make a stop here near mike"), StopPark);
         assert_eq!(cat("stay in the left lane"), MaintainCourse);
         // "parked" describes the van; it does not ask the car to park.
-        assert_eq!(cat("continue straight past the green van parked on the left"), MaintainCourse);
+        assert_eq!(
+            cat("continue straight past the green van parked on the left"),
+            MaintainCourse
+        );
     }
 
     #[test]

@@ -61,7 +61,8 @@ pub struct ImportReport {
 impl ImportReport {
     pub fn skip(&mut self, file: &str, record: impl Into<String>, message: impl Into<String>) {
         self.records_skipped += 1;
-        self.skipped.push(problem(file, Some(record.into()), message.into()));
+        self.skipped
+            .push(problem(file, Some(record.into()), message.into()));
     }
     pub fn warn(&mut self, file: &str, record: Option<String>, message: impl Into<String>) {
         self.warnings.push(problem(file, record, message.into()));
@@ -118,7 +119,10 @@ impl ImportReport {
                 s.push_str(&format!("  {p}\n"));
             }
             if items.len() > max_listed {
-                s.push_str(&format!("  … and {} more (see --json)\n", items.len() - max_listed));
+                s.push_str(&format!(
+                    "  … and {} more (see --json)\n",
+                    items.len() - max_listed
+                ));
             }
         };
         list("Files not imported", &self.file_errors);

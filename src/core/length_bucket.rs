@@ -16,7 +16,11 @@ pub enum LengthBucket {
 }
 
 impl LengthBucket {
-    pub const ALL: [LengthBucket; 3] = [LengthBucket::Short, LengthBucket::Medium, LengthBucket::Long];
+    pub const ALL: [LengthBucket; 3] = [
+        LengthBucket::Short,
+        LengthBucket::Medium,
+        LengthBucket::Long,
+    ];
 
     pub fn of(command: &str) -> LengthBucket {
         match command.split_whitespace().count() {
@@ -42,7 +46,10 @@ mod tests {
     #[test]
     fn bucket_edges() {
         assert_eq!(LengthBucket::of(""), LengthBucket::Short);
-        assert_eq!(LengthBucket::of("one two three four five six seven eight nine"), LengthBucket::Short);
+        assert_eq!(
+            LengthBucket::of("one two three four five six seven eight nine"),
+            LengthBucket::Short
+        );
         assert_eq!(LengthBucket::of(&"w ".repeat(10)), LengthBucket::Medium);
         assert_eq!(LengthBucket::of(&"w ".repeat(19)), LengthBucket::Medium);
         assert_eq!(LengthBucket::of(&"w\t".repeat(20)), LengthBucket::Long);

@@ -253,7 +253,12 @@ mod tests {
         m.set(7, 1, true);
         assert_eq!(
             m.take_dirty(),
-            Some(PixelRect { x0: 2, y0: 1, x1: 8, y1: 4 })
+            Some(PixelRect {
+                x0: 2,
+                y0: 1,
+                x1: 8,
+                y1: 4
+            })
         );
         assert_eq!(m.take_dirty(), None);
         assert!(m.get(2, 3) && m.get(7, 1) && !m.get(0, 0));
@@ -265,14 +270,27 @@ mod tests {
         m.set(4, 0, true);
         m.fill_span(1, 2, 100, true);
         assert_eq!(m.count_foreground(), 2);
-        assert_eq!(m.take_dirty(), Some(PixelRect { x0: 2, y0: 1, x1: 4, y1: 2 }));
+        assert_eq!(
+            m.take_dirty(),
+            Some(PixelRect {
+                x0: 2,
+                y0: 1,
+                x1: 4,
+                y1: 2
+            })
+        );
     }
 
     #[test]
     fn copy_and_paste_rect_restore_pixels() {
         let mut m = Mask::new(6, 5);
         m.fill_span(2, 0, 6, true);
-        let r = PixelRect { x0: 1, y0: 1, x1: 4, y1: 4 };
+        let r = PixelRect {
+            x0: 1,
+            y0: 1,
+            x1: 4,
+            y1: 4,
+        };
         let before = m.copy_rect(r);
         m.fill(false);
         m.paste_rect(r, &before);

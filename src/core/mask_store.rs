@@ -21,7 +21,9 @@ pub enum MaskStoreError {
     Write { path: PathBuf, source: io::Error },
     #[error("{path}: cannot read mask: {source}")]
     Read { path: PathBuf, source: io::Error },
-    #[error("{path}: content does not match its name (SHA-256 {actual}); the file was changed or damaged")]
+    #[error(
+        "{path}: content does not match its name (SHA-256 {actual}); the file was changed or damaged"
+    )]
     HashMismatch { path: PathBuf, actual: String },
     #[error("not a mask hash: {0:?} (expected 64 lower-case hex digits)")]
     BadHash(String),
@@ -50,7 +52,8 @@ impl MaskStore {
     }
 
     pub fn path_of(&self, hash: &str) -> Result<PathBuf, MaskStoreError> {
-        let valid = hash.len() == 64 && hash.bytes().all(|b| matches!(b, b'0'..=b'9' | b'a'..=b'f'));
+        let valid =
+            hash.len() == 64 && hash.bytes().all(|b| matches!(b, b'0'..=b'9' | b'a'..=b'f'));
         if !valid {
             return Err(MaskStoreError::BadHash(hash.to_string()));
         }
@@ -130,6 +133,9 @@ mod tests {
     #[test]
     fn bad_hashes_are_refused() {
         let store = MaskStore::new("/nonexistent");
-        assert!(matches!(store.path_of("../etc/passwd"), Err(MaskStoreError::BadHash(_))));
+        assert!(matches!(
+            store.path_of("../etc/passwd"),
+            Err(MaskStoreError::BadHash(_))
+        ));
     }
 }

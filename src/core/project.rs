@@ -33,16 +33,31 @@ pub enum ProjectError {
     #[error("{path}: not a regseg project (no project.json); create one with `regseg import`")]
     NotAProject { path: PathBuf },
     #[error("{path}: invalid JSON: {source}")]
-    Json { path: PathBuf, source: serde_json::Error },
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
     #[error("{path}: line {line}: invalid sample record: {message}")]
-    BadSample { path: PathBuf, line: usize, message: String },
+    BadSample {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
     #[error(
         "{path}: the project has schema version {found}, newer than this regseg understands ({supported}); \
          open it with a newer regseg (nothing was changed)"
     )]
-    NewerSchema { path: PathBuf, found: u32, supported: u32 },
+    NewerSchema {
+        path: PathBuf,
+        found: u32,
+        supported: u32,
+    },
     #[error("{path}: line {line}: sample token {token:?} appears twice")]
-    DuplicateToken { path: PathBuf, line: usize, token: String },
+    DuplicateToken {
+        path: PathBuf,
+        line: usize,
+        token: String,
+    },
     #[error("{path}: refusing to create a project in a folder that is not empty")]
     NotEmpty { path: PathBuf },
 }
@@ -118,7 +133,11 @@ pub struct Project {
 
 impl Project {
     /// Creates a project folder with its samples. The folder must not exist or be empty.
-    pub fn create(root: &Path, file: ProjectFile, samples: &[Sample]) -> Result<Project, ProjectError> {
+    pub fn create(
+        root: &Path,
+        file: ProjectFile,
+        samples: &[Sample],
+    ) -> Result<Project, ProjectError> {
         if root.exists() {
             let mut entries = fs::read_dir(root).map_err(io_err(root))?;
             if entries.next().is_some() {
@@ -156,10 +175,11 @@ impl Project {
             }
             Err(e) => return Err(io_err(&project_path)(e)),
         };
-        let probe: VersionProbe = serde_json::from_slice(&bytes).map_err(|source| ProjectError::Json {
-            path: project_path.clone(),
-            source,
-        })?;
+        let probe: VersionProbe =
+            serde_json::from_slice(&bytes).map_err(|source| ProjectError::Json {
+                path: project_path.clone(),
+                source,
+            })?;
         if probe.schema_version > SCHEMA_VERSION {
             return Err(ProjectError::NewerSchema {
                 path: project_path,
@@ -167,10 +187,11 @@ impl Project {
                 supported: SCHEMA_VERSION,
             });
         }
-        let file: ProjectFile = serde_json::from_slice(&bytes).map_err(|source| ProjectError::Json {
-            path: project_path.clone(),
-            source,
-        })?;
+        let file: ProjectFile =
+            serde_json::from_slice(&bytes).map_err(|source| ProjectError::Json {
+                path: project_path.clone(),
+                source,
+            })?;
         let samples_path = root.join(SAMPLES_FILE);
         let samples = read_samples(&samples_path)?;
         let mut by_token = HashMap::with_capacity(samples.len());
@@ -314,7 +335,10 @@ mod tests {
         assert_eq!(p.samples().len(), 2);
         let p = Project::open(&root).unwrap();
         assert_eq!(p.sample("b").unwrap().token, "b");
-        assert_eq!(p.image_path(p.sample("a").unwrap()), root.join("images/img_val_0.jpg"));
+        assert_eq!(
+            p.image_path(p.sample("a").unwrap()),
+            root.join("images/img_val_0.jpg")
+        );
         for sub in ["events", "masks", "drafts"] {
             assert!(root.join(sub).is_dir());
         }
@@ -331,7 +355,10 @@ mod tests {
         v["a_field_from_the_future"] = true.into();
         fs::write(root.join(PROJECT_FILE), v.to_string()).unwrap();
         let msg = Project::open(root).unwrap_err().to_string();
-        assert!(msg.contains("schema version 99") && msg.contains("newer"), "{msg}");
+        assert!(
+            msg.contains("schema version 99") && msg.contains("newer"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -342,7 +369,10 @@ mod tests {
             Project::create(dir.path(), project_file(), &[]),
             Err(ProjectError::NotEmpty { .. })
         ));
-        assert!(matches!(Project::open(dir.path()), Err(ProjectError::NotAProject { .. })));
+        assert!(matches!(
+            Project::open(dir.path()),
+            Err(ProjectError::NotAProject { .. })
+        ));
     }
 
     #[test]

@@ -304,8 +304,6 @@ struct ColumnBits {
     bits: Vec<u8>,
 }
 
-const LOW_BITS: u64 = 0x0101_0101_0101_0101;
-
 impl ColumnBits {
     fn zeroed(height: usize, width: usize) -> ColumnBits {
         let col_bytes = height.div_ceil(64) * 8;
@@ -317,35 +315,41 @@ impl ColumnBits {
         }
     }
 
-    /// Transposes 8 x 8 pixel blocks: with eight row-major rows of 0/1 bytes loaded as
-    /// `u64`s, OR-ing row `i` shifted left by `i` leaves byte `c` holding column `c`'s eight
-    /// rows as bits, which is exactly one byte of that column's bit string.
+    /// Transposes 8-row groups: OR-ing row `i` of a group (0/1 bytes) shifted left by `i`
+    /// leaves, for every column, a byte holding its eight rows as bits, which is exactly
+    /// one byte of that column's bit string. Working on a strip of 64 columns at a time
+    /// lets the compiler vectorise the OR and keeps the 64 columns written in cache.
     fn from_mask(mask: &Mask) -> ColumnBits {
         let (h, w) = (mask.height() as usize, mask.width() as usize);
         let mut cb = ColumnBits::zeroed(h, w);
         let data = mask.as_bytes();
-        let cbytes = cb.col_bytes;
-        for_each_block(h, w, |g, x0, rows, cols| {
-            let start = 8 * g * w + x0;
-            let mut r = 0u64;
-            // Whole blocks get fixed-length loops, which the compiler unrolls.
-            if rows == 8 && cols == 8 {
-                for i in 0..8 {
-                    r |= load8(&data[start + i * w..][..8]) << i;
+        for strip in (0..w).step_by(STRIP) {
+            let cols = (w - strip).min(STRIP);
+            for g in 0..h.div_ceil(8) {
+                // Byte `c % 8` of `acc[c / 8]` is column `strip + c`; u64 shifts cannot carry
+                // between the 0/1 bytes, so no masking is needed.
+                let mut acc = [0u64; STRIP / 8];
+                for i in 0..(h - 8 * g).min(8) {
+                    let row = &data[(8 * g + i) * w + strip..][..cols];
+                    if cols == STRIP {
+                        for (a, c) in acc.iter_mut().zip(row.chunks_exact(8)) {
+                            *a |= u64::from_le_bytes(c.try_into().expect("chunk of 8")) << i;
+                        }
+                    } else {
+                        for (a, c) in acc.iter_mut().zip(row.chunks(8)) {
+                            *a |= load8(c) << i;
+                        }
+                    }
                 }
-                let out = &mut cb.bits[x0 * cbytes + g..];
-                for c in 0..8 {
-                    out[c * cbytes] = (r >> (8 * c)) as u8;
-                }
-            } else {
-                for i in 0..rows {
-                    r |= load8(&data[start + i * w..][..cols]) << i;
+                // The buffer starts zeroed: background, most of a mask, costs no stores.
+                if acc.iter().fold(0, |o, &a| o | a) == 0 {
+                    continue;
                 }
                 for c in 0..cols {
-                    cb.bits[(x0 + c) * cbytes + g] = (r >> (8 * c)) as u8;
+                    cb.bits[(strip + c) * cb.col_bytes + g] = (acc[c / 8] >> (8 * (c % 8))) as u8;
                 }
             }
-        });
+        }
         cb
     }
 
@@ -374,34 +378,31 @@ impl ColumnBits {
         cb
     }
 
-    /// The inverse of [`ColumnBits::from_mask`]: gather byte `g` of eight columns, and
-    /// row `i` of the block is bit `i` of every byte.
+    /// The inverse of [`ColumnBits::from_mask`]: gather byte `g` of 64 columns, and row
+    /// `i` of the group is bit `i` of each.
     fn to_mask(&self) -> Mask {
         let (h, w) = (self.height, self.width);
         let mut data = vec![0u8; h * w];
-        let cbytes = self.col_bytes;
-        for_each_block(h, w, |g, x0, rows, cols| {
-            let start = 8 * g * w + x0;
-            let mut r = 0u64;
-            if rows == 8 && cols == 8 {
-                let src = &self.bits[x0 * cbytes + g..];
-                for c in 0..8 {
-                    r |= (src[c * cbytes] as u64) << (8 * c);
-                }
-                for i in 0..8 {
-                    let row = ((r >> i) & LOW_BITS).to_le_bytes();
-                    data[start + i * w..][..8].copy_from_slice(&row);
-                }
-            } else {
+        for strip in (0..w).step_by(STRIP) {
+            let cols = (w - strip).min(STRIP);
+            for g in 0..h.div_ceil(8) {
+                let mut acc = [0u64; STRIP / 8];
                 for c in 0..cols {
-                    r |= (self.bits[(x0 + c) * cbytes + g] as u64) << (8 * c);
+                    acc[c / 8] |=
+                        (self.bits[(strip + c) * self.col_bytes + g] as u64) << (8 * (c % 8));
                 }
-                for i in 0..rows {
-                    let row = ((r >> i) & LOW_BITS).to_le_bytes();
-                    data[start + i * w..][..cols].copy_from_slice(&row[..cols]);
+                if acc.iter().fold(0, |o, &a| o | a) == 0 {
+                    continue;
+                }
+                for i in 0..(h - 8 * g).min(8) {
+                    let row = &mut data[(8 * g + i) * w + strip..][..cols];
+                    for (p, &a) in row.chunks_mut(8).zip(&acc) {
+                        let bytes = ((a >> i) & LOW_BITS).to_le_bytes();
+                        p.copy_from_slice(&bytes[..p.len()]);
+                    }
                 }
             }
-        });
+        }
         Mask::from_vec(w as u32, h as u32, data).expect("buffer sized width * height")
     }
 
@@ -435,32 +436,17 @@ impl ColumnBits {
     }
 }
 
-/// Visits the 8 x 8 blocks of an `h x w` mask as `f(row group, first column, rows,
-/// columns)` (fewer than 8 at the bottom and right edges), in strips 64 columns wide so
-/// that both the rows read and the 64 columns written stay in the L1 cache.
-fn for_each_block(h: usize, w: usize, mut f: impl FnMut(usize, usize, usize, usize)) {
-    for strip in (0..w).step_by(64) {
-        let strip_end = (strip + 64).min(w);
-        for g in 0..h.div_ceil(8) {
-            let rows = (h - 8 * g).min(8);
-            for x0 in (strip..strip_end).step_by(8) {
-                f(g, x0, rows, (strip_end - x0).min(8));
-            }
-        }
-    }
-}
+/// Columns transposed together: 64 bytes of a row is one cache line.
+const STRIP: usize = 64;
+
+const LOW_BITS: u64 = 0x0101_0101_0101_0101;
 
 /// Up to eight 0/1 bytes as a little-endian `u64`, zero-padded.
 #[inline]
 fn load8(bytes: &[u8]) -> u64 {
-    match <[u8; 8]>::try_from(bytes) {
-        Ok(b) => u64::from_le_bytes(b),
-        Err(_) => {
-            let mut b = [0u8; 8];
-            b[..bytes.len()].copy_from_slice(bytes);
-            u64::from_le_bytes(b)
-        }
-    }
+    let mut b = [0u8; 8];
+    b[..bytes.len()].copy_from_slice(bytes);
+    u64::from_le_bytes(b)
 }
 
 #[cfg(test)]

@@ -64,7 +64,7 @@ impl Box2d {
         let y0 = self.y.max(0.0);
         let x1 = (self.x + self.w).min(width as f64);
         let y1 = (self.y + self.h).min(height as f64);
-        (x1 > x0 && y1 > y0).then(|| Box2d {
+        (x1 > x0 && y1 > y0).then_some(Box2d {
             x: x0,
             y: y0,
             w: x1 - x0,
@@ -159,11 +159,21 @@ mod tests {
 
     #[test]
     fn box_clipping() {
-        let b = Box2d { x: -10.0, y: 850.0, w: 50.0, h: 100.0 };
+        let b = Box2d {
+            x: -10.0,
+            y: 850.0,
+            w: 50.0,
+            h: 100.0,
+        };
         assert!(!b.inside(1600, 900));
         let c = b.clipped(1600, 900).unwrap();
         assert_eq!((c.x, c.y, c.w, c.h), (0.0, 850.0, 40.0, 50.0));
-        let outside = Box2d { x: 1700.0, y: 0.0, w: 10.0, h: 10.0 };
+        let outside = Box2d {
+            x: 1700.0,
+            y: 0.0,
+            w: 10.0,
+            h: 10.0,
+        };
         assert!(outside.clipped(1600, 900).is_none());
     }
 }

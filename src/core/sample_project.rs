@@ -23,7 +23,9 @@ pub fn data_home() -> PathBuf {
     if let Some(dir) = std::env::var_os("XDG_DATA_HOME") {
         return PathBuf::from(dir).join("regseg");
     }
-    let home = std::env::var_os("HOME").map(PathBuf::from).unwrap_or_else(|| ".".into());
+    let home = std::env::var_os("HOME")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| ".".into());
     home.join(".local/share/regseg")
 }
 
@@ -36,7 +38,10 @@ pub fn ensure_working_copy(bundled: &Path, dest: &Path) -> io::Result<PathBuf> {
     if !bundled.join("project.json").is_file() {
         return Err(io::Error::new(
             io::ErrorKind::NotFound,
-            format!("{}: the sample project is not there (no project.json)", bundled.display()),
+            format!(
+                "{}: the sample project is not there (no project.json)",
+                bundled.display()
+            ),
         ));
     }
     // Copy beside, then rename: an interrupted copy never looks like a project.
@@ -82,7 +87,10 @@ mod tests {
         assert!(dest.join("samples/samples.jsonl").is_file());
         fs::write(dest.join("events.txt"), "work").unwrap();
         ensure_working_copy(&bundled, &dest).unwrap();
-        assert!(dest.join("events.txt").is_file(), "a second call must not replace the copy");
+        assert!(
+            dest.join("events.txt").is_file(),
+            "a second call must not replace the copy"
+        );
         assert!(!bundled.join("events.txt").exists());
     }
 

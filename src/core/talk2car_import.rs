@@ -69,7 +69,10 @@ impl Collector {
                 self.report.skip(
                     file,
                     record,
-                    format!("duplicate command token {} (an earlier record has it; kept that one)", sample.token),
+                    format!(
+                        "duplicate command token {} (an earlier record has it; kept that one)",
+                        sample.token
+                    ),
                 );
                 false
             }
@@ -109,7 +112,10 @@ pub fn import_files(files: &[PathBuf], images: &ImageFolders) -> ImportOutcome {
     }
     if !images.main.is_dir() {
         let main = images.main.display().to_string();
-        c.report.file_error(&main, "image folder does not exist; samples are imported without images");
+        c.report.file_error(
+            &main,
+            "image folder does not exist; samples are imported without images",
+        );
     }
     check_images(&mut c, images);
     let Collector {
@@ -119,7 +125,10 @@ pub fn import_files(files: &[PathBuf], images: &ImageFolders) -> ImportOutcome {
     } = c;
     report.samples_total = samples.len();
     for s in &samples {
-        *report.samples_per_split.entry(s.split.to_string()).or_default() += 1;
+        *report
+            .samples_per_split
+            .entry(s.split.to_string())
+            .or_default() += 1;
         *report
             .categories
             .entry(s.split.to_string())
@@ -153,8 +162,13 @@ fn read_file(c: &mut Collector, path: &Path) {
     let root: Value = match serde_json::from_str(&text) {
         Ok(v) => v,
         Err(e) => {
-            let hint = if e.is_eof() { " (the file looks truncated)" } else { "" };
-            c.report.file_error(&name, format!("not valid JSON{hint}: {e}"));
+            let hint = if e.is_eof() {
+                " (the file looks truncated)"
+            } else {
+                ""
+            };
+            c.report
+                .file_error(&name, format!("not valid JSON{hint}: {e}"));
             c.report.files.push(summary);
             return;
         }
@@ -168,7 +182,11 @@ fn read_file(c: &mut Collector, path: &Path) {
             let (r, i) = read_rnr(c, obj, &name, true);
             ("rnr_test", r, i)
         }
-        Value::Object(obj) if ["train", "val"].iter().any(|k| obj.get(*k).is_some_and(Value::is_object)) => {
+        Value::Object(obj)
+            if ["train", "val"]
+                .iter()
+                .any(|k| obj.get(*k).is_some_and(Value::is_object)) =>
+        {
             let (r, i) = read_rnr(c, obj, &name, false);
             ("rnr_trainval", r, i)
         }
@@ -205,7 +223,8 @@ fn decode_utf8(bytes: &[u8], name: &str, report: &mut ImportReport) -> String {
             while let Err(e) = std::str::from_utf8(rest) {
                 let at = base + e.valid_up_to();
                 offsets.push(at);
-                let skip = e.valid_up_to() + e.error_len().unwrap_or(rest.len() - e.valid_up_to()).max(1);
+                let skip =
+                    e.valid_up_to() + e.error_len().unwrap_or(rest.len() - e.valid_up_to()).max(1);
                 base += skip;
                 rest = &rest[skip.min(rest.len())..];
                 if rest.is_empty() {
@@ -267,7 +286,10 @@ impl Fields<'_> {
                 report.warn(
                     self.file,
                     Some(self.record.to_string()),
-                    format!("field {key:?} should be a string, found a {}; ignored", json_type(v)),
+                    format!(
+                        "field {key:?} should be a string, found a {}; ignored",
+                        json_type(v)
+                    ),
                 );
                 None
             }
@@ -276,8 +298,15 @@ impl Fields<'_> {
 
     /// The two fields every record needs: a non-empty command and an image name. Skips
     /// the record (with the reason) when either is missing.
-    fn command_and_image(&self, report: &mut ImportReport, image_key: &str) -> Option<(String, String)> {
-        let reason = match (self.string(report, "command"), self.string(report, image_key)) {
+    fn command_and_image(
+        &self,
+        report: &mut ImportReport,
+        image_key: &str,
+    ) -> Option<(String, String)> {
+        let reason = match (
+            self.string(report, "command"),
+            self.string(report, image_key),
+        ) {
             (None, _) => "no command text".to_string(),
             (Some(c), _) if c.trim().is_empty() => "empty command".to_string(),
             (_, None) => format!("no image name ({image_key})"),
@@ -345,16 +374,26 @@ fn short(token: &str) -> String {
 }
 
 /// An official Talk2Car `{split}_commands.json`. Returns (records, imported).
-fn read_talk2car(c: &mut Collector, obj: &Map<String, Value>, path: &Path, name: &str) -> (usize, usize) {
+fn read_talk2car(
+    c: &mut Collector,
+    obj: &Map<String, Value>,
+    path: &Path,
+    name: &str,
+) -> (usize, usize) {
     let Some(Value::Array(commands)) = obj.get("commands") else {
-        c.report.file_error(name, "\"commands\" should be a list of command records");
+        c.report
+            .file_error(name, "\"commands\" should be a list of command records");
         return (0, 0);
     };
     let file_split = split_from_file_name(path);
     let mut imported = 0;
     for (i, record) in commands.iter().enumerate() {
         let Value::Object(rec) = record else {
-            c.report.skip(name, format!("record {i}"), format!("is a {}, not an object", json_type(record)));
+            c.report.skip(
+                name,
+                format!("record {i}"),
+                format!("is a {}, not an object", json_type(record)),
+            );
             continue;
         };
         let token_hint = rec
@@ -367,8 +406,12 @@ fn read_talk2car(c: &mut Collector, obj: &Map<String, Value>, path: &Path, name:
             file: name,
             record: &token_hint,
         };
-        let Some(token) = f.string(&mut c.report, "command_token").filter(|t| !t.trim().is_empty()) else {
-            c.report.skip(name, token_hint, "no command_token (the sample's identity)");
+        let Some(token) = f
+            .string(&mut c.report, "command_token")
+            .filter(|t| !t.trim().is_empty())
+        else {
+            c.report
+                .skip(name, token_hint, "no command_token (the sample's identity)");
             continue;
         };
         let Some((command, image)) = f.command_and_image(&mut c.report, "t2c_img") else {
@@ -424,7 +467,12 @@ fn read_talk2car(c: &mut Collector, obj: &Map<String, Value>, path: &Path, name:
 
 /// The RNR release's `talk2car_w_rpn_no_duplicates.json` (train, val) or
 /// `talk2car_test.json` (Test-RegSeg). Returns (records, imported).
-fn read_rnr(c: &mut Collector, obj: &Map<String, Value>, name: &str, test_file: bool) -> (usize, usize) {
+fn read_rnr(
+    c: &mut Collector,
+    obj: &Map<String, Value>,
+    name: &str,
+    test_file: bool,
+) -> (usize, usize) {
     let mut records = 0;
     let mut imported = 0;
     for (split_key, split_value) in obj {
@@ -433,27 +481,38 @@ fn read_rnr(c: &mut Collector, obj: &Map<String, Value>, name: &str, test_file: 
             (false, "train") => Split::Train,
             (false, "val") => Split::Val,
             _ => {
-                c.report.warn(name, None, format!("unknown split {split_key:?} ignored"));
+                c.report
+                    .warn(name, None, format!("unknown split {split_key:?} ignored"));
                 continue;
             }
         };
         let Value::Object(entries) = split_value else {
-            c.report.file_error(name, format!("split {split_key:?} should be an object of records"));
+            c.report.file_error(
+                name,
+                format!("split {split_key:?} should be an object of records"),
+            );
             continue;
         };
         // Indices are strings; import in numeric order so re-imports are stable.
-        let mut ordered: Vec<(Option<u32>, &String, &Value)> =
-            entries.iter().map(|(k, v)| (k.parse::<u32>().ok(), k, v)).collect();
+        let mut ordered: Vec<(Option<u32>, &String, &Value)> = entries
+            .iter()
+            .map(|(k, v)| (k.parse::<u32>().ok(), k, v))
+            .collect();
         ordered.sort_by_key(|(n, k, _)| (n.is_none(), *n, (*k).clone()));
         for (idx, key, record) in ordered {
             records += 1;
             let label = format!("{split_key}/{key}");
             let Some(idx) = idx else {
-                c.report.skip(name, label, "index is not a non-negative integer");
+                c.report
+                    .skip(name, label, "index is not a non-negative integer");
                 continue;
             };
             let Value::Object(rec) = record else {
-                c.report.skip(name, label, format!("is a {}, not an object", json_type(record)));
+                c.report.skip(
+                    name,
+                    label,
+                    format!("is a {}, not an object", json_type(record)),
+                );
                 continue;
             };
             let f = Fields {
@@ -471,10 +530,14 @@ fn read_rnr(c: &mut Collector, obj: &Map<String, Value>, name: &str, test_file: 
                     _ => format!("regseg_test_{idx}"),
                 }
             } else {
-                match f.string(&mut c.report, "command_token").filter(|t| !t.trim().is_empty()) {
+                match f
+                    .string(&mut c.report, "command_token")
+                    .filter(|t| !t.trim().is_empty())
+                {
                     Some(t) => t,
                     None => {
-                        c.report.skip(name, label, "no command_token (the sample's identity)");
+                        c.report
+                            .skip(name, label, "no command_token (the sample's identity)");
                         continue;
                     }
                 }
@@ -509,7 +572,12 @@ fn read_rnr(c: &mut Collector, obj: &Map<String, Value>, name: &str, test_file: 
     (records, imported)
 }
 
-fn read_proposals(c: &mut Collector, rec: &Map<String, Value>, name: &str, label: &str) -> Vec<Proposal> {
+fn read_proposals(
+    c: &mut Collector,
+    rec: &Map<String, Value>,
+    name: &str,
+    label: &str,
+) -> Vec<Proposal> {
     let Some(Value::Array(items)) = rec.get("centernet") else {
         return Vec::new();
     };
@@ -571,9 +639,16 @@ fn check_images(c: &mut Collector, images: &ImageFolders) {
                 s.image_size = Some([w, h]);
                 if let Some(b) = s.box2d.filter(|b| !b.inside(w, h)) {
                     c.report.boxes_outside_image += 1;
-                    let what = format!("box [{}, {}, {}, {}] lies outside the {w} x {h} image", b.x, b.y, b.w, b.h);
+                    let what = format!(
+                        "box [{}, {}, {}, {}] lies outside the {w} x {h} image",
+                        b.x, b.y, b.w, b.h
+                    );
                     s.box2d = b.clipped(w, h);
-                    let fix = if s.box2d.is_some() { "clipped to the image" } else { "dropped" };
+                    let fix = if s.box2d.is_some() {
+                        "clipped to the image"
+                    } else {
+                        "dropped"
+                    };
                     c.report.warn(&path, record, format!("{what}; {fix}"));
                 }
             }
@@ -583,7 +658,8 @@ fn check_images(c: &mut Collector, images: &ImageFolders) {
             }
             ImageCheck::Unreadable(why) => {
                 c.report.images_unreadable += 1;
-                c.report.warn(&path, record, format!("image unreadable: {why}"));
+                c.report
+                    .warn(&path, record, format!("image unreadable: {why}"));
             }
         }
     }

@@ -13,13 +13,17 @@ pub fn choose() -> Result<Device, String> {
                 _ => s
                     .strip_prefix("cuda:")
                     .and_then(|n| n.parse::<usize>().ok())
-                    .ok_or_else(|| format!("REGSEG_DEVICE={s:?}: expected cpu, cuda, cuda:N or auto"))?,
+                    .ok_or_else(|| {
+                        format!("REGSEG_DEVICE={s:?}: expected cpu, cuda, cuda:N or auto")
+                    })?,
             };
             let count = tch::Cuda::device_count();
             if (index as i64) < count {
                 Ok(Device::Cuda(index))
             } else {
-                Err(format!("REGSEG_DEVICE={s}: libtorch sees {count} CUDA device(s)"))
+                Err(format!(
+                    "REGSEG_DEVICE={s}: libtorch sees {count} CUDA device(s)"
+                ))
             }
         }
     }
@@ -32,8 +36,15 @@ pub fn describe() -> String {
     } else {
         "CUDA not available".to_string()
     };
-    let build = if tch::utils::has_cuda() { "with CUDA" } else { "CPU only" };
-    format!("libtorch ({build} build) · {cuda} · {} CPU threads", tch::get_num_threads())
+    let build = if tch::utils::has_cuda() {
+        "with CUDA"
+    } else {
+        "CPU only"
+    };
+    format!(
+        "libtorch ({build} build) · {cuda} · {} CPU threads",
+        tch::get_num_threads()
+    )
 }
 
 #[cfg(test)]

@@ -473,20 +473,21 @@ impl Ctx<'_, '_> {
             }
         }
         let ego = lane_band(&road, road.ego);
-        if self.o.kind == Kind::Pedestrian && z >= 10.0 {
-            if let Some(r) = span(self.world, ego, MIN_Z, z - 3.0, None, 6.0) {
-                let t = self.the();
-                self.push(
-                    Category::GoSlowFast,
-                    &[
-                        "slow down, {o} might cross",
-                        "slow down for {o}",
-                        "drive slowly past {o}",
-                    ],
-                    &[("{o}", &t)],
-                    r,
-                );
-            }
+        if self.o.kind == Kind::Pedestrian
+            && z >= 10.0
+            && let Some(r) = span(self.world, ego, MIN_Z, z - 3.0, None, 6.0)
+        {
+            let t = self.the();
+            self.push(
+                Category::GoSlowFast,
+                &[
+                    "slow down, {o} might cross",
+                    "slow down for {o}",
+                    "drive slowly past {o}",
+                ],
+                &[("{o}", &t)],
+                r,
+            );
         }
     }
 

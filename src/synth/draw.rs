@@ -132,10 +132,12 @@ impl<'a> Painter<'a> {
         let Some(p) = path(pts) else {
             return;
         };
-        let mut paint = Paint::default();
-        paint.anti_alias = true;
         let f = if emissive { 1.0 } else { self.level };
-        paint.set_color(colour(rgb, f, alpha));
+        let paint = Paint {
+            shader: Shader::SolidColor(colour(rgb, f, alpha)),
+            anti_alias: true,
+            ..Paint::default()
+        };
         self.pix
             .fill_path(&p, &paint, FillRule::Winding, Transform::identity(), None);
     }
@@ -172,11 +174,12 @@ impl<'a> Painter<'a> {
         for f in &faces {
             let s = self.shade(f.normal);
             for d in decals {
-                let hit = match (d.on, f.face) {
-                    (On::Rear, Face::Rear) | (On::Front, Face::Front) => true,
-                    (On::Sides, Face::Left | Face::Right) => true,
-                    _ => false,
-                };
+                let hit = matches!(
+                    (d.on, f.face),
+                    (On::Rear, Face::Rear)
+                        | (On::Front, Face::Front)
+                        | (On::Sides, Face::Left | Face::Right)
+                );
                 if hit {
                     self.decal(f, d, s);
                 }

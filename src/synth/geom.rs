@@ -110,9 +110,6 @@ impl GroundRect {
     pub fn overlaps(&self, o: &GroundRect) -> bool {
         self.x0 < o.x1 && o.x0 < self.x1 && self.z0 < o.z1 && o.z0 < self.z1
     }
-    pub fn contains(&self, o: &GroundRect) -> bool {
-        o.x0 >= self.x0 && o.x1 <= self.x1 && o.z0 >= self.z0 && o.z1 <= self.z1
-    }
     pub fn grown(&self, m: f64) -> GroundRect {
         GroundRect::new(self.x0 - m, self.x1 + m, self.z0 - m, self.z1 + m)
     }

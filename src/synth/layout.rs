@@ -416,14 +416,13 @@ impl World {
         ok
     }
 
-    /// A vehicle with its rear end at `rear` (along its heading).
+    /// A vehicle centred across at `x` with its rear end at z = `rear` (along its heading).
     fn add_vehicle(
         &mut self,
         rng: &mut Rng,
         kind: Kind,
         spot: Spot,
-        x: f64,
-        rear: f64,
+        (x, rear): (f64, f64),
         heading: Heading,
         margin: f64,
     ) -> Option<(f64, f64)> {
@@ -457,11 +456,25 @@ fn place_traffic(w: &mut World, rng: &mut Rng) {
         let kind = vehicle_kind(rng, &[0.55, 0.15, 0.15, 0.15]);
         let h = Heading::FORWARD.tilted(rng.range(-0.01, 0.01));
         let rear = rng.range(9.0, 40.0);
-        let placed = w.add_vehicle(rng, kind, Spot::Lane(road.ego), ego.centre(), rear, h, 1.0);
+        let placed = w.add_vehicle(
+            rng,
+            kind,
+            Spot::Lane(road.ego),
+            (ego.centre(), rear),
+            h,
+            1.0,
+        );
         if let (Some((_, front)), true) = (placed, rng.chance(0.3)) {
             let kind = vehicle_kind(rng, &[0.6, 0.15, 0.15, 0.1]);
             let rear = front + rng.range(6.0, 20.0);
-            w.add_vehicle(rng, kind, Spot::Lane(road.ego), ego.centre(), rear, h, 1.0);
+            w.add_vehicle(
+                rng,
+                kind,
+                Spot::Lane(road.ego),
+                (ego.centre(), rear),
+                h,
+                1.0,
+            );
         }
     }
     for (i, lane) in road.lanes.iter().enumerate() {
@@ -478,7 +491,7 @@ fn place_traffic(w: &mut World, rng: &mut Rng) {
                 let h = Heading::FORWARD.tilted(rng.range(-0.015, 0.015));
                 (h, rng.range(6.0, 70.0))
             };
-            w.add_vehicle(rng, kind, Spot::Lane(i), x, rear, h, 1.5);
+            w.add_vehicle(rng, kind, Spot::Lane(i), (x, rear), h, 1.5);
         }
     }
     for s in road.side_roads.clone() {
@@ -547,7 +560,7 @@ fn place_parked(w: &mut World, rng: &mut Rng) {
             } else {
                 (Heading::FORWARD.tilted(rng.range(-0.01, 0.01)), z)
             };
-            w.add_vehicle(rng, kind, Spot::Parked(side), x, rear, heading, 0.4);
+            w.add_vehicle(rng, kind, Spot::Parked(side), (x, rear), heading, 0.4);
             z += length + rng.range(0.8, 2.5);
         }
         if rng.chance(0.25) {
@@ -801,7 +814,9 @@ mod tests {
                 if a.kind.is_vehicle() {
                     let fb = a.foot.bounds();
                     assert!(
-                        surface.iter().any(|s| s.contains(&fb)),
+                        surface.iter().any(|s| {
+                            fb.x0 >= s.x0 && fb.x1 <= s.x1 && fb.z0 >= s.z0 && fb.z1 <= s.z1
+                        }),
                         "seed {seed}: {a:?} off the road"
                     );
                 }
