@@ -5,7 +5,7 @@ use std::collections::BTreeSet;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use regseg::synth::{self, Category, STANDARD, Split, SynthConfig, render_scene};
+use regseg::synth::{self, STANDARD, Split, SynthConfig, render_scene};
 use serde_json::Value;
 
 const W: u32 = 480;
@@ -136,7 +136,7 @@ fn check_scenes(seed: u64, count: u64, size: (u32, u32), seen: &mut BTreeSet<&'s
 fn regions_are_valid_and_all_categories_occur() {
     let mut seen = BTreeSet::new();
     check_scenes(5, 48, (W, H), &mut seen);
-    let all: BTreeSet<&str> = Category::ALL.iter().map(|c| c.id()).collect();
+    let all: BTreeSet<&str> = synth::CATEGORIES.iter().map(|c| c.id()).collect();
     assert_eq!(seen, all);
 }
 
@@ -208,7 +208,7 @@ fn official_format_and_rnr_layout_are_complete() {
         "movable_object.pushable_pullable",
         "movable_object.trafficcone",
     ];
-    let ids: Vec<&str> = Category::ALL.iter().map(|c| c.id()).collect();
+    let ids: Vec<&str> = synth::CATEGORIES.iter().map(|c| c.id()).collect();
     let mut tokens = BTreeSet::new();
     for (idx, r) in records.iter().enumerate() {
         for key in [

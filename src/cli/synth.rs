@@ -32,7 +32,8 @@ pub struct Args {
     /// the image) for checking by eye.
     #[arg(long)]
     pub overlays: bool,
-    /// Write the fixed standard splits (synth-train, synth-val, synth-test) into DIR.
+    /// Write the fixed standard splits into DIR: synth-train (seed 20210001, 1,000 scenes),
+    /// synth-val (20210002, 300) and synth-test (20210003, 150), all 1600x900.
     #[arg(long, value_name = "DIR")]
     pub standard: Option<PathBuf>,
 }

@@ -3,10 +3,12 @@
 //! Runs are taken in column-major (Fortran) order over the whole mask, starting with a run
 //! of zeros (possibly empty) and alternating; runs continue across column boundaries. Our
 //! masks are row-major bytes, so encoding first packs the mask into one bit per pixel,
-//! column by column (an 8 x 8 block transposition that needs only shifts), then finds run
-//! boundaries 64 rows at a time with xor and `trailing_zeros`: the cost follows the number
-//! of runs, not the number of pixels, and there are no unpredictable branches per pixel.
-//! Decoding goes the same way back.
+//! column by column (a transposition of 8-row groups that needs only shifts and ORs), then
+//! finds run boundaries 64 rows at a time with XOR and `trailing_zeros`: past the packing,
+//! the cost follows the number of runs, not of pixels, with no unpredictable branch per
+//! pixel. Decoding marks the run ends in a bit string, fills the runs in with a prefix
+//! XOR, and transposes back. pycocotools walks pixels one by one; see
+//! `benches/codecs.rs` and `benches/rle_pycocotools_bench.py` for the comparison.
 
 use serde_json::{Value, json};
 
@@ -36,7 +38,15 @@ pub enum RleError {
     CountOutOfRange { at: usize },
     #[error("RLE JSON: {0}")]
     Json(String),
+    #[error(
+        "RLE of a {height} x {width} (h x w) mask is too large to decode (at most {MAX_PIXELS} pixels)"
+    )]
+    TooLarge { height: u32, width: u32 },
 }
+
+/// Refuse to decode masks above this many pixels (16384 x 16384): a few bytes of RLE can
+/// claim billions of pixels, which must not make us allocate gigabytes.
+const MAX_PIXELS: u64 = 1 << 28;
 
 /// Encodes a mask as pycocotools' `mask.encode` would (before its string compression).
 ///
@@ -50,11 +60,9 @@ pub fn encode(mask: &Mask) -> Rle {
         "a {w} x {h} mask is too large for COCO RLE"
     );
     let bits = ColumnBits::from_mask(mask);
-    // Count first so the counts are written once into an exact allocation: for noise
-    // that is ~700k counts, and growing the Vec would copy them several times.
-    let mut n = 0usize;
-    bits.for_each_transition_word(|_, t| n += t.count_ones() as usize);
-    let mut counts = Vec::with_capacity(n + 1);
+    // One pass, letting the Vec grow: measured faster than counting the runs first, even
+    // for noise (~700k runs), as large reallocations move pages rather than copy.
+    let mut counts = Vec::new();
     let mut last = 0u32;
     bits.for_each_transition_word(|base, mut t| {
         while t != 0 {
@@ -72,9 +80,16 @@ pub fn encode(mask: &Mask) -> Rle {
     }
 }
 
-/// Decodes an RLE; fails when the counts do not add up to the mask's size.
+/// Decodes an RLE; fails when the counts do not add up to the mask's size, or the size
+/// is absurd (over 2^28 pixels).
 pub fn decode(rle: &Rle) -> Result<Mask, RleError> {
     rle.check_sum()?;
+    if rle.height as u64 * rle.width as u64 > MAX_PIXELS {
+        return Err(RleError::TooLarge {
+            height: rle.height,
+            width: rle.width,
+        });
+    }
     let (h, w) = (rle.height as usize, rle.width as usize);
     // Mark the end of every run (where the value flips) in one flat column-major bit
     // string; a running XOR then turns the marks into pixels. This has no branch per run,
@@ -345,8 +360,11 @@ impl ColumnBits {
                 if acc.iter().fold(0, |o, &a| o | a) == 0 {
                     continue;
                 }
-                for c in 0..cols {
-                    cb.bits[(strip + c) * cb.col_bytes + g] = (acc[c / 8] >> (8 * (c % 8))) as u8;
+                for (k, &a) in acc.iter().enumerate().take(cols.div_ceil(8)) {
+                    let first = (strip + 8 * k) * cb.col_bytes + g;
+                    for j in 0..(cols - 8 * k).min(8) {
+                        cb.bits[first + j * cb.col_bytes] = (a >> (8 * j)) as u8;
+                    }
                 }
             }
         }
@@ -386,10 +404,16 @@ impl ColumnBits {
         for strip in (0..w).step_by(STRIP) {
             let cols = (w - strip).min(STRIP);
             for g in 0..h.div_ceil(8) {
+                // Assemble each word in a register: OR-ing bytes into `acc` in memory would
+                // chain every byte through a store and a reload.
                 let mut acc = [0u64; STRIP / 8];
-                for c in 0..cols {
-                    acc[c / 8] |=
-                        (self.bits[(strip + c) * self.col_bytes + g] as u64) << (8 * (c % 8));
+                for (k, a) in acc.iter_mut().enumerate().take(cols.div_ceil(8)) {
+                    let first = (strip + 8 * k) * self.col_bytes + g;
+                    let mut word = 0u64;
+                    for j in 0..(cols - 8 * k).min(8) {
+                        word |= (self.bits[first + j * self.col_bytes] as u64) << (8 * j);
+                    }
+                    *a = word;
                 }
                 if acc.iter().fold(0, |o, &a| o | a) == 0 {
                     continue;
@@ -398,7 +422,11 @@ impl ColumnBits {
                     let row = &mut data[(8 * g + i) * w + strip..][..cols];
                     for (p, &a) in row.chunks_mut(8).zip(&acc) {
                         let bytes = ((a >> i) & LOW_BITS).to_le_bytes();
-                        p.copy_from_slice(&bytes[..p.len()]);
+                        // A fixed-size copy is one store; a variable one calls memmove.
+                        match <&mut [u8; 8]>::try_from(&mut *p) {
+                            Ok(p) => *p = bytes,
+                            Err(_) => p.copy_from_slice(&bytes[..p.len()]),
+                        }
                     }
                 }
             }
@@ -410,27 +438,29 @@ impl ColumnBits {
     /// where bit `k` of `t` is set when the pixel at flat column-major position
     /// `base + k` differs from the one before it (the first pixel is compared to 0).
     fn for_each_transition_word(&self, mut f: impl FnMut(u32, u64)) {
+        if self.height == 0 {
+            return;
+        }
+        // Only a column's last word can be partial: mask off the step into its zero padding.
+        let words = self.col_bytes / 8;
+        let last_rows = self.height - 64 * (words - 1);
+        let last_mask = u64::MAX >> (64 - last_rows);
         let mut prev = 0u64;
         let mut base = 0u32;
-        for col in self
-            .bits
-            .chunks_exact(self.col_bytes.max(1))
-            .take(self.width)
-        {
-            let mut rows_left = self.height;
-            for word in col.chunks_exact(8) {
+        for col in self.bits.chunks_exact(self.col_bytes) {
+            for (k, word) in col.chunks_exact(8).enumerate() {
                 let word = u64::from_le_bytes(word.try_into().expect("chunk of 8"));
-                let valid = rows_left.min(64);
-                let mut t = word ^ ((word << 1) | prev);
-                if valid < 64 {
-                    t &= (1u64 << valid) - 1;
-                }
-                prev = (word >> (valid - 1)) & 1;
+                let (rows, mask) = if k + 1 == words {
+                    (last_rows, last_mask)
+                } else {
+                    (64, u64::MAX)
+                };
+                let t = (word ^ ((word << 1) | prev)) & mask;
+                prev = (word >> (rows - 1)) & 1;
                 if t != 0 {
                     f(base, t);
                 }
-                base += valid as u32;
-                rows_left -= valid;
+                base += rows as u32;
             }
         }
     }
@@ -608,6 +638,24 @@ mod tests {
             };
             assert!(matches!(decode(&rle), Err(RleError::CountsSum { .. })));
         }
+        let huge = Rle::from_string_counts(
+            65535,
+            65535,
+            &Rle {
+                height: 65535,
+                width: 65535,
+                counts: vec![65535 * 65535],
+            }
+            .to_string_counts(),
+        )
+        .unwrap();
+        assert_eq!(
+            decode(&huge),
+            Err(RleError::TooLarge {
+                height: 65535,
+                width: 65535
+            })
+        );
         // Empty runs in the middle are legal, as in pycocotools.
         let rle = Rle {
             height: 2,

@@ -5,41 +5,22 @@
 use super::camera::Camera;
 use super::draw::Coverage;
 use super::geom::GroundRect;
-use super::layout::{Kind, Object, Road, Side, Spot, World};
+use super::layout::{Kind, Object, Spot, World};
 use super::rng::Rng;
+use super::road::{Road, Side};
 use crate::core::mask::Mask;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Category {
-    StopPark,
-    Follow,
-    Turn,
-    MaintainCourse,
-    GoSlowFast,
-    ChangeLanes,
-}
+pub use crate::core::category::Category;
 
-impl Category {
-    pub const ALL: [Category; 6] = [
-        Category::StopPark,
-        Category::Follow,
-        Category::Turn,
-        Category::MaintainCourse,
-        Category::GoSlowFast,
-        Category::ChangeLanes,
-    ];
-    /// The id used in `spec/categories.md` and in the records' `synth_category`.
-    pub fn id(self) -> &'static str {
-        match self {
-            Category::StopPark => "stop_park",
-            Category::Follow => "follow",
-            Category::Turn => "turn",
-            Category::MaintainCourse => "maintain_course",
-            Category::GoSlowFast => "go_slow_fast",
-            Category::ChangeLanes => "change_lanes",
-        }
-    }
-}
+/// The six manoeuvres a synthetic command can ask for (every category but `Other`).
+pub const CATEGORIES: [Category; 6] = [
+    Category::StopPark,
+    Category::Follow,
+    Category::Turn,
+    Category::MaintainCourse,
+    Category::GoSlowFast,
+    Category::ChangeLanes,
+];
 
 /// A command as chosen for a scene: text, category, referred object and region mask.
 #[derive(Clone, Debug)]
@@ -82,7 +63,7 @@ pub fn choose(
     let mut cands = candidates(world, usable, rng);
     rng.shuffle(&mut cands);
     let want = rng.int(2, 5);
-    let mut cats = Category::ALL;
+    let mut cats = CATEGORIES;
     rng.shuffle(&mut cats);
     // One per category first (in a random category order), then the rest as shuffled.
     let mut order: Vec<usize> = cats
@@ -158,10 +139,6 @@ struct Ctx<'a, 'r> {
 }
 
 impl Ctx<'_, '_> {
-    fn road(&self) -> &Road {
-        &self.world.road
-    }
-
     fn push(
         &mut self,
         category: Category,
@@ -250,7 +227,7 @@ impl Ctx<'_, '_> {
 
     /// Park behind / in front of a parked vehicle or cone, against the curb.
     fn parked(&mut self, side: Side) {
-        let Some(band) = stop_band(self.road(), side) else {
+        let Some(band) = stop_band(&self.world.road, side) else {
             return;
         };
         let (rear, front) = self.o.rear_front_z();
@@ -297,9 +274,9 @@ impl Ctx<'_, '_> {
     /// A vehicle driving our way in lane `k`: follow it, stop or slow behind it, overtake
     /// it, or change lanes to get behind or around it.
     fn moving(&mut self, k: usize) {
-        let road = self.road().clone();
+        let road = &self.world.road;
         let (rear, front) = self.o.rear_front_z();
-        let band = lane_band(&road, k);
+        let band = lane_band(road, k);
         let near = if k == road.ego { MIN_Z } else { 4.0 };
         let back = rear - 1.5 - self.rng.range(10.0, 15.0);
         if let Some(r) = span(
@@ -326,7 +303,7 @@ impl Ctx<'_, '_> {
                 r,
             );
         }
-        let ego_band = lane_band(&road, road.ego);
+        let ego_band = lane_band(road, road.ego);
         if k == road.ego && clear(self.world, ego_band, MIN_Z, rear, Some(self.i)) {
             let t = self.the();
             let stop_at = (rear - 7.5).max(MIN_Z);
@@ -359,8 +336,8 @@ impl Ctx<'_, '_> {
                 let Some(l) = road.neighbour(side) else {
                     continue;
                 };
-                let lb = lane_band(&road, l);
-                let lane = lane_name(&road, l, self.rng);
+                let lb = lane_band(road, l);
+                let lane = lane_name(road, l, self.rng);
                 let s = side.word();
                 if let Some(r) = span(
                     self.world,
@@ -400,7 +377,7 @@ impl Ctx<'_, '_> {
         }
         let adjacent = Side::BOTH.into_iter().any(|s| road.neighbour(s) == Some(k));
         if adjacent {
-            let lane = lane_name(&road, k, self.rng);
+            let lane = lane_name(road, k, self.rng);
             let n = self.name();
             if let Some(r) = span(
                 self.world,
@@ -435,7 +412,7 @@ impl Ctx<'_, '_> {
                     &[
                         ("{n}", &n),
                         ("{l}", &lane),
-                        ("{s}", side_of(&road, k).word()),
+                        ("{s}", side_of(road, k).word()),
                     ],
                     r,
                 );
@@ -445,9 +422,9 @@ impl Ctx<'_, '_> {
 
     /// A pedestrian or bin on the sidewalk: stop next to it, or slow down for a pedestrian.
     fn on_sidewalk(&mut self, side: Side) {
-        let road = self.road().clone();
+        let road = &self.world.road;
         let z = self.o.foot.z;
-        if let Some(band) = stop_band(&road, side) {
+        if let Some(band) = stop_band(road, side) {
             let len = self.rng.range(5.5, 7.0);
             let fits = [0.0, -2.5, 2.5, -5.0, 5.0].into_iter().find_map(|d| {
                 let (a, b) = (z + d - len / 2.0, z + d + len / 2.0);
@@ -472,7 +449,7 @@ impl Ctx<'_, '_> {
                 self.push(Category::StopPark, pick_up, &[("{o}", &t)], r);
             }
         }
-        let ego = lane_band(&road, road.ego);
+        let ego = lane_band(road, road.ego);
         if self.o.kind == Kind::Pedestrian
             && z >= 10.0
             && let Some(r) = span(self.world, ego, MIN_Z, z - 3.0, None, 6.0)
@@ -493,11 +470,11 @@ impl Ctx<'_, '_> {
 
     /// Carry on in our lane, past anything that is not in it.
     fn maintain_course(&mut self) {
-        let road = self.road().clone();
+        let road = &self.world.road;
         if self.o.spot == Spot::Lane(road.ego) {
             return;
         }
-        let ego = lane_band(&road, road.ego);
+        let ego = lane_band(road, road.ego);
         let far = self.rng.range(30.0, 55.0);
         let Some(r) = span(self.world, ego, MIN_Z, far, None, 8.0) else {
             return;
@@ -518,7 +495,7 @@ impl Ctx<'_, '_> {
 
     /// Turn into a side road, named by an object near it (on its corner or in it).
     fn turn(&mut self) {
-        let road = self.road().clone();
+        let road = &self.world.road;
         for s in road.side_roads.iter().copied() {
             let near_corner = match self.o.spot {
                 Spot::SideRoad(side) => side == s.side,
@@ -545,7 +522,7 @@ impl Ctx<'_, '_> {
             };
             // Plus our lane from a little before the intersection up to where the turn
             // begins (across the near half first for a left turn).
-            let (x0, x1) = lane_band(&road, road.ego);
+            let (x0, x1) = lane_band(road, road.ego);
             let lead_in = GroundRect::new(x0, x1, (s.z0 - 8.0).max(MIN_Z), turn.z0 + 0.2);
             let t = self.the();
             let templates: &[&str] = if self.o.spot == Spot::SideRoad(s.side) {

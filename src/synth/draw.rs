@@ -9,9 +9,10 @@ use tiny_skia::{
 
 use super::camera::Camera;
 use super::geom::{Block, Face, FaceQuad, GroundRect, Vec3};
-use super::layout::{CURB_HEIGHT, Kind, ROAD_FAR, SIDE_FAR, Side, Wall, World};
+use super::layout::{Kind, Wall, World};
 use super::props;
 use super::rng::Rng;
+use super::road::{CURB_HEIGHT, ROAD_FAR, SIDE_FAR, Side};
 use crate::core::mask::Mask;
 
 /// A unit 12-gon, written out so discs never depend on the platform's sin/cos.

@@ -15,6 +15,7 @@ mod layout;
 mod overlay;
 mod props;
 mod rng;
+mod road;
 mod writer;
 
 use std::fmt;
@@ -22,7 +23,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 pub use camera::Camera;
-pub use commands::Category;
+pub use commands::{CATEGORIES, Category};
 pub use overlay::overlay;
 
 use crate::core::mask::Mask;
@@ -95,7 +96,7 @@ pub struct SynthSummary {
     pub scenes: usize,
     pub night_scenes: usize,
     pub commands: usize,
-    /// Commands per category, in `Category::ALL` order.
+    /// Commands per category, in `commands::CATEGORIES` order.
     pub per_category: Vec<(Category, usize)>,
 }
 

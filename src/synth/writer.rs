@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 
-use super::{Category, Scene, Split, SynthConfig, SynthSummary, overlay, render_scene};
+use super::{CATEGORIES, Scene, Split, SynthConfig, SynthSummary, overlay, render_scene};
 use crate::core::mask::Mask;
 
 const JPEG_QUALITY: u8 = 92;
@@ -185,7 +185,7 @@ pub fn write_dataset(config: &SynthConfig, out: &Path) -> anyhow::Result<SynthSu
     let mut records: Vec<Record> = Vec::new();
     let mut summary = SynthSummary {
         scenes: config.scenes,
-        per_category: Category::ALL.iter().map(|&c| (c, 0)).collect(),
+        per_category: CATEGORIES.iter().map(|&c| (c, 0)).collect(),
         ..SynthSummary::default()
     };
     let indices: Vec<usize> = (0..config.scenes).collect();
