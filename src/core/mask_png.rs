@@ -74,7 +74,8 @@ impl fmt::Display for Origin<'_> {
 }
 
 /// Encodes `mask` as a 1-bit grayscale PNG. The same mask always gives the same bytes
-/// (no timestamps or other metadata; fixed compression settings).
+/// (no timestamps or other metadata; fixed compression settings) for a given version of
+/// the `png` and `fdeflate` crates; an upgrade may change them, and the masks' names.
 ///
 /// # Panics
 /// If the mask has zero width or height, which PNG cannot represent (masks are at an
@@ -83,13 +84,15 @@ pub fn encode_png(mask: &Mask) -> Vec<u8> {
     let (w, h) = (mask.width(), mask.height());
     assert!(w > 0 && h > 0, "a PNG cannot be {w} x {h}");
     let packed = pack_rows(mask);
-    // Run-structured masks compress ~10x into a few kB; noise stays near 1 bit per pixel.
+    // Region masks compress to a few kB; noise stays near 1 bit per pixel.
     let mut out = Vec::with_capacity(packed.len() / 8 + 1024);
     let mut enc = Encoder::new(&mut out, w, h);
     enc.set_color(ColorType::Grayscale);
     enc.set_depth(BitDepth::One);
-    // fdeflate's ultra-fast mode; the Up filter turns every row that repeats the one
-    // above into zeros, which is most rows of a region mask (see benches/codecs.rs).
+    // fdeflate's ultra-fast mode with the Up filter, which turns every row that repeats
+    // the one above into zeros. Measured on the bench's 1600 x 900 road mask: 7.7 kB in
+    // ~0.1 ms; no filter gives 25 kB, Adaptive 7.6 kB at twice the time, zlib level 1
+    // 8 kB at six times the time.
     enc.set_compression(Compression::Fastest);
     enc.set_filter(Filter::Up);
     // Writing into a Vec cannot fail on I/O and the header is valid by construction
@@ -365,6 +368,7 @@ mod tests {
         full.fill(true);
         let cases = [
             Mask::new(1, 1),
+            Mask::new(13, 5),
             Mask::from_bytes(1, 1, &[1]).unwrap(),
             one_px,
             full,
@@ -482,6 +486,21 @@ mod tests {
             // Index 9 is past the palette's end: black.
             assert_eq!(decode_png(&bytes).unwrap().as_bytes(), &[0, 1, 0, 1, 0]);
         }
+    }
+
+    #[test]
+    fn reads_adam7_interlaced() {
+        // `pattern(11, 7)` written by ImageMagick (`convert -interlace PNG`, 1-bit gray);
+        // the png crate cannot write interlaced files.
+        const INTERLACED: &[u8] = &[
+            137, 80, 78, 71, 13, 10, 26, 10, 0, 0, 0, 13, 73, 72, 68, 82, 0, 0, 0, 11, 0, 0, 0, 7,
+            1, 0, 0, 0, 1, 129, 18, 186, 102, 0, 0, 0, 38, 73, 68, 65, 84, 8, 215, 99, 56, 192,
+            192, 192, 224, 192, 160, 192, 208, 192, 112, 132, 193, 128, 33, 1, 136, 37, 24, 58, 24,
+            188, 28, 24, 130, 26, 24, 166, 44, 0, 0, 86, 81, 6, 85, 49, 78, 207, 167, 0, 0, 0, 0,
+            73, 69, 78, 68, 174, 66, 96, 130,
+        ];
+        assert_eq!(INTERLACED[28], 1, "interlace method: Adam7");
+        assert_eq!(decode_png(INTERLACED).unwrap(), pattern(11, 7));
     }
 
     #[test]

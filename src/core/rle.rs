@@ -129,29 +129,13 @@ impl Rle {
     /// fourth on as a difference to the count two before, in 5-bit groups with a
     /// continuation bit, offset into ASCII `'0'..='o'`.
     pub fn to_string_counts(&self) -> String {
-        let mut s = Vec::with_capacity(self.counts.len() * 2);
-        for (i, &c) in self.counts.iter().enumerate() {
-            let mut x = c as i64;
-            if i > 2 {
-                x -= self.counts[i - 2] as i64;
-            }
-            // Most differences fit one character (-16..16); skip the loop for them.
-            if (-16..16).contains(&x) {
-                s.push((x & 0x1f) as u8 + 48);
-                continue;
-            }
-            loop {
-                let mut ch = (x & 0x1f) as u8;
-                x >>= 5;
-                let more = if ch & 0x10 != 0 { x != -1 } else { x != 0 };
-                if more {
-                    ch |= 0x20;
-                }
-                s.push(ch + 48);
-                if !more {
-                    break;
-                }
-            }
+        let c = &self.counts;
+        let mut s = Vec::with_capacity(c.len() * 2);
+        for &v in c.iter().take(3) {
+            push_count(&mut s, v as i64);
+        }
+        for (&v, &before) in c.iter().skip(3).zip(c.iter().skip(1)) {
+            push_count(&mut s, v as i64 - before as i64);
         }
         String::from_utf8(s).expect("characters are '0'..='o'")
     }
@@ -165,29 +149,17 @@ impl Rle {
         let mut p = 0;
         while p < bytes.len() {
             let at = p;
-            let mut x = 0i64;
-            let mut k = 0;
-            loop {
-                let b = *bytes.get(p).ok_or(RleError::Truncated)?;
-                if !(48..=111).contains(&b) {
-                    let found = s[p..].chars().next().unwrap_or('\u{fffd}');
-                    return Err(RleError::BadChar { found, at: p });
-                }
-                // Seven groups (35 bits) hold any difference of two u32 counts.
-                if k == 7 {
-                    return Err(RleError::CountOutOfRange { at });
-                }
-                let c = (b - 48) as i64;
-                x |= (c & 0x1f) << (5 * k);
+            // Most counts are one character without the continuation bit ('0' to 'O'):
+            // sign-extend its five bits directly.
+            let first = bytes[p].wrapping_sub(48);
+            let mut x = if first < 0x20 {
                 p += 1;
-                k += 1;
-                if c & 0x20 == 0 {
-                    // Sign-extend from bit 4 of the last group, without a branch: the sign
-                    // of small differences is as random as the mask.
-                    x |= -((c >> 4) & 1) << (5 * k);
-                    break;
-                }
-            }
+                ((first << 3) as i8 >> 3) as i64
+            } else {
+                let (x, next) = read_long_count(s, p)?;
+                p = next;
+                x
+            };
             let m = counts.len();
             if m > 2 {
                 x += counts[m - 2] as i64;
@@ -307,6 +279,58 @@ impl Rle {
         }
         Ok(())
     }
+}
+
+/// Appends one (possibly negative) count in 5-bit groups, low group first, with 0x20
+/// on every group but the last, which carries the sign in bit 0x10.
+#[inline]
+fn push_count(s: &mut Vec<u8>, mut x: i64) {
+    // Most differences fit one character (-16..16); skip the loop for them.
+    if (-16..16).contains(&x) {
+        s.push((x & 0x1f) as u8 + 48);
+        return;
+    }
+    loop {
+        let mut ch = (x & 0x1f) as u8;
+        x >>= 5;
+        let more = if ch & 0x10 != 0 { x != -1 } else { x != 0 };
+        if more {
+            ch |= 0x20;
+        }
+        s.push(ch + 48);
+        if !more {
+            return;
+        }
+    }
+}
+
+/// Reads one count of several 5-bit groups from `s` at byte `at` (a character with the
+/// continuation bit 0x20 set, then more), returning it sign-extended and the next byte.
+fn read_long_count(s: &str, at: usize) -> Result<(i64, usize), RleError> {
+    let bytes = s.as_bytes();
+    let mut x = 0i64;
+    let mut p = at;
+    for k in 0.. {
+        let b = *bytes.get(p).ok_or(RleError::Truncated)?;
+        if !(48..=111).contains(&b) {
+            // Every byte before `p` was ASCII, so `p` starts a character.
+            let found = s[p..].chars().next().unwrap_or('\u{fffd}');
+            return Err(RleError::BadChar { found, at: p });
+        }
+        // Seven groups (35 bits) hold any difference of two u32 counts.
+        if k == 7 {
+            return Err(RleError::CountOutOfRange { at });
+        }
+        let c = (b - 48) as i64;
+        x |= (c & 0x1f) << (5 * k);
+        p += 1;
+        if c & 0x20 == 0 {
+            // Sign-extend from bit 4 of the last group.
+            x |= -((c >> 4) & 1) << (5 * (k + 1));
+            break;
+        }
+    }
+    Ok((x, p))
 }
 
 /// A mask as one bit per pixel, column by column. Column `x` is `col_bytes` bytes from
