@@ -15,3 +15,4 @@ pub mod sample_project;
 pub mod sample_state;
 pub mod status;
 pub mod talk2car_import;
+pub mod workflow;

@@ -1,0 +1,180 @@
+//! Event lines: what one person did, as written to `events/<user>.jsonl`.
+//!
+//! A line is `{"v":1,"user":…,"seq":n,"clock":lamport,"time":…,"prev":…,"kind":…,…payload}`.
+//! `prev` is the SHA-256 of the previous line's bytes in the same file (64 zeros for the
+//! first), so any edit or loss inside a log breaks its chain where it happened.
+
+use serde::{Deserialize, Serialize};
+
+use crate::core::category::Category;
+use crate::core::project::{Role, Settings};
+
+pub const EVENT_VERSION: u32 = 1;
+/// `prev` of a log's first line.
+pub const GENESIS: &str = "0000000000000000000000000000000000000000000000000000000000000000";
+
+/// A point on the image (pixels), used to show reviewers' concerns.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pin {
+    pub x: f32,
+    pub y: f32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    Accept,
+    SendBack,
+}
+
+/// Where a revision's mask came from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "type")]
+pub enum Source {
+    /// Painted by hand.
+    Manual,
+    /// Pre-annotated by a model, then corrected; `edited` is the fraction of pixels changed.
+    Model { id: String, edited: f64 },
+    /// An existing mask file brought in by `regseg import` (e.g. the RNR release).
+    Import { file: String },
+}
+
+/// What happened: the part of a line after the envelope.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum EventKind {
+    Submit {
+        sample: String,
+        /// The revision number this submit creates (1 for the first).
+        revision: u32,
+        /// SHA-256 of the mask PNG in `masks/`.
+        mask: String,
+        category: Category,
+        source: Source,
+        /// Seconds the annotator spent.
+        #[serde(default)]
+        time_spent: f64,
+        /// An imported revision a maintainer declares accepted without a review round.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        pre_accepted: bool,
+    },
+    Vote {
+        sample: String,
+        revision: u32,
+        verdict: Verdict,
+        #[serde(default, skip_serializing_if = "String::is_empty")]
+        comment: String,
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        pins: Vec<Pin>,
+    },
+    Category {
+        sample: String,
+        category: Category,
+        previous: Category,
+    },
+    Reopen {
+        sample: String,
+        reason: String,
+    },
+    /// Sets a member's roles; no roles removes them from the roster.
+    Roster {
+        member: String,
+        roles: Vec<Role>,
+    },
+    Settings {
+        settings: Settings,
+    },
+    Comment {
+        sample: String,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        revision: Option<u32>,
+        text: String,
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        pins: Vec<Pin>,
+    },
+}
+
+impl EventKind {
+    /// The sample an event is about, if any.
+    pub fn sample(&self) -> Option<&str> {
+        match self {
+            EventKind::Submit { sample, .. }
+            | EventKind::Vote { sample, .. }
+            | EventKind::Category { sample, .. }
+            | EventKind::Reopen { sample, .. }
+            | EventKind::Comment { sample, .. } => Some(sample),
+            EventKind::Roster { .. } | EventKind::Settings { .. } => None,
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            EventKind::Submit { .. } => "submit",
+            EventKind::Vote { .. } => "vote",
+            EventKind::Category { .. } => "category",
+            EventKind::Reopen { .. } => "reopen",
+            EventKind::Roster { .. } => "roster",
+            EventKind::Settings { .. } => "settings",
+            EventKind::Comment { .. } => "comment",
+        }
+    }
+}
+
+/// One event line.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    pub v: u32,
+    pub user: String,
+    /// 1, 2, 3, … within the user's log.
+    pub seq: u64,
+    /// Lamport clock: greater than every clock the writer had seen.
+    pub clock: u64,
+    /// Wall-clock time, RFC 3339 UTC; shown to people, never used for ordering.
+    pub time: String,
+    pub prev: String,
+    #[serde(flatten)]
+    pub kind: EventKind,
+}
+
+impl Event {
+    /// The total order every machine agrees on: Lamport clock, then user, then seq.
+    pub fn order_key(&self) -> (u64, &str, u64) {
+        (self.clock, self.user.as_str(), self.seq)
+    }
+
+    /// A short id for messages: `user#seq`.
+    pub fn id(&self) -> String {
+        format!("{}#{}", self.user, self.seq)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_line_has_the_spec_shape_and_round_trips() {
+        let e = Event {
+            v: EVENT_VERSION,
+            user: "ann".into(),
+            seq: 1,
+            clock: 1,
+            time: "2026-12-13T10:00:00Z".into(),
+            prev: GENESIS.into(),
+            kind: EventKind::Vote {
+                sample: "s".into(),
+                revision: 1,
+                verdict: Verdict::SendBack,
+                comment: "misses the right lane".into(),
+                pins: vec![Pin { x: 10.0, y: 20.5 }],
+            },
+        };
+        let line = serde_json::to_string(&e).unwrap();
+        assert!(
+            line.starts_with(r#"{"v":1,"user":"ann","seq":1,"clock":1,"time":"#),
+            "{line}"
+        );
+        assert!(line.contains(r#""kind":"vote""#) && line.contains(r#""verdict":"send_back""#));
+        assert_eq!(serde_json::from_str::<Event>(&line).unwrap(), e);
+    }
+}

@@ -1,0 +1,16 @@
+//! The event-sourced review workflow (spec/workflow.md): per-user append-only logs, a pure
+//! fold to per-sample state, the rules every write and every fold obeys, and `verify`.
+
+pub mod error;
+pub mod event;
+pub mod fold;
+pub mod log;
+pub mod rules;
+pub mod state;
+pub mod store;
+pub mod verify;
+
+pub use error::WorkflowError;
+pub use event::{Event, EventKind, Pin, Source, Verdict};
+pub use state::{Decision, Revision, SampleFlow, WorkflowState};
+pub use store::Workflow;

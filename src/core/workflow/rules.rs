@@ -1,0 +1,199 @@
+//! The workflow rules (spec/workflow.md), in one place: the writer asks them before
+//! appending an event, and the fold asks them again for every event it reads, so a log
+//! written by hand or by a stale copy cannot break the state.
+
+use crate::core::project::Role;
+use crate::core::sample_state::SampleState;
+
+use super::error::WorkflowError;
+use super::event::{EventKind, Verdict};
+use super::state::WorkflowState;
+
+/// How an event that passes the rules lands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Landing {
+    Apply,
+    /// A vote whose round was decided (or whose revision was superseded) before it arrived.
+    LateVote,
+    /// A submit that lost a race: same revision number as an earlier one in the order.
+    ConflictingRevision,
+}
+
+/// Checks `kind` written by `user` against `state`. `known` says whether a sample exists.
+pub fn check(
+    state: &WorkflowState,
+    known: &dyn Fn(&str) -> bool,
+    user: &str,
+    kind: &EventKind,
+) -> Result<Landing, WorkflowError> {
+    if !state.roster.contains_key(user) {
+        return Err(WorkflowError::NotAMember { user: user.into() });
+    }
+    if let Some(sample) = kind.sample()
+        && !known(sample)
+    {
+        return Err(WorkflowError::UnknownSample {
+            sample: sample.into(),
+        });
+    }
+    let need = |role: Role, action: &'static str| -> Result<(), WorkflowError> {
+        if state.has_role(user, role) {
+            return Ok(());
+        }
+        Err(match role {
+            Role::Annotator => WorkflowError::NotAnAnnotator { user: user.into() },
+            Role::Reviewer => WorkflowError::NotAReviewer { user: user.into() },
+            Role::Maintainer => WorkflowError::NotAMaintainer {
+                user: user.into(),
+                action,
+            },
+        })
+    };
+    match kind {
+        EventKind::Submit {
+            sample,
+            revision,
+            pre_accepted,
+            ..
+        } => {
+            need(Role::Annotator, "submit")?;
+            if *pre_accepted && !state.has_role(user, Role::Maintainer) {
+                return Err(WorkflowError::PreAcceptNotAllowed);
+            }
+            let flow = state.sample(sample);
+            let latest = flow.and_then(|f| f.latest()).map(|r| r.number).unwrap_or(0);
+            if *revision >= 1 && *revision <= latest {
+                return Ok(Landing::ConflictingRevision);
+            }
+            if *revision != latest + 1 {
+                return Err(WorkflowError::WrongRevisionNumber {
+                    sample: sample.clone(),
+                    expected: latest + 1,
+                    got: *revision,
+                });
+            }
+            let st = state.state_of(sample);
+            match st {
+                SampleState::Unannotated | SampleState::NeedsRework => Ok(Landing::Apply),
+                SampleState::InReview => Err(WorkflowError::WrongState {
+                    sample: sample.clone(),
+                    state: st,
+                    what: "its revision is being reviewed; wait for the verdict",
+                }),
+                SampleState::Accepted => Err(WorkflowError::WrongState {
+                    sample: sample.clone(),
+                    state: st,
+                    what: "a maintainer must reopen it first",
+                }),
+            }
+        }
+        EventKind::Vote {
+            sample,
+            revision,
+            verdict,
+            comment,
+            ..
+        } => {
+            need(Role::Reviewer, "vote")?;
+            let flow = state.sample(sample);
+            let rev = flow
+                .and_then(|f| f.revisions.iter().find(|r| r.number == *revision))
+                .ok_or_else(|| WorkflowError::NoSuchRevision {
+                    sample: sample.clone(),
+                    revision: *revision,
+                })?;
+            if rev.author == user {
+                return Err(WorkflowError::OwnRevision {
+                    user: user.into(),
+                    sample: sample.clone(),
+                    revision: *revision,
+                });
+            }
+            if rev
+                .votes
+                .iter()
+                .chain(&rev.late_votes)
+                .any(|v| v.user == user)
+            {
+                return Err(WorkflowError::AlreadyVoted {
+                    user: user.into(),
+                    sample: sample.clone(),
+                    revision: *revision,
+                });
+            }
+            if *verdict == Verdict::SendBack && comment.trim().is_empty() {
+                return Err(WorkflowError::SendBackNeedsComment);
+            }
+            let latest = flow.and_then(|f| f.latest()).map(|r| r.number).unwrap_or(0);
+            if *revision < latest || rev.decision.is_some() {
+                return Ok(Landing::LateVote);
+            }
+            Ok(Landing::Apply)
+        }
+        EventKind::Category { .. } => {
+            if state.has_role(user, Role::Annotator) || state.has_role(user, Role::Maintainer) {
+                Ok(Landing::Apply)
+            } else {
+                Err(WorkflowError::NotAnAnnotator { user: user.into() })
+            }
+        }
+        EventKind::Reopen { sample, reason } => {
+            need(Role::Maintainer, "reopen accepted samples")?;
+            if reason.trim().is_empty() {
+                return Err(WorkflowError::Empty {
+                    field: "the reason for reopening",
+                });
+            }
+            let st = state.state_of(sample);
+            if st != SampleState::Accepted {
+                return Err(WorkflowError::WrongState {
+                    sample: sample.clone(),
+                    state: st,
+                    what: "only accepted samples are reopened",
+                });
+            }
+            Ok(Landing::Apply)
+        }
+        EventKind::Roster { member, roles } => {
+            need(Role::Maintainer, "change the roster")?;
+            if member.trim().is_empty() {
+                return Err(WorkflowError::Empty {
+                    field: "the member's name",
+                });
+            }
+            let maintainers_left = state
+                .roster
+                .iter()
+                .filter(|(name, r)| {
+                    if *name == member {
+                        roles.contains(&Role::Maintainer)
+                    } else {
+                        r.contains(&Role::Maintainer)
+                    }
+                })
+                .count();
+            if maintainers_left == 0 && !roles.contains(&Role::Maintainer) {
+                return Err(WorkflowError::LastMaintainer);
+            }
+            Ok(Landing::Apply)
+        }
+        EventKind::Settings { settings } => {
+            need(Role::Maintainer, "change the settings")?;
+            if settings.quorum == 0 || settings.quorum > settings.panel_size {
+                return Err(WorkflowError::BadSettings {
+                    panel_size: settings.panel_size,
+                    quorum: settings.quorum,
+                });
+            }
+            Ok(Landing::Apply)
+        }
+        EventKind::Comment { text, .. } => {
+            if text.trim().is_empty() {
+                return Err(WorkflowError::Empty {
+                    field: "the comment",
+                });
+            }
+            Ok(Landing::Apply)
+        }
+    }
+}

@@ -1,0 +1,368 @@
+//! A project's workflow, open for one user: the folded state of every log, and the write
+//! path (mask file first, then one fsync'd event line) through the rules.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::fs;
+use std::path::PathBuf;
+
+use crate::core::category::Category;
+use crate::core::mask::Mask;
+use crate::core::mask_store::MaskStore;
+use crate::core::project::{Project, Role, Settings};
+
+use super::error::WorkflowError;
+use super::event::{Event, EventKind, Pin, Source, Verdict};
+use super::fold::{apply, fold, sort_events};
+use super::log::{
+    LogCursor, LogProblem, LogWriter, OpenedLog, log_path, log_user, quarantine, read_from,
+};
+use super::rules::{self, Landing};
+use super::state::WorkflowState;
+
+pub struct Workflow {
+    events_dir: PathBuf,
+    masks: MaskStore,
+    /// Sample token -> the category suggested at import.
+    known: HashMap<String, Category>,
+    initial_roster: BTreeMap<String, BTreeSet<Role>>,
+    initial_settings: Settings,
+    cursors: BTreeMap<PathBuf, LogCursor>,
+    events: Vec<Event>,
+    state: WorkflowState,
+    problems: Vec<LogProblem>,
+    torn: BTreeMap<PathBuf, LogProblem>,
+    user: Option<String>,
+    writer: Option<LogWriter>,
+}
+
+impl Workflow {
+    /// Opens the project's workflow. With a user, takes that user's log lock; if another
+    /// process holds it, the workflow opens read-only ([`Workflow::read_only`] says why).
+    pub fn open(project: &Project, user: Option<&str>) -> Result<Workflow, WorkflowError> {
+        let events_dir = project.events_dir();
+        let writer = match user {
+            Some(u) => match LogWriter::open(&events_dir, u)? {
+                OpenedLog::Writer(w) => Some(w),
+                OpenedLog::Locked => None,
+            },
+            None => None,
+        };
+        let initial_roster: BTreeMap<String, BTreeSet<Role>> = project
+            .file
+            .roster
+            .iter()
+            .map(|m| (m.name.clone(), m.roles.iter().copied().collect()))
+            .collect();
+        let initial_settings = project.file.settings.clone();
+        let mut wf = Workflow {
+            events_dir,
+            masks: project.masks(),
+            known: project
+                .samples()
+                .iter()
+                .map(|s| (s.token.clone(), s.suggested_category))
+                .collect(),
+            state: WorkflowState::new(initial_roster.clone(), initial_settings.clone()),
+            initial_roster,
+            initial_settings,
+            cursors: BTreeMap::new(),
+            events: Vec::new(),
+            problems: Vec::new(),
+            torn: BTreeMap::new(),
+            user: user.map(str::to_string),
+            writer,
+        };
+        wf.refresh()?;
+        Ok(wf)
+    }
+
+    pub fn state(&self) -> &WorkflowState {
+        &self.state
+    }
+    /// All events in the total order.
+    pub fn events(&self) -> &[Event] {
+        &self.events
+    }
+    pub fn user(&self) -> Option<&str> {
+        self.user.as_deref()
+    }
+    pub fn masks(&self) -> &MaskStore {
+        &self.masks
+    }
+
+    /// Lines that were not counted: broken lines, and torn last lines.
+    pub fn problems(&self) -> Vec<&LogProblem> {
+        self.problems.iter().chain(self.torn.values()).collect()
+    }
+
+    /// Why this workflow cannot write, if it cannot.
+    pub fn read_only(&self) -> Option<WorkflowError> {
+        match (&self.user, &self.writer) {
+            (None, _) => Some(WorkflowError::NoUser),
+            (Some(u), None) => Some(WorkflowError::ReadOnly {
+                user: u.clone(),
+                path: log_path(&self.events_dir, u),
+            }),
+            (Some(_), Some(_)) => None,
+        }
+    }
+
+    /// The category a sample has now: the last override, else the suggestion.
+    pub fn category_of(&self, token: &str) -> Option<Category> {
+        let suggested = *self.known.get(token)?;
+        Some(
+            self.state
+                .sample(token)
+                .and_then(|f| f.category_override())
+                .unwrap_or(suggested),
+        )
+    }
+
+    /// Reads what was appended to any log since the last look and folds it in.
+    pub fn refresh(&mut self) -> Result<(), WorkflowError> {
+        let mut logs: Vec<PathBuf> = match fs::read_dir(&self.events_dir) {
+            Ok(rd) => rd
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| log_user(p).is_some())
+                .collect(),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+            Err(e) => return Err(WorkflowError::io(&self.events_dir, e)),
+        };
+        logs.sort();
+        let mut fresh = Vec::new();
+        for path in logs {
+            let cursor = self.cursors.get(&path).cloned().unwrap_or_default();
+            let read = read_from(&path, &cursor)?;
+            self.torn.remove(&path);
+            for p in read.problems {
+                if p.torn {
+                    self.torn.insert(path.clone(), p);
+                } else {
+                    if let Some(line) = fs::read(&path)
+                        .ok()
+                        .and_then(|b| b.split(|&c| c == b'\n').nth(p.line - 1).map(<[u8]>::to_vec))
+                    {
+                        quarantine(&path, &line)?;
+                    }
+                    self.problems.push(p);
+                }
+            }
+            self.cursors.insert(path, read.cursor);
+            fresh.extend(read.events);
+        }
+        if fresh.is_empty() {
+            return Ok(());
+        }
+        sort_events(&mut fresh);
+        let known = &self.known;
+        let is_known = |t: &str| known.contains_key(t);
+        let appends_at_end = match (self.events.last(), fresh.first()) {
+            (Some(last), Some(first)) => first.order_key() > last.order_key(),
+            _ => true,
+        };
+        if appends_at_end {
+            fold(&mut self.state, &is_known, &fresh);
+            self.events.extend(fresh);
+        } else {
+            // Someone's events belong before ours in the order: fold everything again.
+            self.events.extend(fresh);
+            sort_events(&mut self.events);
+            self.state =
+                WorkflowState::new(self.initial_roster.clone(), self.initial_settings.clone());
+            fold(&mut self.state, &is_known, &self.events);
+        }
+        Ok(())
+    }
+
+    /// The write path: refresh, check the rules, append, fold.
+    fn write(&mut self, kind: EventKind) -> Result<Event, WorkflowError> {
+        if let Some(why) = self.read_only() {
+            return Err(why);
+        }
+        self.refresh()?;
+        let user = self.user.clone().ok_or(WorkflowError::NoUser)?;
+        let known = &self.known;
+        let is_known = |t: &str| known.contains_key(t);
+        match rules::check(&self.state, &is_known, &user, &kind)? {
+            Landing::Apply => {}
+            Landing::LateVote => return Err(late_vote_error(&self.state, &kind)),
+            Landing::ConflictingRevision => return Err(conflict_error(&self.state, &kind)),
+        }
+        let clock = self.state.max_clock + 1;
+        let time = chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true);
+        let writer = self.writer.as_mut().ok_or(WorkflowError::NoUser)?;
+        let event = writer.append(&user, clock, time, kind)?;
+        self.cursors
+            .insert(writer.path().to_path_buf(), writer.cursor().clone());
+        apply(&mut self.state, &is_known, &event);
+        self.events.push(event.clone());
+        Ok(event)
+    }
+
+    fn next_revision(&self, sample: &str) -> u32 {
+        self.state
+            .sample(sample)
+            .and_then(|f| f.latest())
+            .map(|r| r.number + 1)
+            .unwrap_or(1)
+    }
+
+    /// Stores the mask (content-addressed, durable) and submits it as the next revision.
+    pub fn submit(
+        &mut self,
+        sample: &str,
+        mask: &Mask,
+        category: Category,
+        source: Source,
+        time_spent: f64,
+    ) -> Result<Event, WorkflowError> {
+        if let Some(why) = self.read_only() {
+            return Err(why);
+        }
+        let hash = self
+            .masks
+            .put(mask)
+            .map_err(|e| WorkflowError::io(self.masks.dir(), e))?;
+        self.submit_stored(sample, &hash, category, source, time_spent, false)
+    }
+
+    /// Submits a mask already in `masks/` (e.g. an imported one, or a conflict adopted).
+    pub fn submit_stored(
+        &mut self,
+        sample: &str,
+        mask_hash: &str,
+        category: Category,
+        source: Source,
+        time_spent: f64,
+        pre_accepted: bool,
+    ) -> Result<Event, WorkflowError> {
+        if !self.masks.contains(mask_hash) {
+            return Err(WorkflowError::MissingMask {
+                mask: mask_hash.into(),
+            });
+        }
+        self.refresh()?;
+        let revision = self.next_revision(sample);
+        self.write(EventKind::Submit {
+            sample: sample.into(),
+            revision,
+            mask: mask_hash.into(),
+            category,
+            source,
+            time_spent,
+            pre_accepted,
+        })
+    }
+
+    pub fn vote(
+        &mut self,
+        sample: &str,
+        revision: u32,
+        verdict: Verdict,
+        comment: &str,
+        pins: Vec<Pin>,
+    ) -> Result<Event, WorkflowError> {
+        self.write(EventKind::Vote {
+            sample: sample.into(),
+            revision,
+            verdict,
+            comment: comment.into(),
+            pins,
+        })
+    }
+
+    pub fn reopen(&mut self, sample: &str, reason: &str) -> Result<Event, WorkflowError> {
+        self.write(EventKind::Reopen {
+            sample: sample.into(),
+            reason: reason.into(),
+        })
+    }
+
+    pub fn set_category(
+        &mut self,
+        sample: &str,
+        category: Category,
+    ) -> Result<Event, WorkflowError> {
+        let previous = self
+            .category_of(sample)
+            .ok_or_else(|| WorkflowError::UnknownSample {
+                sample: sample.into(),
+            })?;
+        self.write(EventKind::Category {
+            sample: sample.into(),
+            category,
+            previous,
+        })
+    }
+
+    pub fn set_roster(&mut self, member: &str, roles: Vec<Role>) -> Result<Event, WorkflowError> {
+        self.write(EventKind::Roster {
+            member: member.into(),
+            roles,
+        })
+    }
+
+    pub fn set_settings(&mut self, settings: Settings) -> Result<Event, WorkflowError> {
+        self.write(EventKind::Settings { settings })
+    }
+
+    pub fn comment(
+        &mut self,
+        sample: &str,
+        revision: Option<u32>,
+        text: &str,
+        pins: Vec<Pin>,
+    ) -> Result<Event, WorkflowError> {
+        self.write(EventKind::Comment {
+            sample: sample.into(),
+            revision,
+            text: text.into(),
+            pins,
+        })
+    }
+}
+
+fn late_vote_error(state: &WorkflowState, kind: &EventKind) -> WorkflowError {
+    let EventKind::Vote {
+        sample, revision, ..
+    } = kind
+    else {
+        unreachable!("only votes land late")
+    };
+    let latest = state
+        .sample(sample)
+        .and_then(|f| f.latest())
+        .map(|r| r.number)
+        .unwrap_or(0);
+    if *revision < latest {
+        WorkflowError::Superseded {
+            sample: sample.clone(),
+            revision: *revision,
+            latest,
+        }
+    } else {
+        WorkflowError::RoundDecided {
+            sample: sample.clone(),
+            revision: *revision,
+        }
+    }
+}
+
+fn conflict_error(state: &WorkflowState, kind: &EventKind) -> WorkflowError {
+    let EventKind::Submit {
+        sample, revision, ..
+    } = kind
+    else {
+        unreachable!("only submits conflict")
+    };
+    let latest = state
+        .sample(sample)
+        .and_then(|f| f.latest())
+        .map(|r| r.number)
+        .unwrap_or(0);
+    WorkflowError::WrongRevisionNumber {
+        sample: sample.clone(),
+        expected: latest + 1,
+        got: *revision,
+    }
+}

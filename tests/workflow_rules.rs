@@ -1,0 +1,410 @@
+//! Every transition and every refusal of spec/workflow.md, through the real write path.
+
+use std::collections::BTreeMap;
+
+use regseg::core::category::Category;
+use regseg::core::mask::Mask;
+use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::sample::{Sample, Split};
+use regseg::core::sample_state::SampleState;
+use regseg::core::workflow::{Decision, Pin, Source, Verdict, Workflow, WorkflowError};
+
+fn sample(token: &str) -> Sample {
+    Sample {
+        token: token.into(),
+        split: Split::Train,
+        image: format!("{token}.jpg"),
+        image_root: None,
+        image_size: Some([16, 9]),
+        command: "park behind the van".into(),
+        box2d: None,
+        box3d: None,
+        object_class: None,
+        nuscenes: Default::default(),
+        rnr_index: None,
+        proposals: vec![],
+        suggested_category: Category::StopPark,
+    }
+}
+
+fn member(name: &str, roles: &[Role]) -> Member {
+    Member {
+        name: name.into(),
+        roles: roles.to_vec(),
+    }
+}
+
+struct Team {
+    _dir: tempfile::TempDir,
+    project: Project,
+}
+
+impl Team {
+    fn new() -> Team {
+        let dir = tempfile::tempdir().unwrap();
+        let file = ProjectFile {
+            schema_version: SCHEMA_VERSION,
+            name: "rules".into(),
+            created: "2026-12-13T00:00:00Z".into(),
+            settings: Settings::default(),
+            roster: vec![
+                member("ann", &[Role::Annotator]),
+                member("bea", &[Role::Annotator, Role::Reviewer]),
+                member("r1", &[Role::Reviewer]),
+                member("r2", &[Role::Reviewer]),
+                member("r3", &[Role::Reviewer]),
+                member("max", &[Role::Maintainer]),
+            ],
+            image_roots: BTreeMap::from([("main".into(), "images".into())]),
+        };
+        let project =
+            Project::create(&dir.path().join("p"), file, &[sample("s1"), sample("s2")]).unwrap();
+        Team { _dir: dir, project }
+    }
+
+    fn as_user(&self, user: &str) -> Workflow {
+        Workflow::open(&self.project, Some(user)).unwrap()
+    }
+}
+
+fn mask(fill: u32) -> Mask {
+    let mut m = Mask::new(16, 9);
+    m.fill_span(4, 0, fill, true);
+    m
+}
+
+fn submit(wf: &mut Workflow, sample: &str, fill: u32) -> Result<u32, WorkflowError> {
+    let e = wf.submit(
+        sample,
+        &mask(fill),
+        Category::StopPark,
+        Source::Manual,
+        12.0,
+    )?;
+    match e.kind {
+        regseg::core::workflow::EventKind::Submit { revision, .. } => Ok(revision),
+        _ => unreachable!(),
+    }
+}
+
+fn accept(wf: &mut Workflow, sample: &str, rev: u32) -> Result<(), WorkflowError> {
+    wf.vote(sample, rev, Verdict::Accept, "", vec![])
+        .map(|_| ())
+}
+
+fn send_back(wf: &mut Workflow, sample: &str, rev: u32) -> Result<(), WorkflowError> {
+    wf.vote(
+        sample,
+        rev,
+        Verdict::SendBack,
+        "misses the left lane",
+        vec![Pin { x: 3.0, y: 4.0 }],
+    )
+    .map(|_| ())
+}
+
+fn state(team: &Team, sample: &str) -> SampleState {
+    Workflow::open(&team.project, None)
+        .unwrap()
+        .state()
+        .state_of(sample)
+}
+
+#[test]
+fn two_accepts_accept_a_revision() {
+    let t = Team::new();
+    assert_eq!(state(&t, "s1"), SampleState::Unannotated);
+    let rev = submit(&mut t.as_user("ann"), "s1", 5).unwrap();
+    assert_eq!(rev, 1);
+    assert_eq!(state(&t, "s1"), SampleState::InReview);
+    accept(&mut t.as_user("r1"), "s1", 1).unwrap();
+    assert_eq!(
+        state(&t, "s1"),
+        SampleState::InReview,
+        "one accept of three is not enough"
+    );
+    accept(&mut t.as_user("r2"), "s1", 1).unwrap();
+    let wf = Workflow::open(&t.project, None).unwrap();
+    let flow = wf.state().sample("s1").unwrap();
+    assert_eq!(flow.state, SampleState::Accepted);
+    assert_eq!(flow.latest().unwrap().decision, Some(Decision::Accepted));
+}
+
+#[test]
+fn two_rejections_send_back_with_comments_and_a_new_round_follows() {
+    let t = Team::new();
+    submit(&mut t.as_user("ann"), "s1", 5).unwrap();
+    accept(&mut t.as_user("r1"), "s1", 1).unwrap();
+    send_back(&mut t.as_user("r2"), "s1", 1).unwrap();
+    assert_eq!(
+        state(&t, "s1"),
+        SampleState::InReview,
+        "1 accept, 1 reject: still open"
+    );
+    send_back(&mut t.as_user("r3"), "s1", 1).unwrap();
+    let wf = Workflow::open(&t.project, None).unwrap();
+    let flow = wf.state().sample("s1").unwrap();
+    assert_eq!(flow.state, SampleState::NeedsRework);
+    let notes = regseg::core::workflow::fold::rework_notes(flow);
+    assert_eq!(notes.len(), 2);
+    assert_eq!(notes[0].comment, "misses the left lane");
+    assert_eq!(notes[0].pins, vec![Pin { x: 3.0, y: 4.0 }]);
+    // Round two.
+    assert_eq!(submit(&mut t.as_user("ann"), "s1", 9).unwrap(), 2);
+    assert_eq!(state(&t, "s1"), SampleState::InReview);
+    accept(&mut t.as_user("r2"), "s1", 2).unwrap();
+    accept(&mut t.as_user("r3"), "s1", 2).unwrap();
+    assert_eq!(state(&t, "s1"), SampleState::Accepted);
+}
+
+#[test]
+fn a_reviewer_votes_once_per_revision() {
+    let t = Team::new();
+    submit(&mut t.as_user("ann"), "s1", 5).unwrap();
+    let mut r1 = t.as_user("r1");
+    accept(&mut r1, "s1", 1).unwrap();
+    assert!(matches!(
+        accept(&mut r1, "s1", 1),
+        Err(WorkflowError::AlreadyVoted { .. })
+    ));
+    assert!(matches!(
+        send_back(&mut r1, "s1", 1),
+        Err(WorkflowError::AlreadyVoted { .. })
+    ));
+}
+
+#[test]
+fn nobody_reviews_their_own_revision() {
+    let t = Team::new();
+    submit(&mut t.as_user("bea"), "s1", 5).unwrap();
+    let err = accept(&mut t.as_user("bea"), "s1", 1).unwrap_err();
+    assert!(matches!(err, WorkflowError::OwnRevision { .. }), "{err}");
+}
+
+#[test]
+fn votes_on_a_superseded_revision_are_refused() {
+    let t = Team::new();
+    submit(&mut t.as_user("ann"), "s1", 5).unwrap();
+    send_back(&mut t.as_user("r1"), "s1", 1).unwrap();
+    send_back(&mut t.as_user("r2"), "s1", 1).unwrap();
+    submit(&mut t.as_user("ann"), "s1", 7).unwrap();
+    let err = accept(&mut t.as_user("r3"), "s1", 1).unwrap_err();
+    assert!(
+        matches!(err, WorkflowError::Superseded { latest: 2, .. }),
+        "{err}"
+    );
+}
+
+#[test]
+fn votes_after_the_decision_are_refused_at_write_time() {
+    let t = Team::new();
+    submit(&mut t.as_user("ann"), "s1", 5).unwrap();
+    accept(&mut t.as_user("r1"), "s1", 1).unwrap();
+    accept(&mut t.as_user("r2"), "s1", 1).unwrap();
+    let err = accept(&mut t.as_user("r3"), "s1", 1).unwrap_err();
+    assert!(matches!(err, WorkflowError::RoundDecided { .. }), "{err}");
+}
+
+#[test]
+fn an_annotator_cannot_vote_and_a_reviewer_cannot_submit() {
+    let t = Team::new();
+    submit(&mut t.as_user("bea"), "s1", 5).unwrap();
+    let err = accept(&mut t.as_user("ann"), "s1", 1).unwrap_err();
+    assert!(matches!(err, WorkflowError::NotAReviewer { .. }), "{err}");
+    let err = submit(&mut t.as_user("r1"), "s2", 5).unwrap_err();
+    assert!(matches!(err, WorkflowError::NotAnAnnotator { .. }), "{err}");
+}
+
+#[test]
+fn a_non_member_cannot_write_and_nothing_is_written() {
+    let t = Team::new();
+    let mut eve = t.as_user("eve");
+    let err = submit(&mut eve, "s1", 5).unwrap_err();
+    assert!(matches!(err, WorkflowError::NotAMember { .. }), "{err}");
+    assert_eq!(
+        err.to_string(),
+        "eve is not on the project's roster; only roster members can write"
+    );
+    let log = t.project.events_dir().join("eve.jsonl");
+    assert_eq!(std::fs::read(log).unwrap_or_default().len(), 0);
+}
+
+#[test]
+fn send_back_needs_a_comment() {
+    let t = Team::new();
+    submit(&mut t.as_user("ann"), "s1", 5).unwrap();
+    let err = t
+        .as_user("r1")
+        .vote("s1", 1, Verdict::SendBack, "   ", vec![])
+        .unwrap_err();
+    assert_eq!(err, WorkflowError::SendBackNeedsComment);
+    assert_eq!(state(&t, "s1"), SampleState::InReview);
+}
+
+#[test]
+fn only_maintainers_reopen_and_only_accepted_samples() {
+    let t = Team::new();
+    submit(&mut t.as_user("ann"), "s1", 5).unwrap();
+    let err = t.as_user("max").reopen("s1", "wrong lane").unwrap_err();
+    assert!(
+        matches!(
+            err,
+            WorkflowError::WrongState {
+                state: SampleState::InReview,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    accept(&mut t.as_user("r1"), "s1", 1).unwrap();
+    accept(&mut t.as_user("r2"), "s1", 1).unwrap();
+    let err = t.as_user("r3").reopen("s1", "wrong lane").unwrap_err();
+    assert!(matches!(err, WorkflowError::NotAMaintainer { .. }), "{err}");
+    let err = t.as_user("max").reopen("s1", " ").unwrap_err();
+    assert!(matches!(err, WorkflowError::Empty { .. }), "{err}");
+    t.as_user("max")
+        .reopen("s1", "the region should include the bus lane")
+        .unwrap();
+    let wf = Workflow::open(&t.project, None).unwrap();
+    let flow = wf.state().sample("s1").unwrap();
+    assert_eq!(flow.state, SampleState::NeedsRework);
+    assert_eq!(
+        flow.reopenings[0].reason,
+        "the region should include the bus lane"
+    );
+    assert_eq!(submit(&mut t.as_user("ann"), "s1", 3).unwrap(), 2);
+}
+
+#[test]
+fn no_submit_while_in_review_or_accepted() {
+    let t = Team::new();
+    let mut ann = t.as_user("ann");
+    submit(&mut ann, "s1", 5).unwrap();
+    let err = submit(&mut ann, "s1", 6).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            WorkflowError::WrongState {
+                state: SampleState::InReview,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    accept(&mut t.as_user("r1"), "s1", 1).unwrap();
+    accept(&mut t.as_user("r2"), "s1", 1).unwrap();
+    let err = submit(&mut ann, "s1", 6).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            WorkflowError::WrongState {
+                state: SampleState::Accepted,
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
+#[test]
+fn unknown_samples_are_refused() {
+    let t = Team::new();
+    let err = submit(&mut t.as_user("ann"), "nope", 5).unwrap_err();
+    assert!(matches!(err, WorkflowError::UnknownSample { .. }), "{err}");
+}
+
+#[test]
+fn roster_and_settings_belong_to_maintainers() {
+    let t = Team::new();
+    let err = t
+        .as_user("ann")
+        .set_roster("zoe", vec![Role::Reviewer])
+        .unwrap_err();
+    assert!(matches!(err, WorkflowError::NotAMaintainer { .. }), "{err}");
+    let mut max = t.as_user("max");
+    max.set_roster("zoe", vec![Role::Reviewer]).unwrap();
+    assert!(max.state().has_role("zoe", Role::Reviewer));
+    let err = max.set_roster("max", vec![Role::Reviewer]).unwrap_err();
+    assert_eq!(err, WorkflowError::LastMaintainer);
+    let err = max
+        .set_settings(Settings {
+            panel_size: 3,
+            quorum: 4,
+        })
+        .unwrap_err();
+    assert!(matches!(err, WorkflowError::BadSettings { .. }), "{err}");
+    max.set_settings(Settings {
+        panel_size: 1,
+        quorum: 1,
+    })
+    .unwrap();
+    submit(&mut t.as_user("ann"), "s2", 5).unwrap();
+    accept(&mut t.as_user("zoe"), "s2", 1).unwrap();
+    assert_eq!(
+        state(&t, "s2"),
+        SampleState::Accepted,
+        "panel of one, quorum one"
+    );
+}
+
+#[test]
+fn category_overrides_are_recorded_with_the_previous_value() {
+    let t = Team::new();
+    let mut ann = t.as_user("ann");
+    ann.set_category("s1", Category::Follow).unwrap();
+    ann.set_category("s1", Category::Turn).unwrap();
+    let flow = ann.state().sample("s1").unwrap().clone();
+    assert_eq!(flow.category_changes[0].from, Category::StopPark);
+    assert_eq!(flow.category_changes[1].from, Category::Follow);
+    assert_eq!(ann.category_of("s1"), Some(Category::Turn));
+    let err = t
+        .as_user("r1")
+        .set_category("s1", Category::Other)
+        .unwrap_err();
+    assert!(matches!(err, WorkflowError::NotAnAnnotator { .. }), "{err}");
+}
+
+#[test]
+fn votes_are_blind_until_cast() {
+    let t = Team::new();
+    submit(&mut t.as_user("ann"), "s1", 5).unwrap();
+    accept(&mut t.as_user("r1"), "s1", 1).unwrap();
+    let wf = Workflow::open(&t.project, None).unwrap();
+    assert!(
+        wf.state().visible_votes("s1", "r2").is_empty(),
+        "r2 has not voted yet"
+    );
+    assert_eq!(wf.state().visible_votes("s1", "r1").len(), 1);
+}
+
+#[test]
+fn a_second_instance_of_the_same_user_is_read_only() {
+    let t = Team::new();
+    let _first = t.as_user("ann");
+    let mut second = t.as_user("ann");
+    assert!(matches!(
+        second.read_only(),
+        Some(WorkflowError::ReadOnly { .. })
+    ));
+    let err = submit(&mut second, "s1", 5).unwrap_err();
+    assert!(err.to_string().contains("read-only"), "{err}");
+}
+
+#[test]
+fn comments_with_pins_are_kept() {
+    let t = Team::new();
+    let mut r1 = t.as_user("r1");
+    r1.comment(
+        "s2",
+        None,
+        "is the bus lane navigable here?",
+        vec![Pin { x: 1.0, y: 2.0 }],
+    )
+    .unwrap();
+    assert!(matches!(
+        r1.comment("s2", None, "", vec![]),
+        Err(WorkflowError::Empty { .. })
+    ));
+    let flow = r1.state().sample("s2").unwrap();
+    assert_eq!(flow.comments[0].pins.len(), 1);
+}
