@@ -20,6 +20,18 @@ enum Command {
     Status(cli::status::Args),
     /// Render synthetic driving scenes with exactly known navigable regions.
     Synth(cli::synth::Args),
+    /// Submit a mask as the next revision of a sample.
+    Submit(cli::submit::Args),
+    /// Accept or send back a revision.
+    Vote(cli::vote::Args),
+    /// Reopen an accepted sample (maintainers).
+    Reopen(cli::reopen::Args),
+    /// List the roster, or change it (maintainers).
+    Roster(cli::roster::Args),
+    /// Check hash chains and referenced masks; exit code 1 on any break.
+    Verify(cli::verify::Args),
+    /// Every event about one sample.
+    History(cli::history::Args),
 }
 
 fn long_version() -> String {
@@ -42,6 +54,12 @@ fn main() -> std::process::ExitCode {
         Some(Command::Import(a)) => cli::import::run(a),
         Some(Command::Status(a)) => cli::status::run(a),
         Some(Command::Synth(a)) => cli::synth::run(a),
+        Some(Command::Submit(a)) => cli::submit::run(a),
+        Some(Command::Vote(a)) => cli::vote::run(a),
+        Some(Command::Reopen(a)) => cli::reopen::run(a),
+        Some(Command::Roster(a)) => cli::roster::run(a),
+        Some(Command::Verify(a)) => cli::verify::run(a),
+        Some(Command::History(a)) => cli::history::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

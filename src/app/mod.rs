@@ -7,6 +7,7 @@ mod queue_view;
 use egui::{RichText, TextureHandle, TextureOptions};
 
 use crate::core::project::Project;
+use crate::core::workflow::Workflow;
 
 use image_loader::{ImageLoader, Loaded};
 
@@ -19,6 +20,8 @@ enum ImageSlot {
 
 pub struct RegsegApp {
     project: Project,
+    /// The folded review state (read-only here; writing comes with the annotate view).
+    workflow: Result<Workflow, String>,
     user: String,
     selected: usize,
     loader: ImageLoader,
@@ -31,8 +34,10 @@ impl RegsegApp {
     pub fn new(ctx: &egui::Context, project: Project, user: String) -> RegsegApp {
         let wake_ctx = ctx.clone();
         let loader = ImageLoader::spawn(move || wake_ctx.request_repaint());
+        let workflow = Workflow::open(&project, None).map_err(|e| e.to_string());
         RegsegApp {
             project,
+            workflow,
             user,
             selected: 0,
             loader,
@@ -116,7 +121,10 @@ impl eframe::App for RegsegApp {
                 if let Some(s) = self.project.samples().get(self.selected) {
                     ui.label(format!("sample {} ({}/{})", s.token, self.selected + 1, n));
                     ui.label(format!("split {}", s.split));
-                    ui.label("state unannotated");
+                    match &self.workflow {
+                        Ok(wf) => ui.label(format!("state {}", wf.state().state_of(&s.token).id())),
+                        Err(e) => ui.label(format!("workflow unavailable: {e}")),
+                    };
                 }
                 let image_state = match &self.image {
                     ImageSlot::Loading => "image loading…".to_string(),

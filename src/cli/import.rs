@@ -7,6 +7,7 @@ use anyhow::{Context, bail};
 
 use crate::core::atomic_file::write_atomic;
 use crate::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use crate::core::rnr_masks::{IMPORT_USER, import_masks};
 use crate::core::talk2car_import::{ImageFolders, import_files};
 
 #[derive(clap::Args, Debug)]
@@ -46,9 +47,20 @@ pub struct Talk2carArgs {
     /// Copy the images into `<out>/images/` so the project folder is self-contained.
     #[arg(long)]
     pub copy_images: bool,
+    /// Also import the release's masks (`gt_img_ann_{split}_{idx}.png` beside the RNR JSON
+    /// files, or in their `masks/` folder) as revisions by the `import` user, landing
+    /// `accepted` or `in-review`.
+    #[arg(long, value_enum)]
+    pub masks: Option<MaskLanding>,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MaskLanding {
+    Accepted,
+    InReview,
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
@@ -94,14 +106,17 @@ fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
         main: a.images.clone(),
         regseg_test: a.regseg_test_images.clone(),
     };
-    let outcome = import_files(&a.commands, &folders);
-    let report = &outcome.report;
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(report)?);
-    } else {
-        print!("{}", report.to_text(20));
-    }
+    let mut outcome = import_files(&a.commands, &folders);
+    let print = |report: &crate::core::import_report::ImportReport| -> anyhow::Result<()> {
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(report)?);
+        } else {
+            print!("{}", report.to_text(20));
+        }
+        Ok(())
+    };
     if outcome.samples.is_empty() {
+        print(&outcome.report)?;
         bail!("nothing to import: no file gave a usable record; no project was created");
     }
     let user = a
@@ -133,10 +148,19 @@ fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
         name,
         created: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true),
         settings: Settings::default(),
-        roster: vec![Member {
-            name: user,
-            roles: vec![Role::Annotator, Role::Reviewer, Role::Maintainer],
-        }],
+        roster: {
+            let mut roster = vec![Member {
+                name: user,
+                roles: vec![Role::Annotator, Role::Reviewer, Role::Maintainer],
+            }];
+            if a.masks.is_some() {
+                roster.push(Member {
+                    name: IMPORT_USER.into(),
+                    roles: vec![Role::Annotator, Role::Maintainer],
+                });
+            }
+            roster
+        },
         image_roots,
     };
     let project = Project::create(&a.out, file, &outcome.samples)
@@ -144,6 +168,22 @@ fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
     if a.copy_images {
         copy_images(&project, &folders)?;
     }
+    if let Some(landing) = a.masks {
+        let dirs: Vec<std::path::PathBuf> = outcome
+            .report
+            .files
+            .iter()
+            .filter(|f| f.kind.starts_with("rnr"))
+            .filter_map(|f| Path::new(&f.file).parent().map(Path::to_path_buf))
+            .collect();
+        outcome.report.masks = Some(import_masks(
+            &project,
+            &dirs,
+            landing == MaskLanding::Accepted,
+        )?);
+    }
+    let report = &outcome.report;
+    print(report)?;
     let report_path = project.root().join("samples/import-report.json");
     write_atomic(&report_path, &serde_json::to_vec_pretty(report)?)
         .with_context(|| format!("writing {}", report_path.display()))?;

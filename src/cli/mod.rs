@@ -1,6 +1,13 @@
 //! One file per subcommand; each exposes an `Args` struct (clap) and `run`.
 
 pub mod gui;
+pub mod history;
 pub mod import;
+pub mod reopen;
+pub mod roster;
 pub mod status;
+pub mod submit;
 pub mod synth;
+pub mod verify;
+pub mod vote;
+mod workflow_common;

@@ -1,37 +1,124 @@
-//! `regseg status`: progress by state, split and category.
+//! `regseg status`: progress by state, split and category; `--stats` adds the review
+//! statistics.
 
 use std::path::PathBuf;
 
+use serde::Serialize;
+
 use crate::core::project::Project;
-use crate::core::sample_state::SampleState;
-use crate::core::status;
+use crate::core::status::{self, StatusCounts};
+use crate::core::workflow::Workflow;
+use crate::core::workflow::stats::{self, WorkflowStats};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// The project folder.
     pub project: PathBuf,
-    /// Print the counts as JSON.
+    /// Also the review statistics (reads every revision's mask for the IoU).
+    #[arg(long)]
+    pub stats: bool,
+    /// Print as JSON.
     #[arg(long)]
     pub json: bool,
 }
 
+#[derive(Serialize)]
+struct StatusJson<'a> {
+    #[serde(flatten)]
+    counts: &'a StatusCounts,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stats: Option<&'a WorkflowStats>,
+    problems: Vec<String>,
+}
+
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let project = Project::open(&args.project)?;
+    let wf = Workflow::open(&project, None)?;
     let samples = project.samples();
-    // No event kinds exist yet (the workflow engine folds them), so nothing has left
-    // the first state.
-    let states = vec![SampleState::Unannotated; samples.len()];
-    let categories: Vec<_> = samples.iter().map(|s| s.suggested_category).collect();
+    let states: Vec<_> = samples
+        .iter()
+        .map(|s| wf.state().state_of(&s.token))
+        .collect();
+    let categories: Vec<_> = samples
+        .iter()
+        .map(|s| wf.category_of(&s.token).unwrap_or(s.suggested_category))
+        .collect();
     let counts = status::count(samples, &states, &categories);
+    let stats = args
+        .stats
+        .then(|| stats::compute(wf.state(), Some(wf.masks())));
+    let problems: Vec<String> = wf.problems().iter().map(|p| p.to_string()).collect();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&counts)?);
-    } else {
-        println!(
-            "Project {} ({})",
-            project.file.name,
-            project.root().display()
-        );
-        print!("{}", counts.to_text());
+        let out = StatusJson {
+            counts: &counts,
+            stats: stats.as_ref(),
+            problems,
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!(
+        "Project {} ({})",
+        project.file.name,
+        project.root().display()
+    );
+    print!("{}", counts.to_text());
+    for p in &problems {
+        println!("warning: {p}");
+    }
+    if let Some(s) = stats {
+        print!("{}", stats_text(&s));
     }
     Ok(())
+}
+
+fn pct(r: Option<f64>) -> String {
+    r.map(|v| format!("{:.1} %", v * 100.0))
+        .unwrap_or_else(|| "n/a".into())
+}
+
+fn stats_text(s: &WorkflowStats) -> String {
+    let mut t = String::from("Review statistics:\n");
+    let hist: Vec<String> = s
+        .rounds_histogram
+        .iter()
+        .map(|(r, n)| format!("{r}: {n}"))
+        .collect();
+    t += &format!(
+        "  rounds per sample: {} (mean {})\n",
+        hist.join(", "),
+        s.mean_rounds
+            .map(|m| format!("{m:.2}"))
+            .unwrap_or_else(|| "n/a".into())
+    );
+    t += "  first-round acceptance per annotator:\n";
+    for (who, r) in &s.first_round_acceptance {
+        t += &format!("    {who:<16} {} ({} of {})\n", pct(r.rate), r.count, r.of);
+    }
+    t += "  agreement with the final decision per reviewer:\n";
+    for (who, r) in &s.reviewer_agreement {
+        t += &format!("    {who:<16} {} ({} of {})\n", pct(r.rate), r.count, r.of);
+    }
+    t += &format!(
+        "  Fleiss' kappa: {} over {} revisions\n",
+        s.fleiss_kappa
+            .map(|k| format!("{k:.3}"))
+            .unwrap_or_else(|| "n/a".into()),
+        s.kappa_revisions
+    );
+    t += &format!(
+        "  IoU between consecutive revisions: {} over {} pairs\n",
+        s.mean_iou_consecutive
+            .map(|k| format!("{k:.3}"))
+            .unwrap_or_else(|| "n/a".into()),
+        s.iou_pairs
+    );
+    t += &format!(
+        "  conflicting revisions: {}; late votes: {}\n",
+        s.conflicts, s.late_votes
+    );
+    for e in &s.mask_errors {
+        t += &format!("  mask error: {e}\n");
+    }
+    t
 }

@@ -56,6 +56,9 @@ pub struct ImportReport {
     pub categories: BTreeMap<String, BTreeMap<String, usize>>,
     /// How many samples each suggestion rule placed.
     pub rules: BTreeMap<String, usize>,
+    /// The release's masks, when asked to import them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub masks: Option<crate::core::rnr_masks::MaskImportReport>,
 }
 
 impl ImportReport {
@@ -110,6 +113,15 @@ impl ImportReport {
             self.images_missing, self.images_unreadable, self.boxes_outside_image
         ));
         line(format!("Records skipped: {}", self.records_skipped));
+        if let Some(m) = &self.masks {
+            s.push_str(&format!(
+                "Masks imported: {}; not found: {}\n",
+                m.imported, m.missing
+            ));
+            for p in m.problems.iter().take(max_listed) {
+                s.push_str(&format!("  {p}\n"));
+            }
+        }
         let mut list = |title: &str, items: &[Problem]| {
             if items.is_empty() {
                 return;

@@ -10,6 +10,7 @@ pub mod mask_png;
 pub mod mask_store;
 pub mod project;
 pub mod rle;
+pub mod rnr_masks;
 pub mod sample;
 pub mod sample_project;
 pub mod sample_state;

@@ -7,6 +7,7 @@ pub mod fold;
 pub mod log;
 pub mod rules;
 pub mod state;
+pub mod stats;
 pub mod store;
 pub mod verify;
 

@@ -1,0 +1,60 @@
+//! `regseg submit`: a mask as the next revision of a sample.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, anyhow};
+
+use crate::core::category::Category;
+use crate::core::mask_png;
+use crate::core::workflow::Source;
+
+use super::workflow_common::{open_for_writing, print_event};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    pub project: PathBuf,
+    /// Who submits (an annotator on the roster).
+    #[arg(long)]
+    pub user: String,
+    /// The sample's token.
+    #[arg(long)]
+    pub sample: String,
+    /// The mask PNG (image-sized; any value > 0 is foreground).
+    #[arg(long)]
+    pub mask: PathBuf,
+    /// The category (default: the sample's current one).
+    #[arg(long, value_parser = parse_category)]
+    pub category: Option<Category>,
+    /// Seconds spent on it.
+    #[arg(long, default_value_t = 0.0)]
+    pub time_spent: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn parse_category(s: &str) -> Result<Category, String> {
+    Category::parse(s).ok_or_else(|| {
+        let ids: Vec<&str> = Category::ALL.iter().map(|c| c.id()).collect();
+        format!("unknown category {s:?}; one of {}", ids.join(", "))
+    })
+}
+
+pub fn run(a: &Args) -> anyhow::Result<()> {
+    let (project, mut wf) = open_for_writing(&a.project, &a.user)?;
+    let sample = project
+        .sample(&a.sample)
+        .ok_or_else(|| anyhow!("no sample {:?} in {}", a.sample, project.root().display()))?;
+    let mask = match sample.image_size {
+        Some([w, h]) => mask_png::read_png_file_expecting(&a.mask, w, h),
+        None => mask_png::read_png_file(&a.mask),
+    }
+    .with_context(|| format!("reading the mask for sample {}", a.sample))?;
+    let category = match a.category {
+        Some(c) => c,
+        None => wf
+            .category_of(&a.sample)
+            .unwrap_or(sample.suggested_category),
+    };
+    let e = wf.submit(&a.sample, &mask, category, Source::Manual, a.time_spent)?;
+    print_event(&e, a.json)
+}

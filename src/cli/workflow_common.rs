@@ -1,0 +1,29 @@
+//! What the workflow subcommands share: opening a project as a user.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+
+use crate::core::project::Project;
+use crate::core::workflow::Workflow;
+
+/// Opens a project and its workflow for writing as `user`; refuses read-only.
+pub fn open_for_writing(project: &Path, user: &str) -> anyhow::Result<(Project, Workflow)> {
+    let project = Project::open(project)?;
+    let wf = Workflow::open(&project, Some(user))
+        .with_context(|| format!("opening the workflow as {user}"))?;
+    if let Some(why) = wf.read_only() {
+        bail!(why);
+    }
+    Ok((project, wf))
+}
+
+/// Prints an event as one JSON line (for scripts) or a short confirmation.
+pub fn print_event(e: &crate::core::workflow::Event, json: bool) -> anyhow::Result<()> {
+    if json {
+        println!("{}", serde_json::to_string(e)?);
+    } else {
+        println!("ok: {} {} (clock {})", e.id(), e.kind.name(), e.clock);
+    }
+    Ok(())
+}
