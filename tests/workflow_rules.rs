@@ -408,3 +408,51 @@ fn comments_with_pins_are_kept() {
     let flow = r1.state().sample("s2").unwrap();
     assert_eq!(flow.comments[0].pins.len(), 1);
 }
+
+fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
+#[test]
+fn a_conflicting_revision_is_kept_and_can_be_adopted() {
+    let t = Team::new();
+    let other = t._dir.path().join("copy");
+    copy_dir(t.project.root(), &other);
+    // Two machines, one sample: ann here, bea on the copy, both as revision 1.
+    submit(&mut t.as_user("ann"), "s1", 5).unwrap();
+    let copy = Project::open(&other).unwrap();
+    Workflow::open(&copy, Some("bea"))
+        .unwrap()
+        .submit("s1", &mask(11), Category::StopPark, Source::Manual, 3.0)
+        .unwrap();
+    // Merge by copying files, as a shared drive would.
+    copy_dir(&other.join("events"), &t.project.events_dir());
+    copy_dir(&other.join("masks"), &t.project.root().join("masks"));
+
+    let wf = Workflow::open(&t.project, None).unwrap();
+    let flow = wf.state().sample("s1").unwrap();
+    assert_eq!(flow.revisions.len(), 1);
+    assert_eq!(flow.conflicts.len(), 1, "the loser is kept");
+    let (winner, loser) = (flow.revisions[0].author.clone(), flow.conflicts[0].clone());
+    assert_ne!(winner, loser.author);
+    assert!(wf.state().ignored.is_empty());
+
+    send_back(&mut t.as_user("r1"), "s1", 1).unwrap();
+    send_back(&mut t.as_user("r2"), "s1", 1).unwrap();
+    let mut ann = t.as_user("ann");
+    ann.adopt_conflict("s1", &loser.event).unwrap();
+    let rev2 = ann.state().sample("s1").unwrap().latest().unwrap().clone();
+    assert_eq!((rev2.number, rev2.mask.as_str()), (2, loser.mask.as_str()));
+    assert!(matches!(
+        ann.adopt_conflict("s1", "nobody#9"),
+        Err(WorkflowError::NoSuchConflict { .. })
+    ));
+}

@@ -64,8 +64,8 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     if let Some(flow) = wf.state().sample(&a.sample) {
         for c in &flow.conflicts {
             println!(
-                "  conflict: revision {} by {} ({}) lost the race and is kept",
-                c.number, c.author, c.event
+                "  conflict: revision {} by {} ({}) lost the race and is kept (adopt it: regseg submit --adopt {})",
+                c.number, c.author, c.event, c.event
             );
         }
         for rev in &flow.revisions {

@@ -20,8 +20,12 @@ pub struct Args {
     #[arg(long)]
     pub sample: String,
     /// The mask PNG (image-sized; any value > 0 is foreground).
-    #[arg(long)]
-    pub mask: PathBuf,
+    #[arg(long, required_unless_present = "adopt")]
+    pub mask: Option<PathBuf>,
+    /// Instead of a mask file: adopt a conflicting revision, named by its event
+    /// (`user#seq`, as `regseg history` shows it).
+    #[arg(long, conflicts_with = "mask")]
+    pub adopt: Option<String>,
     /// The category (default: the sample's current one).
     #[arg(long, value_parser = parse_category)]
     pub category: Option<Category>,
@@ -44,9 +48,17 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let sample = project
         .sample(&a.sample)
         .ok_or_else(|| anyhow!("no sample {:?} in {}", a.sample, project.root().display()))?;
+    if let Some(event) = &a.adopt {
+        let e = wf.adopt_conflict(&a.sample, event)?;
+        return print_event(&e, a.json);
+    }
+    let path = a
+        .mask
+        .as_ref()
+        .ok_or_else(|| anyhow!("--mask or --adopt is required"))?;
     let mask = match sample.image_size {
-        Some([w, h]) => mask_png::read_png_file_expecting(&a.mask, w, h),
-        None => mask_png::read_png_file(&a.mask),
+        Some([w, h]) => mask_png::read_png_file_expecting(path, w, h),
+        None => mask_png::read_png_file(path),
     }
     .with_context(|| format!("reading the mask for sample {}", a.sample))?;
     let category = match a.category {

@@ -56,6 +56,8 @@ pub enum WorkflowError {
         expected: u32,
         got: u32,
     },
+    #[error("sample {sample} has no conflicting revision from event {event}")]
+    NoSuchConflict { sample: String, event: String },
     #[error("{field} must not be empty")]
     Empty { field: &'static str },
     #[error("invalid settings: quorum {quorum} must be between 1 and the panel size {panel_size}")]

@@ -254,6 +254,32 @@ impl Workflow {
         })
     }
 
+    /// Submits a conflicting revision's mask (one that lost a race) as the next revision,
+    /// by the current user, when the sample accepts a submit again.
+    pub fn adopt_conflict(
+        &mut self,
+        sample: &str,
+        conflict_event: &str,
+    ) -> Result<Event, WorkflowError> {
+        let conflict = self
+            .state
+            .sample(sample)
+            .and_then(|f| f.conflicts.iter().find(|c| c.event == conflict_event))
+            .cloned()
+            .ok_or_else(|| WorkflowError::NoSuchConflict {
+                sample: sample.into(),
+                event: conflict_event.into(),
+            })?;
+        self.submit_stored(
+            sample,
+            &conflict.mask,
+            conflict.category,
+            conflict.source,
+            0.0,
+            false,
+        )
+    }
+
     pub fn vote(
         &mut self,
         sample: &str,
