@@ -8,6 +8,7 @@ pub mod length_bucket;
 pub mod mask;
 pub mod mask_png;
 pub mod mask_store;
+pub mod paint;
 pub mod project;
 pub mod rle;
 pub mod rnr_masks;
