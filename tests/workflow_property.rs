@@ -197,11 +197,19 @@ fn act(wf: &mut Workflow, user: usize, sample: usize, pick: u8) {
                 };
                 wf.set_roster("rev3", roles)
             }
-            1 => wf.set_settings(Settings {
+            1 => {
+                let roles = if state.has_role("cat", Role::Reviewer) {
+                    vec![Role::Annotator]
+                } else {
+                    vec![Role::Annotator, Role::Reviewer]
+                };
+                wf.set_roster("cat", roles)
+            }
+            2 => wf.set_settings(Settings {
                 panel_size: 3,
                 quorum: if state.settings.quorum == 2 { 1 } else { 2 },
             }),
-            2 => wf.comment(&s, latest, "looks odd near the kerb", pins),
+            3 => wf.comment(&s, latest, "looks odd near the kerb", pins),
             _ => wf.reopen(&s, "the left lane is missing"),
         }
     } else if reviewing {
@@ -481,7 +489,7 @@ fn run_case(script: &Script) -> Result<(), TestCaseError> {
 #[test]
 fn same_events_in_any_order_and_with_any_clock_skew_fold_to_the_same_state() {
     let mut runner = TestRunner::new(Config {
-        cases: 48,
+        cases: 64,
         // Failures are reported with their script; no regression files in the tree.
         failure_persistence: None,
         ..Config::default()

@@ -225,8 +225,10 @@ fn a_non_member_cannot_write_and_nothing_is_written() {
         err.to_string(),
         "eve is not on the project's roster; only roster members can write"
     );
-    let log = t.project.events_dir().join("eve.jsonl");
-    assert_eq!(std::fs::read(log).unwrap_or_default().len(), 0);
+    assert!(
+        !t.project.events_dir().join("eve.jsonl").exists(),
+        "a non-member gets no log"
+    );
 }
 
 #[test]

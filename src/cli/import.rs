@@ -9,6 +9,7 @@ use crate::core::atomic_file::write_atomic;
 use crate::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
 use crate::core::rnr_masks::{IMPORT_USER, import_masks};
 use crate::core::talk2car_import::{ImageFolders, import_files};
+use crate::synth::demo_project::copy_images;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -78,27 +79,6 @@ fn image_root_for(project: &Path, dir: &Path) -> String {
         Ok(rel) => rel.display().to_string(),
         Err(_) => dir.display().to_string(),
     }
-}
-
-/// Copies every sample's image that exists into the project's own image folders.
-fn copy_images(project: &Project, folders: &ImageFolders) -> anyhow::Result<()> {
-    for sample in project.samples() {
-        let source_dir = match (sample.image_root(), &folders.regseg_test) {
-            ("regseg_test", Some(dir)) => dir,
-            _ => &folders.main,
-        };
-        let from = source_dir.join(&sample.image);
-        if !from.is_file() {
-            continue; // reported as missing by the import already
-        }
-        let to = project.image_path(sample);
-        if let Some(dir) = to.parent() {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        }
-        std::fs::copy(&from, &to)
-            .with_context(|| format!("copying {} to {}", from.display(), to.display()))?;
-    }
-    Ok(())
 }
 
 fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {

@@ -1,27 +1,30 @@
-//! `regseg synth`: render a synthetic Talk2Car-RegSeg split, or the standard splits.
+//! `regseg synth`: render a synthetic Talk2Car-RegSeg split, the standard splits, or the
+//! demo project (the embedded sample, `dataset/sample/`).
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
 
-use crate::synth::{self, Split, SynthConfig, SynthSummary};
+use crate::synth::demo_project::{self, DemoConfig};
+use crate::synth::{self, ImageLayout, Split, SynthConfig, SynthSummary};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
     /// Output folder (created if missing).
     #[arg(
         long,
-        required_unless_present = "standard",
-        conflicts_with = "standard"
+        required_unless_present_any = ["standard", "demo_project"],
+        conflicts_with_all = ["standard", "demo_project"]
     )]
     pub out: Option<PathBuf>,
-    /// Number of scenes; each gets 2 to 5 commands.
-    #[arg(long, default_value_t = 100)]
-    pub scenes: usize,
-    /// Seed: the same seed always writes byte-identical files.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Number of scenes; each gets 2 to 5 commands. Default 100, or 40 with --demo-project.
+    #[arg(long)]
+    pub scenes: Option<usize>,
+    /// Seed: the same seed always writes byte-identical files (and makes the same demo
+    /// team choices). Default 0, or 20261213 (the committed sample) with --demo-project.
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Image size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1600x900", value_parser = parse_size)]
     pub size: (u32, u32),
@@ -32,10 +35,21 @@ pub struct Args {
     /// the image) for checking by eye.
     #[arg(long)]
     pub overlays: bool,
+    /// One image file per scene (`img_{split}_{scene}.jpg`), named by all its commands,
+    /// instead of Talk2Car's identical copy per command.
+    #[arg(long)]
+    pub image_per_scene: bool,
     /// Write the fixed standard splits into DIR: synth-train (seed 20210001, 1,000 scenes),
     /// synth-val (20210002, 300) and synth-test (20210003, 150), all 1600x900.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", conflicts_with = "demo_project")]
     pub standard: Option<PathBuf>,
+    /// Build the demo project in DIR (new or empty): render the scenes (one image each),
+    /// import them as `regseg import talk2car --copy-images` does, and have a scripted team
+    /// (annotators ana and ben, reviewers rev-kim, rev-lee and rev-mo, maintainer max)
+    /// annotate and review them through the workflow, leaving every state. This is how
+    /// `dataset/sample/` is made.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["overlays", "image_per_scene", "split"])]
+    pub demo_project: Option<PathBuf>,
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -73,18 +87,48 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         }
         return Ok(());
     }
+    if let Some(dir) = &args.demo_project {
+        return run_demo(args, dir, start);
+    }
     let out = args.out.as_ref().context("--out is required")?;
     let config = SynthConfig {
-        scenes: args.scenes,
-        seed: args.seed,
+        scenes: args.scenes.unwrap_or(100),
+        seed: args.seed.unwrap_or(0),
         width: args.size.0,
         height: args.size.1,
         split: args.split,
         overlays: args.overlays,
     };
-    let summary = synth::generate(&config, out)?;
+    let layout = if args.image_per_scene {
+        ImageLayout::PerScene
+    } else {
+        ImageLayout::PerCommand
+    };
+    let summary = synth::generate_with_layout(&config, layout, out)?;
     println!("{}", out.display());
     print_summary(args.split.as_str(), &summary, start.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn run_demo(args: &Args, dir: &std::path::Path, start: Instant) -> anyhow::Result<()> {
+    let defaults = DemoConfig::default();
+    let config = DemoConfig {
+        scenes: args.scenes.unwrap_or(defaults.scenes),
+        seed: args.seed.unwrap_or(defaults.seed),
+        width: args.size.0,
+        height: args.size.1,
+    };
+    let summary = demo_project::build(&config, dir)?;
+    println!("{} (seed {})", dir.display(), config.seed);
+    print_summary("val", &summary.synth, start.elapsed().as_secs_f64());
+    let team = &summary.team;
+    println!(
+        "demo team: {} events, {} category overrides, {} reopened",
+        team.events, team.category_overrides, team.reopened
+    );
+    for (state, n) in &team.states {
+        println!("  {:<16} {n}", state.id());
+    }
     Ok(())
 }
 

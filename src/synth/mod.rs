@@ -9,6 +9,8 @@
 
 mod camera;
 mod commands;
+pub mod demo_project;
+pub mod demo_team;
 mod draw;
 mod geom;
 mod layout;
@@ -100,9 +102,28 @@ pub struct SynthSummary {
     pub per_category: Vec<(Category, usize)>,
 }
 
+/// How the images of a split are laid out in `imgs/`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageLayout {
+    /// One file per command, as Talk2Car has it: commands on one scene get identical copies.
+    PerCommand,
+    /// One `img_{split}_{scene}.jpg` per scene, named by all its commands' records: about a
+    /// third of the bytes, for the embedded sample project.
+    PerScene,
+}
+
 /// Renders `config.scenes` scenes and writes them under `out` (see `writer` for the layout).
 pub fn generate(config: &SynthConfig, out: &Path) -> anyhow::Result<SynthSummary> {
-    writer::write_dataset(config, out)
+    generate_with_layout(config, ImageLayout::PerCommand, out)
+}
+
+/// [`generate`] with the images laid out as `layout` says.
+pub fn generate_with_layout(
+    config: &SynthConfig,
+    layout: ImageLayout,
+    out: &Path,
+) -> anyhow::Result<SynthSummary> {
+    writer::write_dataset(config, layout, out)
 }
 
 /// One of the fixed standard splits the model work trains and reports on.

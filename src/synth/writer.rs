@@ -2,7 +2,8 @@
 //!
 //! - `camera.json`: intrinsics, image size and camera height;
 //! - `imgs/img_{split}_{idx}.jpg`: one image per command, as Talk2Car does (commands on the
-//!   same scene get identical copies), JPEG quality 92;
+//!   same scene get identical copies), JPEG quality 92; or, with [`ImageLayout::PerScene`],
+//!   one `imgs/img_{split}_{scene}.jpg` per scene that all its commands name;
 //! - `{split}_commands.json`: the official Talk2Car format, plus `synth_category`;
 //! - `talk2car_w_rpn_no_duplicates.json` (train, val) or `talk2car_test.json` (test, with
 //!   `command_token` kept as an extra field): the RNR index;
@@ -23,7 +24,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 
-use super::{CATEGORIES, Scene, Split, SynthConfig, SynthSummary, overlay, render_scene};
+use super::{
+    CATEGORIES, ImageLayout, Scene, Split, SynthConfig, SynthSummary, overlay, render_scene,
+};
 use crate::core::mask::Mask;
 
 const JPEG_QUALITY: u8 = 92;
@@ -147,7 +150,11 @@ fn write_json<T: Serialize>(path: &Path, value: &T) -> anyhow::Result<()> {
     write(path, &bytes)
 }
 
-pub fn write_dataset(config: &SynthConfig, out: &Path) -> anyhow::Result<SynthSummary> {
+pub fn write_dataset(
+    config: &SynthConfig,
+    layout: ImageLayout,
+    out: &Path,
+) -> anyhow::Result<SynthSummary> {
     let (w, h) = (config.width, config.height);
     if w < MIN_SIZE.0 || h < MIN_SIZE.1 || w > MAX_SIZE.0 || h > MAX_SIZE.1 {
         anyhow::bail!(
@@ -192,13 +199,23 @@ pub fn write_dataset(config: &SynthConfig, out: &Path) -> anyhow::Result<SynthSu
     for chunk in indices.chunks(CHUNK) {
         let encoded: Vec<anyhow::Result<Encoded>> =
             chunk.par_iter().map(|&i| encode(config, i)).collect();
-        for e in encoded {
+        for (&scene, e) in chunk.iter().zip(encoded) {
             let e = e?;
             summary.night_scenes += e.scene.night as usize;
+            let scene_img = format!("img_{split}_{scene}.jpg");
+            if layout == ImageLayout::PerScene {
+                write(&out.join("imgs").join(&scene_img), &e.jpeg)?;
+            }
             for (k, c) in e.scene.commands.iter().enumerate() {
                 let idx = records.len();
-                let img = format!("img_{split}_{idx}.jpg");
-                write(&out.join("imgs").join(&img), &e.jpeg)?;
+                let img = match layout {
+                    ImageLayout::PerCommand => {
+                        let img = format!("img_{split}_{idx}.jpg");
+                        write(&out.join("imgs").join(&img), &e.jpeg)?;
+                        img
+                    }
+                    ImageLayout::PerScene => scene_img.clone(),
+                };
                 let mask = out
                     .join("masks")
                     .join(format!("gt_img_ann_{split}_{idx}.png"));

@@ -61,6 +61,10 @@ pub enum EventKind {
     Vote {
         sample: String,
         revision: u32,
+        /// The submit event (`user#seq`) of the revision voted on: when two revisions with
+        /// one number raced, this says which one the reviewer saw.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        of: Option<String>,
         verdict: Verdict,
         #[serde(default, skip_serializing_if = "String::is_empty")]
         comment: String,
@@ -164,6 +168,7 @@ mod tests {
             kind: EventKind::Vote {
                 sample: "s".into(),
                 revision: 1,
+                of: Some("bob#1".into()),
                 verdict: Verdict::SendBack,
                 comment: "misses the right lane".into(),
                 pins: vec![Pin { x: 10.0, y: 20.5 }],

@@ -89,6 +89,7 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
         EventKind::Vote {
             sample,
             revision,
+            of,
             verdict,
             comment,
             pins,
@@ -102,6 +103,16 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
                 time: e.time.clone(),
                 event: e.id(),
             };
+            if landing == Landing::VoteOnConflict {
+                if let Some(c) = flow
+                    .conflicts
+                    .iter_mut()
+                    .find(|c| Some(&c.event) == of.as_ref())
+                {
+                    c.late_votes.push(record);
+                }
+                return;
+            }
             let Some(rev) = flow.revisions.iter_mut().find(|r| r.number == *revision) else {
                 return;
             };

@@ -15,8 +15,38 @@ pub enum Landing {
     Apply,
     /// A vote whose round was decided (or whose revision was superseded) before it arrived.
     LateVote,
-    /// A submit that lost a race: same revision number as an earlier one in the order.
+    /// A submit that lost a race: same revision number as an earlier one in the order, or
+    /// one made while the sample was already back in review or accepted elsewhere.
     ConflictingRevision,
+    /// A vote on a revision that lost a race: kept with that revision, not counted.
+    VoteOnConflict,
+}
+
+/// Why the writer refuses a submit the fold would keep as a conflict: it knows the
+/// sample's state, so a submit now would not be concurrent.
+pub fn submit_refusal(state: &WorkflowState, sample: &str, revision: u32) -> WorkflowError {
+    let latest = state
+        .sample(sample)
+        .and_then(|f| f.latest())
+        .map(|r| r.number)
+        .unwrap_or(0);
+    match state.state_of(sample) {
+        st @ SampleState::InReview if revision > latest => WorkflowError::WrongState {
+            sample: sample.into(),
+            state: st,
+            what: "its revision is being reviewed; wait for the verdict",
+        },
+        st @ SampleState::Accepted if revision > latest => WorkflowError::WrongState {
+            sample: sample.into(),
+            state: st,
+            what: "a maintainer must reopen it first",
+        },
+        _ => WorkflowError::WrongRevisionNumber {
+            sample: sample.into(),
+            expected: latest + 1,
+            got: revision,
+        },
+    }
 }
 
 /// Checks `kind` written by `user` against `state`. `known` says whether a sample exists.
@@ -72,36 +102,42 @@ pub fn check(
                     got: *revision,
                 });
             }
-            let st = state.state_of(sample);
-            match st {
+            match state.state_of(sample) {
                 SampleState::Unannotated | SampleState::NeedsRework => Ok(Landing::Apply),
-                SampleState::InReview => Err(WorkflowError::WrongState {
-                    sample: sample.clone(),
-                    state: st,
-                    what: "its revision is being reviewed; wait for the verdict",
-                }),
-                SampleState::Accepted => Err(WorkflowError::WrongState {
-                    sample: sample.clone(),
-                    state: st,
-                    what: "a maintainer must reopen it first",
-                }),
+                // The writer never writes this (see `submit_refusal`); in a log it means
+                // the submit raced a vote or another submit on another machine.
+                SampleState::InReview | SampleState::Accepted => Ok(Landing::ConflictingRevision),
             }
         }
         EventKind::Vote {
             sample,
             revision,
+            of,
             verdict,
             comment,
             ..
         } => {
             need(Role::Reviewer, "vote")?;
             let flow = state.sample(sample);
+            let no_such = || WorkflowError::NoSuchRevision {
+                sample: sample.clone(),
+                revision: *revision,
+            };
             let rev = flow
                 .and_then(|f| f.revisions.iter().find(|r| r.number == *revision))
-                .ok_or_else(|| WorkflowError::NoSuchRevision {
-                    sample: sample.clone(),
-                    revision: *revision,
-                })?;
+                .ok_or_else(no_such)?;
+            if let Some(of) = of.as_deref().filter(|of| *of != rev.event) {
+                let on_conflict = flow.is_some_and(|f| {
+                    f.conflicts
+                        .iter()
+                        .any(|c| c.number == *revision && c.event == of)
+                });
+                return if on_conflict {
+                    Ok(Landing::VoteOnConflict)
+                } else {
+                    Err(no_such())
+                };
+            }
             if rev.author == user {
                 return Err(WorkflowError::OwnRevision {
                     user: user.into(),

@@ -13,9 +13,7 @@ use crate::core::project::{Project, Role, Settings};
 use super::error::WorkflowError;
 use super::event::{Event, EventKind, Pin, Source, Verdict};
 use super::fold::{apply, fold, sort_events};
-use super::log::{
-    LogCursor, LogProblem, LogWriter, OpenedLog, log_path, log_user, quarantine, read_from,
-};
+use super::log::{LogCursor, LogProblem, LogWriter, OpenedLog, log_path, log_user, read_from};
 use super::rules::{self, Landing};
 use super::state::WorkflowState;
 
@@ -40,13 +38,6 @@ impl Workflow {
     /// process holds it, the workflow opens read-only ([`Workflow::read_only`] says why).
     pub fn open(project: &Project, user: Option<&str>) -> Result<Workflow, WorkflowError> {
         let events_dir = project.events_dir();
-        let writer = match user {
-            Some(u) => match LogWriter::open(&events_dir, u)? {
-                OpenedLog::Writer(w) => Some(w),
-                OpenedLog::Locked => None,
-            },
-            None => None,
-        };
         let initial_roster: BTreeMap<String, BTreeSet<Role>> = project
             .file
             .roster
@@ -70,9 +61,22 @@ impl Workflow {
             problems: Vec::new(),
             torn: BTreeMap::new(),
             user: user.map(str::to_string),
-            writer,
+            writer: None,
         };
         wf.refresh()?;
+        // Only a roster member gets a log (and its lock); others stay readers.
+        if let Some(u) = user.filter(|u| wf.state.roster.contains_key(*u)) {
+            if let OpenedLog::Writer(w) = LogWriter::open(&wf.events_dir, u)? {
+                wf.writer = Some(w);
+            }
+            // The writer may have cut a torn tail off its log: read from scratch.
+            wf.cursors.clear();
+            wf.torn.clear();
+            wf.problems.clear();
+            wf.events.clear();
+            wf.state = WorkflowState::new(wf.initial_roster.clone(), wf.initial_settings.clone());
+            wf.refresh()?;
+        }
         Ok(wf)
     }
 
@@ -99,6 +103,9 @@ impl Workflow {
     pub fn read_only(&self) -> Option<WorkflowError> {
         match (&self.user, &self.writer) {
             (None, _) => Some(WorkflowError::NoUser),
+            (Some(u), None) if !self.state.roster.contains_key(u) => {
+                Some(WorkflowError::NotAMember { user: u.clone() })
+            }
             (Some(u), None) => Some(WorkflowError::ReadOnly {
                 user: u.clone(),
                 path: log_path(&self.events_dir, u),
@@ -138,12 +145,8 @@ impl Workflow {
                 if p.torn {
                     self.torn.insert(path.clone(), p);
                 } else {
-                    if let Some(line) = fs::read(&path)
-                        .ok()
-                        .and_then(|b| b.split(|&c| c == b'\n').nth(p.line - 1).map(<[u8]>::to_vec))
-                    {
-                        quarantine(&path, &line)?;
-                    }
+                    // Only the log's owner copies it to quarantine (when it opens the log),
+                    // so reading a project never writes to it.
                     self.problems.push(p);
                 }
             }
@@ -185,8 +188,18 @@ impl Workflow {
         let is_known = |t: &str| known.contains_key(t);
         match rules::check(&self.state, &is_known, &user, &kind)? {
             Landing::Apply => {}
-            Landing::LateVote => return Err(late_vote_error(&self.state, &kind)),
-            Landing::ConflictingRevision => return Err(conflict_error(&self.state, &kind)),
+            Landing::LateVote | Landing::VoteOnConflict => {
+                return Err(late_vote_error(&self.state, &kind));
+            }
+            Landing::ConflictingRevision => {
+                let EventKind::Submit {
+                    sample, revision, ..
+                } = &kind
+                else {
+                    unreachable!("only submits conflict")
+                };
+                return Err(rules::submit_refusal(&self.state, sample, *revision));
+            }
         }
         let clock = self.state.max_clock + 1;
         let time = chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true);
@@ -288,9 +301,16 @@ impl Workflow {
         comment: &str,
         pins: Vec<Pin>,
     ) -> Result<Event, WorkflowError> {
+        // Name the submit seen, so a race with another revision cannot redirect the vote.
+        let of = self
+            .state
+            .sample(sample)
+            .and_then(|f| f.revisions.iter().find(|r| r.number == revision))
+            .map(|r| r.event.clone());
         self.write(EventKind::Vote {
             sample: sample.into(),
             revision,
+            of,
             verdict,
             comment: comment.into(),
             pins,
@@ -371,24 +391,5 @@ fn late_vote_error(state: &WorkflowState, kind: &EventKind) -> WorkflowError {
             sample: sample.clone(),
             revision: *revision,
         }
-    }
-}
-
-fn conflict_error(state: &WorkflowState, kind: &EventKind) -> WorkflowError {
-    let EventKind::Submit {
-        sample, revision, ..
-    } = kind
-    else {
-        unreachable!("only submits conflict")
-    };
-    let latest = state
-        .sample(sample)
-        .and_then(|f| f.latest())
-        .map(|r| r.number)
-        .unwrap_or(0);
-    WorkflowError::WrongRevisionNumber {
-        sample: sample.clone(),
-        expected: latest + 1,
-        got: *revision,
     }
 }

@@ -1,0 +1,362 @@
+//! Opening a project of 10,000 samples and 60,000 events, state folded (budget: 300 ms):
+//! `Project::open` + `Workflow::open(&project, None)` together, and the parts alone
+//! (reading and parsing the logs; sorting and folding parsed events).
+//!
+//! The project is realistic: two annotators and five reviewers (eight logs with the
+//! maintainer); every sample submitted and reviewed by a panel of three, 30% sent back
+//! once with two rejections, 20% sent back after a split vote, every fifth sample
+//! discussed in comments; all 10,000 accepted in the end. The log lines are written
+//! directly (the same bytes the writer produces, chained), which is much faster than
+//! 60,000 fsync'd writes.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::fs;
+use std::path::Path;
+use std::time::Duration;
+
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use regseg::core::category::{self, Category};
+use regseg::core::mask::Mask;
+use regseg::core::mask_store::sha256_hex;
+use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::sample::{Box2d, NuscenesIds, Sample, Split};
+use regseg::core::sample_state::SampleState;
+use regseg::core::workflow::event::{EVENT_VERSION, GENESIS};
+use regseg::core::workflow::fold::{fold, sort_events};
+use regseg::core::workflow::log::{LogCursor, read_from};
+use regseg::core::workflow::verify::verify;
+use regseg::core::workflow::{Event, EventKind, Pin, Source, Verdict, Workflow, WorkflowState};
+
+const SAMPLES: usize = 10_000;
+const EVENTS: usize = 60_000;
+const ANNOTATORS: [&str; 2] = ["ann1", "ann2"];
+const REVIEWERS: [&str; 5] = ["rev1", "rev2", "rev3", "rev4", "rev5"];
+
+fn samples() -> Vec<Sample> {
+    let commands = [
+        "park behind the red van on the right",
+        "follow the white car in the left lane",
+        "turn right at the intersection after the bus",
+        "switch to the left lane behind the silver truck",
+    ];
+    (0..SAMPLES)
+        .map(|i| {
+            let command = commands[i % commands.len()].to_string();
+            Sample {
+                token: format!("{:032x}", i as u128 * 0x9e37_79b9_7f4a_7c15),
+                split: [Split::Train, Split::Val, Split::Test][i % 3],
+                image: format!("img_train_{i}.jpg"),
+                image_root: None,
+                image_size: Some([1600, 900]),
+                suggested_category: category::suggest(&command).category,
+                command,
+                box2d: Some(Box2d {
+                    x: 800.0,
+                    y: 450.0,
+                    w: 60.0,
+                    h: 40.0,
+                }),
+                box3d: None,
+                object_class: Some("vehicle.car".into()),
+                nuscenes: NuscenesIds {
+                    scene_token: Some(format!("{:032x}", i / 10)),
+                    sample_token: Some(format!("{:032x}", i / 3)),
+                    box_token: Some(format!("{:032x}", i * 7)),
+                },
+                rnr_index: Some(i as u32),
+                proposals: vec![],
+            }
+        })
+        .collect()
+}
+
+/// One step of a sample's history: who does what.
+enum Step {
+    Submit(&'static str, u32),
+    Vote(&'static str, u32, Verdict),
+    Comment(&'static str, u32),
+}
+
+/// Sample `i`'s history, in its own order.
+fn script(i: usize) -> Vec<Step> {
+    use Step::*;
+    use Verdict::{Accept as A, SendBack as S};
+    let ann = ANNOTATORS[i % ANNOTATORS.len()];
+    let r = |k: usize| REVIEWERS[(i + k) % REVIEWERS.len()];
+    let mut steps = match i % 10 {
+        // A split vote, accepted in the first round.
+        0..=4 => vec![
+            Submit(ann, 1),
+            Vote(r(0), 1, A),
+            Vote(r(1), 1, S),
+            Vote(r(2), 1, A),
+        ],
+        // Two rejections, then accepted.
+        5..=7 => vec![
+            Submit(ann, 1),
+            Vote(r(0), 1, S),
+            Vote(r(1), 1, S),
+            Submit(ann, 2),
+            Vote(r(3), 2, A),
+            Vote(r(4), 2, A),
+        ],
+        // Sent back after a split vote, accepted after another.
+        _ => vec![
+            Submit(ann, 1),
+            Vote(r(0), 1, S),
+            Vote(r(1), 1, A),
+            Vote(r(2), 1, S),
+            Submit(ann, 2),
+            Vote(r(3), 2, A),
+            Vote(r(4), 2, S),
+            Vote(r(0), 2, A),
+        ],
+    };
+    if i.is_multiple_of(5) {
+        steps.insert(2, Comment("boss", 1));
+        steps.insert(3, Comment(ann, 1));
+        steps.insert(4, Comment(r(0), 1));
+    }
+    steps
+}
+
+/// One user's log being written.
+#[derive(Default)]
+struct Log {
+    bytes: Vec<u8>,
+    seq: u64,
+    last_hash: String,
+}
+
+fn build(root: &Path) {
+    let roster = ANNOTATORS
+        .iter()
+        .map(|n| (n, Role::Annotator))
+        .chain(REVIEWERS.iter().map(|n| (n, Role::Reviewer)))
+        .chain([(&"boss", Role::Maintainer)])
+        .map(|(n, role)| Member {
+            name: (*n).into(),
+            roles: vec![role],
+        })
+        .collect();
+    let file = ProjectFile {
+        schema_version: SCHEMA_VERSION,
+        name: "bench-workflow".into(),
+        created: "2026-12-13T00:00:00Z".into(),
+        settings: Settings::default(),
+        roster,
+        image_roots: BTreeMap::from([("main".into(), "images".into())]),
+    };
+    let samples = samples();
+    let project = Project::create(root, file, &samples).expect("create");
+    let masks: Vec<String> = (0..4u32)
+        .map(|k| {
+            let mut m = Mask::new(160, 90);
+            for y in 40..90 {
+                m.fill_span(y, 60 - (y - 40) + k * 5, 100 + (y - 40) + k * 5, true);
+            }
+            project.masks().put(&m).expect("store mask")
+        })
+        .collect();
+
+    // Samples are worked on a hundred at a time, a step of each in turn, so the logs
+    // interleave as they would; the Lamport clock rises with every event.
+    let mut logs: HashMap<&str, Log> = HashMap::new();
+    let mut clock = 0u64;
+    let base_time = chrono::DateTime::parse_from_rfc3339("2026-12-13T08:00:00Z").expect("time");
+    for chunk in (0..SAMPLES).collect::<Vec<_>>().chunks(100) {
+        let scripts: Vec<(usize, Vec<Step>)> = chunk.iter().map(|&i| (i, script(i))).collect();
+        let longest = scripts.iter().map(|(_, s)| s.len()).max().unwrap_or(0);
+        for k in 0..longest {
+            for (i, steps) in &scripts {
+                let Some(step) = steps.get(k) else { continue };
+                let sample = samples[*i].token.clone();
+                let (user, kind) = match *step {
+                    Step::Submit(user, revision) => (
+                        user,
+                        EventKind::Submit {
+                            sample,
+                            revision,
+                            mask: masks[(*i + revision as usize) % masks.len()].clone(),
+                            category: samples[*i].suggested_category,
+                            source: if i.is_multiple_of(3) {
+                                Source::Model {
+                                    id: "rnr-v1".into(),
+                                    edited: 0.12,
+                                }
+                            } else {
+                                Source::Manual
+                            },
+                            time_spent: 41.5,
+                            pre_accepted: false,
+                        },
+                    ),
+                    Step::Vote(user, revision, verdict) => (
+                        user,
+                        EventKind::Vote {
+                            sample,
+                            revision,
+                            of: None,
+                            verdict,
+                            comment: if verdict == Verdict::SendBack {
+                                "the region crosses into the oncoming lane".into()
+                            } else {
+                                String::new()
+                            },
+                            pins: if verdict == Verdict::SendBack {
+                                vec![Pin { x: 812.0, y: 640.5 }]
+                            } else {
+                                vec![]
+                            },
+                        },
+                    ),
+                    Step::Comment(user, revision) => (
+                        user,
+                        EventKind::Comment {
+                            sample,
+                            revision: Some(revision),
+                            text: "is the bus stop navigable here?".into(),
+                            pins: vec![],
+                        },
+                    ),
+                };
+                clock += 1;
+                let log = logs.entry(user).or_default();
+                log.seq += 1;
+                let event = Event {
+                    v: EVENT_VERSION,
+                    user: user.into(),
+                    seq: log.seq,
+                    clock,
+                    time: (base_time + chrono::Duration::seconds(clock as i64 * 7))
+                        .to_utc()
+                        .to_rfc3339_opts(chrono::SecondsFormat::Millis, true),
+                    prev: if log.last_hash.is_empty() {
+                        GENESIS.into()
+                    } else {
+                        log.last_hash.clone()
+                    },
+                    kind,
+                };
+                let line = serde_json::to_vec(&event).expect("serialise");
+                log.last_hash = sha256_hex(&line);
+                log.bytes.extend_from_slice(&line);
+                log.bytes.push(b'\n');
+            }
+        }
+    }
+    assert_eq!(clock as usize, EVENTS);
+    assert_eq!(logs.len(), 8);
+    for (user, log) in logs {
+        fs::write(
+            project.events_dir().join(format!("{user}.jsonl")),
+            log.bytes,
+        )
+        .expect("write log");
+    }
+
+    // The data is what it claims to be: the chains verify, every event counts, and every
+    // sample ends accepted.
+    let report = verify(&project);
+    assert!(
+        report.breaks.is_empty() && report.warnings.is_empty(),
+        "{}",
+        report.to_text()
+    );
+    assert_eq!(report.events, EVENTS);
+    let wf = Workflow::open(&project, None).expect("open");
+    let state = wf.state();
+    assert_eq!(state.events, EVENTS);
+    assert!(
+        state.ignored.is_empty(),
+        "{:?}",
+        &state.ignored[..3.min(state.ignored.len())]
+    );
+    assert_eq!(state.samples.len(), SAMPLES);
+    assert!(
+        state
+            .samples
+            .values()
+            .all(|f| f.state == SampleState::Accepted)
+    );
+}
+
+fn bench(c: &mut Criterion) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let root = dir.path().join("p");
+    build(&root);
+
+    let mut group = c.benchmark_group("workflow");
+    group.sample_size(30);
+    group.measurement_time(Duration::from_secs(8));
+    group.bench_function("open_10k_samples_60k_events", |b| {
+        b.iter(|| {
+            let project = Project::open(&root).expect("open project");
+            let wf = Workflow::open(&project, None).expect("open workflow");
+            let accepted = wf
+                .state()
+                .samples
+                .values()
+                .filter(|f| f.state == SampleState::Accepted)
+                .count();
+            std::hint::black_box(accepted)
+        })
+    });
+
+    let project = Project::open(&root).expect("open project");
+    let logs: Vec<_> = fs::read_dir(project.events_dir())
+        .expect("events")
+        .map(|e| e.expect("entry").path())
+        .collect();
+    group.bench_function("read_and_parse_60k_events", |b| {
+        b.iter(|| {
+            let n: usize = logs
+                .iter()
+                .map(|p| {
+                    read_from(p, &LogCursor::default())
+                        .expect("read")
+                        .events
+                        .len()
+                })
+                .sum();
+            std::hint::black_box(n)
+        })
+    });
+
+    let events = Workflow::open(&project, None)
+        .expect("open")
+        .events()
+        .to_vec();
+    let roster: BTreeMap<String, BTreeSet<Role>> = project
+        .file
+        .roster
+        .iter()
+        .map(|m| (m.name.clone(), m.roles.iter().copied().collect()))
+        .collect();
+    let tokens: HashMap<String, Category> = project
+        .samples()
+        .iter()
+        .map(|s| (s.token.clone(), s.suggested_category))
+        .collect();
+    let known = |t: &str| tokens.contains_key(t);
+    group.bench_function("sort_and_fold_60k_events", |b| {
+        b.iter_batched(
+            || {
+                let mut shuffled = events.clone();
+                shuffled.reverse();
+                shuffled
+            },
+            |mut events| {
+                sort_events(&mut events);
+                let mut state = WorkflowState::new(roster.clone(), project.file.settings.clone());
+                fold(&mut state, &known, &events);
+                std::hint::black_box(state.samples.len())
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
