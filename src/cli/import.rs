@@ -9,7 +9,6 @@ use crate::core::atomic_file::write_atomic;
 use crate::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
 use crate::core::rnr_masks::{IMPORT_USER, import_masks};
 use crate::core::talk2car_import::{ImageFolders, import_files};
-use crate::synth::demo_project::copy_images;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -146,7 +145,7 @@ fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
     let project = Project::create(&a.out, file, &outcome.samples)
         .with_context(|| format!("creating the project in {}", a.out.display()))?;
     if a.copy_images {
-        copy_images(&project, &folders)?;
+        folders.copy_into(&project)?;
     }
     if let Some(landing) = a.masks {
         let dirs: Vec<std::path::PathBuf> = outcome

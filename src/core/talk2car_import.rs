@@ -30,6 +30,25 @@ impl ImageFolders {
             _ => &self.main,
         }
     }
+
+    /// Copies every sample's image that exists into the project's own image folders
+    /// (`regseg import --copy-images`); missing ones were reported by the import.
+    pub fn copy_into(&self, project: &super::project::Project) -> anyhow::Result<()> {
+        use anyhow::Context;
+        for sample in project.samples() {
+            let from = self.folder_of(sample).join(&sample.image);
+            if !from.is_file() {
+                continue;
+            }
+            let to = project.image_path(sample);
+            if let Some(dir) = to.parent() {
+                fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            }
+            fs::copy(&from, &to)
+                .with_context(|| format!("copying {} to {}", from.display(), to.display()))?;
+        }
+        Ok(())
+    }
 }
 
 /// The samples read from all files, merged by command token, and the report.

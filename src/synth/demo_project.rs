@@ -104,7 +104,7 @@ pub fn build(config: &DemoConfig, dir: &Path) -> anyhow::Result<DemoSummary> {
     };
     let project = Project::create(dir, file, &outcome.samples)
         .with_context(|| format!("creating the project in {}", dir.display()))?;
-    copy_images(&project, &folders)?;
+    folders.copy_into(&project)?;
     let report_path = project.root().join("samples/import-report.json");
     write_atomic(&report_path, &serde_json::to_vec_pretty(report)?)
         .with_context(|| format!("writing {}", report_path.display()))?;
@@ -113,28 +113,6 @@ pub fn build(config: &DemoConfig, dir: &Path) -> anyhow::Result<DemoSummary> {
     let team = demo_team::run(&project, &truth, config.seed)
         .with_context(|| format!("running the demo team on {}", dir.display()))?;
     Ok(DemoSummary { synth, team })
-}
-
-/// Copies every sample's image that exists into the project's own image folders (what
-/// `regseg import talk2car --copy-images` does).
-pub fn copy_images(project: &Project, folders: &ImageFolders) -> anyhow::Result<()> {
-    for sample in project.samples() {
-        let source_dir = match (sample.image_root(), &folders.regseg_test) {
-            ("regseg_test", Some(dir)) => dir,
-            _ => &folders.main,
-        };
-        let from = source_dir.join(&sample.image);
-        if !from.is_file() {
-            continue; // reported as missing by the import already
-        }
-        let to = project.image_path(sample);
-        if let Some(dir) = to.parent() {
-            fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        }
-        fs::copy(&from, &to)
-            .with_context(|| format!("copying {} to {}", from.display(), to.display()))?;
-    }
-    Ok(())
 }
 
 /// Every sample's ground truth: the RNR mask the renderer wrote beside the command files,

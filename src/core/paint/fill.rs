@@ -99,8 +99,14 @@ fn write_region(
     mask.mark_dirty(bounds);
 }
 
+/// A byte the hole fill writes while it explores; never left in a mask.
+const PENDING: u8 = 2;
+
 /// Fills the background hole around (x, y) with foreground. Refuses a region that
 /// reaches the border: that is the outside, not a hole.
+///
+/// The region is marked in the mask itself (no second bitmap), then either committed or
+/// rolled back, so a whole-image hole costs about two passes over it.
 pub fn fill_hole(
     mask: &mut Mask,
     rec: &mut StrokeRecorder,
@@ -117,14 +123,69 @@ pub fn fill_hole(
             what: "inside the mask",
         });
     }
-    let (region, border, bounds) = {
-        let m = &*mask;
-        flood(m.width(), m.height(), x, y, |px, py| !m.get(px, py))
+    let (w, h) = (mask.width(), mask.height());
+    let mut stack = vec![(x, y)];
+    let mut border = false;
+    let mut bounds = PixelRect {
+        x0: x,
+        y0: y,
+        x1: x + 1,
+        y1: y + 1,
     };
+    while let Some((sx, sy)) = stack.pop() {
+        let row = mask.row_mut(sy);
+        if row[sx as usize] != 0 {
+            continue;
+        }
+        let (mut l, mut r) = (sx as usize, sx as usize);
+        while l > 0 && row[l - 1] == 0 {
+            l -= 1;
+        }
+        while r + 1 < w as usize && row[r + 1] == 0 {
+            r += 1;
+        }
+        row[l..=r].fill(PENDING);
+        border |= l == 0 || r + 1 == w as usize || sy == 0 || sy + 1 == h;
+        bounds = bounds.union(&PixelRect {
+            x0: l as u32,
+            y0: sy,
+            x1: r as u32 + 1,
+            y1: sy + 1,
+        });
+        for ny in [sy.wrapping_sub(1), sy + 1] {
+            if ny >= h {
+                continue;
+            }
+            let nrow = mask.row(ny);
+            let mut px = l;
+            while px <= r {
+                if nrow[px] == 0 {
+                    stack.push((px as u32, ny));
+                    // One seed per run of fillable pixels in the neighbouring row.
+                    while px <= r && nrow[px] == 0 {
+                        px += 1;
+                    }
+                } else {
+                    px += 1;
+                }
+            }
+        }
+    }
+    let commit = if border { 0 } else { 1 };
+    if !border {
+        rec.touch_mapped(mask, bounds, |v| if v == PENDING { 0 } else { v });
+    }
+    for yy in bounds.y0..bounds.y1 {
+        for p in &mut mask.row_mut(yy)[bounds.x0 as usize..bounds.x1 as usize] {
+            if *p == PENDING {
+                *p = commit;
+            }
+        }
+    }
     if border {
         return Err(FillError::NotEnclosed { x, y });
     }
-    write_region(mask, rec, &region, bounds, true);
+    mask.mark_dirty(bounds);
     Ok(bounds)
 }
 

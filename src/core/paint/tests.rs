@@ -194,3 +194,28 @@ fn polygon_fill_matches_pixel_centres() {
     );
     assert_eq!(c.count_foreground(), 100);
 }
+
+#[test]
+fn a_hole_fill_undoes_exactly_and_a_refused_one_leaves_no_marks() {
+    let mut m = Mask::new(70, 40);
+    for y in 5..35 {
+        m.fill_span(y, 5, 60, true);
+    }
+    for y in 10..30 {
+        m.fill_span(y, 10, 50, false);
+    }
+    let before = m.clone();
+    let mut rec = StrokeRecorder::default();
+    assert!(fill_hole(&mut m, &mut rec, 1, 1).is_err());
+    assert_eq!(
+        m.as_bytes(),
+        before.as_bytes(),
+        "no pending marks left behind"
+    );
+    fill_hole(&mut m, &mut rec, 20, 20).unwrap();
+    assert!(m.as_bytes().iter().all(|&b| b <= 1));
+    let mut history = History::new(1 << 20);
+    history.push(rec.finish(&m));
+    history.undo(&mut m);
+    assert_eq!(m.as_bytes(), before.as_bytes());
+}

@@ -60,6 +60,12 @@ pub struct StrokeRecorder {
 impl StrokeRecorder {
     /// Call before writing into `rect`: copies every tile of it not yet copied.
     pub fn touch(&mut self, mask: &Mask, rect: PixelRect) {
+        self.touch_mapped(mask, rect, |v| v);
+    }
+
+    /// Like [`StrokeRecorder::touch`], for a tool that marked pixels in place before it
+    /// knew its rectangle: `original` maps a stored byte back to what it was.
+    pub fn touch_mapped(&mut self, mask: &Mask, rect: PixelRect, original: impl Fn(u8) -> u8) {
         let rect = PixelRect {
             x0: rect.x0.min(mask.width()),
             y0: rect.y0.min(mask.height()),
@@ -78,7 +84,11 @@ impl StrokeRecorder {
                         x1: ((tx + 1) * TILE).min(mask.width()),
                         y1: ((ty + 1) * TILE).min(mask.height()),
                     };
-                    (tile, mask.copy_rect(tile))
+                    let mut pixels = mask.copy_rect(tile);
+                    for p in &mut pixels {
+                        *p = original(*p);
+                    }
+                    (tile, pixels)
                 });
             }
         }
