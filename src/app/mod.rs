@@ -138,7 +138,13 @@ impl eframe::App for RegsegApp {
         egui::Panel::left("queue")
             .default_size(300.0)
             .show(ui, |ui| {
-                clicked = queue_view::show(ui, self.project.samples(), self.selected);
+                let workflow = self.workflow.as_ref().ok();
+                let state_of = |token: &str| {
+                    workflow
+                        .map(|wf| wf.state().state_of(token).id())
+                        .unwrap_or("?")
+                };
+                clicked = queue_view::show(ui, self.project.samples(), &state_of, self.selected);
             });
         if let Some(i) = clicked {
             self.select(i);

@@ -4,7 +4,13 @@ use egui::Ui;
 
 use crate::core::sample::Sample;
 
-pub fn show(ui: &mut Ui, samples: &[Sample], selected: usize) -> Option<usize> {
+/// `state_of` gives each sample's workflow state as shown (e.g. `in_review`).
+pub fn show(
+    ui: &mut Ui,
+    samples: &[Sample],
+    state_of: &dyn Fn(&str) -> &'static str,
+    selected: usize,
+) -> Option<usize> {
     let mut clicked = None;
     ui.heading("Queue");
     let row_height = ui.text_style_height(&egui::TextStyle::Body) + 4.0;
