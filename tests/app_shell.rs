@@ -105,7 +105,7 @@ fn shows_command_and_image_then_a_clear_message_for_a_missing_image() {
 
     // The queue still works after the failure: back to the first sample by clicking it.
     harness
-        .get_by_label_contains("val · Stop/Park · park behind the grey van")
+        .get_by_label_contains("unannotated · val · Stop/Park · park behind the grey van")
         .click();
     step_until(&mut harness, "image 160 x 90");
     assert_shows(&harness, "sample s0 (1/2)");

@@ -20,7 +20,8 @@ pub fn show(
             for i in rows {
                 let s = &samples[i];
                 let text = format!(
-                    "{} · {} · {}",
+                    "{} · {} · {} · {}",
+                    state_of(&s.token),
                     s.split,
                     s.suggested_category.label(),
                     s.command
