@@ -15,17 +15,20 @@ use std::sync::mpsc;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use regseg::core::category::{self, Category};
+use regseg::core::category::Category;
 use regseg::core::mask::Mask;
 use regseg::core::mask_png::encode_png;
 use regseg::core::mask_store::sha256_hex;
 use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
-use regseg::core::sample::{Box2d, Sample, Split};
+use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::verify::verify;
 use regseg::core::workflow::{
     Decision, Event, EventKind, Pin, Source, Verdict, Workflow, WorkflowError,
 };
+
+mod common;
+use common::Rng;
 
 const CHILD_ENV: &str = "REGSEG_CONC_CHILD";
 const USER_ENV: &str = "REGSEG_CONC_USER";
@@ -34,51 +37,12 @@ const SAMPLES: usize = 300;
 /// How long each writer writes.
 const WRITE_FOR: Duration = Duration::from_secs(3);
 
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-}
-
 fn token(i: usize) -> String {
     format!("s{i:04}")
 }
 
 fn sample(i: usize) -> Sample {
-    let command = [
-        "park behind the red van",
-        "follow the white car",
-        "turn left after the bus",
-    ][i % 3];
-    Sample {
-        token: token(i),
-        split: Split::Val,
-        image: format!("img_val_{i}.jpg"),
-        image_root: None,
-        image_size: Some([48, 27]),
-        command: command.into(),
-        box2d: Some(Box2d {
-            x: 4.0,
-            y: 4.0,
-            w: 8.0,
-            h: 6.0,
-        }),
-        box3d: None,
-        object_class: Some("vehicle.car".into()),
-        nuscenes: Default::default(),
-        rnr_index: None,
-        proposals: vec![],
-        suggested_category: category::suggest(command).category,
-    }
+    common::sample(token(i), Split::Val, i, [48, 27])
 }
 
 /// A panel of one (quorum one), so one reviewer decides every round and the two writers

@@ -21,15 +21,18 @@ use std::sync::mpsc;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use regseg::core::category::{self, Category};
+use regseg::core::category::Category;
 use regseg::core::mask::Mask;
 use regseg::core::mask_store::sha256_hex;
 use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
-use regseg::core::sample::{Box2d, Sample, Split};
+use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::log::quarantine_path;
 use regseg::core::workflow::verify::{VerifyReport, verify};
 use regseg::core::workflow::{EventKind, Pin, Source, Verdict, Workflow};
+
+mod common;
+use common::Rng;
 
 const CHILD_ENV: &str = "REGSEG_CRASH_CHILD";
 const USER_ENV: &str = "REGSEG_CRASH_USER";
@@ -41,51 +44,13 @@ const ROUNDS: usize = 100;
 const AHEAD: usize = 2;
 
 /// SplitMix64, seeded, so a failing round can be told apart from the others.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-}
 
 fn token(i: usize) -> String {
     format!("s{i:04}")
 }
 
 fn sample(i: usize) -> Sample {
-    let command = [
-        "park behind the red van",
-        "follow the white car",
-        "turn left after the bus",
-    ][i % 3];
-    Sample {
-        token: token(i),
-        split: Split::Train,
-        image: format!("img_train_{i}.jpg"),
-        image_root: None,
-        image_size: Some([48, 27]),
-        command: command.into(),
-        box2d: Some(Box2d {
-            x: 4.0,
-            y: 4.0,
-            w: 8.0,
-            h: 6.0,
-        }),
-        box3d: None,
-        object_class: Some("vehicle.car".into()),
-        nuscenes: Default::default(),
-        rnr_index: None,
-        proposals: vec![],
-        suggested_category: category::suggest(command).category,
-    }
+    common::sample(token(i), Split::Train, i, [48, 27])
 }
 
 fn create_project(root: &Path, samples: usize) -> Project {

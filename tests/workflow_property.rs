@@ -15,16 +15,19 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
-use regseg::core::category::{self, Category};
+use regseg::core::category::Category;
 use regseg::core::mask::Mask;
 use regseg::core::mask_store::sha256_hex;
 use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
-use regseg::core::sample::{Box2d, Sample, Split};
+use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::event::GENESIS;
 use regseg::core::workflow::fold::{fold, sort_events};
 use regseg::core::workflow::verify::verify;
 use regseg::core::workflow::{Event, Pin, Source, Verdict, Workflow, WorkflowState};
+
+mod common;
+use common::Rng;
 
 const SAMPLES: usize = 4;
 
@@ -44,31 +47,7 @@ fn token(i: usize) -> String {
 }
 
 fn sample(i: usize) -> Sample {
-    let command = [
-        "park behind the red van",
-        "follow the white car",
-        "turn left after the bus",
-    ][i % 3];
-    Sample {
-        token: token(i),
-        split: Split::Val,
-        image: format!("img_val_{i}.jpg"),
-        image_root: None,
-        image_size: Some([32, 18]),
-        command: command.into(),
-        box2d: Some(Box2d {
-            x: 4.0,
-            y: 4.0,
-            w: 8.0,
-            h: 6.0,
-        }),
-        box3d: None,
-        object_class: Some("vehicle.car".into()),
-        nuscenes: Default::default(),
-        rnr_index: None,
-        proposals: vec![],
-        suggested_category: category::suggest(command).category,
-    }
+    common::sample(token(i), Split::Val, i, [32, 18])
 }
 
 fn project_file() -> ProjectFile {
@@ -132,25 +111,6 @@ fn scripts() -> impl Strategy<Value = Script> {
 }
 
 /// SplitMix64: enough randomness for shuffles, reproducible from the case's seed.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-    fn shuffle<T>(&mut self, v: &mut [T]) {
-        for i in (1..v.len()).rev() {
-            v.swap(i, self.below(i as u64 + 1) as usize);
-        }
-    }
-}
 
 fn mask_for(pick: u8) -> Mask {
     let mut m = Mask::new(32, 18);

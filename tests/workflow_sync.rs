@@ -8,44 +8,22 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
 use std::path::Path;
 
-use regseg::core::category::{self, Category};
+use regseg::core::category::Category;
 use regseg::core::mask::Mask;
 use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
-use regseg::core::sample::{Box2d, Sample, Split};
+use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::verify::verify;
 use regseg::core::workflow::{Event, EventKind, Source, Verdict, Workflow};
 
-fn sample(i: usize) -> Sample {
-    let command = [
-        "park behind the red van",
-        "follow the white car",
-        "turn left after the bus",
-    ][i % 3];
-    Sample {
-        token: format!("s{i}"),
-        split: Split::Val,
-        image: format!("img_val_{i}.jpg"),
-        image_root: None,
-        image_size: Some([40, 24]),
-        command: command.into(),
-        box2d: Some(Box2d {
-            x: 4.0,
-            y: 4.0,
-            w: 8.0,
-            h: 6.0,
-        }),
-        box3d: None,
-        object_class: Some("vehicle.car".into()),
-        nuscenes: Default::default(),
-        rnr_index: None,
-        proposals: vec![],
-        suggested_category: category::suggest(command).category,
-    }
-}
+mod common;
 
 /// Samples s1..s6; annotators ann (who works in copy A) and bob (copy B); reviewers
 /// rev1, rev2 (A) and rev3, rev4 (B); the maintainer boss (B).
+fn sample(i: usize) -> Sample {
+    common::sample(format!("s{i}"), Split::Val, i, [40, 24])
+}
+
 fn create_project(root: &Path) -> Project {
     let member = |name: &str, roles: Vec<Role>| Member {
         name: name.into(),
