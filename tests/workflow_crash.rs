@@ -43,8 +43,6 @@ const ROUNDS: usize = 100;
 /// Rounds whose writers are started ahead of time.
 const AHEAD: usize = 2;
 
-/// SplitMix64, seeded, so a failing round can be told apart from the others.
-
 fn token(i: usize) -> String {
     format!("s{i:04}")
 }

@@ -110,8 +110,6 @@ fn scripts() -> impl Strategy<Value = Script> {
         })
 }
 
-/// SplitMix64: enough randomness for shuffles, reproducible from the case's seed.
-
 fn mask_for(pick: u8) -> Mask {
     let mut m = Mask::new(32, 18);
     m.fill_span(

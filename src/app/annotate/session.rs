@@ -1,0 +1,165 @@
+//! The mask being edited for one sample: the strokes in progress and their undo history.
+//!
+//! No egui here: the canvas turns pointer events into image coordinates and calls these.
+
+use std::time::Instant;
+
+use crate::core::mask::Mask;
+use crate::core::paint::brush;
+use crate::core::paint::undo::{History, StrokeRecorder};
+
+/// Undo memory per sample: deep enough for hundreds of brush strokes on a 1600 x 900 mask.
+const HISTORY_BYTES: usize = 128 << 20;
+
+struct ActiveStroke {
+    recorder: StrokeRecorder,
+    last: (f32, f32),
+    radius: f32,
+    value: bool,
+}
+
+pub struct EditSession {
+    token: String,
+    mask: Mask,
+    history: History,
+    stroke: Option<ActiveStroke>,
+    /// The revision the mask started from (None: started empty).
+    base_revision: Option<u32>,
+    /// When work on this sample began, for the submit's `time_spent`.
+    started: Instant,
+}
+
+impl EditSession {
+    pub fn new(token: String, mask: Mask, base_revision: Option<u32>) -> EditSession {
+        EditSession {
+            token,
+            mask,
+            history: History::new(HISTORY_BYTES),
+            stroke: None,
+            base_revision,
+            started: Instant::now(),
+        }
+    }
+
+    pub fn token(&self) -> &str {
+        &self.token
+    }
+    pub fn mask(&self) -> &Mask {
+        &self.mask
+    }
+    /// For the overlay upload, which takes the dirty rectangle.
+    pub fn mask_mut(&mut self) -> &mut Mask {
+        &mut self.mask
+    }
+    pub fn base_revision(&self) -> Option<u32> {
+        self.base_revision
+    }
+    pub fn history(&self) -> &History {
+        &self.history
+    }
+    pub fn is_stroking(&self) -> bool {
+        self.stroke.is_some()
+    }
+    pub fn elapsed_secs(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+
+    /// Starts a stroke with one dab at `at` (image pixels); `value` false erases.
+    pub fn begin_stroke(&mut self, at: (f32, f32), radius: f32, value: bool) {
+        self.end_stroke();
+        let mut recorder = StrokeRecorder::default();
+        brush::dab(&mut self.mask, &mut recorder, at.0, at.1, radius, value);
+        self.stroke = Some(ActiveStroke {
+            recorder,
+            last: at,
+            radius,
+            value,
+        });
+    }
+
+    /// Joins the last pointer sample to `to`, so fast motion leaves no gaps.
+    pub fn continue_stroke(&mut self, to: (f32, f32)) {
+        let Some(s) = &mut self.stroke else {
+            return;
+        };
+        if s.last == to {
+            return;
+        }
+        brush::segment(
+            &mut self.mask,
+            &mut s.recorder,
+            s.last,
+            to,
+            s.radius,
+            s.value,
+        );
+        s.last = to;
+    }
+
+    /// Closes the stroke in progress as one undo step.
+    pub fn end_stroke(&mut self) {
+        if let Some(s) = self.stroke.take() {
+            self.history.push(s.recorder.finish(&self.mask));
+        }
+    }
+
+    pub fn undo(&mut self) -> bool {
+        self.end_stroke();
+        self.history.undo(&mut self.mask)
+    }
+
+    pub fn redo(&mut self) -> bool {
+        self.end_stroke();
+        self.history.redo(&mut self.mask)
+    }
+
+    /// After a submit, the mask on screen is that revision.
+    pub fn submitted(&mut self, revision: u32) {
+        self.base_revision = Some(revision);
+        self.started = Instant::now();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stroke_is_one_undo_step_and_redo_repaints_it_exactly() {
+        let mut s = EditSession::new("t".into(), Mask::new(64, 48), None);
+        s.begin_stroke((5.0, 5.0), 3.0, true);
+        s.continue_stroke((30.0, 20.0));
+        s.continue_stroke((50.0, 40.0));
+        s.end_stroke();
+        let painted = s.mask().clone();
+        assert!(painted.get(30, 20) && painted.get(5, 5) && painted.get(50, 40));
+        assert!(!painted.get(60, 5));
+        assert_eq!(s.history().len(), 1);
+
+        assert!(s.undo());
+        assert_eq!(s.mask().count_foreground(), 0);
+        assert!(s.redo());
+        assert_eq!(s.mask().as_bytes(), painted.as_bytes());
+    }
+
+    #[test]
+    fn erasing_clears_what_a_stroke_painted() {
+        let mut s = EditSession::new("t".into(), Mask::new(40, 40), None);
+        s.begin_stroke((20.0, 20.0), 8.0, true);
+        s.end_stroke();
+        s.begin_stroke((20.0, 20.0), 10.0, false);
+        s.end_stroke();
+        assert_eq!(s.mask().count_foreground(), 0);
+        assert!(s.undo());
+        assert!(s.mask().get(20, 20));
+    }
+
+    #[test]
+    fn undo_during_a_stroke_closes_it_first() {
+        let mut s = EditSession::new("t".into(), Mask::new(20, 20), None);
+        s.begin_stroke((10.0, 10.0), 2.0, true);
+        assert!(s.undo());
+        assert!(!s.is_stroking());
+        assert_eq!(s.mask().count_foreground(), 0);
+    }
+}

@@ -1,0 +1,284 @@
+//! The annotate view driven through egui_kittest on the real app: strokes paint the
+//! expected pixels, undo/redo restore them exactly, the eraser clears, Submit goes through
+//! the workflow, and a second instance of the user is read-only.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Duration;
+
+use egui::{Key, Modifiers, Pos2, pos2};
+use egui_kittest::Harness;
+use egui_kittest::kittest::{By, Queryable};
+use regseg::app::RegsegApp;
+use regseg::core::category;
+use regseg::core::mask::Mask;
+use regseg::core::paint::brush;
+use regseg::core::paint::undo::StrokeRecorder;
+use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::sample::{Box2d, Sample, Split};
+use regseg::core::workflow::Workflow;
+
+const W: u32 = 160;
+const H: u32 = 90;
+
+fn sample(token: &str, image: &str, command: &str) -> Sample {
+    Sample {
+        token: token.into(),
+        split: Split::Val,
+        image: image.into(),
+        image_root: None,
+        image_size: None,
+        command: command.into(),
+        box2d: Some(Box2d {
+            x: 10.0,
+            y: 10.0,
+            w: 30.0,
+            h: 20.0,
+        }),
+        box3d: None,
+        object_class: Some("vehicle.car".into()),
+        nuscenes: Default::default(),
+        rnr_index: None,
+        proposals: vec![],
+        suggested_category: category::suggest(command).category,
+    }
+}
+
+/// A project of two samples (both images present) with one annotator, `ann`.
+fn project(dir: &Path) -> Project {
+    let images = dir.join("images");
+    std::fs::create_dir_all(&images).unwrap();
+    for name in ["img_val_0.jpg", "img_val_1.jpg"] {
+        image::RgbImage::from_pixel(W, H, image::Rgb([90, 90, 90]))
+            .save(images.join(name))
+            .unwrap();
+    }
+    let file = ProjectFile {
+        schema_version: SCHEMA_VERSION,
+        name: "annotate-test".into(),
+        created: "2026-12-13T00:00:00Z".into(),
+        settings: Settings::default(),
+        roster: vec![Member {
+            name: "ann".into(),
+            roles: vec![Role::Annotator],
+        }],
+        image_roots: BTreeMap::from([("main".into(), images.display().to_string())]),
+    };
+    let samples = [
+        sample("s0", "img_val_0.jpg", "park behind the grey van"),
+        sample("s1", "img_val_1.jpg", "follow the white car"),
+    ];
+    Project::create(&dir.join("p"), file, &samples).unwrap()
+}
+
+fn app(project: Project) -> Harness<'static, RegsegApp> {
+    Harness::builder()
+        .with_size(egui::vec2(1200.0, 800.0))
+        .build_eframe(|cc| RegsegApp::new(&cc.egui_ctx, project, "ann".into()))
+}
+
+fn shows(harness: &Harness<'_, RegsegApp>, text: &str) -> bool {
+    harness
+        .query_all(By::new().predicate(move |n| {
+            n.label().is_some_and(|l| l.contains(text))
+                || n.value().is_some_and(|v| v.contains(text))
+        }))
+        .next()
+        .is_some()
+}
+
+/// Steps the UI until `text` shows, waiting for the image worker.
+fn step_until(harness: &mut Harness<'_, RegsegApp>, text: &str) {
+    for _ in 0..300 {
+        harness.step();
+        if shows(harness, text) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    panic!("{text:?} never appeared");
+}
+
+/// Steps until the canvas is up for the current sample (image decoded, mask ready).
+fn wait_for_canvas(harness: &mut Harness<'_, RegsegApp>) {
+    step_until(harness, "image 160 x 90");
+    harness.step();
+    assert!(harness.state().canvas_transform().is_some());
+}
+
+/// Drags the primary button through image points `path`, one frame per pointer sample,
+/// and returns the image points the app saw (mapped to the screen and back, as it does).
+fn drag(harness: &mut Harness<'_, RegsegApp>, path: &[(f32, f32)]) -> Vec<(f32, f32)> {
+    let t = harness.state().canvas_transform().unwrap();
+    let screen: Vec<Pos2> = path.iter().map(|&(x, y)| t.to_screen(pos2(x, y))).collect();
+    harness.hover_at(screen[0]);
+    harness.drag_at(screen[0]);
+    for &p in &screen[1..] {
+        harness.hover_at(p);
+    }
+    harness.drop_at(*screen.last().unwrap());
+    harness.step();
+    screen
+        .iter()
+        .map(|&p| {
+            let q = t.to_image(p);
+            (q.x, q.y)
+        })
+        .collect()
+}
+
+/// What a stroke through `points` does to `mask`, computed with the core brush.
+fn stroke(mask: &mut Mask, points: &[(f32, f32)], radius: f32, value: bool) {
+    let mut rec = StrokeRecorder::default();
+    brush::dab(mask, &mut rec, points[0].0, points[0].1, radius, value);
+    for w in points.windows(2) {
+        brush::segment(mask, &mut rec, w[0], w[1], radius, value);
+    }
+}
+
+fn mask(harness: &Harness<'_, RegsegApp>) -> Mask {
+    harness
+        .state()
+        .current_mask()
+        .expect("a mask is being edited")
+        .clone()
+}
+
+fn submit_lines(project_root: &Path) -> Vec<serde_json::Value> {
+    let Ok(text) = std::fs::read_to_string(project_root.join("events/ann.jsonl")) else {
+        return vec![];
+    };
+    text.lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|v| v["kind"] == "submit")
+        .collect()
+}
+
+#[test]
+fn drag_paints_undo_restores_redo_repaints_and_eraser_clears() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = app(project(dir.path()));
+    wait_for_canvas(&mut harness);
+    assert_eq!(mask(&harness).count_foreground(), 0);
+    let radius = harness.state().tools().radius;
+
+    // One fast move across most of the image, then a turn: the stroke must not have gaps.
+    let seen = drag(&mut harness, &[(20.3, 45.6), (140.7, 45.2), (140.4, 70.1)]);
+    let mut expected = Mask::new(W, H);
+    stroke(&mut expected, &seen, radius, true);
+    let painted = mask(&harness);
+    assert_eq!(painted.as_bytes(), expected.as_bytes());
+    assert!(painted.get(80, 45) && painted.get(140, 60) && !painted.get(80, 10));
+
+    harness.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    harness.step();
+    assert_eq!(mask(&harness).as_bytes(), Mask::new(W, H).as_bytes());
+
+    harness.key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    harness.step();
+    assert_eq!(mask(&harness).as_bytes(), expected.as_bytes());
+
+    harness.key_press(Key::E);
+    harness.step();
+    let seen = drag(&mut harness, &[(80.2, 40.3), (80.6, 50.4)]);
+    stroke(&mut expected, &seen, radius, false);
+    let erased = mask(&harness);
+    assert_eq!(erased.as_bytes(), expected.as_bytes());
+    assert!(!erased.get(80, 45) && erased.get(30, 45));
+
+    // Undo takes back the eraser stroke only.
+    harness.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    harness.step();
+    assert_eq!(mask(&harness).as_bytes(), painted.as_bytes());
+}
+
+#[test]
+fn size_keys_change_the_brush_radius() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = app(project(dir.path()));
+    wait_for_canvas(&mut harness);
+    let r0 = harness.state().tools().radius;
+    harness.key_press(Key::CloseBracket);
+    harness.step();
+    let r1 = harness.state().tools().radius;
+    assert!(r1 > r0);
+    harness.key_press(Key::OpenBracket);
+    harness.step();
+    assert_eq!(harness.state().tools().radius, r0);
+
+    // A bigger brush paints a wider band.
+    harness.key_press(Key::CloseBracket);
+    harness.key_press(Key::CloseBracket);
+    harness.step();
+    let radius = harness.state().tools().radius;
+    let seen = drag(&mut harness, &[(50.5, 45.5), (60.5, 45.5)]);
+    let mut expected = Mask::new(W, H);
+    stroke(&mut expected, &seen, radius, true);
+    assert_eq!(mask(&harness).as_bytes(), expected.as_bytes());
+}
+
+#[test]
+fn submit_appends_the_event_and_the_sample_goes_to_review() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = project(dir.path());
+    let root = project.root().to_path_buf();
+    let mut harness = app(project);
+    wait_for_canvas(&mut harness);
+    assert!(shows(&harness, "state unannotated"));
+
+    drag(&mut harness, &[(30.5, 60.5), (120.5, 60.5)]);
+    let painted = mask(&harness);
+    assert!(painted.count_foreground() > 0);
+
+    harness.get_by_label("Submit").click();
+    step_until(&mut harness, "submitted revision 1 of s0");
+    let submits = submit_lines(&root);
+    assert_eq!(submits.len(), 1);
+    assert_eq!(submits[0]["sample"], "s0");
+    assert_eq!(submits[0]["revision"], 1);
+    assert!(shows(&harness, "state in_review"));
+    assert!(shows(
+        &harness,
+        "in_review · val · Stop/Park · park behind the grey van"
+    ));
+    assert!(shows(&harness, "revision 1"));
+
+    // A second submit of a sample in review is refused, and the refusal is shown.
+    harness.key_press_modifiers(Modifiers::COMMAND, Key::Enter);
+    step_until(&mut harness, "not submitted:");
+    assert_eq!(submit_lines(&root).len(), 1);
+
+    // Reopened, the app starts the sample from its latest revision's mask.
+    drop(harness);
+    let mut harness = app(Project::open(&root).unwrap());
+    wait_for_canvas(&mut harness);
+    assert_eq!(mask(&harness).as_bytes(), painted.as_bytes());
+    assert!(shows(&harness, "revision 1"));
+
+    // N moves on to the next sample, which starts empty.
+    harness.key_press(Key::N);
+    step_until(&mut harness, "sample s1 (2/2)");
+    wait_for_canvas(&mut harness);
+    assert_eq!(mask(&harness).count_foreground(), 0);
+    assert!(shows(&harness, "no revision yet"));
+}
+
+#[test]
+fn a_second_instance_of_the_user_is_read_only_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = project(dir.path());
+    let root = project.root().to_path_buf();
+    // The "other instance": holds ann's log lock for the whole test.
+    let _other = Workflow::open(&project, Some("ann")).unwrap();
+    assert!(_other.read_only().is_none());
+    let mut harness = app(Project::open(&root).unwrap());
+    wait_for_canvas(&mut harness);
+    assert!(shows(&harness, "read-only:"));
+
+    drag(&mut harness, &[(30.5, 60.5), (120.5, 60.5)]);
+    harness.get_by_label("Submit").click();
+    step_until(&mut harness, "not submitted:");
+    assert!(shows(&harness, "this window is read-only"));
+    assert!(submit_lines(&root).is_empty());
+    assert!(shows(&harness, "state unannotated"));
+}
