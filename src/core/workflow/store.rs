@@ -69,12 +69,9 @@ impl Workflow {
             if let OpenedLog::Writer(w) = LogWriter::open(&wf.events_dir, u)? {
                 wf.writer = Some(w);
             }
-            // The writer may have cut a torn tail off its log: read from scratch.
-            wf.cursors.clear();
-            wf.torn.clear();
-            wf.problems.clear();
-            wf.events.clear();
-            wf.state = WorkflowState::new(wf.initial_roster.clone(), wf.initial_settings.clone());
+            // The writer may have cut a torn tail off its log (after the last complete line,
+            // where our cursor stands), or the previous owner may have finished a line:
+            // an incremental read settles both.
             wf.refresh()?;
         }
         Ok(wf)
