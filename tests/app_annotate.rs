@@ -282,3 +282,56 @@ fn a_second_instance_of_the_user_is_read_only_and_says_so() {
     assert!(submit_lines(&root).is_empty());
     assert!(shows(&harness, "state unannotated"));
 }
+
+#[test]
+fn queue_filters_narrow_the_queue_and_a_submitted_sample_leaves_the_to_do_queue() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = project(dir.path());
+    let root = project.root().to_path_buf();
+    let mut harness = app(project);
+    wait_for_canvas(&mut harness);
+    assert!(shows(&harness, "showing 2 of 2 samples"));
+
+    harness
+        .get_by_role_and_label(egui::accesskit::Role::TextInput, "Search")
+        .click();
+    harness.run_steps(2);
+    harness
+        .get_by_role_and_label(egui::accesskit::Role::TextInput, "Search")
+        .type_text("WHITE");
+    harness.run_steps(2);
+    assert_eq!(
+        harness.state().tools().tool,
+        regseg::app::annotate::tools::Tool::Brush,
+        "typing E is text, not the eraser"
+    );
+    step_until(&mut harness, "showing 1 of 2 samples");
+    assert!(shows(&harness, "follow the white car"));
+    assert!(!shows(
+        &harness,
+        "unannotated · val · Stop/Park · park behind the grey van"
+    ));
+    drop(harness);
+
+    let mut harness = app(Project::open(&root).unwrap());
+    wait_for_canvas(&mut harness);
+    harness.get_by_label("State").click();
+    harness.run_steps(2);
+    harness.get_by_label("to do").click();
+    harness.run_steps(2);
+    assert!(shows(&harness, "showing 2 of 2 samples"));
+    drag(&mut harness, &[(30.5, 60.5), (120.5, 60.5)]);
+    harness.get_by_label("Submit").click();
+    step_until(&mut harness, "showing 1 of 2 samples");
+    assert!(
+        !shows(&harness, "park behind the grey van ·"),
+        "the row is gone"
+    );
+    assert!(shows(
+        &harness,
+        "unannotated · val · Follow · follow the white car"
+    ));
+    // N goes to what is left to do.
+    harness.key_press(Key::N);
+    step_until(&mut harness, "sample s1 (2/2)");
+}

@@ -8,6 +8,8 @@ use egui::{Color32, Key, KeyboardShortcut, Modifiers, RichText, TextureHandle, T
 
 use crate::core::mask::Mask;
 use crate::core::project::Project;
+use crate::core::queue::{self, QueueFilter, SampleFacts};
+use crate::core::sample_state::SampleState;
 use crate::core::workflow::{EventKind, Source, Workflow};
 
 use annotate::coords::ImageTransform;
@@ -41,6 +43,11 @@ pub struct RegsegApp {
     workflow: Result<Workflow, String>,
     user: String,
     selected: usize,
+    filter: QueueFilter,
+    /// The filtered queue (indices into the project's samples), and what it was built
+    /// from: the filter and the number of events folded.
+    queue: Vec<usize>,
+    queue_for: Option<(QueueFilter, usize)>,
     loader: ImageLoader,
     /// The token the image slot belongs to.
     shown: Option<String>,
@@ -68,6 +75,9 @@ impl RegsegApp {
             workflow,
             user,
             selected: 0,
+            filter: QueueFilter::default(),
+            queue: Vec::new(),
+            queue_for: None,
             loader,
             shown: None,
             image: ImageSlot::Loading,
@@ -228,9 +238,42 @@ impl RegsegApp {
         Ok(format!("submitted revision {revision} of {token}"))
     }
 
+    /// Rebuilds the queue when the filter or the workflow changed since the last build.
+    fn refresh_queue(&mut self) {
+        let events = self
+            .workflow
+            .as_ref()
+            .map(|wf| wf.state().events)
+            .unwrap_or(0);
+        let key = (self.filter.clone(), events);
+        if self.queue_for.as_ref() == Some(&key) {
+            return;
+        }
+        let wf = self.workflow.as_ref().ok();
+        let user = self.user.as_str();
+        self.queue = queue::build(
+            self.project.samples(),
+            |s| {
+                let flow = wf.and_then(|wf| wf.state().sample(&s.token));
+                let state = flow.map(|f| f.state).unwrap_or(SampleState::Unannotated);
+                SampleFacts {
+                    state,
+                    category: wf
+                        .and_then(|wf| wf.category_of(&s.token))
+                        .unwrap_or(s.suggested_category),
+                    own_rework: state == SampleState::NeedsRework
+                        && flow
+                            .and_then(|f| f.latest())
+                            .is_some_and(|r| r.author == user),
+                }
+            },
+            &self.filter,
+        );
+        self.queue_for = Some(key);
+    }
+
     /// Shortcuts that act on the sample: navigation, undo/redo, submit.
     fn handle_keys(&mut self, ctx: &egui::Context) {
-        let n = self.project.samples().len();
         // Plain-letter shortcuts stay out of the way while a text field is being typed in.
         let typing = ctx.egui_wants_keyboard_input();
         let (next, prev, redo, undo, submit) = ctx.input_mut(|i| {
@@ -243,11 +286,12 @@ impl RegsegApp {
                 i.consume_shortcut(&SUBMIT),
             )
         });
-        if next && self.selected + 1 < n {
-            self.select(self.selected + 1);
-        }
-        if prev && self.selected > 0 {
-            self.select(self.selected - 1);
+        // N and P move through the queue as filtered, not through every sample.
+        if let Some(i) = (next || prev)
+            .then(|| queue::step(&self.queue, self.selected, next))
+            .flatten()
+        {
+            self.select(i);
         }
         if let Some(e) = &mut self.editing {
             if redo {
@@ -341,6 +385,7 @@ impl eframe::App for RegsegApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.receive_images(&ctx);
+        self.refresh_queue();
         self.handle_keys(&ctx);
         self.sync_image_request();
 
@@ -356,7 +401,14 @@ impl eframe::App for RegsegApp {
                         .map(|wf| wf.state().state_of(token).id())
                         .unwrap_or("?")
                 };
-                clicked = queue_view::show(ui, self.project.samples(), &state_of, self.selected);
+                clicked = queue_view::show(
+                    ui,
+                    self.project.samples(),
+                    &self.queue,
+                    &mut self.filter,
+                    &state_of,
+                    self.selected,
+                );
             });
         if let Some(i) = clicked {
             self.select(i);

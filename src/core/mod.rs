@@ -10,6 +10,7 @@ pub mod mask_png;
 pub mod mask_store;
 pub mod paint;
 pub mod project;
+pub mod queue;
 pub mod rle;
 pub mod rnr_masks;
 pub mod sample;
