@@ -14,18 +14,16 @@ pub enum FillError {
     NotEnclosed { x: u32, y: u32 },
 }
 
-/// Marks the 4-connected region around (x, y) for which `inside(x, y)` holds, by scanline
-/// spans; returns the region's pixels as one bool per pixel and whether it touched the
-/// border.
-fn flood(
-    width: u32,
-    height: u32,
-    x: u32,
-    y: u32,
-    inside: impl Fn(u32, u32) -> bool,
-) -> (Vec<bool>, bool, PixelRect) {
-    let (w, h) = (width as usize, height as usize);
-    let mut seen = vec![false; w * h];
+/// What a scanline flood explores: whether a pixel may join the region (not yet taken),
+/// and taking a horizontal run of pixels.
+trait Grid {
+    fn fillable(&self, x: u32, y: u32) -> bool;
+    fn take(&mut self, y: u32, x0: u32, x1: u32);
+}
+
+/// The 4-connected scanline flood both fills share: takes the region around (x, y) run by
+/// run; returns whether it reached the image border, and its bounds.
+fn flood(grid: &mut impl Grid, width: u32, height: u32, x: u32, y: u32) -> (bool, PixelRect) {
     let mut stack = vec![(x, y)];
     let mut border = false;
     let mut bounds = PixelRect {
@@ -35,22 +33,18 @@ fn flood(
         y1: y + 1,
     };
     while let Some((sx, sy)) = stack.pop() {
-        let row = sy as usize * w;
-        if seen[row + sx as usize] || !inside(sx, sy) {
+        if !grid.fillable(sx, sy) {
             continue;
         }
-        let mut l = sx;
-        while l > 0 && !seen[row + l as usize - 1] && inside(l - 1, sy) {
+        let (mut l, mut r) = (sx, sx);
+        while l > 0 && grid.fillable(l - 1, sy) {
             l -= 1;
         }
-        let mut r = sx;
-        while (r as usize) + 1 < w && !seen[row + r as usize + 1] && inside(r + 1, sy) {
+        while r + 1 < width && grid.fillable(r + 1, sy) {
             r += 1;
         }
-        for px in l..=r {
-            seen[row + px as usize] = true;
-        }
-        border |= l == 0 || r as usize == w - 1 || sy == 0 || sy as usize == h - 1;
+        grid.take(sy, l, r + 1);
+        border |= l == 0 || r + 1 == width || sy == 0 || sy + 1 == height;
         bounds = bounds.union(&PixelRect {
             x0: l,
             y0: sy,
@@ -58,16 +52,15 @@ fn flood(
             y1: sy + 1,
         });
         for ny in [sy.wrapping_sub(1), sy + 1] {
-            if ny as usize >= h {
+            if ny >= height {
                 continue;
             }
-            let nrow = ny as usize * w;
             let mut px = l;
             while px <= r {
-                if !seen[nrow + px as usize] && inside(px, ny) {
+                if grid.fillable(px, ny) {
                     stack.push((px, ny));
                     // One seed per run of fillable pixels in the neighbouring row.
-                    while px <= r && inside(px, ny) {
+                    while px <= r && grid.fillable(px, ny) {
                         px += 1;
                     }
                 } else {
@@ -76,37 +69,29 @@ fn flood(
             }
         }
     }
-    (seen, border, bounds)
-}
-
-fn write_region(
-    mask: &mut Mask,
-    rec: &mut StrokeRecorder,
-    region: &[bool],
-    bounds: PixelRect,
-    value: bool,
-) {
-    rec.touch(mask, bounds);
-    let w = mask.width() as usize;
-    for y in bounds.y0..bounds.y1 {
-        let row = mask.row_mut(y);
-        for x in bounds.x0 as usize..bounds.x1 as usize {
-            if region[y as usize * w + x] {
-                row[x] = value as u8;
-            }
-        }
-    }
-    mask.mark_dirty(bounds);
+    (border, bounds)
 }
 
 /// A byte the hole fill writes while it explores; never left in a mask.
 const PENDING: u8 = 2;
 
+/// The hole fill marks the region in the mask itself: no second bitmap.
+struct Hole<'a>(&'a mut Mask);
+
+impl Grid for Hole<'_> {
+    fn fillable(&self, x: u32, y: u32) -> bool {
+        self.0.row(y)[x as usize] == 0
+    }
+    fn take(&mut self, y: u32, x0: u32, x1: u32) {
+        self.0.row_mut(y)[x0 as usize..x1 as usize].fill(PENDING);
+    }
+}
+
 /// Fills the background hole around (x, y) with foreground. Refuses a region that
 /// reaches the border: that is the outside, not a hole.
 ///
-/// The region is marked in the mask itself (no second bitmap), then either committed or
-/// rolled back, so a whole-image hole costs about two passes over it.
+/// The region is marked in place, then committed or rolled back, so a whole-image hole
+/// costs about two passes over it.
 pub fn fill_hole(
     mask: &mut Mask,
     rec: &mut StrokeRecorder,
@@ -124,53 +109,7 @@ pub fn fill_hole(
         });
     }
     let (w, h) = (mask.width(), mask.height());
-    let mut stack = vec![(x, y)];
-    let mut border = false;
-    let mut bounds = PixelRect {
-        x0: x,
-        y0: y,
-        x1: x + 1,
-        y1: y + 1,
-    };
-    while let Some((sx, sy)) = stack.pop() {
-        let row = mask.row_mut(sy);
-        if row[sx as usize] != 0 {
-            continue;
-        }
-        let (mut l, mut r) = (sx as usize, sx as usize);
-        while l > 0 && row[l - 1] == 0 {
-            l -= 1;
-        }
-        while r + 1 < w as usize && row[r + 1] == 0 {
-            r += 1;
-        }
-        row[l..=r].fill(PENDING);
-        border |= l == 0 || r + 1 == w as usize || sy == 0 || sy + 1 == h;
-        bounds = bounds.union(&PixelRect {
-            x0: l as u32,
-            y0: sy,
-            x1: r as u32 + 1,
-            y1: sy + 1,
-        });
-        for ny in [sy.wrapping_sub(1), sy + 1] {
-            if ny >= h {
-                continue;
-            }
-            let nrow = mask.row(ny);
-            let mut px = l;
-            while px <= r {
-                if nrow[px] == 0 {
-                    stack.push((px as u32, ny));
-                    // One seed per run of fillable pixels in the neighbouring row.
-                    while px <= r && nrow[px] == 0 {
-                        px += 1;
-                    }
-                } else {
-                    px += 1;
-                }
-            }
-        }
-    }
+    let (border, bounds) = flood(&mut Hole(mask), w, h, x, y);
     let commit = if border { 0 } else { 1 };
     if !border {
         rec.touch_mapped(mask, bounds, |v| if v == PENDING { 0 } else { v });
@@ -189,6 +128,31 @@ pub fn fill_hole(
     Ok(bounds)
 }
 
+/// The colour fill explores the image, keeping what it took in a bitmap of its own (the
+/// mask may already hold the value it paints).
+struct SimilarColour<'a> {
+    rgb: &'a [u8],
+    width: usize,
+    seed: [u8; 3],
+    tolerance: i16,
+    taken: Vec<bool>,
+}
+
+impl Grid for SimilarColour<'_> {
+    fn fillable(&self, x: u32, y: u32) -> bool {
+        let p = y as usize * self.width + x as usize;
+        if self.taken[p] {
+            return false;
+        }
+        let c = &self.rgb[p * 3..p * 3 + 3];
+        (0..3).all(|k| (c[k] as i16 - self.seed[k] as i16).abs() <= self.tolerance)
+    }
+    fn take(&mut self, y: u32, x0: u32, x1: u32) {
+        let row = y as usize * self.width;
+        self.taken[row + x0 as usize..row + x1 as usize].fill(true);
+    }
+}
+
 /// Paints the region of the image around (x, y) whose colour is within `tolerance`
 /// (0–255, max channel difference) of the clicked pixel: road surface in one click.
 pub fn fill_similar_colour(
@@ -204,16 +168,25 @@ pub fn fill_similar_colour(
     if x >= w || y >= h || rgb.len() != w as usize * h as usize * 3 {
         return Err(FillError::Outside { x, y });
     }
-    let at = |px: u32, py: u32| {
-        let i = (py as usize * w as usize + px as usize) * 3;
-        [rgb[i], rgb[i + 1], rgb[i + 2]]
+    let i = (y as usize * w as usize + x as usize) * 3;
+    let mut grid = SimilarColour {
+        rgb,
+        width: w as usize,
+        seed: [rgb[i], rgb[i + 1], rgb[i + 2]],
+        tolerance: tolerance as i16,
+        taken: vec![false; w as usize * h as usize],
     };
-    let seed = at(x, y);
-    let tol = tolerance as i16;
-    let (region, _, bounds) = flood(w, h, x, y, |px, py| {
-        let c = at(px, py);
-        (0..3).all(|k| (c[k] as i16 - seed[k] as i16).abs() <= tol)
-    });
-    write_region(mask, rec, &region, bounds, value);
+    let (_, bounds) = flood(&mut grid, w, h, x, y);
+    rec.touch(mask, bounds);
+    for yy in bounds.y0..bounds.y1 {
+        let taken = &grid.taken[yy as usize * w as usize..][..w as usize];
+        let row = mask.row_mut(yy);
+        for px in bounds.x0 as usize..bounds.x1 as usize {
+            if taken[px] {
+                row[px] = value as u8;
+            }
+        }
+    }
+    mask.mark_dirty(bounds);
     Ok(bounds)
 }
