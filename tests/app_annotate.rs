@@ -4,45 +4,22 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::time::Duration;
 
 use egui::{Key, Modifiers, Pos2, pos2};
 use egui_kittest::Harness;
-use egui_kittest::kittest::{By, Queryable};
+use egui_kittest::kittest::Queryable;
 use regseg::app::RegsegApp;
-use regseg::core::category;
 use regseg::core::mask::Mask;
 use regseg::core::paint::brush;
 use regseg::core::paint::undo::StrokeRecorder;
 use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
-use regseg::core::sample::{Box2d, Sample, Split};
 use regseg::core::workflow::Workflow;
+
+mod common;
+use common::app::{sample, shows, step_until};
 
 const W: u32 = 160;
 const H: u32 = 90;
-
-fn sample(token: &str, image: &str, command: &str) -> Sample {
-    Sample {
-        token: token.into(),
-        split: Split::Val,
-        image: image.into(),
-        image_root: None,
-        image_size: None,
-        command: command.into(),
-        box2d: Some(Box2d {
-            x: 10.0,
-            y: 10.0,
-            w: 30.0,
-            h: 20.0,
-        }),
-        box3d: None,
-        object_class: Some("vehicle.car".into()),
-        nuscenes: Default::default(),
-        rnr_index: None,
-        proposals: vec![],
-        suggested_category: category::suggest(command).category,
-    }
-}
 
 /// A project of two samples (both images present) with one annotator, `ann`.
 fn project(dir: &Path) -> Project {
@@ -75,28 +52,6 @@ fn app(project: Project) -> Harness<'static, RegsegApp> {
     Harness::builder()
         .with_size(egui::vec2(1200.0, 800.0))
         .build_eframe(|cc| RegsegApp::new(&cc.egui_ctx, project, "ann".into()))
-}
-
-fn shows(harness: &Harness<'_, RegsegApp>, text: &str) -> bool {
-    harness
-        .query_all(By::new().predicate(move |n| {
-            n.label().is_some_and(|l| l.contains(text))
-                || n.value().is_some_and(|v| v.contains(text))
-        }))
-        .next()
-        .is_some()
-}
-
-/// Steps the UI until `text` shows, waiting for the image worker.
-fn step_until(harness: &mut Harness<'_, RegsegApp>, text: &str) {
-    for _ in 0..300 {
-        harness.step();
-        if shows(harness, text) {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    panic!("{text:?} never appeared");
 }
 
 /// Steps until the canvas is up for the current sample (image decoded, mask ready).

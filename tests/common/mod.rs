@@ -1,6 +1,8 @@
 //! Fixtures the integration tests share: a seeded RNG and small samples.
 #![allow(dead_code)] // each test crate uses its own subset
 
+pub mod app;
+
 use regseg::core::category;
 use regseg::core::sample::{Box2d, Sample, Split};
 

@@ -1,0 +1,55 @@
+//! Fixtures for the app tests: a sample with a box, and waiting for text to show.
+
+use std::time::Duration;
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::{By, Queryable};
+use regseg::app::RegsegApp;
+use regseg::core::category;
+use regseg::core::sample::{Box2d, Sample, Split};
+
+pub fn sample(token: &str, image: &str, command: &str) -> Sample {
+    Sample {
+        token: token.into(),
+        split: Split::Val,
+        image: image.into(),
+        image_root: None,
+        image_size: None,
+        command: command.into(),
+        box2d: Some(Box2d {
+            x: 10.0,
+            y: 10.0,
+            w: 30.0,
+            h: 20.0,
+        }),
+        box3d: None,
+        object_class: Some("vehicle.car".into()),
+        nuscenes: Default::default(),
+        rnr_index: None,
+        proposals: vec![],
+        suggested_category: category::suggest(command).category,
+    }
+}
+
+/// Whether any node's label or value (the text of a plain label) contains `text`.
+pub fn shows(harness: &Harness<'_, RegsegApp>, text: &str) -> bool {
+    harness
+        .query_all(By::new().predicate(move |n| {
+            n.label().is_some_and(|l| l.contains(text))
+                || n.value().is_some_and(|v| v.contains(text))
+        }))
+        .next()
+        .is_some()
+}
+
+/// Steps the UI until `text` shows, waiting for worker threads.
+pub fn step_until(harness: &mut Harness<'_, RegsegApp>, text: &str) {
+    for _ in 0..300 {
+        harness.step();
+        if shows(harness, text) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    panic!("{text:?} never appeared");
+}
