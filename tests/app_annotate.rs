@@ -231,7 +231,11 @@ fn a_second_instance_of_the_user_is_read_only_and_says_so() {
     assert!(shows(&harness, "read-only:"));
 
     drag(&mut harness, &[(30.5, 60.5), (120.5, 60.5)]);
+    // The button is greyed out; the shortcut says why nothing is written.
     harness.get_by_label("Submit").click();
+    harness.run_steps(2);
+    assert!(!shows(&harness, "submitted revision"));
+    harness.key_press_modifiers(Modifiers::COMMAND, Key::Enter);
     step_until(&mut harness, "not submitted:");
     assert!(shows(&harness, "this window is read-only"));
     assert!(submit_lines(&root).is_empty());

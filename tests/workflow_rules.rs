@@ -145,9 +145,12 @@ fn two_rejections_send_back_with_comments_and_a_new_round_follows() {
     let wf = Workflow::open(&t.project, None).unwrap();
     let flow = wf.state().sample("s1").unwrap();
     assert_eq!(flow.state, SampleState::NeedsRework);
-    let notes = regseg::core::workflow::fold::rework_notes(flow);
+    let (round, notes) = regseg::core::workflow::notes::last_round_notes(flow).unwrap();
+    assert_eq!(round, 1);
+    // The accept carried no comment; the two send-backs did.
     assert_eq!(notes.len(), 2);
-    assert_eq!(notes[0].comment, "misses the left lane");
+    assert_eq!(notes[0].verdict, Some(Verdict::SendBack));
+    assert_eq!(notes[0].text, "misses the left lane");
     assert_eq!(notes[0].pins, vec![Pin { x: 3.0, y: 4.0 }]);
     // Round two.
     assert_eq!(submit(&mut t.as_user("ann"), "s1", 9).unwrap(), 2);

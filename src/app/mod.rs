@@ -3,33 +3,21 @@
 pub mod annotate;
 mod image_loader;
 mod queue_view;
+mod shortcuts;
 
-use egui::{Color32, Key, KeyboardShortcut, Modifiers, RichText, TextureHandle, TextureOptions};
+use egui::{Color32, Key, KeyboardShortcut, Modifiers};
 
 use crate::core::mask::Mask;
 use crate::core::project::Project;
 use crate::core::queue::{self, QueueFilter, SampleFacts};
 use crate::core::sample_state::SampleState;
+use crate::core::workflow::notes::last_round_notes;
 use crate::core::workflow::{EventKind, Source, Workflow};
 
 use annotate::coords::ImageTransform;
-use annotate::overlay_texture::{self, OverlayTexture};
-use annotate::session::EditSession;
 use annotate::tools::Tools;
+use annotate::view::{Action, AnnotateView, ImageSlot, Start};
 use image_loader::{ImageLoader, Loaded};
-
-/// What the canvas shows for the current sample.
-enum ImageSlot {
-    Loading,
-    Ready(TextureHandle, [u32; 2]),
-    Failed(String),
-}
-
-/// The mask being edited and its texture; they exist together, once the image is shown.
-struct Editing {
-    session: EditSession,
-    overlay: OverlayTexture,
-}
 
 /// The last thing the app has to say in the status bar.
 struct Notice {
@@ -49,15 +37,9 @@ pub struct RegsegApp {
     queue: Vec<usize>,
     queue_for: Option<(QueueFilter, usize)>,
     loader: ImageLoader,
-    /// The token the image slot belongs to.
-    shown: Option<String>,
-    image: ImageSlot,
-    editing: Option<Editing>,
-    tools: Tools,
+    annotate: AnnotateView,
     notice: Option<Notice>,
-    /// Where the canvas drew the image last frame, and the pixel under the pointer.
-    transform: Option<ImageTransform>,
-    hover: Option<[u32; 2]>,
+    shortcuts_open: bool,
 }
 
 const SUBMIT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Enter);
@@ -79,13 +61,23 @@ impl RegsegApp {
             queue: Vec::new(),
             queue_for: None,
             loader,
-            shown: None,
-            image: ImageSlot::Loading,
-            editing: None,
-            tools: Tools::default(),
+            annotate: AnnotateView::default(),
             notice: None,
-            transform: None,
-            hover: None,
+            shortcuts_open: false,
+        }
+    }
+
+    /// Opens on the sample with `token` (for `regseg gui --sample`); an unknown token is
+    /// said in the status bar and the queue's first sample is shown.
+    pub fn open_sample(&mut self, token: &str) {
+        match self.project.sample_index(token) {
+            Some(i) => self.selected = i,
+            None => {
+                self.notice = Some(Notice {
+                    text: format!("no sample {token} in this project"),
+                    error: true,
+                })
+            }
         }
     }
 
@@ -95,16 +87,16 @@ impl RegsegApp {
 
     /// The mask being edited for the current sample (None until its image is shown).
     pub fn current_mask(&self) -> Option<&Mask> {
-        self.editing.as_ref().map(|e| e.session.mask())
+        self.annotate.editing.as_ref().map(|e| e.session.mask())
     }
 
     /// Where the canvas drew the image in the last frame (for tests and tools).
     pub fn canvas_transform(&self) -> Option<ImageTransform> {
-        self.transform
+        self.annotate.transform
     }
 
     pub fn tools(&self) -> &Tools {
-        &self.tools
+        &self.annotate.tools
     }
 
     /// Asks for the selected sample's image when the selection changed.
@@ -112,11 +104,8 @@ impl RegsegApp {
         let Some(sample) = self.project.samples().get(self.selected) else {
             return;
         };
-        if self.shown.as_deref() != Some(sample.token.as_str()) {
-            self.shown = Some(sample.token.clone());
-            self.image = ImageSlot::Loading;
-            self.editing = None;
-            self.transform = None;
+        if self.annotate.shown.as_deref() != Some(sample.token.as_str()) {
+            self.annotate.switch_to(&sample.token);
             self.loader
                 .request(sample.token.clone(), self.project.image_path(sample));
         }
@@ -125,73 +114,71 @@ impl RegsegApp {
     fn receive_images(&mut self, ctx: &egui::Context) {
         for Loaded { key, result } in self.loader.poll() {
             // A late answer for a sample no longer shown is dropped.
-            if self.shown.as_deref() != Some(key.as_str()) {
+            if self.annotate.shown.as_deref() != Some(key.as_str()) {
                 continue;
             }
-            self.image = match result {
+            match result {
                 Ok(img) => {
                     let size = [img.width, img.height];
-                    let color = egui::ColorImage::from_rgba_unmultiplied(
-                        [img.width as usize, img.height as usize],
-                        &img.rgba,
-                    );
-                    let tex =
-                        ctx.load_texture(format!("image:{key}"), color, TextureOptions::LINEAR);
-                    self.start_editing(ctx, &key, size);
-                    ImageSlot::Ready(tex, size)
+                    let start = self.start_for(&key, size);
+                    self.annotate.image_ready(ctx, &key, size, &img.rgba, start);
                 }
-                Err(message) => ImageSlot::Failed(message),
-            };
+                Err(message) => self.annotate.image_failed(message),
+            }
         }
     }
 
-    /// The mask starts from the latest revision's, or empty at the image size.
-    fn start_editing(&mut self, ctx: &egui::Context, token: &str, size: [u32; 2]) {
-        let latest = self
-            .workflow
-            .as_ref()
-            .ok()
-            .and_then(|wf| wf.state().sample(token))
-            .and_then(|f| f.latest())
-            .map(|r| (r.number, r.mask.clone()));
-        let (mut mask, base) = match (&self.workflow, latest) {
-            (Ok(wf), Some((number, hash))) => match wf.masks().get(&hash) {
-                Ok(m) if [m.width(), m.height()] == size => (m, Some(number)),
-                Ok(m) => {
-                    self.notice = Some(Notice {
-                        text: format!(
-                            "revision {number}'s mask is {} x {}, the image {} x {}; starting empty",
-                            m.width(),
-                            m.height(),
-                            size[0],
-                            size[1]
-                        ),
-                        error: true,
-                    });
-                    (Mask::new(size[0], size[1]), None)
-                }
-                Err(e) => {
-                    self.notice = Some(Notice {
-                        text: format!(
-                            "revision {number}'s mask cannot be read ({e}); starting empty"
-                        ),
-                        error: true,
-                    });
-                    (Mask::new(size[0], size[1]), None)
-                }
-            },
-            _ => (Mask::new(size[0], size[1]), None),
+    /// Where editing starts: the latest revision's mask (outlined as the previous
+    /// revision), or empty at the image size; with the last decided round's notes.
+    fn start_for(&mut self, token: &str, size: [u32; 2]) -> Start {
+        let empty = || Mask::new(size[0], size[1]);
+        let Ok(wf) = &self.workflow else {
+            return Start {
+                mask: empty(),
+                base_revision: None,
+                previous: None,
+                notes: None,
+                time_spent: 0.0,
+            };
         };
-        let overlay = OverlayTexture::new(
-            ctx,
-            &format!("mask:{token}"),
-            &mut mask,
-            overlay_texture::DEFAULT_COLOUR,
-        );
-        self.editing = Some(Editing {
-            session: EditSession::new(token.to_string(), mask, base),
-            overlay,
+        let flow = wf.state().sample(token);
+        let notes = flow.and_then(last_round_notes);
+        let latest = flow.and_then(|f| f.latest());
+        let previous = latest.and_then(|r| match wf.masks().get(&r.mask) {
+            Ok(m) if [m.width(), m.height()] == size => Some(m),
+            Ok(m) => {
+                self.notice = Some(Notice {
+                    text: format!(
+                        "revision {}'s mask is {} x {}, the image {} x {}; starting empty",
+                        r.number,
+                        m.width(),
+                        m.height(),
+                        size[0],
+                        size[1]
+                    ),
+                    error: true,
+                });
+                None
+            }
+            Err(e) => {
+                self.notice = Some(Notice {
+                    text: format!(
+                        "revision {}'s mask cannot be read ({e}); starting empty",
+                        r.number
+                    ),
+                    error: true,
+                });
+                None
+            }
         });
+        let base_revision = previous.as_ref().and(latest.map(|r| r.number));
+        Start {
+            mask: previous.clone().unwrap_or_else(empty),
+            base_revision,
+            previous,
+            notes,
+            time_spent: 0.0,
+        }
     }
 
     fn select(&mut self, index: usize) {
@@ -214,6 +201,7 @@ impl RegsegApp {
             .as_mut()
             .map_err(|e| format!("cannot submit: {e}"))?;
         let editing = self
+            .annotate
             .editing
             .as_mut()
             .ok_or("cannot submit: this sample's image is not shown")?;
@@ -236,6 +224,31 @@ impl RegsegApp {
         };
         editing.session.submitted(revision);
         Ok(format!("submitted revision {revision} of {token}"))
+    }
+
+    fn set_category(&mut self, category: crate::core::category::Category) {
+        let Some(token) = self
+            .project
+            .samples()
+            .get(self.selected)
+            .map(|s| s.token.clone())
+        else {
+            return;
+        };
+        let result = match &mut self.workflow {
+            Ok(wf) => wf.set_category(&token, category).map_err(|e| e.to_string()),
+            Err(e) => Err(e.clone()),
+        };
+        self.notice = Some(match result {
+            Ok(_) => Notice {
+                text: format!("category of {token} set to {}", category.label()),
+                error: false,
+            },
+            Err(e) => Notice {
+                text: format!("category not changed: {e}"),
+                error: true,
+            },
+        });
     }
 
     /// Rebuilds the queue when the filter or the workflow changed since the last build.
@@ -272,11 +285,11 @@ impl RegsegApp {
         self.queue_for = Some(key);
     }
 
-    /// Shortcuts that act on the sample: navigation, undo/redo, submit.
+    /// Shortcuts that act on the sample: navigation, undo/redo, submit; then the view's.
     fn handle_keys(&mut self, ctx: &egui::Context) {
         // Plain-letter shortcuts stay out of the way while a text field is being typed in.
         let typing = ctx.egui_wants_keyboard_input();
-        let (next, prev, redo, undo, submit) = ctx.input_mut(|i| {
+        let (next, prev, redo, undo, submit, help) = ctx.input_mut(|i| {
             (
                 !typing && i.consume_key(Modifiers::NONE, Key::N),
                 !typing && i.consume_key(Modifiers::NONE, Key::P),
@@ -284,6 +297,9 @@ impl RegsegApp {
                 i.consume_shortcut(&REDO),
                 i.consume_shortcut(&UNDO),
                 i.consume_shortcut(&SUBMIT),
+                !typing
+                    && (i.consume_key(Modifiers::NONE, Key::Questionmark)
+                        || i.consume_key(Modifiers::NONE, Key::F1)),
             )
         });
         // N and P move through the queue as filtered, not through every sample.
@@ -293,22 +309,25 @@ impl RegsegApp {
         {
             self.select(i);
         }
-        if let Some(e) = &mut self.editing {
+        if let Some(e) = &mut self.annotate.editing {
             if redo {
                 e.session.redo();
             } else if undo {
                 e.session.undo();
             }
         }
+        if help {
+            self.shortcuts_open = !self.shortcuts_open;
+        }
         if !typing {
-            self.tools.handle_keys(ctx);
+            self.annotate.handle_keys(ctx);
         }
         if submit {
             self.submit();
         }
     }
 
-    fn top_bar(&self, ui: &mut egui::Ui) {
+    fn top_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             ui.heading("regseg");
             ui.label(format!(
@@ -333,6 +352,11 @@ impl RegsegApp {
                     );
                 }
             }
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                if ui.button("Shortcuts (?)").clicked() {
+                    self.shortcuts_open = !self.shortcuts_open;
+                }
+            });
         });
     }
 
@@ -346,27 +370,28 @@ impl RegsegApp {
                     ui.label(format!("state {}", wf.state().state_of(&s.token).id()));
                 }
             }
-            if let Some(e) = &self.editing {
+            if let Some(e) = &self.annotate.editing {
                 ui.label(match e.session.base_revision() {
                     Some(r) => format!("revision {r}"),
                     None => "no revision yet".to_string(),
                 });
             }
-            let image_state = match &self.image {
-                ImageSlot::Loading => "image loading…".to_string(),
-                ImageSlot::Ready(_, [w, h]) => format!("image {w} x {h}"),
-                ImageSlot::Failed(_) => "image unavailable".to_string(),
+            let image_state = match &self.annotate.image {
+                None | Some(ImageSlot::Loading) => "image loading…".to_string(),
+                Some(ImageSlot::Ready(_, [w, h])) => format!("image {w} x {h}"),
+                Some(ImageSlot::Failed(_)) => "image unavailable".to_string(),
             };
             ui.label(image_state);
-            ui.label(format!(
-                "{} {}",
-                match self.tools.tool {
-                    annotate::tools::Tool::Brush => "brush",
-                    annotate::tools::Tool::Eraser => "eraser",
-                },
-                self.tools.radius
-            ));
-            if let Some([x, y]) = self.hover {
+            if let Some(zoom) = self.annotate.zoom() {
+                ui.label(format!("zoom {:.0} %", zoom * 100.0));
+            }
+            let tools = &self.annotate.tools;
+            ui.label(if tools.tool.is_brush() {
+                format!("{} {}", tools.tool.label().to_lowercase(), tools.radius)
+            } else {
+                tools.tool.label().to_lowercase()
+            });
+            if let Some([x, y]) = self.annotate.hover {
                 ui.label(format!("x {x} y {y}"));
             }
             if let Some(notice) = &self.notice {
@@ -414,56 +439,26 @@ impl eframe::App for RegsegApp {
             self.select(i);
             self.sync_image_request();
         }
-        let mut submit = false;
+        let mut actions = Vec::new();
         egui::CentralPanel::default_margins().show(ui, |ui| {
             let Some(sample) = self.project.samples().get(self.selected) else {
                 ui.label("This project has no samples.");
                 return;
             };
-            ui.label(RichText::new(&sample.command).size(22.0).strong());
-            ui.label(format!(
-                "suggested category: {} · referred object: {}",
-                sample.suggested_category.label(),
-                sample.object_class.as_deref().unwrap_or("unknown")
-            ));
-            ui.horizontal(|ui| {
-                self.tools.show(ui);
-                ui.separator();
-                submit = ui.button("Submit").on_hover_text("Ctrl+Enter").clicked();
-            });
-            self.hover = None;
-            match (&self.image, &mut self.editing) {
-                (ImageSlot::Loading, _) => {
-                    ui.spinner();
-                }
-                (ImageSlot::Failed(message), _) => {
-                    ui.add_space(40.0);
-                    ui.vertical_centered(|ui| {
-                        ui.label(RichText::new("Cannot show this sample's image").size(18.0));
-                        ui.label(message);
-                        ui.label("Use N / P or the queue to move on.");
-                    });
-                }
-                (ImageSlot::Ready(texture, size), Some(editing)) => {
-                    let out = annotate::canvas::show(
-                        ui,
-                        texture.id(),
-                        *size,
-                        &mut editing.overlay,
-                        &mut editing.session,
-                        &self.tools,
-                        sample,
-                    );
-                    self.transform = Some(out.transform);
-                    self.hover = out.hover;
-                }
-                (ImageSlot::Ready(..), None) => {
-                    ui.spinner();
-                }
-            }
+            let wf = self.workflow.as_ref().ok();
+            let category = wf
+                .and_then(|wf| wf.category_of(&sample.token))
+                .unwrap_or(sample.suggested_category);
+            let read_only = wf.is_none_or(|wf| wf.read_only().is_some());
+            actions = self.annotate.show(ui, sample, category, read_only);
         });
-        if submit {
-            self.submit();
+        for action in actions {
+            match action {
+                Action::Submit => self.submit(),
+                Action::SetCategory(c) => self.set_category(c),
+                Action::Message { text, error } => self.notice = Some(Notice { text, error }),
+            }
         }
+        shortcuts::window(&ctx, &mut self.shortcuts_open);
     }
 }

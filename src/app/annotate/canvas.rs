@@ -1,71 +1,132 @@
-//! The annotate canvas: the image fitted to the panel, the mask overlay over it, the
-//! referred object's box, and a brush-size cursor; a primary-button drag paints.
+//! The annotate canvas: the image with the mask overlay, the previous revision's outline,
+//! the referred object's box, reviewers' pins and the tool cursor. A primary-button drag
+//! uses the tool in hand; the wheel zooms about the cursor; middle-drag or Space+drag pans.
 
-use egui::{Color32, PointerButton, Rect, Sense, Stroke, StrokeKind, TextureId, Ui, pos2, vec2};
+use egui::{
+    Color32, Key, Modifiers, PointerButton, Pos2, Rect, Response, Sense, Stroke, StrokeKind,
+    TextureId, Ui, pos2, vec2,
+};
 
 use crate::core::sample::Sample;
+use crate::core::workflow::Pin;
 
 use super::coords::ImageTransform;
-use super::overlay_texture::OverlayTexture;
+use super::overlay_texture::{OverlayStyle, OverlayTexture};
 use super::session::EditSession;
-use super::tools::Tools;
+use super::tools::{Tool, Tools};
+use super::viewport::Viewport;
 
 const BOX_COLOUR: Color32 = Color32::from_rgb(0, 220, 255);
+const OUTLINE_COLOUR: Color32 = Color32::from_rgb(255, 210, 0);
+const PIN_COLOUR: Color32 = Color32::from_rgb(255, 60, 60);
+const LASSO_COLOUR: Color32 = Color32::from_rgb(255, 255, 255);
+/// A click this close (screen points) to the first vertex closes the polygon.
+const CLOSE_DISTANCE: f32 = 8.0;
+
+/// Canvas state that outlives a frame: zoom and pan, and a lasso being drawn.
+#[derive(Default)]
+pub struct CanvasView {
+    pub viewport: Viewport,
+    /// Vertices so far, in image pixels.
+    lasso: Vec<(f32, f32)>,
+    /// Whether the lasso is a freehand drag (closed on release) rather than clicks.
+    lasso_dragging: bool,
+}
+
+impl CanvasView {
+    /// A new sample starts fitted, with no lasso open.
+    pub fn reset(&mut self) {
+        *self = CanvasView::default();
+    }
+
+    pub fn lasso_points(&self) -> &[(f32, f32)] {
+        &self.lasso
+    }
+}
+
+/// What is drawn: the image and the layers over it.
+pub struct Layers<'a> {
+    pub image: TextureId,
+    pub size: [u32; 2],
+    pub overlay: &'a mut OverlayTexture,
+    pub outline: Option<TextureId>,
+    pub style: OverlayStyle,
+    /// The image as RGB, for the colour fill.
+    pub rgb: &'a [u8],
+    pub pins: &'a [Pin],
+}
 
 /// What the canvas tells the rest of the view after a frame.
 pub struct CanvasOutput {
+    pub rect: Rect,
     pub transform: ImageTransform,
     /// The image pixel under the pointer.
     pub hover: Option<[u32; 2]>,
+    /// Why a click did nothing (e.g. a fill outside an enclosed hole).
+    pub message: Option<String>,
 }
 
 pub fn show(
     ui: &mut Ui,
-    image: TextureId,
-    size: [u32; 2],
-    overlay: &mut OverlayTexture,
+    view: &mut CanvasView,
+    layers: Layers<'_>,
     session: &mut EditSession,
     tools: &Tools,
     sample: &Sample,
 ) -> CanvasOutput {
-    let transform = ImageTransform::fit(ui.cursor().min, ui.available_size(), size);
-    let (rect, response) = ui.allocate_exact_size(transform.rect().size(), Sense::drag());
-    // Same origin as allocated (allocation may round the rect).
-    let transform = ImageTransform {
-        origin: rect.min,
-        ..transform
-    };
+    let size = layers.size;
+    let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "Mask canvas"));
 
-    let pointer = ui.input(|i| i.pointer.latest_pos());
-    let to_image = |p: egui::Pos2| {
+    let (space, alt, pointer) = ui.input(|i| {
+        (
+            i.key_down(Key::Space),
+            i.modifiers.alt,
+            i.pointer.latest_pos(),
+        )
+    });
+    navigate(ui, view, &response, rect, size, space);
+    let transform = view.viewport.transform(rect, size);
+    let to_image = |p: Pos2| {
         let q = transform.to_image(p);
         (q.x, q.y)
     };
-    if response.drag_started_by(PointerButton::Primary)
-        && let Some(p) = response.interact_pointer_pos()
-    {
-        session.begin_stroke(to_image(p), tools.radius, tools.paints());
-    } else if response.dragged_by(PointerButton::Primary)
-        && let Some(p) = response.interact_pointer_pos()
-    {
-        session.continue_stroke(to_image(p));
-    }
-    if response.drag_stopped() {
-        // The release carries the last position; join it before closing the stroke.
-        if let Some(p) = pointer {
-            session.continue_stroke(to_image(p));
+
+    let mut message = None;
+    if !space {
+        match tools.tool {
+            Tool::Brush | Tool::Eraser => {
+                brush_input(&response, pointer, session, tools, &to_image)
+            }
+            Tool::Lasso => lasso_input(ui, view, &response, session, &transform, !alt),
+            Tool::FillHole | Tool::ColourFill => {
+                if response.clicked_by(PointerButton::Primary)
+                    && let Some(p) = response.interact_pointer_pos()
+                {
+                    message = click_fill(session, tools, &transform, p, layers.rgb, !alt);
+                }
+            }
         }
-        session.end_stroke();
     }
-    // Upload this frame's strokes before drawing, so they show at once.
-    overlay.sync(session.mask_mut());
+    // Upload this frame's edits before drawing, so they show at once.
+    layers.overlay.sync(session.mask_mut());
 
     let painter = ui.painter_at(rect);
+    let image_rect = transform.rect();
     let uv = Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0));
-    painter.image(image, rect, uv, Color32::WHITE);
-    painter.image(overlay.id(), rect, uv, Color32::WHITE);
+    painter.rect_filled(rect, 0.0, Color32::from_gray(24));
+    painter.image(layers.image, image_rect, uv, Color32::WHITE);
+    if layers.style.visible {
+        painter.image(layers.overlay.id(), image_rect, uv, layers.style.tint());
+    }
+    if layers.style.previous_outline
+        && let Some(outline) = layers.outline
+    {
+        painter.image(outline, image_rect, uv, OUTLINE_COLOUR);
+    }
     draw_box(&painter, &transform, sample);
+    draw_pins(&painter, &transform, layers.pins);
+    draw_lasso(&painter, &transform, view, pointer);
 
     let hover = response.hover_pos().or_else(|| {
         response
@@ -74,18 +135,172 @@ pub fn show(
             .flatten()
     });
     if let Some(p) = hover {
-        let colour = if tools.paints() {
-            Color32::WHITE
+        if space || response.dragged_by(PointerButton::Middle) {
+            ui.ctx().set_cursor_icon(egui::CursorIcon::Grabbing);
         } else {
-            Color32::from_rgb(255, 120, 120)
-        };
-        painter.circle_stroke(p, tools.radius * transform.scale, Stroke::new(1.5, colour));
-        ui.ctx().set_cursor_icon(egui::CursorIcon::Crosshair);
+            if tools.tool.is_brush() {
+                let colour = if tools.paints() {
+                    Color32::WHITE
+                } else {
+                    Color32::from_rgb(255, 120, 120)
+                };
+                painter.circle_stroke(p, tools.radius * transform.scale, Stroke::new(1.5, colour));
+            }
+            ui.ctx().set_cursor_icon(egui::CursorIcon::Crosshair);
+        }
     }
     CanvasOutput {
+        rect,
         transform,
         hover: hover.and_then(|p| transform.pixel_at(p)),
+        message,
     }
+}
+
+/// Wheel zoom about the cursor, Ctrl+wheel / pinch zoom, and panning drags.
+fn navigate(
+    ui: &Ui,
+    view: &mut CanvasView,
+    response: &Response,
+    rect: Rect,
+    size: [u32; 2],
+    space: bool,
+) {
+    if let Some(at) = response.hover_pos() {
+        let (scroll, zoom) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
+        if zoom != 1.0 {
+            view.viewport.zoom_by(rect, size, at, zoom);
+        } else if scroll != 0.0 {
+            view.viewport.wheel(rect, size, at, scroll);
+        }
+    }
+    let panning = response.dragged_by(PointerButton::Middle)
+        || (space && response.dragged_by(PointerButton::Primary));
+    if panning {
+        view.viewport.pan(rect, size, response.drag_delta());
+    }
+}
+
+fn brush_input(
+    response: &Response,
+    pointer: Option<Pos2>,
+    session: &mut EditSession,
+    tools: &Tools,
+    to_image: &dyn Fn(Pos2) -> (f32, f32),
+) {
+    if response.drag_started_by(PointerButton::Primary)
+        && let Some(p) = response.interact_pointer_pos()
+    {
+        // The drag is recognised a few points after the press: start where it was pressed.
+        let origin = press_origin(response).unwrap_or(p);
+        session.begin_stroke(to_image(origin), tools.radius, tools.paints());
+        session.continue_stroke(to_image(p));
+    } else if response.dragged_by(PointerButton::Primary)
+        && let Some(p) = response.interact_pointer_pos()
+    {
+        session.continue_stroke(to_image(p));
+    }
+    if response.drag_stopped_by(PointerButton::Primary) {
+        // The release carries the last position; join it before closing the stroke.
+        if let Some(p) = pointer {
+            session.continue_stroke(to_image(p));
+        }
+        session.end_stroke();
+    } else if response.clicked_by(PointerButton::Primary)
+        && let Some(p) = response.interact_pointer_pos()
+    {
+        // A click without motion is a single dab.
+        session.begin_stroke(to_image(p), tools.radius, tools.paints());
+        session.end_stroke();
+    }
+}
+
+/// Freehand: drag and release. Polygon: click vertices, then Enter, a double-click, or a
+/// click on the first vertex. Esc drops it.
+fn lasso_input(
+    ui: &Ui,
+    view: &mut CanvasView,
+    response: &Response,
+    session: &mut EditSession,
+    t: &ImageTransform,
+    value: bool,
+) {
+    let image_point = |p: Pos2| {
+        let q = t.to_image(p);
+        (q.x, q.y)
+    };
+    let mut close = false;
+    if response.drag_started_by(PointerButton::Primary)
+        && let Some(p) = response.interact_pointer_pos()
+    {
+        let origin = press_origin(response).unwrap_or(p);
+        view.lasso = vec![image_point(origin), image_point(p)];
+        view.lasso_dragging = true;
+    } else if view.lasso_dragging
+        && response.dragged_by(PointerButton::Primary)
+        && let Some(p) = response.interact_pointer_pos()
+    {
+        let q = image_point(p);
+        // Skip samples less than a screen point apart: they add vertices, not shape.
+        if view.lasso.last().is_none_or(|&l| {
+            (t.to_screen(pos2(l.0, l.1)) - t.to_screen(pos2(q.0, q.1))).length() >= 1.0
+        }) {
+            view.lasso.push(q);
+        }
+    }
+    if view.lasso_dragging && response.drag_stopped_by(PointerButton::Primary) {
+        close = true;
+    } else if response.double_clicked_by(PointerButton::Primary) {
+        close = true;
+    } else if response.clicked_by(PointerButton::Primary)
+        && let Some(p) = response.interact_pointer_pos()
+    {
+        let first = view.lasso.first().map(|&(x, y)| t.to_screen(pos2(x, y)));
+        if view.lasso.len() >= 3 && first.is_some_and(|f| (f - p).length() <= CLOSE_DISTANCE) {
+            close = true;
+        } else {
+            view.lasso.push(image_point(p));
+        }
+    }
+    if !view.lasso.is_empty() {
+        let (enter, escape) = ui.input_mut(|i| {
+            (
+                i.consume_key(Modifiers::NONE, Key::Enter),
+                i.consume_key(Modifiers::NONE, Key::Escape),
+            )
+        });
+        close |= enter;
+        if escape {
+            view.lasso.clear();
+            view.lasso_dragging = false;
+        }
+    }
+    if close {
+        let points = std::mem::take(&mut view.lasso);
+        view.lasso_dragging = false;
+        session.fill_polygon(&points, value);
+    }
+}
+
+fn press_origin(response: &Response) -> Option<Pos2> {
+    response.ctx.input(|i| i.pointer.press_origin())
+}
+
+fn click_fill(
+    session: &mut EditSession,
+    tools: &Tools,
+    t: &ImageTransform,
+    at: Pos2,
+    rgb: &[u8],
+    value: bool,
+) -> Option<String> {
+    let [x, y] = t.pixel_at(at)?;
+    let result = match tools.tool {
+        Tool::FillHole => session.fill_hole(x, y),
+        Tool::ColourFill => session.fill_colour(rgb, x, y, tools.tolerance, value),
+        _ => return None,
+    };
+    result.err().map(|e| format!("nothing filled: {e}"))
 }
 
 fn draw_box(painter: &egui::Painter, t: &ImageTransform, sample: &Sample) {
@@ -109,4 +324,48 @@ fn draw_box(painter: &egui::Painter, t: &ImageTransform, sample: &Sample) {
             BOX_COLOUR,
         );
     }
+}
+
+/// Reviewers' pins, numbered in the order the notes list them.
+fn draw_pins(painter: &egui::Painter, t: &ImageTransform, pins: &[Pin]) {
+    for (i, pin) in pins.iter().enumerate() {
+        let at = t.to_screen(pos2(pin.x, pin.y));
+        painter.circle(at, 9.0, PIN_COLOUR, Stroke::new(1.5, Color32::WHITE));
+        painter.text(
+            at,
+            egui::Align2::CENTER_CENTER,
+            (i + 1).to_string(),
+            egui::FontId::proportional(12.0),
+            Color32::WHITE,
+        );
+    }
+}
+
+fn draw_lasso(
+    painter: &egui::Painter,
+    t: &ImageTransform,
+    view: &CanvasView,
+    pointer: Option<Pos2>,
+) {
+    if view.lasso.is_empty() {
+        return;
+    }
+    let mut points: Vec<Pos2> = view
+        .lasso
+        .iter()
+        .map(|&(x, y)| t.to_screen(pos2(x, y)))
+        .collect();
+    if !view.lasso_dragging
+        && let Some(p) = pointer
+    {
+        // The edge the next click would add.
+        points.push(p);
+    }
+    painter.add(egui::Shape::line(points, Stroke::new(1.5, LASSO_COLOUR)));
+    let first = view.lasso[0];
+    painter.circle_stroke(
+        t.to_screen(pos2(first.0, first.1)),
+        CLOSE_DISTANCE,
+        Stroke::new(1.0, LASSO_COLOUR),
+    );
 }

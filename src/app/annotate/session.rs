@@ -4,9 +4,10 @@
 
 use std::time::Instant;
 
-use crate::core::mask::Mask;
-use crate::core::paint::brush;
+use crate::core::mask::{Mask, PixelRect};
+use crate::core::paint::fill::{self, FillError};
 use crate::core::paint::undo::{History, StrokeRecorder};
+use crate::core::paint::{brush, lasso};
 
 /// Undo memory per sample: deep enough for hundreds of brush strokes on a 1600 x 900 mask.
 const HISTORY_BYTES: usize = 128 << 20;
@@ -27,6 +28,11 @@ pub struct EditSession {
     base_revision: Option<u32>,
     /// When work on this sample began, for the submit's `time_spent`.
     started: Instant,
+    /// Time spent before this session (a restored draft's).
+    prior_secs: f64,
+    /// Counts every change to the mask (stroke, fill, undo, redo), so autosave can tell
+    /// whether anything changed since it last wrote.
+    edits: u64,
 }
 
 impl EditSession {
@@ -38,7 +44,18 @@ impl EditSession {
             stroke: None,
             base_revision,
             started: Instant::now(),
+            prior_secs: 0.0,
+            edits: 0,
         }
+    }
+
+    pub fn add_time_spent(&mut self, secs: f64) {
+        self.prior_secs += secs.max(0.0);
+    }
+
+    /// Changes so far; a stroke in progress counts as one.
+    pub fn edits(&self) -> u64 {
+        self.edits + self.stroke.is_some() as u64
     }
 
     pub fn token(&self) -> &str {
@@ -61,7 +78,7 @@ impl EditSession {
         self.stroke.is_some()
     }
     pub fn elapsed_secs(&self) -> f64 {
-        self.started.elapsed().as_secs_f64()
+        self.prior_secs + self.started.elapsed().as_secs_f64()
     }
 
     /// Starts a stroke with one dab at `at` (image pixels); `value` false erases.
@@ -100,23 +117,81 @@ impl EditSession {
     pub fn end_stroke(&mut self) {
         if let Some(s) = self.stroke.take() {
             self.history.push(s.recorder.finish(&self.mask));
+            self.edits += 1;
         }
+    }
+
+    /// Runs one whole-shape edit (fill, lasso, clear) as one undo step.
+    fn edit<T>(&mut self, f: impl FnOnce(&mut Mask, &mut StrokeRecorder) -> T) -> T {
+        self.end_stroke();
+        let mut recorder = StrokeRecorder::default();
+        let out = f(&mut self.mask, &mut recorder);
+        let patch = recorder.finish(&self.mask);
+        if !patch.is_empty() {
+            self.history.push(patch);
+            self.edits += 1;
+        }
+        out
+    }
+
+    /// Fills (or clears) the polygon through `points` (image pixels).
+    pub fn fill_polygon(&mut self, points: &[(f32, f32)], value: bool) -> Option<PixelRect> {
+        self.edit(|m, r| lasso::fill_polygon(m, r, points, value))
+    }
+
+    /// Fills the enclosed background gap around (x, y).
+    pub fn fill_hole(&mut self, x: u32, y: u32) -> Result<PixelRect, FillError> {
+        self.edit(|m, r| fill::fill_hole(m, r, x, y))
+    }
+
+    /// Fills (or clears) the image region of similar colour around (x, y); `rgb` is the
+    /// image, 3 bytes per pixel, at the mask's size.
+    pub fn fill_colour(
+        &mut self,
+        rgb: &[u8],
+        x: u32,
+        y: u32,
+        tolerance: u8,
+        value: bool,
+    ) -> Result<PixelRect, FillError> {
+        self.edit(|m, r| fill::fill_similar_colour(m, r, rgb, x, y, tolerance, value))
+    }
+
+    /// Clears the whole mask (undoable like any stroke); false if it was already empty.
+    pub fn clear(&mut self) -> bool {
+        if self.mask.count_foreground() == 0 {
+            return false;
+        }
+        self.edit(|m, r| {
+            let all = m.full_rect();
+            r.touch(m, all);
+            for y in 0..m.height() {
+                m.row_mut(y).fill(0);
+            }
+            m.mark_dirty(all);
+        });
+        true
     }
 
     pub fn undo(&mut self) -> bool {
         self.end_stroke();
-        self.history.undo(&mut self.mask)
+        let undone = self.history.undo(&mut self.mask);
+        self.edits += undone as u64;
+        undone
     }
 
     pub fn redo(&mut self) -> bool {
         self.end_stroke();
-        self.history.redo(&mut self.mask)
+        let redone = self.history.redo(&mut self.mask);
+        self.edits += redone as u64;
+        redone
     }
 
     /// After a submit, the mask on screen is that revision.
     pub fn submitted(&mut self, revision: u32) {
         self.base_revision = Some(revision);
         self.started = Instant::now();
+        self.prior_secs = 0.0;
     }
 }
 
@@ -152,6 +227,33 @@ mod tests {
         assert_eq!(s.mask().count_foreground(), 0);
         assert!(s.undo());
         assert!(s.mask().get(20, 20));
+    }
+
+    #[test]
+    fn fills_lasso_and_clear_are_one_undo_step_each() {
+        let mut s = EditSession::new("t".into(), Mask::new(40, 30), None);
+        let square = [(5.0, 5.0), (35.0, 5.0), (35.0, 25.0), (5.0, 25.0)];
+        s.fill_polygon(&square, true).unwrap();
+        let inner = [(10.0, 10.0), (20.0, 10.0), (20.0, 20.0), (10.0, 20.0)];
+        s.fill_polygon(&inner, false).unwrap();
+        assert!(!s.mask().get(15, 15));
+        s.fill_hole(15, 15).unwrap();
+        assert!(s.mask().get(15, 15));
+        assert!(s.fill_hole(0, 0).is_err(), "the outside is not a hole");
+        let rgb = vec![7u8; 40 * 30 * 3];
+        s.fill_colour(&rgb, 0, 0, 0, true).unwrap();
+        assert_eq!(s.mask().count_foreground(), 40 * 30);
+        assert!(s.clear());
+        assert_eq!(s.mask().count_foreground(), 0);
+        // Five steps (the refused fill left none), undone one by one.
+        assert_eq!(s.history().len(), 5);
+        assert!(s.undo());
+        assert_eq!(s.mask().count_foreground(), 40 * 30);
+        assert!(s.undo());
+        assert!(s.undo());
+        assert!(!s.mask().get(15, 15));
+        assert!(s.undo());
+        assert!(s.mask().get(5, 5) && s.mask().get(15, 15));
     }
 
     #[test]

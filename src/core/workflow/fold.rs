@@ -3,11 +3,11 @@
 
 use crate::core::sample_state::SampleState;
 
-use super::event::{Event, EventKind, Verdict};
+use super::event::{Event, EventKind};
 use super::rules::{self, Landing};
 use super::state::{
-    CategoryChange, CommentRecord, Decision, IgnoredEvent, Reopening, Revision, SampleFlow,
-    VoteRecord, WorkflowState,
+    CategoryChange, CommentRecord, Decision, IgnoredEvent, Reopening, Revision, VoteRecord,
+    WorkflowState,
 };
 
 /// Sorts events into the total order (Lamport clock, user, seq).
@@ -179,20 +179,4 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
             });
         }
     }
-}
-
-/// The comments and pins of the last decided round that sent a sample back (what the
-/// annotator must fix), newest round first.
-pub fn rework_notes(flow: &SampleFlow) -> Vec<&VoteRecord> {
-    flow.revisions
-        .iter()
-        .rev()
-        .find(|r| r.decision == Some(Decision::SentBack))
-        .map(|r| {
-            r.votes
-                .iter()
-                .filter(|v| v.verdict == Verdict::SendBack)
-                .collect()
-        })
-        .unwrap_or_default()
 }

@@ -5,6 +5,7 @@ pub mod error;
 pub mod event;
 pub mod fold;
 pub mod log;
+pub mod notes;
 pub mod rules;
 pub mod state;
 pub mod stats;

@@ -1,0 +1,336 @@
+//! The annotate view: the command, its category, the reviewers' last notes, the tool bars
+//! and the canvas, over the sample being edited. The app shell decides which sample and
+//! what mask it starts from; this view edits it and reports what the user asked for.
+
+use egui::{Color32, Key, Modifiers, Rect, RichText, TextureHandle, TextureOptions, Ui};
+
+use crate::core::category::Category;
+use crate::core::mask::Mask;
+use crate::core::sample::Sample;
+use crate::core::workflow::notes::ReviewNote;
+use crate::core::workflow::{Pin, Verdict};
+
+use super::canvas::{self, CanvasView, Layers};
+use super::coords::ImageTransform;
+use super::outline::outline_pixels;
+use super::overlay_texture::{OverlayStyle, OverlayTexture};
+use super::session::EditSession;
+use super::tools::Tools;
+
+/// What the canvas shows for the current sample.
+pub enum ImageSlot {
+    Loading,
+    Ready(TextureHandle, [u32; 2]),
+    Failed(String),
+}
+
+/// Where editing a sample starts: the mask, the revision it is based on, the previous
+/// revision to outline, and the last round's notes.
+pub struct Start {
+    pub mask: Mask,
+    pub base_revision: Option<u32>,
+    pub previous: Option<Mask>,
+    pub notes: Option<(u32, Vec<ReviewNote>)>,
+    /// Seconds already spent on a restored draft.
+    pub time_spent: f64,
+}
+
+/// The mask being edited and what is drawn with it; they exist once the image is shown.
+pub struct Editing {
+    pub session: EditSession,
+    overlay: OverlayTexture,
+    outline: Option<TextureHandle>,
+    /// The image as RGB, for the colour fill.
+    rgb: Vec<u8>,
+    notes: Option<(u32, Vec<ReviewNote>)>,
+    pins: Vec<Pin>,
+}
+
+/// What the user asked of the app this frame.
+pub enum Action {
+    Submit,
+    SetCategory(Category),
+    Message { text: String, error: bool },
+}
+
+#[derive(Default)]
+pub struct AnnotateView {
+    /// The token the image slot belongs to.
+    pub shown: Option<String>,
+    pub image: Option<ImageSlot>,
+    pub editing: Option<Editing>,
+    pub tools: Tools,
+    pub style: OverlayStyle,
+    pub canvas: CanvasView,
+    /// Where the canvas drew the image last frame, and the pixel under the pointer.
+    pub transform: Option<ImageTransform>,
+    pub canvas_rect: Option<Rect>,
+    pub hover: Option<[u32; 2]>,
+}
+
+impl AnnotateView {
+    /// Forgets the previous sample; the image for `token` is on its way.
+    pub fn switch_to(&mut self, token: &str) {
+        self.shown = Some(token.to_string());
+        self.image = Some(ImageSlot::Loading);
+        self.editing = None;
+        self.transform = None;
+        self.canvas.reset();
+    }
+
+    pub fn image_failed(&mut self, message: String) {
+        self.image = Some(ImageSlot::Failed(message));
+    }
+
+    /// The decoded image is here: one texture upload for it, one for the mask.
+    pub fn image_ready(
+        &mut self,
+        ctx: &egui::Context,
+        token: &str,
+        size: [u32; 2],
+        rgba: &[u8],
+        start: Start,
+    ) {
+        let color =
+            egui::ColorImage::from_rgba_unmultiplied([size[0] as usize, size[1] as usize], rgba);
+        let texture = ctx.load_texture(format!("image:{token}"), color, TextureOptions::LINEAR);
+        let mut mask = start.mask;
+        let overlay = OverlayTexture::new(ctx, &format!("mask:{token}"), &mut mask);
+        let outline = start.previous.as_ref().map(|prev| {
+            ctx.load_texture(
+                format!("outline:{token}"),
+                outline_pixels(prev),
+                TextureOptions::LINEAR,
+            )
+        });
+        let rgb = rgba
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        let pins = start
+            .notes
+            .iter()
+            .flat_map(|(_, notes)| notes.iter().flat_map(|n| n.pins.iter().copied()))
+            .collect();
+        let mut session = EditSession::new(token.to_string(), mask, start.base_revision);
+        session.add_time_spent(start.time_spent);
+        self.editing = Some(Editing {
+            session,
+            overlay,
+            outline,
+            rgb,
+            notes: start.notes,
+            pins,
+        });
+        self.image = Some(ImageSlot::Ready(texture, size));
+    }
+
+    /// Zoom and the display keys: H hides the mask, O the previous outline, 0 fits,
+    /// 1 shows 1:1; then the tool keys. Plain keys only, and never while typing.
+    pub fn handle_keys(&mut self, ctx: &egui::Context) {
+        let (hide, outline, fit, one) = ctx.input_mut(|i| {
+            (
+                i.consume_key(Modifiers::NONE, Key::H),
+                i.consume_key(Modifiers::NONE, Key::O),
+                i.consume_key(Modifiers::NONE, Key::Num0),
+                i.consume_key(Modifiers::NONE, Key::Num1),
+            )
+        });
+        if hide {
+            self.style.visible = !self.style.visible;
+        }
+        if outline {
+            self.style.previous_outline = !self.style.previous_outline;
+        }
+        if fit {
+            self.canvas.viewport = Default::default();
+        }
+        if one {
+            self.actual_size(ctx.input(|i| i.pointer.latest_pos()));
+        }
+        self.tools.handle_keys(ctx);
+    }
+
+    fn actual_size(&mut self, anchor: Option<egui::Pos2>) {
+        if let (Some(rect), Some(ImageSlot::Ready(_, size))) = (self.canvas_rect, &self.image) {
+            let anchor = anchor.filter(|p| rect.contains(*p));
+            self.canvas.viewport.actual_size(rect, *size, anchor);
+        }
+    }
+
+    /// The zoom shown in the status bar (1.0 = one screen point per image pixel).
+    pub fn zoom(&self) -> Option<f32> {
+        self.transform.map(|t| t.scale)
+    }
+
+    pub fn show(
+        &mut self,
+        ui: &mut Ui,
+        sample: &Sample,
+        category: Category,
+        read_only: bool,
+    ) -> Vec<Action> {
+        let mut actions = Vec::new();
+        ui.label(RichText::new(&sample.command).size(24.0).strong());
+        ui.horizontal(|ui| {
+            let mut chosen = category;
+            egui::ComboBox::new("category", "Category")
+                .selected_text(chosen.label())
+                .show_ui(ui, |ui| {
+                    for c in Category::ALL {
+                        ui.selectable_value(&mut chosen, c, c.label());
+                    }
+                });
+            if chosen != category {
+                actions.push(Action::SetCategory(chosen));
+            }
+            if category != sample.suggested_category {
+                ui.label(format!(
+                    "(suggested: {})",
+                    sample.suggested_category.label()
+                ));
+            }
+            ui.separator();
+            ui.label(format!(
+                "referred object: {}",
+                sample.object_class.as_deref().unwrap_or("unknown")
+            ));
+        });
+        if let Some(editing) = &self.editing {
+            notes_list(ui, editing);
+        }
+        ui.horizontal_wrapped(|ui| self.tools.show(ui));
+        ui.horizontal_wrapped(|ui| {
+            self.display_bar(ui);
+            ui.separator();
+            if let Some(e) = &mut self.editing {
+                if ui
+                    .add_enabled(e.session.history().can_undo(), egui::Button::new("Undo"))
+                    .on_hover_text("Ctrl+Z")
+                    .clicked()
+                {
+                    e.session.undo();
+                }
+                if ui
+                    .add_enabled(e.session.history().can_redo(), egui::Button::new("Redo"))
+                    .on_hover_text("Ctrl+Shift+Z")
+                    .clicked()
+                {
+                    e.session.redo();
+                }
+                if ui
+                    .button("Clear")
+                    .on_hover_text("clears the whole mask (undoable)")
+                    .clicked()
+                {
+                    e.session.clear();
+                }
+            }
+            ui.separator();
+            let submit = ui
+                .add_enabled(!read_only, egui::Button::new("Submit"))
+                .on_hover_text("Ctrl+Enter");
+            if submit.clicked() {
+                actions.push(Action::Submit);
+            }
+        });
+        self.hover = None;
+        match (&self.image, &mut self.editing) {
+            (None | Some(ImageSlot::Loading), _) | (Some(ImageSlot::Ready(..)), None) => {
+                ui.spinner();
+            }
+            (Some(ImageSlot::Failed(message)), _) => {
+                ui.add_space(40.0);
+                ui.vertical_centered(|ui| {
+                    ui.label(RichText::new("Cannot show this sample's image").size(18.0));
+                    ui.label(message);
+                    ui.label("Use N / P or the queue to move on.");
+                });
+            }
+            (Some(ImageSlot::Ready(texture, size)), Some(editing)) => {
+                let out = canvas::show(
+                    ui,
+                    &mut self.canvas,
+                    Layers {
+                        image: texture.id(),
+                        size: *size,
+                        overlay: &mut editing.overlay,
+                        outline: editing.outline.as_ref().map(|t| t.id()),
+                        style: self.style,
+                        rgb: &editing.rgb,
+                        pins: &editing.pins,
+                    },
+                    &mut editing.session,
+                    &self.tools,
+                    sample,
+                );
+                self.transform = Some(out.transform);
+                self.canvas_rect = Some(out.rect);
+                self.hover = out.hover;
+                if let Some(text) = out.message {
+                    actions.push(Action::Message { text, error: true });
+                }
+            }
+        }
+        actions
+    }
+
+    /// Overlay colour and opacity, hide (H), previous outline (O), fit (0) and 1:1 (1).
+    fn display_bar(&mut self, ui: &mut Ui) {
+        ui.checkbox(&mut self.style.visible, "Mask")
+            .on_hover_text("H");
+        ui.label("Mask colour");
+        ui.color_edit_button_srgba(&mut self.style.colour)
+            .on_hover_text("mask colour");
+        ui.add(egui::Slider::new(&mut self.style.opacity, 0.05..=1.0).text("Opacity"));
+        let has_outline = self.editing.as_ref().is_some_and(|e| e.outline.is_some());
+        ui.add_enabled(
+            has_outline,
+            egui::Checkbox::new(&mut self.style.previous_outline, "Previous revision"),
+        )
+        .on_hover_text("O: the outline of the last submitted revision");
+        ui.separator();
+        if ui.button("Fit").on_hover_text("0").clicked() {
+            self.canvas.viewport = Default::default();
+        }
+        if ui.button("1:1").on_hover_text("1").clicked() {
+            self.actual_size(None);
+        }
+    }
+}
+
+/// The last decided round: who said what, each pin numbered as on the canvas.
+fn notes_list(ui: &mut Ui, editing: &Editing) {
+    let Some((round, notes)) = &editing.notes else {
+        return;
+    };
+    if notes.is_empty() {
+        return;
+    }
+    egui::Frame::group(ui.style()).show(ui, |ui| {
+        ui.label(RichText::new(format!("Reviewers on revision {round}")).strong());
+        let mut pin = 0;
+        for note in notes {
+            let (tag, colour) = match note.verdict {
+                Some(Verdict::Accept) => ("accepted", Color32::from_rgb(120, 220, 120)),
+                Some(Verdict::SendBack) => ("sent back", Color32::from_rgb(255, 150, 90)),
+                None => ("comment", Color32::GRAY),
+            };
+            let pins: Vec<String> = note
+                .pins
+                .iter()
+                .map(|_| {
+                    pin += 1;
+                    format!("#{pin}")
+                })
+                .collect();
+            ui.horizontal_wrapped(|ui| {
+                ui.colored_label(colour, format!("{} {tag}:", note.user));
+                ui.label(&note.text);
+                if !pins.is_empty() {
+                    ui.weak(format!("pins {}", pins.join(" ")));
+                }
+            });
+        }
+    });
+}
