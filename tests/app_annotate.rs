@@ -2,7 +2,6 @@
 //! expected pixels, undo/redo restore them exactly, the eraser clears, Submit goes through
 //! the workflow, and a second instance of the user is read-only.
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use egui::{Key, Modifiers, Pos2, pos2};
@@ -12,46 +11,36 @@ use regseg::app::RegsegApp;
 use regseg::core::mask::Mask;
 use regseg::core::paint::brush;
 use regseg::core::paint::undo::StrokeRecorder;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::project::{Project, Role};
 use regseg::core::workflow::Workflow;
 
 mod common;
-use common::app::{sample, shows, step_until};
+use common::app::{make_project, open_app, sample, shows, step_until};
 
 const W: u32 = 160;
 const H: u32 = 90;
 
 /// A project of two samples (both images present) with one annotator, `ann`.
 fn project(dir: &Path) -> Project {
-    let images = dir.join("images");
-    std::fs::create_dir_all(&images).unwrap();
-    for name in ["img_val_0.jpg", "img_val_1.jpg"] {
-        image::RgbImage::from_pixel(W, H, image::Rgb([90, 90, 90]))
-            .save(images.join(name))
-            .unwrap();
-    }
-    let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "annotate-test".into(),
-        created: "2026-12-13T00:00:00Z".into(),
-        settings: Settings::default(),
-        roster: vec![Member {
-            name: "ann".into(),
-            roles: vec![Role::Annotator],
-        }],
-        image_roots: BTreeMap::from([("main".into(), images.display().to_string())]),
-    };
-    let samples = [
-        sample("s0", "img_val_0.jpg", "park behind the grey van"),
-        sample("s1", "img_val_1.jpg", "follow the white car"),
-    ];
-    Project::create(&dir.join("p"), file, &samples).unwrap()
+    let grey = || image::RgbImage::from_pixel(W, H, image::Rgb([90, 90, 90]));
+    make_project(
+        dir,
+        &[("ann", &[Role::Annotator])],
+        vec![
+            (
+                sample("s0", "img_val_0.jpg", "park behind the grey van"),
+                grey(),
+            ),
+            (
+                sample("s1", "img_val_1.jpg", "follow the white car"),
+                grey(),
+            ),
+        ],
+    )
 }
 
 fn app(project: Project) -> Harness<'static, RegsegApp> {
-    Harness::builder()
-        .with_size(egui::vec2(1200.0, 800.0))
-        .build_eframe(|cc| RegsegApp::new(&cc.egui_ctx, project, "ann".into()))
+    open_app(project, "ann")
 }
 
 /// Steps until the canvas is up for the current sample (image decoded, mask ready).

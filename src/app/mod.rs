@@ -15,6 +15,7 @@ use crate::core::workflow::notes::last_round_notes;
 use crate::core::workflow::{EventKind, Source, Workflow};
 
 use annotate::coords::ImageTransform;
+use annotate::overlay_texture::OverlayStyle;
 use annotate::tools::Tools;
 use annotate::view::{Action, AnnotateView, ImageSlot, Start};
 use image_loader::{ImageLoader, Loaded};
@@ -97,6 +98,10 @@ impl RegsegApp {
 
     pub fn tools(&self) -> &Tools {
         &self.annotate.tools
+    }
+
+    pub fn overlay_style(&self) -> &OverlayStyle {
+        &self.annotate.style
     }
 
     /// Asks for the selected sample's image when the selection changed.

@@ -53,3 +53,47 @@ pub fn step_until(harness: &mut Harness<'_, RegsegApp>, text: &str) {
     }
     panic!("{text:?} never appeared");
 }
+
+/// A project in `dir/p` whose images (under `dir/images`) are given with the samples.
+pub fn make_project(
+    dir: &std::path::Path,
+    roster: &[(&str, &[regseg::core::project::Role])],
+    samples: Vec<(Sample, image::RgbImage)>,
+) -> regseg::core::project::Project {
+    use regseg::core::project::{Member, Project, ProjectFile, SCHEMA_VERSION, Settings};
+    let images = dir.join("images");
+    std::fs::create_dir_all(&images).unwrap();
+    for (s, img) in &samples {
+        img.save(images.join(&s.image)).unwrap();
+    }
+    let file = ProjectFile {
+        schema_version: SCHEMA_VERSION,
+        name: "app-test".into(),
+        created: "2026-12-13T00:00:00Z".into(),
+        settings: Settings::default(),
+        roster: roster
+            .iter()
+            .map(|(name, roles)| Member {
+                name: name.to_string(),
+                roles: roles.to_vec(),
+            })
+            .collect(),
+        image_roots: std::collections::BTreeMap::from([(
+            "main".into(),
+            images.display().to_string(),
+        )]),
+    };
+    let samples: Vec<Sample> = samples.into_iter().map(|(s, _)| s).collect();
+    Project::create(&dir.join("p"), file, &samples).unwrap()
+}
+
+/// The app on `project` as `user`, in a window of 1200 x 800 points.
+pub fn open_app(
+    project: regseg::core::project::Project,
+    user: &str,
+) -> Harness<'static, RegsegApp> {
+    let user = user.to_string();
+    Harness::builder()
+        .with_size(egui::vec2(1200.0, 800.0))
+        .build_eframe(move |cc| RegsegApp::new(&cc.egui_ctx, project, user))
+}

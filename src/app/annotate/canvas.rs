@@ -248,9 +248,9 @@ fn lasso_input(
             view.lasso.push(q);
         }
     }
-    if view.lasso_dragging && response.drag_stopped_by(PointerButton::Primary) {
-        close = true;
-    } else if response.double_clicked_by(PointerButton::Primary) {
+    if (view.lasso_dragging && response.drag_stopped_by(PointerButton::Primary))
+        || response.double_clicked_by(PointerButton::Primary)
+    {
         close = true;
     } else if response.clicked_by(PointerButton::Primary)
         && let Some(p) = response.interact_pointer_pos()

@@ -174,7 +174,7 @@ impl AnnotateView {
         ui.label(RichText::new(&sample.command).size(24.0).strong());
         ui.horizontal(|ui| {
             let mut chosen = category;
-            egui::ComboBox::new("category", "Category")
+            egui::ComboBox::new("category", "Action category")
                 .selected_text(chosen.label())
                 .show_ui(ui, |ui| {
                     for c in Category::ALL {

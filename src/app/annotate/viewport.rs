@@ -132,7 +132,7 @@ mod tests {
             v.wheel(PANEL, SIZE, PANEL.center(), 50.0);
         }
         assert_eq!(v.scale(PANEL, SIZE), MAX_SCALE);
-        assert!(MAX_SCALE >= 8.0);
+        const { assert!(MAX_SCALE >= 8.0) };
         for _ in 0..200 {
             v.wheel(PANEL, SIZE, PANEL.center(), -50.0);
         }
