@@ -1,0 +1,62 @@
+//! Snapshot tests of the annotate view on the embedded sample project, rendered with wgpu
+//! (Mesa's CPU Vulkan driver, lavapipe, where there is no GPU). `UPDATE_SNAPSHOTS=1`
+//! rewrites the reference images under `tests/snapshots/`.
+
+use egui_kittest::Harness;
+use regseg::app::RegsegApp;
+use regseg::core::project::Project;
+use regseg::core::sample_project;
+use regseg::core::sample_state::SampleState;
+use regseg::core::workflow::Workflow;
+
+mod common;
+use common::app::step_until;
+
+/// A working copy of the sample project, opened by `user`, on the first sample in
+/// `state`, in a window the size the app opens at.
+fn sample_app(
+    dir: &std::path::Path,
+    user: &str,
+    state: SampleState,
+) -> Harness<'static, RegsegApp> {
+    let root = sample_project::ensure_working_copy(&sample_project::bundled_dir(), dir).unwrap();
+    let project = Project::open(&root).unwrap();
+    let token = {
+        let wf = Workflow::open(&project, None).unwrap();
+        project
+            .samples()
+            .iter()
+            .find(|s| wf.state().state_of(&s.token) == state)
+            .map(|s| s.token.clone())
+            .expect("the sample project has every state")
+    };
+    let user = user.to_string();
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1440.0, 900.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            let mut app = RegsegApp::new(&cc.egui_ctx, project, user);
+            app.open_sample(&token);
+            app
+        });
+    step_until(&mut harness, "image 1600 x 900");
+    harness.run_steps(3);
+    harness
+}
+
+#[test]
+fn annotate_view_on_a_sample_sent_back_with_notes_and_pins() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = sample_app(&dir.path().join("p"), "ana", SampleState::NeedsRework);
+    harness.snapshot("annotate_needs_rework");
+}
+
+#[test]
+fn annotate_view_on_an_unannotated_sample_with_the_shortcuts_overlay() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = sample_app(&dir.path().join("p"), "ana", SampleState::Unannotated);
+    harness.snapshot("annotate_unannotated");
+    harness.key_press(egui::Key::Questionmark);
+    harness.run_steps(3);
+    harness.snapshot("annotate_shortcuts_overlay");
+}
