@@ -4,6 +4,7 @@ pub mod annotate;
 mod image_loader;
 mod queue_view;
 mod shortcuts;
+pub mod start_view;
 
 use egui::{Color32, Key, KeyboardShortcut, Modifiers};
 
@@ -19,6 +20,7 @@ use annotate::overlay_texture::OverlayStyle;
 use annotate::tools::Tools;
 use annotate::view::{Action, AnnotateView, ImageSlot, Start};
 use image_loader::{ImageLoader, Loaded};
+use start_view::{StartAction, StartView};
 
 /// The last thing the app has to say in the status bar.
 struct Notice {
@@ -41,6 +43,8 @@ pub struct RegsegApp {
     annotate: AnnotateView,
     notice: Option<Notice>,
     shortcuts_open: bool,
+    /// The start screen, while it is open over the project.
+    start: Option<StartView>,
 }
 
 const SUBMIT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Enter);
@@ -65,7 +69,30 @@ impl RegsegApp {
             annotate: AnnotateView::default(),
             notice: None,
             shortcuts_open: false,
+            start: None,
         }
+    }
+
+    /// Opens the start screen (choose project and user, or import a new project).
+    pub fn show_start_screen(&mut self) {
+        self.start = Some(StartView::new(
+            Some(self.project.root()),
+            &self.user,
+            Vec::new(),
+        ));
+    }
+
+    /// Leaves this project for another (or the same one as another user).
+    fn switch_project(
+        &mut self,
+        ctx: &egui::Context,
+        root: &std::path::Path,
+        user: String,
+    ) -> Result<(), String> {
+        let project =
+            Project::open(root).map_err(|e| format!("cannot open {}: {e}", root.display()))?;
+        *self = RegsegApp::new(ctx, project, user);
+        Ok(())
     }
 
     /// Opens on the sample with `token` (for `regseg gui --sample`); an unknown token is
@@ -361,6 +388,13 @@ impl RegsegApp {
                 if ui.button("Shortcuts (?)").clicked() {
                     self.shortcuts_open = !self.shortcuts_open;
                 }
+                if ui
+                    .button("Projects…")
+                    .on_hover_text("open another project, change user, or import")
+                    .clicked()
+                {
+                    self.show_start_screen();
+                }
             });
         });
     }
@@ -414,6 +448,22 @@ impl RegsegApp {
 impl eframe::App for RegsegApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
+        if let Some(start) = &mut self.start {
+            let mut action = None;
+            egui::CentralPanel::default_margins().show(ui, |ui| action = start.show(ui));
+            match action {
+                Some(StartAction::Open { root, user }) => {
+                    if let Err(e) = self.switch_project(&ctx, &root, user)
+                        && let Some(start) = &mut self.start
+                    {
+                        start.say(e, true);
+                    }
+                }
+                Some(StartAction::Close) => self.start = None,
+                None => {}
+            }
+            return;
+        }
         self.receive_images(&ctx);
         self.refresh_queue();
         self.handle_keys(&ctx);

@@ -12,9 +12,24 @@ use crate::core::sample_project;
 pub struct Args {
     /// Project folder; default: a working copy of the sample project.
     pub project: Option<PathBuf>,
-    /// Who is working (a roster member); default: $USER.
+    /// Who is working (a roster member); default: who last worked on this project here,
+    /// else $USER.
     #[arg(long)]
     pub user: Option<String>,
+    /// The view to open in.
+    #[arg(long, value_enum, default_value_t = View::Annotate)]
+    pub view: View,
+    /// The sample to open on (its command token).
+    #[arg(long, value_name = "TOKEN")]
+    pub sample: Option<String>,
+}
+
+/// The views the app opens in. (The review view and the maintainer dashboard are
+/// being built; they join this list when they exist.)
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum View {
+    #[default]
+    Annotate,
 }
 
 /// The project to open: the one named, or the sample project's working copy.
@@ -43,6 +58,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .clone()
         .or_else(|| std::env::var("USER").ok())
         .unwrap_or_else(|| "annotator".into());
+    let sample = args.sample.clone();
     let title = format!("regseg — {}", project.file.name);
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
@@ -53,7 +69,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     eframe::run_native(
         &title,
         options,
-        Box::new(move |cc| Ok(Box::new(RegsegApp::new(&cc.egui_ctx, project, user)))),
+        Box::new(move |cc| {
+            let mut app = RegsegApp::new(&cc.egui_ctx, project, user);
+            if let Some(token) = &sample {
+                app.open_sample(token);
+            }
+            Ok(Box::new(app))
+        }),
     )
     .map_err(|e| anyhow::anyhow!("the window could not be opened: {e}"))
 }

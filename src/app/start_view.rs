@@ -1,0 +1,292 @@
+//! The start screen: who am I, which project (a folder, a recent one, the sample project),
+//! or a new project from a Talk2Car import. Folder dialogs and the import run on worker
+//! threads; their answers come back through channels.
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, channel};
+use std::thread;
+
+use egui::{Color32, RichText, Ui};
+
+use crate::core::project::Project;
+use crate::core::sample_project;
+
+/// What the user chose.
+pub enum StartAction {
+    Open { root: PathBuf, user: String },
+    Close,
+}
+
+/// A folder or file dialog running on its own thread, and which field it fills.
+struct Picking {
+    field: Field,
+    answer: Receiver<Option<PathBuf>>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Field {
+    Project,
+    Commands,
+    Images,
+    Out,
+}
+
+pub struct StartView {
+    project: String,
+    user: String,
+    /// The roster of the project in the field (or why it cannot be read).
+    roster: Result<Vec<String>, String>,
+    roster_for: String,
+    recent: Vec<PathBuf>,
+    commands: String,
+    images: String,
+    out: String,
+    picking: Option<Picking>,
+    importing: Option<Receiver<Result<PathBuf, String>>>,
+    message: Option<(String, bool)>,
+    /// Whether a project is open behind the screen (so it can be closed).
+    closable: bool,
+}
+
+impl StartView {
+    pub fn new(current: Option<&Path>, user: &str, recent: Vec<PathBuf>) -> StartView {
+        StartView {
+            project: current.map(|p| p.display().to_string()).unwrap_or_default(),
+            user: user.to_string(),
+            roster: Ok(Vec::new()),
+            roster_for: String::new(),
+            recent,
+            commands: String::new(),
+            images: String::new(),
+            out: String::new(),
+            picking: None,
+            importing: None,
+            message: None,
+            closable: current.is_some(),
+        }
+    }
+
+    pub fn say(&mut self, text: String, error: bool) {
+        self.message = Some((text, error));
+    }
+
+    /// Re-reads the roster when the project field changed.
+    fn refresh_roster(&mut self) {
+        if self.roster_for == self.project {
+            return;
+        }
+        self.roster_for = self.project.clone();
+        self.roster = Project::open(Path::new(self.project.trim()))
+            .map(|p| p.file.roster.iter().map(|m| m.name.clone()).collect())
+            .map_err(|e| e.to_string());
+    }
+
+    fn poll_workers(&mut self) {
+        if let Some(p) = &self.picking
+            && let Ok(answer) = p.answer.try_recv()
+        {
+            let field = p.field;
+            self.picking = None;
+            if let Some(path) = answer {
+                *self.field_mut(field) = path.display().to_string();
+            }
+        }
+        if let Some(rx) = &self.importing
+            && let Ok(result) = rx.try_recv()
+        {
+            self.importing = None;
+            match result {
+                Ok(root) => {
+                    self.message = Some((format!("imported into {}", root.display()), false));
+                    self.project = root.display().to_string();
+                }
+                Err(e) => self.message = Some((format!("import failed: {e}"), true)),
+            }
+        }
+    }
+
+    fn field_mut(&mut self, field: Field) -> &mut String {
+        match field {
+            Field::Project => &mut self.project,
+            Field::Commands => &mut self.commands,
+            Field::Images => &mut self.images,
+            Field::Out => &mut self.out,
+        }
+    }
+
+    /// Opens the system dialog off the UI thread (rfd's dialogs block until answered).
+    fn pick(&mut self, ctx: &egui::Context, field: Field, folder: bool) {
+        let (tx, rx) = channel();
+        let ctx = ctx.clone();
+        thread::spawn(move || {
+            let dialog = rfd::FileDialog::new();
+            let answer = if folder {
+                dialog.pick_folder()
+            } else {
+                dialog.add_filter("JSON", &["json"]).pick_file()
+            };
+            let _ = tx.send(answer);
+            ctx.request_repaint();
+        });
+        self.picking = Some(Picking { field, answer: rx });
+    }
+
+    fn path_row(&mut self, ui: &mut Ui, field: Field, label: &str, folder: bool) {
+        ui.horizontal(|ui| {
+            let label_id = ui.label(label).id;
+            ui.add(egui::TextEdit::singleline(self.field_mut(field)).desired_width(420.0))
+                .labelled_by(label_id);
+            if ui
+                .add_enabled(self.picking.is_none(), egui::Button::new("Browse…"))
+                .on_hover_text(format!("choose the {label}"))
+                .clicked()
+            {
+                self.pick(ui.ctx(), field, folder);
+            }
+        });
+    }
+
+    pub fn show(&mut self, ui: &mut Ui) -> Option<StartAction> {
+        self.poll_workers();
+        self.refresh_roster();
+        let mut action = None;
+        ui.heading("Open a project");
+        ui.add_space(6.0);
+        self.path_row(ui, Field::Project, "Project folder", true);
+        ui.horizontal_wrapped(|ui| {
+            if ui.button("Sample project").clicked() {
+                let dest = sample_project::data_home().join("sample-project");
+                match sample_project::ensure_working_copy(&sample_project::bundled_dir(), &dest) {
+                    Ok(root) => self.project = root.display().to_string(),
+                    Err(e) => {
+                        self.message = Some((
+                            format!(
+                                "cannot prepare the sample project in {}: {e}",
+                                dest.display()
+                            ),
+                            true,
+                        ))
+                    }
+                }
+            }
+            for recent in self.recent.clone() {
+                let name = recent
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| recent.display().to_string());
+                if ui
+                    .button(format!("Recent: {name}"))
+                    .on_hover_text(recent.display().to_string())
+                    .clicked()
+                {
+                    self.project = recent.display().to_string();
+                }
+            }
+        });
+        ui.add_space(6.0);
+        ui.horizontal(|ui| {
+            ui.label("Who am I");
+            match &self.roster {
+                Ok(names) if !names.is_empty() => {
+                    let names = names.clone();
+                    egui::ComboBox::new("who_am_i", "Roster member")
+                        .selected_text(self.user.as_str())
+                        .show_ui(ui, |ui| {
+                            for n in names {
+                                ui.selectable_value(&mut self.user, n.clone(), n);
+                            }
+                        });
+                }
+                Ok(_) => {
+                    ui.weak("choose a project to see its roster");
+                }
+                Err(e) => {
+                    ui.colored_label(Color32::from_rgb(255, 110, 110), e);
+                }
+            }
+        });
+        let in_roster = self
+            .roster
+            .as_ref()
+            .is_ok_and(|r| r.iter().any(|n| *n == self.user));
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(in_roster, egui::Button::new("Open"))
+                .on_disabled_hover_text("choose a project and a roster member")
+                .clicked()
+            {
+                action = Some(StartAction::Open {
+                    root: PathBuf::from(self.project.trim()),
+                    user: self.user.clone(),
+                });
+            }
+            if self.closable && ui.button("Back").clicked() {
+                action = Some(StartAction::Close);
+            }
+        });
+
+        ui.add_space(16.0);
+        ui.separator();
+        ui.heading("New project from a Talk2Car import");
+        self.path_row(ui, Field::Commands, "Commands JSON", false);
+        self.path_row(ui, Field::Images, "Images folder", true);
+        self.path_row(ui, Field::Out, "New project folder", true);
+        let ready = [&self.commands, &self.images, &self.out]
+            .iter()
+            .all(|s| !s.trim().is_empty());
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(
+                    ready && self.importing.is_none(),
+                    egui::Button::new("Import"),
+                )
+                .clicked()
+            {
+                self.start_import(ui.ctx());
+            }
+            if self.importing.is_some() {
+                ui.spinner();
+                ui.label("importing…");
+            }
+        });
+        if let Some((text, error)) = &self.message {
+            let colour = if *error {
+                Color32::from_rgb(255, 110, 110)
+            } else {
+                Color32::from_rgb(120, 220, 120)
+            };
+            ui.label(RichText::new(text).color(colour));
+        }
+        action
+    }
+
+    /// Runs the same import as `regseg import talk2car` on a worker thread.
+    fn start_import(&mut self, ctx: &egui::Context) {
+        use crate::cli::import::{Args, Source, Talk2carArgs};
+        let out = PathBuf::from(self.out.trim());
+        let args = Args {
+            source: Source::Talk2car(Talk2carArgs {
+                commands: vec![PathBuf::from(self.commands.trim())],
+                images: PathBuf::from(self.images.trim()),
+                regseg_test_images: None,
+                out: out.clone(),
+                user: Some(self.user.clone()).filter(|u| !u.trim().is_empty()),
+                name: None,
+                copy_images: false,
+                masks: None,
+                json: true,
+            }),
+        };
+        let (tx, rx) = channel();
+        let ctx = ctx.clone();
+        thread::spawn(move || {
+            let result = crate::cli::import::run(&args)
+                .map(|()| out)
+                .map_err(|e| format!("{e:#}"));
+            let _ = tx.send(result);
+            ctx.request_repaint();
+        });
+        self.importing = Some(rx);
+        self.message = None;
+    }
+}

@@ -1,0 +1,109 @@
+//! The start screen driven through egui_kittest: switching to another project as one of
+//! its roster members, and creating a project from a real Talk2Car command file.
+
+use egui::accesskit::Role as A11y;
+use egui_kittest::kittest::Queryable;
+use regseg::core::project::Role;
+
+mod common;
+use common::app::{make_project, open_app, sample, shows, step_until};
+
+fn one_sample_project(dir: &std::path::Path, name: &str, member: &str) -> std::path::PathBuf {
+    let img = image::RgbImage::from_pixel(32, 18, image::Rgb([80, 80, 80]));
+    let p = make_project(
+        &dir.join(name),
+        &[(member, &[Role::Annotator])],
+        vec![(
+            sample(&format!("{name}-0"), "img_val_0.jpg", "turn left here"),
+            img,
+        )],
+    );
+    p.root().to_path_buf()
+}
+
+fn type_into(
+    harness: &mut egui_kittest::Harness<'_, regseg::app::RegsegApp>,
+    label: &str,
+    text: &str,
+) {
+    harness
+        .get_by_role_and_label(A11y::TextInput, label)
+        .click();
+    harness.run_steps(2);
+    // Select what is there, so typing replaces it.
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    harness.run_steps(1);
+    harness
+        .get_by_role_and_label(A11y::TextInput, label)
+        .type_text(text);
+    harness.run_steps(2);
+}
+
+#[test]
+fn the_start_screen_opens_another_project_as_a_roster_member() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = one_sample_project(dir.path(), "first", "ann");
+    let second = one_sample_project(dir.path(), "second", "bo");
+    let mut harness = open_app(regseg::core::project::Project::open(&first).unwrap(), "ann");
+    step_until(&mut harness, "sample first-0");
+
+    harness.get_by_label("Projects…").click();
+    step_until(&mut harness, "Open a project");
+    type_into(
+        &mut harness,
+        "Project folder",
+        &second.display().to_string(),
+    );
+    // Open waits for a roster member of that project.
+    harness
+        .get_by_role_and_label(A11y::ComboBox, "Roster member")
+        .click();
+    harness.run_steps(2);
+    harness.get_by_label("bo").click();
+    harness.run_steps(2);
+    harness.get_by_label("Open").click();
+    step_until(&mut harness, "sample second-0");
+    assert!(shows(&harness, "user bo"));
+}
+
+#[test]
+fn the_start_screen_imports_talk2car_commands_into_a_new_project() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = one_sample_project(dir.path(), "first", "ann");
+    let mut harness = open_app(regseg::core::project::Project::open(&first).unwrap(), "ann");
+    step_until(&mut harness, "sample first-0");
+    harness.get_by_label("Projects…").click();
+    step_until(&mut harness, "New project from a Talk2Car import");
+
+    let commands = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/talk2car/test_commands.json");
+    let out = dir.path().join("imported");
+    type_into(
+        &mut harness,
+        "Commands JSON",
+        &commands.display().to_string(),
+    );
+    type_into(
+        &mut harness,
+        "Images folder",
+        &dir.path().join("imgs").display().to_string(),
+    );
+    type_into(
+        &mut harness,
+        "New project folder",
+        &out.display().to_string(),
+    );
+    harness.get_by_label("Import").click();
+    step_until(&mut harness, "imported into");
+    let project = regseg::core::project::Project::open(&out).unwrap();
+    assert_eq!(project.samples().len(), 2447);
+    // The importer is the new project's first roster member; open it as them.
+    harness
+        .get_by_role_and_label(A11y::ComboBox, "Roster member")
+        .click();
+    harness.run_steps(2);
+    harness.get_by_label("ann").click();
+    harness.run_steps(2);
+    harness.get_by_label("Open").click();
+    step_until(&mut harness, "2447 samples");
+}
