@@ -3,6 +3,7 @@
 
 pub mod atomic_file;
 pub mod category;
+pub mod drafts;
 pub mod import_report;
 pub mod length_bucket;
 pub mod mask;
