@@ -2,6 +2,7 @@
 
 pub mod annotate;
 mod image_loader;
+pub mod prefs;
 mod queue_view;
 
 use egui::{Color32, Key, KeyboardShortcut, Modifiers, RichText, TextureHandle, TextureOptions};
