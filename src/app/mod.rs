@@ -1,7 +1,7 @@
 //! The egui app: small views over core state. Long work runs on worker threads.
 
 pub mod annotate;
-mod image_loader;
+pub mod image_loader;
 pub mod prefs;
 mod queue_view;
 
@@ -69,7 +69,10 @@ const REDO: KeyboardShortcut =
 impl RegsegApp {
     pub fn new(ctx: &egui::Context, project: Project, user: String) -> RegsegApp {
         let wake_ctx = ctx.clone();
-        let loader = ImageLoader::spawn(move || wake_ctx.request_repaint());
+        let loader = ImageLoader::spawn(
+            move || wake_ctx.request_repaint(),
+            image_loader::DEFAULT_CACHE_BYTES,
+        );
         let workflow = Workflow::open(&project, Some(&user)).map_err(|e| e.to_string());
         RegsegApp {
             project,
