@@ -49,7 +49,7 @@ fn shows_command_and_image_then_a_clear_message_for_a_missing_image() {
 
     step_until(&mut harness, "image 160 x 90");
     assert_shows(&harness, "park behind the grey van");
-    assert_shows(&harness, "suggested category: Stop/Park");
+    assert_shows(&harness, "referred object: vehicle.car");
 
     harness.key_press(egui::Key::N);
     step_until(&mut harness, "Cannot show this sample's image");

@@ -45,10 +45,16 @@ fn the_start_screen_opens_another_project_as_a_roster_member() {
     let first = one_sample_project(dir.path(), "first", "ann");
     let second = one_sample_project(dir.path(), "second", "bo");
     let mut harness = open_app(regseg::core::project::Project::open(&first).unwrap(), "ann");
+    let prefs_path = dir.path().join("prefs.json");
+    harness.state_mut().remember_in(prefs_path.clone());
     step_until(&mut harness, "sample first-0");
 
     harness.get_by_label("Projects…").click();
     step_until(&mut harness, "Open a project");
+    assert!(
+        shows(&harness, "Recent: p"),
+        "the first project is listed as recent"
+    );
     type_into(
         &mut harness,
         "Project folder",
@@ -64,6 +70,13 @@ fn the_start_screen_opens_another_project_as_a_roster_member() {
     harness.get_by_label("Open").click();
     step_until(&mut harness, "sample second-0");
     assert!(shows(&harness, "user bo"));
+    // Remembered: the second project is now the last one, with its user.
+    let (prefs, warning) = regseg::app::prefs::Prefs::load(&prefs_path);
+    assert!(warning.is_none());
+    let second = second.canonicalize().unwrap();
+    assert_eq!(prefs.last_project.as_deref(), Some(second.as_path()));
+    assert_eq!(prefs.user_for(&second), Some("bo"));
+    assert_eq!(prefs.recent.len(), 2);
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! The egui app: small views over core state. Long work runs on worker threads.
 
 pub mod annotate;
+mod draft_writer;
 pub mod image_loader;
 pub mod prefs;
 mod queue_view;
@@ -9,6 +10,9 @@ pub mod start_view;
 
 use egui::{Color32, Key, KeyboardShortcut, Modifiers};
 
+use std::time::{Duration, Instant};
+
+use crate::core::drafts::DraftStore;
 use crate::core::mask::Mask;
 use crate::core::project::Project;
 use crate::core::queue::{self, QueueFilter, SampleFacts};
@@ -20,8 +24,22 @@ use annotate::coords::ImageTransform;
 use annotate::overlay_texture::OverlayStyle;
 use annotate::tools::Tools;
 use annotate::view::{Action, AnnotateView, ImageSlot, Start};
+use draft_writer::{DraftWriter, Written};
 use image_loader::{ImageLoader, Loaded};
+use prefs::Prefs;
 use start_view::{StartAction, StartView};
+
+/// How often unsaved edits are written as a draft.
+pub const AUTOSAVE_EVERY: Duration = Duration::from_secs(3);
+
+/// Where the current sample's draft stands: the edit count last sent to the writer, and
+/// when the writer last confirmed a save.
+struct DraftMark {
+    token: String,
+    sent_edits: u64,
+    sent_at: Instant,
+    saved_at: Option<String>,
+}
 
 /// The last thing the app has to say in the status bar.
 struct Notice {
@@ -46,6 +64,14 @@ pub struct RegsegApp {
     shortcuts_open: bool,
     /// The start screen, while it is open over the project.
     start: Option<StartView>,
+    /// Drafts: read here, written by the worker (none in a read-only window).
+    draft_store: DraftStore,
+    draft_writer: Option<DraftWriter>,
+    draft: Option<DraftMark>,
+    autosave_every: Duration,
+    /// What is remembered between runs, and where (None: nothing is remembered, as in
+    /// tests).
+    prefs: Option<(std::path::PathBuf, Prefs)>,
 }
 
 const SUBMIT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Enter);
@@ -61,6 +87,13 @@ impl RegsegApp {
             image_loader::DEFAULT_CACHE_BYTES,
         );
         let workflow = Workflow::open(&project, Some(&user)).map_err(|e| e.to_string());
+        let draft_store = DraftStore::new(&project, &user);
+        // A read-only window (another instance of this user is open) leaves drafts to it.
+        let writable = workflow.as_ref().is_ok_and(|wf| wf.read_only().is_none());
+        let draft_writer = writable.then(|| {
+            let ctx = ctx.clone();
+            DraftWriter::spawn(draft_store.clone(), move || ctx.request_repaint())
+        });
         RegsegApp {
             project,
             workflow,
@@ -74,15 +107,125 @@ impl RegsegApp {
             notice: None,
             shortcuts_open: false,
             start: None,
+            draft_store,
+            draft_writer,
+            draft: None,
+            autosave_every: AUTOSAVE_EVERY,
+            prefs: None,
         }
+    }
+
+    /// Remembers this project, its user and the overlay colour in the prefs file at
+    /// `path` (recent projects for the start screen; what plain `regseg` opens next).
+    pub fn remember_in(&mut self, path: std::path::PathBuf) {
+        let (mut prefs, warning) = Prefs::load(&path);
+        if let Some(w) = warning {
+            self.notice = Some(Notice {
+                text: w,
+                error: true,
+            });
+        }
+        prefs.opened(self.project.root(), &self.user);
+        if let Some([r, g, b, a]) = prefs.overlay_rgba {
+            self.annotate.style.colour = Color32::from_rgb(r, g, b);
+            self.annotate.style.opacity = a as f32 / 255.0;
+        }
+        self.prefs = Some((path, prefs));
+        self.save_prefs();
+    }
+
+    fn save_prefs(&mut self) {
+        let Some((path, prefs)) = &mut self.prefs else {
+            return;
+        };
+        let [r, g, b, _] = self.annotate.style.colour.to_srgba_unmultiplied();
+        prefs.overlay_rgba = Some([r, g, b, (self.annotate.style.opacity * 255.0) as u8]);
+        if let Err(e) = prefs.save(path) {
+            self.notice = Some(Notice {
+                text: format!("preferences not saved: {e}"),
+                error: true,
+            });
+        }
+    }
+
+    /// How often edits are autosaved (tests use a short interval).
+    pub fn set_autosave_interval(&mut self, every: Duration) {
+        self.autosave_every = every;
+    }
+
+    /// Sends the current mask to the draft writer if it changed since the last send and,
+    /// unless `now`, the interval has passed.
+    fn autosave(&mut self, now: bool) {
+        let (Some(writer), Some(editing)) = (&self.draft_writer, &self.annotate.editing) else {
+            return;
+        };
+        let session = &editing.session;
+        let edits = session.edits();
+        let mark = match &mut self.draft {
+            Some(m) if m.token == session.token() => m,
+            _ => return,
+        };
+        if edits == mark.sent_edits || (!now && mark.sent_at.elapsed() < self.autosave_every) {
+            return;
+        }
+        writer.save(
+            session.token(),
+            session.mask().clone(),
+            session.base_revision(),
+            session.elapsed_secs(),
+        );
+        mark.sent_edits = edits;
+        mark.sent_at = Instant::now();
+    }
+
+    fn receive_drafts(&mut self) {
+        let Some(writer) = &self.draft_writer else {
+            return;
+        };
+        for written in writer.poll() {
+            match written {
+                Written::Saved { token, saved_at } => {
+                    if let Some(m) = self.draft.as_mut().filter(|m| m.token == token) {
+                        m.saved_at = Some(saved_at);
+                    }
+                }
+                Written::Discarded => {}
+                Written::Failed { token, error } => {
+                    self.notice = Some(Notice {
+                        text: format!("draft of {token} not saved: {error}"),
+                        error: true,
+                    });
+                }
+            }
+        }
+    }
+
+    /// The neighbours in the filtered queue, decoded ahead so N and P show at once.
+    fn prefetch_neighbours(&mut self) {
+        let Some(pos) = self.queue.iter().position(|&i| i == self.selected) else {
+            return;
+        };
+        let around = [pos + 1, pos + 2, pos.wrapping_sub(1)];
+        let items = around
+            .iter()
+            .filter_map(|&p| self.queue.get(p))
+            .filter_map(|&i| self.project.samples().get(i))
+            .map(|s| (s.token.clone(), self.project.image_path(s)))
+            .collect();
+        self.loader.prefetch(items);
     }
 
     /// Opens the start screen (choose project and user, or import a new project).
     pub fn show_start_screen(&mut self) {
+        let recent = self
+            .prefs
+            .as_ref()
+            .map(|(_, p)| p.recent.clone())
+            .unwrap_or_default();
         self.start = Some(StartView::new(
             Some(self.project.root()),
             &self.user,
-            Vec::new(),
+            recent,
         ));
     }
 
@@ -95,7 +238,17 @@ impl RegsegApp {
     ) -> Result<(), String> {
         let project =
             Project::open(root).map_err(|e| format!("cannot open {}: {e}", root.display()))?;
+        // Edits on the sample being left are kept as its draft before the switch.
+        self.autosave(true);
+        let prefs = self.prefs.take();
+        ctx.send_viewport_cmd(egui::ViewportCommand::Title(format!(
+            "regseg — {}",
+            project.file.name
+        )));
         *self = RegsegApp::new(ctx, project, user);
+        if let Some((path, _)) = prefs {
+            self.remember_in(path);
+        }
         Ok(())
     }
 
@@ -141,9 +294,13 @@ impl RegsegApp {
             return;
         };
         if self.annotate.shown.as_deref() != Some(sample.token.as_str()) {
-            self.annotate.switch_to(&sample.token);
-            self.loader
-                .request(sample.token.clone(), self.project.image_path(sample));
+            let (token, path) = (sample.token.clone(), self.project.image_path(sample));
+            // What was painted on the sample being left is kept as its draft.
+            self.autosave(true);
+            self.annotate.switch_to(&token);
+            self.draft = None;
+            self.loader.request(token, path);
+            self.prefetch_neighbours();
         }
     }
 
@@ -158,6 +315,17 @@ impl RegsegApp {
                     let size = [img.width, img.height];
                     let start = self.start_for(&key, size);
                     self.annotate.image_ready(ctx, &key, size, &img.rgba, start);
+                    let edits = self
+                        .annotate
+                        .editing
+                        .as_ref()
+                        .map_or(0, |e| e.session.edits());
+                    self.draft = Some(DraftMark {
+                        token: key.clone(),
+                        sent_edits: edits,
+                        sent_at: Instant::now(),
+                        saved_at: None,
+                    });
                 }
                 Err(message) => self.annotate.image_failed(message),
             }
@@ -208,6 +376,16 @@ impl RegsegApp {
             }
         });
         let base_revision = previous.as_ref().and(latest.map(|r| r.number));
+        let latest_number = latest.map(|r| r.number);
+        if let Some(draft) = self.restore_draft(token, size, latest_number) {
+            return Start {
+                mask: draft.mask,
+                base_revision: draft.base_revision,
+                previous,
+                notes,
+                time_spent: draft.time_spent,
+            };
+        }
         Start {
             mask: previous.clone().unwrap_or_else(empty),
             base_revision,
@@ -215,6 +393,53 @@ impl RegsegApp {
             notes,
             time_spent: 0.0,
         }
+    }
+
+    /// The user's unsubmitted draft of `token`, if one was left (after a crash, a kill or
+    /// a move to another sample), with a notice saying so. A draft that cannot be used is
+    /// left on disk and said why.
+    fn restore_draft(
+        &mut self,
+        token: &str,
+        size: [u32; 2],
+        latest: Option<u32>,
+    ) -> Option<crate::core::drafts::Draft> {
+        let draft = match self.draft_store.load(token) {
+            Ok(d) => d?,
+            Err(e) => {
+                self.notice = Some(Notice {
+                    text: format!("your draft of {token} cannot be restored: {e}"),
+                    error: true,
+                });
+                return None;
+            }
+        };
+        if [draft.mask.width(), draft.mask.height()] != size {
+            self.notice = Some(Notice {
+                text: format!(
+                    "your draft of {token} is {} x {} but the image is {} x {}; not restored",
+                    draft.mask.width(),
+                    draft.mask.height(),
+                    size[0],
+                    size[1]
+                ),
+                error: true,
+            });
+            return None;
+        }
+        let newer = match (latest, draft.base_revision) {
+            (Some(l), Some(b)) if l > b => format!("; revision {l} was submitted since"),
+            (Some(l), None) => format!("; revision {l} was submitted since"),
+            _ => String::new(),
+        };
+        self.notice = Some(Notice {
+            text: format!(
+                "restored your unsubmitted draft of {token} (saved {}){newer}",
+                short_time(&draft.saved_at)
+            ),
+            error: false,
+        });
+        Some(draft)
     }
 
     fn select(&mut self, index: usize) {
@@ -259,6 +484,14 @@ impl RegsegApp {
             return Err("the workflow answered a submit with another event".into());
         };
         editing.session.submitted(revision);
+        let edits = editing.session.edits();
+        if let Some(writer) = &self.draft_writer {
+            writer.discard(&token);
+        }
+        if let Some(m) = self.draft.as_mut().filter(|m| m.token == token) {
+            m.sent_edits = edits;
+            m.saved_at = None;
+        }
         Ok(format!("submitted revision {revision} of {token}"))
     }
 
@@ -437,6 +670,15 @@ impl RegsegApp {
             if let Some([x, y]) = self.annotate.hover {
                 ui.label(format!("x {x} y {y}"));
             }
+            if let (Some(m), Some(e)) = (&self.draft, &self.annotate.editing) {
+                if self.draft_writer.is_none() {
+                    ui.label("drafts off (read-only)");
+                } else if e.session.edits() != m.sent_edits {
+                    ui.label("draft unsaved");
+                } else if let Some(at) = &m.saved_at {
+                    ui.label(format!("draft saved {}", short_time(at)));
+                }
+            }
             if let Some(notice) = &self.notice {
                 let colour = if notice.error {
                     Color32::from_rgb(255, 110, 110)
@@ -469,6 +711,7 @@ impl eframe::App for RegsegApp {
             return;
         }
         self.receive_images(&ctx);
+        self.receive_drafts();
         self.refresh_queue();
         self.handle_keys(&ctx);
         self.sync_image_request();
@@ -519,5 +762,28 @@ impl eframe::App for RegsegApp {
             }
         }
         shortcuts::window(&ctx, &mut self.shortcuts_open);
+        self.autosave(false);
+        if self
+            .draft
+            .as_ref()
+            .zip(self.annotate.editing.as_ref())
+            .is_some_and(|(m, e)| e.session.edits() != m.sent_edits)
+        {
+            // Come back for the autosave even if the user stops moving.
+            ctx.request_repaint_after(self.autosave_every);
+        }
     }
+
+    fn on_exit(&mut self) {
+        self.save_prefs();
+        self.autosave(true);
+        if let Some(writer) = &mut self.draft_writer {
+            writer.flush();
+        }
+    }
+}
+
+/// `2026-12-13T10:04:05.123Z` -> `10:04:05` (UTC), for the status bar.
+fn short_time(rfc3339: &str) -> &str {
+    rfc3339.get(11..19).unwrap_or(rfc3339)
 }

@@ -205,10 +205,7 @@ impl StartView {
                 }
             }
         });
-        let in_roster = self
-            .roster
-            .as_ref()
-            .is_ok_and(|r| r.contains(&self.user));
+        let in_roster = self.roster.as_ref().is_ok_and(|r| r.contains(&self.user));
         ui.horizontal(|ui| {
             if ui
                 .add_enabled(in_roster, egui::Button::new("Open"))

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use crate::app::RegsegApp;
+use crate::app::prefs::Prefs;
 use crate::core::project::Project;
 use crate::core::sample_project;
 
@@ -32,10 +33,15 @@ pub enum View {
     Annotate,
 }
 
-/// The project to open: the one named, or the sample project's working copy.
-pub fn resolve_project(args: &Args) -> anyhow::Result<PathBuf> {
-    match &args.project {
-        Some(p) => Ok(p.clone()),
+/// The project to open: the one named, else the last one opened here (if it still opens),
+/// else the sample project's working copy.
+pub fn resolve_project(args: &Args, prefs: &Prefs) -> anyhow::Result<PathBuf> {
+    let last = prefs
+        .last_project
+        .clone()
+        .filter(|p| Project::open(p).is_ok());
+    match args.project.clone().or(last) {
+        Some(p) => Ok(p),
         None => {
             let dest = sample_project::data_home().join("sample-project");
             sample_project::ensure_working_copy(&sample_project::bundled_dir(), &dest).with_context(
@@ -51,11 +57,17 @@ pub fn resolve_project(args: &Args) -> anyhow::Result<PathBuf> {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let root = resolve_project(args)?;
+    let prefs_path = Prefs::path();
+    let (prefs, warning) = Prefs::load(&prefs_path);
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
+    }
+    let root = resolve_project(args, &prefs)?;
     let project = Project::open(&root)?;
     let user = args
         .user
         .clone()
+        .or_else(|| prefs.user_for(&root).map(str::to_string))
         .or_else(|| std::env::var("USER").ok())
         .unwrap_or_else(|| "annotator".into());
     let sample = args.sample.clone();
@@ -71,6 +83,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         options,
         Box::new(move |cc| {
             let mut app = RegsegApp::new(&cc.egui_ctx, project, user);
+            app.remember_in(prefs_path);
             if let Some(token) = &sample {
                 app.open_sample(token);
             }
