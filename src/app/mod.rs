@@ -275,6 +275,11 @@ impl RegsegApp {
         self.annotate.editing.as_ref().map(|e| e.session.mask())
     }
 
+    /// The sample whose mask is being edited (None while its image loads or failed).
+    pub fn editing_token(&self) -> Option<&str> {
+        self.annotate.editing.as_ref().map(|e| e.session.token())
+    }
+
     /// Where the canvas drew the image in the last frame (for tests and tools).
     pub fn canvas_transform(&self) -> Option<ImageTransform> {
         self.annotate.transform
@@ -715,6 +720,8 @@ impl eframe::App for RegsegApp {
         self.refresh_queue();
         self.handle_keys(&ctx);
         self.sync_image_request();
+        // A prefetched image is answered at once: show it this frame, not the next.
+        self.receive_images(&ctx);
 
         egui::Panel::top("top_bar").show(ui, |ui| self.top_bar(ui));
         egui::Panel::bottom("status_bar").show(ui, |ui| self.status_bar(ui));

@@ -103,10 +103,10 @@ impl AnnotateView {
                 TextureOptions::LINEAR,
             )
         });
-        let rgb = rgba
-            .chunks_exact(4)
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .collect();
+        let mut rgb = Vec::with_capacity(rgba.len() / 4 * 3);
+        for p in rgba.chunks_exact(4) {
+            rgb.extend_from_slice(&p[..3]);
+        }
         let pins = start
             .notes
             .iter()
