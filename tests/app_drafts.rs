@@ -127,4 +127,19 @@ fn moving_to_another_sample_keeps_the_edits_as_a_draft() {
     wait_for_canvas(&mut harness);
     assert_eq!(mask(&harness).as_bytes(), painted.as_bytes());
     assert!(shows(&harness, "restored your unsubmitted draft of s0"));
+
+    // Discarding it goes back to where the sample stood (no revision: empty), for good.
+    harness.get_by_label("Discard draft").click();
+    step_until(&mut harness, "discarded your draft of s0");
+    wait_for_canvas(&mut harness);
+    assert_eq!(mask(&harness).count_foreground(), 0);
+    let store = DraftStore::at(root.join("drafts/ann"));
+    for _ in 0..100 {
+        harness.step();
+        if store.load("s0").unwrap().is_none() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(store.load("s0").unwrap().is_none());
 }

@@ -72,6 +72,19 @@ pub struct RegsegApp {
     /// What is remembered between runs, and where (None: nothing is remembered, as in
     /// tests).
     prefs: Option<(std::path::PathBuf, Prefs)>,
+    /// A draft just discarded: the reload that follows must not pick it up again before
+    /// the writer has deleted it.
+    discarded_draft: Option<String>,
+    /// Drafts sent to the writer and not yet confirmed (or failed), newest per sample:
+    /// coming back to a sample before its save lands, or after a failed save, restores
+    /// from here, so nothing painted is lost to the race or the error.
+    in_flight: std::collections::HashMap<String, InFlight>,
+}
+
+struct InFlight {
+    draft: crate::core::drafts::Draft,
+    /// Saves sent and not yet answered.
+    pending: u32,
 }
 
 const SUBMIT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Enter);
@@ -112,7 +125,29 @@ impl RegsegApp {
             draft: None,
             autosave_every: AUTOSAVE_EVERY,
             prefs: None,
+            discarded_draft: None,
+            in_flight: Default::default(),
         }
+        .resume_draft()
+    }
+
+    /// After a crash or kill, opens on the sample whose draft was saved last, so the work
+    /// in progress is the first thing shown (restored, with a notice, when it loads).
+    fn resume_draft(mut self) -> Self {
+        let newest = self.draft_store.tokens().ok().and_then(|tokens| {
+            tokens
+                .into_iter()
+                .filter_map(|t| {
+                    let record = self.draft_store.dir().join(format!("{t}.json"));
+                    let modified = std::fs::metadata(record).ok()?.modified().ok()?;
+                    Some((modified, t))
+                })
+                .max()
+        });
+        if let Some(i) = newest.and_then(|(_, t)| self.project.sample_index(&t)) {
+            self.selected = i;
+        }
+        self
     }
 
     /// Remembers this project, its user and the overlay colour in the prefs file at
@@ -128,7 +163,8 @@ impl RegsegApp {
         prefs.opened(self.project.root(), &self.user);
         if let Some([r, g, b, a]) = prefs.overlay_rgba {
             self.annotate.style.colour = Color32::from_rgb(r, g, b);
-            self.annotate.style.opacity = a as f32 / 255.0;
+            // Stored as a byte: back to the slider's two decimals.
+            self.annotate.style.opacity = (a as f32 / 255.0 * 100.0).round() / 100.0;
         }
         self.prefs = Some((path, prefs));
         self.save_prefs();
@@ -168,12 +204,28 @@ impl RegsegApp {
         if edits == mark.sent_edits || (!now && mark.sent_at.elapsed() < self.autosave_every) {
             return;
         }
+        let draft = crate::core::drafts::Draft {
+            token: session.token().to_string(),
+            mask: session.mask().clone(),
+            base_revision: session.base_revision(),
+            time_spent: session.elapsed_secs(),
+            saved_at: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true),
+        };
         writer.save(
-            session.token(),
-            session.mask().clone(),
-            session.base_revision(),
-            session.elapsed_secs(),
+            &draft.token,
+            draft.mask.clone(),
+            draft.base_revision,
+            draft.time_spent,
         );
+        let entry = self
+            .in_flight
+            .entry(draft.token.clone())
+            .or_insert(InFlight {
+                draft: draft.clone(),
+                pending: 0,
+            });
+        entry.draft = draft;
+        entry.pending += 1;
         mark.sent_edits = edits;
         mark.sent_at = Instant::now();
     }
@@ -185,12 +237,22 @@ impl RegsegApp {
         for written in writer.poll() {
             match written {
                 Written::Saved { token, saved_at } => {
+                    if let Some(f) = self.in_flight.get_mut(&token) {
+                        f.pending = f.pending.saturating_sub(1);
+                        if f.pending == 0 {
+                            self.in_flight.remove(&token);
+                        }
+                    }
                     if let Some(m) = self.draft.as_mut().filter(|m| m.token == token) {
                         m.saved_at = Some(saved_at);
                     }
                 }
                 Written::Discarded => {}
                 Written::Failed { token, error } => {
+                    // Kept in memory (pending or not) until a later save succeeds.
+                    if let Some(f) = self.in_flight.get_mut(&token) {
+                        f.pending = f.pending.saturating_sub(1);
+                    }
                     self.notice = Some(Notice {
                         text: format!("draft of {token} not saved: {error}"),
                         error: true,
@@ -348,6 +410,7 @@ impl RegsegApp {
                 previous: None,
                 notes: None,
                 time_spent: 0.0,
+                from_draft: false,
             };
         };
         let flow = wf.state().sample(token);
@@ -382,13 +445,15 @@ impl RegsegApp {
         });
         let base_revision = previous.as_ref().and(latest.map(|r| r.number));
         let latest_number = latest.map(|r| r.number);
-        if let Some(draft) = self.restore_draft(token, size, latest_number) {
+        let skip = self.discarded_draft.take_if(|t| t == token).is_some();
+        if !skip && let Some(draft) = self.restore_draft(token, size, latest_number) {
             return Start {
                 mask: draft.mask,
                 base_revision: draft.base_revision,
                 previous,
                 notes,
                 time_spent: draft.time_spent,
+                from_draft: true,
             };
         }
         Start {
@@ -397,6 +462,7 @@ impl RegsegApp {
             previous,
             notes,
             time_spent: 0.0,
+            from_draft: false,
         }
     }
 
@@ -409,7 +475,11 @@ impl RegsegApp {
         size: [u32; 2],
         latest: Option<u32>,
     ) -> Option<crate::core::drafts::Draft> {
-        let draft = match self.draft_store.load(token) {
+        let in_memory = self.in_flight.get(token).map(|f| f.draft.clone());
+        let draft = match in_memory
+            .map(|d| Ok(Some(d)))
+            .unwrap_or_else(|| self.draft_store.load(token))
+        {
             Ok(d) => d?,
             Err(e) => {
                 self.notice = Some(Notice {
@@ -493,11 +563,31 @@ impl RegsegApp {
         if let Some(writer) = &self.draft_writer {
             writer.discard(&token);
         }
+        self.in_flight.remove(&token);
         if let Some(m) = self.draft.as_mut().filter(|m| m.token == token) {
             m.sent_edits = edits;
             m.saved_at = None;
         }
         Ok(format!("submitted revision {revision} of {token}"))
+    }
+
+    /// Deletes the current sample's draft and reloads it from its latest revision.
+    fn discard_draft(&mut self) {
+        let Some(token) = self.editing_token().map(str::to_string) else {
+            return;
+        };
+        if let Some(writer) = &self.draft_writer {
+            writer.discard(&token);
+        }
+        self.in_flight.remove(&token);
+        self.discarded_draft = Some(token.clone());
+        // Forget the sample so the next frame loads it afresh (the image is cached).
+        self.annotate.shown = None;
+        self.draft = None;
+        self.notice = Some(Notice {
+            text: format!("discarded your draft of {token}"),
+            error: false,
+        });
     }
 
     fn set_category(&mut self, category: crate::core::category::Category) {
@@ -765,6 +855,7 @@ impl eframe::App for RegsegApp {
             match action {
                 Action::Submit => self.submit(),
                 Action::SetCategory(c) => self.set_category(c),
+                Action::DiscardDraft => self.discard_draft(),
                 Action::Message { text, error } => self.notice = Some(Notice { text, error }),
             }
         }

@@ -33,6 +33,8 @@ pub struct Start {
     pub notes: Option<(u32, Vec<ReviewNote>)>,
     /// Seconds already spent on a restored draft.
     pub time_spent: f64,
+    /// Whether the mask is a restored draft (it can then be discarded).
+    pub from_draft: bool,
 }
 
 /// The mask being edited and what is drawn with it; they exist once the image is shown.
@@ -44,13 +46,19 @@ pub struct Editing {
     rgb: Vec<u8>,
     notes: Option<(u32, Vec<ReviewNote>)>,
     pins: Vec<Pin>,
+    from_draft: bool,
 }
 
 /// What the user asked of the app this frame.
 pub enum Action {
     Submit,
     SetCategory(Category),
-    Message { text: String, error: bool },
+    /// Throw the restored draft away and start again from the latest revision.
+    DiscardDraft,
+    Message {
+        text: String,
+        error: bool,
+    },
 }
 
 #[derive(Default)]
@@ -121,6 +129,7 @@ impl AnnotateView {
             rgb,
             notes: start.notes,
             pins,
+            from_draft: start.from_draft,
         });
         self.image = Some(ImageSlot::Ready(texture, size));
     }
@@ -224,6 +233,14 @@ impl AnnotateView {
                     .clicked()
                 {
                     e.session.clear();
+                }
+                if e.from_draft
+                    && ui
+                        .button("Discard draft")
+                        .on_hover_text("start again from the latest revision")
+                        .clicked()
+                {
+                    actions.push(Action::DiscardDraft);
                 }
             }
             ui.separator();
