@@ -364,6 +364,10 @@ impl RegsegApp {
             let (token, path) = (sample.token.clone(), self.project.image_path(sample));
             // What was painted on the sample being left is kept as its draft.
             self.autosave(true);
+            // The last sample's news (a submit, a refusal) is not this one's.
+            if self.annotate.shown.is_some() {
+                self.notice = None;
+            }
             self.annotate.switch_to(&token);
             self.draft = None;
             self.loader.request(token, path);
