@@ -32,6 +32,8 @@ enum Command {
     Verify(cli::verify::Args),
     /// Every event about one sample.
     History(cli::history::Args),
+    /// Export accepted samples (RNR layout, RefCOCO-style, PNG + CSV), or --verify an export.
+    Export(cli::export::Args),
 }
 
 fn long_version() -> String {
@@ -60,6 +62,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Roster(a)) => cli::roster::run(a),
         Some(Command::Verify(a)) => cli::verify::run(a),
         Some(Command::History(a)) => cli::history::run(a),
+        Some(Command::Export(a)) => cli::export::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -1,5 +1,6 @@
 //! One file per subcommand; each exposes an `Args` struct (clap) and `run`.
 
+pub mod export;
 pub mod gui;
 pub mod history;
 pub mod import;

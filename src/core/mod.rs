@@ -1,8 +1,10 @@
-//! The pure core: samples, masks and their codecs, projects, import, categories, status.
+//! The pure core: samples, masks and their codecs, projects, import, categories, status,
+//! export.
 //! Nothing in here depends on egui or tch.
 
 pub mod atomic_file;
 pub mod category;
+pub mod export;
 pub mod import_report;
 pub mod length_bucket;
 pub mod mask;

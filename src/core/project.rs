@@ -234,12 +234,14 @@ impl Project {
         self.root.join("drafts")
     }
 
-    /// Where a sample's image lives on this machine.
+    /// Where a sample's image lives on this machine. A sample whose image folder the
+    /// project does not name (e.g. Test-RegSeg imported without `--regseg-test-images`)
+    /// looks in `main`, as the importer did when it checked the image.
     pub fn image_path(&self, sample: &Sample) -> PathBuf {
-        let root = self
-            .file
-            .image_roots
+        let roots = &self.file.image_roots;
+        let root = roots
             .get(sample.image_root())
+            .or_else(|| roots.get("main"))
             .map(String::as_str)
             .unwrap_or(".");
         let root = Path::new(root);
@@ -342,6 +344,18 @@ mod tests {
         for sub in ["events", "masks", "drafts"] {
             assert!(root.join(sub).is_dir());
         }
+    }
+
+    #[test]
+    fn an_unnamed_image_root_falls_back_to_main() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut s = sample("a");
+        s.image_root = Some("regseg_test".into());
+        let p = Project::create(dir.path(), project_file(), &[s]).unwrap();
+        assert_eq!(
+            p.image_path(p.sample("a").unwrap()),
+            dir.path().join("images/img_val_0.jpg")
+        );
     }
 
     #[test]

@@ -33,11 +33,18 @@ pub fn mask_file_name(sample: &Sample) -> Option<String> {
     Some(format!("gt_img_ann_{split}_{idx}.png"))
 }
 
-/// Looks for the mask in each folder and its `masks/` subfolder.
+/// Looks for the mask in each folder and its `masks/` and `val_masks_new/` subfolders (the
+/// latter is where the reference data loader, and `regseg export --format rnr`, keep them).
 pub fn find_mask(dirs: &[PathBuf], sample: &Sample) -> Option<PathBuf> {
     let name = mask_file_name(sample)?;
     dirs.iter()
-        .flat_map(|d| [d.join(&name), d.join("masks").join(&name)])
+        .flat_map(|d| {
+            [
+                d.join(&name),
+                d.join("masks").join(&name),
+                d.join("val_masks_new").join(&name),
+            ]
+        })
         .find(|p| p.is_file())
 }
 

@@ -561,7 +561,8 @@ fn read_rnr(
                     }
                 }
             };
-            let box2d = if test_file {
+            // The release's Test-RegSeg records have no box; an export of ours may add one.
+            let box2d = if test_file && !rec.contains_key("referred_object") {
                 None
             } else {
                 f.numbers::<4>(&mut c.report, "referred_object")

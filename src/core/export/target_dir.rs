@@ -1,0 +1,503 @@
+//! Where an export may be written, and how it lands there.
+//!
+//! - The target must not exist, be empty, or be a previous export of the same project
+//!   (its `manifest.json` names the project, and it holds nothing the manifest does not
+//!   list). Anything else is refused before a byte is written.
+//! - Everything is written into a fresh staging folder beside the target
+//!   (`.<name>.export-<pid>-<n>`, same file system), the manifest last; then the staging
+//!   folder takes the target's place in one step (Linux `renameat2(RENAME_EXCHANGE)`; two
+//!   renames elsewhere). A reader sees the old export or the new one, never a mix.
+//! - The previous export is then removed file by file, only the files its manifest lists;
+//!   anything else found there is left in place and reported.
+//! - On an error the staging folder (ours alone) is removed; after a kill it stays, without
+//!   a manifest, and `regseg export --verify` calls it incomplete.
+
+use std::collections::HashSet;
+use std::fs;
+use std::io;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use super::ExportError;
+use super::manifest::{MANIFEST_FILE, Manifest, ProjectId};
+
+/// What the target held before the export.
+#[derive(Debug)]
+enum Previous {
+    Nothing,
+    Empty,
+    Export(Box<Manifest>),
+}
+
+/// A staging folder for one export, and where it will go.
+#[derive(Debug)]
+pub struct Staging {
+    dir: PathBuf,
+    target: PathBuf,
+    previous: Previous,
+    notes: Vec<String>,
+}
+
+/// What committing did.
+#[derive(Debug, Default)]
+pub struct Committed {
+    pub replaced_previous: bool,
+    pub notes: Vec<String>,
+}
+
+/// The prefix of staging (and set-aside) folders for `target`: `.<name>.export-`.
+pub fn staging_prefix(target: &Path) -> Option<String> {
+    let name = target.file_name()?.to_string_lossy();
+    Some(format!(".{name}.export-"))
+}
+
+/// Leftover staging folders of earlier, interrupted exports to `target` (no manifest).
+pub fn interrupted_exports(target: &Path) -> Vec<PathBuf> {
+    let (Some(prefix), Some(parent)) = (staging_prefix(target), parent_of(target)) else {
+        return Vec::new();
+    };
+    let Ok(entries) = fs::read_dir(&parent) else {
+        return Vec::new();
+    };
+    let mut found: Vec<PathBuf> = entries
+        .filter_map(Result::ok)
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .map(|e| e.path())
+        .filter(|p| p.is_dir() && !p.join(MANIFEST_FILE).exists())
+        .collect();
+    found.sort();
+    found
+}
+
+fn parent_of(target: &Path) -> Option<PathBuf> {
+    let parent = target.parent()?;
+    Some(if parent.as_os_str().is_empty() {
+        PathBuf::from(".")
+    } else {
+        parent.to_path_buf()
+    })
+}
+
+fn unique() -> String {
+    static N: AtomicU64 = AtomicU64::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    format!(
+        "{}-{}-{nanos}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+impl Staging {
+    /// Checks the target against the rules and creates the staging folder.
+    pub fn prepare(target: &Path, project: &ProjectId) -> Result<Staging, ExportError> {
+        let not_a_folder = |what: &str| ExportError::NotAFolder {
+            path: target.to_path_buf(),
+            what: what.to_string(),
+        };
+        let (Some(prefix), Some(parent)) = (staging_prefix(target), parent_of(target)) else {
+            return Err(not_a_folder("does not name a folder"));
+        };
+        let previous = match fs::symlink_metadata(target) {
+            Err(e) if e.kind() == io::ErrorKind::NotFound => Previous::Nothing,
+            Err(e) => return Err(ExportError::io(target, "cannot look at the folder")(e)),
+            Ok(m) if m.file_type().is_symlink() => {
+                return Err(not_a_folder("is a symbolic link; name the folder itself"));
+            }
+            Ok(m) if !m.is_dir() => return Err(not_a_folder("is not a folder")),
+            Ok(_) => check_previous(target, project)?,
+        };
+        fs::create_dir_all(&parent)
+            .map_err(ExportError::io(&parent, "cannot create the folder"))?;
+        let notes = interrupted_exports(target)
+            .into_iter()
+            .map(|p| {
+                format!(
+                    "{} was left by an interrupted export (no manifest: incomplete); it can be removed",
+                    p.display()
+                )
+            })
+            .collect();
+        let dir = parent.join(format!("{prefix}{}", unique()));
+        fs::create_dir(&dir).map_err(ExportError::io(
+            &dir,
+            "cannot create the staging folder beside the target",
+        ))?;
+        Ok(Staging {
+            dir,
+            target: target.to_path_buf(),
+            previous,
+            notes,
+        })
+    }
+
+    /// The folder to write into.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Removes the staging folder (only ever our own, made fresh by `prepare`).
+    pub fn abort(self) {
+        let _ = fs::remove_dir_all(&self.dir);
+    }
+
+    /// Puts the finished staging folder in the target's place and removes the previous
+    /// export's files.
+    pub fn commit(self) -> Result<Committed, ExportError> {
+        let Staging {
+            dir,
+            target,
+            previous,
+            mut notes,
+        } = self;
+        let parent = parent_of(&target).unwrap_or_else(|| PathBuf::from("."));
+        // Where the previous contents are once the new export is in place.
+        let old = match &previous {
+            Previous::Nothing => {
+                if let Err(e) = fs::rename(&dir, &target) {
+                    let _ = fs::remove_dir_all(&dir);
+                    return Err(ExportError::io(
+                        &target,
+                        "cannot move the finished export here",
+                    )(e));
+                }
+                None
+            }
+            Previous::Empty | Previous::Export(_) => match exchange(&dir, &target) {
+                Ok(()) => Some(dir.clone()),
+                Err(e) if exchange_unsupported(&e) => {
+                    let aside = parent.join(format!(
+                        "{}old-{}",
+                        staging_prefix(&target).unwrap_or_default(),
+                        unique()
+                    ));
+                    if let Err(e) = fs::rename(&target, &aside) {
+                        let _ = fs::remove_dir_all(&dir);
+                        return Err(ExportError::io(
+                            &target,
+                            "cannot move the previous export aside",
+                        )(e));
+                    }
+                    if let Err(e) = fs::rename(&dir, &target) {
+                        let _ = fs::rename(&aside, &target);
+                        let _ = fs::remove_dir_all(&dir);
+                        return Err(ExportError::io(
+                            &target,
+                            "cannot move the finished export here",
+                        )(e));
+                    }
+                    Some(aside)
+                }
+                Err(e) => {
+                    let _ = fs::remove_dir_all(&dir);
+                    return Err(ExportError::io(
+                        &target,
+                        "cannot swap in the finished export",
+                    )(e));
+                }
+            },
+        };
+        let _ = super::super::atomic_file::sync_dir(&parent);
+        let replaced_previous = matches!(previous, Previous::Export(_));
+        if let Some(old) = old {
+            let manifest = match previous {
+                Previous::Export(m) => Some(m),
+                _ => None,
+            };
+            if let Some(left) = remove_previous(&old, manifest.as_deref()) {
+                notes.push(left);
+            }
+        }
+        Ok(Committed {
+            replaced_previous,
+            notes,
+        })
+    }
+}
+
+/// Refuses a non-empty target that is not a previous export of `project` holding only
+/// what its manifest lists.
+fn check_previous(target: &Path, project: &ProjectId) -> Result<Previous, ExportError> {
+    let mut entries =
+        fs::read_dir(target).map_err(ExportError::io(target, "cannot read the folder"))?;
+    if entries.next().is_none() {
+        return Ok(Previous::Empty);
+    }
+    let refuse = |why: String| ExportError::NotEmpty {
+        path: target.to_path_buf(),
+        why,
+    };
+    let manifest_path = target.join(MANIFEST_FILE);
+    let bytes = match fs::read(&manifest_path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => {
+            let mut some = list_some(target);
+            some.truncate(3);
+            return Err(refuse(format!(
+                "it has no {MANIFEST_FILE}; it holds {}",
+                some.join(", ")
+            )));
+        }
+        Err(e) => return Err(ExportError::io(&manifest_path, "cannot read")(e)),
+    };
+    let manifest = Manifest::parse(&bytes)
+        .map_err(|why| refuse(format!("its {MANIFEST_FILE} cannot be used: {why}")))?;
+    if manifest.project != *project {
+        return Err(refuse(format!(
+            "it is an export of project {:?} (created {}), not of {:?} (created {})",
+            manifest.project.name, manifest.project.created, project.name, project.created
+        )));
+    }
+    let foreign = foreign_entries(target, &manifest);
+    if !foreign.is_empty() {
+        let n = foreign.len();
+        let shown: Vec<&str> = foreign.iter().take(5).map(String::as_str).collect();
+        return Err(refuse(format!(
+            "it is an export of this project, but {n} file(s) in it are not part of that export: {}{}",
+            shown.join(", "),
+            if n > 5 { ", …" } else { "" }
+        )));
+    }
+    Ok(Previous::Export(Box::new(manifest)))
+}
+
+fn list_some(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = fs::read_dir(dir)
+        .map(|rd| {
+            rd.filter_map(Result::ok)
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
+/// Every entry under `root` that is neither the manifest, a file it lists, nor a folder on
+/// the way to one (relative, `/`-separated, sorted).
+fn foreign_entries(root: &Path, manifest: &Manifest) -> Vec<String> {
+    let files: HashSet<&str> = manifest.files.iter().map(|f| f.path.as_str()).collect();
+    let mut dirs: HashSet<String> = HashSet::new();
+    for f in &manifest.files {
+        let mut p = f.path.as_str();
+        while let Some(i) = p.rfind('/') {
+            p = &p[..i];
+            dirs.insert(p.to_string());
+        }
+    }
+    let mut foreign = Vec::new();
+    let mut stack = vec![(root.to_path_buf(), String::new())];
+    while let Some((dir, rel)) = stack.pop() {
+        let Ok(rd) = fs::read_dir(&dir) else {
+            foreign.push(if rel.is_empty() { ".".into() } else { rel });
+            continue;
+        };
+        for e in rd.filter_map(Result::ok) {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let r = if rel.is_empty() {
+                name
+            } else {
+                format!("{rel}/{name}")
+            };
+            let is_dir = e.file_type().is_ok_and(|t| t.is_dir());
+            if is_dir && dirs.contains(&r) {
+                stack.push((e.path(), r));
+            } else if is_dir || !(files.contains(r.as_str()) || r == MANIFEST_FILE) {
+                foreign.push(r);
+            }
+        }
+    }
+    foreign.sort();
+    foreign
+}
+
+/// Removes what the previous export's manifest lists from `old` (where it now lies), then
+/// its emptied folders. Returns a note when something else was left there.
+fn remove_previous(old: &Path, manifest: Option<&Manifest>) -> Option<String> {
+    if let Some(m) = manifest {
+        let mut dirs: Vec<PathBuf> = Vec::new();
+        for f in &m.files {
+            let p = old.join(&f.path);
+            let _ = fs::remove_file(&p);
+            if let Some(parent) = p.parent()
+                && parent != old
+            {
+                dirs.push(parent.to_path_buf());
+            }
+        }
+        let _ = fs::remove_file(old.join(MANIFEST_FILE));
+        // Deepest first, each once; only empty folders go.
+        dirs.sort_by_key(|d| std::cmp::Reverse(d.components().count()));
+        dirs.dedup();
+        for d in dirs {
+            let mut d = d.as_path();
+            while d != old {
+                if fs::remove_dir(d).is_err() {
+                    break;
+                }
+                match d.parent() {
+                    Some(p) => d = p,
+                    None => break,
+                }
+            }
+        }
+    }
+    match fs::remove_dir(old) {
+        Ok(()) => None,
+        Err(_) if !old.exists() => None,
+        Err(_) => Some(format!(
+            "the previous export held files it did not list (added after the check); they were \
+             kept in {}",
+            old.display()
+        )),
+    }
+}
+
+#[cfg(target_os = "linux")]
+fn exchange(a: &Path, b: &Path) -> io::Result<()> {
+    use std::ffi::CString;
+    use std::os::unix::ffi::OsStrExt;
+    let ca = CString::new(a.as_os_str().as_bytes())
+        .map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "path holds a NUL byte"))?;
+    let cb = CString::new(b.as_os_str().as_bytes())
+        .map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "path holds a NUL byte"))?;
+    // SAFETY: both are valid NUL-terminated strings that outlive the call.
+    let r = unsafe {
+        libc::renameat2(
+            libc::AT_FDCWD,
+            ca.as_ptr(),
+            libc::AT_FDCWD,
+            cb.as_ptr(),
+            libc::RENAME_EXCHANGE,
+        )
+    };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::last_os_error())
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn exchange(_a: &Path, _b: &Path) -> io::Result<()> {
+    Err(io::Error::from(io::ErrorKind::Unsupported))
+}
+
+/// Errors after which two plain renames are tried instead of the exchange.
+fn exchange_unsupported(e: &io::Error) -> bool {
+    #[cfg(target_os = "linux")]
+    if matches!(
+        e.raw_os_error(),
+        Some(libc::EINVAL) | Some(libc::ENOSYS) | Some(libc::EOPNOTSUPP)
+    ) {
+        return true;
+    }
+    e.kind() == io::ErrorKind::Unsupported
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::export::manifest::FileEntry;
+
+    fn id() -> ProjectId {
+        ProjectId {
+            name: "p".into(),
+            created: "2026-12-13T00:00:00Z".into(),
+        }
+    }
+
+    fn manifest(files: &[&str]) -> Manifest {
+        let bytes = format!(
+            r#"{{"format":"regseg-export","manifest_version":1,"tool":{{"name":"regseg","version":"0"}},
+            "project":{{"name":"p","created":"2026-12-13T00:00:00Z"}},"state_digest":"",
+            "options":{{"formats":[],"splits":[],"include":"accepted","images":"none",
+            "on_missing_image":"fail","indices":"dense"}},
+            "counts":{{"samples":0,"per_split":{{}},"per_category":{{}},"per_split_category":{{}}}},
+            "skipped":[],"files":[]}}"#
+        );
+        let mut m = Manifest::parse(bytes.as_bytes()).unwrap();
+        m.files = files
+            .iter()
+            .map(|p| FileEntry {
+                path: p.to_string(),
+                size: 0,
+                sha256: String::new(),
+                link: None,
+            })
+            .collect();
+        m
+    }
+
+    #[test]
+    fn swaps_in_and_removes_only_listed_files() {
+        let tmp = tempfile::tempdir().unwrap();
+        let target = tmp.path().join("out");
+        fs::create_dir_all(target.join("a/b")).unwrap();
+        fs::write(target.join("a/b/x.png"), "x").unwrap();
+        fs::write(target.join("top.json"), "t").unwrap();
+        let m = manifest(&["a/b/x.png", "top.json"]);
+        fs::write(target.join(MANIFEST_FILE), m.to_bytes()).unwrap();
+        let s = Staging::prepare(&target, &id()).unwrap();
+        fs::write(s.dir().join("new.json"), "n").unwrap();
+        let c = s.commit().unwrap();
+        assert!(c.replaced_previous, "{c:?}");
+        assert_eq!(list_some(&target), ["new.json"]);
+        assert_eq!(
+            list_some(tmp.path()),
+            ["out"],
+            "no staging or old folder left"
+        );
+    }
+
+    #[test]
+    fn refuses_foreign_files_other_projects_and_files() {
+        let tmp = tempfile::tempdir().unwrap();
+        let target = tmp.path().join("out");
+        fs::create_dir_all(&target).unwrap();
+        fs::write(target.join("notes.txt"), "mine").unwrap();
+        let e = Staging::prepare(&target, &id()).unwrap_err().to_string();
+        assert!(
+            e.contains("no manifest.json") && e.contains("notes.txt"),
+            "{e}"
+        );
+
+        let m = manifest(&[]);
+        fs::write(target.join(MANIFEST_FILE), m.to_bytes()).unwrap();
+        let e = Staging::prepare(&target, &id()).unwrap_err().to_string();
+        assert!(e.contains("not part of that export: notes.txt"), "{e}");
+
+        let other = ProjectId {
+            name: "q".into(),
+            created: "x".into(),
+        };
+        fs::remove_file(target.join("notes.txt")).unwrap();
+        let e = Staging::prepare(&target, &other).unwrap_err().to_string();
+        assert!(e.contains("an export of project \"p\""), "{e}");
+
+        let file = tmp.path().join("file");
+        fs::write(&file, "f").unwrap();
+        let e = Staging::prepare(&file, &id()).unwrap_err().to_string();
+        assert!(e.contains("is not a folder"), "{e}");
+        assert_eq!(list_some(tmp.path()), ["file", "out"], "nothing created");
+    }
+
+    #[test]
+    fn an_empty_target_is_replaced_and_abort_leaves_nothing() {
+        let tmp = tempfile::tempdir().unwrap();
+        let target = tmp.path().join("out");
+        fs::create_dir(&target).unwrap();
+        let s = Staging::prepare(&target, &id()).unwrap();
+        s.abort();
+        assert_eq!(list_some(tmp.path()), ["out"]);
+        let s = Staging::prepare(&target, &id()).unwrap();
+        fs::write(s.dir().join("f"), "f").unwrap();
+        let c = s.commit().unwrap();
+        assert!(!c.replaced_previous);
+        assert_eq!(list_some(&target), ["f"]);
+        assert_eq!(list_some(tmp.path()), ["out"]);
+    }
+}
