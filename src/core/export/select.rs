@@ -255,8 +255,9 @@ fn image_name(image: &str) -> Option<String> {
 }
 
 /// Gives every item its name under `imgs/`: the image's own name, unless another file
-/// already took it, then `{image_root}/{name}` (the RNR layout, one flat folder, refuses
-/// such a clash instead). Returns the distinct images, sorted by name.
+/// already took it, then `{image_root}/{name}`. With `flat` (the RNR layout, one flat
+/// folder), the samples of RNR splits are named first and a clash among them is refused.
+/// Returns the distinct images, sorted by name.
 fn assign_image_names(
     project: &Project,
     items: &mut [Selected<'_>],
@@ -264,7 +265,11 @@ fn assign_image_names(
 ) -> Result<Vec<(String, PathBuf)>, ExportError> {
     let mut by_name: HashMap<String, PathBuf> = HashMap::new();
     let mut by_source: HashMap<PathBuf, String> = HashMap::new();
-    for item in items.iter_mut() {
+    let in_rnr = |i: &Selected<'_>| flat && rnr::split_key(i.sample.split).is_some();
+    let mut order: Vec<usize> = (0..items.len()).collect();
+    order.sort_by_key(|&i| !in_rnr(&items[i]));
+    for i in order {
+        let item = &mut items[i];
         let source = project.image_path(item.sample);
         if let Some(name) = by_source.get(&source) {
             item.image_name = name.clone();
