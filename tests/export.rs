@@ -9,6 +9,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use regseg::core::category::{self, Category};
@@ -585,7 +586,20 @@ fn same_state_gives_a_byte_identical_export_and_verify_catches_a_flipped_byte() 
     let v = verify(&a);
     assert_eq!(v.missing, ["refs.json"]);
     assert_eq!(v.extra, ["imgs/extra.jpg"]);
-    // A changed state changes the digest; so does another revision.
+    // A changed manifest is caught too.
+    let text = fs::read_to_string(b.join(MANIFEST_FILE)).unwrap();
+    let n = fx.accepted.len();
+    let changed = text.replacen(
+        &format!("\"samples\": {n}"),
+        &format!("\"samples\": {}", n + 1),
+        1,
+    );
+    assert_ne!(changed, text);
+    fs::write(b.join(MANIFEST_FILE), changed).unwrap();
+    let v = verify(&b);
+    assert_eq!(v.status, VerifyStatus::Damaged);
+    assert_eq!(v.changed[0].path, MANIFEST_FILE, "{v:?}");
+    // A changed state changes the digest.
     let project = fx.project();
     let mut wf = Workflow::open(&project, Some("max")).unwrap();
     wf.reopen(&token(Split::Val, 0), "wrong lane").unwrap();
@@ -645,19 +659,27 @@ fn links_and_options_select_what_they_say() {
     assert!(e.contains("no place for split test"), "{e}");
     assert!(!fx.dir.join("t").exists());
 
-    // Cancelled before it starts: nothing written.
-    let project = fx.project();
-    let wf = Workflow::open(&project, None).unwrap();
+    // On a worker thread, as the app runs it: progress polled, cancel honoured.
+    let worker = |target: PathBuf, cancel: bool| {
+        let progress = Arc::new(Progress::new());
+        let cancel = Arc::new(AtomicBool::new(cancel));
+        let (p, c, root) = (progress.clone(), cancel.clone(), fx.root.clone());
+        let handle = std::thread::spawn(move || {
+            export::export_project(&root, &target, &opts(&[Format::Rnr]), &p, &c)
+        });
+        let r = handle.join().unwrap();
+        (r, progress)
+    };
+    let (r, progress) = worker(fx.dir.join("worker"), false);
+    let r = r.unwrap();
+    assert_eq!(progress.done(), progress.total());
+    // One unit per sample, one per image (each sample has its own here).
+    assert_eq!(progress.total(), 2 * r.counts.samples);
+    assert_eq!(progress.stage(), export::Stage::Done);
+    // Cancelled: nothing written.
     let target = fx.dir.join("cancelled");
-    let e = export::export(
-        &project,
-        &wf,
-        &target,
-        &opts(&[Format::Rnr]),
-        &Progress::new(),
-        &AtomicBool::new(true),
-    )
-    .unwrap_err();
+    let (e, _) = worker(target.clone(), true);
+    let e = e.unwrap_err();
     assert!(matches!(e, ExportError::Cancelled), "{e}");
     assert!(!target.exists());
     assert!(!names(&fx.dir).iter().any(|n| n.starts_with(".cancelled")));

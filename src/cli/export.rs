@@ -13,9 +13,7 @@ use anyhow::{Context, bail};
 use crate::core::export::{
     self, ExportOptions, Format, ImageMode, Include, IndexMode, OnMissingImage, Progress, Stage,
 };
-use crate::core::project::Project;
 use crate::core::sample::Split;
-use crate::core::workflow::Workflow;
 
 #[derive(clap::Args, Debug)]
 #[command(group(clap::ArgGroup::new("mode").required(true).args(["project", "verify"])))]
@@ -143,9 +141,6 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let (Some(project_dir), Some(out)) = (&a.project, &a.out) else {
         bail!("give a PROJECT and --out DIR, or --verify DIR");
     };
-    let project = Project::open(project_dir)?;
-    let wf = Workflow::open(&project, None)
-        .with_context(|| format!("reading the workflow of {}", project_dir.display()))?;
     let opts = a.options();
     let progress = Progress::new();
     let cancel = AtomicBool::new(false);
@@ -156,7 +151,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         if show_bar {
             scope.spawn(|| draw_progress(&progress, &finished));
         }
-        let r = export::export(&project, &wf, out, &opts, &progress, &cancel);
+        let r = export::export_project(project_dir, out, &opts, &progress, &cancel);
         finished.store(true, Ordering::Relaxed);
         r
     });

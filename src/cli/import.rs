@@ -48,8 +48,8 @@ pub struct Talk2carArgs {
     #[arg(long)]
     pub copy_images: bool,
     /// Also import the release's masks (`gt_img_ann_{split}_{idx}.png` beside the RNR JSON
-    /// files, or in their `masks/` or `val_masks_new/` folder) as revisions by the `import` user, landing
-    /// `accepted` or `in-review`.
+    /// files, or in their `masks/` or `val_masks_new/` folder) as revisions by the `import`
+    /// user, landing `accepted` or `in-review`.
     #[arg(long, value_enum)]
     pub masks: Option<MaskLanding>,
     /// Print the summary as JSON.

@@ -7,9 +7,14 @@
 //!
 //! There is no export time in it, nor anywhere else: exporting the same state with the
 //! same options gives a byte-identical folder, manifest included.
+//!
+//! `self_sha256` is the SHA-256 of the manifest's own bytes with that value written as 64
+//! zeros, so a change anywhere in the manifest (a count, a digest, a listed hash) is
+//! caught too, not only changes to the files it lists.
 
 use serde::{Deserialize, Serialize};
 
+use crate::core::mask_store::sha256_hex;
 use crate::core::project::Project;
 
 use super::select::Selection;
@@ -19,6 +24,8 @@ pub const MANIFEST_FILE: &str = "manifest.json";
 /// The manifest's `format` field: what tells a regseg export from any other folder.
 pub const MANIFEST_FORMAT: &str = "regseg-export";
 pub const MANIFEST_VERSION: u32 = 1;
+const SELF_KEY: &str = "\"self_sha256\": \"";
+const ZEROS: &str = "0000000000000000000000000000000000000000000000000000000000000000";
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Tool {
@@ -69,6 +76,9 @@ pub struct FileEntry {
 pub struct Manifest {
     pub format: String,
     pub manifest_version: u32,
+    /// See the module comment; filled in by [`Manifest::to_bytes`].
+    #[serde(default)]
+    pub self_sha256: String,
     pub tool: Tool,
     pub project: ProjectId,
     pub state_digest: String,
@@ -88,6 +98,7 @@ impl Manifest {
         Manifest {
             format: MANIFEST_FORMAT.into(),
             manifest_version: MANIFEST_VERSION,
+            self_sha256: String::new(),
             tool: Tool {
                 name: env!("CARGO_PKG_NAME").into(),
                 version: env!("CARGO_PKG_VERSION").into(),
@@ -112,10 +123,40 @@ impl Manifest {
         }
     }
 
+    /// The file's bytes: pretty JSON with `self_sha256` filled in.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut v = serde_json::to_vec_pretty(self).expect("manifest serialises");
-        v.push(b'\n');
-        v
+        let blank = Manifest {
+            self_sha256: ZEROS.into(),
+            ..self.clone()
+        };
+        let mut text = serde_json::to_string_pretty(&blank).expect("manifest serialises");
+        text.push('\n');
+        let hash = sha256_hex(text.as_bytes());
+        text.replacen(
+            &format!("{SELF_KEY}{ZEROS}"),
+            &format!("{SELF_KEY}{hash}"),
+            1,
+        )
+        .into_bytes()
+    }
+
+    /// Whether `bytes` (a manifest file) still hash to their `self_sha256`.
+    pub fn self_check(bytes: &[u8]) -> Result<(), String> {
+        let text = std::str::from_utf8(bytes).map_err(|_| "not UTF-8".to_string())?;
+        let at = text
+            .find(SELF_KEY)
+            .ok_or_else(|| "no self_sha256".to_string())?
+            + SELF_KEY.len();
+        let recorded = text.get(at..at + 64).ok_or("self_sha256 cut short")?;
+        let blank = format!("{}{ZEROS}{}", &text[..at], &text[at + 64..]);
+        let actual = sha256_hex(blank.as_bytes());
+        if actual == recorded {
+            Ok(())
+        } else {
+            Err(format!(
+                "the manifest itself was changed (SHA-256 {actual}, it records {recorded})"
+            ))
+        }
     }
 
     /// Parses a manifest, refusing files that are not regseg export manifests or that come
@@ -143,5 +184,32 @@ impl Manifest {
             _ => {}
         }
         serde_json::from_slice(bytes).map_err(|e| format!("invalid manifest: {e}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_manifest_checks_itself() {
+        let m = Manifest::parse(
+            br#"{"format":"regseg-export","manifest_version":1,"tool":{"name":"regseg","version":"0"},
+            "project":{"name":"p","created":"c"},"state_digest":"d",
+            "options":{"formats":["rnr"],"splits":[],"include":"accepted","images":"none",
+            "on_missing_image":"fail","indices":"dense"},
+            "counts":{"samples":3,"per_split":{},"per_category":{},"per_split_category":{}},
+            "skipped":[],"files":[]}"#,
+        )
+        .unwrap();
+        let bytes = m.to_bytes();
+        Manifest::self_check(&bytes).unwrap();
+        let again = Manifest::parse(&bytes).unwrap();
+        assert_eq!(again.to_bytes(), bytes);
+        let text = String::from_utf8(bytes).unwrap();
+        let changed = text.replace("\"samples\": 3", "\"samples\": 4");
+        assert_ne!(changed, text);
+        let e = Manifest::self_check(changed.as_bytes()).unwrap_err();
+        assert!(e.contains("manifest itself was changed"), "{e}");
     }
 }

@@ -252,8 +252,8 @@ pub enum ExportError {
         first: PathBuf,
         second: PathBuf,
     },
-    #[error("reading the project's workflow: {0}")]
-    Workflow(String),
+    #[error("{path}: {message}")]
+    Open { path: PathBuf, message: String },
     #[error("the export was cancelled; nothing was written")]
     Cancelled,
 }
@@ -374,6 +374,27 @@ fn none_if_empty(v: Vec<String>) -> String {
     } else {
         v.join(", ")
     }
+}
+
+/// Opens the project in `project_dir` read-only (samples and folded workflow) and exports
+/// it: what a worker thread calls, owning nothing but its arguments (share `progress` and
+/// `cancel` with the thread that shows and may stop it, e.g. through an `Arc`).
+pub fn export_project(
+    project_dir: &Path,
+    out: &Path,
+    opts: &ExportOptions,
+    progress: &Progress,
+    cancel: &AtomicBool,
+) -> Result<ExportReport, ExportError> {
+    progress.set_stage(Stage::Selecting);
+    let open_err = |message: String| ExportError::Open {
+        path: project_dir.to_path_buf(),
+        message,
+    };
+    let project = Project::open(project_dir).map_err(|e| open_err(e.to_string()))?;
+    let wf = Workflow::open(&project, None)
+        .map_err(|e| open_err(format!("reading the workflow: {e}")))?;
+    export(&project, &wf, out, opts, progress, cancel)
 }
 
 /// Exports `project` (its workflow state as `wf` folded it) into `out`.

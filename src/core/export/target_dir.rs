@@ -411,15 +411,13 @@ mod tests {
     }
 
     fn manifest(files: &[&str]) -> Manifest {
-        let bytes = format!(
-            r#"{{"format":"regseg-export","manifest_version":1,"tool":{{"name":"regseg","version":"0"}},
-            "project":{{"name":"p","created":"2026-12-13T00:00:00Z"}},"state_digest":"",
-            "options":{{"formats":[],"splits":[],"include":"accepted","images":"none",
-            "on_missing_image":"fail","indices":"dense"}},
-            "counts":{{"samples":0,"per_split":{{}},"per_category":{{}},"per_split_category":{{}}}},
-            "skipped":[],"files":[]}}"#
-        );
-        let mut m = Manifest::parse(bytes.as_bytes()).unwrap();
+        let bytes = br#"{"format":"regseg-export","manifest_version":1,"tool":{"name":"regseg","version":"0"},
+            "project":{"name":"p","created":"2026-12-13T00:00:00Z"},"state_digest":"",
+            "options":{"formats":[],"splits":[],"include":"accepted","images":"none",
+            "on_missing_image":"fail","indices":"dense"},
+            "counts":{"samples":0,"per_split":{},"per_category":{},"per_split_category":{}},
+            "skipped":[],"files":[]}"#;
+        let mut m = Manifest::parse(bytes).unwrap();
         m.files = files
             .iter()
             .map(|p| FileEntry {

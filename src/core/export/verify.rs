@@ -172,6 +172,7 @@ pub fn verify(dir: &Path) -> VerifyReport {
             );
         }
     };
+    let self_check = Manifest::self_check(&bytes);
     let problems: Vec<Option<Result<(), String>>> = manifest
         .files
         .par_iter()
@@ -188,6 +189,12 @@ pub fn verify(dir: &Path) -> VerifyReport {
             }),
             Some(Ok(())) => {}
         }
+    }
+    if let Err(problem) = self_check {
+        r.changed.push(ChangedFile {
+            path: MANIFEST_FILE.into(),
+            problem,
+        });
     }
     let listed: HashSet<&str> = manifest.files.iter().map(|f| f.path.as_str()).collect();
     r.extra = unlisted(dir, &listed);
