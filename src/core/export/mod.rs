@@ -252,7 +252,8 @@ pub enum ExportError {
         first: PathBuf,
         second: PathBuf,
     },
-    #[error("{path}: {message}")]
+    /// The project could not be opened (the message names the file).
+    #[error("{message}")]
     Open { path: PathBuf, message: String },
     #[error("the export was cancelled; nothing was written")]
     Cancelled,
@@ -297,6 +298,7 @@ pub struct ExportReport {
     pub per_format: BTreeMap<String, usize>,
     pub skipped: Vec<Skipped>,
     pub files: usize,
+    /// Bytes written (links count as nothing).
     pub bytes: u64,
     /// Whether a previous export of the project was replaced.
     pub replaced_previous: bool,
@@ -392,8 +394,12 @@ pub fn export_project(
         message,
     };
     let project = Project::open(project_dir).map_err(|e| open_err(e.to_string()))?;
-    let wf = Workflow::open(&project, None)
-        .map_err(|e| open_err(format!("reading the workflow: {e}")))?;
+    let wf = Workflow::open(&project, None).map_err(|e| {
+        open_err(format!(
+            "{}: reading the workflow: {e}",
+            project_dir.display()
+        ))
+    })?;
     export(&project, &wf, out, opts, progress, cancel)
 }
 
@@ -456,7 +462,12 @@ pub fn export(
         per_format,
         skipped: selection.skipped.clone(),
         files: manifest.files.len() + 1,
-        bytes: manifest.files.iter().map(|f| f.size).sum(),
+        bytes: manifest
+            .files
+            .iter()
+            .filter(|f| f.link.is_none())
+            .map(|f| f.size)
+            .sum(),
         replaced_previous: committed.replaced_previous,
         notes,
     })
