@@ -1,34 +1,44 @@
 //! The egui app: small views over core state. Long work runs on worker threads.
 
 pub mod annotate;
-mod image_loader;
+mod draft_writer;
+pub mod image_loader;
+pub mod prefs;
 mod queue_view;
+mod shortcuts;
+pub mod start_view;
 
-use egui::{Color32, Key, KeyboardShortcut, Modifiers, RichText, TextureHandle, TextureOptions};
+use egui::{Color32, Key, KeyboardShortcut, Modifiers};
 
+use std::time::{Duration, Instant};
+
+use crate::core::drafts::DraftStore;
 use crate::core::mask::Mask;
 use crate::core::project::Project;
 use crate::core::queue::{self, QueueFilter, SampleFacts};
 use crate::core::sample_state::SampleState;
+use crate::core::workflow::notes::last_round_notes;
 use crate::core::workflow::{EventKind, Source, Workflow};
 
 use annotate::coords::ImageTransform;
-use annotate::overlay_texture::{self, OverlayTexture};
-use annotate::session::EditSession;
+use annotate::overlay_texture::OverlayStyle;
 use annotate::tools::Tools;
+use annotate::view::{Action, AnnotateView, ImageSlot, Start};
+use draft_writer::{DraftWriter, Written};
 use image_loader::{ImageLoader, Loaded};
+use prefs::Prefs;
+use start_view::{StartAction, StartView};
 
-/// What the canvas shows for the current sample.
-enum ImageSlot {
-    Loading,
-    Ready(TextureHandle, [u32; 2]),
-    Failed(String),
-}
+/// How often unsaved edits are written as a draft.
+pub const AUTOSAVE_EVERY: Duration = Duration::from_secs(3);
 
-/// The mask being edited and its texture; they exist together, once the image is shown.
-struct Editing {
-    session: EditSession,
-    overlay: OverlayTexture,
+/// Where the current sample's draft stands: the edit count last sent to the writer, and
+/// when the writer last confirmed a save.
+struct DraftMark {
+    token: String,
+    sent_edits: u64,
+    sent_at: Instant,
+    saved_at: Option<String>,
 }
 
 /// The last thing the app has to say in the status bar.
@@ -49,15 +59,32 @@ pub struct RegsegApp {
     queue: Vec<usize>,
     queue_for: Option<(QueueFilter, usize)>,
     loader: ImageLoader,
-    /// The token the image slot belongs to.
-    shown: Option<String>,
-    image: ImageSlot,
-    editing: Option<Editing>,
-    tools: Tools,
+    annotate: AnnotateView,
     notice: Option<Notice>,
-    /// Where the canvas drew the image last frame, and the pixel under the pointer.
-    transform: Option<ImageTransform>,
-    hover: Option<[u32; 2]>,
+    shortcuts_open: bool,
+    /// The start screen, while it is open over the project.
+    start: Option<StartView>,
+    /// Drafts: read here, written by the worker (none in a read-only window).
+    draft_store: DraftStore,
+    draft_writer: Option<DraftWriter>,
+    draft: Option<DraftMark>,
+    autosave_every: Duration,
+    /// What is remembered between runs, and where (None: nothing is remembered, as in
+    /// tests).
+    prefs: Option<(std::path::PathBuf, Prefs)>,
+    /// A draft just discarded: the reload that follows must not pick it up again before
+    /// the writer has deleted it.
+    discarded_draft: Option<String>,
+    /// Drafts sent to the writer and not yet confirmed (or failed), newest per sample:
+    /// coming back to a sample before its save lands, or after a failed save, restores
+    /// from here, so nothing painted is lost to the race or the error.
+    in_flight: std::collections::HashMap<String, InFlight>,
+}
+
+struct InFlight {
+    draft: crate::core::drafts::Draft,
+    /// Saves sent and not yet answered.
+    pending: u32,
 }
 
 const SUBMIT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Enter);
@@ -68,8 +95,18 @@ const REDO: KeyboardShortcut =
 impl RegsegApp {
     pub fn new(ctx: &egui::Context, project: Project, user: String) -> RegsegApp {
         let wake_ctx = ctx.clone();
-        let loader = ImageLoader::spawn(move || wake_ctx.request_repaint());
+        let loader = ImageLoader::spawn(
+            move || wake_ctx.request_repaint(),
+            image_loader::DEFAULT_CACHE_BYTES,
+        );
         let workflow = Workflow::open(&project, Some(&user)).map_err(|e| e.to_string());
+        let draft_store = DraftStore::new(&project, &user);
+        // A read-only window (another instance of this user is open) leaves drafts to it.
+        let writable = workflow.as_ref().is_ok_and(|wf| wf.read_only().is_none());
+        let draft_writer = writable.then(|| {
+            let ctx = ctx.clone();
+            DraftWriter::spawn(draft_store.clone(), move || ctx.request_repaint())
+        });
         RegsegApp {
             project,
             workflow,
@@ -79,13 +116,215 @@ impl RegsegApp {
             queue: Vec::new(),
             queue_for: None,
             loader,
-            shown: None,
-            image: ImageSlot::Loading,
-            editing: None,
-            tools: Tools::default(),
+            annotate: AnnotateView::default(),
             notice: None,
-            transform: None,
-            hover: None,
+            shortcuts_open: false,
+            start: None,
+            draft_store,
+            draft_writer,
+            draft: None,
+            autosave_every: AUTOSAVE_EVERY,
+            prefs: None,
+            discarded_draft: None,
+            in_flight: Default::default(),
+        }
+        .resume_draft()
+    }
+
+    /// After a crash or kill, opens on the sample whose draft was saved last, so the work
+    /// in progress is the first thing shown (restored, with a notice, when it loads).
+    fn resume_draft(mut self) -> Self {
+        let newest = self.draft_store.tokens().ok().and_then(|tokens| {
+            tokens
+                .into_iter()
+                .filter_map(|t| {
+                    let record = self.draft_store.dir().join(format!("{t}.json"));
+                    let modified = std::fs::metadata(record).ok()?.modified().ok()?;
+                    Some((modified, t))
+                })
+                .max()
+        });
+        if let Some(i) = newest.and_then(|(_, t)| self.project.sample_index(&t)) {
+            self.selected = i;
+        }
+        self
+    }
+
+    /// Remembers this project, its user and the overlay colour in the prefs file at
+    /// `path` (recent projects for the start screen; what plain `regseg` opens next).
+    pub fn remember_in(&mut self, path: std::path::PathBuf) {
+        let (mut prefs, warning) = Prefs::load(&path);
+        if let Some(w) = warning {
+            self.notice = Some(Notice {
+                text: w,
+                error: true,
+            });
+        }
+        prefs.opened(self.project.root(), &self.user);
+        if let Some([r, g, b, a]) = prefs.overlay_rgba {
+            self.annotate.style.colour = Color32::from_rgb(r, g, b);
+            // Stored as a byte: back to the slider's two decimals.
+            self.annotate.style.opacity = (a as f32 / 255.0 * 100.0).round() / 100.0;
+        }
+        self.prefs = Some((path, prefs));
+        self.save_prefs();
+    }
+
+    fn save_prefs(&mut self) {
+        let Some((path, prefs)) = &mut self.prefs else {
+            return;
+        };
+        let [r, g, b, _] = self.annotate.style.colour.to_srgba_unmultiplied();
+        prefs.overlay_rgba = Some([r, g, b, (self.annotate.style.opacity * 255.0) as u8]);
+        if let Err(e) = prefs.save(path) {
+            self.notice = Some(Notice {
+                text: format!("preferences not saved: {e}"),
+                error: true,
+            });
+        }
+    }
+
+    /// How often edits are autosaved (tests use a short interval).
+    pub fn set_autosave_interval(&mut self, every: Duration) {
+        self.autosave_every = every;
+    }
+
+    /// Sends the current mask to the draft writer if it changed since the last send and,
+    /// unless `now`, the interval has passed.
+    fn autosave(&mut self, now: bool) {
+        let (Some(writer), Some(editing)) = (&self.draft_writer, &self.annotate.editing) else {
+            return;
+        };
+        let session = &editing.session;
+        let edits = session.edits();
+        let mark = match &mut self.draft {
+            Some(m) if m.token == session.token() => m,
+            _ => return,
+        };
+        if edits == mark.sent_edits || (!now && mark.sent_at.elapsed() < self.autosave_every) {
+            return;
+        }
+        let draft = crate::core::drafts::Draft {
+            token: session.token().to_string(),
+            mask: session.mask().clone(),
+            base_revision: session.base_revision(),
+            time_spent: session.elapsed_secs(),
+            saved_at: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true),
+        };
+        writer.save(
+            &draft.token,
+            draft.mask.clone(),
+            draft.base_revision,
+            draft.time_spent,
+        );
+        let entry = self
+            .in_flight
+            .entry(draft.token.clone())
+            .or_insert(InFlight {
+                draft: draft.clone(),
+                pending: 0,
+            });
+        entry.draft = draft;
+        entry.pending += 1;
+        mark.sent_edits = edits;
+        mark.sent_at = Instant::now();
+    }
+
+    fn receive_drafts(&mut self) {
+        let Some(writer) = &self.draft_writer else {
+            return;
+        };
+        for written in writer.poll() {
+            match written {
+                Written::Saved { token, saved_at } => {
+                    if let Some(f) = self.in_flight.get_mut(&token) {
+                        f.pending = f.pending.saturating_sub(1);
+                        if f.pending == 0 {
+                            self.in_flight.remove(&token);
+                        }
+                    }
+                    if let Some(m) = self.draft.as_mut().filter(|m| m.token == token) {
+                        m.saved_at = Some(saved_at);
+                    }
+                }
+                Written::Discarded => {}
+                Written::Failed { token, error } => {
+                    // Kept in memory (pending or not) until a later save succeeds.
+                    if let Some(f) = self.in_flight.get_mut(&token) {
+                        f.pending = f.pending.saturating_sub(1);
+                    }
+                    self.notice = Some(Notice {
+                        text: format!("draft of {token} not saved: {error}"),
+                        error: true,
+                    });
+                }
+            }
+        }
+    }
+
+    /// The neighbours in the filtered queue, decoded ahead so N and P show at once.
+    fn prefetch_neighbours(&mut self) {
+        let Some(pos) = self.queue.iter().position(|&i| i == self.selected) else {
+            return;
+        };
+        let around = [pos + 1, pos + 2, pos.wrapping_sub(1)];
+        let items = around
+            .iter()
+            .filter_map(|&p| self.queue.get(p))
+            .filter_map(|&i| self.project.samples().get(i))
+            .map(|s| (s.token.clone(), self.project.image_path(s)))
+            .collect();
+        self.loader.prefetch(items);
+    }
+
+    /// Opens the start screen (choose project and user, or import a new project).
+    pub fn show_start_screen(&mut self) {
+        let recent = self
+            .prefs
+            .as_ref()
+            .map(|(_, p)| p.recent.clone())
+            .unwrap_or_default();
+        self.start = Some(StartView::new(
+            Some(self.project.root()),
+            &self.user,
+            recent,
+        ));
+    }
+
+    /// Leaves this project for another (or the same one as another user).
+    fn switch_project(
+        &mut self,
+        ctx: &egui::Context,
+        root: &std::path::Path,
+        user: String,
+    ) -> Result<(), String> {
+        let project =
+            Project::open(root).map_err(|e| format!("cannot open {}: {e}", root.display()))?;
+        // Edits on the sample being left are kept as its draft before the switch.
+        self.autosave(true);
+        let prefs = self.prefs.take();
+        ctx.send_viewport_cmd(egui::ViewportCommand::Title(format!(
+            "regseg — {}",
+            project.file.name
+        )));
+        *self = RegsegApp::new(ctx, project, user);
+        if let Some((path, _)) = prefs {
+            self.remember_in(path);
+        }
+        Ok(())
+    }
+
+    /// Opens on the sample with `token` (for `regseg gui --sample`); an unknown token is
+    /// said in the status bar and the queue's first sample is shown.
+    pub fn open_sample(&mut self, token: &str) {
+        match self.project.sample_index(token) {
+            Some(i) => self.selected = i,
+            None => {
+                self.notice = Some(Notice {
+                    text: format!("no sample {token} in this project"),
+                    error: true,
+                })
+            }
         }
     }
 
@@ -95,16 +334,25 @@ impl RegsegApp {
 
     /// The mask being edited for the current sample (None until its image is shown).
     pub fn current_mask(&self) -> Option<&Mask> {
-        self.editing.as_ref().map(|e| e.session.mask())
+        self.annotate.editing.as_ref().map(|e| e.session.mask())
+    }
+
+    /// The sample whose mask is being edited (None while its image loads or failed).
+    pub fn editing_token(&self) -> Option<&str> {
+        self.annotate.editing.as_ref().map(|e| e.session.token())
     }
 
     /// Where the canvas drew the image in the last frame (for tests and tools).
     pub fn canvas_transform(&self) -> Option<ImageTransform> {
-        self.transform
+        self.annotate.transform
     }
 
     pub fn tools(&self) -> &Tools {
-        &self.tools
+        &self.annotate.tools
+    }
+
+    pub fn overlay_style(&self) -> &OverlayStyle {
+        &self.annotate.style
     }
 
     /// Asks for the selected sample's image when the selection changed.
@@ -112,86 +360,161 @@ impl RegsegApp {
         let Some(sample) = self.project.samples().get(self.selected) else {
             return;
         };
-        if self.shown.as_deref() != Some(sample.token.as_str()) {
-            self.shown = Some(sample.token.clone());
-            self.image = ImageSlot::Loading;
-            self.editing = None;
-            self.transform = None;
-            self.loader
-                .request(sample.token.clone(), self.project.image_path(sample));
+        if self.annotate.shown.as_deref() != Some(sample.token.as_str()) {
+            let (token, path) = (sample.token.clone(), self.project.image_path(sample));
+            // What was painted on the sample being left is kept as its draft.
+            self.autosave(true);
+            self.annotate.switch_to(&token);
+            self.draft = None;
+            self.loader.request(token, path);
+            self.prefetch_neighbours();
         }
     }
 
     fn receive_images(&mut self, ctx: &egui::Context) {
         for Loaded { key, result } in self.loader.poll() {
             // A late answer for a sample no longer shown is dropped.
-            if self.shown.as_deref() != Some(key.as_str()) {
+            if self.annotate.shown.as_deref() != Some(key.as_str()) {
                 continue;
             }
-            self.image = match result {
+            match result {
                 Ok(img) => {
                     let size = [img.width, img.height];
-                    let color = egui::ColorImage::from_rgba_unmultiplied(
-                        [img.width as usize, img.height as usize],
-                        &img.rgba,
-                    );
-                    let tex =
-                        ctx.load_texture(format!("image:{key}"), color, TextureOptions::LINEAR);
-                    self.start_editing(ctx, &key, size);
-                    ImageSlot::Ready(tex, size)
+                    let start = self.start_for(&key, size);
+                    self.annotate.image_ready(ctx, &key, size, &img.rgba, start);
+                    let edits = self
+                        .annotate
+                        .editing
+                        .as_ref()
+                        .map_or(0, |e| e.session.edits());
+                    self.draft = Some(DraftMark {
+                        token: key.clone(),
+                        sent_edits: edits,
+                        sent_at: Instant::now(),
+                        saved_at: None,
+                    });
                 }
-                Err(message) => ImageSlot::Failed(message),
-            };
+                Err(message) => self.annotate.image_failed(message),
+            }
         }
     }
 
-    /// The mask starts from the latest revision's, or empty at the image size.
-    fn start_editing(&mut self, ctx: &egui::Context, token: &str, size: [u32; 2]) {
-        let latest = self
-            .workflow
-            .as_ref()
-            .ok()
-            .and_then(|wf| wf.state().sample(token))
-            .and_then(|f| f.latest())
-            .map(|r| (r.number, r.mask.clone()));
-        let (mut mask, base) = match (&self.workflow, latest) {
-            (Ok(wf), Some((number, hash))) => match wf.masks().get(&hash) {
-                Ok(m) if [m.width(), m.height()] == size => (m, Some(number)),
-                Ok(m) => {
-                    self.notice = Some(Notice {
-                        text: format!(
-                            "revision {number}'s mask is {} x {}, the image {} x {}; starting empty",
-                            m.width(),
-                            m.height(),
-                            size[0],
-                            size[1]
-                        ),
-                        error: true,
-                    });
-                    (Mask::new(size[0], size[1]), None)
-                }
-                Err(e) => {
-                    self.notice = Some(Notice {
-                        text: format!(
-                            "revision {number}'s mask cannot be read ({e}); starting empty"
-                        ),
-                        error: true,
-                    });
-                    (Mask::new(size[0], size[1]), None)
-                }
-            },
-            _ => (Mask::new(size[0], size[1]), None),
+    /// Where editing starts: the latest revision's mask (outlined as the previous
+    /// revision), or empty at the image size; with the last decided round's notes.
+    fn start_for(&mut self, token: &str, size: [u32; 2]) -> Start {
+        let empty = || Mask::new(size[0], size[1]);
+        let Ok(wf) = &self.workflow else {
+            return Start {
+                mask: empty(),
+                base_revision: None,
+                previous: None,
+                notes: None,
+                time_spent: 0.0,
+                from_draft: false,
+            };
         };
-        let overlay = OverlayTexture::new(
-            ctx,
-            &format!("mask:{token}"),
-            &mut mask,
-            overlay_texture::DEFAULT_COLOUR,
-        );
-        self.editing = Some(Editing {
-            session: EditSession::new(token.to_string(), mask, base),
-            overlay,
+        let flow = wf.state().sample(token);
+        let notes = flow.and_then(last_round_notes);
+        let latest = flow.and_then(|f| f.latest());
+        let previous = latest.and_then(|r| match wf.masks().get(&r.mask) {
+            Ok(m) if [m.width(), m.height()] == size => Some(m),
+            Ok(m) => {
+                self.notice = Some(Notice {
+                    text: format!(
+                        "revision {}'s mask is {} x {}, the image {} x {}; starting empty",
+                        r.number,
+                        m.width(),
+                        m.height(),
+                        size[0],
+                        size[1]
+                    ),
+                    error: true,
+                });
+                None
+            }
+            Err(e) => {
+                self.notice = Some(Notice {
+                    text: format!(
+                        "revision {}'s mask cannot be read ({e}); starting empty",
+                        r.number
+                    ),
+                    error: true,
+                });
+                None
+            }
         });
+        let base_revision = previous.as_ref().and(latest.map(|r| r.number));
+        let latest_number = latest.map(|r| r.number);
+        let skip = self.discarded_draft.take_if(|t| t == token).is_some();
+        if !skip && let Some(draft) = self.restore_draft(token, size, latest_number) {
+            return Start {
+                mask: draft.mask,
+                base_revision: draft.base_revision,
+                previous,
+                notes,
+                time_spent: draft.time_spent,
+                from_draft: true,
+            };
+        }
+        Start {
+            mask: previous.clone().unwrap_or_else(empty),
+            base_revision,
+            previous,
+            notes,
+            time_spent: 0.0,
+            from_draft: false,
+        }
+    }
+
+    /// The user's unsubmitted draft of `token`, if one was left (after a crash, a kill or
+    /// a move to another sample), with a notice saying so. A draft that cannot be used is
+    /// left on disk and said why.
+    fn restore_draft(
+        &mut self,
+        token: &str,
+        size: [u32; 2],
+        latest: Option<u32>,
+    ) -> Option<crate::core::drafts::Draft> {
+        let in_memory = self.in_flight.get(token).map(|f| f.draft.clone());
+        let draft = match in_memory
+            .map(|d| Ok(Some(d)))
+            .unwrap_or_else(|| self.draft_store.load(token))
+        {
+            Ok(d) => d?,
+            Err(e) => {
+                self.notice = Some(Notice {
+                    text: format!("your draft of {token} cannot be restored: {e}"),
+                    error: true,
+                });
+                return None;
+            }
+        };
+        if [draft.mask.width(), draft.mask.height()] != size {
+            self.notice = Some(Notice {
+                text: format!(
+                    "your draft of {token} is {} x {} but the image is {} x {}; not restored",
+                    draft.mask.width(),
+                    draft.mask.height(),
+                    size[0],
+                    size[1]
+                ),
+                error: true,
+            });
+            return None;
+        }
+        let newer = match (latest, draft.base_revision) {
+            (Some(l), Some(b)) if l > b => format!("; revision {l} was submitted since"),
+            (Some(l), None) => format!("; revision {l} was submitted since"),
+            _ => String::new(),
+        };
+        self.notice = Some(Notice {
+            text: format!(
+                "restored your unsubmitted draft of {token} (saved {}){newer}",
+                short_time(&draft.saved_at)
+            ),
+            error: false,
+        });
+        Some(draft)
     }
 
     fn select(&mut self, index: usize) {
@@ -214,6 +537,7 @@ impl RegsegApp {
             .as_mut()
             .map_err(|e| format!("cannot submit: {e}"))?;
         let editing = self
+            .annotate
             .editing
             .as_mut()
             .ok_or("cannot submit: this sample's image is not shown")?;
@@ -235,7 +559,60 @@ impl RegsegApp {
             return Err("the workflow answered a submit with another event".into());
         };
         editing.session.submitted(revision);
+        let edits = editing.session.edits();
+        if let Some(writer) = &self.draft_writer {
+            writer.discard(&token);
+        }
+        self.in_flight.remove(&token);
+        if let Some(m) = self.draft.as_mut().filter(|m| m.token == token) {
+            m.sent_edits = edits;
+            m.saved_at = None;
+        }
         Ok(format!("submitted revision {revision} of {token}"))
+    }
+
+    /// Deletes the current sample's draft and reloads it from its latest revision.
+    fn discard_draft(&mut self) {
+        let Some(token) = self.editing_token().map(str::to_string) else {
+            return;
+        };
+        if let Some(writer) = &self.draft_writer {
+            writer.discard(&token);
+        }
+        self.in_flight.remove(&token);
+        self.discarded_draft = Some(token.clone());
+        // Forget the sample so the next frame loads it afresh (the image is cached).
+        self.annotate.shown = None;
+        self.draft = None;
+        self.notice = Some(Notice {
+            text: format!("discarded your draft of {token}"),
+            error: false,
+        });
+    }
+
+    fn set_category(&mut self, category: crate::core::category::Category) {
+        let Some(token) = self
+            .project
+            .samples()
+            .get(self.selected)
+            .map(|s| s.token.clone())
+        else {
+            return;
+        };
+        let result = match &mut self.workflow {
+            Ok(wf) => wf.set_category(&token, category).map_err(|e| e.to_string()),
+            Err(e) => Err(e.clone()),
+        };
+        self.notice = Some(match result {
+            Ok(_) => Notice {
+                text: format!("category of {token} set to {}", category.label()),
+                error: false,
+            },
+            Err(e) => Notice {
+                text: format!("category not changed: {e}"),
+                error: true,
+            },
+        });
     }
 
     /// Rebuilds the queue when the filter or the workflow changed since the last build.
@@ -272,11 +649,11 @@ impl RegsegApp {
         self.queue_for = Some(key);
     }
 
-    /// Shortcuts that act on the sample: navigation, undo/redo, submit.
+    /// Shortcuts that act on the sample: navigation, undo/redo, submit; then the view's.
     fn handle_keys(&mut self, ctx: &egui::Context) {
         // Plain-letter shortcuts stay out of the way while a text field is being typed in.
         let typing = ctx.egui_wants_keyboard_input();
-        let (next, prev, redo, undo, submit) = ctx.input_mut(|i| {
+        let (next, prev, redo, undo, submit, help) = ctx.input_mut(|i| {
             (
                 !typing && i.consume_key(Modifiers::NONE, Key::N),
                 !typing && i.consume_key(Modifiers::NONE, Key::P),
@@ -284,6 +661,9 @@ impl RegsegApp {
                 i.consume_shortcut(&REDO),
                 i.consume_shortcut(&UNDO),
                 i.consume_shortcut(&SUBMIT),
+                !typing
+                    && (i.consume_key(Modifiers::NONE, Key::Questionmark)
+                        || i.consume_key(Modifiers::NONE, Key::F1)),
             )
         });
         // N and P move through the queue as filtered, not through every sample.
@@ -293,22 +673,25 @@ impl RegsegApp {
         {
             self.select(i);
         }
-        if let Some(e) = &mut self.editing {
+        if let Some(e) = &mut self.annotate.editing {
             if redo {
                 e.session.redo();
             } else if undo {
                 e.session.undo();
             }
         }
+        if help {
+            self.shortcuts_open = !self.shortcuts_open;
+        }
         if !typing {
-            self.tools.handle_keys(ctx);
+            self.annotate.handle_keys(ctx);
         }
         if submit {
             self.submit();
         }
     }
 
-    fn top_bar(&self, ui: &mut egui::Ui) {
+    fn top_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             ui.heading("regseg");
             ui.label(format!(
@@ -333,6 +716,18 @@ impl RegsegApp {
                     );
                 }
             }
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                if ui.button("Shortcuts (?)").clicked() {
+                    self.shortcuts_open = !self.shortcuts_open;
+                }
+                if ui
+                    .button("Projects…")
+                    .on_hover_text("open another project, change user, or import")
+                    .clicked()
+                {
+                    self.show_start_screen();
+                }
+            });
         });
     }
 
@@ -346,28 +741,38 @@ impl RegsegApp {
                     ui.label(format!("state {}", wf.state().state_of(&s.token).id()));
                 }
             }
-            if let Some(e) = &self.editing {
+            if let Some(e) = &self.annotate.editing {
                 ui.label(match e.session.base_revision() {
                     Some(r) => format!("revision {r}"),
                     None => "no revision yet".to_string(),
                 });
             }
-            let image_state = match &self.image {
-                ImageSlot::Loading => "image loading…".to_string(),
-                ImageSlot::Ready(_, [w, h]) => format!("image {w} x {h}"),
-                ImageSlot::Failed(_) => "image unavailable".to_string(),
+            let image_state = match &self.annotate.image {
+                None | Some(ImageSlot::Loading) => "image loading…".to_string(),
+                Some(ImageSlot::Ready(_, [w, h])) => format!("image {w} x {h}"),
+                Some(ImageSlot::Failed(_)) => "image unavailable".to_string(),
             };
             ui.label(image_state);
-            ui.label(format!(
-                "{} {}",
-                match self.tools.tool {
-                    annotate::tools::Tool::Brush => "brush",
-                    annotate::tools::Tool::Eraser => "eraser",
-                },
-                self.tools.radius
-            ));
-            if let Some([x, y]) = self.hover {
+            if let Some(zoom) = self.annotate.zoom() {
+                ui.label(format!("zoom {:.0} %", zoom * 100.0));
+            }
+            let tools = &self.annotate.tools;
+            ui.label(if tools.tool.is_brush() {
+                format!("{} {}", tools.tool.label().to_lowercase(), tools.radius)
+            } else {
+                tools.tool.label().to_lowercase()
+            });
+            if let Some([x, y]) = self.annotate.hover {
                 ui.label(format!("x {x} y {y}"));
+            }
+            if let (Some(m), Some(e)) = (&self.draft, &self.annotate.editing) {
+                if self.draft_writer.is_none() {
+                    ui.label("drafts off (read-only)");
+                } else if e.session.edits() != m.sent_edits {
+                    ui.label("draft unsaved");
+                } else if let Some(at) = &m.saved_at {
+                    ui.label(format!("draft saved {}", short_time(at)));
+                }
             }
             if let Some(notice) = &self.notice {
                 let colour = if notice.error {
@@ -384,10 +789,29 @@ impl RegsegApp {
 impl eframe::App for RegsegApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
+        if let Some(start) = &mut self.start {
+            let mut action = None;
+            egui::CentralPanel::default_margins().show(ui, |ui| action = start.show(ui));
+            match action {
+                Some(StartAction::Open { root, user }) => {
+                    if let Err(e) = self.switch_project(&ctx, &root, user)
+                        && let Some(start) = &mut self.start
+                    {
+                        start.say(e, true);
+                    }
+                }
+                Some(StartAction::Close) => self.start = None,
+                None => {}
+            }
+            return;
+        }
         self.receive_images(&ctx);
+        self.receive_drafts();
         self.refresh_queue();
         self.handle_keys(&ctx);
         self.sync_image_request();
+        // A prefetched image is answered at once: show it this frame, not the next.
+        self.receive_images(&ctx);
 
         egui::Panel::top("top_bar").show(ui, |ui| self.top_bar(ui));
         egui::Panel::bottom("status_bar").show(ui, |ui| self.status_bar(ui));
@@ -414,56 +838,50 @@ impl eframe::App for RegsegApp {
             self.select(i);
             self.sync_image_request();
         }
-        let mut submit = false;
+        let mut actions = Vec::new();
         egui::CentralPanel::default_margins().show(ui, |ui| {
             let Some(sample) = self.project.samples().get(self.selected) else {
                 ui.label("This project has no samples.");
                 return;
             };
-            ui.label(RichText::new(&sample.command).size(22.0).strong());
-            ui.label(format!(
-                "suggested category: {} · referred object: {}",
-                sample.suggested_category.label(),
-                sample.object_class.as_deref().unwrap_or("unknown")
-            ));
-            ui.horizontal(|ui| {
-                self.tools.show(ui);
-                ui.separator();
-                submit = ui.button("Submit").on_hover_text("Ctrl+Enter").clicked();
-            });
-            self.hover = None;
-            match (&self.image, &mut self.editing) {
-                (ImageSlot::Loading, _) => {
-                    ui.spinner();
-                }
-                (ImageSlot::Failed(message), _) => {
-                    ui.add_space(40.0);
-                    ui.vertical_centered(|ui| {
-                        ui.label(RichText::new("Cannot show this sample's image").size(18.0));
-                        ui.label(message);
-                        ui.label("Use N / P or the queue to move on.");
-                    });
-                }
-                (ImageSlot::Ready(texture, size), Some(editing)) => {
-                    let out = annotate::canvas::show(
-                        ui,
-                        texture.id(),
-                        *size,
-                        &mut editing.overlay,
-                        &mut editing.session,
-                        &self.tools,
-                        sample,
-                    );
-                    self.transform = Some(out.transform);
-                    self.hover = out.hover;
-                }
-                (ImageSlot::Ready(..), None) => {
-                    ui.spinner();
-                }
-            }
+            let wf = self.workflow.as_ref().ok();
+            let category = wf
+                .and_then(|wf| wf.category_of(&sample.token))
+                .unwrap_or(sample.suggested_category);
+            let read_only = wf.is_none_or(|wf| wf.read_only().is_some());
+            actions = self.annotate.show(ui, sample, category, read_only);
         });
-        if submit {
-            self.submit();
+        for action in actions {
+            match action {
+                Action::Submit => self.submit(),
+                Action::SetCategory(c) => self.set_category(c),
+                Action::DiscardDraft => self.discard_draft(),
+                Action::Message { text, error } => self.notice = Some(Notice { text, error }),
+            }
+        }
+        shortcuts::window(&ctx, &mut self.shortcuts_open);
+        self.autosave(false);
+        if self
+            .draft
+            .as_ref()
+            .zip(self.annotate.editing.as_ref())
+            .is_some_and(|(m, e)| e.session.edits() != m.sent_edits)
+        {
+            // Come back for the autosave even if the user stops moving.
+            ctx.request_repaint_after(self.autosave_every);
         }
     }
+
+    fn on_exit(&mut self) {
+        self.save_prefs();
+        self.autosave(true);
+        if let Some(writer) = &mut self.draft_writer {
+            writer.flush();
+        }
+    }
+}
+
+/// `2026-12-13T10:04:05.123Z` -> `10:04:05` (UTC), for the status bar.
+fn short_time(rfc3339: &str) -> &str {
+    rfc3339.get(11..19).unwrap_or(rfc3339)
 }

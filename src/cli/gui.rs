@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use crate::app::RegsegApp;
+use crate::app::prefs::Prefs;
 use crate::core::project::Project;
 use crate::core::sample_project;
 
@@ -12,15 +13,35 @@ use crate::core::sample_project;
 pub struct Args {
     /// Project folder; default: a working copy of the sample project.
     pub project: Option<PathBuf>,
-    /// Who is working (a roster member); default: $USER.
+    /// Who is working (a roster member); default: who last worked on this project here,
+    /// else $USER.
     #[arg(long)]
     pub user: Option<String>,
+    /// The view to open in.
+    #[arg(long, value_enum, default_value_t = View::Annotate)]
+    pub view: View,
+    /// The sample to open on (its command token).
+    #[arg(long, value_name = "TOKEN")]
+    pub sample: Option<String>,
 }
 
-/// The project to open: the one named, or the sample project's working copy.
-pub fn resolve_project(args: &Args) -> anyhow::Result<PathBuf> {
-    match &args.project {
-        Some(p) => Ok(p.clone()),
+/// The views the app opens in. (The review view and the maintainer dashboard are
+/// being built; they join this list when they exist.)
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum View {
+    #[default]
+    Annotate,
+}
+
+/// The project to open: the one named, else the last one opened here (if it still opens),
+/// else the sample project's working copy.
+pub fn resolve_project(args: &Args, prefs: &Prefs) -> anyhow::Result<PathBuf> {
+    let last = prefs
+        .last_project
+        .clone()
+        .filter(|p| Project::open(p).is_ok());
+    match args.project.clone().or(last) {
+        Some(p) => Ok(p),
         None => {
             let dest = sample_project::data_home().join("sample-project");
             sample_project::ensure_working_copy(&sample_project::bundled_dir(), &dest).with_context(
@@ -36,13 +57,20 @@ pub fn resolve_project(args: &Args) -> anyhow::Result<PathBuf> {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let root = resolve_project(args)?;
+    let prefs_path = Prefs::path();
+    let (prefs, warning) = Prefs::load(&prefs_path);
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
+    }
+    let root = resolve_project(args, &prefs)?;
     let project = Project::open(&root)?;
     let user = args
         .user
         .clone()
+        .or_else(|| prefs.user_for(&root).map(str::to_string))
         .or_else(|| std::env::var("USER").ok())
         .unwrap_or_else(|| "annotator".into());
+    let sample = args.sample.clone();
     let title = format!("regseg — {}", project.file.name);
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
@@ -53,7 +81,14 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     eframe::run_native(
         &title,
         options,
-        Box::new(move |cc| Ok(Box::new(RegsegApp::new(&cc.egui_ctx, project, user)))),
+        Box::new(move |cc| {
+            let mut app = RegsegApp::new(&cc.egui_ctx, project, user);
+            app.remember_in(prefs_path);
+            if let Some(token) = &sample {
+                app.open_sample(token);
+            }
+            Ok(Box::new(app))
+        }),
     )
     .map_err(|e| anyhow::anyhow!("the window could not be opened: {e}"))
 }

@@ -4,6 +4,7 @@
 
 pub mod atomic_file;
 pub mod category;
+pub mod drafts;
 pub mod export;
 pub mod import_report;
 pub mod length_bucket;
