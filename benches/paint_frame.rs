@@ -17,9 +17,11 @@ fn frame(c: &mut Criterion) {
     let ctx = egui::Context::default();
     let mut session = EditSession::new("bench".into(), Mask::new(W, H), None);
     let mut overlay = None;
-    let _ = ctx.run_ui(Default::default(), |ui| {
+    let mut out = ctx.run_ui(Default::default(), |ui| {
         overlay = Some(OverlayTexture::new(ui.ctx(), "bench", session.mask_mut()));
     });
+    // Handed to no renderer here: dropped on purpose (egui asserts otherwise).
+    out.textures_delta.clear();
     let mut overlay = overlay.unwrap();
 
     for (name, step, radius) in [
@@ -42,8 +44,9 @@ fn frame(c: &mut Criterion) {
                 session.continue_stroke((x, y));
                 let uploaded = overlay.sync(session.mask_mut());
                 // The renderer takes the delta each frame; drain it as it would.
-                let delta = ctx.tex_manager().write().take_delta();
-                black_box((uploaded, delta))
+                let mut delta = ctx.tex_manager().write().take_delta();
+                black_box((uploaded, &delta));
+                delta.clear();
             })
         });
         session.end_stroke();
@@ -53,8 +56,9 @@ fn frame(c: &mut Criterion) {
         b.iter(|| {
             let mut mask = session.mask().clone();
             let o = OverlayTexture::new(&ctx, "full", &mut mask);
-            let delta = ctx.tex_manager().write().take_delta();
-            black_box((o.id(), delta))
+            let mut delta = ctx.tex_manager().write().take_delta();
+            black_box((o.id(), &delta));
+            delta.clear();
         })
     });
 }

@@ -59,6 +59,7 @@ fn create_project(root: &Path) -> Project {
         settings: Settings {
             panel_size: 1,
             quorum: 1,
+            ..Settings::default()
         },
         roster: vec![
             member("ann", vec![Role::Annotator]),

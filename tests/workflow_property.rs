@@ -166,6 +166,7 @@ fn act(wf: &mut Workflow, user: usize, sample: usize, pick: u8) {
             2 => wf.set_settings(Settings {
                 panel_size: 3,
                 quorum: if state.settings.quorum == 2 { 1 } else { 2 },
+                ..Settings::default()
             }),
             3 => wf.comment(&s, latest, "looks odd near the kerb", pins),
             _ => wf.reopen(&s, "the left lane is missing"),

@@ -335,12 +335,14 @@ fn roster_and_settings_belong_to_maintainers() {
         .set_settings(Settings {
             panel_size: 3,
             quorum: 4,
+            ..Settings::default()
         })
         .unwrap_err();
     assert!(matches!(err, WorkflowError::BadSettings { .. }), "{err}");
     max.set_settings(Settings {
         panel_size: 1,
         quorum: 1,
+        ..Settings::default()
     })
     .unwrap();
     submit(&mut t.as_user("ann"), "s2", 5).unwrap();

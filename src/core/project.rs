@@ -76,6 +76,14 @@ pub struct Settings {
     pub panel_size: u32,
     /// Accepts needed to accept a revision (Q).
     pub quorum: u32,
+    /// Whether a reviewer sees the others' votes only after casting their own (older
+    /// projects, without the field, are blind: the paper's process).
+    #[serde(default = "blind_by_default")]
+    pub blind_votes: bool,
+}
+
+fn blind_by_default() -> bool {
+    true
 }
 
 impl Default for Settings {
@@ -83,6 +91,7 @@ impl Default for Settings {
         Settings {
             panel_size: 3,
             quorum: 2,
+            blind_votes: true,
         }
     }
 }

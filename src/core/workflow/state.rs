@@ -174,15 +174,16 @@ impl WorkflowState {
             .unwrap_or(SampleState::Unannotated)
     }
 
-    /// The votes of a sample's current round that `viewer` may see: votes are blind until
-    /// the viewer has cast their own, or the round is decided, or the viewer is not a
-    /// reviewer of it (annotators and maintainers see them once decided).
+    /// The votes of a sample's current round that `viewer` may see: with blind voting (the
+    /// project setting, on by default), none until the viewer has cast their own or the
+    /// round is decided (annotators and maintainers see them once decided); without it,
+    /// all of them.
     pub fn visible_votes<'a>(&'a self, token: &str, viewer: &str) -> Vec<&'a VoteRecord> {
         let Some(rev) = self.samples.get(token).and_then(SampleFlow::latest) else {
             return Vec::new();
         };
         let voted = rev.votes.iter().any(|v| v.user == viewer);
-        if rev.decision.is_some() || voted {
+        if !self.settings.blind_votes || rev.decision.is_some() || voted {
             rev.votes.iter().collect()
         } else {
             Vec::new()
