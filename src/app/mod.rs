@@ -1,10 +1,14 @@
 //! The egui app: small views over core state. Long work runs on worker threads.
 
 pub mod annotate;
+pub mod dashboard;
 mod draft_writer;
+mod history_view;
 pub mod image_loader;
 pub mod prefs;
 mod queue_view;
+pub mod review;
+mod review_flow;
 mod shortcuts;
 pub mod start_view;
 
@@ -28,6 +32,15 @@ use draft_writer::{DraftWriter, Written};
 use image_loader::{ImageLoader, Loaded};
 use prefs::Prefs;
 use start_view::{StartAction, StartView};
+
+/// The app's views, one at a time (tabs in the top bar).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum View {
+    #[default]
+    Annotate,
+    Review,
+    Dashboard,
+}
 
 /// How often unsaved edits are written as a draft.
 pub const AUTOSAVE_EVERY: Duration = Duration::from_secs(3);
@@ -64,6 +77,17 @@ pub struct RegsegApp {
     shortcuts_open: bool,
     /// The start screen, while it is open over the project.
     start: Option<StartView>,
+    view: View,
+    /// The review queue (rebuilt when the scope or the events change) and the sample
+    /// (index) whose latest revision is shown.
+    review: review::view::ReviewView,
+    review_scope: review::ReviewScope,
+    review_items: Vec<crate::core::review_queue::ReviewItem>,
+    review_for: Option<(review::ReviewScope, usize)>,
+    review_selected: Option<usize>,
+    dashboard: dashboard::DashboardView,
+    history: history_view::HistoryView,
+    history_open: bool,
     /// Drafts: read here, written by the worker (none in a read-only window).
     draft_store: DraftStore,
     draft_writer: Option<DraftWriter>,
@@ -120,6 +144,15 @@ impl RegsegApp {
             notice: None,
             shortcuts_open: false,
             start: None,
+            view: View::Annotate,
+            review: Default::default(),
+            review_scope: Default::default(),
+            review_items: Vec::new(),
+            review_for: None,
+            review_selected: None,
+            dashboard: Default::default(),
+            history: Default::default(),
+            history_open: false,
             draft_store,
             draft_writer,
             draft: None,
@@ -314,11 +347,41 @@ impl RegsegApp {
         Ok(())
     }
 
+    /// The dashboard's review statistics once computed (for tests).
+    pub fn dashboard_stats(&self) -> Option<&crate::core::workflow::stats::WorkflowStats> {
+        self.dashboard.stats()
+    }
+
+    pub fn view(&self) -> View {
+        self.view
+    }
+
+    /// Switches to another view (the tabs; `regseg gui --view`).
+    pub fn set_view(&mut self, view: View) {
+        if view != self.view {
+            // Edits on the sample being annotated are kept as its draft.
+            self.autosave(true);
+            self.view = view;
+        }
+    }
+
+    /// The revision the review view shows (sample token, revision number).
+    pub fn review_shown(&self) -> Option<(&str, u32)> {
+        self.review
+            .shown
+            .as_ref()
+            .filter(|_| matches!(self.review.image, Some(ImageSlot::Ready(..))))
+            .map(|(t, r)| (t.as_str(), *r))
+    }
+
     /// Opens on the sample with `token` (for `regseg gui --sample`); an unknown token is
     /// said in the status bar and the queue's first sample is shown.
     pub fn open_sample(&mut self, token: &str) {
         match self.project.sample_index(token) {
-            Some(i) => self.selected = i,
+            Some(i) => {
+                self.selected = i;
+                self.review_selected = Some(i);
+            }
             None => {
                 self.notice = Some(Notice {
                     text: format!("no sample {token} in this project"),
@@ -377,6 +440,15 @@ impl RegsegApp {
 
     fn receive_images(&mut self, ctx: &egui::Context) {
         for Loaded { key, result } in self.loader.poll() {
+            if self.view == View::Review
+                && self.review.shown.as_ref().is_some_and(|(t, _)| *t == key)
+            {
+                match result {
+                    Ok(img) => self.review_image_ready(ctx, &img),
+                    Err(message) => self.review.image_failed(message),
+                }
+                continue;
+            }
             // A late answer for a sample no longer shown is dropped.
             if self.annotate.shown.as_deref() != Some(key.as_str()) {
                 continue;
@@ -653,11 +725,34 @@ impl RegsegApp {
         self.queue_for = Some(key);
     }
 
+    /// Keys every view answers: ? / F1 for the shortcuts, F2 / F3 / F4 for the views.
+    fn global_keys(&mut self, ctx: &egui::Context) {
+        let typing = ctx.egui_wants_keyboard_input();
+        let (help, views) = ctx.input_mut(|i| {
+            (
+                !typing
+                    && (i.consume_key(Modifiers::NONE, Key::Questionmark)
+                        || i.consume_key(Modifiers::NONE, Key::F1)),
+                [
+                    (i.consume_key(Modifiers::NONE, Key::F2), View::Annotate),
+                    (i.consume_key(Modifiers::NONE, Key::F3), View::Review),
+                    (i.consume_key(Modifiers::NONE, Key::F4), View::Dashboard),
+                ],
+            )
+        });
+        if help {
+            self.shortcuts_open = !self.shortcuts_open;
+        }
+        if let Some((_, v)) = views.iter().find(|(pressed, _)| *pressed) {
+            self.set_view(*v);
+        }
+    }
+
     /// Shortcuts that act on the sample: navigation, undo/redo, submit; then the view's.
     fn handle_keys(&mut self, ctx: &egui::Context) {
         // Plain-letter shortcuts stay out of the way while a text field is being typed in.
         let typing = ctx.egui_wants_keyboard_input();
-        let (next, prev, redo, undo, submit, help) = ctx.input_mut(|i| {
+        let (next, prev, redo, undo, submit) = ctx.input_mut(|i| {
             (
                 !typing && i.consume_key(Modifiers::NONE, Key::N),
                 !typing && i.consume_key(Modifiers::NONE, Key::P),
@@ -665,9 +760,6 @@ impl RegsegApp {
                 i.consume_shortcut(&REDO),
                 i.consume_shortcut(&UNDO),
                 i.consume_shortcut(&SUBMIT),
-                !typing
-                    && (i.consume_key(Modifiers::NONE, Key::Questionmark)
-                        || i.consume_key(Modifiers::NONE, Key::F1)),
             )
         });
         // N and P move through the queue as filtered, not through every sample.
@@ -684,9 +776,6 @@ impl RegsegApp {
                 e.session.undo();
             }
         }
-        if help {
-            self.shortcuts_open = !self.shortcuts_open;
-        }
         if !typing {
             self.annotate.handle_keys(ctx);
         }
@@ -698,6 +787,16 @@ impl RegsegApp {
     fn top_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             ui.heading("regseg");
+            let mut view = self.view;
+            for (v, label, key) in [
+                (View::Annotate, "Annotate", "F2"),
+                (View::Review, "Review", "F3"),
+                (View::Dashboard, "Dashboard", "F4"),
+            ] {
+                ui.selectable_value(&mut view, v, label).on_hover_text(key);
+            }
+            self.set_view(view);
+            ui.separator();
             ui.label(format!(
                 "project {} · {} samples",
                 self.project.file.name,
@@ -724,6 +823,8 @@ impl RegsegApp {
                 if ui.button("Shortcuts (?)").clicked() {
                     self.shortcuts_open = !self.shortcuts_open;
                 }
+                ui.toggle_value(&mut self.history_open, "History")
+                    .on_hover_text("the sample's rounds, votes and comments");
                 if ui
                     .button("Projects…")
                     .on_hover_text("open another project, change user, or import")
@@ -811,14 +912,106 @@ impl eframe::App for RegsegApp {
         }
         self.receive_images(&ctx);
         self.receive_drafts();
-        self.refresh_queue();
-        self.handle_keys(&ctx);
-        self.sync_image_request();
+        self.global_keys(&ctx);
+        match self.view {
+            View::Annotate => {
+                self.refresh_queue();
+                self.handle_keys(&ctx);
+                self.sync_image_request();
+            }
+            View::Review => {
+                self.refresh_review_queue();
+                self.review_keys(&ctx);
+                self.sync_review_request();
+            }
+            View::Dashboard => {}
+        }
         // A prefetched image is answered at once: show it this frame, not the next.
         self.receive_images(&ctx);
 
         egui::Panel::top("top_bar").show(ui, |ui| self.top_bar(ui));
         egui::Panel::bottom("status_bar").show(ui, |ui| self.status_bar(ui));
+        match self.view {
+            View::Annotate => self.annotate_panels(ui),
+            View::Review => self.review_panels(ui),
+            View::Dashboard => self.dashboard_panel(ui),
+        }
+        shortcuts::window(&ctx, &mut self.shortcuts_open);
+        self.autosave(false);
+        if self
+            .draft
+            .as_ref()
+            .zip(self.annotate.editing.as_ref())
+            .is_some_and(|(m, e)| e.session.edits() != m.sent_edits)
+        {
+            // Come back for the autosave even if the user stops moving.
+            ctx.request_repaint_after(self.autosave_every);
+        }
+    }
+
+    fn on_exit(&mut self) {
+        self.save_prefs();
+        self.autosave(true);
+        if let Some(writer) = &mut self.draft_writer {
+            writer.flush();
+        }
+    }
+}
+
+impl RegsegApp {
+    /// The history of `token` in a panel on the right, when open.
+    fn history_panel(&mut self, ui: &mut egui::Ui, token: Option<&str>) {
+        let (true, Some(token), Ok(wf)) = (self.history_open, token, &self.workflow) else {
+            return;
+        };
+        egui::Panel::right("history")
+            .default_size(340.0)
+            .show(ui, |ui| {
+                self.history
+                    .show(ui, token, wf.state(), wf.masks(), &self.user);
+            });
+    }
+
+    fn dashboard_panel(&mut self, ui: &mut egui::Ui) {
+        let mut actions = Vec::new();
+        egui::CentralPanel::default_margins().show(ui, |ui| {
+            let Ok(wf) = &self.workflow else {
+                ui.label("The workflow could not be read; see the top bar.");
+                return;
+            };
+            actions = self.dashboard.show(ui, wf, &self.project, &self.user);
+        });
+        for action in actions {
+            use dashboard::DashboardAction as D;
+            let (ok, text) = match (action, &mut self.workflow) {
+                (D::Message { text, error }, _) => (!error, text),
+                (_, Err(e)) => (false, e.clone()),
+                (D::SetRoster { member, roles }, Ok(wf)) => match wf.set_roster(&member, roles) {
+                    Ok(_) => (true, format!("roster: {member} updated")),
+                    Err(e) => (false, format!("roster not changed: {e}")),
+                },
+                (D::SetSettings(settings), Ok(wf)) => {
+                    let r = wf.set_settings(settings);
+                    self.dashboard.settings_applied();
+                    match r {
+                        Ok(_) => (true, "review settings changed".into()),
+                        Err(e) => (false, format!("settings not changed: {e}")),
+                    }
+                }
+                (D::Reopen { token, reason }, Ok(wf)) => match wf.reopen(&token, &reason) {
+                    Ok(_) => {
+                        self.dashboard.reopened();
+                        (true, format!("{token} reopened"))
+                    }
+                    Err(e) => (false, format!("not reopened: {e}")),
+                },
+            };
+            self.notice = Some(Notice { text, error: !ok });
+        }
+    }
+
+    /// The queue on the left and the sample being annotated in the middle.
+    fn annotate_panels(&mut self, ui: &mut egui::Ui) {
         let mut clicked = None;
         egui::Panel::left("queue")
             .default_size(300.0)
@@ -842,6 +1035,12 @@ impl eframe::App for RegsegApp {
             self.select(i);
             self.sync_image_request();
         }
+        let token = self
+            .project
+            .samples()
+            .get(self.selected)
+            .map(|s| s.token.clone());
+        self.history_panel(ui, token.as_deref());
         let mut actions = Vec::new();
         egui::CentralPanel::default_margins().show(ui, |ui| {
             let Some(sample) = self.project.samples().get(self.selected) else {
@@ -862,25 +1061,6 @@ impl eframe::App for RegsegApp {
                 Action::DiscardDraft => self.discard_draft(),
                 Action::Message { text, error } => self.notice = Some(Notice { text, error }),
             }
-        }
-        shortcuts::window(&ctx, &mut self.shortcuts_open);
-        self.autosave(false);
-        if self
-            .draft
-            .as_ref()
-            .zip(self.annotate.editing.as_ref())
-            .is_some_and(|(m, e)| e.session.edits() != m.sent_edits)
-        {
-            // Come back for the autosave even if the user stops moving.
-            ctx.request_repaint_after(self.autosave_every);
-        }
-    }
-
-    fn on_exit(&mut self) {
-        self.save_prefs();
-        self.autosave(true);
-        if let Some(writer) = &mut self.draft_writer {
-            writer.flush();
         }
     }
 }

@@ -25,12 +25,23 @@ pub struct Args {
     pub sample: Option<String>,
 }
 
-/// The views the app opens in. (The review view and the maintainer dashboard are
-/// being built; they join this list when they exist.)
+/// The views the app opens in.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum View {
     #[default]
     Annotate,
+    Review,
+    Dashboard,
+}
+
+impl From<View> for crate::app::View {
+    fn from(v: View) -> Self {
+        match v {
+            View::Annotate => crate::app::View::Annotate,
+            View::Review => crate::app::View::Review,
+            View::Dashboard => crate::app::View::Dashboard,
+        }
+    }
 }
 
 /// The project to open: the one named, else the last one opened here (if it still opens),
@@ -71,6 +82,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .or_else(|| std::env::var("USER").ok())
         .unwrap_or_else(|| "annotator".into());
     let sample = args.sample.clone();
+    let view = args.view;
     let title = format!("regseg — {}", project.file.name);
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
@@ -84,6 +96,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         Box::new(move |cc| {
             let mut app = RegsegApp::new(&cc.egui_ctx, project, user);
             app.remember_in(prefs_path);
+            app.set_view(view.into());
             if let Some(token) = &sample {
                 app.open_sample(token);
             }

@@ -34,16 +34,7 @@ struct StatusJson<'a> {
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let project = Project::open(&args.project)?;
     let wf = Workflow::open(&project, None)?;
-    let samples = project.samples();
-    let states: Vec<_> = samples
-        .iter()
-        .map(|s| wf.state().state_of(&s.token))
-        .collect();
-    let categories: Vec<_> = samples
-        .iter()
-        .map(|s| wf.category_of(&s.token).unwrap_or(s.suggested_category))
-        .collect();
-    let counts = status::count(samples, &states, &categories);
+    let counts = status::of_workflow(project.samples(), &wf);
     let stats = args
         .stats
         .then(|| stats::compute(wf.state(), Some(wf.masks())));

@@ -44,6 +44,21 @@ pub fn count(samples: &[Sample], states: &[SampleState], categories: &[Category]
     c
 }
 
+/// The counts of a project as its workflow stands: each sample's folded state and its
+/// category (a person's override, else the suggestion). What `regseg status` and the
+/// dashboard both show.
+pub fn of_workflow(samples: &[Sample], wf: &super::workflow::Workflow) -> StatusCounts {
+    let states: Vec<_> = samples
+        .iter()
+        .map(|s| wf.state().state_of(&s.token))
+        .collect();
+    let categories: Vec<_> = samples
+        .iter()
+        .map(|s| wf.category_of(&s.token).unwrap_or(s.suggested_category))
+        .collect();
+    count(samples, &states, &categories)
+}
+
 impl StatusCounts {
     pub fn to_text(&self) -> String {
         let mut s = format!("{} samples\n", self.samples);

@@ -85,7 +85,7 @@ pub fn show(
             i.pointer.latest_pos(),
         )
     });
-    navigate(ui, view, &response, rect, size, space);
+    navigate(ui, &mut view.viewport, &response, rect, size, space);
     let transform = view.viewport.transform(rect, size);
     let to_image = |p: Pos2| {
         let q = transform.to_image(p);
@@ -158,9 +158,9 @@ pub fn show(
 }
 
 /// Wheel zoom about the cursor, Ctrl+wheel / pinch zoom, and panning drags.
-fn navigate(
+pub(crate) fn navigate(
     ui: &Ui,
-    view: &mut CanvasView,
+    viewport: &mut Viewport,
     response: &Response,
     rect: Rect,
     size: [u32; 2],
@@ -169,15 +169,15 @@ fn navigate(
     if let Some(at) = response.hover_pos() {
         let (scroll, zoom) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
         if zoom != 1.0 {
-            view.viewport.zoom_by(rect, size, at, zoom);
+            viewport.zoom_by(rect, size, at, zoom);
         } else if scroll != 0.0 {
-            view.viewport.wheel(rect, size, at, scroll);
+            viewport.wheel(rect, size, at, scroll);
         }
     }
     let panning = response.dragged_by(PointerButton::Middle)
         || (space && response.dragged_by(PointerButton::Primary));
     if panning {
-        view.viewport.pan(rect, size, response.drag_delta());
+        viewport.pan(rect, size, response.drag_delta());
     }
 }
 
@@ -303,7 +303,7 @@ fn click_fill(
     result.err().map(|e| format!("nothing filled: {e}"))
 }
 
-fn draw_box(painter: &egui::Painter, t: &ImageTransform, sample: &Sample) {
+pub(crate) fn draw_box(painter: &egui::Painter, t: &ImageTransform, sample: &Sample) {
     let Some(b) = sample.box2d else {
         return;
     };
@@ -327,7 +327,7 @@ fn draw_box(painter: &egui::Painter, t: &ImageTransform, sample: &Sample) {
 }
 
 /// Reviewers' pins, numbered in the order the notes list them.
-fn draw_pins(painter: &egui::Painter, t: &ImageTransform, pins: &[Pin]) {
+pub(crate) fn draw_pins(painter: &egui::Painter, t: &ImageTransform, pins: &[Pin]) {
     for (i, pin) in pins.iter().enumerate() {
         let at = t.to_screen(pos2(pin.x, pin.y));
         painter.circle(at, 9.0, PIN_COLOUR, Stroke::new(1.5, Color32::WHITE));

@@ -1,0 +1,231 @@
+//! The Export dialog: format, splits, what to include, images; the export runs on a worker
+//! thread (the core's `export_project`, rayon inside) with a progress bar and Cancel.
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, channel};
+use std::thread;
+
+use egui::{Color32, Ui};
+
+use crate::core::export::{
+    ExportOptions, ExportReport, Format, ImageMode, Include, OnMissingImage, Progress, Stage,
+    export_project,
+};
+use crate::core::sample::Split;
+
+struct Running {
+    progress: Arc<Progress>,
+    cancel: Arc<AtomicBool>,
+    answer: Receiver<Result<ExportReport, String>>,
+}
+
+pub struct ExportDialog {
+    pub out: String,
+    formats: BTreeSet<Format>,
+    splits: BTreeSet<Split>,
+    include: Include,
+    images: ImageMode,
+    skip_missing: bool,
+    running: Option<Running>,
+    picking: Option<Receiver<Option<PathBuf>>>,
+    result: Option<Result<String, String>>,
+}
+
+impl Default for ExportDialog {
+    fn default() -> Self {
+        ExportDialog {
+            out: String::new(),
+            formats: BTreeSet::from([Format::Rnr]),
+            splits: Split::ALL.into_iter().collect(),
+            include: Include::Accepted,
+            images: ImageMode::Copy,
+            skip_missing: false,
+            running: None,
+            picking: None,
+            result: None,
+        }
+    }
+}
+
+impl ExportDialog {
+    pub fn is_running(&self) -> bool {
+        self.running.is_some()
+    }
+
+    fn poll(&mut self) {
+        if let Some(rx) = &self.picking
+            && let Ok(answer) = rx.try_recv()
+        {
+            self.picking = None;
+            if let Some(p) = answer {
+                self.out = p.display().to_string();
+            }
+        }
+        if let Some(r) = &self.running
+            && let Ok(answer) = r.answer.try_recv()
+        {
+            self.running = None;
+            self.result = Some(answer.map(|rep| {
+                format!(
+                    "exported {} samples ({} files, {:.1} MB) to {}{}",
+                    rep.counts.samples,
+                    rep.files,
+                    rep.bytes as f64 / 1e6,
+                    rep.out.display(),
+                    if rep.skipped.is_empty() {
+                        String::new()
+                    } else {
+                        format!("; {} skipped (missing images)", rep.skipped.len())
+                    }
+                )
+            }));
+        }
+    }
+
+    pub fn show(&mut self, ui: &mut Ui, project_root: &std::path::Path) {
+        self.poll();
+        ui.horizontal(|ui| {
+            let label = ui.label("Export folder");
+            ui.add(egui::TextEdit::singleline(&mut self.out).desired_width(420.0))
+                .labelled_by(label.id);
+            if ui
+                .add_enabled(self.picking.is_none(), egui::Button::new("Browse…"))
+                .clicked()
+            {
+                let (tx, rx) = channel();
+                let ctx = ui.ctx().clone();
+                thread::spawn(move || {
+                    let _ = tx.send(rfd::FileDialog::new().pick_folder());
+                    ctx.request_repaint();
+                });
+                self.picking = Some(rx);
+            }
+        });
+        ui.horizontal_wrapped(|ui| {
+            ui.label("Formats");
+            for f in Format::ALL {
+                let mut on = self.formats.contains(&f);
+                if ui.checkbox(&mut on, f.id()).changed() {
+                    if on {
+                        self.formats.insert(f);
+                    } else {
+                        self.formats.remove(&f);
+                    }
+                }
+            }
+        });
+        ui.horizontal_wrapped(|ui| {
+            ui.label("Splits");
+            for s in Split::ALL {
+                let mut on = self.splits.contains(&s);
+                if ui.checkbox(&mut on, s.as_str()).changed() {
+                    if on {
+                        self.splits.insert(s);
+                    } else {
+                        self.splits.remove(&s);
+                    }
+                }
+            }
+        });
+        ui.horizontal_wrapped(|ui| {
+            ui.label("Include");
+            ui.radio_value(&mut self.include, Include::Accepted, "accepted revisions");
+            ui.radio_value(
+                &mut self.include,
+                Include::AllLatest,
+                "latest revision of all",
+            );
+            ui.separator();
+            ui.label("Images");
+            ui.radio_value(&mut self.images, ImageMode::Copy, "copy");
+            ui.radio_value(&mut self.images, ImageMode::Link, "link");
+            ui.radio_value(&mut self.images, ImageMode::None, "none");
+            ui.checkbox(
+                &mut self.skip_missing,
+                "skip samples whose image is missing",
+            );
+        });
+        let ready =
+            !self.out.trim().is_empty() && !self.formats.is_empty() && !self.splits.is_empty();
+        if let Some(r) = &self.running {
+            let (done, total) = (r.progress.done(), r.progress.total());
+            let stage = match r.progress.stage() {
+                Stage::Selecting => "selecting",
+                Stage::Writing => "writing",
+                Stage::Finishing => "finishing",
+                Stage::Done => "done",
+            };
+            let fraction = if total == 0 {
+                0.0
+            } else {
+                done as f32 / total as f32
+            };
+            ui.horizontal(|ui| {
+                ui.add(
+                    egui::ProgressBar::new(fraction)
+                        .text(format!("{stage}: {done} of {total}"))
+                        .desired_width(360.0),
+                );
+                if ui.button("Cancel").clicked() {
+                    r.cancel.store(true, Ordering::Relaxed);
+                }
+            });
+            // Keep the bar moving while the worker runs.
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(100));
+        } else if ui
+            .add_enabled(ready, egui::Button::new("Export"))
+            .on_disabled_hover_text("choose a folder, a format and a split")
+            .clicked()
+        {
+            self.start(ui.ctx(), project_root.to_path_buf());
+        }
+        match &self.result {
+            Some(Ok(text)) => {
+                ui.colored_label(Color32::from_rgb(120, 220, 120), text);
+            }
+            Some(Err(text)) => {
+                ui.colored_label(Color32::from_rgb(255, 110, 110), text);
+            }
+            None => {}
+        }
+    }
+
+    fn start(&mut self, ctx: &egui::Context, project: PathBuf) {
+        let mut opts = ExportOptions::new(self.formats.iter().copied());
+        // Only the splits some chosen format can hold (RNR has no official test split).
+        let held: BTreeSet<Split> = self
+            .splits
+            .iter()
+            .copied()
+            .filter(|s| self.formats.iter().any(|f| f.holds(*s)))
+            .collect();
+        opts.splits = Some(held);
+        opts.include = self.include;
+        opts.images = self.images;
+        opts.on_missing_image = if self.skip_missing {
+            OnMissingImage::Skip
+        } else {
+            OnMissingImage::Fail
+        };
+        let progress = Arc::new(Progress::new());
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (tx, rx) = channel();
+        let (p, c, ctx) = (progress.clone(), cancel.clone(), ctx.clone());
+        let out = PathBuf::from(self.out.trim());
+        thread::spawn(move || {
+            let result = export_project(&project, &out, &opts, &p, &c).map_err(|e| e.to_string());
+            let _ = tx.send(result);
+            ctx.request_repaint();
+        });
+        self.running = Some(Running {
+            progress,
+            cancel,
+            answer: rx,
+        });
+        self.result = None;
+    }
+}
