@@ -1,4 +1,5 @@
-//! Snapshot tests of the annotate view on the embedded sample project, rendered with wgpu
+//! Snapshot tests of the annotate view, the reviewer view and the dashboard on the
+//! embedded sample project, rendered with wgpu
 //! (Mesa's CPU Vulkan driver, lavapipe, where there is no GPU). `UPDATE_SNAPSHOTS=1`
 //! rewrites the reference images under `tests/snapshots/`.
 
@@ -42,6 +43,56 @@ fn sample_app(
     step_until(&mut harness, "image 1600 x 900");
     harness.run_steps(3);
     harness
+}
+
+fn open(dir: &std::path::Path, user: &str, view: regseg::app::View) -> Harness<'static, RegsegApp> {
+    let root = sample_project::ensure_working_copy(&sample_project::bundled_dir(), dir).unwrap();
+    let project = Project::open(&root).unwrap();
+    let user = user.to_string();
+    Harness::builder()
+        .with_size(egui::vec2(1440.0, 900.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            let mut app = RegsegApp::new(&cc.egui_ctx, project, user);
+            app.set_view(view);
+            app
+        })
+}
+
+#[test]
+fn reviewer_view_with_the_diff_against_the_previous_revision() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open(&dir.path().join("p"), "rev-kim", regseg::app::View::Review);
+    for _ in 0..300 {
+        harness.step();
+        if harness.state().review_shown().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    harness.run_steps(3);
+    harness.snapshot("review_view");
+    harness.key_press(egui::Key::Num3);
+    harness.run_steps(3);
+    harness.snapshot("review_view_diff");
+}
+
+#[test]
+fn dashboard_progress_and_review_statistics() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open(&dir.path().join("p"), "max", regseg::app::View::Dashboard);
+    for _ in 0..500 {
+        harness.step();
+        if harness.state().dashboard_stats().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    harness.run_steps(3);
+    harness.snapshot("dashboard_progress");
+    egui_kittest::kittest::Queryable::get_by_label(&harness, "Review statistics").click();
+    harness.run_steps(3);
+    harness.snapshot("dashboard_review_statistics");
 }
 
 #[test]

@@ -839,6 +839,20 @@ impl RegsegApp {
     fn status_bar(&self, ui: &mut egui::Ui) {
         let n = self.project.samples().len();
         ui.horizontal_wrapped(|ui| {
+            if self.view != View::Annotate {
+                if self.view == View::Review {
+                    match self.review.shown.as_ref() {
+                        Some((token, rev)) => ui.label(format!("reviewing {token} revision {rev}")),
+                        None => ui.label("nothing to review"),
+                    };
+                    ui.label(format!("{} in the queue", self.review_items.len()));
+                    if let Some(z) = self.review.transform.map(|t| t.scale) {
+                        ui.label(format!("zoom {:.0} %", z * 100.0));
+                    }
+                }
+                self.notice_label(ui);
+                return;
+            }
             if let Some(s) = self.project.samples().get(self.selected) {
                 ui.label(format!("sample {} ({}/{})", s.token, self.selected + 1, n));
                 ui.label(format!("split {}", s.split));
@@ -879,15 +893,19 @@ impl RegsegApp {
                     ui.label(format!("draft saved {}", short_time(at)));
                 }
             }
-            if let Some(notice) = &self.notice {
-                let colour = if notice.error {
-                    Color32::from_rgb(255, 110, 110)
-                } else {
-                    Color32::from_rgb(120, 220, 120)
-                };
-                ui.colored_label(colour, &notice.text);
-            }
+            self.notice_label(ui);
         });
+    }
+
+    fn notice_label(&self, ui: &mut egui::Ui) {
+        if let Some(notice) = &self.notice {
+            let colour = if notice.error {
+                Color32::from_rgb(255, 110, 110)
+            } else {
+                Color32::from_rgb(120, 220, 120)
+            };
+            ui.colored_label(colour, &notice.text);
+        }
     }
 }
 

@@ -28,11 +28,13 @@ pub fn counts(ui: &mut Ui, id: &str, title: &str, counts: &[(String, f64)]) {
             .collect();
         Plot::new(format!("{id}_plot"))
             .height(140.0)
-            .width(360.0)
+            .width((90.0 * counts.len() as f32).clamp(200.0, 720.0))
             .allow_drag(false)
             .allow_zoom(false)
             .allow_scroll(false)
             .show_x(false)
+            // One mark per bar, so every bar has its label.
+            .x_grid_spacer(egui_plot::uniform_grid_spacer(|_| [1.0, 5.0, 10.0]))
             .x_axis_formatter(move |mark, _| {
                 let i = mark.value.round();
                 if (mark.value - i).abs() < 1e-6 && i >= 0.0 {

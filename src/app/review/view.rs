@@ -134,6 +134,9 @@ impl ReviewView {
                 )
             }),
         });
+        if previous.is_none() && self.mode == MaskMode::Diff {
+            self.mode = MaskMode::Fill;
+        }
         self.image = Some(ImageSlot::Ready(image, size));
     }
 
@@ -155,10 +158,11 @@ impl ReviewView {
         if hide {
             self.style.visible = !self.style.visible;
         }
+        let has_previous = self.layers.as_ref().is_some_and(|l| l.diff.is_some());
         for (pressed, mode) in [
             (fill, MaskMode::Fill),
             (outline, MaskMode::Outline),
-            (diff, MaskMode::Diff),
+            (diff && has_previous, MaskMode::Diff),
         ] {
             if pressed {
                 self.mode = mode;
