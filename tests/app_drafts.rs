@@ -72,35 +72,46 @@ fn an_autosaved_draft_survives_the_window_and_comes_back_with_a_notice() {
     let store = DraftStore::at(root.join("drafts/ann"));
     let mut harness = app(&root);
     wait_for_canvas(&mut harness);
+    harness.key_press(egui::Key::N);
+    step_until(&mut harness, "sample s1 (2/2)");
+    wait_for_canvas(&mut harness);
     paint(&mut harness, (20.5, 40.5), (120.5, 40.5));
     let painted = mask(&harness);
     assert!(painted.count_foreground() > 0);
     step_until(&mut harness, "draft saved");
     // On disk while the window is still open: what a kill leaves behind.
     let on_disk = store
-        .load("s0")
+        .load("s1")
         .unwrap()
         .expect("the autosave wrote a draft");
+    assert_eq!(
+        on_disk.mask.count_foreground(),
+        painted.count_foreground(),
+        "now {}",
+        mask(&harness).count_foreground()
+    );
     assert_eq!(on_disk.mask.as_bytes(), painted.as_bytes());
     drop(harness);
 
+    // The next window opens on the sample with the draft, restored.
     let mut harness = app(&root);
+    step_until(&mut harness, "sample s1 (2/2)");
     wait_for_canvas(&mut harness);
     assert_eq!(mask(&harness).as_bytes(), painted.as_bytes());
-    assert!(shows(&harness, "restored your unsubmitted draft of s0"));
+    assert!(shows(&harness, "restored your unsubmitted draft of s1"));
 
     // Submitting it discards the draft.
     harness.get_by_label("Submit").click();
-    step_until(&mut harness, "submitted revision 1 of s0");
+    step_until(&mut harness, "submitted revision 1 of s1");
     for _ in 0..100 {
         harness.step();
-        if store.load("s0").unwrap().is_none() {
+        if store.load("s1").unwrap().is_none() {
             break;
         }
         std::thread::sleep(Duration::from_millis(10));
     }
     assert!(
-        store.load("s0").unwrap().is_none(),
+        store.load("s1").unwrap().is_none(),
         "the submit discarded the draft"
     );
 }

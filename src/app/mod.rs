@@ -229,6 +229,10 @@ impl RegsegApp {
             return;
         };
         let session = &editing.session;
+        // Mid-stroke, wait for the stroke to end (unless leaving the sample).
+        if session.is_stroking() && !now {
+            return;
+        }
         let edits = session.edits();
         let mark = match &mut self.draft {
             Some(m) if m.token == session.token() => m,

@@ -96,7 +96,7 @@ pub fn show(
     if !space {
         match tools.tool {
             Tool::Brush | Tool::Eraser => {
-                brush_input(&response, pointer, session, tools, &to_image)
+                brush_input(ui, &response, rect, session, tools, &to_image)
             }
             Tool::Lasso => lasso_input(ui, view, &response, session, &transform, !alt),
             Tool::FillHole | Tool::ColourFill => {
@@ -181,37 +181,50 @@ pub(crate) fn navigate(
     }
 }
 
+/// Brush strokes from the raw pointer events of the frame, not egui's per-frame drag
+/// state: when frames are slow (a busy machine, a software renderer) a whole stroke may
+/// arrive in one frame, and every sample still paints, in order.
 fn brush_input(
+    ui: &Ui,
     response: &Response,
-    pointer: Option<Pos2>,
+    rect: Rect,
     session: &mut EditSession,
     tools: &Tools,
     to_image: &dyn Fn(Pos2) -> (f32, f32),
 ) {
-    if response.drag_started_by(PointerButton::Primary)
-        && let Some(p) = response.interact_pointer_pos()
-    {
-        // The drag is recognised a few points after the press: start where it was pressed.
-        let origin = press_origin(response).unwrap_or(p);
-        session.begin_stroke(to_image(origin), tools.radius, tools.paints());
-        session.continue_stroke(to_image(p));
-    } else if response.dragged_by(PointerButton::Primary)
-        && let Some(p) = response.interact_pointer_pos()
-    {
-        session.continue_stroke(to_image(p));
-    }
-    if response.drag_stopped_by(PointerButton::Primary) {
-        // The release carries the last position; join it before closing the stroke.
-        if let Some(p) = pointer {
-            session.continue_stroke(to_image(p));
+    // Only presses that land on the canvas itself (not on a popup over it) start strokes.
+    let ours = response.hovered() || response.is_pointer_button_down_on();
+    let events = ui.input(|i| i.events.clone());
+    for event in events {
+        match event {
+            egui::Event::PointerButton {
+                pos,
+                button: PointerButton::Primary,
+                pressed: true,
+                ..
+            } if ours && rect.contains(pos) => {
+                session.begin_stroke(to_image(pos), tools.radius, tools.paints());
+            }
+            egui::Event::PointerMoved(pos) if session.is_stroking() => {
+                session.continue_stroke(to_image(pos));
+            }
+            egui::Event::PointerButton {
+                pos,
+                button: PointerButton::Primary,
+                pressed: false,
+                ..
+            } if session.is_stroking() => {
+                // The release carries the last position; join it before closing.
+                session.continue_stroke(to_image(pos));
+                session.end_stroke();
+            }
+            egui::Event::PointerGone | egui::Event::WindowFocused(false)
+                if session.is_stroking() =>
+            {
+                session.end_stroke();
+            }
+            _ => {}
         }
-        session.end_stroke();
-    } else if response.clicked_by(PointerButton::Primary)
-        && let Some(p) = response.interact_pointer_pos()
-    {
-        // A click without motion is a single dab.
-        session.begin_stroke(to_image(p), tools.radius, tools.paints());
-        session.end_stroke();
     }
 }
 

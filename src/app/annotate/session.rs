@@ -53,9 +53,9 @@ impl EditSession {
         self.prior_secs += secs.max(0.0);
     }
 
-    /// Changes so far; a stroke in progress counts as one.
+    /// Changes completed so far (a stroke counts once it ends).
     pub fn edits(&self) -> u64 {
-        self.edits + self.stroke.is_some() as u64
+        self.edits
     }
 
     pub fn token(&self) -> &str {
