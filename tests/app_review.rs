@@ -346,3 +346,57 @@ fn the_dashboard_shows_what_regseg_status_stats_says() {
         cli["by_state"]["accepted"]
     )));
 }
+
+#[test]
+fn the_dashboard_export_dialog_exports_on_a_worker_thread_and_the_export_verifies() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = regseg::core::sample_project::ensure_working_copy(
+        &regseg::core::sample_project::bundled_dir(),
+        &dir.path().join("p"),
+    )
+    .unwrap();
+    let out = dir.path().join("export");
+    let mut app = open_app(Project::open(&root).unwrap(), "max");
+    app.state_mut().set_view(View::Dashboard);
+    app.run_steps(2);
+    app.get_by_label("Export").click();
+    app.run_steps(2);
+    app.get_by_role_and_label(A11y::TextInput, "Export folder")
+        .click();
+    app.run_steps(2);
+    app.get_by_role_and_label(A11y::TextInput, "Export folder")
+        .type_text(&out.display().to_string());
+    app.run_steps(2);
+    app.get_by_label("refcoco").click();
+    app.run_steps(2);
+    app.get_by_label("Start export").click();
+    for _ in 0..1000 {
+        app.step();
+        if shows(&app, "exported ") || shows(&app, "failed") {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let accepted = Workflow::open(&Project::open(&root).unwrap(), None)
+        .unwrap()
+        .state()
+        .samples
+        .values()
+        .filter(|f| f.state == SampleState::Accepted)
+        .count();
+    assert!(
+        shows(&app, &format!("exported {accepted} samples")),
+        "the dialog reports the accepted samples"
+    );
+    let report = regseg::core::export::verify::verify(&out);
+    assert_eq!(
+        report.status,
+        regseg::core::export::verify::VerifyStatus::Complete,
+        "{}",
+        report.message
+    );
+    assert!(
+        out.join("instances.json").exists()
+            && out.join("talk2car_w_rpn_no_duplicates.json").exists()
+    );
+}

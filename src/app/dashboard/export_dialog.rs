@@ -177,7 +177,7 @@ impl ExportDialog {
             ui.ctx()
                 .request_repaint_after(std::time::Duration::from_millis(100));
         } else if ui
-            .add_enabled(ready, egui::Button::new("Export"))
+            .add_enabled(ready, egui::Button::new("Start export"))
             .on_disabled_hover_text("choose a folder, a format and a split")
             .clicked()
         {
