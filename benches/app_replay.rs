@@ -6,14 +6,14 @@
 //!
 //! `cargo bench --bench app_replay` (`REGSEG_REPLAY_DIR=DIR` keeps the project in DIR/p).
 
-use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 use egui_kittest::Harness;
 use regseg::app::RegsegApp;
-use regseg::core::category;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
-use regseg::core::sample::{Box2d, Sample, Split};
+use regseg::core::project::{Project, Role};
+use regseg::core::sample::{Sample, Split};
+
+mod common;
 
 const SAMPLES: usize = 10_000;
 const IMAGES: usize = 40;
@@ -44,40 +44,12 @@ fn project(dir: &std::path::Path) -> Project {
     }
     let samples: Vec<Sample> = (0..SAMPLES)
         .map(|i| {
-            let command = "park behind the red van on the right".to_string();
-            Sample {
-                token: format!("{:032x}", i as u128 * 0x9e37_79b9_7f4a_7c15),
-                split: Split::Train,
-                image: format!("img_train_{}.jpg", i % IMAGES),
-                image_root: None,
-                image_size: Some([1600, 900]),
-                suggested_category: category::suggest(&command).category,
-                command,
-                box2d: Some(Box2d {
-                    x: 800.0,
-                    y: 450.0,
-                    w: 60.0,
-                    h: 40.0,
-                }),
-                box3d: None,
-                object_class: Some("vehicle.car".into()),
-                nuscenes: Default::default(),
-                rnr_index: Some(i as u32),
-                proposals: vec![],
-            }
+            let image = format!("img_train_{}.jpg", i % IMAGES);
+            common::sample(i, Split::Train, image, &common::COMMANDS[..1])
         })
         .collect();
-    let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "replay".into(),
-        created: "2026-12-13T00:00:00Z".into(),
-        settings: Settings::default(),
-        roster: vec![Member {
-            name: "ann".into(),
-            roles: vec![Role::Annotator],
-        }],
-        image_roots: BTreeMap::from([("main".into(), images.display().to_string())]),
-    };
+    let images_dir = images.display().to_string();
+    let file = common::project_file("replay", &[("ann", &[Role::Annotator])], &images_dir);
     Project::create(&dir.join("p"), file, &samples).unwrap()
 }
 

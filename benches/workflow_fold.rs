@@ -15,11 +15,13 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use regseg::core::category::{self, Category};
+
+mod common;
+use regseg::core::category::Category;
 use regseg::core::mask::Mask;
 use regseg::core::mask_store::sha256_hex;
 use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
-use regseg::core::sample::{Box2d, NuscenesIds, Sample, Split};
+use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::event::{EVENT_VERSION, GENESIS};
 use regseg::core::workflow::fold::{fold, sort_events};
@@ -33,39 +35,15 @@ const ANNOTATORS: [&str; 2] = ["ann1", "ann2"];
 const REVIEWERS: [&str; 5] = ["rev1", "rev2", "rev3", "rev4", "rev5"];
 
 fn samples() -> Vec<Sample> {
-    let commands = [
-        "park behind the red van on the right",
-        "follow the white car in the left lane",
-        "turn right at the intersection after the bus",
-        "switch to the left lane behind the silver truck",
-    ];
     (0..SAMPLES)
         .map(|i| {
-            let command = commands[i % commands.len()].to_string();
-            Sample {
-                token: format!("{:032x}", i as u128 * 0x9e37_79b9_7f4a_7c15),
-                split: [Split::Train, Split::Val, Split::Test][i % 3],
-                image: format!("img_train_{i}.jpg"),
-                image_root: None,
-                image_size: Some([1600, 900]),
-                suggested_category: category::suggest(&command).category,
-                command,
-                box2d: Some(Box2d {
-                    x: 800.0,
-                    y: 450.0,
-                    w: 60.0,
-                    h: 40.0,
-                }),
-                box3d: None,
-                object_class: Some("vehicle.car".into()),
-                nuscenes: NuscenesIds {
-                    scene_token: Some(format!("{:032x}", i / 10)),
-                    sample_token: Some(format!("{:032x}", i / 3)),
-                    box_token: Some(format!("{:032x}", i * 7)),
-                },
-                rnr_index: Some(i as u32),
-                proposals: vec![],
-            }
+            let split = [Split::Train, Split::Val, Split::Test][i % 3];
+            common::sample(
+                i,
+                split,
+                format!("img_train_{i}.jpg"),
+                &common::COMMANDS[..4],
+            )
         })
         .collect()
 }

@@ -15,28 +15,14 @@ use regseg::core::project::{Project, Role};
 use regseg::core::workflow::Workflow;
 
 mod common;
-use common::app::{make_project, open_app, sample, shows, step_until};
+use common::app::{open_app, shows, step_until, two_grey_samples};
 
 const W: u32 = 160;
 const H: u32 = 90;
 
 /// A project of two samples (both images present) with one annotator, `ann`.
 fn project(dir: &Path) -> Project {
-    let grey = || image::RgbImage::from_pixel(W, H, image::Rgb([90, 90, 90]));
-    make_project(
-        dir,
-        &[("ann", &[Role::Annotator])],
-        vec![
-            (
-                sample("s0", "img_val_0.jpg", "park behind the grey van"),
-                grey(),
-            ),
-            (
-                sample("s1", "img_val_1.jpg", "follow the white car"),
-                grey(),
-            ),
-        ],
-    )
+    two_grey_samples(dir, &[("ann", &[Role::Annotator])])
 }
 
 fn app(project: Project) -> Harness<'static, RegsegApp> {

@@ -14,24 +14,10 @@ use regseg::core::mask::Mask;
 use regseg::core::project::{Project, Role};
 
 mod common;
-use common::app::{make_project, sample, shows, step_until};
+use common::app::{shows, step_until, two_grey_samples};
 
 fn project(dir: &Path) -> Project {
-    let grey = || image::RgbImage::from_pixel(160, 90, image::Rgb([90, 90, 90]));
-    make_project(
-        dir,
-        &[("ann", &[Role::Annotator])],
-        vec![
-            (
-                sample("s0", "img_val_0.jpg", "park behind the grey van"),
-                grey(),
-            ),
-            (
-                sample("s1", "img_val_1.jpg", "follow the white car"),
-                grey(),
-            ),
-        ],
-    )
+    two_grey_samples(dir, &[("ann", &[Role::Annotator])])
 }
 
 /// The app with a 50 ms autosave interval.

@@ -19,14 +19,13 @@ use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::{Source, Verdict, Workflow};
 
 mod common;
-use common::app::{make_project, open_app, sample, shows, step_until};
+use common::app::{open_app, shows, step_until, two_grey_samples};
 
 const W: u32 = 160;
 const H: u32 = 90;
 
 fn team_project(dir: &Path) -> Project {
-    let grey = || image::RgbImage::from_pixel(W, H, image::Rgb([90, 90, 90]));
-    make_project(
+    two_grey_samples(
         dir,
         &[
             ("ann", &[Role::Annotator]),
@@ -35,16 +34,6 @@ fn team_project(dir: &Path) -> Project {
             ("r2", &[Role::Reviewer]),
             ("r3", &[Role::Reviewer]),
             ("max", &[Role::Maintainer]),
-        ],
-        vec![
-            (
-                sample("s0", "img_val_0.jpg", "park behind the grey van"),
-                grey(),
-            ),
-            (
-                sample("s1", "img_val_1.jpg", "follow the white car"),
-                grey(),
-            ),
         ],
     )
 }

@@ -24,22 +24,8 @@ use regseg::core::sample::{Box2d, Proposal, Sample, Split};
 use regseg::core::workflow::{Source, Verdict, Workflow};
 use serde_json::Value;
 
-fn python() -> PathBuf {
-    let (path, source) = match std::env::var_os("REGSEG_PYTHON") {
-        Some(p) => (PathBuf::from(p), "REGSEG_PYTHON"),
-        None => (
-            Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"),
-            "the project's .venv",
-        ),
-    };
-    assert!(
-        path.exists(),
-        "the export interop tests need Python with pycocotools and numpy, but {} \
-         (from {source}) does not exist: run `./dev setup`, or set REGSEG_PYTHON",
-        path.display()
-    );
-    path
-}
+mod common;
+use common::python;
 
 /// Runs `export_loaders.py MODE DIR` and returns its results, by command token.
 fn loaders(mode: &str, dir: &Path) -> BTreeMap<String, Value> {

@@ -4,29 +4,15 @@
 //! bbox. The Python side is `tests/interop/rle_pycocotools.py`, run with `REGSEG_PYTHON`
 //! or the project's `.venv` (made by `./dev setup`).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use regseg::core::mask::Mask;
 use regseg::core::rle::{self, Rle};
 use serde_json::{Value, json};
 
-fn python() -> PathBuf {
-    let (path, source) = match std::env::var_os("REGSEG_PYTHON") {
-        Some(p) => (PathBuf::from(p), "REGSEG_PYTHON"),
-        None => (
-            Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"),
-            "the project's .venv",
-        ),
-    };
-    assert!(
-        path.exists(),
-        "the pycocotools interop test needs Python with pycocotools and numpy, but {} \
-         (from {source}) does not exist: run `./dev setup`, or set REGSEG_PYTHON",
-        path.display()
-    );
-    path
-}
+mod common;
+use common::python;
 
 /// splitmix64, for reproducible random masks.
 struct Rng(u64);

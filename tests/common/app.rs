@@ -97,3 +97,26 @@ pub fn open_app(
         .with_size(egui::vec2(1200.0, 800.0))
         .build_eframe(move |cc| RegsegApp::new(&cc.egui_ctx, project, user))
 }
+
+/// Two samples on plain grey 160 x 90 images (`s0` "park behind the grey van", `s1`
+/// "follow the white car"), with `roster`.
+pub fn two_grey_samples(
+    dir: &std::path::Path,
+    roster: &[(&str, &[regseg::core::project::Role])],
+) -> regseg::core::project::Project {
+    let grey = || image::RgbImage::from_pixel(160, 90, image::Rgb([90, 90, 90]));
+    make_project(
+        dir,
+        roster,
+        vec![
+            (
+                sample("s0", "img_val_0.jpg", "park behind the grey van"),
+                grey(),
+            ),
+            (
+                sample("s1", "img_val_1.jpg", "follow the white car"),
+                grey(),
+            ),
+        ],
+    )
+}

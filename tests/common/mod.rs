@@ -55,3 +55,22 @@ pub fn sample(token: String, split: Split, i: usize, size: [u32; 2]) -> Sample {
         suggested_category: category::suggest(command).category,
     }
 }
+
+/// The Python with pycocotools and numpy that the interop tests run: `$REGSEG_PYTHON`, or
+/// the project's `.venv` (made by `./dev setup`).
+pub fn python() -> std::path::PathBuf {
+    let (path, source) = match std::env::var_os("REGSEG_PYTHON") {
+        Some(p) => (std::path::PathBuf::from(p), "REGSEG_PYTHON"),
+        None => (
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"),
+            "the project's .venv",
+        ),
+    };
+    assert!(
+        path.exists(),
+        "the interop tests need Python with pycocotools and numpy, but {} (from {source}) \
+         does not exist: run `./dev setup`, or set REGSEG_PYTHON",
+        path.display()
+    );
+    path
+}
