@@ -296,8 +296,9 @@ impl AnnotateView {
     fn display_bar(&mut self, ui: &mut Ui) {
         ui.checkbox(&mut self.style.visible, "Mask")
             .on_hover_text("H");
-        ui.label("Mask colour");
+        let label = ui.label("Mask colour");
         ui.color_edit_button_srgba(&mut self.style.colour)
+            .labelled_by(label.id)
             .on_hover_text("mask colour");
         ui.add(egui::Slider::new(&mut self.style.opacity, 0.05..=1.0).text("Opacity"));
         let has_outline = self.editing.as_ref().is_some_and(|e| e.outline.is_some());
