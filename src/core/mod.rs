@@ -11,6 +11,7 @@ pub mod length_bucket;
 pub mod mask;
 pub mod mask_png;
 pub mod mask_store;
+pub mod metrics;
 pub mod paint;
 pub mod project;
 pub mod queue;
