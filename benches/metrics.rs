@@ -15,7 +15,7 @@
 //! `benches/metrics_reference.py` can compute the same metrics the straightforward numpy
 //! way, check that they agree, and time itself for the ratio.
 //!
-//! Run without `--bench` (as `cargo test --all-targets` does) it uses 16 predictions.
+//! Run without `--bench` (as `cargo test --all-targets` does) it evaluates 16 predictions.
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -118,7 +118,7 @@ fn prediction(i: usize) -> Prediction {
         }
     }
     // The blob: on the mask's centroid two times in three, anywhere otherwise.
-    let on_target = n > 0 && rng.next() % 3 != 0;
+    let on_target = n > 0 && !rng.next().is_multiple_of(3);
     let (cx, cy) = if on_target {
         (
             (sx / n as f64) as f32 + rng.range(-10.0, 10.0),
@@ -220,7 +220,12 @@ fn export(set: &[Prediction]) -> std::io::Result<PathBuf> {
 
 fn metrics(c: &mut Criterion) {
     let benching = std::env::args().any(|a| a == "--bench");
-    let distinct = if benching { SAMPLES } else { 16 };
+    // Without --bench (a debug build under `cargo test`), a smoke run on a few samples.
+    let (distinct, samples) = if benching {
+        (SAMPLES, SAMPLES)
+    } else {
+        (16, 16)
+    };
     let set: Vec<Prediction> = (0..distinct).into_par_iter().map(prediction).collect();
     if benching {
         match export(&set) {
@@ -228,7 +233,7 @@ fn metrics(c: &mut Criterion) {
             Err(e) => eprintln!("could not write target/bench-metrics: {e}"),
         }
     }
-    let batch = inputs(&set, SAMPLES);
+    let batch = inputs(&set, samples);
     let report = {
         let mut e = Evaluator::default();
         e.add_batch(&batch).unwrap();
@@ -239,7 +244,7 @@ fn metrics(c: &mut Criterion) {
         .map(|p| p.gt.iter().filter(|&&g| g != 0).count())
         .sum();
     eprintln!(
-        "{SAMPLES} predictions ({distinct} distinct), {:.1}% foreground: PGM {:.2}, \
+        "{samples} predictions ({distinct} distinct), {:.1}% foreground: PGM {:.2}, \
          Recall@1000 {:.2}, IoU {:.2}, centre {:.2}",
         100.0 * fg as f64 / (distinct * SIZE * SIZE) as f64,
         report.overall.pgm.unwrap_or(f64::NAN),
@@ -280,7 +285,7 @@ fn metrics(c: &mut Criterion) {
     });
     // The Python peer's inputs: the first 64 predictions, cycled (they fit in the cache),
     // with its two thresholds.
-    let cycled = inputs(&set[..EXPORTED.min(set.len())], SAMPLES);
+    let cycled = inputs(&set[..EXPORTED.min(set.len())], samples);
     g.bench_function("eval_1663_cycling_64_two_thresholds_rayon", |b| {
         b.iter(|| {
             let mut e = Evaluator::with_thresholds(&DEFAULT_KS, &[0.5, 0.1]);
@@ -322,6 +327,18 @@ fn metrics(c: &mut Criterion) {
                 SIZE,
                 1000,
                 &[0.5],
+            )
+        })
+    });
+    g.bench_function("sample_metrics_two_thresholds", |b| {
+        b.iter(|| {
+            SampleMetrics::compute(
+                black_box(&p.prob),
+                black_box(&p.gt),
+                SIZE,
+                SIZE,
+                1000,
+                &[0.5, 0.1],
             )
         })
     });

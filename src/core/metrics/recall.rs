@@ -59,7 +59,7 @@ pub(super) fn rank_of_impl(prob: &[f32], index: usize, cap: usize) -> usize {
             if count >= cap {
                 return cap;
             }
-            count += chunk.iter().map(|&p| (p == p) as u32).sum::<u32>() as usize;
+            count += chunk.iter().map(|&p| !p.is_nan() as u32).sum::<u32>() as usize;
         }
         return count.min(cap);
     }

@@ -79,7 +79,7 @@ fn measure(
         thresholds
             .iter()
             .skip(1)
-            .map(|&t| IouCounts::of_impl(prob, gt, t)),
+            .map(|&t| IouCounts::of(prob, gt, t)),
     );
     SampleMetrics {
         gt_rank: best.map(|i| rank_of_impl(prob, i, rank_cap)),
