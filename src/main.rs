@@ -34,6 +34,10 @@ enum Command {
     History(cli::history::Args),
     /// Export accepted samples (RNR layout, RefCOCO-style, PNG + CSV), or --verify an export.
     Export(cli::export::Args),
+    /// Inspect, create, import (reference weights) and export (TorchScript) RNR models.
+    Model(cli::model::Args),
+    /// Predict the navigable region for an image and a command.
+    Predict(cli::predict::Args),
 }
 
 fn long_version() -> String {
@@ -63,6 +67,8 @@ fn main() -> std::process::ExitCode {
         Some(Command::Verify(a)) => cli::verify::run(a),
         Some(Command::History(a)) => cli::history::run(a),
         Some(Command::Export(a)) => cli::export::run(a),
+        Some(Command::Model(a)) => cli::model::run(a),
+        Some(Command::Predict(a)) => cli::predict::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -4,6 +4,8 @@ pub mod export;
 pub mod gui;
 pub mod history;
 pub mod import;
+pub mod model;
+pub mod predict;
 pub mod reopen;
 pub mod roster;
 pub mod status;

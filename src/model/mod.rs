@@ -1,3 +1,26 @@
 //! The thin layer over tch (libtorch). Core code never sees tch types.
+//!
+//! The RNR model (the paper's TBM and its baseline), one concept a file: `config`
+//! (presets), `layers` (conv/BN/linear/norm with PyTorch's names), `backbone`,
+//! `level_convs`, `text_encoder`, `posenc`, `tbm`, `baseline`, `head`, `net` (the whole
+//! forward, the loss, parameter counts); `vocab` (tokeniser, word vectors),
+//! `preprocess`, `model_file` (one file: weights + config + vocabulary + provenance),
+//! `import_reference`, `predict`, `torchscript`.
 
+pub mod backbone;
+pub mod baseline;
+pub mod config;
 pub mod device;
+pub mod head;
+pub mod import_reference;
+pub mod layers;
+pub mod level_convs;
+pub mod model_file;
+pub mod net;
+pub mod posenc;
+pub mod predict;
+pub mod preprocess;
+pub mod tbm;
+pub mod text_encoder;
+pub mod torchscript;
+pub mod vocab;

@@ -1,0 +1,237 @@
+//! TorchScript exchange: a traced or scripted module with
+//! `forward(image [B,3,S,S] f32, words [B,T,D] f32, word_mask [B,T] bool) -> [B,1,h,w]`
+//! and a JSON file beside it (`model.pt` -> `model.json`):
+//!
+//! ```json
+//! {"format": "regseg-torchscript", "output": "probabilities",
+//!  "threshold": 0.5, "word_dim": 300, "preprocessing": {...},
+//!  "vocabulary": "model.vocab.safetensors"}
+//! ```
+//!
+//! `output` (required) is `probabilities` or `logits` (then a sigmoid is applied);
+//! `preprocessing` defaults to the paper's (448, ImageNet statistics, T = 40);
+//! `vocabulary` names the word vectors (a regseg vocabulary file or GloVe text, relative
+//! to the JSON); without it every word is the zero vector. A module traced from regseg
+//! has its batch size fixed at 1, so samples are run one at a time.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use serde::{Deserialize, Serialize};
+use tch::{CModule, Device, Kind, Tensor};
+
+use super::config::Preprocessing;
+use super::import_reference::load_word_vectors;
+use super::model_file::{self, Model};
+use super::predict::Segmenter;
+use super::preprocess::{self, EncodedCommand};
+use super::text_encoder::Words;
+use super::vocab::Vocabulary;
+
+pub const FORMAT: &str = "regseg-torchscript";
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Output {
+    Probabilities,
+    Logits,
+}
+
+fn default_threshold() -> f64 {
+    0.5
+}
+fn default_word_dim() -> usize {
+    300
+}
+fn default_format() -> String {
+    FORMAT.to_string()
+}
+
+/// The JSON beside the module.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sidecar {
+    #[serde(default = "default_format")]
+    pub format: String,
+    pub output: Output,
+    #[serde(default = "default_threshold")]
+    pub threshold: f64,
+    #[serde(default = "default_word_dim")]
+    pub word_dim: usize,
+    #[serde(default)]
+    pub preprocessing: Preprocessing,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vocabulary: Option<String>,
+}
+
+/// `model.pt` -> `model.json`.
+pub fn sidecar_path(module: &Path) -> PathBuf {
+    module.with_extension("json")
+}
+
+/// TorchScript archives are zip files.
+pub fn is_torchscript(path: &Path) -> bool {
+    use std::io::Read;
+    let mut magic = [0u8; 4];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut magic))
+        .is_ok()
+        && magic == *b"PK\x03\x04"
+}
+
+pub struct TorchScriptModel {
+    module: CModule,
+    sidecar: Sidecar,
+    vocab: Vocabulary,
+    device: Device,
+    path: PathBuf,
+}
+
+impl TorchScriptModel {
+    pub fn load(path: &Path, device: Device) -> anyhow::Result<TorchScriptModel> {
+        let side = sidecar_path(path);
+        let text = std::fs::read_to_string(&side).with_context(|| {
+            format!(
+                "reading {} (the JSON beside a TorchScript module says whether it returns \
+                 probabilities or logits)",
+                side.display()
+            )
+        })?;
+        let sidecar: Sidecar =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", side.display()))?;
+        if sidecar.format != FORMAT {
+            bail!(
+                "{}: format {:?}, expected {FORMAT:?}",
+                side.display(),
+                sidecar.format
+            );
+        }
+        let vocab = match &sidecar.vocabulary {
+            Some(rel) => {
+                let p = side.parent().unwrap_or(Path::new(".")).join(rel);
+                load_word_vectors(&p, sidecar.word_dim, None)?
+            }
+            None => Vocabulary::empty(sidecar.word_dim),
+        };
+        let mut module = CModule::load_on_device(path, device)
+            .with_context(|| format!("loading TorchScript {}", path.display()))?;
+        module.set_eval();
+        Ok(TorchScriptModel {
+            module,
+            sidecar,
+            vocab,
+            device,
+            path: path.to_path_buf(),
+        })
+    }
+
+    pub fn sidecar(&self) -> &Sidecar {
+        &self.sidecar
+    }
+}
+
+impl Segmenter for TorchScriptModel {
+    fn preprocessing(&self) -> &Preprocessing {
+        &self.sidecar.preprocessing
+    }
+    fn vocabulary(&self) -> &Vocabulary {
+        &self.vocab
+    }
+    fn threshold(&self) -> f64 {
+        self.sidecar.threshold
+    }
+    fn device(&self) -> Device {
+        self.device
+    }
+    fn probabilities(&self, images: &Tensor, cmds: &[EncodedCommand]) -> anyhow::Result<Tensor> {
+        let batch = preprocess::word_batch(cmds, self.vocab.dim(), self.device);
+        let words = batch
+            .vectors
+            .context("a TorchScript module takes word vectors")?;
+        let images = images.to_device(self.device).to_kind(Kind::Float);
+        let mut outs = Vec::with_capacity(cmds.len());
+        for i in 0..cmds.len() as i64 {
+            let y = tch::no_grad(|| {
+                self.module.forward_ts(&[
+                    images.narrow(0, i, 1),
+                    words.narrow(0, i, 1),
+                    batch.mask.narrow(0, i, 1),
+                ])
+            })
+            .with_context(|| format!("running {}", self.path.display()))?;
+            outs.push(match self.sidecar.output {
+                Output::Probabilities => y,
+                Output::Logits => y.sigmoid(),
+            });
+        }
+        Ok(Tensor::cat(&outs, 0))
+    }
+    fn describe(&self) -> String {
+        format!(
+            "TorchScript {} ({:?})",
+            self.path.display(),
+            self.sidecar.output
+        )
+    }
+}
+
+/// Traces a native model into `out` (+ `out.json` and `out.vocab.safetensors`). The
+/// trace fixes B = 1 and T = max_words. Learned embeddings are exported as their table of
+/// vectors.
+pub fn export(model: &mut Model, out: &Path, output: Output) -> anyhow::Result<()> {
+    let config = model.net.config().clone();
+    let p = &config.preprocessing;
+    let device = model.net.device();
+    let vocab = match model.net.learned_embedding() {
+        Some(table) => {
+            let flat = Vec::<f32>::try_from(table.detach().to_device(Device::Cpu).flatten(0, -1))?;
+            model
+                .vocab
+                .learned_as_vectors(flat)
+                .map_err(anyhow::Error::msg)?
+        }
+        None => model.vocab.clone(),
+    };
+    let s = p.image_size;
+    let t = p.max_words;
+    let inputs = [
+        Tensor::zeros([1, 3, s, s], (Kind::Float, device)),
+        Tensor::zeros([1, t, config.word_dim], (Kind::Float, device)),
+        Tensor::ones([1, t], (Kind::Bool, device)),
+    ];
+    // A traced constant must not require grad.
+    model.net.var_store_mut().freeze();
+    let net = &model.net;
+    let mut closure = |x: &[Tensor]| {
+        let y = net.forward_t(&x[0], Words::Vectors(&x[1]), &x[2], false);
+        vec![match output {
+            Output::Probabilities => y.sigmoid(),
+            Output::Logits => y,
+        }]
+    };
+    let traced = CModule::create_by_tracing("RegsegModel", "forward", &inputs, &mut closure);
+    model.net.var_store_mut().unfreeze();
+    let traced = traced.context("tracing the model")?;
+    traced
+        .save(out)
+        .with_context(|| format!("writing {}", out.display()))?;
+    let stem = out
+        .file_stem()
+        .context("output needs a file name")?
+        .to_string_lossy()
+        .to_string();
+    let vocab_name = format!("{stem}.vocab.safetensors");
+    let vocab_path = out.with_file_name(&vocab_name);
+    model_file::save_vocabulary(&vocab_path, &vocab)?;
+    let sidecar = Sidecar {
+        format: FORMAT.into(),
+        output,
+        threshold: config.threshold,
+        word_dim: config.word_dim as usize,
+        preprocessing: config.preprocessing.clone(),
+        vocabulary: Some(vocab_name),
+    };
+    let side = sidecar_path(out);
+    std::fs::write(&side, serde_json::to_string_pretty(&sidecar)? + "\n")
+        .with_context(|| format!("writing {}", side.display()))?;
+    Ok(())
+}
