@@ -6,7 +6,7 @@
 //! branches concatenated -> `project` 1x1 conv, BN, ReLU, Dropout2d.
 //!
 //! Upsampling: `deconv.{0,2,4}` = conv 3x3 (no bias) + BN + ReLU + Dropout2d, each followed
-//! by a bilinear x2 (align_corners = true; the odd Sequential indices); `deconv.6` conv 3x3
+//! by a bilinear x2 (align_corners = true; the odd Sequential indices); `deconv.6.0` conv 3x3
 //! to one channel (no bias) -> logits at 8x the grid (112 at 448); finally bilinear to the
 //! input size (align_corners = true).
 
@@ -84,7 +84,7 @@ impl Head {
             ));
             c = w;
         }
-        let last = Conv2d::new(&d.sub(6), c, 1, 3, ConvOpts::k3(1));
+        let last = Conv2d::new(&d.sub(6).sub(0), c, 1, 3, ConvOpts::k3(1));
         Head {
             aspp_branches,
             aspp_pool,

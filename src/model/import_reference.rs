@@ -87,13 +87,15 @@ pub fn read_word_list(path: &Path) -> anyhow::Result<Vec<String>> {
         .collect())
 }
 
-fn check_file(
+/// Reads a file and compares its tensors with `expected`; the problems, if any, as one
+/// line naming the file and the tensors.
+fn read_checked(
     path: &Path,
     role: &str,
     expected: &[VarSpec],
     allow_unexpected: bool,
     ignored: &mut Vec<String>,
-) -> anyhow::Result<Vec<u8>> {
+) -> anyhow::Result<Result<Vec<u8>, String>> {
     let bytes = model_file::read_file(path)?;
     let st = model_file::parse(&bytes, path)?;
     let mut m = model_file::check(expected, &st, &[]);
@@ -101,12 +103,12 @@ fn check_file(
         ignored.append(&mut m.unexpected);
     }
     if !m.is_empty() {
-        bail!(
+        return Ok(Err(format!(
             "{} ({role}) does not match the reference names and shapes: {m}",
             path.display()
-        );
+        )));
     }
-    Ok(bytes)
+    Ok(Ok(bytes))
 }
 
 /// Imports the two reference files into a model (on `device`).
@@ -125,9 +127,21 @@ pub fn import_reference(
         .var_specs()
         .into_iter()
         .partition(|v| is_backbone_name(&v.name));
+    // Both files are checked before anything is copied, so one run reports every problem.
     let mut ignored = Vec::new();
-    for (path, role, expected) in [(backbone, "backbone", &bb), (head, "head", &rest)] {
-        let bytes = check_file(path, role, expected, opts.allow_unexpected, &mut ignored)?;
+    let files = [(backbone, "backbone", &bb), (head, "head", &rest)];
+    let mut checked = Vec::new();
+    let mut problems = Vec::new();
+    for (path, role, expected) in files {
+        match read_checked(path, role, expected, opts.allow_unexpected, &mut ignored)? {
+            Ok(bytes) => checked.push((path, role, expected, bytes)),
+            Err(p) => problems.push(p),
+        }
+    }
+    if !problems.is_empty() {
+        bail!("{}", problems.join("\n"));
+    }
+    for (path, role, expected, bytes) in checked {
         let st = model_file::parse(&bytes, path)?;
         let names: Vec<&str> = expected.iter().map(|v| v.name.as_str()).collect();
         model_file::copy_into(&net, &st, &names)
@@ -161,7 +175,8 @@ pub fn load_backbone_weights(net: &Net, path: &Path) -> anyhow::Result<usize> {
         .filter(|v| is_backbone_name(&v.name))
         .collect();
     let mut ignored = Vec::new();
-    let bytes = check_file(path, "backbone", &bb, true, &mut ignored)?;
+    let bytes =
+        read_checked(path, "backbone", &bb, true, &mut ignored)?.map_err(anyhow::Error::msg)?;
     let st = model_file::parse(&bytes, path)?;
     let names: Vec<&str> = bb.iter().map(|v| v.name.as_str()).collect();
     model_file::copy_into(net, &st, &names)?;

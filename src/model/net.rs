@@ -116,6 +116,8 @@ impl Net {
                 config.heads,
                 config.ff_dim,
                 config.dropout,
+                grid,
+                config.preprocessing.max_words,
             )),
             Arch::Baseline => Fusion::Baseline(Baseline::new(&trainable, c)),
         };

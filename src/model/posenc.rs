@@ -64,7 +64,8 @@ pub fn sine_2d(c: usize, h: usize, w: usize) -> Vec<f32> {
 }
 
 /// The encoding of a token sequence: h*w image tokens (row-major over the grid) followed by
-/// `t` word tokens -> [h*w + t, c].
+/// `t` word tokens -> [h*w + t, c]. (Built from Rust data: inside a TorchScript trace it
+/// would not be recorded; the TBM keeps its encodings made in advance.)
 pub fn sequence(c: usize, h: usize, w: usize, t: usize, device: Device) -> Tensor {
     let img = Tensor::from_slice(&sine_2d(c, h, w))
         .view([c as i64, (h * w) as i64])

@@ -113,12 +113,44 @@ pub struct Tbm {
     norm: LayerNorm,
     conv_fuse: ConvBnAct,
     channels: i64,
+    /// The encodings, made once: [grid*grid, C] for the image tokens and [T', C] for up to
+    /// T' words. (Made here rather than in the forward pass, so a TorchScript trace keeps
+    /// them as constants: a tensor built from Rust data inside a trace is not recorded.)
+    grid: i64,
+    pos_image: Tensor,
+    pos_words: Tensor,
 }
 
+/// Word encodings kept ready (commands with more positions get theirs computed).
+const CACHED_WORD_POSITIONS: i64 = 128;
+
 impl Tbm {
-    pub fn new(p: &Params, c: i64, heads: i64, ff: i64, dropout: f64) -> Tbm {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        p: &Params,
+        c: i64,
+        heads: i64,
+        ff: i64,
+        dropout: f64,
+        grid: i64,
+        max_words: i64,
+    ) -> Tbm {
         let t = p.sub("transformer_encoder");
+        let device = p.path.device();
+        let g = grid as usize;
+        let pos_image = Tensor::from_slice(&posenc::sine_2d(c as usize, g, g))
+            .view([c, grid * grid])
+            .transpose(0, 1)
+            .contiguous()
+            .to_device(device);
+        let tw = max_words.max(CACHED_WORD_POSITIONS);
+        let pos_words = Tensor::from_slice(&posenc::sine_1d(c as usize, tw as usize))
+            .view([tw, c])
+            .to_device(device);
         Tbm {
+            grid,
+            pos_image,
+            pos_words,
             layer: EncoderLayer::new(&t.sub("layers").sub(0), c, heads, ff, dropout),
             norm: LayerNorm::new(&t.sub("norm"), c),
             conv_fuse: ConvBnAct::new(
@@ -154,7 +186,11 @@ impl Tbm {
             .map(|v| Tensor::cat(&[v.flatten(2, 3).transpose(1, 2), words.shallow_clone()], 1))
             .collect();
         let x = Tensor::cat(&seq, 0); // [3B, HW+T, C]
-        let pos = posenc::sequence(c as usize, h as usize, w as usize, t as usize, x.device());
+        let pos = if h == self.grid && w == self.grid && t <= self.pos_words.size()[0] {
+            Tensor::cat(&[&self.pos_image, &self.pos_words.narrow(0, 0, t)], 0)
+        } else {
+            posenc::sequence(c as usize, h as usize, w as usize, t as usize, x.device())
+        };
         let image_valid = Tensor::zeros([b, hw], (Kind::Bool, x.device()));
         let key_padding = Tensor::cat(&[image_valid, word_mask.logical_not()], 1).repeat([3, 1]);
         let y = self

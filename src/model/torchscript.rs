@@ -208,12 +208,16 @@ pub fn export(model: &mut Model, out: &Path, output: Output) -> anyhow::Result<(
             Output::Logits => y,
         }]
     };
-    let traced = CModule::create_by_tracing("RegsegModel", "forward", &inputs, &mut closure);
+    // The traced constants share the variables' tensors: save before unfreezing them.
+    let saved = CModule::create_by_tracing("RegsegModel", "forward", &inputs, &mut closure)
+        .context("tracing the model")
+        .and_then(|traced| {
+            traced
+                .save(out)
+                .with_context(|| format!("writing {}", out.display()))
+        });
     model.net.var_store_mut().unfreeze();
-    let traced = traced.context("tracing the model")?;
-    traced
-        .save(out)
-        .with_context(|| format!("writing {}", out.display()))?;
+    saved?;
     let stem = out
         .file_stem()
         .context("output needs a file name")?
