@@ -17,7 +17,9 @@ Two uses:
       side can check that it computes the same (tests/model.rs,
       `reference_pytorch_agrees`).
 
-Runs with the PyTorch CPU wheel; only numpy and torch are needed.
+Only numpy and torch are needed. The wheel that `./dev setup` puts under
+third_party/libtorch-cpu lacks the NVIDIA libraries; `benches/torch_stub_libs.py` makes it
+importable anyway (see there).
 """
 
 import argparse

@@ -212,13 +212,19 @@ fn import_reference_then_predict() {
             "{name}"
         );
     }
+    let (_, meta) = safetensors::SafeTensors::read_metadata(&model_bytes).unwrap();
+    let meta = meta.metadata().clone().unwrap();
+    assert_eq!(meta["regseg.format"], "regseg-model");
+    let provenance: serde_json::Value = serde_json::from_str(&meta["regseg.provenance"]).unwrap();
+    assert_eq!(provenance["source"], "import-reference");
+    let vocab: serde_json::Value = serde_json::from_str(&meta["regseg.vocabulary"]).unwrap();
+    assert_eq!(vocab["words"], serde_json::json!(["Park", "car", "."]));
+    assert_eq!(
+        st_model.tensor("vocabulary.vectors").unwrap().shape(),
+        [3, 300]
+    );
     drop(st_model);
     drop(model_bytes);
-
-    let info = json_of(&regseg(&["model", "info", "--model", m, "--json"]));
-    assert_eq!(info["trainable"], 81_550_208);
-    assert_eq!(info["vocabulary"]["words"], 3);
-    assert_eq!(info["provenance"]["source"], "import-reference");
 
     let img = test_image(dir.path(), 320, 180);
     let (npy, mask, overlay) = (

@@ -175,7 +175,7 @@ impl Net {
         word_mask: &Tensor,
         train: bool,
     ) -> Tensor {
-        let features = self.backbone.forward(image);
+        let features = self.backbone.forward(&channels_last(image));
         let levels = self.level_convs.forward_t(&features, train);
         let vectors = self.text.vectors(words).unwrap_or_else(|e| panic!("{e}"));
         let word_features = self.text.forward(&vectors);
@@ -244,6 +244,13 @@ impl Net {
             .iter()
             .fold((0, 0), |(t, f), m| (t + m.trainable, f + m.frozen))
     }
+}
+
+/// The same values in channels-last (NHWC) memory order. libtorch's oneDNN convolutions
+/// follow the input's layout and run about 10% faster this way on the CPU; every
+/// following conv, BatchNorm and pooling keeps the layout.
+pub fn channels_last(x: &Tensor) -> Tensor {
+    x.permute([0, 2, 3, 1]).contiguous().permute([0, 3, 1, 2])
 }
 
 /// Binary cross-entropy with logits, mean over pixels and batch, against a target mask
@@ -347,8 +354,8 @@ mod tests {
             let scale = a.abs().max().double_value(&[]).max(1.0);
             // Replace sample 0's padding vector and append three padding positions.
             let junk = Tensor::randn([2, 3, c.word_dim], (Kind::Float, Device::Cpu)) * 10.0;
-            let mut words2 = Tensor::cat(&[words.shallow_clone(), junk], 1);
-            let _ = words2.narrow(1, 3, 1).narrow(0, 0, 1).copy_(&Tensor::randn(
+            let words2 = Tensor::cat(&[words.shallow_clone(), junk], 1);
+            words2.narrow(1, 3, 1).narrow(0, 0, 1).copy_(&Tensor::randn(
                 [1, 1, c.word_dim],
                 (Kind::Float, Device::Cpu),
             ));

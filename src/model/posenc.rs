@@ -41,7 +41,10 @@ pub fn sine_1d(d: usize, t: usize) -> Vec<f32> {
 
 /// 2-D encoding, row-major [c][h][w]; `c` must be even.
 pub fn sine_2d(c: usize, h: usize, w: usize) -> Vec<f32> {
-    assert!(c % 2 == 0, "2-D positional encoding needs an even width");
+    assert!(
+        c.is_multiple_of(2),
+        "2-D positional encoding needs an even width"
+    );
     let d = c / 2;
     let f = frequencies(d);
     let mut out = vec![0f32; c * h * w];
@@ -129,6 +132,6 @@ mod tests {
         close(s.double_value(&[5, 0]) as f32, 0.909_297_426_825_681_7);
         close(s.double_value(&[5, 4]) as f32, 0.841_470_984_807_896_5);
         // Token 6 + 3 = word 3: channel 0 is sin(3).
-        close(s.double_value(&[9, 0]) as f32, 0.141_120_008_059_867_22);
+        close(s.double_value(&[9, 0]) as f32, 0.141_120_008_059_867_2);
     }
 }

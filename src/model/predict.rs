@@ -164,8 +164,8 @@ pub fn overlay(
                 || !mask.get(x, y + 1);
             let px = out.get_pixel_mut(x, y);
             let a = if edge { 1.0 } else { alpha };
-            for c in 0..3 {
-                px.0[c] = (px.0[c] as f32 * (1.0 - a) + color[c] as f32 * a).round() as u8;
+            for (v, &c) in px.0.iter_mut().zip(&color) {
+                *v = (*v as f32 * (1.0 - a) + c as f32 * a).round() as u8;
             }
         }
     }
