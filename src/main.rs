@@ -38,6 +38,10 @@ enum Command {
     Model(cli::model::Args),
     /// Predict the navigable region for an image and a command.
     Predict(cli::predict::Args),
+    /// Train an RNR model on a project's accepted samples or RNR folders (resumable).
+    Train(cli::train::Args),
+    /// The paper's metrics (PGM, Recall@k, IoU, breakdowns) of a model on a split.
+    Eval(cli::eval::Args),
 }
 
 fn long_version() -> String {
@@ -69,6 +73,8 @@ fn main() -> std::process::ExitCode {
         Some(Command::Export(a)) => cli::export::run(a),
         Some(Command::Model(a)) => cli::model::run(a),
         Some(Command::Predict(a)) => cli::predict::run(a),
+        Some(Command::Train(a)) => cli::train::run(a),
+        Some(Command::Eval(a)) => cli::eval::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

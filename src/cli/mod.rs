@@ -1,5 +1,6 @@
 //! One file per subcommand; each exposes an `Args` struct (clap) and `run`.
 
+pub mod eval;
 pub mod export;
 pub mod gui;
 pub mod history;
@@ -11,6 +12,7 @@ pub mod roster;
 pub mod status;
 pub mod submit;
 pub mod synth;
+pub mod train;
 pub mod verify;
 pub mod vote;
 mod workflow_common;

@@ -5,12 +5,15 @@
 //! `level_convs`, `text_encoder`, `posenc`, `tbm`, `baseline`, `head`, `net` (the whole
 //! forward, the loss, parameter counts); `vocab` (tokeniser, word vectors),
 //! `preprocess`, `model_file` (one file: weights + config + vocabulary + provenance),
-//! `import_reference`, `predict`, `torchscript`.
+//! `import_reference`, `predict`, `torchscript`; training and evaluation: `train_data`
+//! (samples with ground truth, the batch loader thread), `train_optim` (AdamW with its state
+//! in the open), `train` (the loop, checkpoints, resume), `eval` (the paper's metrics).
 
 pub mod backbone;
 pub mod baseline;
 pub mod config;
 pub mod device;
+pub mod eval;
 pub mod head;
 pub mod import_reference;
 pub mod layers;
@@ -23,4 +26,7 @@ pub mod preprocess;
 pub mod tbm;
 pub mod text_encoder;
 pub mod torchscript;
+pub mod train;
+pub mod train_data;
+pub mod train_optim;
 pub mod vocab;

@@ -1,0 +1,203 @@
+//! `regseg eval`: a model over one split of a project (accepted samples) or RNR folders;
+//! prints the paper's tables (overall PGM, Recall@k, IoU, the centre baseline, PGM by
+//! action category and by command length, with the paper's numbers beside them for val and
+//! Test-RegSeg) and writes them as `eval.json` and `eval.md` into --out.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+
+use crate::core::metrics::{PaperSplit, ReportOptions};
+use crate::core::sample::Split;
+use crate::model::eval::{self, EvalOptions, EvalResult};
+use crate::model::model_file::Model;
+use crate::model::train_data::DataSource;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A regseg model file, or a TorchScript module with its JSON beside it.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// A project: its accepted samples of --split.
+    #[arg(long, conflicts_with = "rnr")]
+    pub project: Option<PathBuf>,
+    /// RNR-layout folders (may be given more than once).
+    #[arg(long, num_args = 1..)]
+    pub rnr: Vec<PathBuf>,
+    /// val, test, regseg_test (Test-RegSeg) or train.
+    #[arg(long, default_value = "val")]
+    pub split: String,
+    /// IoU threshold (default: the model's, 0.5; the reference command used 0.1).
+    #[arg(long)]
+    pub threshold: Option<f32>,
+    /// Folder for eval.json and eval.md (created if missing).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the report as JSON instead of the Markdown tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Evaluate at most N samples (the first N of the split).
+    #[arg(long)]
+    pub max_samples: Option<usize>,
+    /// Batch size.
+    #[arg(long, default_value_t = 8)]
+    pub batch: usize,
+    /// CPU threads for libtorch and the image decoders.
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// The paper's split a project split is compared with.
+pub fn paper_split(split: Split) -> Option<PaperSplit> {
+    match split {
+        Split::Val => Some(PaperSplit::Val),
+        Split::RegsegTest => Some(PaperSplit::Test),
+        Split::Train | Split::Test => None,
+    }
+}
+
+pub fn run(a: &Args) -> anyhow::Result<()> {
+    super::train::set_threads(a.threads);
+    let split = Split::parse(&a.split).with_context(|| {
+        format!(
+            "--split {:?}: one of train, val, test, regseg_test",
+            a.split
+        )
+    })?;
+    let source = match (&a.project, a.rnr.is_empty()) {
+        (Some(dir), _) => DataSource::Project { dir: dir.clone() },
+        (None, false) => DataSource::Rnr {
+            dirs: a.rnr.clone(),
+        },
+        (None, true) => bail!("give --project DIR or --rnr DIR"),
+    };
+    let data = super::train::load_data(&source, a.json)?;
+    let samples = data.split(split, a.max_samples);
+    if samples.is_empty() {
+        bail!(
+            "{} has no {split} samples with a mask{}",
+            source.describe(),
+            match source {
+                DataSource::Project { .. } => " (accepted ones)",
+                DataSource::Rnr { .. } => "",
+            }
+        );
+    }
+    let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
+    let bar = if a.json {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(samples.len() as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "eval [{bar:30}] {pos}/{len} samples · {per_sec} · ETA {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let mut progress = |done: usize, _: usize| bar.set_position(done as u64);
+    let (result, name, threshold): (EvalResult, String, f32) =
+        if crate::model::torchscript::is_torchscript(&a.model) {
+            let seg = crate::model::predict::open(&a.model, device)?;
+            let threshold = a.threshold.unwrap_or(seg.threshold() as f32);
+            let opts = EvalOptions {
+                batch: a.batch,
+                threshold,
+                ..Default::default()
+            };
+            (
+                eval::evaluate_segmenter(seg.as_ref(), &samples, &opts, &mut progress)?,
+                seg.describe(),
+                threshold,
+            )
+        } else {
+            let model = Model::load(&a.model, device)?;
+            let threshold = a.threshold.unwrap_or(model.net.config().threshold as f32);
+            let opts = EvalOptions {
+                batch: a.batch,
+                threshold,
+                ..Default::default()
+            };
+            let c = model.net.config();
+            let name = format!("{} ({:?})", c.preset, c.arch);
+            (
+                eval::evaluate_model(&model, &samples, &opts, &mut progress)?,
+                name,
+                threshold,
+            )
+        };
+    bar.finish_and_clear();
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&threshold),
+        "--threshold {threshold} is not in [0, 1]"
+    );
+    let paper = paper_split(split);
+    let json = report_json(&result, &a.model, &source, split, paper)?;
+    let markdown = result.report.to_markdown(&ReportOptions {
+        model: name,
+        split: paper,
+    });
+    let markdown = format!(
+        "## Evaluation of {} on {} ({split})\n\n{markdown}\n{} samples in {:.1} s ({:.2} samples/s){}.\n",
+        a.model.display(),
+        source.describe(),
+        result.samples,
+        result.seconds,
+        result.samples_per_second(),
+        if result.loss.is_finite() {
+            format!("; mean BCE loss {:.4}", result.loss)
+        } else {
+            String::new()
+        }
+    );
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        for (name, text) in [("eval.json", &json), ("eval.md", &markdown)] {
+            let p = dir.join(name);
+            crate::core::atomic_file::write_atomic(&p, text.as_bytes())
+                .with_context(|| format!("writing {}", p.display()))?;
+        }
+    }
+    if a.json {
+        println!("{json}");
+    } else {
+        print!("{markdown}");
+        if let Some(dir) = &a.out {
+            println!(
+                "Wrote {} and {}.",
+                dir.join("eval.json").display(),
+                dir.join("eval.md").display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The report's JSON (with the paper's numbers for val and Test-RegSeg) and what was
+/// evaluated: model, data, split, loss, timing.
+fn report_json(
+    r: &EvalResult,
+    model: &std::path::Path,
+    source: &DataSource,
+    split: Split,
+    paper: Option<PaperSplit>,
+) -> anyhow::Result<String> {
+    let mut v: serde_json::Value = serde_json::from_str(&r.report.to_json(paper))?;
+    if let serde_json::Value::Object(m) = &mut v {
+        m.insert("model".into(), model.display().to_string().into());
+        m.insert("data".into(), serde_json::to_value(source)?);
+        m.insert("split".into(), split.as_str().into());
+        m.insert(
+            "loss".into(),
+            if r.loss.is_finite() {
+                r.loss.into()
+            } else {
+                serde_json::Value::Null
+            },
+        );
+        m.insert("seconds".into(), r.seconds.into());
+        m.insert("samples_per_second".into(), r.samples_per_second().into());
+    }
+    Ok(serde_json::to_string_pretty(&v)?)
+}

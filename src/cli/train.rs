@@ -1,0 +1,477 @@
+//! `regseg train`: train an RNR model on a project's accepted samples or on RNR-layout
+//! folders, into a run folder (checkpoints every epoch, `best.model`, `history.jsonl`).
+//! Ctrl+C writes a checkpoint and stops (a second Ctrl+C quits at once); `--resume`
+//! continues exactly where the run stopped.
+
+use std::collections::HashSet;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, bail};
+use serde::Serialize;
+
+use crate::core::sample::Split;
+use crate::model::config::{Embedding, ModelConfig};
+use crate::model::import_reference;
+use crate::model::layers::InitMode;
+use crate::model::model_file::{Model, Provenance};
+use crate::model::net::Net;
+use crate::model::train::{
+    self, EpochRecord, RunFile, ScheduleKind, Start, TrainData, TrainEvent, TrainOptions,
+    TrainOutcome,
+};
+use crate::model::train_data::{DataSample, DataSource, Dataset};
+use crate::model::vocab::{Vocabulary, tokenize};
+
+#[derive(clap::Args, Debug, Default)]
+pub struct Args {
+    /// A project: its accepted samples (train split to train, val split to validate).
+    #[arg(long, conflicts_with = "rnr")]
+    pub project: Option<PathBuf>,
+    /// RNR-layout folders (`talk2car_w_rpn_no_duplicates.json`, `imgs/`, masks); may be
+    /// given more than once (e.g. a synthetic train and val folder).
+    #[arg(long, num_args = 1..)]
+    pub rnr: Vec<PathBuf>,
+    /// The run folder (checkpoints, best.model, history.jsonl).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Start from a preset's random weights: demo (default), rnr or rnr-baseline.
+    #[arg(long, conflicts_with = "init")]
+    pub preset: Option<String>,
+    /// Start from a model file (its config, vocabulary and weights).
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// With --preset: GloVe vectors (text, or a regseg vocabulary file) for the data's
+    /// words. Without it a preset gets a learned embedding over the training words.
+    #[arg(long, conflicts_with = "init")]
+    pub glove: Option<PathBuf>,
+    /// With --preset: backbone weights (safetensors, torchvision names).
+    #[arg(long, conflicts_with = "init")]
+    pub backbone_weights: Option<PathBuf>,
+    /// Epochs (default 60). On --resume, a larger number extends the run.
+    #[arg(long)]
+    pub epochs: Option<u64>,
+    /// Batch size (default 64; at least 2).
+    #[arg(long)]
+    pub batch: Option<usize>,
+    /// Learning rate (default 3e-4 for plateau, 1e-4 for poly).
+    #[arg(long)]
+    pub lr: Option<f64>,
+    /// AdamW weight decay (default 5e-3 for plateau, 5e-4 for poly).
+    #[arg(long)]
+    pub weight_decay: Option<f64>,
+    /// poly: the paper's polynomial decay (power 0.5, per batch); plateau (default): the
+    /// reference's x0.7 after 2 epochs without a lower validation loss.
+    #[arg(long)]
+    pub schedule: Option<ScheduleKind>,
+    /// RandomGrayscale probability (default 0.3).
+    #[arg(long)]
+    pub grayscale: Option<f64>,
+    /// Seed of the initial weights, the sample order, grayscale and dropout (default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Stop after N epochs without a lower validation loss; 0 never stops early (default
+    /// 8 with plateau, 0 with poly).
+    #[arg(long)]
+    pub early_stop: Option<u32>,
+    /// IoU threshold of the validation metrics (default 0.5).
+    #[arg(long)]
+    pub threshold: Option<f32>,
+    /// Keep only the newest N epoch checkpoints (and the best epoch's); 0 keeps all.
+    #[arg(long)]
+    pub keep: Option<usize>,
+    /// Continue the run in --out from its last checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// Use at most N samples of each split.
+    #[arg(long)]
+    pub max_samples: Option<usize>,
+    /// CPU threads for libtorch and the image decoders.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Print the outcome and history as JSON (no progress bar).
+    #[arg(long)]
+    pub json: bool,
+}
+
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+#[cfg(unix)]
+extern "C" fn on_signal(_: libc::c_int) {
+    if INTERRUPTED.swap(true, Ordering::SeqCst) {
+        // SAFETY: _exit is async-signal-safe.
+        unsafe { libc::_exit(130) };
+    }
+    let msg =
+        b"\nregseg: interrupted: writing a checkpoint after this batch (Ctrl+C again quits)\n";
+    // SAFETY: write(2) is async-signal-safe; the buffer is valid for its length.
+    unsafe {
+        libc::write(2, msg.as_ptr().cast(), msg.len());
+    }
+}
+
+/// Ctrl+C (and SIGTERM) set the flag the training loop checks between batches.
+pub fn install_interrupt_handler() -> &'static AtomicBool {
+    #[cfg(unix)]
+    // SAFETY: the handler only touches an atomic and calls async-signal-safe functions.
+    unsafe {
+        let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+        libc::signal(libc::SIGINT, handler);
+        libc::signal(libc::SIGTERM, handler);
+    }
+    &INTERRUPTED
+}
+
+/// Sets libtorch's and rayon's thread counts.
+pub fn set_threads(threads: Option<usize>) {
+    if let Some(n) = threads.filter(|&n| n > 0) {
+        tch::set_num_threads(n as i32);
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global();
+    }
+}
+
+fn source_of(a: &Args) -> Option<DataSource> {
+    match (&a.project, a.rnr.is_empty()) {
+        (Some(dir), _) => Some(DataSource::Project { dir: dir.clone() }),
+        (None, false) => Some(DataSource::Rnr {
+            dirs: a.rnr.clone(),
+        }),
+        (None, true) => None,
+    }
+}
+
+/// Loads the data source and reports what was left out.
+pub fn load_data(source: &DataSource, quiet: bool) -> anyhow::Result<Dataset> {
+    let data = Dataset::load(source)?;
+    if !quiet && data.skipped > 0 {
+        eprintln!(
+            "regseg: {} sample(s) of {} left out:",
+            data.skipped,
+            source.describe()
+        );
+    }
+    if !quiet {
+        for n in &data.notes {
+            eprintln!("  {n}");
+        }
+    }
+    Ok(data)
+}
+
+fn options_from_args(a: &Args) -> TrainOptions {
+    let schedule = a.schedule.unwrap_or(ScheduleKind::Plateau);
+    let (lr, wd) = schedule.default_lr_wd();
+    let reference = TrainOptions::reference();
+    let early = a.early_stop.unwrap_or(match schedule {
+        ScheduleKind::Plateau => 8,
+        ScheduleKind::Poly => 0,
+    });
+    TrainOptions {
+        epochs: a.epochs.unwrap_or(reference.epochs),
+        batch: a.batch.unwrap_or(reference.batch),
+        lr: a.lr.unwrap_or(lr),
+        weight_decay: a.weight_decay.unwrap_or(wd),
+        schedule,
+        grayscale: a.grayscale.unwrap_or(reference.grayscale),
+        seed: a.seed.unwrap_or(0),
+        early_stop: (early > 0).then_some(early),
+        threshold: a.threshold.unwrap_or(reference.threshold),
+        keep: a.keep.unwrap_or(0),
+        prefetch: reference.prefetch,
+    }
+}
+
+/// The words of the commands, in first-seen order, as the model tokenises them.
+fn words_of(samples: &[DataSample], config: &ModelConfig) -> Vec<String> {
+    let p = &config.preprocessing;
+    let mut seen = HashSet::new();
+    let mut out = Vec::new();
+    for s in samples {
+        for w in tokenize(&s.command, p.tokenizer, p.lowercase) {
+            if seen.insert(w.clone()) {
+                out.push(w);
+            }
+        }
+    }
+    out
+}
+
+fn initial_model(
+    a: &Args,
+    options: &TrainOptions,
+    train: &[DataSample],
+    val: &[DataSample],
+    device: tch::Device,
+) -> anyhow::Result<Model> {
+    if let Some(path) = &a.init {
+        return Model::load(path, device);
+    }
+    let name = a.preset.as_deref().unwrap_or("demo");
+    let mut config = ModelConfig::preset(name).with_context(|| {
+        format!(
+            "unknown preset {name:?}; one of {}",
+            ModelConfig::PRESETS.join(", ")
+        )
+    })?;
+    let dim = config.word_dim as usize;
+    let mut details = vec![format!("preset {name}, seed {}", options.seed)];
+    let vocab = match &a.glove {
+        Some(g) => {
+            let mut all = train.to_vec();
+            all.extend_from_slice(val);
+            let keep: HashSet<String> = words_of(&all, &config).into_iter().collect();
+            config.embedding = Embedding::Glove;
+            details.push(format!("word vectors: {}", g.display()));
+            import_reference::load_word_vectors(g, dim, Some(&keep))?
+        }
+        None => {
+            let v = Vocabulary::learned(words_of(train, &config), dim);
+            config.embedding = Embedding::Learned {
+                vocab_size: v.len() as i64,
+            };
+            details.push(format!(
+                "learned embedding over the {} training words",
+                v.len() - 2
+            ));
+            v
+        }
+    };
+    tch::manual_seed(options.seed as i64);
+    let net = Net::new(&config, device, InitMode::Random).map_err(anyhow::Error::msg)?;
+    if let Some(w) = &a.backbone_weights {
+        let n = import_reference::load_backbone_weights(&net, w)?;
+        details.push(format!("backbone weights: {} ({n} tensors)", w.display()));
+    }
+    Model::new(net, vocab, Provenance::now("new", details))
+}
+
+#[derive(Serialize)]
+struct TrainJson {
+    run: PathBuf,
+    outcome: TrainOutcome,
+    history: Vec<EpochRecord>,
+}
+
+fn print_epoch(r: &EpochRecord, epochs: u64) {
+    let val = match (r.val_loss, r.val_pgm) {
+        (Some(l), Some(p)) => format!(
+            ", val loss {l:.4}, val PGM {p:.2}%{}",
+            r.val_iou
+                .map(|i| format!(", IoU {i:.2}%"))
+                .unwrap_or_default()
+        ),
+        _ => String::new(),
+    };
+    println!(
+        "epoch {}/{epochs}: train loss {:.4}{val}, lr {:.3e}, {:.1} s ({:.2} samples/s){}{}",
+        r.epoch,
+        r.train_loss,
+        r.lr,
+        r.seconds + r.val_seconds,
+        r.samples_per_second,
+        if r.best { " [best]" } else { "" },
+        if r.stop { " [early stop]" } else { "" },
+    );
+}
+
+pub fn run(a: &Args) -> anyhow::Result<()> {
+    set_threads(a.threads);
+    let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
+    let (options, source, max_samples) = if a.resume {
+        let run = RunFile::read(&a.out)?;
+        for (given, what) in [
+            (a.preset.is_some(), "--preset"),
+            (a.init.is_some(), "--init"),
+            (a.glove.is_some(), "--glove"),
+            (a.backbone_weights.is_some(), "--backbone-weights"),
+            (a.batch.is_some(), "--batch"),
+            (a.lr.is_some(), "--lr"),
+            (a.weight_decay.is_some(), "--weight-decay"),
+            (a.schedule.is_some(), "--schedule"),
+            (a.grayscale.is_some(), "--grayscale"),
+            (a.seed.is_some(), "--seed"),
+            (a.early_stop.is_some(), "--early-stop"),
+            (a.max_samples.is_some(), "--max-samples"),
+        ] {
+            if given {
+                bail!(
+                    "{what} cannot change on --resume: the run keeps its settings ({}); only \
+                     --epochs, --threshold, --keep and the data folders' paths may be given",
+                    a.out.join(train::RUN_FILE).display()
+                );
+            }
+        }
+        let mut options = run.options.clone();
+        if let Some(e) = a.epochs {
+            options.epochs = e;
+        }
+        if let Some(t) = a.threshold {
+            options.threshold = t;
+        }
+        if let Some(k) = a.keep {
+            options.keep = k;
+        }
+        let source = source_of(a).unwrap_or(run.source.clone());
+        (options, source, run.max_samples)
+    } else {
+        let source = source_of(a).context("give --project DIR or --rnr DIR")?;
+        (options_from_args(a), source, a.max_samples)
+    };
+    options.validate()?;
+    let data = load_data(&source, a.json)?;
+    let train_set = data.split(Split::Train, max_samples);
+    let val_set = data.split(Split::Val, max_samples);
+    if train_set.is_empty() {
+        bail!(
+            "{} has no training samples with a mask{}",
+            source.describe(),
+            match source {
+                DataSource::Project { .. } => " (accepted samples of the train split)",
+                DataSource::Rnr { .. } => "",
+            }
+        );
+    }
+    let start = if a.resume {
+        Start::Resume
+    } else {
+        Start::Fresh(Box::new(initial_model(
+            a, &options, &train_set, &val_set, device,
+        )?))
+    };
+    let data = TrainData {
+        source: &source,
+        max_samples,
+        train: train_set,
+        val: val_set,
+    };
+    let cancel = install_interrupt_handler();
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let mut loss_sum = 0.0;
+    let mut loss_n = 0u64;
+    let json = a.json;
+    let epochs = options.epochs;
+    let mut on_event = |e: &TrainEvent<'_>| {
+        if json {
+            return;
+        }
+        match e {
+            TrainEvent::Started {
+                epoch,
+                batch,
+                epochs,
+                batches,
+                train,
+                val,
+                trainable,
+            } => {
+                println!(
+                    "training {} ({train} training, {val} validation samples; {batches} batches \
+                     of {} an epoch; {trainable} trainable parameters) on {device:?}; epoch \
+                     {epoch}/{epochs}{}",
+                    a.out.display(),
+                    options.batch,
+                    if *batch > 0 {
+                        format!(", from batch {}", batch + 1)
+                    } else {
+                        String::new()
+                    }
+                );
+            }
+            TrainEvent::EpochStarted {
+                epoch,
+                batches,
+                first_batch,
+            } => {
+                let b = indicatif::ProgressBar::new(*batches as u64);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{prefix} [{bar:30}] {pos}/{len} batches · {msg} · {elapsed} · ETA {eta}",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+                );
+                b.set_prefix(format!("epoch {epoch}/{epochs}"));
+                b.set_position(*first_batch as u64);
+                b.reset_eta();
+                loss_sum = 0.0;
+                loss_n = 0;
+                bar = Some(b);
+            }
+            TrainEvent::Batch {
+                batch, loss, lr, ..
+            } => {
+                loss_sum += loss;
+                loss_n += 1;
+                if let Some(b) = &bar {
+                    b.set_position(*batch as u64);
+                    b.set_message(format!(
+                        "loss {loss:.4} (mean {:.4}) · lr {lr:.2e}",
+                        loss_sum / loss_n as f64
+                    ));
+                }
+            }
+            TrainEvent::Validating { samples, .. } => {
+                if let Some(b) = &bar {
+                    b.set_message(format!("validating on {samples} samples"));
+                }
+            }
+            TrainEvent::Epoch(r) => {
+                if let Some(b) = bar.take() {
+                    b.finish_and_clear();
+                }
+                print_epoch(r, epochs);
+            }
+            TrainEvent::Interrupted {
+                epoch,
+                batch,
+                checkpoint,
+            } => {
+                if let Some(b) = bar.take() {
+                    b.finish_and_clear();
+                }
+                println!(
+                    "interrupted at epoch {epoch}, batch {batch}: checkpoint {}; continue with \
+                     `regseg train --out {} --resume`",
+                    checkpoint.display(),
+                    a.out.display()
+                );
+            }
+        }
+    };
+    let outcome = train::train(&a.out, start, &data, &options, cancel, &mut on_event)?;
+    if let Some(b) = bar.take() {
+        b.finish_and_clear();
+    }
+    if a.json {
+        let j = TrainJson {
+            run: a.out.clone(),
+            outcome,
+            history: train::history(&a.out)?,
+        };
+        println!("{}", serde_json::to_string_pretty(&j)?);
+        return Ok(());
+    }
+    if !outcome.interrupted {
+        println!(
+            "{} after {} epoch(s){}; best.model: {}",
+            if outcome.early_stopped {
+                "stopped early"
+            } else {
+                "done"
+            },
+            outcome.epochs,
+            outcome
+                .best
+                .map(|(e, v)| format!(" (best epoch {e}: {v:.4})"))
+                .unwrap_or_default(),
+            a.out.join(train::BEST_MODEL).display()
+        );
+    }
+    if outcome.interrupted {
+        // The conventional exit status of a process stopped by SIGINT.
+        std::process::exit(130);
+    }
+    Ok(())
+}

@@ -1,0 +1,211 @@
+//! Evaluation: a model over samples with ground truth -> the paper's metrics
+//! (`core::metrics::Evaluator`: PGM, Recall@k, overall IoU, the centre baseline, by
+//! category and command length), on the S x S (448 x 448) probability map against the
+//! ground truth resized to S x S by nearest neighbour. Batches are decoded ahead on the
+//! loader thread; the metrics of a batch are measured in parallel (rayon).
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use tch::{Device, Kind, Tensor};
+
+use super::config::Preprocessing;
+use super::model_file::Model;
+use super::net::bce_with_logits_loss;
+use super::predict::Segmenter;
+use super::preprocess::{self, EncodedCommand};
+use super::train_data::{Batch, DataSample, Loader, PlanItem};
+use super::vocab::Vocabulary;
+use crate::core::metrics::{DEFAULT_KS, EvalReport, Evaluator, SampleInput};
+
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    pub batch: usize,
+    /// IoU threshold.
+    pub threshold: f32,
+    /// Batches decoded ahead.
+    pub prefetch: usize,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        EvalOptions {
+            batch: 8,
+            threshold: crate::core::metrics::DEFAULT_THRESHOLD,
+            prefetch: 2,
+        }
+    }
+}
+
+/// What an evaluation measured.
+#[derive(Clone, Debug)]
+pub struct EvalResult {
+    pub report: EvalReport,
+    /// Mean BCE-with-logits loss per sample (NaN when the model gives no logits).
+    pub loss: f64,
+    pub samples: usize,
+    /// Wall seconds, loading included.
+    pub seconds: f64,
+}
+
+impl EvalResult {
+    pub fn samples_per_second(&self) -> f64 {
+        self.samples as f64 / self.seconds.max(1e-9)
+    }
+}
+
+/// What the forward function of [`evaluate_with`] returns for a batch: probabilities
+/// [B,1,S,S] (any device) and, if it has logits, the summed loss over the batch.
+pub struct BatchOutput {
+    pub probabilities: Tensor,
+    pub loss_sum: Option<f64>,
+}
+
+/// Evaluates `samples` in order with `forward`; `on_progress(done, total)` after each
+/// batch.
+pub fn evaluate_with(
+    samples: &[DataSample],
+    prep: &Preprocessing,
+    vocab: &Vocabulary,
+    opts: &EvalOptions,
+    forward: &mut dyn FnMut(&Batch, &[EncodedCommand]) -> anyhow::Result<BatchOutput>,
+    on_progress: &mut dyn FnMut(usize, usize),
+) -> anyhow::Result<EvalResult> {
+    let t0 = Instant::now();
+    anyhow::ensure!(!samples.is_empty(), "no samples to evaluate");
+    let s = prep.image_size as usize;
+    let plan: Vec<Vec<PlanItem>> = (0..samples.len())
+        .map(|index| PlanItem {
+            index,
+            grayscale: false,
+        })
+        .collect::<Vec<_>>()
+        .chunks(opts.batch.max(1))
+        .map(<[_]>::to_vec)
+        .collect();
+    let loader = Loader::spawn(
+        Arc::new(samples.to_vec()),
+        plan,
+        0,
+        prep.clone(),
+        opts.prefetch,
+    );
+    let mut evaluator = Evaluator::new(&DEFAULT_KS, opts.threshold);
+    let mut loss_sum = 0.0;
+    let mut has_loss = true;
+    let mut done = 0;
+    while let Some(batch) = loader.next_batch() {
+        let batch = batch?;
+        let cmds: Vec<EncodedCommand> = batch
+            .items
+            .iter()
+            .map(|i| preprocess::encode_command(&samples[i.index].command, vocab, prep))
+            .collect();
+        let out = forward(&batch, &cmds)?;
+        let b = batch.items.len() as i64;
+        anyhow::ensure!(
+            out.probabilities.size() == [b, 1, s as i64, s as i64],
+            "the model returned {:?}, expected [{b}, 1, {s}, {s}]",
+            out.probabilities.size()
+        );
+        match out.loss_sum {
+            Some(l) => loss_sum += l,
+            None => has_loss = false,
+        }
+        let probs = Vec::<f32>::try_from(
+            out.probabilities
+                .to_device(Device::Cpu)
+                .to_kind(Kind::Float)
+                .flatten(0, -1),
+        )?;
+        let inputs: Vec<SampleInput<'_>> = batch
+            .items
+            .iter()
+            .enumerate()
+            .map(|(j, it)| {
+                let d = &samples[it.index];
+                SampleInput {
+                    prob: &probs[j * s * s..(j + 1) * s * s],
+                    gt: &batch.masks[j],
+                    width: s,
+                    height: s,
+                    category: d.category,
+                    command: &d.command,
+                }
+            })
+            .collect();
+        evaluator.add_batch(&inputs)?;
+        done += batch.items.len();
+        on_progress(done, samples.len());
+    }
+    Ok(EvalResult {
+        report: evaluator.finish(),
+        loss: if has_loss {
+            loss_sum / done.max(1) as f64
+        } else {
+            f64::NAN
+        },
+        samples: done,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Evaluates a native model (eval mode, no gradient), with its validation loss.
+pub fn evaluate_model(
+    model: &Model,
+    samples: &[DataSample],
+    opts: &EvalOptions,
+    on_progress: &mut dyn FnMut(usize, usize),
+) -> anyhow::Result<EvalResult> {
+    let net = &model.net;
+    let device = net.device();
+    let prep = net.config().preprocessing.clone();
+    let s = prep.image_size;
+    let dim = model.vocab.dim();
+    let mut forward = |batch: &Batch, cmds: &[EncodedCommand]| -> anyhow::Result<BatchOutput> {
+        let wb = preprocess::word_batch(cmds, dim, device);
+        let words = super::train::words_for(net, &wb)?;
+        let images = batch.images.to_kind(Kind::Float).to_device(device);
+        let target = batch.mask_tensor(s).to_device(device);
+        tch::no_grad(|| {
+            let logits = net.forward_t(&images, words, &wb.mask, false);
+            let loss = bce_with_logits_loss(&logits, &target).double_value(&[]);
+            Ok(BatchOutput {
+                probabilities: logits.sigmoid(),
+                loss_sum: Some(loss * batch.items.len() as f64),
+            })
+        })
+    };
+    evaluate_with(
+        samples,
+        &prep,
+        &model.vocab,
+        opts,
+        &mut forward,
+        on_progress,
+    )
+}
+
+/// Evaluates any segmenter (a TorchScript module, say): no loss.
+pub fn evaluate_segmenter(
+    seg: &dyn Segmenter,
+    samples: &[DataSample],
+    opts: &EvalOptions,
+    on_progress: &mut dyn FnMut(usize, usize),
+) -> anyhow::Result<EvalResult> {
+    let prep = seg.preprocessing().clone();
+    let mut forward = |batch: &Batch, cmds: &[EncodedCommand]| -> anyhow::Result<BatchOutput> {
+        Ok(BatchOutput {
+            probabilities: seg.probabilities(&batch.images.to_kind(Kind::Float), cmds)?,
+            loss_sum: None,
+        })
+    };
+    evaluate_with(
+        samples,
+        &prep,
+        seg.vocabulary(),
+        opts,
+        &mut forward,
+        on_progress,
+    )
+}
