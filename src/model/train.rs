@@ -251,7 +251,8 @@ pub struct EpochRecord {
     pub lr: f64,
     pub lr_last: f64,
     pub next_lr: f64,
-    /// Training seconds (batches only) and validation seconds.
+    /// Wall seconds of the epoch's batches (waiting for the loader included; a resumed
+    /// epoch counts both parts) and of its validation.
     pub seconds: f64,
     pub val_seconds: f64,
     pub train_samples: u64,
@@ -714,11 +715,12 @@ pub fn train(
                     last_checkpoint: last_path,
                 });
             }
+            // Wall time from here: a batch the loader has not finished counts.
+            let t0 = Instant::now();
             let Some(batch) = loader.next_batch() else {
                 break;
             };
             let batch = batch?;
-            let t0 = Instant::now();
             let lr = state.schedule.lr();
             if state.batch == 0 {
                 state.epoch_lr = lr;
