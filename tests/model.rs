@@ -5,7 +5,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::sync::OnceLock;
 
 use regseg::model::config::{Embedding, ModelConfig};
 use regseg::model::layers::InitMode;
@@ -91,28 +90,14 @@ fn write_reference(path: &Path, rows: &[(String, Vec<i64>, bool)]) {
     Tensor::write_safetensors(&tensors, path).unwrap();
 }
 
-struct Reference {
-    _dir: tempfile::TempDir,
-    backbone: PathBuf,
-    head: PathBuf,
-}
-
-/// The two reference files, written once for the whole test binary.
-fn reference() -> &'static Reference {
-    static R: OnceLock<Reference> = OnceLock::new();
-    R.get_or_init(|| {
-        tch::manual_seed(42);
-        let dir = tempfile::tempdir().unwrap();
-        let backbone = dir.path().join("backbone.safetensors");
-        let head = dir.path().join("head.safetensors");
-        write_reference(&backbone, &tsv("rnr_backbone_state_dict.tsv"));
-        write_reference(&head, &tsv("rnr_tbm_state_dict.tsv"));
-        Reference {
-            _dir: dir,
-            backbone,
-            head,
-        }
-    })
+/// The two reference files (backbone, head) in `dir`.
+fn write_reference_files(dir: &Path) -> (PathBuf, PathBuf) {
+    tch::manual_seed(42);
+    let backbone = dir.join("backbone.safetensors");
+    let head = dir.join("head.safetensors");
+    write_reference(&backbone, &tsv("rnr_backbone_state_dict.tsv"));
+    write_reference(&head, &tsv("rnr_tbm_state_dict.tsv"));
+    (backbone, head)
 }
 
 fn test_image(dir: &Path, w: u32, h: u32) -> PathBuf {
@@ -157,11 +142,17 @@ fn info_rnr_preset_counts_match_the_reference() {
     }
 }
 
+/// One test, so that the ~500 MB of reference files are written once and removed after.
 #[test]
-fn import_reference_then_predict() {
-    let r = reference();
+fn import_reference_then_predict_and_refusals() {
     let dir = tempfile::tempdir().unwrap();
-    let glove = dir.path().join("glove.txt");
+    let (backbone, head) = write_reference_files(dir.path());
+    import_and_predict(dir.path(), &backbone, &head);
+    refusals(dir.path(), &backbone, &head);
+}
+
+fn import_and_predict(dir: &Path, backbone: &Path, head: &Path) {
+    let glove = dir.join("glove.txt");
     let vec = |s: f32| {
         (0..300)
             .map(|i| format!("{}", s * (i as f32 % 7.0 - 3.0) / 10.0))
@@ -173,10 +164,10 @@ fn import_reference_then_predict() {
         format!("Park {}\ncar {}\n. {}\n", vec(1.0), vec(-0.5), vec(0.2)),
     )
     .unwrap();
-    let model = dir.path().join("rnr.safetensors");
+    let model = dir.join("rnr.safetensors");
     let (b, h, g, m) = (
-        r.backbone.to_str().unwrap(),
-        r.head.to_str().unwrap(),
+        backbone.to_str().unwrap(),
+        head.to_str().unwrap(),
         glove.to_str().unwrap(),
         model.to_str().unwrap(),
     );
@@ -198,7 +189,7 @@ fn import_reference_then_predict() {
     // The values arrive under the same names, bit for bit.
     let model_bytes = std::fs::read(&model).unwrap();
     let st_model = safetensors::SafeTensors::deserialize(&model_bytes).unwrap();
-    let head_bytes = std::fs::read(&r.head).unwrap();
+    let head_bytes = std::fs::read(head).unwrap();
     let st_head = safetensors::SafeTensors::deserialize(&head_bytes).unwrap();
     for name in [
         "transformer_encoder.layers.0.self_attn.in_proj_weight",
@@ -226,11 +217,11 @@ fn import_reference_then_predict() {
     drop(st_model);
     drop(model_bytes);
 
-    let img = test_image(dir.path(), 320, 180);
+    let img = test_image(dir, 320, 180);
     let (npy, mask, overlay) = (
-        dir.path().join("p.npy"),
-        dir.path().join("mask.png"),
-        dir.path().join("overlay.png"),
+        dir.join("p.npy"),
+        dir.join("mask.png"),
+        dir.join("overlay.png"),
     );
     let j = json_of(&regseg(&[
         "predict",
@@ -263,12 +254,12 @@ fn import_reference_then_predict() {
     assert_eq!((m.width(), m.height()), (320, 180));
     let o = image::open(&overlay).unwrap();
     assert_eq!((o.width(), o.height()), (320, 180));
+    std::fs::remove_file(&model).unwrap();
 }
 
-#[test]
-fn import_refuses_missing_tensor_and_wrong_shape_naming_them() {
-    let r = reference();
-    let dir = tempfile::tempdir().unwrap();
+/// A file missing a tensor, or with a wrong shape or an extra tensor, is refused, naming
+/// the tensors.
+fn refusals(dir: &Path, backbone: &Path, head: &Path) {
     let ones = |rows: &[(String, Vec<i64>, bool)], path: &Path| {
         let t: Vec<(String, Tensor)> = rows
             .iter()
@@ -279,19 +270,19 @@ fn import_refuses_missing_tensor_and_wrong_shape_naming_them() {
             .collect();
         Tensor::write_safetensors(&t, path).unwrap();
     };
-    let out = dir.path().join("out.safetensors");
+    let out = dir.join("out.safetensors");
     let o = out.to_str().unwrap();
 
     // A head file missing one tensor.
     let mut rows = tsv("rnr_tbm_state_dict.tsv");
     rows.retain(|(n, _, _)| n != "transformer_encoder.norm.bias");
-    let missing = dir.path().join("missing.safetensors");
+    let missing = dir.join("missing.safetensors");
     ones(&rows, &missing);
     let err = fails(&regseg(&[
         "model",
         "import-reference",
         "--backbone",
-        r.backbone.to_str().unwrap(),
+        backbone.to_str().unwrap(),
         "--head",
         missing.to_str().unwrap(),
         "--out",
@@ -310,7 +301,8 @@ fn import_refuses_missing_tensor_and_wrong_shape_naming_them() {
         }
     }
     rows.push(("fc.weight".into(), vec![10, 2048], false));
-    let wrong = dir.path().join("wrong.safetensors");
+    std::fs::remove_file(&missing).unwrap();
+    let wrong = dir.join("wrong.safetensors");
     ones(&rows, &wrong);
     let err = fails(&regseg(&[
         "model",
@@ -318,7 +310,7 @@ fn import_refuses_missing_tensor_and_wrong_shape_naming_them() {
         "--backbone",
         wrong.to_str().unwrap(),
         "--head",
-        r.head.to_str().unwrap(),
+        head.to_str().unwrap(),
         "--out",
         o,
     ]));
@@ -591,6 +583,18 @@ fn reference_pytorch_agrees() {
         }
     }
     for (name, model) in cases {
+        // Non-trivial BatchNorm statistics and biases (the defaults would hide mistakes).
+        tch::no_grad(|| {
+            for (n, mut t) in model.net.var_store().variables() {
+                if n.ends_with("running_var") {
+                    let _ = t.uniform_(0.5, 2.0);
+                } else if n.ends_with("running_mean") || n.ends_with(".bias") {
+                    let _ = t.uniform_(-0.1, 0.1);
+                } else if n.ends_with(".weight") && t.dim() == 1 {
+                    let _ = t.uniform_(0.5, 1.5);
+                }
+            }
+        });
         let path = dir.path().join(format!("{name}.safetensors"));
         model.save(&path).unwrap();
         let io = dir.path().join(format!("{name}-io.safetensors"));

@@ -9,6 +9,8 @@
 //! Frozen: the variables are created non-trainable, the forward pass always runs under
 //! `no_grad` with BatchNorm in eval mode.
 
+use std::sync::Mutex;
+
 use tch::Tensor;
 use tch::nn::Init;
 use tch::nn::init::{FanInOut, NonLinearity, NormalOrUniform};
@@ -23,30 +25,67 @@ const KAIMING_FAN_OUT: Init = Init::Kaiming {
     non_linearity: NonLinearity::ReLU,
 };
 
+/// A conv followed by its BatchNorm.
 #[derive(Debug)]
-struct Downsample {
+struct ConvBn {
     conv: Conv2d,
     bn: BatchNorm2d,
 }
 
+impl ConvBn {
+    fn new(p: &Params, (c, b): (&str, &str), cin: i64, cout: i64, k: i64, o: ConvOpts) -> ConvBn {
+        ConvBn {
+            conv: conv(&p.sub(c), cin, cout, k, o),
+            bn: BatchNorm2d::new(&p.sub(b), cout),
+        }
+    }
+
+    /// BatchNorm (eval) folded into the conv: w * g / sqrt(v + eps), b - m * g / sqrt(v + eps).
+    fn fold(&self) -> (Tensor, Tensor) {
+        let bn = &self.bn;
+        let scale = &bn.weight / (&bn.running_var + 1e-5).sqrt();
+        let w = &self.conv.weight * scale.view([-1, 1, 1, 1]);
+        let b = &bn.bias - &bn.running_mean * &scale;
+        (w, b)
+    }
+
+    /// What the folded weights depend on: each tensor's storage and version counter.
+    fn key(&self, out: &mut Vec<(usize, i64)>) {
+        let bn = &self.bn;
+        for t in [
+            &self.conv.weight,
+            &bn.weight,
+            &bn.bias,
+            &bn.running_mean,
+            &bn.running_var,
+        ] {
+            out.push((t.data_ptr() as usize, t.internal_version()));
+        }
+    }
+
+    fn forward(&self, x: &Tensor, (w, b): &(Tensor, Tensor)) -> Tensor {
+        let c = &self.conv;
+        x.conv2d(
+            w,
+            Some(b),
+            [c.stride, c.stride],
+            [c.padding, c.padding],
+            [c.dilation, c.dilation],
+            1,
+        )
+    }
+
+    /// Without folding (the reference order of operations; for tests).
+    fn forward_unfolded(&self, x: &Tensor) -> Tensor {
+        self.bn.forward_t(&self.conv.forward(x), false)
+    }
+}
+
+/// A basic block (convs 3x3, 3x3) or a bottleneck (1x1, 3x3, 1x1), then the shortcut.
 #[derive(Debug)]
-enum Block {
-    Basic {
-        conv1: Conv2d,
-        bn1: BatchNorm2d,
-        conv2: Conv2d,
-        bn2: BatchNorm2d,
-        downsample: Option<Downsample>,
-    },
-    Bottleneck {
-        conv1: Conv2d,
-        bn1: BatchNorm2d,
-        conv2: Conv2d,
-        bn2: BatchNorm2d,
-        conv3: Conv2d,
-        bn3: BatchNorm2d,
-        downsample: Option<Downsample>,
-    },
+struct Block {
+    convs: Vec<ConvBn>,
+    downsample: Option<ConvBn>,
 }
 
 fn conv(p: &Params, cin: i64, cout: i64, k: i64, o: ConvOpts) -> Conv2d {
@@ -64,73 +103,63 @@ impl Block {
     ) -> Block {
         let expansion = if bottleneck { 4 } else { 1 };
         let downsample = (stride != 1 || inplanes != planes * expansion).then(|| {
-            let d = p.sub("downsample");
-            Downsample {
-                conv: conv(
-                    &d.sub(0),
-                    inplanes,
-                    planes * expansion,
-                    1,
-                    ConvOpts::default().stride(stride),
-                ),
-                bn: BatchNorm2d::new(&d.sub(1), planes * expansion),
-            }
+            ConvBn::new(
+                &p.sub("downsample"),
+                ("0", "1"),
+                inplanes,
+                planes * expansion,
+                1,
+                ConvOpts::default().stride(stride),
+            )
         });
         let k3 = ConvOpts::k3(dilation).stride(stride);
-        if bottleneck {
-            Block::Bottleneck {
-                conv1: conv(&p.sub("conv1"), inplanes, planes, 1, ConvOpts::default()),
-                bn1: BatchNorm2d::new(&p.sub("bn1"), planes),
-                conv2: conv(&p.sub("conv2"), planes, planes, 3, k3),
-                bn2: BatchNorm2d::new(&p.sub("bn2"), planes),
-                conv3: conv(&p.sub("conv3"), planes, planes * 4, 1, ConvOpts::default()),
-                bn3: BatchNorm2d::new(&p.sub("bn3"), planes * 4),
-                downsample,
-            }
+        let one = ConvOpts::default();
+        let convs = if bottleneck {
+            vec![
+                ConvBn::new(p, ("conv1", "bn1"), inplanes, planes, 1, one),
+                ConvBn::new(p, ("conv2", "bn2"), planes, planes, 3, k3),
+                ConvBn::new(p, ("conv3", "bn3"), planes, planes * 4, 1, one),
+            ]
         } else {
-            Block::Basic {
-                conv1: conv(&p.sub("conv1"), inplanes, planes, 3, k3),
-                bn1: BatchNorm2d::new(&p.sub("bn1"), planes),
-                conv2: conv(&p.sub("conv2"), planes, planes, 3, ConvOpts::k3(dilation)),
-                bn2: BatchNorm2d::new(&p.sub("bn2"), planes),
-                downsample,
-            }
-        }
+            vec![
+                ConvBn::new(p, ("conv1", "bn1"), inplanes, planes, 3, k3),
+                ConvBn::new(
+                    p,
+                    ("conv2", "bn2"),
+                    planes,
+                    planes,
+                    3,
+                    ConvOpts::k3(dilation),
+                ),
+            ]
+        };
+        Block { convs, downsample }
     }
 
-    fn forward(&self, x: &Tensor) -> Tensor {
-        let bn = |b: &BatchNorm2d, t: &Tensor| b.forward_t(t, false);
-        let shortcut = |d: &Option<Downsample>| match d {
-            Some(d) => bn(&d.bn, &d.conv.forward(x)),
-            None => x.shallow_clone(),
+    fn conv_bns(&self) -> impl Iterator<Item = &ConvBn> {
+        self.convs.iter().chain(self.downsample.as_ref())
+    }
+
+    /// `folded`: this block's folded (weight, bias) pairs, in `conv_bns` order; `None`
+    /// runs conv and BatchNorm separately.
+    fn forward(&self, x: &Tensor, folded: Option<&[(Tensor, Tensor)]>) -> Tensor {
+        let apply = |i: usize, t: &Tensor| match folded {
+            Some(f) => self.conv_bns().nth(i).unwrap().forward(t, &f[i]),
+            None => self.conv_bns().nth(i).unwrap().forward_unfolded(t),
         };
-        match self {
-            Block::Basic {
-                conv1,
-                bn1,
-                conv2,
-                bn2,
-                downsample,
-            } => {
-                let y = bn(bn1, &conv1.forward(x)).relu();
-                let y = bn(bn2, &conv2.forward(&y));
-                (y + shortcut(downsample)).relu()
-            }
-            Block::Bottleneck {
-                conv1,
-                bn1,
-                conv2,
-                bn2,
-                conv3,
-                bn3,
-                downsample,
-            } => {
-                let y = bn(bn1, &conv1.forward(x)).relu();
-                let y = bn(bn2, &conv2.forward(&y)).relu();
-                let y = bn(bn3, &conv3.forward(&y));
-                (y + shortcut(downsample)).relu()
+        let n = self.convs.len();
+        let mut y = x.shallow_clone();
+        for i in 0..n {
+            y = apply(i, &y);
+            if i + 1 < n {
+                y = y.relu();
             }
         }
+        let shortcut = match &self.downsample {
+            Some(_) => apply(n, x),
+            None => x.shallow_clone(),
+        };
+        (y + shortcut).relu()
     }
 }
 
@@ -141,12 +170,28 @@ pub struct Features {
     pub layer4: Tensor,
 }
 
-#[derive(Debug)]
+/// The folded (weight, bias) pairs and what they were computed from.
+struct Folded {
+    key: Vec<(usize, i64)>,
+    pairs: Vec<(Tensor, Tensor)>,
+}
+
 pub struct Backbone {
     kind: BackboneKind,
-    conv1: Conv2d,
-    bn1: BatchNorm2d,
+    stem: ConvBn,
     layers: Vec<Vec<Block>>,
+    /// BatchNorm folded into the convs (the backbone only ever runs in eval mode), made on
+    /// the first forward pass and remade whenever a weight or statistic has changed since
+    /// (loaded, moved): ~100 fewer passes over large feature maps.
+    folded: Mutex<Option<Folded>>,
+}
+
+impl std::fmt::Debug for Backbone {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Backbone")
+            .field("kind", &self.kind)
+            .finish()
+    }
 }
 
 /// Multi-grid (1, 2, 4) on top of layer4's base dilation 2.
@@ -157,14 +202,14 @@ impl Backbone {
     pub fn new(p: &Params, kind: BackboneKind) -> Backbone {
         let bottleneck = kind.bottleneck();
         let expansion = if bottleneck { 4 } else { 1 };
-        let conv1 = conv(
-            &p.sub("conv1"),
+        let stem = ConvBn::new(
+            p,
+            ("conv1", "bn1"),
             3,
             64,
             7,
             ConvOpts::default().stride(2).padding(3),
         );
-        let bn1 = BatchNorm2d::new(&p.sub("bn1"), 64);
         let strides = [1, 2, 2, 1];
         let planes = [64, 128, 256, 512];
         let mut inplanes = 64;
@@ -195,9 +240,9 @@ impl Backbone {
         }
         Backbone {
             kind,
-            conv1,
-            bn1,
+            stem,
             layers,
+            folded: Mutex::new(None),
         }
     }
 
@@ -205,21 +250,112 @@ impl Backbone {
         self.kind
     }
 
+    fn conv_bns(&self) -> impl Iterator<Item = &ConvBn> {
+        std::iter::once(&self.stem).chain(
+            self.layers
+                .iter()
+                .flat_map(|l| l.iter().flat_map(|b| b.conv_bns())),
+        )
+    }
+
+    /// The folded pairs, remade if anything they depend on changed.
+    fn folded(&self) -> Vec<(Tensor, Tensor)> {
+        let mut key = Vec::new();
+        self.conv_bns().for_each(|c| c.key(&mut key));
+        let mut guard = self.folded.lock().unwrap_or_else(|e| e.into_inner());
+        if guard.as_ref().is_none_or(|f| f.key != key) {
+            let pairs = self.conv_bns().map(ConvBn::fold).collect();
+            *guard = Some(Folded { key, pairs });
+        }
+        let f = guard.as_ref().unwrap();
+        f.pairs
+            .iter()
+            .map(|(w, b)| (w.shallow_clone(), b.shallow_clone()))
+            .collect()
+    }
+
     /// Always eval mode and no gradient (frozen).
     pub fn forward(&self, image: &Tensor) -> Features {
         tch::no_grad(|| {
-            let x = self.bn1.forward_t(&self.conv1.forward(image), false).relu();
-            let x = x.max_pool2d([3, 3], [2, 2], [1, 1], [1, 1], false);
-            let run = |x: Tensor, blocks: &[Block]| blocks.iter().fold(x, |x, b| b.forward(&x));
-            let l1 = run(x, &self.layers[0]);
-            let layer2 = run(l1, &self.layers[1]);
-            let layer3 = run(layer2.shallow_clone(), &self.layers[2]);
-            let layer4 = run(layer3.shallow_clone(), &self.layers[3]);
-            Features {
-                layer2,
-                layer3,
-                layer4,
-            }
+            let folded = self.folded();
+            self.run(image, Some(&folded))
         })
+    }
+
+    /// The same with conv and BatchNorm applied separately (the reference's order of
+    /// operations).
+    pub fn forward_unfolded(&self, image: &Tensor) -> Features {
+        tch::no_grad(|| self.run(image, None))
+    }
+
+    fn run(&self, image: &Tensor, folded: Option<&[(Tensor, Tensor)]>) -> Features {
+        let mut at = 0;
+        let mut take = |n: usize| {
+            let s = folded.map(|f| &f[at..at + n]);
+            at += n;
+            s
+        };
+        let x = match take(1) {
+            Some(f) => self.stem.forward(image, &f[0]),
+            None => self.stem.forward_unfolded(image),
+        }
+        .relu();
+        let mut x = x.max_pool2d([3, 3], [2, 2], [1, 1], [1, 1], false);
+        let mut outs = Vec::new();
+        for layer in &self.layers {
+            for b in layer {
+                let n = b.conv_bns().count();
+                x = b.forward(&x, take(n));
+            }
+            outs.push(x.shallow_clone());
+        }
+        Features {
+            layer2: outs[1].shallow_clone(),
+            layer3: outs[2].shallow_clone(),
+            layer4: outs[3].shallow_clone(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::layers::InitMode;
+    use tch::{Device, Kind};
+
+    #[test]
+    fn folded_batchnorm_matches_and_follows_new_weights() {
+        tch::manual_seed(4);
+        let vs = tch::nn::VarStore::new(Device::Cpu);
+        let p = Params::new(vs.root(), false, InitMode::Random);
+        let bb = Backbone::new(&p, BackboneKind::Resnet18);
+        // Non-trivial statistics.
+        tch::no_grad(|| {
+            for (name, mut t) in vs.variables() {
+                if name.ends_with("running_var") {
+                    let _ = t.uniform_(0.5, 2.0);
+                } else if name.ends_with("running_mean") || name.ends_with("bn1.bias") {
+                    let _ = t.uniform_(-0.2, 0.2);
+                }
+            }
+        });
+        let x = Tensor::randn([1, 3, 64, 64], (Kind::Float, Device::Cpu));
+        let close = |a: &Features, b: &Features| {
+            let d = (&a.layer4 - &b.layer4).abs().max().double_value(&[]);
+            let s = a.layer4.abs().max().double_value(&[]);
+            assert!(d <= 1e-4 * s, "{d} vs scale {s}");
+        };
+        let a = bb.forward(&x);
+        close(&a, &bb.forward_unfolded(&x));
+        assert_eq!(a.layer2.size(), vec![1, 128, 8, 8]);
+        assert_eq!(a.layer4.size(), vec![1, 512, 4, 4]);
+        // Weights loaded after a forward pass are seen by the next one.
+        tch::no_grad(|| {
+            let mut v = vs.variables()["layer4.1.bn2.running_var"].shallow_clone();
+            let _ = v.fill_(9.0);
+        });
+        let b = bb.forward(&x);
+        close(&b, &bb.forward_unfolded(&x));
+        assert!((&a.layer4 - &b.layer4).abs().max().double_value(&[]) > 1e-3);
     }
 }
