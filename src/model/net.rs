@@ -168,6 +168,9 @@ impl Net {
 
     /// Logits [B,1,S,S]. `train` turns on dropout and batch statistics in the trainable
     /// part; gradients flow to the trainable variables unless called under `no_grad`.
+    ///
+    /// # Panics
+    /// On token ids for a model without a learned embedding (see `word_vectors`).
     pub fn forward_t(
         &self,
         image: &Tensor,
@@ -376,6 +379,14 @@ mod tests {
                 "{arch:?}: a real word changed the logits by {change} only"
             );
         }
+    }
+
+    #[test]
+    fn a_model_can_move_to_a_worker_thread() {
+        fn send<T: Send>() {}
+        send::<Net>();
+        send::<crate::model::model_file::Model>();
+        send::<Box<dyn crate::model::predict::Segmenter>>();
     }
 
     #[test]
