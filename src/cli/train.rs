@@ -346,6 +346,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         train: train_set,
         val: val_set,
     };
+    let has_val = !data.val.is_empty();
     let cancel = install_interrupt_handler();
     let mut bar: Option<indicatif::ProgressBar> = None;
     let mut loss_sum = 0.0;
@@ -366,6 +367,13 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 val,
                 trainable,
             } => {
+                if *epoch > *epochs {
+                    println!(
+                        "{} has finished its {epochs} epoch(s); give a larger --epochs to go on",
+                        a.out.display()
+                    );
+                    return;
+                }
                 println!(
                     "training {} ({train} training, {val} validation samples; {batches} batches \
                      of {} an epoch; {trainable} trainable parameters) on {device:?}; epoch \
@@ -464,7 +472,11 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             outcome.epochs,
             outcome
                 .best
-                .map(|(e, v)| format!(" (best epoch {e}: {v:.4})"))
+                .map(|(e, v)| if has_val {
+                    format!(" (best epoch {e}: val PGM {v:.2}%)")
+                } else {
+                    format!(" (best epoch {e}: train loss {v:.4}; no validation samples)")
+                })
                 .unwrap_or_default(),
             a.out.join(train::BEST_MODEL).display()
         );
