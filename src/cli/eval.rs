@@ -58,6 +58,10 @@ pub fn paper_split(split: Split) -> Option<PaperSplit> {
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
     super::train::set_threads(a.threads);
+    if let Some(t) = a.threshold {
+        anyhow::ensure!((0.0..=1.0).contains(&t), "--threshold {t} is not in [0, 1]");
+    }
+    anyhow::ensure!(a.batch >= 1, "--batch must be at least 1");
     let split = Split::parse(&a.split).with_context(|| {
         format!(
             "--split {:?}: one of train, val, test, regseg_test",
@@ -97,7 +101,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         .progress_chars("=> "),
     );
     let mut progress = |done: usize, _: usize| bar.set_position(done as u64);
-    let (result, name, threshold): (EvalResult, String, f32) =
+    let (result, name): (EvalResult, String) =
         if crate::model::torchscript::is_torchscript(&a.model) {
             let seg = crate::model::predict::open(&a.model, device)?;
             let threshold = a.threshold.unwrap_or(seg.threshold() as f32);
@@ -109,7 +113,6 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             (
                 eval::evaluate_segmenter(seg.as_ref(), &samples, &opts, &mut progress)?,
                 seg.describe(),
-                threshold,
             )
         } else {
             let model = Model::load(&a.model, device)?;
@@ -124,14 +127,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             (
                 eval::evaluate_model(&model, &samples, &opts, &mut progress)?,
                 name,
-                threshold,
             )
         };
     bar.finish_and_clear();
-    anyhow::ensure!(
-        (0.0..=1.0).contains(&threshold),
-        "--threshold {threshold} is not in [0, 1]"
-    );
     let paper = paper_split(split);
     let json = report_json(&result, &a.model, &source, split, paper)?;
     let markdown = result.report.to_markdown(&ReportOptions {
