@@ -1,14 +1,18 @@
 //! One file per subcommand; each exposes an `Args` struct (clap) and `run`.
 
+pub mod eval;
 pub mod export;
 pub mod gui;
 pub mod history;
 pub mod import;
+pub mod model;
+pub mod predict;
 pub mod reopen;
 pub mod roster;
 pub mod status;
 pub mod submit;
 pub mod synth;
+pub mod train;
 pub mod verify;
 pub mod vote;
 mod workflow_common;
