@@ -9,7 +9,7 @@
 
 use std::collections::HashSet;
 use std::io::BufReader;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use tch::Device;
@@ -59,9 +59,64 @@ pub fn load_word_vectors(
         }
         return Ok(v);
     }
+    // GloVe 840B is 5.6 GB: stream it once per vocabulary, then read the cached subset.
+    let cache = keep.and_then(|k| glove_cache_path(path, dim, k));
+    if let Some(c) = &cache
+        && c.exists()
+        && let Ok(v) = model_file::load_vocabulary(c, dim)
+    {
+        return Ok(v);
+    }
     let f = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
-    Vocabulary::read_glove_text(BufReader::with_capacity(1 << 20, f), dim, keep)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    let v = Vocabulary::read_glove_text(BufReader::with_capacity(1 << 20, f), dim, keep)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    if let Some(c) = &cache {
+        // A cache that cannot be written costs the next run a re-read, nothing more.
+        let written = c
+            .parent()
+            .map(std::fs::create_dir_all)
+            .transpose()
+            .map_err(anyhow::Error::from)
+            .and_then(|_| model_file::save_vocabulary(c, &v));
+        if let Err(e) = written {
+            eprintln!("warning: GloVe subset not cached in {}: {e:#}", c.display());
+        }
+    }
+    Ok(v)
+}
+
+/// Where the subset of `glove` for `vocab` is cached: `<data home>/glove-cache/`, named
+/// by the GloVe file's path, size and modification time and the vocabulary (sorted), so a
+/// changed file or vocabulary is read afresh.
+pub fn glove_cache_path(glove: &Path, dim: usize, vocab: &HashSet<String>) -> Option<PathBuf> {
+    use sha2::{Digest, Sha256};
+    let meta = std::fs::metadata(glove).ok()?;
+    let modified = meta
+        .modified()
+        .ok()?
+        .duration_since(std::time::UNIX_EPOCH)
+        .ok()?
+        .as_nanos();
+    let mut words: Vec<&String> = vocab.iter().collect();
+    words.sort();
+    let mut h = Sha256::new();
+    h.update(
+        std::fs::canonicalize(glove)
+            .ok()?
+            .to_string_lossy()
+            .as_bytes(),
+    );
+    h.update(format!("\0{}\0{modified}\0{dim}", meta.len()).as_bytes());
+    for w in words {
+        h.update(b"\0");
+        h.update(w.as_bytes());
+    }
+    let key = hex::encode(&h.finalize()[..16]);
+    Some(
+        crate::core::sample_project::data_home()
+            .join("glove-cache")
+            .join(format!("{key}.safetensors")),
+    )
 }
 
 fn is_regseg_vocabulary(path: &Path) -> bool {
