@@ -15,23 +15,8 @@ use regseg::model::torchscript::{self, Output as TsOutput, TorchScriptModel};
 use regseg::model::vocab::Vocabulary;
 use tch::{Device, Kind, Tensor};
 
-fn regseg(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_regseg"))
-        .args(args)
-        .env("REGSEG_DEVICE", "cpu")
-        .output()
-        .unwrap()
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "stdout: {}\nstderr: {}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
+mod common;
+use common::{ok, regseg};
 
 fn fails(out: &Output) -> String {
     assert!(

@@ -7,7 +7,6 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, MutexGuard};
 
@@ -38,23 +37,8 @@ fn lock() -> MutexGuard<'static, ()> {
     g
 }
 
-fn regseg(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_regseg"))
-        .args(args)
-        .env("REGSEG_DEVICE", "cpu")
-        .output()
-        .unwrap()
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "stdout: {}\nstderr: {}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
+mod common;
+use common::{ok, regseg};
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

@@ -3,24 +3,9 @@
 
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn regseg(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_regseg"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "stdout: {}\nstderr: {}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
+mod common;
+use common::{ok, regseg};
 
 fn synth_project(dir: &Path, masks: &str) -> (String, Vec<String>) {
     let data = dir.join("synth");

@@ -74,3 +74,23 @@ pub fn python() -> std::path::PathBuf {
     );
     path
 }
+
+/// Runs the `regseg` binary (on the CPU, whatever the machine has).
+pub fn regseg(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_regseg"))
+        .args(args)
+        .env("REGSEG_DEVICE", "cpu")
+        .output()
+        .unwrap()
+}
+
+/// The stdout of a run that must have succeeded (both streams shown if not).
+pub fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "stdout: {}\nstderr: {}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
