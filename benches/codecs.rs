@@ -17,21 +17,8 @@ use regseg::core::{mask_png, rle};
 const W: u32 = 1600;
 const H: u32 = 900;
 
-/// splitmix64: a tiny deterministic generator, so the Python side sees fixed masks.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-}
+mod common;
+use common::Rng;
 
 /// The road ahead: rows 450..900 filled between two converging edges that wobble by a
 /// few pixels, plus specks along the edges like a brush leaves.

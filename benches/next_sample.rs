@@ -20,18 +20,8 @@ const W: u32 = 1600;
 const H: u32 = 900;
 const IMAGES: usize = 5;
 
-/// splitmix64, so every run benches the same files.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-}
+mod common;
+use common::Rng;
 
 /// Sky, a road and its edges, blocky "buildings", plus per-pixel noise: noise is what
 /// makes a real photo cost hundreds of kB as JPEG.
