@@ -2,6 +2,8 @@
 
 pub mod annotate;
 pub mod dashboard;
+mod dashboard_flow;
+mod draft_flow;
 mod draft_writer;
 mod history_view;
 pub mod image_loader;
@@ -28,7 +30,8 @@ use annotate::coords::ImageTransform;
 use annotate::overlay_texture::OverlayStyle;
 use annotate::tools::Tools;
 use annotate::view::{Action, AnnotateView, ImageSlot, Start};
-use draft_writer::{DraftWriter, Written};
+use draft_flow::{DraftMark, InFlight};
+use draft_writer::DraftWriter;
 use image_loader::{ImageLoader, Loaded};
 use prefs::Prefs;
 use start_view::{StartAction, StartView};
@@ -44,15 +47,6 @@ pub enum View {
 
 /// How often unsaved edits are written as a draft.
 pub const AUTOSAVE_EVERY: Duration = Duration::from_secs(3);
-
-/// Where the current sample's draft stands: the edit count last sent to the writer, and
-/// when the writer last confirmed a save.
-struct DraftMark {
-    token: String,
-    sent_edits: u64,
-    sent_at: Instant,
-    saved_at: Option<String>,
-}
 
 /// The last thing the app has to say in the status bar.
 struct Notice {
@@ -103,12 +97,6 @@ pub struct RegsegApp {
     /// coming back to a sample before its save lands, or after a failed save, restores
     /// from here, so nothing painted is lost to the race or the error.
     in_flight: std::collections::HashMap<String, InFlight>,
-}
-
-struct InFlight {
-    draft: crate::core::drafts::Draft,
-    /// Saves sent and not yet answered.
-    pending: u32,
 }
 
 const SUBMIT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Enter);
@@ -164,25 +152,6 @@ impl RegsegApp {
         .resume_draft()
     }
 
-    /// After a crash or kill, opens on the sample whose draft was saved last, so the work
-    /// in progress is the first thing shown (restored, with a notice, when it loads).
-    fn resume_draft(mut self) -> Self {
-        let newest = self.draft_store.tokens().ok().and_then(|tokens| {
-            tokens
-                .into_iter()
-                .filter_map(|t| {
-                    let record = self.draft_store.dir().join(format!("{t}.json"));
-                    let modified = std::fs::metadata(record).ok()?.modified().ok()?;
-                    Some((modified, t))
-                })
-                .max()
-        });
-        if let Some(i) = newest.and_then(|(_, t)| self.project.sample_index(&t)) {
-            self.selected = i;
-        }
-        self
-    }
-
     /// Remembers this project, its user and the overlay colour in the prefs file at
     /// `path` (recent projects for the start screen; what plain `regseg` opens next).
     pub fn remember_in(&mut self, path: std::path::PathBuf) {
@@ -214,88 +183,6 @@ impl RegsegApp {
                 text: format!("preferences not saved: {e}"),
                 error: true,
             });
-        }
-    }
-
-    /// How often edits are autosaved (tests use a short interval).
-    pub fn set_autosave_interval(&mut self, every: Duration) {
-        self.autosave_every = every;
-    }
-
-    /// Sends the current mask to the draft writer if it changed since the last send and,
-    /// unless `now`, the interval has passed.
-    fn autosave(&mut self, now: bool) {
-        let (Some(writer), Some(editing)) = (&self.draft_writer, &self.annotate.editing) else {
-            return;
-        };
-        let session = &editing.session;
-        // Mid-stroke, wait for the stroke to end (unless leaving the sample).
-        if session.is_stroking() && !now {
-            return;
-        }
-        let edits = session.edits();
-        let mark = match &mut self.draft {
-            Some(m) if m.token == session.token() => m,
-            _ => return,
-        };
-        if edits == mark.sent_edits || (!now && mark.sent_at.elapsed() < self.autosave_every) {
-            return;
-        }
-        let draft = crate::core::drafts::Draft {
-            token: session.token().to_string(),
-            mask: session.mask().clone(),
-            base_revision: session.base_revision(),
-            time_spent: session.elapsed_secs(),
-            saved_at: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true),
-        };
-        writer.save(
-            &draft.token,
-            draft.mask.clone(),
-            draft.base_revision,
-            draft.time_spent,
-        );
-        let entry = self
-            .in_flight
-            .entry(draft.token.clone())
-            .or_insert(InFlight {
-                draft: draft.clone(),
-                pending: 0,
-            });
-        entry.draft = draft;
-        entry.pending += 1;
-        mark.sent_edits = edits;
-        mark.sent_at = Instant::now();
-    }
-
-    fn receive_drafts(&mut self) {
-        let Some(writer) = &self.draft_writer else {
-            return;
-        };
-        for written in writer.poll() {
-            match written {
-                Written::Saved { token, saved_at } => {
-                    if let Some(f) = self.in_flight.get_mut(&token) {
-                        f.pending = f.pending.saturating_sub(1);
-                        if f.pending == 0 {
-                            self.in_flight.remove(&token);
-                        }
-                    }
-                    if let Some(m) = self.draft.as_mut().filter(|m| m.token == token) {
-                        m.saved_at = Some(saved_at);
-                    }
-                }
-                Written::Discarded => {}
-                Written::Failed { token, error } => {
-                    // Kept in memory (pending or not) until a later save succeeds.
-                    if let Some(f) = self.in_flight.get_mut(&token) {
-                        f.pending = f.pending.saturating_sub(1);
-                    }
-                    self.notice = Some(Notice {
-                        text: format!("draft of {token} not saved: {error}"),
-                        error: true,
-                    });
-                }
-            }
         }
     }
 
@@ -546,57 +433,6 @@ impl RegsegApp {
         }
     }
 
-    /// The user's unsubmitted draft of `token`, if one was left (after a crash, a kill or
-    /// a move to another sample), with a notice saying so. A draft that cannot be used is
-    /// left on disk and said why.
-    fn restore_draft(
-        &mut self,
-        token: &str,
-        size: [u32; 2],
-        latest: Option<u32>,
-    ) -> Option<crate::core::drafts::Draft> {
-        let in_memory = self.in_flight.get(token).map(|f| f.draft.clone());
-        let draft = match in_memory
-            .map(|d| Ok(Some(d)))
-            .unwrap_or_else(|| self.draft_store.load(token))
-        {
-            Ok(d) => d?,
-            Err(e) => {
-                self.notice = Some(Notice {
-                    text: format!("your draft of {token} cannot be restored: {e}"),
-                    error: true,
-                });
-                return None;
-            }
-        };
-        if [draft.mask.width(), draft.mask.height()] != size {
-            self.notice = Some(Notice {
-                text: format!(
-                    "your draft of {token} is {} x {} but the image is {} x {}; not restored",
-                    draft.mask.width(),
-                    draft.mask.height(),
-                    size[0],
-                    size[1]
-                ),
-                error: true,
-            });
-            return None;
-        }
-        let newer = match (latest, draft.base_revision) {
-            (Some(l), Some(b)) if l > b => format!("; revision {l} was submitted since"),
-            (Some(l), None) => format!("; revision {l} was submitted since"),
-            _ => String::new(),
-        };
-        self.notice = Some(Notice {
-            text: format!(
-                "restored your unsubmitted draft of {token} (saved {}){newer}",
-                short_time(&draft.saved_at)
-            ),
-            error: false,
-        });
-        Some(draft)
-    }
-
     fn select(&mut self, index: usize) {
         if index < self.project.samples().len() {
             self.selected = index;
@@ -649,25 +485,6 @@ impl RegsegApp {
             m.saved_at = None;
         }
         Ok(format!("submitted revision {revision} of {token}"))
-    }
-
-    /// Deletes the current sample's draft and reloads it from its latest revision.
-    fn discard_draft(&mut self) {
-        let Some(token) = self.editing_token().map(str::to_string) else {
-            return;
-        };
-        if let Some(writer) = &self.draft_writer {
-            writer.discard(&token);
-        }
-        self.in_flight.remove(&token);
-        self.discarded_draft = Some(token.clone());
-        // Forget the sample so the next frame loads it afresh (the image is cached).
-        self.annotate.shown = None;
-        self.draft = None;
-        self.notice = Some(Notice {
-            text: format!("discarded your draft of {token}"),
-            error: false,
-        });
     }
 
     fn set_category(&mut self, category: crate::core::category::Category) {
@@ -992,44 +809,6 @@ impl RegsegApp {
                 self.history
                     .show(ui, token, wf.state(), wf.masks(), &self.user);
             });
-    }
-
-    fn dashboard_panel(&mut self, ui: &mut egui::Ui) {
-        let mut actions = Vec::new();
-        egui::CentralPanel::default_margins().show(ui, |ui| {
-            let Ok(wf) = &self.workflow else {
-                ui.label("The workflow could not be read; see the top bar.");
-                return;
-            };
-            actions = self.dashboard.show(ui, wf, &self.project, &self.user);
-        });
-        for action in actions {
-            use dashboard::DashboardAction as D;
-            let (ok, text) = match (action, &mut self.workflow) {
-                (D::Message { text, error }, _) => (!error, text),
-                (_, Err(e)) => (false, e.clone()),
-                (D::SetRoster { member, roles }, Ok(wf)) => match wf.set_roster(&member, roles) {
-                    Ok(_) => (true, format!("roster: {member} updated")),
-                    Err(e) => (false, format!("roster not changed: {e}")),
-                },
-                (D::SetSettings(settings), Ok(wf)) => {
-                    let r = wf.set_settings(settings);
-                    self.dashboard.settings_applied();
-                    match r {
-                        Ok(_) => (true, "review settings changed".into()),
-                        Err(e) => (false, format!("settings not changed: {e}")),
-                    }
-                }
-                (D::Reopen { token, reason }, Ok(wf)) => match wf.reopen(&token, &reason) {
-                    Ok(_) => {
-                        self.dashboard.reopened();
-                        (true, format!("{token} reopened"))
-                    }
-                    Err(e) => (false, format!("not reopened: {e}")),
-                },
-            };
-            self.notice = Some(Notice { text, error: !ok });
-        }
     }
 
     /// The queue on the left and the sample being annotated in the middle.
