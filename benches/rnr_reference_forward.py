@@ -14,7 +14,7 @@ Two uses:
   --check MODEL.safetensors --out IO.safetensors [--seed 0] [--real-words 12]
       loads a regseg model file (its config from the header, every tensor by name,
       strictly), runs it on seeded random inputs and writes inputs and logits, so the Rust
-      side can check that it computes the same (tests/model.rs,
+      side can check that it computes the same (tests/model/model_files.rs,
       `reference_pytorch_agrees`).
 
 Only numpy and torch are needed. The wheel that `./dev setup` puts under

@@ -46,8 +46,23 @@ pub struct ImportReport {
 
 /// Reads word vectors: a regseg vocabulary file (safetensors, as `model export` or a
 /// GloVe cache writes it) or the GloVe text format (streamed; only the words in `keep`
-/// are kept when given).
+/// are kept when given, and that subset is cached in [`glove_cache_dir`]).
 pub fn load_word_vectors(
+    path: &Path,
+    dim: usize,
+    keep: Option<&HashSet<String>>,
+) -> anyhow::Result<Vocabulary> {
+    load_word_vectors_cached_in(&glove_cache_dir(), path, dim, keep)
+}
+
+/// The GloVe subset cache: `<data home>/glove-cache/`.
+pub fn glove_cache_dir() -> PathBuf {
+    crate::core::sample_project::data_home().join("glove-cache")
+}
+
+/// [`load_word_vectors`] with the subset cached in `cache_dir`.
+pub fn load_word_vectors_cached_in(
+    cache_dir: &Path,
     path: &Path,
     dim: usize,
     keep: Option<&HashSet<String>>,
@@ -60,7 +75,7 @@ pub fn load_word_vectors(
         return Ok(v);
     }
     // GloVe 840B is 5.6 GB: stream it once per vocabulary, then read the cached subset.
-    let cache = keep.and_then(|k| glove_cache_path(path, dim, k));
+    let cache = keep.and_then(|k| glove_cache_path(cache_dir, path, dim, k));
     if let Some(c) = &cache
         && c.exists()
         && let Ok(v) = model_file::load_vocabulary(c, dim)
@@ -85,10 +100,15 @@ pub fn load_word_vectors(
     Ok(v)
 }
 
-/// Where the subset of `glove` for `vocab` is cached: `<data home>/glove-cache/`, named
-/// by the GloVe file's path, size and modification time and the vocabulary (sorted), so a
-/// changed file or vocabulary is read afresh.
-pub fn glove_cache_path(glove: &Path, dim: usize, vocab: &HashSet<String>) -> Option<PathBuf> {
+/// Where in `cache_dir` the subset of `glove` for `vocab` is cached: named by the GloVe
+/// file's path, size and modification time and the vocabulary (sorted), so a changed file
+/// or vocabulary is read afresh.
+pub fn glove_cache_path(
+    cache_dir: &Path,
+    glove: &Path,
+    dim: usize,
+    vocab: &HashSet<String>,
+) -> Option<PathBuf> {
     use sha2::{Digest, Sha256};
     let meta = std::fs::metadata(glove).ok()?;
     let modified = meta
@@ -112,11 +132,7 @@ pub fn glove_cache_path(glove: &Path, dim: usize, vocab: &HashSet<String>) -> Op
         h.update(w.as_bytes());
     }
     let key = hex::encode(&h.finalize()[..16]);
-    Some(
-        crate::core::sample_project::data_home()
-            .join("glove-cache")
-            .join(format!("{key}.safetensors")),
-    )
+    Some(cache_dir.join(format!("{key}.safetensors")))
 }
 
 fn is_regseg_vocabulary(path: &Path) -> bool {

@@ -29,4 +29,6 @@ pub mod torchscript;
 pub mod train;
 pub mod train_data;
 pub mod train_optim;
+pub mod train_run;
+pub mod train_seeds;
 pub mod vocab;

@@ -3,23 +3,10 @@
 //! validation loss and PGM after every epoch (`eval`), a checkpoint every epoch, the best
 //! model by validation PGM, early stopping, and exact resume.
 //!
-//! A run folder holds:
-//! - `run.json`: the options, the data source and digest, sample counts;
-//! - `init.model`: the starting model file (config, vocabulary, the frozen backbone);
-//! - `checkpoint-epoch-NNN.safetensors` after each epoch, and `last.safetensors` (the
-//!   newest, also written when training is interrupted mid-epoch): every variable outside
-//!   the frozen backbone (trainable parameters and the BatchNorm statistics of trainable
-//!   layers), AdamW's moments (`adamw.m.<name>`, `adamw.v.<name>`), and in the header the
-//!   [`TrainState`] (epoch and batch position, schedule state, per-parameter AdamW steps,
-//!   seed, the partial epoch's loss sum);
-//! - `best.model`: a full model file (usable by `predict` and `eval`) of the best epoch;
-//! - `history.jsonl`: one [`EpochRecord`] per finished epoch.
+//! The run folder's files are `train_run`'s; the seeded streams are `train_seeds`'s.
 //!
-//! Determinism: every random draw is a pure function of the seed and the position in the
-//! run. The epoch's sample order and grayscale draws come from SplitMix64 streams keyed by
-//! (seed, epoch); before each batch libtorch's generator is re-seeded from (seed, epoch,
-//! batch), so dropout draws the same masks in a resumed run. With one CPU thread a run
-//! interrupted and resumed ends with the same weights, bit for bit, as one that was not.
+//! Determinism: with one CPU thread a run interrupted and resumed ends with the same
+//! weights, bit for bit, as one that was not.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -29,28 +16,28 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
-use tch::{Kind, Tensor};
+use tch::Kind;
 
 use super::eval::{self, EvalOptions};
-use super::model_file::{self, Model, Provenance};
-use super::net::{Net, bce_with_logits_loss, is_backbone_name};
+use super::model_file::{Model, Provenance};
+use super::net::{Net, bce_with_logits_loss};
 use super::preprocess::{self, WordBatch};
 use super::text_encoder::Words;
-use super::train_data::{self, DataSample, DataSource, Loader, PlanItem};
+use super::train_data::{self, DataSample, DataSource, Loader};
 use super::train_optim::{AdamW, AdamWConfig};
+pub use super::train_run::{
+    BEST_MODEL, EpochRecord, HISTORY, INIT_MODEL, LAST_CHECKPOINT, RUN_FILE, RunFile, TrainState,
+    checkpoint_name, history,
+};
+use super::train_run::{
+    RUN_FORMAT, exact, link_last, load_checkpoint, prune, read_history, save_best, save_checkpoint,
+    trainable_params, write_history,
+};
+use super::train_seeds::{dropout_seed, epoch_plan};
 use crate::core::train_schedule::{
     EarlyStoppingConfig, EpochMetrics, LrScheduleConfig, Monitor, PlateauConfig, PolyDecayConfig,
     StepUnit, TrainSchedule, TrainScheduleConfig,
 };
-
-pub const RUN_FILE: &str = "run.json";
-pub const INIT_MODEL: &str = "init.model";
-pub const LAST_CHECKPOINT: &str = "last.safetensors";
-pub const BEST_MODEL: &str = "best.model";
-pub const HISTORY: &str = "history.jsonl";
-const CHECKPOINT_FORMAT: &str = "regseg-checkpoint";
-const RUN_FORMAT: &str = "regseg-train-run";
-const KEY_STATE: &str = "regseg.train_state";
 
 /// The learning-rate schedule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -177,92 +164,6 @@ impl TrainOptions {
     }
 }
 
-/// `run.json`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunFile {
-    pub format: String,
-    pub version: u32,
-    pub created: String,
-    pub options: TrainOptions,
-    pub source: DataSource,
-    /// At most this many samples of each split were used.
-    pub max_samples: Option<usize>,
-    pub train_samples: usize,
-    pub val_samples: usize,
-    /// `train_data::digest` of the training samples, then of the validation samples.
-    pub train_digest: String,
-    pub val_digest: String,
-    pub model: String,
-}
-
-impl RunFile {
-    pub fn read(run_dir: &Path) -> anyhow::Result<RunFile> {
-        let path = run_dir.join(RUN_FILE);
-        let text = std::fs::read_to_string(&path).with_context(|| {
-            format!(
-                "reading {} (is {} a training run?)",
-                path.display(),
-                run_dir.display()
-            )
-        })?;
-        let run: RunFile =
-            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-        if run.format != RUN_FORMAT {
-            bail!("{}: not a regseg training run", path.display());
-        }
-        Ok(run)
-    }
-}
-
-/// Where the run stands: the header of a checkpoint.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TrainState {
-    /// Finished epochs.
-    pub epoch: u64,
-    /// Batches finished in epoch `epoch + 1`.
-    pub batch: usize,
-    pub schedule: TrainSchedule,
-    pub adamw: AdamWConfig,
-    pub adamw_steps: BTreeMap<String, u64>,
-    pub seed: u64,
-    pub train_digest: String,
-    /// Sum of batch loss x batch size over the partial epoch, and its sample count.
-    #[serde(with = "exact")]
-    pub loss_sum: f64,
-    pub samples: u64,
-    /// Training seconds spent in the partial epoch.
-    pub epoch_seconds: f64,
-    /// The learning rate of the partial epoch's first batch.
-    #[serde(with = "exact")]
-    pub epoch_lr: f64,
-}
-
-/// One line of `history.jsonl`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct EpochRecord {
-    pub epoch: u64,
-    pub train_loss: f64,
-    pub val_loss: Option<f64>,
-    /// Percent.
-    pub val_pgm: Option<f64>,
-    /// Overall IoU in percent at the run's threshold.
-    pub val_iou: Option<f64>,
-    /// The learning rate of the epoch's first and last batch, and the next epoch's first.
-    pub lr: f64,
-    pub lr_last: f64,
-    pub next_lr: f64,
-    /// Wall seconds of the epoch's batches (waiting for the loader included; a resumed
-    /// epoch counts both parts) and of its validation.
-    pub seconds: f64,
-    pub val_seconds: f64,
-    pub train_samples: u64,
-    pub samples_per_second: f64,
-    /// This epoch is the best so far (written to `best.model`).
-    pub best: bool,
-    /// Early stopping ended the run after this epoch.
-    pub stop: bool,
-}
-
 /// How a run starts.
 pub enum Start {
     /// A new run from this model (written to `init.model`).
@@ -329,203 +230,6 @@ pub struct TrainData<'a> {
     pub max_samples: Option<usize>,
     pub train: Vec<DataSample>,
     pub val: Vec<DataSample>,
-}
-
-// ---------------------------------------------------------------------------------------
-// Seeded streams
-
-/// SplitMix64.
-#[derive(Clone, Debug)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    pub fn new(seed: u64) -> SplitMix64 {
-        SplitMix64(seed)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1) with 53 bits.
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Uniform in [0, n) (n > 0), without modulo bias worth mentioning for n << 2^64.
-    pub fn below(&mut self, n: usize) -> usize {
-        ((self.next_u64() as u128 * n as u128) >> 64) as usize
-    }
-}
-
-/// A stream key from (seed, a, b, c).
-pub fn stream_seed(seed: u64, a: u64, b: u64, c: u64) -> u64 {
-    let mut r = SplitMix64::new(seed);
-    let mut x = r.next_u64();
-    for v in [a, b, c] {
-        x = SplitMix64::new(x ^ v.wrapping_mul(0xd134_2543_de82_ef95)).next_u64();
-    }
-    x
-}
-
-const STREAM_ORDER: u64 = 1;
-const STREAM_GRAY: u64 = 2;
-const STREAM_DROPOUT: u64 = 3;
-
-/// The batches of an epoch: a seeded shuffle of the `n` samples, cut into batches of
-/// `batch`, each sample grayscale with probability `p`. A last batch of one sample is
-/// dropped (see `TrainOptions::validate`).
-pub fn epoch_plan(seed: u64, epoch: u64, n: usize, batch: usize, p: f64) -> Vec<Vec<PlanItem>> {
-    let mut order: Vec<usize> = (0..n).collect();
-    let mut r = SplitMix64::new(stream_seed(seed, STREAM_ORDER, epoch, 0));
-    for i in (1..n).rev() {
-        let j = r.below(i + 1);
-        order.swap(i, j);
-    }
-    let mut g = SplitMix64::new(stream_seed(seed, STREAM_GRAY, epoch, 0));
-    let items: Vec<PlanItem> = order
-        .into_iter()
-        .map(|index| PlanItem {
-            index,
-            grayscale: g.next_f64() < p,
-        })
-        .collect();
-    let mut plan: Vec<Vec<PlanItem>> = items.chunks(batch.max(1)).map(<[_]>::to_vec).collect();
-    if plan.last().is_some_and(|b| b.len() < 2) {
-        plan.pop();
-    }
-    plan
-}
-
-/// libtorch's seed before batch `batch` (0-based) of `epoch`.
-pub fn dropout_seed(seed: u64, epoch: u64, batch: usize) -> i64 {
-    (stream_seed(seed, STREAM_DROPOUT, epoch, batch as u64) >> 1) as i64
-}
-
-// ---------------------------------------------------------------------------------------
-// Checkpoints
-
-/// The variables a checkpoint holds: everything outside the frozen backbone.
-fn checkpoint_vars(net: &Net) -> Vec<(String, Tensor)> {
-    let mut v: Vec<(String, Tensor)> = net
-        .var_store()
-        .variables()
-        .into_iter()
-        .filter(|(n, _)| !is_backbone_name(n))
-        .collect();
-    v.sort_by(|a, b| a.0.cmp(&b.0));
-    v
-}
-
-fn trainable_params(net: &Net) -> Vec<(String, Tensor)> {
-    net.var_store()
-        .variables()
-        .into_iter()
-        .filter(|(_, t)| t.requires_grad())
-        .collect()
-}
-
-pub fn checkpoint_name(epoch: u64) -> String {
-    format!("checkpoint-epoch-{epoch:03}.safetensors")
-}
-
-fn save_checkpoint(path: &Path, net: &Net, opt: &AdamW, state: &TrainState) -> anyhow::Result<()> {
-    let mut tensors = checkpoint_vars(net);
-    let (moments, _) = opt.state();
-    tensors.extend(moments);
-    let metadata = std::collections::HashMap::from([
-        ("regseg.format".to_string(), CHECKPOINT_FORMAT.to_string()),
-        ("regseg.format_version".to_string(), "1".to_string()),
-        (KEY_STATE.to_string(), serde_json::to_string(state)?),
-    ]);
-    model_file::write_tensors(path, tensors, metadata)
-}
-
-/// Reads a checkpoint into the network and optimiser; returns its state.
-pub fn load_checkpoint(path: &Path, net: &Net, opt: &mut AdamW) -> anyhow::Result<TrainState> {
-    let bytes = model_file::read_file(path)?;
-    let meta = model_file::metadata_of(&bytes, path)?;
-    if meta.get("regseg.format").map(String::as_str) != Some(CHECKPOINT_FORMAT) {
-        bail!("{}: not a regseg training checkpoint", path.display());
-    }
-    let state: TrainState = serde_json::from_str(
-        meta.get(KEY_STATE)
-            .with_context(|| format!("{}: no training state", path.display()))?,
-    )
-    .with_context(|| format!("{}: training state", path.display()))?;
-    let st = model_file::parse(&bytes, path)?;
-    let expected: Vec<_> = net
-        .var_specs()
-        .into_iter()
-        .filter(|v| !is_backbone_name(&v.name))
-        .collect();
-    let moments: Vec<String> = st
-        .names()
-        .into_iter()
-        .filter(|n| n.starts_with("adamw."))
-        .cloned()
-        .collect();
-    let ignore: Vec<&str> = moments.iter().map(String::as_str).collect();
-    let mismatch = model_file::check(&expected, &st, &ignore);
-    if !mismatch.is_empty() {
-        bail!(
-            "{}: the checkpoint does not match the run's model: {mismatch}",
-            path.display()
-        );
-    }
-    let names: Vec<&str> = expected.iter().map(|v| v.name.as_str()).collect();
-    model_file::copy_into(net, &st, &names)?;
-    opt.load_state(&mut |n| model_file::read_tensor(&st, n), &state.adamw_steps)
-        .with_context(|| format!("{}: optimiser state", path.display()))?;
-    Ok(state)
-}
-
-/// `last.safetensors` as a hard link to `from` (a copy where links do not work), swapped in
-/// atomically.
-fn link_last(run_dir: &Path, from: &Path) -> anyhow::Result<()> {
-    let last = run_dir.join(LAST_CHECKPOINT);
-    let tmp = run_dir.join(format!(".{LAST_CHECKPOINT}.tmp-{}", std::process::id()));
-    let _ = std::fs::remove_file(&tmp);
-    if std::fs::hard_link(from, &tmp).is_err() {
-        std::fs::copy(from, &tmp)
-            .with_context(|| format!("copying {} to {}", from.display(), tmp.display()))?;
-    }
-    std::fs::rename(&tmp, &last).with_context(|| format!("writing {}", last.display()))?;
-    crate::core::atomic_file::sync_dir(run_dir)?;
-    Ok(())
-}
-
-fn read_history(run_dir: &Path) -> anyhow::Result<Vec<EpochRecord>> {
-    let path = run_dir.join(HISTORY);
-    let text = match std::fs::read_to_string(&path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
-    };
-    text.lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| serde_json::from_str(l).with_context(|| format!("{}: {l}", path.display())))
-        .collect()
-}
-
-/// The run's history so far.
-pub fn history(run_dir: &Path) -> anyhow::Result<Vec<EpochRecord>> {
-    read_history(run_dir)
-}
-
-fn write_history(run_dir: &Path, records: &[EpochRecord]) -> anyhow::Result<()> {
-    let mut out = String::new();
-    for r in records {
-        out.push_str(&serde_json::to_string(r)?);
-        out.push('\n');
-    }
-    let path = run_dir.join(HISTORY);
-    crate::core::atomic_file::write_atomic(&path, out.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))
 }
 
 // ---------------------------------------------------------------------------------------
@@ -875,82 +579,9 @@ pub fn train(
     })
 }
 
-/// Writes `best.model`: the model as it is now, under `provenance`.
-fn save_best(run_dir: &Path, model: &mut Model, provenance: Provenance) -> anyhow::Result<()> {
-    let init = std::mem::replace(&mut model.provenance, provenance);
-    let result = model.save(&run_dir.join(BEST_MODEL));
-    model.provenance = init;
-    result
-}
-
-/// Deletes epoch checkpoints older than the newest `keep` (0: none), sparing the best.
-fn prune(run_dir: &Path, epoch: u64, keep: usize, best: Option<u64>) -> anyhow::Result<()> {
-    if keep == 0 || epoch <= keep as u64 {
-        return Ok(());
-    }
-    for e in 1..=epoch - keep as u64 {
-        if Some(e) == best {
-            continue;
-        }
-        let p = run_dir.join(checkpoint_name(e));
-        if p.exists() {
-            std::fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
-        }
-    }
-    Ok(())
-}
-
-/// f64 as an exact decimal string (a JSON number may not read back bit for bit).
-mod exact {
-    use serde::{Deserialize, Deserializer, Serializer, de::Error};
-
-    #[derive(Deserialize)]
-    #[serde(untagged)]
-    enum Repr {
-        Number(f64),
-        Text(String),
-    }
-
-    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(&format!("{v:?}"))
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        match Repr::deserialize(d)? {
-            Repr::Number(v) => Ok(v),
-            Repr::Text(s) => s
-                .parse()
-                .map_err(|_| D::Error::custom(format!("not a number: {s:?}"))),
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn plans_are_seeded_permutations() {
-        let a = epoch_plan(7, 1, 10, 4, 0.3);
-        assert_eq!(a, epoch_plan(7, 1, 10, 4, 0.3));
-        assert_ne!(a, epoch_plan(7, 2, 10, 4, 0.3));
-        assert_eq!(a.iter().map(Vec::len).collect::<Vec<_>>(), [4, 4, 2]);
-        let mut idx: Vec<usize> = a.iter().flatten().map(|i| i.index).collect();
-        idx.sort();
-        assert_eq!(idx, (0..10).collect::<Vec<_>>());
-        // A single leftover sample is dropped.
-        assert_eq!(epoch_plan(7, 1, 9, 4, 0.0).len(), 2);
-        // Grayscale draws follow p.
-        let plan = epoch_plan(3, 1, 10_000, 100, 0.3);
-        let gray = plan.iter().flatten().filter(|i| i.grayscale).count();
-        assert!((2700..3300).contains(&gray), "{gray}");
-        assert!(
-            epoch_plan(3, 1, 100, 10, 0.0)
-                .iter()
-                .flatten()
-                .all(|i| !i.grayscale)
-        );
-    }
 
     #[test]
     fn exact_floats_round_trip() {

@@ -1,4 +1,4 @@
-"""The Python side of tests/export.rs: reads an export the way its consumers do.
+"""The Python side of tests/dataset/export.rs: reads an export the way its consumers do.
 
 Usage: export_loaders.py coco DIR OUT.json
        export_loaders.py rnr DIR OUT.json

@@ -1,4 +1,4 @@
-"""The pycocotools side of tests/rle_interop.rs.
+"""The pycocotools side of tests/dataset/rle_interop.rs.
 
 Usage: rle_pycocotools.py DIR
 

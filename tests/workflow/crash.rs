@@ -31,8 +31,8 @@ use regseg::core::workflow::log::quarantine_path;
 use regseg::core::workflow::verify::{VerifyReport, verify};
 use regseg::core::workflow::{EventKind, Pin, Source, Verdict, Workflow};
 
-mod common;
-use common::Rng;
+use crate::common;
+use crate::common::Rng;
 
 const CHILD_ENV: &str = "REGSEG_CRASH_CHILD";
 const USER_ENV: &str = "REGSEG_CRASH_USER";
@@ -257,7 +257,12 @@ impl Writer {
     /// Starts a writer process; it waits for [`Writer::open`].
     fn spawn(root: &Path, user: &str, seed: u64) -> Writer {
         let mut child = Command::new(std::env::current_exe().expect("current exe"))
-            .args(["--exact", "child_writer", "--nocapture", "--test-threads=1"])
+            .args([
+                "--exact",
+                "crash::child_writer",
+                "--nocapture",
+                "--test-threads=1",
+            ])
             .env(CHILD_ENV, root)
             .env(USER_ENV, user)
             .env(SEED_ENV, seed.to_string())

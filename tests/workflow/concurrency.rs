@@ -27,8 +27,8 @@ use regseg::core::workflow::{
     Decision, Event, EventKind, Pin, Source, Verdict, Workflow, WorkflowError,
 };
 
-mod common;
-use common::Rng;
+use crate::common;
+use crate::common::Rng;
 
 const CHILD_ENV: &str = "REGSEG_CONC_CHILD";
 const USER_ENV: &str = "REGSEG_CONC_USER";
@@ -216,7 +216,12 @@ struct Writer {
 impl Writer {
     fn spawn(root: &Path, user: &'static str, seed: u64) -> Writer {
         let mut child = Command::new(std::env::current_exe().expect("current exe"))
-            .args(["--exact", "child_writer", "--nocapture", "--test-threads=1"])
+            .args([
+                "--exact",
+                "concurrency::child_writer",
+                "--nocapture",
+                "--test-threads=1",
+            ])
             .env(CHILD_ENV, root)
             .env(USER_ENV, user)
             .env(SEED_ENV, seed.to_string())

@@ -18,8 +18,7 @@ use regseg::core::project::{Project, Role};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::{Source, Verdict, Workflow};
 
-mod common;
-use common::app::{open_app, shows, step_until, two_grey_samples};
+use crate::common::app::{open_app, shows, step_until, two_grey_samples};
 
 const W: u32 = 160;
 const H: u32 = 90;

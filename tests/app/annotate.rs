@@ -14,8 +14,7 @@ use regseg::core::paint::undo::StrokeRecorder;
 use regseg::core::project::{Project, Role};
 use regseg::core::workflow::Workflow;
 
-mod common;
-use common::app::{open_app, shows, step_until, two_grey_samples};
+use crate::common::app::{open_app, shows, step_until, two_grey_samples};
 
 const W: u32 = 160;
 const H: u32 = 90;

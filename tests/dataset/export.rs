@@ -24,8 +24,7 @@ use regseg::core::sample::{Box2d, Proposal, Sample, Split};
 use regseg::core::workflow::{Source, Verdict, Workflow};
 use serde_json::Value;
 
-mod common;
-use common::python;
+use crate::common::python;
 
 /// Runs `export_loaders.py MODE DIR` and returns its results, by command token.
 fn loaders(mode: &str, dir: &Path) -> BTreeMap<String, Value> {

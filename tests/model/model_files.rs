@@ -15,8 +15,7 @@ use regseg::model::torchscript::{self, Output as TsOutput, TorchScriptModel};
 use regseg::model::vocab::Vocabulary;
 use tch::{Device, Kind, Tensor};
 
-mod common;
-use common::{ok, regseg};
+use crate::common::{ok, regseg};
 
 fn fails(out: &Output) -> String {
     assert!(

@@ -15,8 +15,7 @@ use regseg::core::paint::undo::StrokeRecorder;
 use regseg::core::project::{Project, Role};
 use regseg::core::workflow::{Pin, Source, Verdict, Workflow};
 
-mod common;
-use common::app::{make_project, open_app, sample, shows, step_until};
+use crate::common::app::{make_project, open_app, sample, shows, step_until};
 
 const W: u32 = 160;
 const H: u32 = 90;

@@ -11,8 +11,7 @@ use regseg::core::mask::Mask;
 use regseg::core::rle::{self, Rle};
 use serde_json::{Value, json};
 
-mod common;
-use common::python;
+use crate::common::python;
 
 /// splitmix64, for reproducible random masks.
 struct Rng(u64);

@@ -26,8 +26,8 @@ use regseg::core::workflow::fold::{fold, sort_events};
 use regseg::core::workflow::verify::verify;
 use regseg::core::workflow::{Event, Pin, Source, Verdict, Workflow, WorkflowState};
 
-mod common;
-use common::Rng;
+use crate::common;
+use crate::common::Rng;
 
 const SAMPLES: usize = 4;
 

@@ -13,8 +13,7 @@ use regseg::core::drafts::DraftStore;
 use regseg::core::mask::Mask;
 use regseg::core::project::{Project, Role};
 
-mod common;
-use common::app::{shows, step_until, two_grey_samples};
+use crate::common::app::{shows, step_until, two_grey_samples};
 
 fn project(dir: &Path) -> Project {
     two_grey_samples(dir, &[("ann", &[Role::Annotator])])

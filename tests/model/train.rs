@@ -37,8 +37,7 @@ fn lock() -> MutexGuard<'static, ()> {
     g
 }
 
-mod common;
-use common::{ok, regseg};
+use crate::common::{ok, regseg};
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

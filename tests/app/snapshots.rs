@@ -10,8 +10,7 @@ use regseg::core::sample_project;
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::Workflow;
 
-mod common;
-use common::app::step_until;
+use crate::common::app::step_until;
 
 /// A working copy of the sample project, opened by `user`, on the first sample in
 /// `state`, in a window the size the app opens at.

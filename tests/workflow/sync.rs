@@ -16,7 +16,7 @@ use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::verify::verify;
 use regseg::core::workflow::{Event, EventKind, Source, Verdict, Workflow};
 
-mod common;
+use crate::common;
 
 /// Samples s1..s6; annotators ann (who works in copy A) and bob (copy B); reviewers
 /// rev1, rev2 (A) and rev3, rev4 (B); the maintainer boss (B).

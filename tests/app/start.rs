@@ -5,8 +5,7 @@ use egui::accesskit::Role as A11y;
 use egui_kittest::kittest::Queryable;
 use regseg::core::project::Role;
 
-mod common;
-use common::app::{make_project, open_app, sample, shows, step_until};
+use crate::common::app::{make_project, open_app, sample, shows, step_until};
 
 fn one_sample_project(dir: &std::path::Path, name: &str, member: &str) -> std::path::PathBuf {
     let img = image::RgbImage::from_pixel(32, 18, image::Rgb([80, 80, 80]));

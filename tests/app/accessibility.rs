@@ -8,8 +8,8 @@ use regseg::app::{RegsegApp, View};
 use regseg::core::project::Project;
 use regseg::core::sample_project;
 
-mod common;
-use common::app::open_app;
+use crate::common;
+use crate::common::app::open_app;
 
 const INPUTS: [Role; 8] = [
     Role::Button,

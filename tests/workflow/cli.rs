@@ -4,8 +4,7 @@
 use std::fs;
 use std::path::Path;
 
-mod common;
-use common::{ok, regseg};
+use crate::common::{ok, regseg};
 
 fn synth_project(dir: &Path, masks: &str) -> (String, Vec<String>) {
     let data = dir.join("synth");

@@ -8,8 +8,7 @@ use egui_kittest::kittest::Queryable;
 use regseg::app::RegsegApp;
 use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
 
-mod common;
-use common::app::{sample, shows, step_until};
+use crate::common::app::{sample, shows, step_until};
 
 fn project(dir: &std::path::Path) -> Project {
     let images = dir.join("images");

@@ -1,0 +1,9 @@
+//! The RNR model: model files, reference import, prediction and TorchScript; training and
+//! evaluation; the GloVe subset cache.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod glove_cache;
+mod model_files;
+mod train;

@@ -1,0 +1,12 @@
+//! The workflow engine: every rule and refusal, the CLI as a scripted team uses it, the
+//! fold against a model, killed and concurrent writers, and diverged copies merged.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod cli;
+mod concurrency;
+mod crash;
+mod property;
+mod rules;
+mod sync;
