@@ -56,7 +56,7 @@ pub fn sample(token: String, split: Split, i: usize, size: [u32; 2]) -> Sample {
     }
 }
 
-/// The Python with pycocotools and numpy that the interop tests run: `$REGSEG_PYTHON`, or
+/// The Python with pycocotools, numpy and Pillow that the interop tests run: `$REGSEG_PYTHON`, or
 /// the project's `.venv` (made by `./dev setup`).
 pub fn python() -> std::path::PathBuf {
     let (path, source) = match std::env::var_os("REGSEG_PYTHON") {
@@ -68,7 +68,7 @@ pub fn python() -> std::path::PathBuf {
     };
     assert!(
         path.exists(),
-        "the interop tests need Python with pycocotools and numpy, but {} (from {source}) \
+        "the interop tests need Python with pycocotools, numpy and Pillow, but {} (from {source}) \
          does not exist: run `./dev setup`, or set REGSEG_PYTHON",
         path.display()
     );

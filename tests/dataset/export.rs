@@ -393,7 +393,7 @@ fn rnr_round_trip_through_import_keeps_masks_commands_boxes_and_splits() {
     );
 
     // The reference loader's way of reading it: indices 0..n, images and masks where it
-    // looks, masks with value > 0 as foreground.
+    // looks, opened with Pillow as it opens them, masks with value > 0 as foreground.
     let loaded = loaders("rnr", &out);
     assert_eq!(loaded.keys().collect::<BTreeSet<_>>(), expected);
     for (t, r) in &loaded {
