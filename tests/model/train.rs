@@ -3,7 +3,8 @@
 //! resume equals an uninterrupted run bit for bit (one CPU thread), the cancel flag
 //! mid-epoch writes a checkpoint that resumes, the learning rates the trainer applies are
 //! the schedule's, eval reports equal the Evaluator's on the same predictions (and an
-//! oracle scores 100), and `regseg train` / `regseg eval` on a project's accepted samples.
+//! oracle scores 100), `regseg train` / `regseg eval` on a project's accepted samples, and
+//! a real SIGINT to `regseg train` leaving a checkpoint that resumes.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -573,11 +574,9 @@ fn merged_rnr(tr: &Path, va: &Path, out: &Path) {
 /// `regseg import talk2car --masks accepted`, then `regseg train --project` on its
 /// accepted samples for one epoch, `regseg eval --project` of the best model, and
 /// `predict` with it.
-#[test]
-fn train_and_eval_on_a_projects_accepted_samples() {
-    let _g = lock();
-    let dir = tempfile::tempdir().unwrap();
-    let root = dir.path();
+/// A project imported from synthetic scenes with `--masks accepted`, and a tiny model
+/// file for it; returns (project, model file, its dataset).
+fn project_with_tiny_model(root: &Path) -> (PathBuf, PathBuf, Dataset) {
     let (tr, va) = synth_data(root);
     let rnr = root.join("rnr");
     merged_rnr(&tr, &va, &rnr);
@@ -602,6 +601,16 @@ fn train_and_eval_on_a_projects_accepted_samples() {
     assert!(!data.split(Split::Val, None).is_empty());
     let init = root.join("tiny.model");
     tiny_model(&train, 9).save(&init).unwrap();
+    (project, init, data)
+}
+
+#[test]
+fn train_and_eval_on_a_projects_accepted_samples() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let (project, init, data) = project_with_tiny_model(root);
+    let train = data.split(Split::Train, Some(4));
     let run = root.join("run");
     let out = ok(&regseg(&[
         "train",
@@ -677,4 +686,83 @@ fn train_and_eval_on_a_projects_accepted_samples() {
         "--json",
     ]));
     assert!(p.contains("max_probability"));
+}
+
+/// Ctrl+C during `regseg train`: the run stops after the batch in progress, writes a
+/// checkpoint, exits with status 130, and `--resume` goes on from there.
+#[cfg(unix)]
+#[test]
+fn ctrl_c_writes_a_checkpoint_that_resumes() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let (project, init, _) = project_with_tiny_model(root);
+    let run = root.join("run");
+    let args = |epochs: &str| {
+        [
+            "train",
+            "--project",
+            s(&project),
+            "--out",
+            s(&run),
+            "--init",
+            s(&init),
+            "--epochs",
+            epochs,
+            "--batch",
+            "2",
+            "--max-samples",
+            "4",
+            "--threads",
+            "1",
+        ]
+        .map(str::to_string)
+    };
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_regseg"))
+        .args(args("100000"))
+        .env("REGSEG_DEVICE", "cpu")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Interrupt once the run is under way (its first epoch checkpoint is written).
+    let first = run.join(train::checkpoint_name(1));
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while !first.exists() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "no epoch finished in 120 s"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "train ended early");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    let last = run.join(train::LAST_CHECKPOINT);
+    assert!(last.is_file(), "{stderr}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains(&format!("checkpoint {}", last.display())) && stdout.contains("--resume"),
+        "{stdout}"
+    );
+    let done = train::history(&run).unwrap().len();
+    assert!(done >= 1 && done < 100000);
+
+    // --resume continues from the checkpoint to one more epoch than was finished.
+    let more = (done + 1).to_string();
+    ok(&regseg(&[
+        "train",
+        "--out",
+        s(&run),
+        "--resume",
+        "--epochs",
+        &more,
+        "--threads",
+        "1",
+    ]));
+    assert_eq!(train::history(&run).unwrap().len(), done + 1);
 }
