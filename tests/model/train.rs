@@ -750,7 +750,7 @@ fn ctrl_c_writes_a_checkpoint_that_resumes() {
         "{stdout}"
     );
     let done = train::history(&run).unwrap().len();
-    assert!(done >= 1 && done < 100000);
+    assert!((1..100000).contains(&done), "{done}");
 
     // --resume continues from the checkpoint to one more epoch than was finished.
     let more = (done + 1).to_string();
