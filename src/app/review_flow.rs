@@ -3,6 +3,7 @@
 
 use egui::{Key, Modifiers};
 
+use crate::core::project::Role;
 use crate::core::review_queue;
 use crate::core::workflow::Verdict;
 
@@ -149,10 +150,26 @@ impl RegsegApp {
                 .review_selected
                 .and_then(|i| self.review_items.iter().find(|it| it.index == i))
             else {
+                let reviewer = self
+                    .workflow
+                    .as_ref()
+                    .is_ok_and(|wf| wf.state().has_role(&self.user, Role::Reviewer));
                 ui.add_space(40.0);
                 ui.vertical_centered(|ui| {
                     ui.heading("Nothing to review");
-                    ui.label("Revisions appear here when they are submitted and await your vote.");
+                    if reviewer {
+                        ui.label(
+                            "Revisions appear here when they are submitted and await your vote.",
+                        );
+                    } else {
+                        // Say why, or a non-reviewer waits for a queue that never fills.
+                        ui.label(format!(
+                            "{} is not a reviewer on this project's roster: votes would be \
+                             refused. Open the project as a reviewer (Projects…), or ask a \
+                             maintainer to add the role (the Dashboard's Team and settings tab).",
+                            self.user
+                        ));
+                    }
                 });
                 return;
             };

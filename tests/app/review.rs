@@ -192,6 +192,22 @@ fn two_send_backs_put_it_in_the_annotators_rework_queue_with_comments_and_pins()
     assert!(shows(&ann, "pins #2"));
 }
 
+/// Someone who is not a reviewer sees why the review queue stays empty, not only that it is.
+#[test]
+fn the_review_view_tells_a_non_reviewer_why_it_is_empty() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = team_project(dir.path());
+    submit_as(&project, "bea", "s0");
+    let mut ann = reviewer(&project, "ann");
+    step_until(&mut ann, "ann is not a reviewer on this project's roster");
+    // A reviewer with the same empty queue is not told so.
+    let mut r1 = reviewer(&project, "r1");
+    wait_for_revision(&mut r1);
+    r1.key_press(Key::A);
+    step_until(&mut r1, "await your vote");
+    assert!(!shows(&r1, "is not a reviewer"));
+}
+
 #[test]
 fn a_vote_on_ones_own_revision_is_refused_with_a_message_and_nothing_written() {
     let dir = tempfile::tempdir().unwrap();

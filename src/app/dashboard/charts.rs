@@ -21,6 +21,8 @@ pub fn counts(ui: &mut Ui, id: &str, title: &str, counts: &[(String, f64)]) {
                 }
             });
         let labels: Vec<String> = counts.iter().map(|(k, _)| k.clone()).collect();
+        // Wide enough per bar for its label: egui_plot drops labels that would overlap.
+        let width = (bar_width(ui, &labels) * counts.len() as f32).clamp(200.0, 1000.0);
         let bars: Vec<Bar> = counts
             .iter()
             .enumerate()
@@ -28,7 +30,7 @@ pub fn counts(ui: &mut Ui, id: &str, title: &str, counts: &[(String, f64)]) {
             .collect();
         Plot::new(format!("{id}_plot"))
             .height(140.0)
-            .width((90.0 * counts.len() as f32).clamp(200.0, 720.0))
+            .width(width)
             .allow_drag(false)
             .allow_zoom(false)
             .allow_scroll(false)
@@ -45,6 +47,21 @@ pub fn counts(ui: &mut Ui, id: &str, title: &str, counts: &[(String, f64)]) {
             })
             .show(ui, |plot| plot.bar_chart(BarChart::new(title, bars)));
     });
+}
+
+/// The width a bar needs for the longest of `labels` under it (at least 90 px).
+fn bar_width(ui: &Ui, labels: &[String]) -> f32 {
+    let font = egui::TextStyle::Body.resolve(ui.style());
+    let widest = labels
+        .iter()
+        .map(|l| {
+            ui.ctx()
+                .fonts_mut(|f| f.layout_no_wrap(l.clone(), font.clone(), egui::Color32::WHITE))
+                .size()
+                .x
+        })
+        .fold(0.0f32, f32::max);
+    (widest + 16.0).max(90.0)
 }
 
 fn format_count(v: f64) -> String {
