@@ -23,6 +23,7 @@ pub fn counts(ui: &mut Ui, id: &str, title: &str, counts: &[(String, f64)]) {
         let labels: Vec<String> = counts.iter().map(|(k, _)| k.clone()).collect();
         // Wide enough per bar for its label: egui_plot drops labels that would overlap.
         let width = (bar_width(ui, &labels) * counts.len() as f32).clamp(200.0, 1000.0);
+        let y_step = nice_step(counts.iter().map(|(_, v)| *v).fold(0.0, f64::max));
         let bars: Vec<Bar> = counts
             .iter()
             .enumerate()
@@ -37,6 +38,11 @@ pub fn counts(ui: &mut Ui, id: &str, title: &str, counts: &[(String, f64)]) {
             .show_x(false)
             // One mark per bar, so every bar has its label.
             .x_grid_spacer(egui_plot::uniform_grid_spacer(|_| [1.0, 5.0, 10.0]))
+            // About three labelled values up the side: the default spacing can put its only
+            // mark above the tallest bar and leave just the 0.
+            .y_grid_spacer(egui_plot::uniform_grid_spacer(move |_| {
+                [y_step, y_step * 5.0, y_step * 10.0]
+            }))
             .x_axis_formatter(move |mark, _| {
                 let i = mark.value.round();
                 if (mark.value - i).abs() < 1e-6 && i >= 0.0 {
@@ -64,6 +70,21 @@ fn bar_width(ui: &Ui, labels: &[String]) -> f32 {
     (widest + 16.0).max(90.0)
 }
 
+/// The step between labelled values for bars up to `max`: 1, 2 or 5 times a power of ten,
+/// the largest that is at most `max / 2.5` (so 2 to 5 steps), and at least 1 (counts).
+fn nice_step(max: f64) -> f64 {
+    let raw = max / 2.5;
+    if !(raw.is_finite() && raw > 1.0) {
+        return 1.0;
+    }
+    let ten = 10f64.powf(raw.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * ten)
+        .find(|&s| s <= raw)
+        .unwrap_or(ten)
+}
+
 fn format_count(v: f64) -> String {
     if v.fract() == 0.0 {
         format!("{}", v as i64)
@@ -74,4 +95,20 @@ fn format_count(v: f64) -> String {
 
 pub fn from_map<K: ToString>(m: &BTreeMap<K, usize>) -> Vec<(String, f64)> {
     m.iter().map(|(k, v)| (k.to_string(), *v as f64)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::nice_step;
+
+    #[test]
+    fn steps_are_one_two_or_five_times_a_power_of_ten() {
+        assert_eq!(nice_step(65.0), 20.0);
+        assert_eq!(nice_step(44.0), 10.0);
+        assert_eq!(nice_step(126.0), 50.0);
+        assert_eq!(nice_step(1000.0), 200.0);
+        assert_eq!(nice_step(3.0), 1.0);
+        assert_eq!(nice_step(0.0), 1.0);
+        assert_eq!(nice_step(f64::NAN), 1.0);
+    }
 }
