@@ -192,6 +192,44 @@ fn two_send_backs_put_it_in_the_annotators_rework_queue_with_comments_and_pins()
     assert!(shows(&ann, "pins #2"));
 }
 
+/// Keyboard-only review across revisions: R, the comment, Ctrl+Enter sends back and the
+/// next revision opens with the keyboard back on the view, so A accepts it (and does not
+/// type an "a" into its comment).
+#[test]
+fn after_a_send_back_by_keyboard_a_accepts_the_next_revision() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = team_project(dir.path());
+    submit_as(&project, "ann", "s0");
+    submit_as(&project, "ann", "s1");
+    let mut r1 = reviewer(&project, "r1");
+    assert_eq!(wait_for_revision(&mut r1), ("s0".into(), 1));
+    r1.key_press(Key::R);
+    step_until(&mut r1, "a send-back needs a comment");
+    r1.run_steps(2);
+    // R focused the comment field: typing goes there.
+    r1.event(Event::Text("misses the left lane".into()));
+    r1.run_steps(2);
+    r1.key_press_modifiers(Modifiers::COMMAND, Key::Enter);
+    step_until(&mut r1, "sent back revision 1 of s0");
+    assert_eq!(wait_for_revision(&mut r1), ("s1".into(), 1));
+    r1.run_steps(2);
+    r1.key_press(Key::A);
+    step_until(&mut r1, "accepted revision 1 of s1");
+    let wf = Workflow::open(&project, None).unwrap();
+    let votes = |t: &str| {
+        wf.state()
+            .sample(t)
+            .unwrap()
+            .latest()
+            .unwrap()
+            .votes
+            .clone()
+    };
+    assert_eq!(votes("s0")[0].verdict, Verdict::SendBack);
+    assert_eq!(votes("s0")[0].comment, "misses the left lane");
+    assert_eq!(votes("s1")[0].verdict, Verdict::Accept);
+}
+
 /// Someone who is not a reviewer sees why the review queue stays empty, not only that it is.
 #[test]
 fn the_review_view_tells_a_non_reviewer_why_it_is_empty() {

@@ -81,6 +81,9 @@ pub struct ReviewView {
     pub comment: String,
     pub pins: Vec<Pin>,
     focus_comment: bool,
+    /// The comment field gives up the keyboard on the next frame: after a vote the next
+    /// revision opens, and A / R must act on it rather than type into its comment.
+    release_comment: bool,
     pub transform: Option<ImageTransform>,
 }
 
@@ -92,6 +95,7 @@ impl ReviewView {
         self.viewport = Viewport::Fit;
         self.comment.clear();
         self.pins.clear();
+        self.release_comment = true;
         self.transform = None;
     }
 
@@ -245,6 +249,9 @@ impl ReviewView {
                     .hint_text("required to send back; click the image to pin a spot"),
             );
             let edit = edit.labelled_by(label.id);
+            if std::mem::take(&mut self.release_comment) {
+                edit.surrender_focus();
+            }
             if std::mem::take(&mut self.focus_comment) {
                 edit.request_focus();
             }
