@@ -186,6 +186,7 @@ fn build(root: &Path) {
                             } else {
                                 vec![]
                             },
+                            scribbles: vec![],
                         },
                     ),
                     Step::Comment(user, revision) => (

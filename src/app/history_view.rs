@@ -193,7 +193,10 @@ fn vote(ui: &mut Ui, v: &VoteRecord, late: bool) {
             ui.label(&v.comment);
         }
         if !v.pins.is_empty() {
-            ui.weak(format!("{} pins", v.pins.len()));
+            ui.weak(super::counted::counted(v.pins.len(), "pin"));
+        }
+        if !v.scribbles.is_empty() {
+            ui.weak(super::counted::counted(v.scribbles.len(), "scribble"));
         }
     });
 }

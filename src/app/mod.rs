@@ -1,6 +1,7 @@
 //! The egui app: small views over core state. Long work runs on worker threads.
 
 pub mod annotate;
+mod counted;
 pub mod dashboard;
 mod dashboard_flow;
 mod draft_flow;

@@ -202,7 +202,8 @@ impl RegsegApp {
                     verdict,
                     comment,
                     pins,
-                } => self.cast_vote(verdict, &comment, pins),
+                    scribbles,
+                } => self.cast_vote(verdict, &comment, pins, scribbles),
                 ReviewAction::Message { text, error } => self.notice = Some(Notice { text, error }),
             }
         }
@@ -214,13 +215,14 @@ impl RegsegApp {
         verdict: Verdict,
         comment: &str,
         pins: Vec<crate::core::workflow::Pin>,
+        scribbles: Vec<crate::core::workflow::Scribble>,
     ) {
         let Some((token, revision)) = self.review.shown.clone() else {
             return;
         };
         let result = match &mut self.workflow {
             Ok(wf) => wf
-                .vote(&token, revision, verdict, comment, pins)
+                .vote_marked(&token, revision, verdict, comment, pins, scribbles)
                 .map_err(|e| e.to_string()),
             Err(e) => Err(e.clone()),
         };

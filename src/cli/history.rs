@@ -44,12 +44,18 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 verdict,
                 comment,
                 pins,
+                scribbles,
                 ..
             } => match verdict {
                 Verdict::Accept => format!("accepted revision {revision}"),
-                Verdict::SendBack => format!(
+                Verdict::SendBack if scribbles.is_empty() => format!(
                     "sent back revision {revision}: {comment} ({} pins)",
                     pins.len()
+                ),
+                Verdict::SendBack => format!(
+                    "sent back revision {revision}: {comment} ({} pins, {} scribbles)",
+                    pins.len(),
+                    scribbles.len()
                 ),
             },
             EventKind::Category {

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 
-use crate::core::workflow::{Pin, Verdict};
+use crate::core::workflow::{Pin, Scribble, Verdict};
 
 use super::workflow_common::{open_for_writing, print_event};
 
@@ -33,6 +33,10 @@ pub struct Args {
     /// A point on the image showing the problem, `X,Y` in pixels; repeatable.
     #[arg(long, value_parser = parse_pin)]
     pub pin: Vec<Pin>,
+    /// A freehand line on the image, `X,Y;X,Y;...` in pixels (at least two points);
+    /// repeatable.
+    #[arg(long, value_parser = parse_scribble)]
+    pub scribble: Vec<Scribble>,
     #[arg(long)]
     pub json: bool,
 }
@@ -41,8 +45,26 @@ fn parse_pin(s: &str) -> Result<Pin, String> {
     let (x, y) = s
         .split_once(',')
         .ok_or_else(|| format!("expected X,Y, got {s:?}"))?;
-    let n = |v: &str| v.trim().parse::<f32>().map_err(|e| format!("{v:?}: {e}"));
+    let n = |v: &str| match v.trim().parse::<f32>() {
+        Ok(f) if f.is_finite() => Ok(f),
+        Ok(_) => Err(format!("{v:?} is not a finite number")),
+        Err(e) => Err(format!("{v:?}: {e}")),
+    };
     Ok(Pin { x: n(x)?, y: n(y)? })
+}
+
+fn parse_scribble(s: &str) -> Result<Scribble, String> {
+    let points = s
+        .split(';')
+        .filter(|p| !p.trim().is_empty())
+        .map(parse_pin)
+        .collect::<Result<Scribble, String>>()?;
+    if points.len() < 2 {
+        return Err(format!(
+            "a scribble needs at least two points X,Y;X,Y, got {s:?}"
+        ));
+    }
+    Ok(points)
 }
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
@@ -61,6 +83,29 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     } else {
         Verdict::SendBack
     };
-    let e = wf.vote(&a.sample, revision, verdict, &a.comment, a.pin.clone())?;
+    let e = wf.vote_marked(
+        &a.sample,
+        revision,
+        verdict,
+        &a.comment,
+        a.pin.clone(),
+        a.scribble.clone(),
+    )?;
     print_event(&e, a.json)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pins_and_scribbles_parse_and_bad_ones_are_refused() {
+        assert_eq!(parse_pin("3, 4.5").unwrap(), Pin { x: 3.0, y: 4.5 });
+        assert!(parse_pin("nan,1").unwrap_err().contains("finite"));
+        assert!(parse_pin("3").unwrap_err().contains("X,Y"));
+        let s = parse_scribble("1,2;3,4;5,6;").unwrap();
+        assert_eq!(s.len(), 3);
+        assert!(parse_scribble("1,2").unwrap_err().contains("two points"));
+        assert!(parse_scribble("1,2;x,4").is_err());
+    }
 }

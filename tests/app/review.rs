@@ -102,7 +102,7 @@ fn send_back(harness: &mut Harness<'_, RegsegApp>, comment: &str, pin: (f32, f32
     }
     // The count above the canvas shows the pin from the next frame on.
     harness.step();
-    assert!(shows(harness, "1 pins"));
+    assert!(shows(harness, "1 pin"));
     harness
         .get_by_role_and_label(A11y::TextInput, "Comment")
         .click();
@@ -172,7 +172,8 @@ fn two_send_backs_put_it_in_the_annotators_rework_queue_with_comments_and_pins()
     assert!(
         rev.votes
             .iter()
-            .all(|v| v.verdict == Verdict::SendBack && v.pins.len() == 1)
+            .all(|v| v.verdict == Verdict::SendBack && v.pins.len() == 1 && v.scribbles.is_empty()),
+        "a click pins, it does not scribble"
     );
     let pin = rev.votes[0].pins[0];
     assert!(
@@ -190,6 +191,75 @@ fn two_send_backs_put_it_in_the_annotators_rework_queue_with_comments_and_pins()
     assert!(shows(&ann, "misses the left lane"));
     assert!(shows(&ann, "stops short of the van"));
     assert!(shows(&ann, "pins #2"));
+}
+
+/// A drag on the image scribbles a line (a click pins); the send-back carries it, and the
+/// annotator's rework view lists it with the notes.
+#[test]
+fn a_drag_scribbles_a_line_that_reaches_the_annotator() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = team_project(dir.path());
+    submit_as(&project, "ann", "s0");
+    let mut r1 = reviewer(&project, "r1");
+    wait_for_revision(&mut r1);
+    r1.step();
+    let canvas = r1.get_by_label("Review canvas").rect();
+    let t = regseg::app::annotate::viewport::Viewport::Fit.transform(canvas, [W, H]);
+    let (from, to) = (pos2(20.0, 70.0), pos2(140.0, 60.0));
+    let screen = |p| t.to_screen(p);
+    r1.hover_at(screen(from));
+    r1.step();
+    r1.event(Event::PointerButton {
+        pos: screen(from),
+        button: PointerButton::Primary,
+        pressed: true,
+        modifiers: Modifiers::NONE,
+    });
+    r1.step();
+    for i in 1..=12 {
+        let f = i as f32 / 12.0;
+        r1.event(Event::PointerMoved(screen(from + (to - from) * f)));
+        r1.step();
+    }
+    r1.event(Event::PointerButton {
+        pos: screen(to),
+        button: PointerButton::Primary,
+        pressed: false,
+        modifiers: Modifiers::NONE,
+    });
+    r1.run_steps(2);
+    assert!(shows(&r1, "1 scribble"));
+    assert!(shows(&r1, "0 pins"), "a drag is not a click");
+    r1.get_by_role_and_label(A11y::TextInput, "Comment").click();
+    r1.run_steps(2);
+    r1.get_by_role_and_label(A11y::TextInput, "Comment")
+        .type_text("the region stops short of the far lane");
+    r1.run_steps(2);
+    r1.key_press_modifiers(Modifiers::COMMAND, Key::Enter);
+    step_until(&mut r1, "sent back revision 1 of s0");
+    drop(r1);
+
+    let wf = Workflow::open(&project, None).unwrap();
+    let vote = wf.state().sample("s0").unwrap().latest().unwrap().votes[0].clone();
+    assert_eq!(vote.scribbles.len(), 1);
+    let line = &vote.scribbles[0];
+    assert!(line.len() >= 3, "{line:?}");
+    let near = |p: &regseg::core::workflow::Pin, q: egui::Pos2| {
+        (p.x - q.x).abs() < 1.0 && (p.y - q.y).abs() < 1.0
+    };
+    assert!(
+        near(&line[0], from) && near(&line[line.len() - 1], to),
+        "{line:?}"
+    );
+
+    // The second send-back decides the round; the annotator then sees the scribble.
+    let mut r2 = reviewer(&project, "r2");
+    send_back(&mut r2, "left lane missing", (30.0, 50.0));
+    drop(r2);
+    let mut ann = open_app(Project::open(project.root()).unwrap(), "ann");
+    step_until(&mut ann, "image 160 x 90");
+    assert!(shows(&ann, "the region stops short of the far lane"));
+    assert!(shows(&ann, "1 scribble"));
 }
 
 /// Keyboard-only review across revisions: R, the comment, Ctrl+Enter sends back and the

@@ -4,13 +4,14 @@
 //! rewrites the reference images under `tests/snapshots/`.
 
 use egui_kittest::Harness;
+use egui_kittest::kittest::{By, Queryable};
 use regseg::app::RegsegApp;
 use regseg::core::project::Project;
 use regseg::core::sample_project;
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::Workflow;
 
-use crate::common::app::step_until;
+use crate::common::app::{shows, step_until};
 
 /// A working copy of the sample project, opened by `user`, on the first sample in
 /// `state`, in a window the size the app opens at.
@@ -71,8 +72,23 @@ fn reviewer_view_with_the_diff_against_the_previous_revision() {
     }
     harness.run_steps(3);
     harness.snapshot("review_view");
+    // A second revision, so there is a previous one to compare with.
+    harness
+        .query_all(By::new().predicate(|n| n.label().is_some_and(|l| l.starts_with("rev 2 by"))))
+        .next()
+        .expect("a revision 2 in rev-kim's queue")
+        .click();
+    for _ in 0..300 {
+        harness.step();
+        if harness.state().review_shown().is_some_and(|(_, r)| r == 2) {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    harness.run_steps(3);
     harness.key_press(egui::Key::Num3);
     harness.run_steps(3);
+    assert!(shows(&harness, "Diff with previous"));
     harness.snapshot("review_view_diff");
 }
 

@@ -107,6 +107,8 @@ fn a_scripted_team_reviews_imported_masks() {
         "--send-back",
         "--comment",
         "misses the curb",
+        "--scribble",
+        "5,80;60,82;120,85",
     ]));
     let refused = regseg(&["vote", &p, "--user", "r1", "--sample", s0, "--accept"]);
     assert!(String::from_utf8_lossy(&refused.stderr).contains("already voted"));
@@ -142,7 +144,25 @@ fn a_scripted_team_reviews_imported_masks() {
         history.contains("sent back revision 1: too wide (1 pins)"),
         "{history}"
     );
+    assert!(
+        history.contains("sent back revision 1: misses the curb (0 pins, 1 scribbles)"),
+        "{history}"
+    );
     assert!(history.contains("submitted revision 1"), "{history}");
+    let refused = regseg(&[
+        "vote",
+        &p,
+        "--user",
+        "r2",
+        "--sample",
+        s1,
+        "--send-back",
+        "--comment",
+        "x",
+        "--scribble",
+        "5,80",
+    ]);
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("at least two points"));
 
     let v = ok(&regseg(&["verify", &p]));
     assert!(v.contains("no breaks"), "{v}");

@@ -8,7 +8,7 @@ use egui::{
 };
 
 use crate::core::sample::Sample;
-use crate::core::workflow::Pin;
+use crate::core::workflow::{Pin, Scribble};
 
 use super::coords::ImageTransform;
 use super::overlay_texture::{OverlayStyle, OverlayTexture};
@@ -54,6 +54,7 @@ pub struct Layers<'a> {
     /// The image as RGB, for the colour fill.
     pub rgb: &'a [u8],
     pub pins: &'a [Pin],
+    pub scribbles: &'a [Scribble],
 }
 
 /// What the canvas tells the rest of the view after a frame.
@@ -125,6 +126,7 @@ pub fn show(
         painter.image(outline, image_rect, uv, OUTLINE_COLOUR);
     }
     draw_box(&painter, &transform, sample);
+    draw_scribbles(&painter, &transform, layers.scribbles);
     draw_pins(&painter, &transform, layers.pins);
     draw_lasso(&painter, &transform, view, pointer);
 
@@ -336,6 +338,16 @@ pub(crate) fn draw_box(painter: &egui::Painter, t: &ImageTransform, sample: &Sam
             egui::FontId::proportional(14.0),
             BOX_COLOUR,
         );
+    }
+}
+
+/// Reviewers' scribbles: freehand lines over the image, in the pins' colour.
+pub(crate) fn draw_scribbles(painter: &egui::Painter, t: &ImageTransform, scribbles: &[Scribble]) {
+    for s in scribbles {
+        let points: Vec<Pos2> = s.iter().map(|p| t.to_screen(pos2(p.x, p.y))).collect();
+        // A white edge under the line keeps it visible on red and dark surfaces alike.
+        painter.line(points.clone(), Stroke::new(4.5, Color32::WHITE));
+        painter.line(points, Stroke::new(2.5, PIN_COLOUR));
     }
 }
 

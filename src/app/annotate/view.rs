@@ -8,7 +8,7 @@ use crate::core::category::Category;
 use crate::core::mask::Mask;
 use crate::core::sample::Sample;
 use crate::core::workflow::notes::ReviewNote;
-use crate::core::workflow::{Pin, Verdict};
+use crate::core::workflow::{Pin, Scribble, Verdict};
 
 use super::canvas::{self, CanvasView, Layers};
 use super::coords::ImageTransform;
@@ -46,6 +46,7 @@ pub struct Editing {
     rgb: Vec<u8>,
     notes: Option<(u32, Vec<ReviewNote>)>,
     pins: Vec<Pin>,
+    scribbles: Vec<Scribble>,
     from_draft: bool,
 }
 
@@ -120,6 +121,11 @@ impl AnnotateView {
             .iter()
             .flat_map(|(_, notes)| notes.iter().flat_map(|n| n.pins.iter().copied()))
             .collect();
+        let scribbles = start
+            .notes
+            .iter()
+            .flat_map(|(_, notes)| notes.iter().flat_map(|n| n.scribbles.iter().cloned()))
+            .collect();
         let mut session = EditSession::new(token.to_string(), mask, start.base_revision);
         session.add_time_spent(start.time_spent);
         self.editing = Some(Editing {
@@ -129,6 +135,7 @@ impl AnnotateView {
             rgb,
             notes: start.notes,
             pins,
+            scribbles,
             from_draft: start.from_draft,
         });
         self.image = Some(ImageSlot::Ready(texture, size));
@@ -276,6 +283,7 @@ impl AnnotateView {
                         style: self.style,
                         rgb: &editing.rgb,
                         pins: &editing.pins,
+                        scribbles: &editing.scribbles,
                     },
                     &mut editing.session,
                     &self.tools,
@@ -347,6 +355,12 @@ fn notes_list(ui: &mut Ui, editing: &Editing) {
                 ui.label(&note.text);
                 if !pins.is_empty() {
                     ui.weak(format!("pins {}", pins.join(" ")));
+                }
+                if !note.scribbles.is_empty() {
+                    ui.weak(crate::app::counted::counted(
+                        note.scribbles.len(),
+                        "scribble",
+                    ));
                 }
             });
         }

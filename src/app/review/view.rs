@@ -12,14 +12,15 @@ use egui::{
 use crate::core::mask::Mask;
 use crate::core::sample::Sample;
 use crate::core::workflow::state::VoteRecord;
-use crate::core::workflow::{Pin, Verdict};
+use crate::core::workflow::{Pin, Scribble, Verdict};
 
-use crate::app::annotate::canvas::{draw_box, draw_pins, navigate};
+use crate::app::annotate::canvas::{draw_box, draw_pins, draw_scribbles, navigate};
 use crate::app::annotate::coords::ImageTransform;
 use crate::app::annotate::outline::outline_pixels;
 use crate::app::annotate::overlay_texture::{OverlayStyle, overlay_pixels};
 use crate::app::annotate::view::ImageSlot;
 use crate::app::annotate::viewport::Viewport;
+use crate::app::counted::counted;
 
 use super::diff::{ADDED, REMOVED, diff_counts, diff_pixels};
 
@@ -50,6 +51,7 @@ pub enum ReviewAction {
         verdict: Verdict,
         comment: String,
         pins: Vec<Pin>,
+        scribbles: Vec<Scribble>,
     },
     Message {
         text: String,
@@ -80,6 +82,9 @@ pub struct ReviewView {
     viewport: Viewport,
     pub comment: String,
     pub pins: Vec<Pin>,
+    pub scribbles: Vec<Scribble>,
+    /// The scribble being drawn (primary-button drag on the image).
+    stroke: Option<Scribble>,
     focus_comment: bool,
     /// The comment field gives up the keyboard on the next frame: after a vote the next
     /// revision opens, and A / R must act on it rather than type into its comment.
@@ -95,6 +100,8 @@ impl ReviewView {
         self.viewport = Viewport::Fit;
         self.comment.clear();
         self.pins.clear();
+        self.scribbles.clear();
+        self.stroke = None;
         self.release_comment = true;
         self.transform = None;
     }
@@ -197,6 +204,7 @@ impl ReviewView {
             verdict,
             comment: self.comment.trim().to_string(),
             pins: self.pins.clone(),
+            scribbles: self.scribbles.clone(),
         }
     }
 
@@ -246,7 +254,9 @@ impl ReviewView {
             let edit = ui.add(
                 egui::TextEdit::singleline(&mut self.comment)
                     .desired_width(520.0)
-                    .hint_text("required to send back; click the image to pin a spot"),
+                    .hint_text(
+                        "required to send back; click the image to pin a spot, drag to scribble",
+                    ),
             );
             let edit = edit.labelled_by(label.id);
             if std::mem::take(&mut self.release_comment) {
@@ -255,9 +265,15 @@ impl ReviewView {
             if std::mem::take(&mut self.focus_comment) {
                 edit.request_focus();
             }
-            ui.label(format!("{} pins", self.pins.len()));
-            if !self.pins.is_empty() && ui.button("Clear pins").clicked() {
+            ui.label(counted(self.pins.len(), "pin"));
+            if !self.scribbles.is_empty() {
+                ui.label(counted(self.scribbles.len(), "scribble"));
+            }
+            if !(self.pins.is_empty() && self.scribbles.is_empty())
+                && ui.button("Clear marks").clicked()
+            {
                 self.pins.clear();
+                self.scribbles.clear();
             }
         });
         ui.horizontal(|ui| {
@@ -292,6 +308,93 @@ impl ReviewView {
         actions
     }
 
+    /// Scribbles from the frame's raw pointer events (like the brush: a slow frame may hold
+    /// a whole drag). A press on the image starts one; a release keeps it if it went
+    /// anywhere, else the press was a click (a pin).
+    fn scribble_input(
+        &mut self,
+        ui: &Ui,
+        response: &egui::Response,
+        rect: Rect,
+        t: &ImageTransform,
+    ) {
+        let ours = response.hovered() || response.is_pointer_button_down_on();
+        let events = ui.input(|i| i.events.clone());
+        let at = |p: egui::Pos2| {
+            let q = t.to_image(p);
+            Pin { x: q.x, y: q.y }
+        };
+        for event in events {
+            match event {
+                egui::Event::PointerButton {
+                    pos,
+                    button: PointerButton::Primary,
+                    pressed: true,
+                    ..
+                } if ours && rect.contains(pos) && t.pixel_at(pos).is_some() => {
+                    self.stroke = Some(vec![at(pos)]);
+                }
+                egui::Event::PointerMoved(pos) => {
+                    if let Some(s) = &mut self.stroke {
+                        let p = at(pos);
+                        let last = s[s.len() - 1];
+                        // Points closer than a screen pixel or so add nothing to the line.
+                        if (p.x - last.x).hypot(p.y - last.y) * t.scale >= 1.5 {
+                            s.push(p);
+                        }
+                    }
+                }
+                egui::Event::PointerButton {
+                    button: PointerButton::Primary,
+                    pressed: false,
+                    ..
+                } => {
+                    if let Some(s) = self.stroke.take() {
+                        let (a, b) = (s[0], s[s.len() - 1]);
+                        let reach = s
+                            .iter()
+                            .map(|p| (p.x - a.x).hypot(p.y - a.y))
+                            .fold((b.x - a.x).hypot(b.y - a.y), f32::max);
+                        // egui calls a press that moved less than this a click.
+                        if s.len() >= 2 && reach * t.scale > 6.0 {
+                            self.scribbles.push(s);
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// Removes the pin or scribble nearest to `p` (screen).
+    fn remove_nearest_mark(&mut self, t: &ImageTransform, p: egui::Pos2) {
+        let dist = |pin: &Pin| (t.to_screen(pos2(pin.x, pin.y)) - p).length();
+        let pin = self
+            .pins
+            .iter()
+            .enumerate()
+            .map(|(i, pin)| (i, dist(pin)))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let scribble = self
+            .scribbles
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (i, s.iter().map(dist).fold(f32::INFINITY, f32::min)))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match (pin, scribble) {
+            (Some((i, dp)), Some((_, ds))) if dp <= ds => {
+                self.pins.remove(i);
+            }
+            (_, Some((j, _))) => {
+                self.scribbles.remove(j);
+            }
+            (Some((i, _)), None) => {
+                self.pins.remove(i);
+            }
+            (None, None) => {}
+        }
+    }
+
     fn canvas(&mut self, ui: &mut Ui, sample: &Sample) {
         let (texture, size) = match &self.image {
             Some(ImageSlot::Ready(t, s)) if self.layers.is_some() => (t.id(), *s),
@@ -315,7 +418,10 @@ impl ReviewView {
         navigate(ui, &mut self.viewport, &response, rect, size, space);
         let t = self.viewport.transform(rect, size);
         self.transform = Some(t);
-        // A click pins a spot; a right-click removes the nearest pin.
+        // A click pins a spot, a drag scribbles; a right-click removes the nearest mark.
+        if !space {
+            self.scribble_input(ui, &response, rect, &t);
+        }
         if response.clicked_by(PointerButton::Primary)
             && let Some(p) = response.interact_pointer_pos()
             && t.pixel_at(p).is_some()
@@ -326,15 +432,7 @@ impl ReviewView {
         if response.clicked_by(PointerButton::Secondary)
             && let Some(p) = response.interact_pointer_pos()
         {
-            let nearest = self
-                .pins
-                .iter()
-                .enumerate()
-                .map(|(i, pin)| (i, (t.to_screen(pos2(pin.x, pin.y)) - p).length()))
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((i, _)) = nearest {
-                self.pins.remove(i);
-            }
+            self.remove_nearest_mark(&t, p);
         }
         let Some(layers) = &self.layers else {
             return;
@@ -364,6 +462,10 @@ impl ReviewView {
             painter.image(prev.id(), image_rect, uv, OUTLINE_COLOUR);
         }
         draw_box(&painter, &t, sample);
+        draw_scribbles(&painter, &t, &self.scribbles);
+        if let Some(s) = &self.stroke {
+            draw_scribbles(&painter, &t, std::slice::from_ref(s));
+        }
         draw_pins(&painter, &t, &self.pins);
         if response.hovered() {
             ui.ctx().set_cursor_icon(egui::CursorIcon::Crosshair);
@@ -398,7 +500,10 @@ fn votes_line(ui: &mut Ui, showing: &Showing<'_>) {
                 ui.label(&v.comment);
             }
             if !v.pins.is_empty() {
-                ui.weak(format!("{} pins", v.pins.len()));
+                ui.weak(counted(v.pins.len(), "pin"));
+            }
+            if !v.scribbles.is_empty() {
+                ui.weak(counted(v.scribbles.len(), "scribble"));
             }
         });
     }

@@ -20,6 +20,10 @@ pub struct Pin {
     pub y: f32,
 }
 
+/// A freehand line a reviewer drew on the image (its points, image pixels), to show where
+/// a problem is when a point is not enough (a missed lane, a ragged edge).
+pub type Scribble = Vec<Pin>;
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Verdict {
@@ -70,6 +74,9 @@ pub enum EventKind {
         comment: String,
         #[serde(default, skip_serializing_if = "Vec::is_empty")]
         pins: Vec<Pin>,
+        /// Absent in logs written before scribbles existed: none.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        scribbles: Vec<Scribble>,
     },
     Category {
         sample: String,
@@ -172,6 +179,7 @@ mod tests {
                 verdict: Verdict::SendBack,
                 comment: "misses the right lane".into(),
                 pins: vec![Pin { x: 10.0, y: 20.5 }],
+                scribbles: vec![vec![Pin { x: 1.0, y: 2.0 }, Pin { x: 30.5, y: 4.0 }]],
             },
         };
         let line = serde_json::to_string(&e).unwrap();
@@ -180,6 +188,34 @@ mod tests {
             "{line}"
         );
         assert!(line.contains(r#""kind":"vote""#) && line.contains(r#""verdict":"send_back""#));
+        assert!(line.contains(r#""scribbles":[[{"x":1.0,"y":2.0},{"x":30.5,"y":4.0}]]"#));
         assert_eq!(serde_json::from_str::<Event>(&line).unwrap(), e);
+    }
+
+    #[test]
+    fn a_vote_without_marks_writes_no_mark_fields_and_older_lines_read() {
+        let kind = EventKind::Vote {
+            sample: "s".into(),
+            revision: 1,
+            of: None,
+            verdict: Verdict::Accept,
+            comment: String::new(),
+            pins: vec![],
+            scribbles: vec![],
+        };
+        let json = serde_json::to_string(&kind).unwrap();
+        assert!(
+            !json.contains("pins") && !json.contains("scribbles"),
+            "{json}"
+        );
+        let old = r#"{"kind":"vote","sample":"s","revision":1,"verdict":"send_back","comment":"c","pins":[{"x":1.0,"y":2.0}]}"#;
+        let EventKind::Vote {
+            scribbles, pins, ..
+        } = serde_json::from_str(old).unwrap()
+        else {
+            panic!("not a vote");
+        };
+        assert!(scribbles.is_empty());
+        assert_eq!(pins.len(), 1);
     }
 }

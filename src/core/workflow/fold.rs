@@ -93,6 +93,7 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
             verdict,
             comment,
             pins,
+            scribbles,
         } => {
             let flow = state.samples.entry(sample.clone()).or_default();
             let record = VoteRecord {
@@ -100,6 +101,7 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
                 verdict: *verdict,
                 comment: comment.clone(),
                 pins: pins.clone(),
+                scribbles: scribbles.clone(),
                 time: e.time.clone(),
                 event: e.id(),
             };

@@ -13,6 +13,6 @@ pub mod store;
 pub mod verify;
 
 pub use error::WorkflowError;
-pub use event::{Event, EventKind, Pin, Source, Verdict};
+pub use event::{Event, EventKind, Pin, Scribble, Source, Verdict};
 pub use state::{Decision, Revision, SampleFlow, WorkflowState};
 pub use store::Workflow;

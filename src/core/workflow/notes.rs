@@ -1,7 +1,7 @@
-//! What reviewers said about a sample's last decided round: the comments and pins an
-//! annotator works from when the sample comes back to them.
+//! What reviewers said about a sample's last decided round: the comments, pins and
+//! scribbles an annotator works from when the sample comes back to them.
 
-use super::event::{Pin, Verdict};
+use super::event::{Pin, Scribble, Verdict};
 use super::state::SampleFlow;
 
 /// One reviewer's vote or a free comment on the round.
@@ -12,6 +12,7 @@ pub struct ReviewNote {
     pub verdict: Option<Verdict>,
     pub text: String,
     pub pins: Vec<Pin>,
+    pub scribbles: Vec<Scribble>,
     pub time: String,
 }
 
@@ -23,12 +24,13 @@ pub fn last_round_notes(flow: &SampleFlow) -> Option<(u32, Vec<ReviewNote>)> {
     let mut notes: Vec<ReviewNote> = rev
         .votes
         .iter()
-        .filter(|v| !v.comment.is_empty() || !v.pins.is_empty())
+        .filter(|v| !v.comment.is_empty() || !v.pins.is_empty() || !v.scribbles.is_empty())
         .map(|v| ReviewNote {
             user: v.user.clone(),
             verdict: Some(v.verdict),
             text: v.comment.clone(),
             pins: v.pins.clone(),
+            scribbles: v.scribbles.clone(),
             time: v.time.clone(),
         })
         .collect();
@@ -41,6 +43,7 @@ pub fn last_round_notes(flow: &SampleFlow) -> Option<(u32, Vec<ReviewNote>)> {
                 verdict: None,
                 text: c.text.clone(),
                 pins: c.pins.clone(),
+                scribbles: Vec::new(),
                 time: c.time.clone(),
             }),
     );

@@ -6,7 +6,7 @@ use crate::core::category::Category;
 use crate::core::project::{Role, Settings};
 use crate::core::sample_state::SampleState;
 
-use super::event::{Pin, Source, Verdict};
+use super::event::{Pin, Scribble, Source, Verdict};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct VoteRecord {
@@ -14,6 +14,7 @@ pub struct VoteRecord {
     pub verdict: Verdict,
     pub comment: String,
     pub pins: Vec<Pin>,
+    pub scribbles: Vec<Scribble>,
     pub time: String,
     pub event: String,
 }

@@ -11,7 +11,7 @@ use crate::core::mask_store::MaskStore;
 use crate::core::project::{Project, Role, Settings};
 
 use super::error::WorkflowError;
-use super::event::{Event, EventKind, Pin, Source, Verdict};
+use super::event::{Event, EventKind, Pin, Scribble, Source, Verdict};
 use super::fold::{apply, fold, sort_events};
 use super::log::{LogCursor, LogProblem, LogWriter, OpenedLog, log_path, log_user, read_from};
 use super::rules::{self, Landing};
@@ -298,6 +298,26 @@ impl Workflow {
         comment: &str,
         pins: Vec<Pin>,
     ) -> Result<Event, WorkflowError> {
+        self.vote_marked(sample, revision, verdict, comment, pins, Vec::new())
+    }
+
+    /// [`vote`](Self::vote) with freehand scribbles on the image as well as pins.
+    pub fn vote_marked(
+        &mut self,
+        sample: &str,
+        revision: u32,
+        verdict: Verdict,
+        comment: &str,
+        mut pins: Vec<Pin>,
+        mut scribbles: Vec<Scribble>,
+    ) -> Result<Event, WorkflowError> {
+        // JSON has no NaN: a non-finite point would make the line unreadable.
+        let finite = |p: &Pin| p.x.is_finite() && p.y.is_finite();
+        pins.retain(finite);
+        for s in &mut scribbles {
+            s.retain(finite);
+        }
+        scribbles.retain(|s| s.len() >= 2);
         // Name the submit seen, so a race with another revision cannot redirect the vote.
         let of = self
             .state
@@ -311,6 +331,7 @@ impl Workflow {
             verdict,
             comment: comment.into(),
             pins,
+            scribbles,
         })
     }
 
