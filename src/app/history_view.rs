@@ -9,6 +9,7 @@ use egui::{Color32, ColorImage, RichText, TextureHandle, TextureOptions, Ui};
 
 use crate::core::mask::Mask;
 use crate::core::mask_store::MaskStore;
+use crate::core::project::Role;
 use crate::core::workflow::state::{Revision, SampleFlow, VoteRecord};
 use crate::core::workflow::{Decision, Verdict, WorkflowState};
 
@@ -86,11 +87,17 @@ impl HistoryView {
                         && rev.decision.is_none()
                         && visible_now == 0
                         && !rev.votes.is_empty();
-                    self.revision(ui, masks, rev, hide, false);
+                    // Only a reviewer of someone else's revision can vote to see them.
+                    let until = if state.has_role(viewer, Role::Reviewer) && rev.author != viewer {
+                        "hidden until you vote"
+                    } else {
+                        "hidden until the round is decided"
+                    };
+                    self.revision(ui, masks, rev, hide.then_some(until), false);
                     comments(ui, flow, rev.number);
                 }
                 for c in &flow.conflicts {
-                    self.revision(ui, masks, c, false, true);
+                    self.revision(ui, masks, c, None, true);
                 }
                 for ch in &flow.category_changes {
                     ui.label(format!(
@@ -121,7 +128,8 @@ impl HistoryView {
         ui: &mut Ui,
         masks: &MaskStore,
         rev: &Revision,
-        hide_votes: bool,
+        // Why the votes are hidden, when they are.
+        hide_votes: Option<&str>,
         conflict: bool,
     ) {
         let ctx = ui.ctx().clone();
@@ -161,9 +169,9 @@ impl HistoryView {
                     }
                 });
             });
-            if hide_votes {
+            if let Some(until) = hide_votes {
                 ui.weak(format!(
-                    "{} vote(s), hidden until you vote (blind review)",
+                    "{} vote(s), {until} (blind review)",
                     rev.votes.len()
                 ));
             } else {

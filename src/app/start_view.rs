@@ -1,6 +1,6 @@
 //! The start screen: who am I, which project (a folder, a recent one, the sample project),
-//! or a new project from a Talk2Car import. Folder dialogs and the import run on worker
-//! threads; their answers come back through channels.
+//! or a new project from a Talk2Car import. Folder dialogs, the roster and the import run
+//! on worker threads; their answers come back through channels.
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, channel};
@@ -10,6 +10,10 @@ use egui::{Color32, RichText, Ui};
 
 use crate::core::project::Project;
 use crate::core::sample_project;
+use crate::core::workflow::Workflow;
+
+/// A project's member names, or why they cannot be read.
+type Roster = Result<Vec<String>, String>;
 
 /// What the user chose.
 pub enum StartAction {
@@ -34,9 +38,12 @@ enum Field {
 pub struct StartView {
     project: String,
     user: String,
-    /// The roster of the project in the field (or why it cannot be read).
-    roster: Result<Vec<String>, String>,
+    /// The roster of the project in the field (or why it cannot be read); `None` while a
+    /// worker reads it.
+    roster: Option<Roster>,
     roster_for: String,
+    /// The worker reading a roster, answering with the project field it read it for.
+    roster_reading: Option<Receiver<(String, Roster)>>,
     recent: Vec<PathBuf>,
     commands: String,
     images: String,
@@ -53,8 +60,9 @@ impl StartView {
         StartView {
             project: current.map(|p| p.display().to_string()).unwrap_or_default(),
             user: user.to_string(),
-            roster: Ok(Vec::new()),
+            roster: Some(Ok(Vec::new())),
             roster_for: String::new(),
+            roster_reading: None,
             recent,
             commands: String::new(),
             images: String::new(),
@@ -70,15 +78,35 @@ impl StartView {
         self.message = Some((text, error));
     }
 
-    /// Re-reads the roster when the project field changed.
-    fn refresh_roster(&mut self) {
+    /// Re-reads the roster when the project field changed. The roster is `project.json`'s
+    /// changed by every `roster` event since, so it takes a fold of the project's logs: on
+    /// a worker thread, as a big project's fold takes a moment.
+    fn refresh_roster(&mut self, ctx: &egui::Context) {
+        if let Some(rx) = &self.roster_reading
+            && let Ok((path, roster)) = rx.try_recv()
+        {
+            self.roster_reading = None;
+            if path == self.project {
+                self.roster = Some(roster);
+            }
+        }
         if self.roster_for == self.project {
             return;
         }
         self.roster_for = self.project.clone();
-        self.roster = Project::open(Path::new(self.project.trim()))
-            .map(|p| p.file.roster.iter().map(|m| m.name.clone()).collect())
-            .map_err(|e| e.to_string());
+        if self.project.trim().is_empty() {
+            self.roster = Some(Ok(Vec::new()));
+            return;
+        }
+        self.roster = None;
+        let (tx, rx) = channel();
+        let path = self.project.clone();
+        let ctx = ctx.clone();
+        thread::spawn(move || {
+            let _ = tx.send((path.clone(), read_roster(Path::new(path.trim()))));
+            ctx.request_repaint();
+        });
+        self.roster_reading = Some(rx);
     }
 
     fn poll_workers(&mut self) {
@@ -148,7 +176,7 @@ impl StartView {
 
     pub fn show(&mut self, ui: &mut Ui) -> Option<StartAction> {
         self.poll_workers();
-        self.refresh_roster();
+        self.refresh_roster(ui.ctx());
         let mut action = None;
         ui.heading("Open a project");
         ui.add_space(6.0);
@@ -187,7 +215,11 @@ impl StartView {
         ui.horizontal(|ui| {
             ui.label("Who am I");
             match &self.roster {
-                Ok(names) if !names.is_empty() => {
+                None => {
+                    ui.spinner();
+                    ui.weak("reading the project's roster…");
+                }
+                Some(Ok(names)) if !names.is_empty() => {
                     let names = names.clone();
                     egui::ComboBox::new("who_am_i", "Roster member")
                         .selected_text(self.user.as_str())
@@ -197,15 +229,15 @@ impl StartView {
                             }
                         });
                 }
-                Ok(_) => {
+                Some(Ok(_)) => {
                     ui.weak("choose a project to see its roster");
                 }
-                Err(e) => {
+                Some(Err(e)) => {
                     ui.colored_label(Color32::from_rgb(255, 110, 110), e);
                 }
             }
         });
-        let in_roster = self.roster.as_ref().is_ok_and(|r| r.contains(&self.user));
+        let in_roster = matches!(&self.roster, Some(Ok(r)) if r.contains(&self.user));
         ui.horizontal(|ui| {
             if ui
                 .add_enabled(in_roster, egui::Button::new("Open"))
@@ -286,4 +318,17 @@ impl StartView {
         self.importing = Some(rx);
         self.message = None;
     }
+}
+
+/// The members of the project at `root` as its logs leave them (everyone with a role).
+fn read_roster(root: &Path) -> Roster {
+    let project = Project::open(root).map_err(|e| e.to_string())?;
+    let wf = Workflow::open(&project, None).map_err(|e| e.to_string())?;
+    Ok(wf
+        .state()
+        .roster
+        .iter()
+        .filter(|(_, roles)| !roles.is_empty())
+        .map(|(name, _)| name.clone())
+        .collect())
 }

@@ -353,6 +353,17 @@ fn blind_voting_hides_the_others_votes_until_mine_is_cast() {
     r2.run_steps(3);
     assert!(shows(&r2, "hidden until you vote (blind review)"));
     assert!(!shows(&r2, "misses the left lane"));
+    // The author cannot vote on it: for them the votes wait for the decision.
+    let mut ann = open_app(Project::open(project.root()).unwrap(), "ann");
+    step_until(&mut ann, "image 160 x 90");
+    ann.get_by_label("History").click();
+    ann.run_steps(3);
+    assert!(shows(
+        &ann,
+        "1 vote(s), hidden until the round is decided (blind review)"
+    ));
+    assert!(!shows(&ann, "misses the left lane"));
+    drop(ann);
 
     r2.key_press(Key::A);
     step_until(&mut r2, "accepted revision 1 of s0");

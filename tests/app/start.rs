@@ -38,6 +38,50 @@ fn type_into(
     harness.run_steps(2);
 }
 
+/// The roster is `project.json`'s as changed by `roster` events since: a member a
+/// maintainer added later is offered, and one whose roles were all taken away is not.
+#[test]
+fn the_start_screen_offers_the_roster_as_the_logs_leave_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let img = image::RgbImage::from_pixel(32, 18, image::Rgb([80, 80, 80]));
+    let root = make_project(
+        &dir.path().join("team"),
+        &[("max", &[Role::Maintainer])],
+        vec![(sample("team-0", "img_val_0.jpg", "turn left here"), img)],
+    )
+    .root()
+    .to_path_buf();
+    {
+        let project = regseg::core::project::Project::open(&root).unwrap();
+        let mut wf = regseg::core::workflow::Workflow::open(&project, Some("max")).unwrap();
+        wf.set_roster("max", vec![Role::Annotator, Role::Maintainer])
+            .unwrap();
+        wf.set_roster("bo", vec![Role::Annotator]).unwrap();
+        wf.set_roster("cy", vec![Role::Reviewer]).unwrap();
+        wf.set_roster("cy", vec![]).unwrap();
+    }
+    let mut harness = open_app(regseg::core::project::Project::open(&root).unwrap(), "max");
+    step_until(&mut harness, "sample team-0");
+    harness.get_by_label("Projects…").click();
+    step_until(&mut harness, "Roster member");
+    harness
+        .get_by_role_and_label(A11y::ComboBox, "Roster member")
+        .click();
+    harness.run_steps(2);
+    assert!(
+        harness.query_by_label("bo").is_some(),
+        "added by a roster event"
+    );
+    assert!(
+        harness.query_by_label("cy").is_none(),
+        "all roles taken away"
+    );
+    harness.get_by_label("bo").click();
+    harness.run_steps(2);
+    harness.get_by_label("Open").click();
+    step_until(&mut harness, "user bo");
+}
+
 #[test]
 fn the_start_screen_opens_another_project_as_a_roster_member() {
     let dir = tempfile::tempdir().unwrap();
@@ -59,7 +103,8 @@ fn the_start_screen_opens_another_project_as_a_roster_member() {
         "Project folder",
         &second.display().to_string(),
     );
-    // Open waits for a roster member of that project.
+    // Open waits for a roster member of that project (read on a worker thread).
+    step_until(&mut harness, "Roster member");
     harness
         .get_by_role_and_label(A11y::ComboBox, "Roster member")
         .click();
@@ -110,6 +155,7 @@ fn the_start_screen_imports_talk2car_commands_into_a_new_project() {
     let project = regseg::core::project::Project::open(&out).unwrap();
     assert_eq!(project.samples().len(), 2447);
     // The importer is the new project's first roster member; open it as them.
+    step_until(&mut harness, "Roster member");
     harness
         .get_by_role_and_label(A11y::ComboBox, "Roster member")
         .click();
