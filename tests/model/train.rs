@@ -604,6 +604,30 @@ fn project_with_tiny_model(root: &Path) -> (PathBuf, PathBuf, Dataset) {
     (project, init, data)
 }
 
+/// `regseg train` from `init` on the project's samples: 4 of them, batches of 2, one
+/// thread.
+fn train_args(project: &Path, run: &Path, init: &Path, epochs: &str) -> Vec<String> {
+    [
+        "train",
+        "--project",
+        s(project),
+        "--out",
+        s(run),
+        "--init",
+        s(init),
+        "--epochs",
+        epochs,
+        "--batch",
+        "2",
+        "--max-samples",
+        "4",
+        "--threads",
+        "1",
+    ]
+    .map(str::to_string)
+    .to_vec()
+}
+
 #[test]
 fn train_and_eval_on_a_projects_accepted_samples() {
     let _g = lock();
@@ -612,24 +636,11 @@ fn train_and_eval_on_a_projects_accepted_samples() {
     let (project, init, data) = project_with_tiny_model(root);
     let train = data.split(Split::Train, Some(4));
     let run = root.join("run");
-    let out = ok(&regseg(&[
-        "train",
-        "--project",
-        s(&project),
-        "--out",
-        s(&run),
-        "--init",
-        s(&init),
-        "--epochs",
-        "1",
-        "--batch",
-        "2",
-        "--max-samples",
-        "4",
-        "--threads",
-        "1",
-        "--json",
-    ]));
+    let mut args = train_args(&project, &run, &init, "1");
+    args.push("--json".into());
+    let out = ok(&regseg(
+        &args.iter().map(String::as_str).collect::<Vec<_>>(),
+    ));
     let j: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(j["outcome"]["epochs"], 1);
     assert_eq!(j["outcome"]["interrupted"], false);
@@ -698,28 +709,8 @@ fn ctrl_c_writes_a_checkpoint_that_resumes() {
     let root = dir.path();
     let (project, init, _) = project_with_tiny_model(root);
     let run = root.join("run");
-    let args = |epochs: &str| {
-        [
-            "train",
-            "--project",
-            s(&project),
-            "--out",
-            s(&run),
-            "--init",
-            s(&init),
-            "--epochs",
-            epochs,
-            "--batch",
-            "2",
-            "--max-samples",
-            "4",
-            "--threads",
-            "1",
-        ]
-        .map(str::to_string)
-    };
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_regseg"))
-        .args(args("100000"))
+        .args(train_args(&project, &run, &init, "100000"))
         .env("REGSEG_DEVICE", "cpu")
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
