@@ -10,7 +10,7 @@
 use std::collections::{BTreeMap, HashMap};
 use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
-use std::process::{Child, ChildStdin, Command, Stdio};
+use std::process::{Child, ChildStdin, Stdio};
 use std::sync::mpsc;
 use std::thread;
 use std::time::{Duration, Instant};
@@ -27,12 +27,10 @@ use regseg::core::workflow::{
     Decision, Event, EventKind, Pin, Source, Verdict, Workflow, WorkflowError,
 };
 
+use crate::child_writer;
 use crate::common;
 use crate::common::Rng;
 
-const CHILD_ENV: &str = "REGSEG_CONC_CHILD";
-const USER_ENV: &str = "REGSEG_CONC_USER";
-const SEED_ENV: &str = "REGSEG_CONC_SEED";
 const SAMPLES: usize = 300;
 /// How long each writer writes.
 const WRITE_FOR: Duration = Duration::from_secs(3);
@@ -150,19 +148,15 @@ fn write_one(wf: &mut Workflow, user: &str, rng: &mut Rng) -> Result<Event, Work
     }
 }
 
-/// A writer: opens the project as `REGSEG_CONC_USER`, says `READY`, and on `GO` writes
+/// A writer: opens the project as its user, says `READY`, and on `GO` writes
 /// for [`WRITE_FOR`], printing `ACK <user> <seq> <kind> <sample>` after each write.
 #[test]
 fn child_writer() {
-    let Some(root) = std::env::var_os(CHILD_ENV) else {
+    let Some((root, user, seed)) = child_writer::args() else {
         return;
     };
-    let user = std::env::var(USER_ENV).expect("user");
-    let mut rng = Rng(std::env::var(SEED_ENV)
-        .expect("seed")
-        .parse()
-        .expect("seed"));
-    let project = Project::open(Path::new(&root)).expect("open project");
+    let mut rng = Rng(seed);
+    let project = Project::open(&root).expect("open project");
     let mut wf = Workflow::open(&project, Some(&user)).expect("open workflow");
     let mut out = std::io::stdout().lock();
     if let Some(why) = wf.read_only() {
@@ -215,21 +209,13 @@ struct Writer {
 
 impl Writer {
     fn spawn(root: &Path, user: &'static str, seed: u64) -> Writer {
-        let mut child = Command::new(std::env::current_exe().expect("current exe"))
-            .args([
-                "--exact",
-                "concurrency::child_writer",
-                "--nocapture",
-                "--test-threads=1",
-            ])
-            .env(CHILD_ENV, root)
-            .env(USER_ENV, user)
-            .env(SEED_ENV, seed.to_string())
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("spawn writer");
+        let mut child = child_writer::spawn(
+            "concurrency::child_writer",
+            root,
+            user,
+            seed,
+            Stdio::inherit(),
+        );
         let stdin = child.stdin.take().expect("stdin");
         let stdout = child.stdout.take().expect("stdout");
         let (ready_tx, ready) = mpsc::channel();

@@ -16,7 +16,7 @@ use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::fs;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, Command, Stdio};
+use std::process::{Child, ChildStdin, Stdio};
 use std::sync::mpsc;
 use std::thread;
 use std::time::{Duration, Instant};
@@ -31,12 +31,10 @@ use regseg::core::workflow::log::quarantine_path;
 use regseg::core::workflow::verify::{VerifyReport, verify};
 use regseg::core::workflow::{EventKind, Pin, Source, Verdict, Workflow};
 
+use crate::child_writer;
 use crate::common;
 use crate::common::Rng;
 
-const CHILD_ENV: &str = "REGSEG_CRASH_CHILD";
-const USER_ENV: &str = "REGSEG_CRASH_USER";
-const SEED_ENV: &str = "REGSEG_CRASH_SEED";
 const SAMPLES: usize = 400;
 const REVIEWERS: [&str; 3] = ["rev1", "rev2", "rev3"];
 const ROUNDS: usize = 100;
@@ -184,19 +182,14 @@ fn idle(
 }
 
 /// The writer. It starts (the slow part: loading the test binary) before its round, then
-/// waits: on `OPEN` it opens the project as `REGSEG_CRASH_USER` and says `READY`; on `GO`
+/// waits: on `OPEN` it opens the project as its user and says `READY`; on `GO`
 /// it writes until killed (or, should the parent fail to kill it, for at most 20 s).
 /// End of input (the parent is gone) ends it.
 #[test]
 fn child_writer() {
-    let Some(root) = std::env::var_os(CHILD_ENV) else {
+    let Some((root, user, seed)) = child_writer::args() else {
         return;
     };
-    let user = std::env::var(USER_ENV).expect("user");
-    let seed = std::env::var(SEED_ENV)
-        .expect("seed")
-        .parse()
-        .expect("seed");
     let mut rng = Rng(seed);
     let mut input = std::io::stdin().lock();
     let mut next = |expected: &str| {
@@ -256,21 +249,7 @@ struct Writer {
 impl Writer {
     /// Starts a writer process; it waits for [`Writer::open`].
     fn spawn(root: &Path, user: &str, seed: u64) -> Writer {
-        let mut child = Command::new(std::env::current_exe().expect("current exe"))
-            .args([
-                "--exact",
-                "crash::child_writer",
-                "--nocapture",
-                "--test-threads=1",
-            ])
-            .env(CHILD_ENV, root)
-            .env(USER_ENV, user)
-            .env(SEED_ENV, seed.to_string())
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("spawn writer");
+        let mut child = child_writer::spawn("crash::child_writer", root, user, seed, Stdio::null());
         let stdin = child.stdin.take().expect("stdin");
         let stdout = child.stdout.take().expect("stdout");
         let (ready_tx, ready) = mpsc::channel();

@@ -4,6 +4,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod child_writer;
 mod cli;
 mod concurrency;
 mod crash;
