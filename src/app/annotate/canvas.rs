@@ -183,9 +183,49 @@ pub(crate) fn navigate(
     }
 }
 
-/// Brush strokes from the raw pointer events of the frame, not egui's per-frame drag
-/// state: when frames are slow (a busy machine, a software renderer) a whole stroke may
-/// arrive in one frame, and every sample still paints, in order.
+/// One step of a primary-button drag.
+pub(crate) enum DragStep {
+    Press(Pos2),
+    Move(Pos2),
+    /// The release carries the last position.
+    Release(Pos2),
+    /// The pointer left the window, or the window lost focus: no release will come.
+    Lost,
+}
+
+/// The frame's primary-button drag steps from its raw pointer events, not egui's
+/// per-frame drag state: when frames are slow (a busy machine, a software renderer) a
+/// whole drag may arrive in one frame, and every sample still counts, in order. Only
+/// presses that land on the canvas itself (in `rect`, not on a popup over it) are given.
+pub(crate) fn primary_drag_steps(ui: &Ui, response: &Response, rect: Rect) -> Vec<DragStep> {
+    let ours = response.hovered() || response.is_pointer_button_down_on();
+    ui.input(|i| {
+        i.events
+            .iter()
+            .filter_map(|event| match *event {
+                egui::Event::PointerButton {
+                    pos,
+                    button: PointerButton::Primary,
+                    pressed: true,
+                    ..
+                } if ours && rect.contains(pos) => Some(DragStep::Press(pos)),
+                egui::Event::PointerMoved(pos) => Some(DragStep::Move(pos)),
+                egui::Event::PointerButton {
+                    pos,
+                    button: PointerButton::Primary,
+                    pressed: false,
+                    ..
+                } => Some(DragStep::Release(pos)),
+                egui::Event::PointerGone | egui::Event::WindowFocused(false) => {
+                    Some(DragStep::Lost)
+                }
+                _ => None,
+            })
+            .collect()
+    })
+}
+
+/// Brush strokes, one sample per pointer event of the drag.
 fn brush_input(
     ui: &Ui,
     response: &Response,
@@ -194,37 +234,20 @@ fn brush_input(
     tools: &Tools,
     to_image: &dyn Fn(Pos2) -> (f32, f32),
 ) {
-    // Only presses that land on the canvas itself (not on a popup over it) start strokes.
-    let ours = response.hovered() || response.is_pointer_button_down_on();
-    let events = ui.input(|i| i.events.clone());
-    for event in events {
-        match event {
-            egui::Event::PointerButton {
-                pos,
-                button: PointerButton::Primary,
-                pressed: true,
-                ..
-            } if ours && rect.contains(pos) => {
+    for step in primary_drag_steps(ui, response, rect) {
+        match step {
+            DragStep::Press(pos) => {
                 session.begin_stroke(to_image(pos), tools.radius, tools.paints());
             }
-            egui::Event::PointerMoved(pos) if session.is_stroking() => {
+            DragStep::Move(pos) if session.is_stroking() => {
                 session.continue_stroke(to_image(pos));
             }
-            egui::Event::PointerButton {
-                pos,
-                button: PointerButton::Primary,
-                pressed: false,
-                ..
-            } if session.is_stroking() => {
-                // The release carries the last position; join it before closing.
+            DragStep::Release(pos) if session.is_stroking() => {
+                // Join the release position before closing.
                 session.continue_stroke(to_image(pos));
                 session.end_stroke();
             }
-            egui::Event::PointerGone | egui::Event::WindowFocused(false)
-                if session.is_stroking() =>
-            {
-                session.end_stroke();
-            }
+            DragStep::Lost if session.is_stroking() => session.end_stroke(),
             _ => {}
         }
     }

@@ -14,7 +14,9 @@ use crate::core::sample::Sample;
 use crate::core::workflow::state::VoteRecord;
 use crate::core::workflow::{Pin, Scribble, Verdict};
 
-use crate::app::annotate::canvas::{draw_box, draw_pins, draw_scribbles, navigate};
+use crate::app::annotate::canvas::{
+    DragStep, draw_box, draw_pins, draw_scribbles, navigate, primary_drag_steps,
+};
 use crate::app::annotate::coords::ImageTransform;
 use crate::app::annotate::outline::outline_pixels;
 use crate::app::annotate::overlay_texture::{OverlayStyle, overlay_pixels};
@@ -308,9 +310,9 @@ impl ReviewView {
         actions
     }
 
-    /// Scribbles from the frame's raw pointer events (like the brush: a slow frame may hold
-    /// a whole drag). A press on the image starts one; a release keeps it if it went
-    /// anywhere, else the press was a click (a pin).
+    /// Scribbles from the drag's pointer events (as the brush reads them). A press on the
+    /// image starts one; a release keeps it if it went anywhere, else the press was a
+    /// click (a pin).
     fn scribble_input(
         &mut self,
         ui: &Ui,
@@ -318,23 +320,16 @@ impl ReviewView {
         rect: Rect,
         t: &ImageTransform,
     ) {
-        let ours = response.hovered() || response.is_pointer_button_down_on();
-        let events = ui.input(|i| i.events.clone());
         let at = |p: egui::Pos2| {
             let q = t.to_image(p);
             Pin { x: q.x, y: q.y }
         };
-        for event in events {
-            match event {
-                egui::Event::PointerButton {
-                    pos,
-                    button: PointerButton::Primary,
-                    pressed: true,
-                    ..
-                } if ours && rect.contains(pos) && t.pixel_at(pos).is_some() => {
+        for step in primary_drag_steps(ui, response, rect) {
+            match step {
+                DragStep::Press(pos) if t.pixel_at(pos).is_some() => {
                     self.stroke = Some(vec![at(pos)]);
                 }
-                egui::Event::PointerMoved(pos) => {
+                DragStep::Move(pos) | DragStep::Release(pos) => {
                     if let Some(s) = &mut self.stroke {
                         let p = at(pos);
                         let last = s[s.len() - 1];
@@ -343,26 +338,29 @@ impl ReviewView {
                             s.push(p);
                         }
                     }
-                }
-                egui::Event::PointerButton {
-                    button: PointerButton::Primary,
-                    pressed: false,
-                    ..
-                } => {
-                    if let Some(s) = self.stroke.take() {
-                        let (a, b) = (s[0], s[s.len() - 1]);
-                        let reach = s
-                            .iter()
-                            .map(|p| (p.x - a.x).hypot(p.y - a.y))
-                            .fold((b.x - a.x).hypot(b.y - a.y), f32::max);
-                        // egui calls a press that moved less than this a click.
-                        if s.len() >= 2 && reach * t.scale > 6.0 {
-                            self.scribbles.push(s);
-                        }
+                    if matches!(step, DragStep::Release(_)) {
+                        self.finish_scribble(t.scale);
                     }
                 }
-                _ => {}
+                DragStep::Lost => self.finish_scribble(t.scale),
+                DragStep::Press(_) => {}
             }
+        }
+    }
+
+    /// Keeps the scribble being drawn if it reached further than a click may move
+    /// (egui's click tolerance, 6 screen px).
+    fn finish_scribble(&mut self, scale: f32) {
+        let Some(s) = self.stroke.take() else {
+            return;
+        };
+        let a = s[0];
+        let reach = s
+            .iter()
+            .map(|p| (p.x - a.x).hypot(p.y - a.y))
+            .fold(0.0, f32::max);
+        if s.len() >= 2 && reach * scale > 6.0 {
+            self.scribbles.push(s);
         }
     }
 
