@@ -176,6 +176,39 @@ fn a_reviewer_votes_once_per_revision() {
     ));
 }
 
+/// JSON has no NaN: an event that would not read back is refused, and the log is as it was.
+#[test]
+fn an_event_that_would_not_read_back_is_not_written() {
+    let t = Team::new();
+    submit(&mut t.as_user("ann"), "s1", 5).unwrap();
+    let log = t.project.events_dir().join("r1.jsonl");
+    let before = std::fs::read(&log).unwrap_or_default();
+    let mut r1 = t.as_user("r1");
+    let err = r1
+        .vote_marked(
+            "s1",
+            1,
+            Verdict::SendBack,
+            "here",
+            vec![Pin {
+                x: f32::NAN,
+                y: 3.0,
+            }],
+            vec![],
+        )
+        .unwrap_err();
+    assert!(
+        matches!(err, WorkflowError::UnreadableEvent { .. }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("r1.jsonl"), "{err}");
+    assert_eq!(std::fs::read(&log).unwrap_or_default(), before);
+    // The next event still chains onto the last written one.
+    send_back(&mut r1, "s1", 1).unwrap();
+    let report = regseg::core::workflow::verify::verify(&t.project);
+    assert!(report.is_clean(), "{report:?}");
+}
+
 #[test]
 fn nobody_reviews_their_own_revision() {
     let t = Team::new();

@@ -77,6 +77,8 @@ pub enum WorkflowError {
     NoUser,
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
+    #[error("{path}: not written: the event would not read back ({reason})")]
+    UnreadableEvent { path: PathBuf, reason: String },
 }
 
 impl WorkflowError {

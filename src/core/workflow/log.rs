@@ -231,6 +231,14 @@ impl LogWriter {
             kind,
         };
         let line = serde_json::to_vec(&event).map_err(|e| WorkflowError::io(&self.path, e))?;
+        // JSON has no NaN or infinity (serde_json writes null): a line that would not parse
+        // would be quarantined on the next load, so it is refused before it is written.
+        if let Err(e) = serde_json::from_slice::<Event>(&line) {
+            return Err(WorkflowError::UnreadableEvent {
+                path: self.path.clone(),
+                reason: e.to_string(),
+            });
+        }
         let mut buf = line.clone();
         buf.push(b'\n');
         // One write of the whole line: a crash leaves at most a torn tail, never a mix.

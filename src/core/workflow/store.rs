@@ -308,16 +308,9 @@ impl Workflow {
         revision: u32,
         verdict: Verdict,
         comment: &str,
-        mut pins: Vec<Pin>,
-        mut scribbles: Vec<Scribble>,
+        pins: Vec<Pin>,
+        scribbles: Vec<Scribble>,
     ) -> Result<Event, WorkflowError> {
-        // JSON has no NaN: a non-finite point would make the line unreadable.
-        let finite = |p: &Pin| p.x.is_finite() && p.y.is_finite();
-        pins.retain(finite);
-        for s in &mut scribbles {
-            s.retain(finite);
-        }
-        scribbles.retain(|s| s.len() >= 2);
         // Name the submit seen, so a race with another revision cannot redirect the vote.
         let of = self
             .state
