@@ -23,7 +23,7 @@ use common::Rng;
 /// The road ahead: rows 450..900 filled between two converging edges that wobble by a
 /// few pixels, plus specks along the edges like a brush leaves.
 fn road_mask() -> Mask {
-    let mut rng = Rng(1);
+    let mut rng = Rng::new(1);
     let mut m = Mask::new(W, H);
     for y in 450..H {
         let t = (y - 450) as f64 / (H - 450) as f64;
@@ -42,8 +42,8 @@ fn road_mask() -> Mask {
 }
 
 fn noise_mask() -> Mask {
-    let mut rng = Rng(2);
-    let bytes: Vec<u8> = (0..W * H).map(|_| (rng.next() >> 63) as u8).collect();
+    let mut rng = Rng::new(2);
+    let bytes: Vec<u8> = (0..W * H).map(|_| (rng.next_u64() >> 63) as u8).collect();
     Mask::from_vec(W, H, bytes).expect("W * H bytes")
 }
 

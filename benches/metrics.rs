@@ -42,7 +42,7 @@ const COMMANDS: [&str; 6] = [
 ];
 
 mod common;
-use common::Rng;
+use common::{Rng, uniform};
 
 struct Prediction {
     prob: Vec<f32>,
@@ -53,18 +53,21 @@ struct Prediction {
 
 /// One prediction: a mask of one of three shapes and a probability blob.
 fn prediction(i: usize) -> Prediction {
-    let mut rng = Rng(0x5eed_0000 + i as u64);
+    let mut rng = Rng::new(0x5eed_0000 + i as u64);
     let s = SIZE as f32;
     let mut gt = vec![0u8; SIZE * SIZE];
     // (x0, x1) span of the mask on row y, if any.
     let shape = i % 3;
-    let horizon = rng.range(0.45, 0.6) * s;
-    let (a, b) = (rng.range(0.0, 0.3) * s, rng.range(0.7, 1.0) * s);
+    let horizon = uniform(&mut rng, 0.45, 0.6) * s;
+    let (a, b) = (
+        uniform(&mut rng, 0.0, 0.3) * s,
+        uniform(&mut rng, 0.7, 1.0) * s,
+    );
     let (px, py, pw, ph) = (
-        rng.range(0.05, 0.8) * s,
-        rng.range(0.55, 0.8) * s,
-        rng.range(0.05, 0.15) * s,
-        rng.range(0.04, 0.1) * s,
+        uniform(&mut rng, 0.05, 0.8) * s,
+        uniform(&mut rng, 0.55, 0.8) * s,
+        uniform(&mut rng, 0.05, 0.15) * s,
+        uniform(&mut rng, 0.04, 0.1) * s,
     );
     let span = |y: f32| -> Option<(f32, f32)> {
         match shape {
@@ -90,7 +93,7 @@ fn prediction(i: usize) -> Prediction {
     let (mut sx, mut sy, mut n) = (0.0f64, 0.0f64, 0u64);
     for y in 0..SIZE {
         if let Some((x0, x1)) = span(y as f32) {
-            let wobble = (rng.next() % 3) as f32;
+            let wobble = (rng.next_u64() % 3) as f32;
             let x0 = (x0 + wobble).clamp(0.0, s) as usize;
             let x1 = (x1 - wobble).clamp(0.0, s) as usize;
             for x in x0..x1 {
@@ -102,24 +105,24 @@ fn prediction(i: usize) -> Prediction {
         }
     }
     // The blob: on the mask's centroid two times in three, anywhere otherwise.
-    let on_target = n > 0 && !rng.next().is_multiple_of(3);
+    let on_target = n > 0 && !rng.next_u64().is_multiple_of(3);
     let (cx, cy) = if on_target {
         (
-            (sx / n as f64) as f32 + rng.range(-10.0, 10.0),
-            (sy / n as f64) as f32 + rng.range(-10.0, 10.0),
+            (sx / n as f64) as f32 + uniform(&mut rng, -10.0, 10.0),
+            (sy / n as f64) as f32 + uniform(&mut rng, -10.0, 10.0),
         )
     } else {
-        (rng.range(0.0, s), rng.range(0.3, 1.0) * s)
+        (uniform(&mut rng, 0.0, s), uniform(&mut rng, 0.3, 1.0) * s)
     };
-    let (rx, ry) = (rng.range(20.0, 90.0), rng.range(10.0, 50.0));
-    let peak = rng.range(1.0, 4.0);
+    let (rx, ry) = (uniform(&mut rng, 20.0, 90.0), uniform(&mut rng, 10.0, 50.0));
+    let peak = uniform(&mut rng, 1.0, 4.0);
     let mut prob = vec![0f32; SIZE * SIZE];
-    let mut noise = Rng(rng.next());
+    let mut noise = Rng::new(rng.next_u64());
     for y in 0..SIZE {
         for x in 0..SIZE {
             let dx = (x as f32 - cx) / rx;
             let dy = (y as f32 - cy) / ry;
-            let logit = peak - 6.0 * (dx * dx + dy * dy) + noise.range(-0.3, 0.3);
+            let logit = peak - 6.0 * (dx * dx + dy * dy) + uniform(&mut noise, -0.3, 0.3);
             prob[y * SIZE + x] = 1.0 / (1.0 + (-logit).exp());
         }
     }

@@ -26,9 +26,9 @@ use common::Rng;
 /// Sky, a road and its edges, blocky "buildings", plus per-pixel noise: noise is what
 /// makes a real photo cost hundreds of kB as JPEG.
 fn write_scene(path: &Path, seed: u64) {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let img = image::RgbImage::from_fn(W, H, |x, y| {
-        let n = (rng.next() % 45) as i32 - 22;
+        let n = (rng.next_u64() % 45) as i32 - 22;
         let base: [i32; 3] = if y < H * 2 / 5 {
             let t = (y * 80 / H) as i32;
             [120 + t, 150 + t, 200 + t / 2]

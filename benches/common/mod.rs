@@ -64,26 +64,11 @@ pub fn project_file(name: &str, roster: &[(&str, &[Role])], images: &str) -> Pro
     }
 }
 
-/// splitmix64: a tiny deterministic generator, so every run benches the same data (and
-/// the Python peers read the same files).
-pub struct Rng(pub u64);
+/// The project's seeded generator, so every run benches the same data (and the Python
+/// peers read the same files).
+pub use regseg::core::rng::Rng;
 
-impl Rng {
-    pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    pub fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-    /// Uniform in [0, 1), 24 bits.
-    pub fn unit(&mut self) -> f32 {
-        (self.next() >> 40) as f32 / (1u64 << 24) as f32
-    }
-    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.unit()
-    }
+/// Uniform in [lo, hi), as f32 (the benches' image coordinates).
+pub fn uniform(rng: &mut Rng, lo: f32, hi: f32) -> f32 {
+    rng.range(lo as f64, hi as f64) as f32
 }

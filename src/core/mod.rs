@@ -18,6 +18,7 @@ pub mod project;
 pub mod queue;
 pub mod review_queue;
 pub mod rle;
+pub mod rng;
 pub mod rnr_masks;
 pub mod sample;
 pub mod sample_project;

@@ -5,41 +5,14 @@
 //! resumed run.
 
 use super::train_data::PlanItem;
-
-/// SplitMix64.
-#[derive(Clone, Debug)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    pub fn new(seed: u64) -> SplitMix64 {
-        SplitMix64(seed)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1) with 53 bits.
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Uniform in [0, n) (n > 0), without modulo bias worth mentioning for n << 2^64.
-    pub fn below(&mut self, n: usize) -> usize {
-        ((self.next_u64() as u128 * n as u128) >> 64) as usize
-    }
-}
+use crate::core::rng::Rng;
 
 /// A stream key from (seed, a, b, c).
 pub fn stream_seed(seed: u64, a: u64, b: u64, c: u64) -> u64 {
-    let mut r = SplitMix64::new(seed);
+    let mut r = Rng::new(seed);
     let mut x = r.next_u64();
     for v in [a, b, c] {
-        x = SplitMix64::new(x ^ v.wrapping_mul(0xd134_2543_de82_ef95)).next_u64();
+        x = Rng::new(x ^ v.wrapping_mul(0xd134_2543_de82_ef95)).next_u64();
     }
     x
 }
@@ -53,17 +26,13 @@ const STREAM_DROPOUT: u64 = 3;
 /// dropped (see `TrainOptions::validate`).
 pub fn epoch_plan(seed: u64, epoch: u64, n: usize, batch: usize, p: f64) -> Vec<Vec<PlanItem>> {
     let mut order: Vec<usize> = (0..n).collect();
-    let mut r = SplitMix64::new(stream_seed(seed, STREAM_ORDER, epoch, 0));
-    for i in (1..n).rev() {
-        let j = r.below(i + 1);
-        order.swap(i, j);
-    }
-    let mut g = SplitMix64::new(stream_seed(seed, STREAM_GRAY, epoch, 0));
+    Rng::new(stream_seed(seed, STREAM_ORDER, epoch, 0)).shuffle(&mut order);
+    let mut g = Rng::new(stream_seed(seed, STREAM_GRAY, epoch, 0));
     let items: Vec<PlanItem> = order
         .into_iter()
         .map(|index| PlanItem {
             index,
-            grayscale: g.next_f64() < p,
+            grayscale: g.f64() < p,
         })
         .collect();
     let mut plan: Vec<Vec<PlanItem>> = items.chunks(batch.max(1)).map(<[_]>::to_vec).collect();

@@ -6,9 +6,9 @@ use super::camera::Camera;
 use super::draw::Coverage;
 use super::geom::GroundRect;
 use super::layout::{Kind, Object, Spot, World};
-use super::rng::Rng;
 use super::road::{Road, Side};
 use crate::core::mask::Mask;
+use crate::core::rng::Rng;
 
 pub use crate::core::category::Category;
 

@@ -20,7 +20,7 @@ use crate::core::project::{Project, Role};
 use crate::core::sample_state::SampleState;
 use crate::core::workflow::{Pin, Source, Verdict, Workflow};
 
-use super::rng::Rng;
+use crate::core::rng::Rng;
 
 /// The project's first roster member: the demo project is created with only them on it.
 pub const MAINTAINER: &str = "max";

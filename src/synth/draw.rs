@@ -11,9 +11,9 @@ use super::camera::Camera;
 use super::geom::{Block, Face, FaceQuad, GroundRect, Vec3};
 use super::layout::{Kind, Wall, World};
 use super::props;
-use super::rng::Rng;
 use super::road::{CURB_HEIGHT, ROAD_FAR, SIDE_FAR, Side};
 use crate::core::mask::Mask;
+use crate::core::rng::Rng;
 
 /// A unit 12-gon, written out so discs never depend on the platform's sin/cos.
 const UNIT_12: [(f64, f64); 12] = [

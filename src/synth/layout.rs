@@ -2,8 +2,8 @@
 //! vehicles, pedestrians, bins, cones, trees, lights) and the building walls along it.
 
 use super::geom::{Block, Footprint, GroundRect, Heading};
-use super::rng::Rng;
 use super::road::{ROAD_FAR, Road, SIDE_FAR, Side, build_road, sidewalk_x};
+use crate::core::rng::Rng;
 
 /// The named colours commands use (vehicle paint, a pedestrian's top, a bin).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -16,7 +16,6 @@ mod geom;
 mod layout;
 mod overlay;
 mod props;
-mod rng;
 mod road;
 mod writer;
 
@@ -29,8 +28,8 @@ pub use commands::{CATEGORIES, Category};
 pub use overlay::overlay;
 
 use crate::core::mask::Mask;
+use crate::core::rng::Rng;
 use layout::World;
-use rng::Rng;
 
 /// Which split a synthetic set plays, deciding file names and the RNR index file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

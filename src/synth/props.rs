@@ -5,7 +5,7 @@
 use super::draw::{Decal, DecalShape, On, Painter, scale};
 use super::geom::{Block, Footprint, Heading};
 use super::layout::{Kind, Object, Spot, World};
-use super::rng::Rng;
+use crate::core::rng::Rng;
 
 const TYRE: [u8; 3] = [24, 24, 26];
 const TAIL: [u8; 3] = [160, 22, 22];

@@ -3,7 +3,7 @@
 //! x = 0 in the centre of its lane.
 
 use super::geom::GroundRect;
-use super::rng::Rng;
+use crate::core::rng::Rng;
 
 /// Where the modelled street ends ahead (metres).
 pub const ROAD_FAR: f64 = 150.0;

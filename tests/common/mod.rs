@@ -1,31 +1,10 @@
-//! Fixtures the integration tests share: a seeded RNG and small samples.
+//! Fixtures the integration tests share: small samples, the Python runner, the CLI runner.
 #![allow(dead_code)] // each test crate uses its own subset
 
 pub mod app;
 
 use regseg::core::category;
 use regseg::core::sample::{Box2d, Sample, Split};
-
-/// SplitMix64: tests pick their random moments and choices from a seed, reproducibly.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    pub fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-    pub fn shuffle<T>(&mut self, v: &mut [T]) {
-        for i in (1..v.len()).rev() {
-            v.swap(i, self.below(i as u64 + 1) as usize);
-        }
-    }
-}
 
 /// Sample number `i` of a test project: one of three commands, a small image size, a box.
 pub fn sample(token: String, split: Split, i: usize, size: [u32; 2]) -> Sample {

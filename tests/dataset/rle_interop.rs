@@ -9,26 +9,10 @@ use std::process::Command;
 
 use regseg::core::mask::Mask;
 use regseg::core::rle::{self, Rle};
+use regseg::core::rng::Rng;
 use serde_json::{Value, json};
 
 use crate::common::python;
-
-/// splitmix64, for reproducible random masks.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// True with probability `p`.
-    fn chance(&mut self, p: f64) -> bool {
-        ((self.next() >> 11) as f64) < p * (1u64 << 53) as f64
-    }
-}
 
 fn mask(w: u32, h: u32, mut f: impl FnMut(u32, u32) -> bool) -> Mask {
     let mut bytes = Vec::with_capacity((w * h) as usize);
@@ -41,7 +25,7 @@ fn mask(w: u32, h: u32, mut f: impl FnMut(u32, u32) -> bool) -> Mask {
 }
 
 fn cases() -> Vec<(String, Mask)> {
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     let (w, h) = (1600, 900);
     let mut cases: Vec<(String, Mask)> = vec![
         ("empty_1x1".into(), Mask::new(1, 1)),
@@ -89,8 +73,11 @@ fn cases() -> Vec<(String, Mask)> {
         ),
     ];
     for i in 0..12 {
-        let (w, h) = (1 + (rng.next() % 70) as u32, 1 + (rng.next() % 70) as u32);
-        let p = (rng.next() % 101) as f64 / 100.0;
+        let (w, h) = (
+            1 + (rng.next_u64() % 70) as u32,
+            1 + (rng.next_u64() % 70) as u32,
+        );
+        let p = (rng.next_u64() % 101) as f64 / 100.0;
         cases.push((
             format!("random_{i}_{w}x{h}"),
             mask(w, h, |_, _| rng.chance(p)),

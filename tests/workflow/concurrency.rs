@@ -29,7 +29,7 @@ use regseg::core::workflow::{
 
 use crate::child_writer;
 use crate::common;
-use crate::common::Rng;
+use regseg::core::rng::Rng;
 
 const SAMPLES: usize = 300;
 /// How long each writer writes.
@@ -94,7 +94,7 @@ fn describe(e: &Event) -> (String, String) {
 
 fn write_one(wf: &mut Workflow, user: &str, rng: &mut Rng) -> Result<Event, WorkflowError> {
     wf.refresh()?;
-    let start = rng.below(SAMPLES as u64) as usize;
+    let start = rng.below(SAMPLES);
     let mut order = (0..SAMPLES).map(|i| (start + i) % SAMPLES);
     let state = wf.state();
     if user == "ann" {
@@ -155,7 +155,7 @@ fn child_writer() {
     let Some((root, user, seed)) = child_writer::args() else {
         return;
     };
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let project = Project::open(&root).expect("open project");
     let mut wf = Workflow::open(&project, Some(&user)).expect("open workflow");
     let mut out = std::io::stdout().lock();

@@ -33,7 +33,7 @@ use regseg::core::workflow::{EventKind, Pin, Source, Verdict, Workflow};
 
 use crate::child_writer;
 use crate::common;
-use crate::common::Rng;
+use regseg::core::rng::Rng;
 
 const SAMPLES: usize = 400;
 const REVIEWERS: [&str; 3] = ["rev1", "rev2", "rev3"];
@@ -95,7 +95,7 @@ fn mask_for(sample: usize, revision: u32) -> Mask {
 /// to do, either comments.
 fn write_one(wf: &mut Workflow, user: &str, rng: &mut Rng) -> Result<(String, String), String> {
     wf.refresh().map_err(|e| e.to_string())?;
-    let start = rng.below(SAMPLES as u64) as usize;
+    let start = rng.below(SAMPLES);
     let order = (0..SAMPLES).map(|i| (start + i) % SAMPLES);
     let state = wf.state();
     let event = if user == "ann" {
@@ -190,7 +190,7 @@ fn child_writer() {
     let Some((root, user, seed)) = child_writer::args() else {
         return;
     };
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let mut input = std::io::stdin().lock();
     let mut next = |expected: &str| {
         let mut command = String::new();
@@ -347,7 +347,7 @@ fn writers_killed_at_random_lose_nothing_they_acknowledged() {
     let dir = tempfile::tempdir().expect("temp dir");
     let root = dir.path().join("p");
     drop(create_project(&root, SAMPLES));
-    let mut rng = Rng(0x5eed_c0de);
+    let mut rng = Rng::new(0x5eed_c0de);
     // Every acknowledged event of every round so far: `user seq` -> `kind sample`.
     let mut acked: BTreeMap<String, String> = BTreeMap::new();
     let (mut kills, mut submits, mut votes, mut torn_tails) = (0usize, 0usize, 0usize, 0usize);
@@ -357,8 +357,8 @@ fn writers_killed_at_random_lose_nothing_they_acknowledged() {
     let spawn_pair = |round: usize, rng: &mut Rng| {
         let reviewer = REVIEWERS[round % REVIEWERS.len()];
         [
-            Writer::spawn(&root, "ann", rng.next()),
-            Writer::spawn(&root, reviewer, rng.next()),
+            Writer::spawn(&root, "ann", rng.next_u64()),
+            Writer::spawn(&root, reviewer, rng.next_u64()),
         ]
     };
     let mut waiting: VecDeque<[Writer; 2]> = (0..AHEAD.min(ROUNDS))
@@ -369,7 +369,7 @@ fn writers_killed_at_random_lose_nothing_they_acknowledged() {
         let [mut ann, mut rev] = waiting.pop_front().expect("writers for this round");
         ann.open();
         rev.open();
-        let (d_ann, d_rev) = (rng.below(41), rng.below(41));
+        let (d_ann, d_rev) = (rng.below(41) as u64, rng.below(41) as u64);
         ann.tell("GO");
         rev.tell("GO");
         let (first, second, d1, d2) = if d_ann <= d_rev {

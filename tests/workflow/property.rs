@@ -27,7 +27,7 @@ use regseg::core::workflow::verify::verify;
 use regseg::core::workflow::{Event, Pin, Source, Verdict, Workflow, WorkflowState};
 
 use crate::common;
-use crate::common::Rng;
+use regseg::core::rng::Rng;
 
 const SAMPLES: usize = 4;
 
@@ -319,7 +319,7 @@ fn skew(logs: &mut [(String, Vec<Event>)], rng: &mut Rng) {
     const YEAR: i64 = 365 * 86_400;
     for (_, events) in logs.iter_mut() {
         let mut t =
-            2_000_000_000 + (rng.below(61) as i64 - 30) * YEAR + rng.below(YEAR as u64) as i64;
+            2_000_000_000 + (rng.below(61) as i64 - 30) * YEAR + rng.below(YEAR as usize) as i64;
         for e in events.iter_mut() {
             t -= 1 + rng.below(40 * 86_400) as i64;
             e.time = chrono::DateTime::from_timestamp(t, rng.below(1000) as u32 * 1_000_000)
@@ -394,7 +394,7 @@ fn run_case(script: &Script) -> Result<(), TestCaseError> {
     prop_assert_eq!(total, state.events);
 
     // (a) Any file order, any event order: the same state.
-    let mut rng = Rng(script.seed);
+    let mut rng = Rng::new(script.seed);
     for _ in 0..3 {
         let mut files = logs.clone();
         rng.shuffle(&mut files);

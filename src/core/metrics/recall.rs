@@ -102,15 +102,7 @@ pub fn recall_at_k(prob: &[f32], gt: &[u8], k: usize) -> bool {
 mod tests {
     use super::super::order::top_k_indices;
     use super::*;
-
-    /// splitmix64, for small reproducible maps.
-    fn rng(seed: &mut u64) -> u64 {
-        *seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = *seed;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
+    use crate::core::rng::Rng;
 
     fn naive(prob: &[f32], gt: &[u8], k: usize) -> bool {
         top_k_indices(prob, k).into_iter().any(|i| gt[i] != 0)
@@ -118,22 +110,22 @@ mod tests {
 
     #[test]
     fn rank_path_agrees_with_top_k_definition() {
-        let mut seed = 7u64;
+        let mut rng = Rng::new(7);
         for case in 0..300 {
-            let n = 1 + (rng(&mut seed) % 3000) as usize;
+            let n = 1 + (rng.next_u64() % 3000) as usize;
             // Few distinct values, so ties are everywhere; some NaN.
-            let levels = 1 + rng(&mut seed) % 6;
+            let levels = 1 + rng.next_u64() % 6;
             let prob: Vec<f32> = (0..n)
-                .map(|_| match rng(&mut seed) % 50 {
+                .map(|_| match rng.next_u64() % 50 {
                     0 => f32::NAN,
                     1 => f32::NEG_INFINITY,
                     2 => -0.0,
-                    _ => (rng(&mut seed) % levels) as f32 / levels as f32,
+                    _ => (rng.next_u64() % levels) as f32 / levels as f32,
                 })
                 .collect();
-            let density = rng(&mut seed) % 40;
+            let density = rng.next_u64() % 40;
             let gt: Vec<u8> = (0..n)
-                .map(|_| (rng(&mut seed) % 1000 < density) as u8)
+                .map(|_| (rng.next_u64() % 1000 < density) as u8)
                 .collect();
             for k in [1, 2, 5, 10, 50, 100, 500, 1000, 5000] {
                 assert_eq!(

@@ -185,34 +185,27 @@ pub(crate) fn check_sizes(
 mod tests {
     use super::*;
     use crate::core::metrics::recall::gt_rank;
-
-    fn rng(seed: &mut u64) -> u64 {
-        *seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = *seed;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
+    use crate::core::rng::Rng;
 
     #[test]
     fn fused_scan_agrees_with_the_plain_definitions() {
-        let mut seed = 3u64;
+        let mut rng = Rng::new(3);
         for case in 0..400 {
-            let w = 1 + (rng(&mut seed) % 150) as usize;
-            let h = 1 + (rng(&mut seed) % 90) as usize;
-            let levels = 1 + rng(&mut seed) % 8;
-            let specials = rng(&mut seed) % 4;
+            let w = 1 + (rng.next_u64() % 150) as usize;
+            let h = 1 + (rng.next_u64() % 90) as usize;
+            let levels = 1 + rng.next_u64() % 8;
+            let specials = rng.next_u64() % 4;
             let prob: Vec<f32> = (0..w * h)
-                .map(|_| match (specials, rng(&mut seed) % 20) {
+                .map(|_| match (specials, rng.next_u64() % 20) {
                     (1.., 0) => f32::NAN,
                     (2.., 1) => f32::NEG_INFINITY,
                     (3, _) => f32::NAN,
-                    _ => (rng(&mut seed) % levels) as f32 / levels as f32,
+                    _ => (rng.next_u64() % levels) as f32 / levels as f32,
                 })
                 .collect();
-            let density = rng(&mut seed) % 30;
+            let density = rng.next_u64() % 30;
             let gt: Vec<u8> = (0..w * h)
-                .map(|_| (rng(&mut seed) % 100 < density) as u8 * 255)
+                .map(|_| (rng.next_u64() % 100 < density) as u8 * 255)
                 .collect();
             let thresholds = [0.5, 0.25];
             let m = SampleMetrics::compute(&prob, &gt, w, h, 1000, &thresholds).unwrap();

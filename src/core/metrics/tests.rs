@@ -5,6 +5,7 @@ use super::pointing::pointing_hit;
 use super::*;
 use crate::core::category::Category;
 use crate::core::length_bucket::LengthBucket;
+use crate::core::rng::Rng;
 
 const SHORT: &str = "park here";
 const MEDIUM: &str = "turn left at the next corner after the white van please";
@@ -27,14 +28,6 @@ fn mask(w: usize, h: usize, f: impl Fn(usize, usize) -> bool) -> Vec<u8> {
 fn assert_close(got: Option<f64>, want: f64) {
     let got = got.expect("a value");
     assert!((got - want).abs() < 1e-9, "{got} != {want}");
-}
-
-fn splitmix(seed: &mut u64) -> u64 {
-    *seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut z = *seed;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
 }
 
 #[test]
@@ -165,19 +158,19 @@ fn k_larger_than_the_image_takes_every_pixel() {
 #[test]
 fn recall_is_monotone_in_k_and_recall_at_1_is_pgm() {
     let (w, h) = (64, 48);
-    let mut seed = 11u64;
+    let mut rng = Rng::new(11);
     let mut e = Evaluator::default();
     let mut pgm_direct = 0u64;
     for i in 0..60 {
-        let levels = 1 + splitmix(&mut seed) % 20;
+        let levels = 1 + rng.next_u64() % 20;
         let prob: Vec<f32> = (0..w * h)
-            .map(|_| (splitmix(&mut seed) % levels) as f32 / levels as f32)
+            .map(|_| (rng.next_u64() % levels) as f32 / levels as f32)
             .collect();
         let (cx, cy) = (
-            (splitmix(&mut seed) % w as u64) as usize,
-            (splitmix(&mut seed) % h as u64) as usize,
+            (rng.next_u64() % w as u64) as usize,
+            (rng.next_u64() % h as u64) as usize,
         );
-        let r = (splitmix(&mut seed) % 12) as usize;
+        let r = (rng.next_u64() % 12) as usize;
         let gt = mask(w, h, |x, y| x.abs_diff(cx) + y.abs_diff(cy) < r);
         pgm_direct += pointing_hit(&prob, &gt) as u64;
         let cat = Category::ALL[i % 7];
@@ -426,13 +419,13 @@ fn wrong_sizes_are_errors_and_add_nothing() {
 #[test]
 fn batch_and_merge_agree_with_one_at_a_time() {
     let (w, h) = (40, 30);
-    let mut seed = 5u64;
+    let mut rng = Rng::new(5);
     let data: Vec<(Vec<f32>, Vec<u8>, Category, &str)> = (0..40)
         .map(|i| {
             let prob: Vec<f32> = (0..w * h)
-                .map(|_| (splitmix(&mut seed) % 1000) as f32 / 1000.0)
+                .map(|_| (rng.next_u64() % 1000) as f32 / 1000.0)
                 .collect();
-            let y0 = (splitmix(&mut seed) % h as u64) as usize;
+            let y0 = (rng.next_u64() % h as u64) as usize;
             (
                 prob,
                 mask(w, h, |_, y| y >= y0),

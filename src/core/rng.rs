@@ -1,4 +1,5 @@
-//! A small seeded PRNG (SplitMix64), written here rather than taken from `rand` so that the
+//! A small seeded PRNG (SplitMix64) for every reproducible draw (synthetic scenes, training
+//! plans, test and bench data), written here rather than taken from `rand` so that the
 //! bytes a seed produces never change with a crate upgrade.
 
 /// SplitMix64: one 64-bit state, full period, good enough statistics for scene layout.
