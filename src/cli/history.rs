@@ -32,7 +32,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         return Ok(());
     }
     let state = wf.state().state_of(&a.sample);
-    println!("{}: {:?} — {}", sample.token, state, sample.command);
+    println!("{}: {} — {}", sample.token, state.id(), sample.command);
     for e in events {
         let what = match &e.kind {
             EventKind::Submit { revision, mask, .. } => format!(
@@ -49,13 +49,13 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             } => match verdict {
                 Verdict::Accept => format!("accepted revision {revision}"),
                 Verdict::SendBack if scribbles.is_empty() => format!(
-                    "sent back revision {revision}: {comment} ({} pins)",
-                    pins.len()
+                    "sent back revision {revision}: {comment} ({})",
+                    counted(pins.len(), "pin")
                 ),
                 Verdict::SendBack => format!(
-                    "sent back revision {revision}: {comment} ({} pins, {} scribbles)",
-                    pins.len(),
-                    scribbles.len()
+                    "sent back revision {revision}: {comment} ({}, {})",
+                    counted(pins.len(), "pin"),
+                    counted(scribbles.len(), "scribble")
                 ),
             },
             EventKind::Category {
@@ -65,7 +65,14 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             EventKind::Comment { text, .. } => format!("commented: {text}"),
             EventKind::Roster { .. } | EventKind::Settings { .. } => continue,
         };
-        println!("  {}  {:<12} {what}", e.time, e.user);
+        let refused = wf
+            .state()
+            .ignored
+            .iter()
+            .find(|i| i.event == e.id())
+            .map(|i| format!("  [not counted: {}]", i.reason))
+            .unwrap_or_default();
+        println!("  {}  {:<12} {what}{refused}", e.time, e.user);
     }
     if let Some(flow) = wf.state().sample(&a.sample) {
         for c in &flow.conflicts {
@@ -83,5 +90,17 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             }
         }
     }
+    if let Some(hint) = wf.integrity_hint() {
+        println!("warning: {hint}");
+    }
     Ok(())
+}
+
+/// "1 pin", "2 pins".
+fn counted(n: usize, what: &str) -> String {
+    if n == 1 {
+        format!("1 {what}")
+    } else {
+        format!("{n} {what}s")
+    }
 }

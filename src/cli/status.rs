@@ -29,6 +29,8 @@ struct StatusJson<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     stats: Option<&'a WorkflowStats>,
     problems: Vec<String>,
+    chain_breaks: Vec<String>,
+    refused_events: Vec<String>,
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
@@ -44,6 +46,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             counts: &counts,
             stats: stats.as_ref(),
             problems,
+            chain_breaks: wf.chain_breaks().iter().map(|p| p.to_string()).collect(),
+            refused_events: wf
+                .state()
+                .ignored
+                .iter()
+                .map(|i| format!("{}: {}", i.event, i.reason))
+                .collect(),
         };
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
@@ -56,6 +65,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     print!("{}", counts.to_text());
     for p in &problems {
         println!("warning: {p}");
+    }
+    if let Some(hint) = wf.integrity_hint() {
+        println!("warning: {hint}");
     }
     if let Some(s) = stats {
         print!("{}", stats_text(&s));

@@ -243,19 +243,26 @@ impl DraftStore {
                 recorded: record.png_sha256,
             });
         }
-        let mask = mask_png::decode_png(&png).map_err(|mut e| {
-            e.path = Some(png_path.clone());
-            e
-        })?;
-        if (mask.width(), mask.height()) != (record.width, record.height) {
-            return Err(DraftError::SizeMismatch {
-                path: png_path,
-                width: mask.width(),
-                height: mask.height(),
-                record_width: record.width,
-                record_height: record.height,
-            });
-        }
+        // The size is checked in the header, before a pixel is decoded.
+        let mask = match mask_png::decode_png_expecting(&png, record.width, record.height) {
+            Ok(m) => m,
+            Err(mask_png::MaskPngError {
+                kind: mask_png::MaskPngErrorKind::WrongSize { width, height, .. },
+                ..
+            }) => {
+                return Err(DraftError::SizeMismatch {
+                    path: png_path,
+                    width,
+                    height,
+                    record_width: record.width,
+                    record_height: record.height,
+                });
+            }
+            Err(mut e) => {
+                e.path = Some(png_path.clone());
+                return Err(e.into());
+            }
+        };
         Ok(Some(Draft {
             token: record.token,
             mask,

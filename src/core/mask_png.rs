@@ -3,7 +3,8 @@
 //! Masks are written as 1-bit grayscale (1 = white = foreground): the smallest standard
 //! form, readable by every tool, and byte-for-byte deterministic so the project can name
 //! each file by its SHA-256. Reading is lenient about format (any bit depth, colour type or
-//! interlacing; any non-zero colour value is foreground, alpha is ignored) because ground
+//! interlacing; any non-zero colour value is foreground unless the pixel is fully
+//! transparent) because ground
 //! truth comes from other tools, but strict about integrity: a truncated or corrupt file
 //! is an error, never a half-read mask.
 
@@ -15,9 +16,11 @@ use png::{BitDepth, ColorType, Compression, Decoder, Encoder, Filter};
 
 use super::mask::Mask;
 
-/// Refuse images above this many pixels (16384 x 16384): a corrupt header must not make us
-/// reserve gigabytes before the data runs out.
-const MAX_PIXELS: u64 = 1 << 28;
+/// Refuse images above this many pixels (8192 x 8192; Talk2Car's are 1600 x 900): a
+/// corrupt or hostile header must not make us reserve gigabytes before the data runs out.
+const MAX_PIXELS: u64 = 1 << 26;
+/// And above this many bytes of decoded rows (an 8192 x 8192 RGBA8 image).
+const MAX_RAW_BYTES: usize = 1 << 28;
 
 /// A mask PNG could not be read or written. Displays as `<file>: <problem>`, or
 /// `PNG data: <problem>` for bytes that did not come from a file.
@@ -134,7 +137,8 @@ fn pack8(x: u64) -> u8 {
 }
 
 /// Decodes a mask PNG of any standard format; any non-zero sample is foreground (for
-/// colour, any non-zero channel; alpha is ignored). Never panics on bad input.
+/// colour, any non-zero channel; a fully transparent pixel is background). Never panics
+/// on bad input.
 pub fn decode_png(bytes: &[u8]) -> Result<Mask, MaskPngError> {
     decode(bytes).map_err(|kind| MaskPngError::new(None, kind))
 }
@@ -146,21 +150,18 @@ pub fn read_png_file(path: &Path) -> Result<Mask, MaskPngError> {
     decode(&bytes).map_err(|kind| MaskPngError::new(Some(path), kind))
 }
 
-/// Reads a mask PNG file that must be `width x height` (its image's size).
+/// Reads a mask PNG file that must be `width x height` (its image's size). The size in
+/// the header is checked before any pixel is decoded, so a small file claiming a huge
+/// image costs nothing.
 pub fn read_png_file_expecting(path: &Path, width: u32, height: u32) -> Result<Mask, MaskPngError> {
-    let mask = read_png_file(path)?;
-    if (mask.width(), mask.height()) != (width, height) {
-        return Err(MaskPngError::new(
-            Some(path),
-            MaskPngErrorKind::WrongSize {
-                width: mask.width(),
-                height: mask.height(),
-                expected_width: width,
-                expected_height: height,
-            },
-        ));
-    }
-    Ok(mask)
+    let bytes = std::fs::read(path)
+        .map_err(|e| MaskPngError::new(Some(path), MaskPngErrorKind::Read(e)))?;
+    decode_sized(&bytes, Some((width, height))).map_err(|kind| MaskPngError::new(Some(path), kind))
+}
+
+/// Decodes mask PNG bytes that must be `width x height`, checking the header first.
+pub fn decode_png_expecting(bytes: &[u8], width: u32, height: u32) -> Result<Mask, MaskPngError> {
+    decode_sized(bytes, Some((width, height))).map_err(|kind| MaskPngError::new(None, kind))
 }
 
 /// Writes `mask` as a PNG file (a plain write; callers wanting atomicity write to a
@@ -181,7 +182,8 @@ enum RowFormat {
     /// whether sample value `v` is foreground.
     Packed { bits: u8, fg: Box<[bool; 256]> },
     /// Whole-byte samples: `pixel_bytes` per pixel, of which the first `color_bytes`
-    /// are colour (the rest alpha).
+    /// are colour (the rest alpha: a fully transparent pixel is background, whatever its
+    /// colour).
     Bytes {
         pixel_bytes: usize,
         color_bytes: usize,
@@ -189,6 +191,10 @@ enum RowFormat {
 }
 
 fn decode(bytes: &[u8]) -> Result<Mask, MaskPngErrorKind> {
+    decode_sized(bytes, None)
+}
+
+fn decode_sized(bytes: &[u8], expected: Option<(u32, u32)>) -> Result<Mask, MaskPngErrorKind> {
     // Identity transformations: we classify raw samples ourselves, which is cheaper than
     // expanding 1-bit rows to 8-bit gray first and handles palettes without expansion.
     let mut reader = Decoder::new(Cursor::new(bytes))
@@ -196,12 +202,23 @@ fn decode(bytes: &[u8]) -> Result<Mask, MaskPngErrorKind> {
         .map_err(MaskPngErrorKind::Corrupt)?;
     let info = reader.info();
     let (width, height) = (info.width, info.height);
+    if let Some((ew, eh)) = expected
+        && (width, height) != (ew, eh)
+    {
+        return Err(MaskPngErrorKind::WrongSize {
+            width,
+            height,
+            expected_width: ew,
+            expected_height: eh,
+        });
+    }
     if width as u64 * height as u64 > MAX_PIXELS {
         return Err(MaskPngErrorKind::TooLarge { width, height });
     }
     let format = row_format(info)?;
     let size = reader
         .output_buffer_size()
+        .filter(|&n| n <= MAX_RAW_BYTES)
         .ok_or(MaskPngErrorKind::TooLarge { width, height })?;
     let mut raw = vec![0u8; size];
     // `next_frame` de-interlaces Adam7 for us; `finish` then checks the rest of the file
@@ -304,7 +321,9 @@ fn classify_row(format: &RowFormat, src: &[u8], out: &mut [u8]) {
             color_bytes,
         } => {
             for (o, px) in out.iter_mut().zip(src.chunks_exact(*pixel_bytes)) {
-                *o = px[..*color_bytes].iter().any(|&c| c > 0) as u8;
+                let (color, alpha) = px.split_at(*color_bytes);
+                let opaque = alpha.is_empty() || alpha.iter().any(|&a| a > 0);
+                *o = (opaque && color.iter().any(|&c| c > 0)) as u8;
             }
         }
     }
@@ -450,8 +469,8 @@ mod tests {
     }
 
     #[test]
-    fn colour_counts_any_channel_and_ignores_alpha() {
-        let ga = [0, 255, 7, 0, 0, 0];
+    fn colour_counts_any_channel_and_a_transparent_pixel_is_background() {
+        let ga = [0, 255, 7, 255, 255, 0];
         let m = decode_png(&png_of(
             3,
             1,
@@ -464,9 +483,10 @@ mod tests {
         let rgb = [0, 0, 0, 0, 0, 9, 200, 0, 0];
         let m = decode_png(&png_of(3, 1, ColorType::Rgb, BitDepth::Eight, &rgb)).unwrap();
         assert_eq!(m.as_bytes(), &[0, 1, 1]);
-        let rgba = [0, 0, 0, 255, 0, 1, 0, 0];
-        let m = decode_png(&png_of(2, 1, ColorType::Rgba, BitDepth::Eight, &rgba)).unwrap();
-        assert_eq!(m.as_bytes(), &[0, 1]);
+        // Opaque black, faint green, transparent white (a cut-out left by an editor).
+        let rgba = [0, 0, 0, 255, 0, 1, 0, 1, 255, 255, 255, 0];
+        let m = decode_png(&png_of(3, 1, ColorType::Rgba, BitDepth::Eight, &rgba)).unwrap();
+        assert_eq!(m.as_bytes(), &[0, 1, 0]);
         // 16-bit RGB: only the blue channel's low byte is set in the second pixel.
         let rgb16 = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1];
         let m = decode_png(&png_of(2, 1, ColorType::Rgb, BitDepth::Sixteen, &rgb16)).unwrap();

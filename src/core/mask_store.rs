@@ -69,7 +69,10 @@ impl MaskStore {
     pub fn put_png_bytes(&self, png: &[u8]) -> Result<String, MaskStoreError> {
         let hash = sha256_hex(png);
         let path = self.path_of(&hash)?;
-        if path.is_file() {
+        if super::confine::regular_or_absent(&path).map_err(|e| MaskStoreError::Write {
+            path: path.clone(),
+            source: io::Error::new(io::ErrorKind::InvalidData, e.why),
+        })? {
             return Ok(hash);
         }
         fs::create_dir_all(&self.dir).map_err(|source| MaskStoreError::Write {
@@ -83,7 +86,7 @@ impl MaskStore {
     /// Reads a mask and checks that its bytes still hash to its name.
     pub fn get(&self, hash: &str) -> Result<Mask, MaskStoreError> {
         let path = self.path_of(hash)?;
-        let bytes = fs::read(&path).map_err(|source| MaskStoreError::Read {
+        let bytes = super::confine::read_regular(&path).map_err(|source| MaskStoreError::Read {
             path: path.clone(),
             source,
         })?;
@@ -95,7 +98,8 @@ impl MaskStore {
     }
 
     pub fn contains(&self, hash: &str) -> bool {
-        self.path_of(hash).is_ok_and(|p| p.is_file())
+        self.path_of(hash)
+            .is_ok_and(|p| super::confine::regular_or_absent(&p) == Ok(true))
     }
 }
 

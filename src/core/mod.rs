@@ -4,6 +4,7 @@
 
 pub mod atomic_file;
 pub mod category;
+pub mod confine;
 pub mod drafts;
 pub mod export;
 pub mod glove;
@@ -13,6 +14,7 @@ pub mod mask;
 pub mod mask_png;
 pub mod mask_store;
 pub mod metrics;
+pub mod names;
 pub mod paint;
 pub mod project;
 pub mod queue;

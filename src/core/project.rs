@@ -19,12 +19,16 @@ use thiserror::Error;
 use super::atomic_file::{sync_dir, write_atomic};
 use super::mask_store::MaskStore;
 use super::sample::Sample;
+use super::{confine, names};
 
 /// The newest `project.json` schema this build reads and writes.
 pub const SCHEMA_VERSION: u32 = 1;
 
 pub const PROJECT_FILE: &str = "project.json";
 pub const SAMPLES_FILE: &str = "samples/samples.jsonl";
+/// Written into every new project: its files are data, byte for byte (hash chains,
+/// content-addressed masks), never text for git to convert.
+pub const GITATTRIBUTES: &str = "# regseg: event logs are hash-chained and masks content-addressed; keep every byte.\n* -text\n";
 
 #[derive(Debug, Error)]
 pub enum ProjectError {
@@ -60,6 +64,8 @@ pub enum ProjectError {
     },
     #[error("{path}: refusing to create a project in a folder that is not empty")]
     NotEmpty { path: PathBuf },
+    #[error("{path}: {why} (nothing was read or written; fix the file by hand)")]
+    BadProjectFile { path: PathBuf, why: String },
 }
 
 fn io_err(path: &Path) -> impl FnOnce(io::Error) -> ProjectError + '_ {
@@ -84,6 +90,65 @@ pub struct Settings {
 
 fn blind_by_default() -> bool {
     true
+}
+
+impl Settings {
+    /// `1 <= quorum <= panel_size`: a quorum of 0 would accept every revision unseen,
+    /// one above the panel could never be met.
+    pub fn check(&self) -> Result<(), String> {
+        if self.quorum == 0 || self.quorum > self.panel_size {
+            return Err(format!(
+                "settings: quorum {} with a panel of {}; the quorum must be at least 1 and at most the panel size",
+                self.quorum, self.panel_size
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Checks an initial roster: every name in the grammar ([`names::check_user`]), none twice.
+pub fn check_roster(roster: &[Member]) -> Result<(), String> {
+    let mut seen = std::collections::HashSet::new();
+    for m in roster {
+        names::check_user(&m.name).map_err(|e| format!("roster: {e}"))?;
+        if !seen.insert(m.name.as_str()) {
+            return Err(format!(
+                "roster: {:?} is listed twice (which roles would count is ambiguous)",
+                m.name
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks what a sample record may hold before anything uses it as a file name or path:
+/// its token, its image path (relative, inside its image folder) and its box.
+pub fn check_sample(s: &Sample) -> Result<(), String> {
+    names::check_token(&s.token).map_err(|e| e.to_string())?;
+    confine::check_relative(&s.image).map_err(|why| format!("image {:?}: {why}", s.image))?;
+    if let Some(b) = &s.box2d {
+        let finite = [b.x, b.y, b.w, b.h].iter().all(|v| v.is_finite());
+        if !finite || b.w < 0.0 || b.h < 0.0 {
+            return Err(format!(
+                "box2d [{}, {}, {}, {}]: a box needs finite numbers and a width and height of at least 0",
+                b.x, b.y, b.w, b.h
+            ));
+        }
+    }
+    if let Some([w, h]) = s.image_size
+        && (w == 0 || h == 0)
+    {
+        return Err(format!("image_size {w} x {h}: an image is never empty"));
+    }
+    Ok(())
+}
+
+impl ProjectFile {
+    /// The checks `project.json` must pass on load and before it is written.
+    pub fn check(&self) -> Result<(), String> {
+        self.settings.check()?;
+        check_roster(&self.roster)
+    }
 }
 
 impl Default for Settings {
@@ -155,15 +220,30 @@ impl Project {
                 });
             }
         }
+        let project_path = root.join(PROJECT_FILE);
+        file.check().map_err(|why| ProjectError::BadProjectFile {
+            path: project_path.clone(),
+            why,
+        })?;
+        let samples_path = root.join(SAMPLES_FILE);
+        for (i, s) in samples.iter().enumerate() {
+            check_sample(s).map_err(|message| ProjectError::BadSample {
+                path: samples_path.clone(),
+                line: i + 1,
+                message,
+            })?;
+        }
         for sub in ["samples", "events", "masks", "drafts"] {
             let dir = root.join(sub);
             fs::create_dir_all(&dir).map_err(io_err(&dir))?;
         }
-        let samples_path = root.join(SAMPLES_FILE);
         write_samples(&samples_path, samples)?;
+        // Logs and masks are bytes whose hashes matter: a git checkout with `autocrlf`
+        // must not rewrite their line endings.
+        let attributes = root.join(".gitattributes");
+        write_atomic(&attributes, GITATTRIBUTES.as_bytes()).map_err(io_err(&attributes))?;
         // project.json last: a folder without it is not a project, so a crash mid-import
         // never leaves something that opens as a complete project.
-        let project_path = root.join(PROJECT_FILE);
         let json = serde_json::to_vec_pretty(&file).map_err(|source| ProjectError::Json {
             path: project_path.clone(),
             source,
@@ -175,7 +255,7 @@ impl Project {
     /// Opens a project folder, refusing schema versions newer than this build's.
     pub fn open(root: &Path) -> Result<Project, ProjectError> {
         let project_path = root.join(PROJECT_FILE);
-        let bytes = match fs::read(&project_path) {
+        let bytes = match confine::read_regular(&project_path) {
             Ok(b) => b,
             Err(e) if e.kind() == io::ErrorKind::NotFound => {
                 return Err(ProjectError::NotAProject {
@@ -201,6 +281,20 @@ impl Project {
                 path: project_path.clone(),
                 source,
             })?;
+        file.check().map_err(|why| ProjectError::BadProjectFile {
+            path: project_path.clone(),
+            why,
+        })?;
+        for sub in ["samples", "events", "masks", "drafts"] {
+            let dir = root.join(sub);
+            if fs::symlink_metadata(&dir).is_ok_and(|m| m.file_type().is_symlink()) {
+                return Err(ProjectError::BadProjectFile {
+                    path: dir,
+                    why: "a symbolic link; a project's own folders must be real folders inside it"
+                        .into(),
+                });
+            }
+        }
         let samples_path = root.join(SAMPLES_FILE);
         let samples = read_samples(&samples_path)?;
         let mut by_token = HashMap::with_capacity(samples.len());
@@ -247,6 +341,11 @@ impl Project {
     /// project does not name (e.g. Test-RegSeg imported without `--regseg-test-images`)
     /// looks in `main`, as the importer did when it checked the image.
     pub fn image_path(&self, sample: &Sample) -> PathBuf {
+        self.image_dir(sample).join(&sample.image)
+    }
+
+    /// The image folder a sample's image lies in (see [`Project::image_path`]).
+    pub fn image_dir(&self, sample: &Sample) -> PathBuf {
         let roots = &self.file.image_roots;
         let root = roots
             .get(sample.image_root())
@@ -254,12 +353,17 @@ impl Project {
             .map(String::as_str)
             .unwrap_or(".");
         let root = Path::new(root);
-        let root = if root.is_absolute() {
+        if root.is_absolute() {
             root.to_path_buf()
         } else {
             self.root.join(root)
-        };
-        root.join(&sample.image)
+        }
+    }
+
+    /// The sample's image for copying or linking out of the project: an existing regular
+    /// file inside its image folder (no symbolic link on the way leaves the folder).
+    pub fn image_file(&self, sample: &Sample) -> Result<PathBuf, confine::PathError> {
+        confine::regular_file_in(&self.image_dir(sample), &sample.image)
     }
 }
 
@@ -284,17 +388,19 @@ fn write_samples(path: &Path, samples: &[Sample]) -> Result<(), ProjectError> {
 }
 
 fn read_samples(path: &Path) -> Result<Vec<Sample>, ProjectError> {
-    let text = fs::read(path).map_err(io_err(path))?;
+    let text = confine::read_regular(path).map_err(io_err(path))?;
     let mut samples = Vec::with_capacity(text.len() / 400);
     for (i, line) in text.split(|&b| b == b'\n').enumerate() {
         if line.iter().all(u8::is_ascii_whitespace) {
             continue;
         }
-        let sample = serde_json::from_slice(line).map_err(|e| ProjectError::BadSample {
+        let bad = |message: String| ProjectError::BadSample {
             path: path.to_path_buf(),
             line: i + 1,
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        let sample: Sample = serde_json::from_slice(line).map_err(|e| bad(e.to_string()))?;
+        check_sample(&sample).map_err(bad)?;
         samples.push(sample);
     }
     Ok(samples)

@@ -36,10 +36,11 @@ impl ImageFolders {
     pub fn copy_into(&self, project: &super::project::Project) -> anyhow::Result<()> {
         use anyhow::Context;
         for sample in project.samples() {
-            let from = self.folder_of(sample).join(&sample.image);
-            if !from.is_file() {
+            // Only regular files inside the image folder (the import reported the rest).
+            let Ok(from) = super::confine::regular_file_in(self.folder_of(sample), &sample.image)
+            else {
                 continue;
-            }
+            };
             let to = project.image_path(sample);
             if let Some(dir) = to.parent() {
                 fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -76,7 +77,26 @@ struct Collector {
 impl Collector {
     /// Adds a sample or merges it into an earlier one with the same token.
     /// Returns whether the record was used.
-    fn add(&mut self, sample: Sample, source: Source, file: &str, record: &str) -> bool {
+    fn add(&mut self, mut sample: Sample, source: Source, file: &str, record: &str) -> bool {
+        // The token becomes file names (drafts, PNG exports): it must be in the grammar.
+        if let Err(e) = super::names::check_token(&sample.token) {
+            self.report.skip(file, record, e.to_string());
+            return false;
+        }
+        if let Some(b) = sample.box2d {
+            let finite = [b.x, b.y, b.w, b.h].iter().all(|v| v.is_finite());
+            if !finite || b.w <= 0.0 || b.h <= 0.0 {
+                self.report.warn(
+                    file,
+                    Some(record.to_string()),
+                    format!(
+                        "box [{}, {}, {}, {}] has no area (a width and height above 0 are needed); dropped",
+                        b.x, b.y, b.w, b.h
+                    ),
+                );
+                sample.box2d = None;
+            }
+        }
         match self.index.get_mut(&sample.token) {
             None => {
                 self.index
@@ -330,6 +350,11 @@ impl Fields<'_> {
             (Some(c), _) if c.trim().is_empty() => "empty command".to_string(),
             (_, None) => format!("no image name ({image_key})"),
             (_, Some(i)) if i.trim().is_empty() => format!("no image name ({image_key})"),
+            // The image is looked up under the image folder: it must stay inside it.
+            (_, Some(i)) if super::confine::check_relative(&i).is_err() => format!(
+                "image name {i:?} ({image_key}) is not a path inside the image folder: {}",
+                super::confine::check_relative(&i).unwrap_err()
+            ),
             (Some(c), Some(i)) => return Some((c, i)),
         };
         report.skip(self.file, self.record, reason);
@@ -641,7 +666,11 @@ fn check_images(c: &mut Collector, images: &ImageFolders) {
         .samples
         .par_iter()
         .map(|s| {
-            let path = images.folder_of(s).join(&s.image);
+            let path = match super::confine::regular_file_in(images.folder_of(s), &s.image) {
+                Ok(p) => p,
+                Err(e) if fs::symlink_metadata(&e.path).is_err() => return ImageCheck::Missing,
+                Err(e) => return ImageCheck::Unreadable(e.why),
+            };
             match image::image_dimensions(&path) {
                 Ok((w, h)) => ImageCheck::Size(w, h),
                 Err(image::ImageError::IoError(e)) if e.kind() == std::io::ErrorKind::NotFound => {

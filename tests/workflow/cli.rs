@@ -141,11 +141,11 @@ fn a_scripted_team_reviews_imported_masks() {
 
     let history = ok(&regseg(&["history", &p, s1]));
     assert!(
-        history.contains("sent back revision 1: too wide (1 pins)"),
+        history.contains("sent back revision 1: too wide (1 pin)"),
         "{history}"
     );
     assert!(
-        history.contains("sent back revision 1: misses the curb (0 pins, 1 scribbles)"),
+        history.contains("sent back revision 1: misses the curb (0 pins, 1 scribble)"),
         "{history}"
     );
     assert!(history.contains("submitted revision 1"), "{history}");

@@ -8,6 +8,7 @@ mod child_writer;
 mod cli;
 mod concurrency;
 mod crash;
+mod hostile;
 mod property;
 mod rules;
 mod sync;

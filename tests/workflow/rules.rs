@@ -197,11 +197,13 @@ fn an_event_that_would_not_read_back_is_not_written() {
             vec![],
         )
         .unwrap_err();
+    // Refused by the rules before the line is made (the writer would refuse it too: it
+    // would not read back).
     assert!(
-        matches!(err, WorkflowError::UnreadableEvent { .. }),
+        matches!(err, WorkflowError::BadValue { field: "pin", .. }),
         "{err}"
     );
-    assert!(err.to_string().contains("r1.jsonl"), "{err}");
+    assert!(err.to_string().contains("NaN"), "{err}");
     assert_eq!(std::fs::read(&log).unwrap_or_default(), before);
     // The next event still chains onto the last written one.
     send_back(&mut r1, "s1", 1).unwrap();

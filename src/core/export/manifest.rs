@@ -183,7 +183,23 @@ impl Manifest {
             None => return Err("no manifest_version".into()),
             _ => {}
         }
-        serde_json::from_slice(bytes).map_err(|e| format!("invalid manifest: {e}"))
+        let m: Manifest =
+            serde_json::from_slice(bytes).map_err(|e| format!("invalid manifest: {e}"))?;
+        // The manifest says what a re-export removes: it may only name files inside.
+        for f in &m.files {
+            crate::core::confine::check_relative(&f.path).map_err(|why| {
+                format!(
+                    "it lists {:?}, which is not a file inside the export ({why}); nothing is removed on its word",
+                    f.path
+                )
+            })?;
+            if f.path == MANIFEST_FILE {
+                return Err(format!(
+                    "it lists itself ({MANIFEST_FILE}) as an exported file"
+                ));
+            }
+        }
+        Ok(m)
     }
 }
 

@@ -257,6 +257,15 @@ pub enum ExportError {
     Open { path: PathBuf, message: String },
     #[error("the export was cancelled; nothing was written")]
     Cancelled,
+    #[error(
+        "{out} lies inside the project {project}; an export there could overwrite the project's own files. \
+         Export to a folder outside the project (nothing was written)"
+    )]
+    InsideProject { out: PathBuf, project: PathBuf },
+    #[error(
+        "{path}: another export into this folder is running (it holds {lock}); wait for it to finish (nothing was written)"
+    )]
+    Busy { path: PathBuf, lock: PathBuf },
 }
 
 impl ExportError {
@@ -421,6 +430,12 @@ pub fn export(
     progress.set_stage(Stage::Selecting);
     if opts.formats.is_empty() {
         return Err(ExportError::NoFormat);
+    }
+    if crate::core::confine::is_within(out, project.root()) {
+        return Err(ExportError::InsideProject {
+            out: out.to_path_buf(),
+            project: project.root().to_path_buf(),
+        });
     }
     let selection = select::select(project, wf, opts)?;
     let identity = manifest::ProjectId::of(project);

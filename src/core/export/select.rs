@@ -129,10 +129,9 @@ pub fn select<'a>(
                         "image name {:?} is not a relative file path",
                         i.sample.image
                     )),
-                    Some(_) if !path.is_file() => {
-                        Some(format!("image missing: {}", path.display()))
-                    }
-                    Some(_) => None,
+                    Some(_) if !path.exists() => Some(format!("image missing: {}", path.display())),
+                    // Only regular files inside the image folder are copied or linked out.
+                    Some(_) => project.image_file(i.sample).err().map(|e| e.to_string()),
                 }
             })
             .collect();

@@ -36,6 +36,8 @@ pub struct Staging {
     target: PathBuf,
     previous: Previous,
     notes: Vec<String>,
+    /// The target's export lock, held until the staging folder is committed or removed.
+    _lock: ExportLock,
 }
 
 /// What committing did.
@@ -51,17 +53,103 @@ pub fn staging_prefix(target: &Path) -> Option<String> {
     Some(format!(".{name}.export-"))
 }
 
+/// The lock file an export into `target` holds (`.<name>.export.lock`, beside it).
+pub fn lock_path(target: &Path) -> Option<PathBuf> {
+    let name = target.file_name()?.to_string_lossy();
+    Some(parent_of(target)?.join(format!(".{name}.export.lock")))
+}
+
+/// An export's hold on its target: an OS lock on `.<name>.export.lock`, which is removed
+/// (while still locked) when the export ends, so nothing is left beside the target.
+#[derive(Debug)]
+pub struct ExportLock {
+    path: PathBuf,
+    _file: fs::File,
+}
+
+impl Drop for ExportLock {
+    fn drop(&mut self) {
+        let _ = fs::remove_file(&self.path);
+    }
+}
+
+/// Takes the target's export lock: one export into a folder at a time. `Ok(None)`:
+/// another process holds it.
+fn try_lock(target: &Path) -> Result<Option<ExportLock>, ExportError> {
+    let Some(path) = lock_path(target) else {
+        return Ok(None);
+    };
+    // A holder removes the file when it is done; one who locked the removed file must
+    // try again on the new one, or two exports would each hold "the" lock.
+    for _ in 0..8 {
+        let mut opts = fs::OpenOptions::new();
+        opts.create(true).truncate(false).write(true);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::OpenOptionsExt;
+            opts.custom_flags(libc::O_NOFOLLOW);
+        }
+        let file = opts
+            .open(&path)
+            .map_err(ExportError::io(&path, "cannot create the export lock"))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(fs::TryLockError::WouldBlock) => return Ok(None),
+            Err(fs::TryLockError::Error(e)) => {
+                return Err(ExportError::io(&path, "cannot take the export lock")(e));
+            }
+        }
+        if same_file(&file, &path) {
+            return Ok(Some(ExportLock { path, _file: file }));
+        }
+    }
+    Ok(None)
+}
+
+#[cfg(unix)]
+fn same_file(file: &fs::File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), fs::symlink_metadata(path)) {
+        (Ok(a), Ok(b)) => a.ino() == b.ino() && a.dev() == b.dev(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_file(_file: &fs::File, path: &Path) -> bool {
+    path.exists()
+}
+
+/// Whether an export into `target` is running now (another process holds its lock).
+pub fn export_running(target: &Path) -> bool {
+    let Some(path) = lock_path(target) else {
+        return false;
+    };
+    let Ok(file) = fs::OpenOptions::new().read(true).open(&path) else {
+        return false;
+    };
+    matches!(file.try_lock_shared(), Err(fs::TryLockError::WouldBlock))
+}
+
 /// Leftover staging folders of earlier, interrupted exports to `target` (no manifest).
+/// None while an export into `target` is running: its staging folder is live.
 pub fn interrupted_exports(target: &Path) -> Vec<PathBuf> {
     let (Some(prefix), Some(parent)) = (staging_prefix(target), parent_of(target)) else {
         return Vec::new();
     };
-    let Ok(entries) = fs::read_dir(&parent) else {
+    if export_running(target) {
+        return Vec::new();
+    }
+    interrupted_listing(&prefix, &parent)
+}
+
+fn interrupted_listing(prefix: &str, parent: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = fs::read_dir(parent) else {
         return Vec::new();
     };
     let mut found: Vec<PathBuf> = entries
         .filter_map(Result::ok)
-        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .filter(|e| e.file_name().to_string_lossy().starts_with(prefix))
         .map(|e| e.path())
         .filter(|p| p.is_dir() && !p.join(MANIFEST_FILE).exists())
         .collect();
@@ -112,7 +200,13 @@ impl Staging {
         };
         fs::create_dir_all(&parent)
             .map_err(ExportError::io(&parent, "cannot create the folder"))?;
-        let notes = interrupted_exports(target)
+        let Some(lock) = try_lock(target)? else {
+            return Err(ExportError::Busy {
+                path: target.to_path_buf(),
+                lock: lock_path(target).unwrap_or_default(),
+            });
+        };
+        let notes = interrupted_listing(&prefix, &parent)
             .into_iter()
             .map(|p| {
                 format!(
@@ -131,6 +225,7 @@ impl Staging {
             target: target.to_path_buf(),
             previous,
             notes,
+            _lock: lock,
         })
     }
 
@@ -147,11 +242,13 @@ impl Staging {
     /// Puts the finished staging folder in the target's place and removes the previous
     /// export's files.
     pub fn commit(self) -> Result<Committed, ExportError> {
+        // The lock is held until this returns: the old export is gone by then.
         let Staging {
             dir,
             target,
             previous,
             mut notes,
+            _lock,
         } = self;
         let parent = parent_of(&target).unwrap_or_else(|| PathBuf::from("."));
         // Where the previous contents are once the new export is in place.
@@ -320,7 +417,10 @@ fn remove_previous(old: &Path, manifest: Option<&Manifest>) -> Option<String> {
     if let Some(m) = manifest {
         let mut dirs: Vec<PathBuf> = Vec::new();
         for f in &m.files {
-            let p = old.join(&f.path);
+            // Parsing checked every path; a link on the way out is not followed either.
+            let Ok(p) = crate::core::confine::join_confined(old, &f.path) else {
+                continue;
+            };
             let _ = fs::remove_file(&p);
             if let Some(parent) = p.parent()
                 && parent != old

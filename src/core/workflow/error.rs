@@ -44,7 +44,7 @@ pub enum WorkflowError {
     RoundDecided { sample: String, revision: u32 },
     #[error("a \"send back\" needs a comment saying what to fix")]
     SendBackNeedsComment,
-    #[error("sample {sample} is {state:?}; {what}")]
+    #[error("sample {sample} is {}; {what}", state.id())]
     WrongState {
         sample: String,
         state: SampleState,
@@ -77,6 +77,18 @@ pub enum WorkflowError {
     NoUser,
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
+    #[error("{0}")]
+    BadName(#[from] crate::core::names::NameError),
+    #[error("{field}: {why}")]
+    BadValue { field: &'static str, why: String },
+    #[error(
+        "{path}: not read: {why}; a log must be a regular file named <user>.jsonl (nothing was written)"
+    )]
+    UnsafeLog { path: PathBuf, why: String },
+    #[error(
+        "the project's Lamport clock is at {clock}, the most an event may carry; the event that set it is {event} (see `regseg verify`); nothing was written"
+    )]
+    ClockExhausted { clock: u64, event: String },
     #[error("{path}: not written: the event would not read back ({reason})")]
     UnreadableEvent { path: PathBuf, reason: String },
 }

@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 
 use crate::core::atomic_file::sync_dir;
 use crate::core::mask_store::sha256_hex;
+use crate::core::{confine, names};
 
 use super::error::WorkflowError;
 use super::event::{EVENT_VERSION, Event, EventKind, GENESIS};
 
-/// A line that could not be used, with where it is.
+/// A line that could not be used (or a whole file that was not read), with where it is.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LogProblem {
     pub file: PathBuf,
@@ -21,15 +22,19 @@ pub struct LogProblem {
     pub torn: bool,
 }
 
+/// The largest seq or Lamport clock a line may carry beyond what the logs can hold: an
+/// honest seq never exceeds its line number, and an honest clock never exceeds the number
+/// of lines in all logs (each event's clock is one more than one it saw). The slack lets
+/// a partial copy of a teammate's logs through (their clocks count lines we lack).
+pub const CLOCK_SLACK: u64 = 1_000_000;
+
 impl std::fmt::Display for LogProblem {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "{}: line {}: {}",
-            self.file.display(),
-            self.line,
-            self.message
-        )
+        match self.line {
+            // The whole file (it was not read).
+            0 => write!(f, "{}: {}", self.file.display(), self.message),
+            n => write!(f, "{}: line {n}: {}", self.file.display(), self.message),
+        }
     }
 }
 
@@ -42,11 +47,19 @@ pub struct LogCursor {
     /// SHA-256 of the last complete line (what the next line's `prev` must be).
     pub last_hash: String,
     pub last_seq: u64,
+    /// The last line was complete but had no newline yet (its writer adds one on open,
+    /// or was about to): a `\n` at `offset` belongs to it, not to a new line.
+    pub unterminated: bool,
 }
 
 /// Events read from one log from a cursor on.
 pub struct LogRead {
     pub events: Vec<Event>,
+    /// The line number of each event in `events`.
+    pub lines: Vec<usize>,
+    /// Counted events whose `prev` or `seq` does not follow the line before (a line was
+    /// changed, removed or inserted): `regseg verify` explains; status hints at them.
+    pub chain_breaks: Vec<LogProblem>,
     pub problems: Vec<LogProblem>,
     pub cursor: LogCursor,
     /// Bytes after the last newline (a torn line), if any.
@@ -63,29 +76,65 @@ pub fn quarantine_path(log: &Path) -> PathBuf {
     log.with_file_name(name)
 }
 
-/// The user a log file belongs to (`events/<user>.jsonl`), or `None` for other files.
+/// The user a log file belongs to (`events/<user>.jsonl`, the name in the user-name
+/// grammar), or `None` for other files.
 pub fn log_user(path: &Path) -> Option<String> {
     let name = path.file_name()?.to_str()?;
     name.strip_suffix(".jsonl")
-        .filter(|u| !u.is_empty())
+        .filter(|u| names::check_user(u).is_ok())
         .map(str::to_string)
 }
 
-/// Reads `path` from `cursor` on. A missing file reads as empty.
+/// Opens a log for reading without following a symbolic link, and only if it is a
+/// regular file (a FIFO would block, `/dev/zero` never ends). `None`: it does not exist.
+fn open_log(path: &Path, write: bool) -> Result<Option<File>, WorkflowError> {
+    let unsafe_log = |why: String| WorkflowError::UnsafeLog {
+        path: path.to_path_buf(),
+        why,
+    };
+    match confine::regular_or_absent(path) {
+        Ok(true) => {}
+        Ok(false) if !write => return Ok(None),
+        Ok(false) => {}
+        Err(e) => return Err(unsafe_log(e.why)),
+    }
+    let mut opts = OpenOptions::new();
+    opts.read(true);
+    if write {
+        opts.append(true).create(true);
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        // The check above and the open are two steps: refuse a link swapped in between.
+        opts.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+    }
+    let file = match opts.open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound && !write => return Ok(None),
+        Err(e) => return Err(WorkflowError::io(path, e)),
+    };
+    let meta = file.metadata().map_err(|e| WorkflowError::io(path, e))?;
+    if !meta.is_file() {
+        return Err(unsafe_log("not a regular file".into()));
+    }
+    Ok(Some(file))
+}
+
+/// Reads `path` from `cursor` on. A missing file reads as empty; a symbolic link or a
+/// special file is refused ([`WorkflowError::UnsafeLog`]) without being read.
 pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowError> {
     let mut bytes = Vec::new();
-    match File::open(path) {
-        Ok(mut f) => {
-            f.seek(SeekFrom::Start(cursor.offset))
-                .map_err(|e| WorkflowError::io(path, e))?;
-            f.read_to_end(&mut bytes)
-                .map_err(|e| WorkflowError::io(path, e))?;
-        }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(WorkflowError::io(path, e)),
+    if let Some(mut f) = open_log(path, false)? {
+        f.seek(SeekFrom::Start(cursor.offset))
+            .map_err(|e| WorkflowError::io(path, e))?;
+        f.read_to_end(&mut bytes)
+            .map_err(|e| WorkflowError::io(path, e))?;
     }
     let mut out = LogRead {
         events: Vec::new(),
+        lines: Vec::new(),
+        chain_breaks: Vec::new(),
         problems: Vec::new(),
         cursor: cursor.clone(),
         torn_tail: None,
@@ -94,39 +143,66 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
         out.cursor.last_hash = GENESIS.to_string();
     }
     let mut start = 0usize;
+    if out.cursor.unterminated && bytes.first() == Some(&b'\n') {
+        // The newline of the last line we counted, added since.
+        start = 1;
+        out.cursor.offset += 1;
+        out.cursor.unterminated = false;
+    }
     while start < bytes.len() {
-        let Some(nl) = bytes[start..].iter().position(|&b| b == b'\n') else {
+        let (line, complete) = match bytes[start..].iter().position(|&b| b == b'\n') {
+            Some(nl) => (&bytes[start..start + nl], true),
+            None => (&bytes[start..], false),
+        };
+        let event = serde_json::from_slice::<Event>(line);
+        if !complete && event.is_err() {
             out.problems.push(LogProblem {
                 file: path.to_path_buf(),
                 line: out.cursor.lines + 1,
                 message: format!(
                     "torn last line ({} bytes without a newline: a crash or a write in progress); not counted",
-                    bytes.len() - start
+                    line.len()
                 ),
                 torn: true,
             });
-            out.torn_tail = Some(bytes[start..].to_vec());
+            out.torn_tail = Some(line.to_vec());
             break;
-        };
-        let line = &bytes[start..start + nl];
+        }
+        // A last line without its newline that parses is whole (a JSON object ends with
+        // its last byte): it counts, and its writer adds the newline on its next open.
         out.cursor.lines += 1;
-        out.cursor.offset += nl as u64 + 1;
-        out.cursor.last_hash = sha256_hex(line);
-        start += nl + 1;
+        out.cursor.offset += line.len() as u64 + complete as u64;
+        out.cursor.unterminated = !complete;
+        let prev_hash = std::mem::replace(&mut out.cursor.last_hash, sha256_hex(line));
+        start += line.len() + 1;
         if line.iter().all(u8::is_ascii_whitespace) {
             continue;
         }
-        match serde_json::from_slice::<Event>(line) {
+        let line_no = out.cursor.lines;
+        let problem = |message: String| LogProblem {
+            file: path.to_path_buf(),
+            line: line_no,
+            message,
+            torn: false,
+        };
+        match event {
+            Ok(e) if e.seq > line_no as u64 || e.seq == 0 => out.problems.push(problem(format!(
+                "seq {} on line {line_no}: a log's seq runs 1, 2, 3, … and cannot exceed its line number (a hand-made line?); not counted",
+                e.seq
+            ))),
             Ok(e) => {
+                if e.prev != prev_hash || e.seq != out.cursor.last_seq + 1 {
+                    out.chain_breaks.push(problem(
+                        "hash chain or seq broken here (a line was changed, removed or inserted); run `regseg verify`".into(),
+                    ));
+                }
                 out.cursor.last_seq = out.cursor.last_seq.max(e.seq);
                 out.events.push(e);
+                out.lines.push(line_no);
             }
-            Err(err) => out.problems.push(LogProblem {
-                file: path.to_path_buf(),
-                line: out.cursor.lines,
-                message: format!("not a valid event ({err}); quarantined, not counted"),
-                torn: false,
-            }),
+            Err(err) => out.problems.push(problem(format!(
+                "not a valid event ({err}); quarantined, not counted"
+            ))),
         }
     }
     Ok(out)
@@ -135,15 +211,26 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
 /// Copies a bad line into the log's quarantine file unless it is already there.
 pub fn quarantine(log: &Path, line: &[u8]) -> Result<(), WorkflowError> {
     let q = quarantine_path(log);
-    let existing = fs::read(&q).unwrap_or_default();
+    let unsafe_file = |e: confine::PathError| WorkflowError::UnsafeLog {
+        path: q.clone(),
+        why: e.why,
+    };
+    let existing = if confine::regular_or_absent(&q).map_err(unsafe_file)? {
+        fs::read(&q).map_err(|e| WorkflowError::io(&q, e))?
+    } else {
+        Vec::new()
+    };
     if existing.split(|&b| b == b'\n').any(|l| l == line) {
         return Ok(());
     }
-    let mut f = OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&q)
-        .map_err(|e| WorkflowError::io(&q, e))?;
+    let mut opts = OpenOptions::new();
+    opts.create(true).append(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        opts.custom_flags(libc::O_NOFOLLOW);
+    }
+    let mut f = opts.open(&q).map_err(|e| WorkflowError::io(&q, e))?;
     let mut buf = line.to_vec();
     buf.push(b'\n');
     f.write_all(&buf)
@@ -169,15 +256,14 @@ impl LogWriter {
     /// Takes the log's lock. A torn last line left by a crash is moved to the quarantine
     /// file and cut off, so the next event starts on a line of its own.
     pub fn open(events_dir: &Path, user: &str) -> Result<OpenedLog, WorkflowError> {
+        names::check_user(user)?;
         fs::create_dir_all(events_dir).map_err(|e| WorkflowError::io(events_dir, e))?;
         let path = log_path(events_dir, user);
-        let existed = path.exists();
-        let file = OpenOptions::new()
-            .read(true)
-            .append(true)
-            .create(true)
-            .open(&path)
-            .map_err(|e| WorkflowError::io(&path, e))?;
+        let existed = confine::regular_or_absent(&path).map_err(|e| WorkflowError::UnsafeLog {
+            path: path.clone(),
+            why: e.why,
+        })?;
+        let mut file = open_log(&path, true)?.expect("opened for writing, so created");
         match file.try_lock() {
             Ok(()) => {}
             Err(fs::TryLockError::WouldBlock) => return Ok(OpenedLog::Locked),
@@ -201,11 +287,16 @@ impl LogWriter {
                 .map_err(|e| WorkflowError::io(&path, e))?;
             file.sync_all().map_err(|e| WorkflowError::io(&path, e))?;
         }
-        Ok(OpenedLog::Writer(LogWriter {
-            path,
-            file,
-            cursor: read.cursor,
-        }))
+        let mut cursor = read.cursor;
+        if cursor.unterminated {
+            // A whole last line that lost only its newline: finish it, never cut it.
+            file.write_all(b"\n")
+                .and_then(|_| file.sync_data())
+                .map_err(|e| WorkflowError::io(&path, e))?;
+            cursor.offset += 1;
+            cursor.unterminated = false;
+        }
+        Ok(OpenedLog::Writer(LogWriter { path, file, cursor }))
     }
 
     pub fn path(&self) -> &Path {
@@ -224,7 +315,8 @@ impl LogWriter {
         let event = Event {
             v: EVENT_VERSION,
             user: user.to_string(),
-            seq: self.cursor.last_seq + 1,
+            // The seq never passes the line count (see `read_from`), so this cannot overflow.
+            seq: self.cursor.last_seq.saturating_add(1),
             clock,
             time,
             prev: self.cursor.last_hash.clone(),

@@ -6,7 +6,7 @@ use crate::core::project::Role;
 use crate::core::sample_state::SampleState;
 
 use super::error::WorkflowError;
-use super::event::{EventKind, Verdict};
+use super::event::{EventKind, Pin, Scribble, Verdict};
 use super::state::WorkflowState;
 
 /// How an event that passes the rules lands.
@@ -84,9 +84,16 @@ pub fn check(
             sample,
             revision,
             pre_accepted,
+            time_spent,
             ..
         } => {
             need(Role::Annotator, "submit")?;
+            if !time_spent.is_finite() || *time_spent < 0.0 {
+                return Err(WorkflowError::BadValue {
+                    field: "time spent",
+                    why: format!("{time_spent} s; it must be a number of seconds, at least 0"),
+                });
+            }
             if *pre_accepted && !state.has_role(user, Role::Maintainer) {
                 return Err(WorkflowError::PreAcceptNotAllowed);
             }
@@ -118,6 +125,7 @@ pub fn check(
             ..
         } => {
             need(Role::Reviewer, "vote")?;
+            check_marks(kind)?;
             let flow = state.sample(sample);
             let no_such = || WorkflowError::NoSuchRevision {
                 sample: sample.clone(),
@@ -192,11 +200,7 @@ pub fn check(
         }
         EventKind::Roster { member, roles } => {
             need(Role::Maintainer, "change the roster")?;
-            if member.trim().is_empty() {
-                return Err(WorkflowError::Empty {
-                    field: "the member's name",
-                });
-            }
+            crate::core::names::check_user(member)?;
             let maintainers_left = state
                 .roster
                 .iter()
@@ -215,7 +219,7 @@ pub fn check(
         }
         EventKind::Settings { settings } => {
             need(Role::Maintainer, "change the settings")?;
-            if settings.quorum == 0 || settings.quorum > settings.panel_size {
+            if settings.check().is_err() {
                 return Err(WorkflowError::BadSettings {
                     panel_size: settings.panel_size,
                     quorum: settings.quorum,
@@ -224,6 +228,7 @@ pub fn check(
             Ok(Landing::Apply)
         }
         EventKind::Comment { text, .. } => {
+            check_marks(kind)?;
             if text.trim().is_empty() {
                 return Err(WorkflowError::Empty {
                     field: "the comment",
@@ -231,5 +236,28 @@ pub fn check(
             }
             Ok(Landing::Apply)
         }
+    }
+}
+
+/// Pins and scribbles must be finite points (where they lie on the image is checked by
+/// the writer, which knows the image's size).
+fn check_marks(kind: &EventKind) -> Result<(), WorkflowError> {
+    let (pins, scribbles): (&[Pin], &[Scribble]) = match kind {
+        EventKind::Vote {
+            pins, scribbles, ..
+        } => (pins, scribbles),
+        EventKind::Comment { pins, .. } => (pins, &[]),
+        _ => return Ok(()),
+    };
+    let bad = pins
+        .iter()
+        .chain(scribbles.iter().flatten())
+        .find(|p| !p.x.is_finite() || !p.y.is_finite());
+    match bad {
+        Some(p) => Err(WorkflowError::BadValue {
+            field: "pin",
+            why: format!("({}, {}) is not a point on the image", p.x, p.y),
+        }),
+        None => Ok(()),
     }
 }

@@ -8,12 +8,15 @@ use std::path::PathBuf;
 use crate::core::category::Category;
 use crate::core::mask::Mask;
 use crate::core::mask_store::MaskStore;
+use crate::core::names;
 use crate::core::project::{Project, Role, Settings};
 
 use super::error::WorkflowError;
 use super::event::{Event, EventKind, Pin, Scribble, Source, Verdict};
 use super::fold::{apply, fold, sort_events};
-use super::log::{LogCursor, LogProblem, LogWriter, OpenedLog, log_path, log_user, read_from};
+use super::log::{
+    CLOCK_SLACK, LogCursor, LogProblem, LogWriter, OpenedLog, log_path, log_user, read_from,
+};
 use super::rules::{self, Landing};
 use super::state::WorkflowState;
 
@@ -29,6 +32,13 @@ pub struct Workflow {
     state: WorkflowState,
     problems: Vec<LogProblem>,
     torn: BTreeMap<PathBuf, LogProblem>,
+    /// Files in `events/` that were not read at all (a link, a special file, a name
+    /// outside the user-name grammar), reported once each.
+    unread: BTreeMap<PathBuf, LogProblem>,
+    /// Counted events where a log's hash chain or seq breaks.
+    chain_breaks: Vec<LogProblem>,
+    /// Sample token -> image size, where known: pins must lie on the image.
+    sizes: HashMap<String, [u32; 2]>,
     user: Option<String>,
     writer: Option<LogWriter>,
 }
@@ -60,12 +70,22 @@ impl Workflow {
             events: Vec::new(),
             problems: Vec::new(),
             torn: BTreeMap::new(),
+            unread: BTreeMap::new(),
+            chain_breaks: Vec::new(),
+            sizes: project
+                .samples()
+                .iter()
+                .filter_map(|s| Some((s.token.clone(), s.image_size?)))
+                .collect(),
             user: user.map(str::to_string),
             writer: None,
         };
         wf.refresh()?;
-        // Only a roster member gets a log (and its lock); others stay readers.
-        if let Some(u) = user.filter(|u| wf.state.roster.contains_key(*u)) {
+        // Only a roster member gets a log (and its lock); others stay readers. A name
+        // outside the grammar is never a roster member (roster events check it too).
+        if let Some(u) =
+            user.filter(|u| wf.state.roster.contains_key(*u) && names::check_user(u).is_ok())
+        {
             if let OpenedLog::Writer(w) = LogWriter::open(&wf.events_dir, u)? {
                 wf.writer = Some(w);
             }
@@ -91,15 +111,55 @@ impl Workflow {
         &self.masks
     }
 
-    /// Lines that were not counted: broken lines, and torn last lines.
+    /// Lines that were not counted: broken lines, torn last lines, and files not read.
     pub fn problems(&self) -> Vec<&LogProblem> {
-        self.problems.iter().chain(self.torn.values()).collect()
+        self.problems
+            .iter()
+            .chain(self.torn.values())
+            .chain(self.unread.values())
+            .collect()
+    }
+
+    /// Counted events where a log's hash chain or seq breaks (see `regseg verify`).
+    pub fn chain_breaks(&self) -> &[LogProblem] {
+        &self.chain_breaks
+    }
+
+    /// One line for people about what `regseg verify` would explain: lines not counted,
+    /// chain breaks, events the rules refused. `None` when there is nothing to say.
+    pub fn integrity_hint(&self) -> Option<String> {
+        let mut parts = Vec::new();
+        let problems = self.problems().len();
+        if problems > 0 {
+            parts.push(format!("{problems} log line(s) or file(s) not counted"));
+        }
+        if !self.chain_breaks.is_empty() {
+            parts.push(format!(
+                "{} hash-chain break(s) (lines changed, removed or inserted)",
+                self.chain_breaks.len()
+            ));
+        }
+        if !self.state.ignored.is_empty() {
+            parts.push(format!(
+                "{} event(s) refused by the rules",
+                self.state.ignored.len()
+            ));
+        }
+        (!parts.is_empty()).then(|| {
+            format!(
+                "{}; run `regseg verify` for each with its file and line",
+                parts.join(", ")
+            )
+        })
     }
 
     /// Why this workflow cannot write, if it cannot.
     pub fn read_only(&self) -> Option<WorkflowError> {
         match (&self.user, &self.writer) {
             (None, _) => Some(WorkflowError::NoUser),
+            (Some(u), None) if names::check_user(u).is_err() => {
+                names::check_user(u).err().map(WorkflowError::from)
+            }
             (Some(u), None) if !self.state.roster.contains_key(u) => {
                 Some(WorkflowError::NotAMember { user: u.clone() })
             }
@@ -125,18 +185,63 @@ impl Workflow {
     /// Reads what was appended to any log since the last look and folds it in.
     pub fn refresh(&mut self) -> Result<(), WorkflowError> {
         let mut logs: Vec<PathBuf> = match fs::read_dir(&self.events_dir) {
-            Ok(rd) => rd
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| log_user(p).is_some())
-                .collect(),
+            Ok(rd) => rd.filter_map(|e| e.ok().map(|e| e.path())).collect(),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
             Err(e) => return Err(WorkflowError::io(&self.events_dir, e)),
         };
+        logs.retain(|p| {
+            if log_user(p).is_some() {
+                return true;
+            }
+            let is_log = p.extension().is_some_and(|x| x == "jsonl");
+            if is_log && !self.unread.contains_key(p) {
+                let name = p.file_name().unwrap_or_default().to_string_lossy();
+                let why = names::check_user(name.strip_suffix(".jsonl").unwrap_or(&name))
+                    .err()
+                    .map(|e| e.to_string())
+                    .unwrap_or_default();
+                self.unread.insert(
+                    p.clone(),
+                    LogProblem {
+                        file: p.clone(),
+                        line: 0,
+                        message: format!(
+                            "not read: its name is not <user>.jsonl for a valid user name ({why})"
+                        ),
+                        torn: false,
+                    },
+                );
+            }
+            false
+        });
         logs.sort();
-        let mut fresh = Vec::new();
+        let mut reads = Vec::new();
         for path in logs {
             let cursor = self.cursors.get(&path).cloned().unwrap_or_default();
-            let read = read_from(&path, &cursor)?;
+            match read_from(&path, &cursor) {
+                Ok(read) => reads.push((path, read)),
+                Err(e @ WorkflowError::UnsafeLog { .. }) => {
+                    self.unread.entry(path.clone()).or_insert(LogProblem {
+                        file: path,
+                        line: 0,
+                        message: e.to_string(),
+                        torn: false,
+                    });
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        // An honest clock never exceeds the number of lines in all logs (see CLOCK_SLACK).
+        let total_lines: u64 = self
+            .cursors
+            .iter()
+            .filter(|(p, _)| !reads.iter().any(|(r, _)| r == *p))
+            .map(|(_, c)| c.lines as u64)
+            .chain(reads.iter().map(|(_, r)| r.cursor.lines as u64))
+            .sum();
+        let clock_limit = total_lines + CLOCK_SLACK;
+        let mut fresh = Vec::new();
+        for (path, read) in reads {
             self.torn.remove(&path);
             for p in read.problems {
                 if p.torn {
@@ -147,8 +252,23 @@ impl Workflow {
                     self.problems.push(p);
                 }
             }
-            self.cursors.insert(path, read.cursor);
-            fresh.extend(read.events);
+            self.cursors.insert(path.clone(), read.cursor);
+            self.chain_breaks.extend(read.chain_breaks);
+            for (e, line) in read.events.into_iter().zip(read.lines) {
+                if e.clock > clock_limit {
+                    self.problems.push(LogProblem {
+                        file: path.clone(),
+                        line,
+                        message: format!(
+                            "clock {} is beyond what the project's {total_lines} log lines can reach (a hand-made line?); not counted",
+                            e.clock
+                        ),
+                        torn: false,
+                    });
+                    continue;
+                }
+                fresh.push(e);
+            }
         }
         if fresh.is_empty() {
             return Ok(());
@@ -198,7 +318,20 @@ impl Workflow {
                 return Err(rules::submit_refusal(&self.state, sample, *revision));
             }
         }
-        let clock = self.state.max_clock + 1;
+        // Counted clocks are bounded by the lines on disk (see `refresh`): no overflow.
+        let clock =
+            self.state
+                .max_clock
+                .checked_add(1)
+                .ok_or_else(|| WorkflowError::ClockExhausted {
+                    clock: self.state.max_clock,
+                    event: self
+                        .events
+                        .iter()
+                        .find(|e| e.clock == self.state.max_clock)
+                        .map(|e| e.id())
+                        .unwrap_or_default(),
+                })?;
         let time = chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true);
         let writer = self.writer.as_mut().ok_or(WorkflowError::NoUser)?;
         let event = writer.append(&user, clock, time, kind)?;
@@ -311,6 +444,7 @@ impl Workflow {
         pins: Vec<Pin>,
         scribbles: Vec<Scribble>,
     ) -> Result<Event, WorkflowError> {
+        self.check_on_image(sample, pins.iter().chain(scribbles.iter().flatten()))?;
         // Name the submit seen, so a race with another revision cannot redirect the vote.
         let of = self
             .state
@@ -370,12 +504,40 @@ impl Workflow {
         text: &str,
         pins: Vec<Pin>,
     ) -> Result<Event, WorkflowError> {
+        self.check_on_image(sample, pins.iter())?;
         self.write(EventKind::Comment {
             sample: sample.into(),
             revision,
             text: text.into(),
             pins,
         })
+    }
+}
+
+impl Workflow {
+    /// Pins and scribble points must lie on the sample's image (when its size is known).
+    fn check_on_image<'a>(
+        &self,
+        sample: &str,
+        mut points: impl Iterator<Item = &'a Pin>,
+    ) -> Result<(), WorkflowError> {
+        let Some(&[w, h]) = self.sizes.get(sample) else {
+            return Ok(());
+        };
+        let off = points.find(|p| {
+            !(p.x.is_finite() && p.y.is_finite())
+                || p.x < 0.0
+                || p.y < 0.0
+                || p.x > w as f32
+                || p.y > h as f32
+        });
+        match off {
+            Some(p) => Err(WorkflowError::BadValue {
+                field: "pin",
+                why: format!("({}, {}) lies outside the {w} x {h} image", p.x, p.y),
+            }),
+            None => Ok(()),
+        }
     }
 }
 

@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use crate::core::confine;
 use crate::core::mask_store::sha256_hex;
 use crate::core::project::Project;
 
 use super::event::{EVENT_VERSION, Event, EventKind, GENESIS};
-use super::log::{log_user, quarantine_path};
+use super::log::{CLOCK_SLACK, log_user, quarantine_path};
 use super::store::Workflow;
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -87,19 +88,53 @@ pub fn verify(project: &Project) -> VerifyReport {
         .unwrap_or_default();
     logs.sort();
     let mut masks: Vec<(String, PathBuf, usize)> = Vec::new();
+    // Read every log first: the clock bound needs the number of lines in all of them.
+    let mut read: Vec<(PathBuf, String, Vec<u8>)> = Vec::new();
     for path in &logs {
-        let Some(user) = log_user(path) else { continue };
+        let Some(user) = log_user(path) else {
+            if path.extension().is_some_and(|x| x == "jsonl") {
+                report.breaks.push(finding(
+                    path,
+                    None,
+                    "not read: the file name is not <user>.jsonl for a valid user name (letters, digits, '.', '_', '-'); events in it do not count",
+                ));
+            }
+            continue;
+        };
         report.logs += 1;
-        let bytes = match fs::read(path) {
-            Ok(b) => b,
+        if let Err(e) = confine::regular_or_absent(path) {
+            report.breaks.push(finding(
+                path,
+                None,
+                format!("not read: {}; events in it do not count", e.why),
+            ));
+            continue;
+        }
+        match confine::read_regular(path) {
+            Ok(b) => read.push((path.clone(), user, b)),
+            Err(e) => report
+                .breaks
+                .push(finding(path, None, format!("cannot read: {e}"))),
+        }
+    }
+    let total_lines: u64 = read
+        .iter()
+        .map(|(_, _, b)| b.iter().filter(|&&c| c == b'\n').count() as u64 + 1)
+        .sum();
+    let clock_limit = total_lines + CLOCK_SLACK;
+    for (path, user, bytes) in &read {
+        let (path, user) = (path.as_path(), user.as_str());
+        let qpath = quarantine_path(path);
+        let quarantined = match confine::regular_or_absent(&qpath) {
+            Ok(true) => fs::read(&qpath).unwrap_or_default(),
+            Ok(false) => Vec::new(),
             Err(e) => {
                 report
                     .breaks
-                    .push(finding(path, None, format!("cannot read: {e}")));
-                continue;
+                    .push(finding(&qpath, None, format!("not read: {}", e.why)));
+                Vec::new()
             }
         };
-        let quarantined = fs::read(quarantine_path(path)).unwrap_or_default();
         let quarantined: HashSet<&[u8]> = quarantined
             .split(|&b| b == b'\n')
             .filter(|l| !l.is_empty())
@@ -108,11 +143,16 @@ pub fn verify(project: &Project) -> VerifyReport {
         let mut expected_seq = 1u64;
         let mut start = 0usize;
         let mut line_no = 0usize;
+        let mut crlf = 0usize;
         while start < bytes.len() {
             line_no += 1;
-            let Some(nl) = bytes[start..].iter().position(|&b| b == b'\n') else {
-                let tail = &bytes[start..];
-                let q = if quarantined.contains(tail) {
+            let (line, complete) = match bytes[start..].iter().position(|&b| b == b'\n') {
+                Some(nl) => (&bytes[start..start + nl], true),
+                None => (&bytes[start..], false),
+            };
+            let parsed = serde_json::from_slice::<Event>(line);
+            if !complete && parsed.is_err() {
+                let q = if quarantined.contains(line) {
                     "quarantined"
                 } else {
                     "it is quarantined when its user next opens the project"
@@ -122,15 +162,28 @@ pub fn verify(project: &Project) -> VerifyReport {
                     Some(line_no),
                     format!(
                         "torn last line ({} bytes, no newline; a crash cut it): not counted; {q}",
-                        tail.len()
+                        line.len()
                     ),
                 ));
                 break;
-            };
-            let line = &bytes[start..start + nl];
-            start += nl + 1;
+            }
+            if !complete {
+                report.warnings.push(finding(
+                    path,
+                    Some(line_no),
+                    "the last line is complete but has no newline: counted; its user's next open adds the newline",
+                ));
+            }
+            start += line.len() + 1;
+            if line.ends_with(b"\r") {
+                crlf += 1;
+            }
             let hash = sha256_hex(line);
-            match serde_json::from_slice::<Event>(line) {
+            if line.iter().all(u8::is_ascii_whitespace) {
+                prev_hash = hash;
+                continue;
+            }
+            match parsed {
                 Err(e) => {
                     report.breaks.push(finding(
                         path,
@@ -160,11 +213,27 @@ pub fn verify(project: &Project) -> VerifyReport {
                             ),
                         ));
                     }
-                    if ev.seq != expected_seq {
+                    if ev.seq > line_no as u64 || ev.seq == 0 {
+                        report.breaks.push(finding(
+                            path,
+                            Some(line_no),
+                            format!("seq {} cannot be on line {line_no} (a log's seq runs 1, 2, 3, …; a hand-made line?): not counted", ev.seq),
+                        ));
+                    } else if ev.seq != expected_seq {
                         report.breaks.push(finding(
                             path,
                             Some(line_no),
                             format!("seq {} where {expected_seq} was expected (an event is missing or repeated)", ev.seq),
+                        ));
+                    }
+                    if ev.clock > clock_limit {
+                        report.breaks.push(finding(
+                            path,
+                            Some(line_no),
+                            format!(
+                                "clock {} is beyond what the project's {total_lines} log lines can reach (a hand-made line?): not counted",
+                                ev.clock
+                            ),
                         ));
                     }
                     if ev.prev != prev_hash {
@@ -174,13 +243,25 @@ pub fn verify(project: &Project) -> VerifyReport {
                             "hash chain broken: prev does not match the previous line (a line was changed, removed or inserted)",
                         ));
                     }
-                    expected_seq = ev.seq + 1;
+                    if ev.seq <= line_no as u64 {
+                        expected_seq = ev.seq.saturating_add(1);
+                    }
                     if let EventKind::Submit { mask, .. } = &ev.kind {
-                        masks.push((mask.clone(), path.clone(), line_no));
+                        masks.push((mask.clone(), path.to_path_buf(), line_no));
                     }
                 }
             }
             prev_hash = hash;
+        }
+        if crlf > 0 {
+            report.warnings.push(finding(
+                path,
+                None,
+                format!(
+                    "{crlf} line(s) end in CR LF: the file's line endings were converted (git `core.autocrlf`?), which changes its bytes and breaks the hash chain; \
+                     restore the original bytes (e.g. `git config core.autocrlf false`, then check the file out again; the project's .gitattributes says `* -text`)"
+                ),
+            ));
         }
         if !quarantined.is_empty() {
             report.warnings.push(finding(
@@ -208,7 +289,7 @@ pub fn verify(project: &Project) -> VerifyReport {
             ));
             continue;
         };
-        match fs::read(&path) {
+        match confine::read_regular(&path) {
             Err(e) => report.breaks.push(finding(
                 &log,
                 Some(line),
