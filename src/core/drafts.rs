@@ -190,7 +190,7 @@ impl DraftStore {
     /// size it was saved; checking it against the image is the caller's job.
     pub fn load(&self, token: &str) -> Result<Option<Draft>, DraftError> {
         let (png_path, json_path) = self.paths(token)?;
-        let json = match fs::read(&json_path) {
+        let json = match super::confine::read_regular(&json_path) {
             Ok(bytes) => bytes,
             Err(e) if e.kind() == io::ErrorKind::NotFound => {
                 return if png_path.exists() {
@@ -224,7 +224,7 @@ impl DraftStore {
                 expected: token.to_string(),
             });
         }
-        let png = match fs::read(&png_path) {
+        let png = match super::confine::read_regular(&png_path) {
             Ok(bytes) => bytes,
             Err(e) if e.kind() == io::ErrorKind::NotFound => {
                 return Err(DraftError::MissingMask {
@@ -316,6 +316,16 @@ impl DraftStore {
         if !valid_token(token) {
             return Err(DraftError::BadToken {
                 token: token.to_string(),
+            });
+        }
+        // A link in place of the folder would carry drafts out of the project.
+        if fs::symlink_metadata(&self.dir).is_ok_and(|m| m.file_type().is_symlink()) {
+            return Err(DraftError::Io {
+                path: self.dir.clone(),
+                source: io::Error::new(
+                    io::ErrorKind::InvalidData,
+                    "a symbolic link; drafts are only written into a real folder inside the project",
+                ),
             });
         }
         Ok((

@@ -807,3 +807,41 @@ fn a_second_export_into_a_busy_folder_is_refused() {
         "once no export runs it is reported: {text}"
     );
 }
+
+/// An event written into another user's log does not count as that user's.
+#[test]
+fn an_event_in_someone_elses_log_does_not_count() {
+    let f = Fixture::new();
+    let submit = format!(
+        r#""kind":"submit","sample":"s0","revision":1,"mask":"{}","category":"stop_park","source":{{"type":"manual"}}"#,
+        "0".repeat(64)
+    );
+    fs::write(
+        f.log("zoe"),
+        event_line("ann", 1, 1, GENESIS, &submit) + "\n",
+    )
+    .unwrap();
+    assert_eq!(f.state_count("unannotated"), 2);
+    let st = ok(&regseg(&["status", f.p()]));
+    assert!(
+        st.contains("zoe.jsonl: line 1") && st.contains("only the log's owner"),
+        "{st}"
+    );
+}
+
+/// A drafts folder replaced by a link out of the project is not written through.
+#[cfg(unix)]
+#[test]
+fn drafts_are_not_written_through_a_linked_folder() {
+    use regseg::core::drafts::DraftStore;
+    let f = Fixture::new();
+    let drafts = f.project.join("drafts");
+    std::os::unix::fs::symlink(&f.outside, drafts.join("ann")).unwrap();
+    let project = Project::open(&f.project).unwrap();
+    let before = f.outside_listing();
+    let err = DraftStore::new(&project, "ann")
+        .save("s0", &Mask::new(W, H), None, 1.0)
+        .unwrap_err();
+    assert!(err.to_string().contains("symbolic link"), "{err}");
+    assert_eq!(f.outside_listing(), before);
+}

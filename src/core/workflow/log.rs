@@ -142,6 +142,7 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
     if out.cursor.last_hash.is_empty() {
         out.cursor.last_hash = GENESIS.to_string();
     }
+    let owner = log_user(path);
     let mut start = 0usize;
     if out.cursor.unterminated && bytes.first() == Some(&b'\n') {
         // The newline of the last line we counted, added since.
@@ -186,6 +187,10 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
             torn: false,
         };
         match event {
+            Ok(e) if owner.as_deref().is_some_and(|o| o != e.user) => out.problems.push(problem(format!(
+                "an event by {:?} in this log; only the log's owner writes it: not counted",
+                e.user
+            ))),
             Ok(e) if e.seq > line_no as u64 || e.seq == 0 => out.problems.push(problem(format!(
                 "seq {} on line {line_no}: a log's seq runs 1, 2, 3, … and cannot exceed its line number (a hand-made line?); not counted",
                 e.seq
