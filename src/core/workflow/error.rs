@@ -77,7 +77,7 @@ pub enum WorkflowError {
     NoUser,
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
-    #[error("{0}")]
+    #[error(transparent)]
     BadName(#[from] crate::core::names::NameError),
     #[error("{field}: {why}")]
     BadValue { field: &'static str, why: String },

@@ -220,11 +220,11 @@ impl Workflow {
             let cursor = self.cursors.get(&path).cloned().unwrap_or_default();
             match read_from(&path, &cursor) {
                 Ok(read) => reads.push((path, read)),
-                Err(e @ WorkflowError::UnsafeLog { .. }) => {
+                Err(WorkflowError::UnsafeLog { why, .. }) => {
                     self.unread.entry(path.clone()).or_insert(LogProblem {
                         file: path,
                         line: 0,
-                        message: e.to_string(),
+                        message: format!("not read: {why}; events in it do not count"),
                         torn: false,
                     });
                 }
