@@ -132,6 +132,15 @@ impl Sample {
     pub fn image_root(&self) -> &str {
         self.image_root.as_deref().unwrap_or("main")
     }
+
+    /// The referred box as exports write it: clipped to the image when its size is
+    /// known, and none when nothing of it lies inside (a hand-edited record may hold one).
+    pub fn box_in_image(&self) -> Option<Box2d> {
+        match (self.box2d, self.image_size) {
+            (Some(b), Some([w, h])) => b.clipped(w, h),
+            (b, _) => b.filter(|b| b.w > 0.0 && b.h > 0.0),
+        }
+    }
 }
 
 fn is_default_ids(ids: &NuscenesIds) -> bool {

@@ -845,3 +845,62 @@ fn drafts_are_not_written_through_a_linked_folder() {
     assert!(err.to_string().contains("symbolic link"), "{err}");
     assert_eq!(f.outside_listing(), before);
 }
+
+/// A box reaching past the image is exported clipped; one without area is dropped at
+/// import with a warning.
+#[test]
+fn boxes_leave_as_parts_of_the_image() {
+    let f = Fixture::new();
+    let sj = f.project.join("samples/samples.jsonl");
+    let text = fs::read_to_string(&sj).unwrap();
+    fs::write(
+        &sj,
+        text.replacen("\"x\":4.0", "\"x\":20.0", 1)
+            .replacen("\"w\":8.0", "\"w\":30.0", 1),
+    )
+    .unwrap();
+    ok(&f.submit("ann", "s0"));
+    f.accept("s0");
+    let out = f.outside.parent().unwrap().join("export");
+    ok(&regseg(&[
+        "export",
+        f.p(),
+        "--out",
+        out.to_str().unwrap(),
+        "--format",
+        "png",
+        "--images",
+        "none",
+    ]));
+    let csv = fs::read_to_string(out.join("index.csv")).unwrap();
+    let row = csv.lines().find(|l| l.starts_with("s0,")).unwrap();
+    assert!(
+        row.contains(",20,4,12,6,"),
+        "clipped to the 32 x 18 image: {row}"
+    );
+    // At import, a box of negative width is dropped and said so.
+    let dir = tempfile::tempdir().unwrap();
+    let commands = dir.path().join("val_commands.json");
+    fs::write(
+        &commands,
+        serde_json::json!({"commands": [{"command_token": "aa", "command": "park here",
+            "t2c_img": "img_val_1.jpg", "2d_box": [10, 10, -5, 4]}]})
+        .to_string(),
+    )
+    .unwrap();
+    let out = ok(&regseg(&[
+        "import",
+        "talk2car",
+        "--commands",
+        commands.to_str().unwrap(),
+        "--images",
+        dir.path().to_str().unwrap(),
+        "--out",
+        dir.path().join("p").to_str().unwrap(),
+        "--json",
+    ]));
+    assert!(
+        out.contains("has no area") && out.contains("dropped"),
+        "{out}"
+    );
+}

@@ -68,7 +68,7 @@ pub fn index_csv(sel: &Selection<'_>, dims: &[(u32, u32)]) -> Vec<u8> {
     items.sort_by(|a, b| a.0.sample.token.cmp(&b.0.sample.token));
     for (item, (w, h)) in items {
         let s = item.sample;
-        let b = s.box2d;
+        let b = s.box_in_image();
         let num = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
         let row = [
             s.token.clone(),

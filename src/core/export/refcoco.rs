@@ -162,7 +162,7 @@ pub fn json_files(sel: &Selection<'_>, rles: &[&RleInfo]) -> (Vec<u8>, Vec<u8>) 
             category_id: CATEGORY_ID,
             command_token: &item.sample.token,
             action_category: item.category.id(),
-            referred_box: item.sample.box2d.map(|b| [b.x, b.y, b.w, b.h]),
+            referred_box: item.sample.box_in_image().map(|b| [b.x, b.y, b.w, b.h]),
         });
     }
     let instances = Instances {

@@ -123,7 +123,7 @@ pub fn json_files(sel: &Selection<'_>, splits: &BTreeSet<Split>) -> Vec<(&'stati
                             img: &i.image_name,
                             command: &i.sample.command,
                             command_token: &i.sample.token,
-                            referred_object: i.sample.box2d.as_ref().map(xywh),
+                            referred_object: i.sample.box_in_image().as_ref().map(xywh),
                             centernet: proposals(i),
                         };
                         (index_of(i), rec)
@@ -146,7 +146,7 @@ pub fn json_files(sel: &Selection<'_>, splits: &BTreeSet<Split>) -> Vec<(&'stati
                         command: &i.sample.command,
                         img: &i.image_name,
                         command_token: &i.sample.token,
-                        referred_object: i.sample.box2d.as_ref().map(xywh),
+                        referred_object: i.sample.box_in_image().as_ref().map(xywh),
                         centernet: proposals(i),
                     };
                     (index_of(i), rec)
