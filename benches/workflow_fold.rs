@@ -161,6 +161,7 @@ fn build(root: &Path) {
                                 Source::Model {
                                     id: "rnr-v1".into(),
                                     edited: 0.12,
+                                    threshold: Some(0.5),
                                 }
                             } else {
                                 Source::Manual

@@ -38,6 +38,8 @@ enum Command {
     Model(cli::model::Args),
     /// Predict the navigable region for an image and a command.
     Predict(cli::predict::Args),
+    /// A model's proposals for a project's queue, into the cache the app reads.
+    Preannotate(cli::preannotate::Args),
     /// Train an RNR model on a project's accepted samples or RNR folders (resumable).
     Train(cli::train::Args),
     /// The paper's metrics (PGM, Recall@k, IoU, breakdowns) of a model on a split.
@@ -73,6 +75,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Export(a)) => cli::export::run(a),
         Some(Command::Model(a)) => cli::model::run(a),
         Some(Command::Predict(a)) => cli::predict::run(a),
+        Some(Command::Preannotate(a)) => cli::preannotate::run(a),
         Some(Command::Train(a)) => cli::train::run(a),
         Some(Command::Eval(a)) => cli::eval::run(a),
     };

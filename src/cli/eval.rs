@@ -10,6 +10,7 @@ use anyhow::{Context, bail};
 use crate::core::metrics::{PaperSplit, ReportOptions};
 use crate::core::sample::Split;
 use crate::model::eval::{self, EvalOptions, EvalResult};
+use crate::model::eval_language;
 use crate::model::model_file::Model;
 use crate::model::train_data::DataSource;
 
@@ -45,6 +46,10 @@ pub struct Args {
     /// CPU threads for libtorch and the image decoders.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Replace each command by another command of the same image (scored against the
+    /// original ground truth): how much the language matters.
+    #[arg(long)]
+    pub swap_commands: bool,
 }
 
 /// The paper's split a project split is compared with.
@@ -87,6 +92,24 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             }
         );
     }
+    let groups = eval_language::same_image_groups(&samples)?;
+    let mut swapped_out = None;
+    let samples = if a.swap_commands {
+        let (swapped, left_out) = eval_language::swap_commands(&samples, &groups);
+        anyhow::ensure!(
+            !swapped.is_empty(),
+            "--swap-commands: no image of the split has two different commands"
+        );
+        swapped_out = Some(left_out);
+        swapped
+    } else {
+        samples
+    };
+    let groups = if a.swap_commands {
+        eval_language::same_image_groups(&samples)?
+    } else {
+        groups
+    };
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
     let bar = if a.json {
         indicatif::ProgressBar::hidden()
@@ -131,13 +154,39 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         };
     bar.finish_and_clear();
     let paper = paper_split(split);
-    let json = report_json(&result, &a.model, &source, split, paper)?;
+    let pairs = eval_language::two_command_pairs(&samples, &groups, &result.outcomes);
+    let worst = worst_first(&result, &samples);
+    let mut json = report_json(&result, &a.model, &source, split, paper)?;
+    if let serde_json::Value::Object(m) = &mut json {
+        m.insert("two_command_pairs".into(), serde_json::to_value(&pairs)?);
+        m.insert("worst_samples".into(), serde_json::to_value(&worst)?);
+        if let Some(n) = swapped_out {
+            m.insert("swapped_commands".into(), true.into());
+            m.insert("left_out_without_another_command".into(), n.into());
+        }
+    }
+    let json = serde_json::to_string_pretty(&json)?;
     let markdown = result.report.to_markdown(&ReportOptions {
         model: name,
         split: paper,
     });
+    let pair_line = match pairs.rate {
+        Some(r) => format!(
+            "Two commands on one image with different regions: both maxima each in its own region in {} of {} pairs ({:.1} %).\n",
+            pairs.both_separated,
+            pairs.pairs,
+            100.0 * r
+        ),
+        None => "No image has two commands with different regions.\n".into(),
+    };
+    let swap_line = match swapped_out {
+        Some(n) => format!(
+            "Commands swapped for another command of the same image ({n} samples without one left out).\n"
+        ),
+        None => String::new(),
+    };
     let markdown = format!(
-        "## Evaluation of {} on {} ({split})\n\n{markdown}\n{} samples in {:.1} s ({:.2} samples/s){}.\n",
+        "## Evaluation of {} on {} ({split})\n\n{swap_line}{markdown}\n{pair_line}{} samples in {:.1} s ({:.2} samples/s){}.\n",
         a.model.display(),
         source.describe(),
         result.samples,
@@ -172,6 +221,30 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// One entry of the worst-first list.
+#[derive(serde::Serialize)]
+pub struct Worst {
+    pub token: String,
+    pub command: String,
+    /// Pixels the model scored above the best ground-truth pixel.
+    pub gt_rank: u64,
+}
+
+/// The evaluated samples the model did worst on first (the pointing game's misses, by how
+/// far the best ground-truth pixel ranks), at most 50.
+pub fn worst_first(r: &EvalResult, samples: &[crate::model::train_data::DataSample]) -> Vec<Worst> {
+    let mut o: Vec<_> = r.outcomes.iter().filter(|o| !o.hit).collect();
+    o.sort_by_key(|o| std::cmp::Reverse(o.gt_rank));
+    o.into_iter()
+        .take(50)
+        .map(|o| Worst {
+            token: samples[o.index].token.clone(),
+            command: samples[o.index].command.clone(),
+            gt_rank: o.gt_rank,
+        })
+        .collect()
+}
+
 /// The report's JSON (with the paper's numbers for val and Test-RegSeg) and what was
 /// evaluated: model, data, split, loss, timing.
 fn report_json(
@@ -180,7 +253,7 @@ fn report_json(
     source: &DataSource,
     split: Split,
     paper: Option<PaperSplit>,
-) -> anyhow::Result<String> {
+) -> anyhow::Result<serde_json::Value> {
     let mut v: serde_json::Value = serde_json::from_str(&r.report.to_json(paper))?;
     if let serde_json::Value::Object(m) = &mut v {
         m.insert("model".into(), model.display().to_string().into());
@@ -197,5 +270,5 @@ fn report_json(
         m.insert("seconds".into(), r.seconds.into());
         m.insert("samples_per_second".into(), r.samples_per_second().into());
     }
-    Ok(serde_json::to_string_pretty(&v)?)
+    Ok(v)
 }

@@ -6,6 +6,7 @@ pub mod gui;
 pub mod history;
 pub mod import;
 pub mod model;
+pub mod preannotate;
 pub mod predict;
 pub mod reopen;
 pub mod roster;

@@ -120,6 +120,19 @@ fn stats_text(s: &WorkflowStats) -> String {
         "  conflicting revisions: {}; late votes: {}\n",
         s.conflicts, s.late_votes
     );
+    if !s.preannotated.is_empty() {
+        t += "  pre-annotated revisions per annotator (mean share of pixels changed by hand):\n";
+        for (who, u) in &s.preannotated {
+            t += &format!("    {who:<16} {} ({} revisions)\n", pct(u.mean_edited), u.revisions);
+        }
+        let r = &s.preannotated_first_round_acceptance;
+        t += &format!(
+            "  pre-annotated first revisions accepted first time: {} ({} of {})\n",
+            pct(r.rate),
+            r.count,
+            r.of
+        );
+    }
     for e in &s.mask_errors {
         t += &format!("  mask error: {e}\n");
     }

@@ -17,6 +17,7 @@ pub mod metrics;
 pub mod names;
 pub mod paint;
 pub mod project;
+pub mod proposal_cache;
 pub mod queue;
 pub mod review_queue;
 pub mod rle;

@@ -154,7 +154,9 @@ impl ModelConfig {
         }
     }
 
-    /// Small and fast on a CPU: ResNet-18, C = 128, ASPP 256, head 128/64/32.
+    /// Small and fast on a CPU: ResNet-18, C = 128, ASPP 256, head 128/64/32, at 224 x 224
+    /// (a 7 x 7 fused grid): a quarter of the 448 input's compute, so the shipped model
+    /// trains within an hour on two cores and proposes a mask in well under 0.2 s.
     pub fn demo() -> ModelConfig {
         ModelConfig {
             preset: "demo".into(),
@@ -170,7 +172,10 @@ impl ModelConfig {
             aspp_rates: [6, 12, 24],
             head_widths: [128, 64, 32],
             threshold: 0.5,
-            preprocessing: Preprocessing::default(),
+            preprocessing: Preprocessing {
+                image_size: 224,
+                ..Preprocessing::default()
+            },
         }
     }
 

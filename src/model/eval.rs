@@ -46,6 +46,57 @@ pub struct EvalResult {
     pub samples: usize,
     /// Wall seconds, loading included.
     pub seconds: f64,
+    /// One per sample, in the order given: where the model pointed and how badly it
+    /// missed (for the worst-first list and the two-command test).
+    pub outcomes: Vec<SampleOutcome>,
+}
+
+/// Where the model pointed on one sample, at S x S.
+#[derive(Clone, Debug)]
+pub struct SampleOutcome {
+    /// Index into the evaluated samples.
+    pub index: usize,
+    /// The highest-probability pixel, `y * S + x`.
+    pub argmax: usize,
+    /// The maximum lies in the ground-truth region (the pointing game's hit).
+    pub hit: bool,
+    /// Pixels scoring above the best ground-truth pixel: 0 on a hit, large when the
+    /// model looked elsewhere (the worst-first order).
+    pub gt_rank: u64,
+    /// The ground truth at S x S, one bit a pixel.
+    pub gt_bits: Vec<u64>,
+}
+
+impl SampleOutcome {
+    fn of(index: usize, prob: &[f32], gt: &[u8]) -> SampleOutcome {
+        let mut argmax = 0;
+        let mut best = f32::NEG_INFINITY;
+        let mut best_gt = f32::NEG_INFINITY;
+        let mut gt_bits = vec![0u64; gt.len().div_ceil(64)];
+        for (i, (&p, &g)) in prob.iter().zip(gt).enumerate() {
+            if p > best {
+                best = p;
+                argmax = i;
+            }
+            if g > 0 {
+                gt_bits[i / 64] |= 1 << (i % 64);
+                best_gt = best_gt.max(p);
+            }
+        }
+        let gt_rank = prob.iter().filter(|&&p| p > best_gt).count() as u64;
+        SampleOutcome {
+            index,
+            argmax,
+            hit: gt.get(argmax).is_some_and(|&g| g > 0),
+            gt_rank,
+            gt_bits,
+        }
+    }
+
+    /// Whether pixel `i` (at S x S) is in the ground truth.
+    pub fn in_gt(&self, i: usize) -> bool {
+        self.gt_bits.get(i / 64).is_some_and(|w| w >> (i % 64) & 1 == 1)
+    }
 }
 
 impl EvalResult {
@@ -94,6 +145,7 @@ pub fn evaluate_with(
     let mut loss_sum = 0.0;
     let mut has_loss = true;
     let mut done = 0;
+    let mut outcomes = Vec::with_capacity(samples.len());
     while let Some(batch) = loader.next_batch() {
         let batch = batch?;
         let cmds: Vec<EncodedCommand> = batch
@@ -135,6 +187,13 @@ pub fn evaluate_with(
             })
             .collect();
         evaluator.add_batch(&inputs)?;
+        for (j, it) in batch.items.iter().enumerate() {
+            outcomes.push(SampleOutcome::of(
+                it.index,
+                &probs[j * s * s..(j + 1) * s * s],
+                &batch.masks[j],
+            ));
+        }
         done += batch.items.len();
         on_progress(done, samples.len());
     }
@@ -147,6 +206,7 @@ pub fn evaluate_with(
         },
         samples: done,
         seconds: t0.elapsed().as_secs_f64(),
+        outcomes,
     })
 }
 

@@ -178,8 +178,29 @@ impl Net {
         word_mask: &Tensor,
         train: bool,
     ) -> Tensor {
-        let features = self.backbone.forward(&channels_last(image));
-        let levels = self.level_convs.forward_t(&features, train);
+        let features = self.backbone_features(image);
+        self.forward_from_features_t(&features, words, word_mask, train)
+    }
+
+    /// The frozen backbone's level features for images [B,3,S,S]: no gradient, eval
+    /// mode, and the same for an image whatever the command, so they can be cached
+    /// (see `feature_cache.rs`).
+    pub fn backbone_features(&self, image: &Tensor) -> Features {
+        self.backbone.forward(&channels_last(image))
+    }
+
+    /// Logits [B,1,S,S] from backbone features (what `forward_t` does after the backbone).
+    ///
+    /// # Panics
+    /// As `forward_t`.
+    pub fn forward_from_features_t(
+        &self,
+        features: &Features,
+        words: Words,
+        word_mask: &Tensor,
+        train: bool,
+    ) -> Tensor {
+        let levels = self.level_convs.forward_t(features, train);
         let vectors = self.text.vectors(words).unwrap_or_else(|e| panic!("{e}"));
         let word_features = self.text.forward(&vectors);
         let word_mask = word_mask.to_kind(Kind::Bool);
@@ -194,6 +215,19 @@ impl Net {
     /// Probability map [B,1,S,S] in eval mode, without gradient.
     pub fn probabilities(&self, image: &Tensor, words: Words, word_mask: &Tensor) -> Tensor {
         tch::no_grad(|| self.forward_t(image, words, word_mask, false).sigmoid())
+    }
+
+    /// The same from cached backbone features.
+    pub fn probabilities_from_features(
+        &self,
+        features: &Features,
+        words: Words,
+        word_mask: &Tensor,
+    ) -> Tensor {
+        tch::no_grad(|| {
+            self.forward_from_features_t(features, words, word_mask, false)
+                .sigmoid()
+        })
     }
 
     /// Every variable (parameters and buffers), sorted by name.

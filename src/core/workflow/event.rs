@@ -37,8 +37,16 @@ pub enum Verdict {
 pub enum Source {
     /// Painted by hand.
     Manual,
-    /// Pre-annotated by a model, then corrected; `edited` is the fraction of pixels changed.
-    Model { id: String, edited: f64 },
+    /// Pre-annotated by a model, then corrected: `id` is the model file's SHA-256,
+    /// `edited` the fraction of the image's pixels changed by hand after taking the
+    /// proposal, `threshold` the probability cut that made the proposal (absent in logs
+    /// written before it was recorded).
+    Model {
+        id: String,
+        edited: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        threshold: Option<f64>,
+    },
     /// An existing mask file brought in by `regseg import` (e.g. the RNR release).
     Import { file: String },
 }
@@ -190,6 +198,27 @@ mod tests {
         assert!(line.contains(r#""kind":"vote""#) && line.contains(r#""verdict":"send_back""#));
         assert!(line.contains(r#""scribbles":[[{"x":1.0,"y":2.0},{"x":30.5,"y":4.0}]]"#));
         assert_eq!(serde_json::from_str::<Event>(&line).unwrap(), e);
+    }
+
+    #[test]
+    fn a_model_source_records_the_threshold_and_older_lines_read_without_it() {
+        let src = Source::Model {
+            id: "ab".repeat(32),
+            edited: 0.125,
+            threshold: Some(0.4),
+        };
+        let json = serde_json::to_string(&src).unwrap();
+        assert!(json.contains(r#""threshold":0.4"#), "{json}");
+        assert_eq!(serde_json::from_str::<Source>(&json).unwrap(), src);
+        let old: Source = serde_json::from_str(r#"{"type":"model","id":"rnr-v1","edited":0.12}"#).unwrap();
+        assert_eq!(
+            old,
+            Source::Model {
+                id: "rnr-v1".into(),
+                edited: 0.12,
+                threshold: None
+            }
+        );
     }
 
     #[test]

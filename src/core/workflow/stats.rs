@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use crate::core::mask_store::MaskStore;
 
-use super::event::Verdict;
+use super::event::{Source, Verdict};
 use super::state::{Decision, WorkflowState};
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -51,6 +51,19 @@ pub struct WorkflowStats {
     pub late_votes: usize,
     /// Mask files that could not be read for the IoU, with why.
     pub mask_errors: Vec<String>,
+    /// Per annotator: revisions started from a model's proposal, and the mean fraction of
+    /// pixels they changed by hand.
+    pub preannotated: BTreeMap<String, ModelUse>,
+    /// Pre-annotated first revisions accepted in their first round, of those decided.
+    pub preannotated_first_round_acceptance: Rate,
+}
+
+/// How one annotator used pre-annotation.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct ModelUse {
+    pub revisions: usize,
+    /// Mean of `edited` (fraction of pixels changed by hand).
+    pub mean_edited: Option<f64>,
 }
 
 /// Computes the statistics; reads masks for the IoU when a store is given.
@@ -64,6 +77,8 @@ pub fn compute(state: &WorkflowState, masks: Option<&MaskStore>) -> WorkflowStat
     // Fleiss: per revision, (accepts, rejections).
     let mut ratings: Vec<(f64, f64)> = Vec::new();
     let (mut iou_sum, mut iou_n) = (0.0f64, 0usize);
+    let mut edited: BTreeMap<String, (usize, f64)> = BTreeMap::new();
+    let mut pre_first = (0usize, 0usize);
     for token in tokens {
         let flow = &state.samples[token];
         s.conflicts += flow.conflicts.len();
@@ -79,6 +94,12 @@ pub fn compute(state: &WorkflowState, masks: Option<&MaskStore>) -> WorkflowStat
                 .entry(rev.author.clone())
                 .or_default() += 1;
             s.late_votes += rev.late_votes.len();
+            let from_model = matches!(rev.source, Source::Model { .. });
+            if let Source::Model { edited: e, .. } = &rev.source {
+                let entry = edited.entry(rev.author.clone()).or_default();
+                entry.0 += 1;
+                entry.1 += e;
+            }
             for v in rev.votes.iter().chain(&rev.late_votes) {
                 *s.votes_per_reviewer.entry(v.user.clone()).or_default() += 1;
             }
@@ -93,6 +114,10 @@ pub fn compute(state: &WorkflowState, masks: Option<&MaskStore>) -> WorkflowStat
                     let e = first.entry(rev.author.clone()).or_default();
                     e.0 += (decision == Decision::Accepted) as usize;
                     e.1 += 1;
+                    if from_model {
+                        pre_first.0 += (decision == Decision::Accepted) as usize;
+                        pre_first.1 += 1;
+                    }
                 }
             }
             let all = || rev.votes.iter().chain(&rev.late_votes);
@@ -129,6 +154,20 @@ pub fn compute(state: &WorkflowState, masks: Option<&MaskStore>) -> WorkflowStat
     s.fleiss_kappa = fleiss_kappa(&ratings);
     s.mean_iou_consecutive = (iou_n > 0).then(|| iou_sum / iou_n as f64);
     s.iou_pairs = iou_n;
+    s.preannotated = edited
+        .into_iter()
+        .map(|(k, (n, sum))| {
+            let mean_edited = (n > 0).then(|| sum / n as f64);
+            (
+                k,
+                ModelUse {
+                    revisions: n,
+                    mean_edited,
+                },
+            )
+        })
+        .collect();
+    s.preannotated_first_round_acceptance = Rate::new(pre_first.0, pre_first.1);
     s
 }
 

@@ -1,0 +1,146 @@
+//! Pre-annotation: cached backbone features give the same proposal as a cold run, and
+//! `regseg preannotate` fills the proposal cache the app reads.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use regseg::core::proposal_cache::ProposalCache;
+use regseg::model::config::{Embedding, ModelConfig};
+use regseg::model::layers::InitMode;
+use regseg::model::model_file::{Model, Provenance};
+use regseg::model::net::Net;
+use regseg::model::preannotate::{Preannotator, image_hash};
+use regseg::model::predict;
+use regseg::model::vocab::Vocabulary;
+use tch::Device;
+
+use crate::common::ok;
+
+fn tiny_model(path: &Path) {
+    let mut c = ModelConfig::demo();
+    c.channels = 16;
+    c.heads = 4;
+    c.ff_dim = 32;
+    c.aspp_channels = 16;
+    c.head_widths = [16, 8, 8];
+    c.preprocessing.image_size = 64;
+    c.preprocessing.max_words = 8;
+    let words: Vec<String> = ["park", "behind", "the", "red", "van", "follow", "bus"]
+        .iter()
+        .map(|w| w.to_string())
+        .collect();
+    let vocab = Vocabulary::learned(words, 300);
+    c.embedding = Embedding::Learned {
+        vocab_size: vocab.len() as i64,
+    };
+    tch::manual_seed(5);
+    let net = Net::new(&c, Device::Cpu, InitMode::Random).unwrap();
+    Model::new(net, vocab, Provenance::now("test", vec![]))
+        .unwrap()
+        .save(path)
+        .unwrap();
+}
+
+fn scene(w: u32, h: u32) -> image::RgbImage {
+    image::RgbImage::from_fn(w, h, |x, y| {
+        image::Rgb([(x * 255 / w) as u8, (y * 255 / h) as u8, ((x ^ y) % 256) as u8])
+    })
+}
+
+#[test]
+fn cached_features_give_the_cold_proposal_and_serve_a_second_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tiny.model");
+    tiny_model(&path);
+    let img = scene(160, 90);
+    let mut pre = Preannotator::open(&path, Device::Cpu).unwrap();
+    assert_eq!(pre.digest().len(), 64);
+    let model = Model::load(&path, Device::Cpu).unwrap();
+    for (command, cached) in [
+        ("park behind the red van", false),
+        ("follow the bus", true),
+        ("park behind the red van", true),
+    ] {
+        let p = pre.propose(&img, "img-1", command).unwrap();
+        assert_eq!(p.features_cached, cached, "{command}");
+        let cold = predict::predict(&model, &img, command).unwrap();
+        let diff = p
+            .prediction
+            .probabilities
+            .iter()
+            .zip(&cold.probabilities)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(diff < 1e-5, "{command}: {diff}");
+    }
+    assert_eq!(pre.cache().len(), 1);
+    assert_eq!(pre.cache().stats(), (2, 1));
+    // Another image is a miss.
+    let p = pre.propose(&scene(100, 100), "img-2", "follow the bus").unwrap();
+    assert!(!p.features_cached);
+}
+
+fn run(home: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_regseg"))
+        .args(args)
+        .env("REGSEG_DEVICE", "cpu")
+        .env("REGSEG_HOME", home)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn preannotate_fills_the_cache_and_refuses_a_bad_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let home = dir.path().join("home");
+    let data = dir.path().join("synth");
+    let project = dir.path().join("p");
+    let (d, p) = (data.to_str().unwrap(), project.to_str().unwrap());
+    ok(&run(&home, &["synth", "--out", d, "--scenes", "2", "--seed", "3", "--size", "160x90", "--split", "val"]));
+    ok(&run(
+        &home,
+        &[
+            "import", "talk2car", "--commands", &format!("{d}/val_commands.json"), "--images",
+            &format!("{d}/imgs"), "--out", p,
+        ],
+    ));
+    let model = dir.path().join("tiny.model");
+    tiny_model(&model);
+    let m = model.to_str().unwrap();
+    let first: serde_json::Value = serde_json::from_str(&ok(&run(
+        &home,
+        &["preannotate", p, "--model", m, "--state", "all", "--json"],
+    )))
+    .unwrap();
+    let n = first["samples"].as_u64().unwrap();
+    assert!(n >= 4, "{first}");
+    assert_eq!(first["computed"].as_u64(), Some(n), "{first}");
+    assert!(first["failed"].as_array().unwrap().is_empty(), "{first}");
+    // Talk2Car keeps one image copy per command: identical bytes share features.
+    assert!(first["features_reused"].as_u64().unwrap() >= n - 2, "{first}");
+    let again: serde_json::Value = serde_json::from_str(&ok(&run(
+        &home,
+        &["preannotate", p, "--model", m, "--state", "all", "--json"],
+    )))
+    .unwrap();
+    assert_eq!(again["already_cached"].as_u64(), Some(n), "{again}");
+    assert_eq!(again["computed"].as_u64(), Some(0));
+    // The app's reader finds every proposal.
+    let digest = first["model_sha256"].as_str().unwrap();
+    let cache = ProposalCache::new(&home.join("proposals"), digest);
+    let proj = regseg::core::project::Project::open(&project).unwrap();
+    for s in proj.samples() {
+        let bytes = std::fs::read(proj.image_path(s)).unwrap();
+        let map = cache.get(&image_hash(&bytes), &s.command).expect("cached");
+        assert_eq!(map.size, 64);
+    }
+    // A corrupt model: named, nothing written.
+    let bad = dir.path().join("bad.model");
+    std::fs::write(&bad, b"not a model").unwrap();
+    let home2 = dir.path().join("home2");
+    let out = run(&home2, &["preannotate", p, "--model", bad.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.model"), "{err}");
+    assert!(!home2.join("proposals").exists());
+}
