@@ -58,15 +58,33 @@ pub enum Embedding {
     Learned { vocab_size: i64 },
 }
 
-/// How a command is split into words (see `vocab::tokenize`).
+/// How a command is split into words (`core::text`, through `vocab::tokenize`). Model
+/// files name it in their config, so the two earlier rule sets stay for files saved with
+/// them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum Tokenizer {
+    /// spaCy's English tokenizer (`spacy.blank("en")`, as the RNR authors' loader):
+    /// "don't" -> "do", "n't"; "car." -> "car", "."; "u-turn" -> "u", "-", "turn";
+    /// "St." stays one token. Default.
+    Spacy,
     /// Split on whitespace, then split leading and trailing punctuation off each piece as
-    /// tokens of their own ("car." -> "car", "."), as GloVe's tokeniser did. Default.
+    /// tokens of their own ("car." -> "car", "."). The default before `spacy`.
     WordsPunct,
     /// Split on whitespace only.
     Whitespace,
+}
+
+impl Tokenizer {
+    /// The `core::text` rule set.
+    pub fn rules(self) -> crate::core::text::Rules {
+        use crate::core::text::Rules;
+        match self {
+            Tokenizer::Spacy => Rules::Spacy,
+            Tokenizer::WordsPunct => Rules::WordsPunct,
+            Tokenizer::Whitespace => Rules::Whitespace,
+        }
+    }
 }
 
 /// How images and commands are turned into tensors.
@@ -91,7 +109,7 @@ impl Default for Preprocessing {
             mean: [0.485, 0.456, 0.406],
             std: [0.229, 0.224, 0.225],
             max_words: 40,
-            tokenizer: Tokenizer::WordsPunct,
+            tokenizer: Tokenizer::Spacy,
             lowercase: false,
         }
     }

@@ -10,6 +10,7 @@ use std::collections::{HashMap, HashSet};
 use std::io::BufRead;
 
 use super::config::Tokenizer;
+use crate::core::text;
 
 pub const PAD: &str = "<pad>";
 pub const UNK: &str = "<unk>";
@@ -205,41 +206,10 @@ impl Vocabulary {
     }
 }
 
-fn is_punct(c: char) -> bool {
-    !c.is_alphanumeric()
-}
-
-/// Splits a command into words.
-///
-/// `WordsPunct`: split on whitespace; leading and trailing punctuation of each piece
-/// become tokens of their own ("(left)," -> "(", "left", ")", ","); inner punctuation is
-/// kept ("don't", "U-turn"). `Whitespace`: split on whitespace only. Case is kept unless
-/// `lowercase`.
+/// Splits a command into tokens with the model's rule set (`core::text`, the one
+/// tokeniser). Case is kept unless `lowercase`.
 pub fn tokenize(text: &str, tokenizer: Tokenizer, lowercase: bool) -> Vec<String> {
-    let mut out = Vec::new();
-    for piece in text.split_whitespace() {
-        let piece = if lowercase {
-            piece.to_lowercase()
-        } else {
-            piece.to_string()
-        };
-        match tokenizer {
-            Tokenizer::Whitespace => out.push(piece),
-            Tokenizer::WordsPunct => {
-                let chars: Vec<char> = piece.chars().collect();
-                let start = chars.iter().position(|&c| !is_punct(c));
-                let Some(start) = start else {
-                    out.extend(chars.iter().map(|c| c.to_string()));
-                    continue;
-                };
-                let end = chars.iter().rposition(|&c| !is_punct(c)).unwrap() + 1;
-                out.extend(chars[..start].iter().map(|c| c.to_string()));
-                out.push(chars[start..end].iter().collect());
-                out.extend(chars[end..].iter().map(|c| c.to_string()));
-            }
-        }
-    }
-    out
+    text::split(text, tokenizer.rules(), lowercase)
 }
 
 #[cfg(test)]
@@ -263,6 +233,16 @@ mod tests {
         assert_eq!(
             tokenize("Turn LEFT.", Tokenizer::Whitespace, true),
             ["turn", "left."]
+        );
+        assert_eq!(
+            tokenize(
+                "Park (behind) the car, don't stop!",
+                Tokenizer::Spacy,
+                false
+            ),
+            [
+                "Park", "(", "behind", ")", "the", "car", ",", "do", "n't", "stop", "!"
+            ]
         );
     }
 
