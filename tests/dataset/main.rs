@@ -11,3 +11,4 @@ mod import_talk2car;
 mod rle_interop;
 mod sample_project;
 mod synth;
+mod tokenizer_spacy;

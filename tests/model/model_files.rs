@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use regseg::model::config::{Embedding, ModelConfig};
+use regseg::model::config::{Embedding, ModelConfig, Tokenizer};
 use regseg::model::layers::InitMode;
 use regseg::model::model_file::{Model, Provenance};
 use regseg::model::net::Net;
@@ -383,6 +383,53 @@ fn model_file_round_trip_gives_the_same_output() {
         regseg::model::model_file::write_tensors(&broken, vars, meta).unwrap();
         let err = Model::load(&broken, Device::Cpu).err().unwrap().to_string();
         assert!(err.contains("1 missing: conv_3x3.layer3.0.bias"), "{err}");
+    }
+}
+
+/// Model files name their tokeniser: one saved with the earlier `words_punct` rules loads
+/// with them and tokenises exactly as before; new models default to spaCy's rules.
+#[test]
+fn model_files_keep_their_tokenizer() {
+    let dir = tempfile::tempdir().unwrap();
+    assert_eq!(tiny_config().preprocessing.tokenizer, Tokenizer::Spacy);
+    let command = "Don't go (left), car.";
+    for (tokenizer, name, tokens) in [
+        (
+            Tokenizer::WordsPunct,
+            "words_punct",
+            vec!["Don't", "go", "(", "left", ")", ",", "car", "."],
+        ),
+        (
+            Tokenizer::Whitespace,
+            "whitespace",
+            vec!["Don't", "go", "(left),", "car."],
+        ),
+        (
+            Tokenizer::Spacy,
+            "spacy",
+            vec!["Do", "n't", "go", "(", "left", ")", ",", "car"],
+        ),
+    ] {
+        let mut model = tiny_model(Embedding::Glove, 3);
+        let mut c = model.net.config().clone();
+        c.preprocessing.tokenizer = tokenizer;
+        tch::manual_seed(3);
+        model.net = Net::new(&c, Device::Cpu, InitMode::Random).unwrap();
+        let path = dir.path().join(format!("{name}.safetensors"));
+        model.save(&path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let (_, meta) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
+        let header = format!("{:?}", meta.metadata());
+        assert!(
+            header.contains(&format!("\\\"tokenizer\\\":\\\"{name}\\\"")),
+            "{header}"
+        );
+        let back = Model::load(&path, Device::Cpu).unwrap();
+        let p = &back.net.config().preprocessing;
+        assert_eq!(p.tokenizer, tokenizer);
+        // T = 8 in the tiny config: spaCy's nine tokens are truncated to eight.
+        let e = regseg::model::preprocess::encode_command(command, &back.vocab, p);
+        assert_eq!(e.tokens, tokens, "{name}");
     }
 }
 
