@@ -628,6 +628,21 @@ mod tests {
         assert_eq!(t.last().map(String::as_str), Some("..."));
     }
 
+    proptest::proptest! {
+        /// Any text: no panic, and the tokens are the text less the spaces spaCy drops
+        /// (one after a word); with every rule set.
+        #[test]
+        fn any_text_tokenises_to_its_own_characters(text in "\\PC{0,40}|[ a-z.'(),-]{0,40}") {
+            let squeeze = |s: &str| s.replace(' ', "");
+            proptest::prop_assert_eq!(squeeze(&sp(&text).concat()), squeeze(&text));
+            for rules in [Rules::WordsPunct, Rules::Whitespace] {
+                let plain: String = text.split_whitespace().collect();
+                proptest::prop_assert_eq!(split(&text, rules, false).concat(), plain);
+            }
+            let _ = split(&text, Rules::Spacy, true);
+        }
+    }
+
     #[test]
     fn case_is_kept_unless_lowercase() {
         assert_eq!(words("Follow THE van"), ["Follow", "THE", "van"]);
