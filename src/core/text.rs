@@ -15,10 +15,10 @@
 //!   ("u-turn" -> "u" + "-" + "turn", "3-4", "a/b", "car.Then");
 //! - spaCy's final pass re-joins exceptions that the affix rules had split.
 //!
-//! Case is kept (GloVe 840B is cased). Known differences from spaCy: the URL rule omits
-//! the private-network exclusions of its IP-address branch (a look-ahead), and uses the
-//! regex crate's `\S`/`\w`/`\d`; neither occurs in the Talk2Car commands (see the
-//! `tokenizer_spacy` dataset test, which compares every command with spaCy itself).
+//! Case is kept (GloVe 840B is cased). Known differences from spaCy, none of which occurs
+//! in the Talk2Car commands (the `tokenizer_spacy` dataset test compares every command,
+//! and generated hard text, with spaCy itself): the URL rule uses the regex crate's
+//! `\S`/`\w`/`\d` (Unicode, marginally different sets from Python's).
 //!
 //! [`Rules::WordsPunct`] and [`Rules::Whitespace`] are the earlier tokenisers, kept so
 //! model files saved with them tokenise exactly as before.
@@ -307,11 +307,43 @@ fn special(s: &[char]) -> Option<&'static [&'static str]> {
         .map(|i| spacy_en::SPECIALS[i].1)
 }
 
+/// spaCy's URL_MATCH: a URL with a host name, or with an IP address that is not a
+/// private-network one (spaCy's look-aheads, checked where the address starts).
 fn is_url(s: &[char]) -> bool {
-    static URL: OnceLock<Option<regex::Regex>> = OnceLock::new();
-    let re = URL.get_or_init(|| regex::Regex::new(spacy_en::URL_PATTERN).ok());
-    re.as_ref()
-        .is_some_and(|re| re.is_match(&s.iter().collect::<String>()))
+    struct Url {
+        host: regex::Regex,
+        head: regex::Regex,
+        ip: regex::Regex,
+        excluded: regex::Regex,
+    }
+    static URL: OnceLock<Option<Url>> = OnceLock::new();
+    let url = URL.get_or_init(|| {
+        Some(Url {
+            host: regex::Regex::new(spacy_en::URL_HOST_PATTERN).ok()?,
+            head: regex::Regex::new(spacy_en::URL_HEAD_PATTERN).ok()?,
+            ip: regex::Regex::new(spacy_en::URL_IP_PATTERN).ok()?,
+            excluded: regex::Regex::new(spacy_en::URL_IP_EXCLUDED).ok()?,
+        })
+    });
+    let Some(url) = url else {
+        return false;
+    };
+    let text: String = s.iter().collect();
+    if url.host.is_match(&text) {
+        return true;
+    }
+    // The IP branch: the address starts at 0, after the protocol's "://" or after the
+    // user part's "@"; Python backtracks through all of them, so try each.
+    let starts = std::iter::once(0).chain(
+        text.char_indices()
+            .filter(|&(i, c)| c == '@' || (c == '/' && text[..i].ends_with(":/")))
+            .map(|(i, c)| i + c.len_utf8()),
+    );
+    starts.into_iter().any(|q| {
+        url.head.is_match(&text[..q])
+            && url.ip.is_match(&text[q..])
+            && !url.excluded.is_match(&text[q..])
+    })
 }
 
 fn push(out: &mut Vec<String>, s: &[char]) {
@@ -574,6 +606,13 @@ mod tests {
         assert_eq!(
             sp("see https://example.org/a-b"),
             ["see", "https://example.org/a-b"]
+        );
+        assert_eq!(sp("8.8.8.8:80/x"), ["8.8.8.8:80/x"]);
+        assert_eq!(sp("10.0.0.1:80/x"), ["10.0.0.1:80", "/", "x"]);
+        // Python backtracks out of the user part to an address that is not private.
+        assert_eq!(
+            sp("38.8.8.8:80/xu@172.16.0.1/p"),
+            ["38.8.8.8:80/xu@172.16.0.1/p"]
         );
     }
 

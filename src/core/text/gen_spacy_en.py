@@ -166,20 +166,59 @@ def rust_rule(rule):
     return "    Rule { behind: %s, body: %s, ahead: %s }," % (b, bd, a)
 
 
-def rust_url_pattern():
-    """URL_PATTERN for the Rust regex crate: look-aheads (the private-network exclusions of
-    the IP branch) dropped, Python escapes rewritten."""
+def to_rust(p):
+    return re.sub(r"\\u([0-9a-fA-F]{4})", r"\\x{\1}", p)
+
+
+def rust_url_patterns():
+    """URL_PATTERN for the Rust regex crate, which has no look-arounds: the pattern is
+    `^PROTO? AUTH? (?:EXCLUSIONS IP | HOST) PORT? PATH?$`; returned as the pattern with
+    HOST only, `^PROTO? AUTH?$`, `^IP PORT? PATH?$`, and the exclusions as one pattern
+    anchored at the IP's start (`is_url` tries every place the IP may start)."""
     p = URL_PATTERN
-    for ex in [
+    exclusions = [
         r"(?!(?:10|127)(?:\.\d{1,3}){3})",
         r"(?!(?:169\.254|192\.168)(?:\.\d{1,3}){2})",
         r"(?!172\.(?:1[6-9]|2\d|3[0-1])(?:\.\d{1,3}){2})",
-    ]:
-        assert ex in p, ex
-        p = p.replace(ex, "")
-    assert "(?!" not in p and "(?=" not in p and "(?<" not in p
-    p = re.sub(r"\\u([0-9a-fA-F]{4})", r"\\x{\1}", p)
-    return p
+    ]
+    start = p.index(exclusions[0])
+    assert p[start - 3 : start] == "(?:", p[start - 3 : start]
+    for ex in exclusions:
+        assert p.startswith(ex, start), ex
+        p = p[:start] + p[start + len(ex) :]
+    group = start - 3
+    end = group_end(p, group)
+    inner = p[group + 3 : end - 1]
+    depth, bar = 0, None
+    i = 0
+    while i < len(inner):
+        c = inner[i]
+        if c == "\\":
+            i += 2
+            continue
+        if c == "[":
+            i = class_end(inner, i)
+            continue
+        if c == "(":
+            depth += 1
+        elif c == ")":
+            depth -= 1
+        elif c == "|" and depth == 0:
+            bar = i
+            break
+        i += 1
+    ip, host = inner[:bar], inner[bar + 1 :]
+    head, tail = p[:group], p[end:]
+    for part in (head, ip, host, tail):
+        assert "(?!" not in part and "(?=" not in part and "(?<" not in part, part
+    excluded = "^(?:" + "|".join(ex[3:-1] for ex in exclusions) + ")"
+    assert head.startswith("^") and tail.endswith("$")
+    return (
+        to_rust(head + "(?:" + host + ")" + tail),
+        to_rust(head + "$"),
+        to_rust("^(?:" + ip + ")" + tail),
+        to_rust(excluded),
+    )
 
 
 def main():
@@ -214,9 +253,15 @@ def main():
     for k, v in specials:
         w("    (%s, &[%s]),\n" % (rust_str(k), ", ".join(rust_str(s) for s in v)))
     w("];\n\n")
-    w("/// spaCy's URL_MATCH for the Rust regex crate (the IP branch's private-network\n")
-    w("/// exclusions, look-aheads, dropped).\n")
-    w("pub const URL_PATTERN: &str = %s;\n" % rust_str(rust_url_pattern()))
+    host, head, ip, excluded = rust_url_patterns()
+    w("/// spaCy's URL_MATCH for the Rust regex crate, in parts (no look-arounds): a URL\n")
+    w("/// with a host name; the protocol and user part before an IP address; an IP\n")
+    w("/// address with port and path; the private-network addresses that may not start\n")
+    w("/// the IP branch.\n")
+    w("pub const URL_HOST_PATTERN: &str = %s;\n" % rust_str(host))
+    w("pub const URL_HEAD_PATTERN: &str = %s;\n" % rust_str(head))
+    w("pub const URL_IP_PATTERN: &str = %s;\n" % rust_str(ip))
+    w("pub const URL_IP_EXCLUDED: &str = %s;\n" % rust_str(excluded))
 
 
 if __name__ == "__main__":
