@@ -1,4 +1,4 @@
-//! A measured replay of the annotate view on a 10,000-sample project (spec/performance.md:
+//! A measured replay of the annotate view on a 10,000-sample project (docs/performance.md:
 //! next / previous sample <= 50 ms with prefetch, <= 150 ms cold; <= 500 MB resident with
 //! the project open). It drives the real app through egui_kittest, one frame at a time,
 //! pressing N the way an annotator does, and reports medians from the frames' clock. The

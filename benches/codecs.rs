@@ -1,4 +1,4 @@
-//! Mask codec benchmarks at the real size, 1600 x 900 (docs: shared/spec/performance.md).
+//! Mask codec benchmarks at the real size, 1600 x 900 (budget: docs/performance.md).
 //!
 //! Two masks: a road-like region (a trapezoid over ~30% of the image with ragged edges
 //! and a few specks, what annotators produce) and uniform random noise (the worst case

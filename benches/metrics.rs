@@ -1,4 +1,4 @@
-//! The full evaluation metrics over a validation-sized set (docs: shared/spec/performance.md:
+//! The full evaluation metrics over a validation-sized set (budget: docs/performance.md:
 //! 1,663 predictions at 448 x 448, PGM, Recall@k for the paper's seven k, overall IoU,
 //! centre baseline, breakdowns by category and length: <= 0.5 s).
 //!

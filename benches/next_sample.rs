@@ -1,4 +1,4 @@
-//! Showing the next / previous sample, against spec/performance.md: <= 150 ms cold and
+//! Showing the next / previous sample, against docs/performance.md: <= 150 ms cold and
 //! <= 50 ms with prefetch. Five 1600 x 900 JPEGs of camera-like content (smooth scene
 //! plus sensor noise, a few hundred kB each, like Talk2Car's) are written to a temporary
 //! folder first.

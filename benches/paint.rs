@@ -1,4 +1,4 @@
-//! Painting tools on a 1600 x 900 mask, against spec/performance.md: a brush dab
+//! Painting tools on a 1600 x 900 mask, against docs/performance.md: a brush dab
 //! (radius 20, dirty-rect and undo bookkeeping) <= 10 us; flood fill of a whole region
 //! <= 5 ms; a 200-vertex lasso <= 2 ms.
 

@@ -1,4 +1,4 @@
-//! One painting frame of the annotate view at 1600 x 900, against spec/performance.md
+//! One painting frame of the annotate view at 1600 x 900, against docs/performance.md
 //! (<= 2 ms CPU): the stroke segment since the last pointer sample (with its undo
 //! bookkeeping), then the overlay's partial texture update of the dirty rectangle
 //! (`TextureHandle::set_partial`, the delta egui hands the renderer). Also the first

@@ -3,7 +3,7 @@
 reference implementation is (DeepLab ResNet at output stride 16 with multi-grid layer4,
 `conv_3x3` level convs, `nn.LSTM`, a DETR-style pre-norm encoder layer around
 `nn.MultiheadAttention`, torchvision-style ASPP, the `conv_upsample.deconv` Sequential),
-with the same parameter names as `shared/spec/rnr_*_state_dict.tsv`.
+with the same parameter names as `tests/data/reference/rnr_*_state_dict.tsv`.
 
 Two uses:
 

@@ -1,6 +1,6 @@
 //! GloVe word vectors: stream the text format once, keep the project's vocabulary, cache it.
 //!
-//! The text format (shared/spec/model.md): one word a line, `word v1 ... vD`, no header,
+//! The text format (docs/model.md): one word a line, `word v1 ... vD`, no header,
 //! fields separated by ASCII spaces. The last D fields are the vector and everything before
 //! them is the word, which may itself contain spaces (GloVe 840B has ". . ." and the like).
 //!

@@ -1,4 +1,4 @@
-//! A project folder on disk (see `spec/workflow.md`):
+//! A project folder on disk (see `docs/workflow.md`):
 //!
 //! ```text
 //! project.json          schema version, name, settings, initial roster, image folders

@@ -1,6 +1,6 @@
 //! Commands as the model reads them: words, truncated or padded to T = 40, with a mask.
 //!
-//! Tokenisation (shared/spec/model.md, "Input preprocessing"):
+//! Tokenisation (docs/model.md, "Input preprocessing"):
 //! - split on whitespace (any Unicode whitespace, as `str::split_whitespace`);
 //! - case is kept (GloVe 840B is cased: "Park" and "park" are different vectors);
 //! - leading and trailing ASCII punctuation is stripped from each word, so "car." and

@@ -1,7 +1,7 @@
 //! `regseg model import-reference`: the reference implementation's weights, saved as two
 //! safetensors files (the backbone's state dict and the rest: text encoder, level convs,
 //! transformer, fusion, head) with exactly the names and shapes of
-//! `shared/spec/rnr_{backbone,tbm}_state_dict.tsv`, become one model file.
+//! `tests/data/reference/rnr_{backbone,tbm}_state_dict.tsv`, become one model file.
 //!
 //! Every name and shape is checked: a missing tensor, a wrong shape or dtype, and (unless
 //! allowed) an unexpected tensor refuse the import, naming the tensors. Float tensors in

@@ -133,7 +133,7 @@ fn the_start_screen_imports_talk2car_commands_into_a_new_project() {
     step_until(&mut harness, "New project from a Talk2Car import");
 
     let commands = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/talk2car/test_commands.json");
+        .join("tests/data/talk2car/test_commands.json");
     let out = dir.path().join("imported");
     type_into(
         &mut harness,

@@ -1,4 +1,4 @@
-//! Import of the real Talk2Car files (from `../shared/talk2car/`) and of broken inputs.
+//! Import of the real Talk2Car files (vendored in `tests/data/talk2car/`) and of broken inputs.
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -11,9 +11,9 @@ use regseg::core::project::Project;
 use regseg::core::sample::Split;
 use regseg::core::talk2car_import::{ImageFolders, import_files};
 
-fn shared(name: &str) -> PathBuf {
+fn talk2car_file(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/talk2car")
+        .join("tests/data/talk2car")
         .join(name)
 }
 
@@ -31,7 +31,10 @@ fn regseg() -> Command {
 #[test]
 fn official_test_split_gives_2447_samples_with_2d_and_3d_boxes() {
     let dir = tempfile::tempdir().unwrap();
-    let out = import_files(&[shared("test_commands.json")], &no_images(dir.path()));
+    let out = import_files(
+        &[talk2car_file("test_commands.json")],
+        &no_images(dir.path()),
+    );
     assert_eq!(out.samples.len(), 2447);
     assert!(out.samples.iter().all(|s| s.split == Split::Test));
     assert!(
@@ -68,7 +71,7 @@ fn official_test_split_gives_2447_samples_with_2d_and_3d_boxes() {
 fn test_regseg_gives_508_samples_with_stable_tokens() {
     let dir = tempfile::tempdir().unwrap();
     let out = import_files(
-        &[shared("talk2car_test_regseg.json")],
+        &[talk2car_file("talk2car_test_regseg.json")],
         &no_images(dir.path()),
     );
     assert_eq!(out.samples.len(), 508);
@@ -90,7 +93,7 @@ fn categories_cover_most_real_commands() {
         ("test_commands.json", 0.05),
         ("talk2car_test_regseg.json", 0.02),
     ] {
-        let out = import_files(&[shared(file)], &no_images(dir.path()));
+        let out = import_files(&[talk2car_file(file)], &no_images(dir.path()));
         let other = out
             .samples
             .iter()
@@ -140,7 +143,7 @@ fn truncated_json_names_the_file_and_other_files_still_import() {
         "val_commands.json",
         vec![record("a1", "park behind the van", "img_val_0.jpg")],
     );
-    let full = fs::read_to_string(shared("test_commands.json")).unwrap();
+    let full = fs::read_to_string(talk2car_file("test_commands.json")).unwrap();
     let truncated = write_json(dir.path(), "test_commands.json", &full[..full.len() / 2]);
     let out = import_files(&[truncated.clone(), good], &no_images(dir.path()));
     assert_eq!(out.samples.len(), 1);
@@ -328,8 +331,8 @@ fn cli_import_then_status_json() {
     let project = dir.path().join("proj");
     let out = regseg()
         .args(["import", "talk2car", "--commands"])
-        .arg(shared("test_commands.json"))
-        .arg(shared("talk2car_test_regseg.json"))
+        .arg(talk2car_file("test_commands.json"))
+        .arg(talk2car_file("talk2car_test_regseg.json"))
         .arg("--images")
         .arg(dir.path())
         .arg("--out")

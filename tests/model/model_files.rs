@@ -1,6 +1,6 @@
 //! The RNR model through the CLI and the library: parameter counts of the `rnr` preset,
 //! importing reference-format safetensors (exact names and shapes from
-//! `shared/spec/rnr_*_state_dict.tsv`) and predicting with the result, refusals naming the
+//! `tests/data/reference/rnr_*_state_dict.tsv`) and predicting with the result, refusals naming the
 //! tensor, the model file round trip, and TorchScript (traced with tch itself).
 
 use std::path::{Path, PathBuf};
@@ -27,7 +27,7 @@ fn fails(out: &Output) -> String {
 }
 
 fn spec_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/spec")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference")
 }
 
 /// (name, shape, is_int64) rows of a state-dict TSV.

@@ -1,4 +1,4 @@
-//! Every transition and every refusal of spec/workflow.md, through the real write path.
+//! Every transition and every refusal of docs/workflow.md, through the real write path.
 
 use std::collections::BTreeMap;
 

@@ -1,4 +1,4 @@
-//! The paper's numbers on Talk2Car-RegSeg (shared/spec/model.md, shared/spec/categories.md,
+//! The paper's numbers on Talk2Car-RegSeg (docs/model.md, docs/categories.md,
 //! the paper's tables), for a comparison column beside our own results.
 //!
 //! The paper reports PGM, Recall@k and overall IoU on both splits, the centre baseline's

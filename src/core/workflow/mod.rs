@@ -1,4 +1,4 @@
-//! The event-sourced review workflow (spec/workflow.md): per-user append-only logs, a pure
+//! The event-sourced review workflow (docs/workflow.md): per-user append-only logs, a pure
 //! fold to per-sample state, the rules every write and every fold obeys, and `verify`.
 
 pub mod error;

@@ -1,4 +1,4 @@
-//! The workflow rules (spec/workflow.md), in one place: the writer asks them before
+//! The workflow rules (docs/workflow.md), in one place: the writer asks them before
 //! appending an event, and the fold asks them again for every event it reads, so a log
 //! written by hand or by a stale copy cannot break the state.
 

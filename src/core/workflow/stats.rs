@@ -1,4 +1,4 @@
-//! Review statistics for maintainers (spec/workflow.md, "What people see"): rounds per
+//! Review statistics for maintainers (docs/workflow.md, "What people see"): rounds per
 //! sample, first-round acceptance per annotator, each reviewer's agreement with the final
 //! decision, Fleiss' kappa of the panel, IoU between consecutive revisions.
 
