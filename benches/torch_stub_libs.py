@@ -6,12 +6,16 @@ machine without the NVIDIA libraries, for `rnr_reference_forward.py`.
 only links libtorch_cpu). `import torch` then fails on libcudnn.so.9, libcublas.so.13, ...
 This writes empty stand-ins for those libraries: each defines, with the right symbol
 versions, the symbols torch's libraries import from it, as functions that are never called
-(no CUDA device is used). Needs gcc, nm and readelf. Then:
+(no CUDA device is used). Needs gcc, nm and readelf. Usage: `torch_stub_libs.py [OUT
+[SITE]]`, SITE being the folder holding the `torch` package (default
+third_party/libtorch-cpu). `tests/model/reference_torch.rs` does this by itself for the
+cross-check `reference_pytorch_agrees`; by hand:
 
     python3 benches/torch_stub_libs.py /tmp/torchstub
     LD_LIBRARY_PATH=/tmp/torchstub:third_party/libtorch-cpu/nvidia/cu13/lib \\
-    PYTHONPATH=third_party/libtorch-cpu:<dir with typing_extensions, sympy, mpmath> \\
-    .venv/bin/python benches/rnr_reference_forward.py --bench
+    PYTHONPATH=third_party/libtorch-cpu .venv/bin/python benches/rnr_reference_forward.py --bench
+
+(`.venv` has numpy and torch's pure-Python dependencies: `./dev setup`.)
 """
 
 import collections
@@ -30,9 +34,10 @@ def run(*args):
 
 def main():
     out = sys.argv[1] if len(sys.argv) > 1 else "/tmp/torchstub"
+    root = sys.argv[2] if len(sys.argv) > 2 else ROOT
     os.makedirs(out, exist_ok=True)
-    lib = os.path.join(ROOT, "torch", "lib")
-    libs = glob.glob(os.path.join(lib, "*.so")) + glob.glob(os.path.join(ROOT, "torch", "_C*.so"))
+    lib = os.path.join(root, "torch", "lib")
+    libs = glob.glob(os.path.join(lib, "*.so")) + glob.glob(os.path.join(root, "torch", "_C*.so"))
     missing = set()
     for l in libs:
         for line in run("ldd", l).splitlines():

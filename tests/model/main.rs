@@ -6,4 +6,5 @@ mod common;
 
 mod glove_cache;
 mod model_files;
+mod reference_torch;
 mod train;

@@ -4,7 +4,7 @@
 //! tensor, the model file round trip, and TorchScript (traced with tch itself).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use regseg::model::config::{Embedding, ModelConfig};
 use regseg::model::layers::InitMode;
@@ -16,6 +16,7 @@ use regseg::model::vocab::Vocabulary;
 use tch::{Device, Kind, Tensor};
 
 use crate::common::{ok, regseg};
+use crate::reference_torch;
 
 fn fails(out: &Output) -> String {
     assert!(
@@ -538,16 +539,17 @@ fn new_demo_model_through_the_cli_and_predict() {
 
 /// Our forward pass against an independent plain-PyTorch implementation of the same
 /// architecture (`benches/rnr_reference_forward.py --check`), loading the same model file.
-/// Runs only where PyTorch is importable: set `REGSEG_REFERENCE_PYTHON` to the Python to
-/// use (with `PYTHONPATH` etc. as needed); `REGSEG_REFERENCE_FULL=1` adds the `rnr`
-/// preset at 448 x 448.
+/// PyTorch comes from the torch wheel `./dev setup` installs (see `reference_torch.rs`, or
+/// `REGSEG_REFERENCE_PYTHON`); without it the test says on stderr that it skipped the
+/// check, and fails in CI. `REGSEG_REFERENCE_FULL=1` adds the `rnr` and `demo` presets at
+/// 448 x 448.
 #[test]
 fn reference_pytorch_agrees() {
-    let Ok(python) = std::env::var("REGSEG_REFERENCE_PYTHON") else {
-        eprintln!("skipped: REGSEG_REFERENCE_PYTHON is not set");
-        return;
-    };
     let dir = tempfile::tempdir().unwrap();
+    let reference = match reference_torch::find(dir.path()) {
+        Ok(r) => r,
+        Err(why) => return reference_torch::skipped("reference_pytorch_agrees", &why),
+    };
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/rnr_reference_forward.py");
     let mut cases = vec![("tiny-tbm", tiny_model(Embedding::Glove, 11))];
     let mut baseline = tiny_model(Embedding::Learned { vocab_size: 0 }, 12);
@@ -582,7 +584,8 @@ fn reference_pytorch_agrees() {
         let path = dir.path().join(format!("{name}.safetensors"));
         model.save(&path).unwrap();
         let io = dir.path().join(format!("{name}-io.safetensors"));
-        let out = Command::new(&python)
+        let out = reference
+            .command()
             .arg(&script)
             .args([
                 "--check",
