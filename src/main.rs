@@ -52,12 +52,55 @@ fn long_version() -> String {
     )
 }
 
+/// How the process reacts to writing into a pipe whose reader has gone.
+#[derive(Clone, Copy)]
+enum ClosedPipe {
+    /// End quietly, as `cat`, `grep` and ripgrep do (`regseg status P | head -1`): the
+    /// default action of SIGPIPE. Rust starts with SIGPIPE ignored, which turns the write
+    /// into an EPIPE error, and `println!` panics on that.
+    EndQuietly,
+    /// Report the write as an error (Rust's default): for the app, whose connections to
+    /// the display server must fail as errors, not kill the window.
+    Error,
+}
+
+fn on_closed_pipe(how: ClosedPipe) {
+    #[cfg(unix)]
+    {
+        let action = match how {
+            ClosedPipe::EndQuietly => libc::SIG_DFL,
+            ClosedPipe::Error => libc::SIG_IGN,
+        };
+        // SAFETY: signal(2) only sets the disposition of SIGPIPE (default or ignore); no
+        // handler of ours is installed, so nothing runs in signal context.
+        unsafe {
+            libc::signal(libc::SIGPIPE, action);
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = how;
+}
+
+/// Whether an error is a write into a closed pipe (where SIGPIPE does not end the
+/// process, e.g. not on unix): such a command ends quietly too.
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
 fn main() -> std::process::ExitCode {
+    // Before parsing: `regseg --help | head -1` ends quietly too.
+    on_closed_pipe(ClosedPipe::EndQuietly);
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::from_env("REGSEG_LOG"))
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
+    if matches!(cli.command, None | Some(Command::Gui(_))) {
+        on_closed_pipe(ClosedPipe::Error);
+    }
     let result = match &cli.command {
         None => cli::gui::run(&cli::gui::Args::default()),
         Some(Command::Gui(a)) => cli::gui::run(a),
@@ -78,6 +121,7 @@ fn main() -> std::process::ExitCode {
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) if is_broken_pipe(&e) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("regseg: error: {e:#}");
             std::process::ExitCode::FAILURE

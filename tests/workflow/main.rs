@@ -6,6 +6,7 @@ mod common;
 
 mod child_writer;
 mod cli;
+mod closed_pipe;
 mod concurrency;
 mod crash;
 mod property;
