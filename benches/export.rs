@@ -19,12 +19,12 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use rayon::prelude::*;
-use regseg::core::category::{self, Category};
+use regseg::core::category::Category;
 use regseg::core::export::{self, ExportOptions, Format, ImageMode, Progress};
 use regseg::core::mask::Mask;
 use regseg::core::mask_png::encode_png;
 use regseg::core::mask_store::sha256_hex;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::project::{Member, Project, ProjectFile, Role};
 use regseg::core::sample::{Box2d, Proposal, Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::event::{EVENT_VERSION, GENESIS};
@@ -65,34 +65,27 @@ fn samples(n: usize) -> Vec<Sample> {
     let mut per_split: BTreeMap<Split, u32> = BTreeMap::new();
     (0..n)
         .map(|i| {
-            let command = commands[i % commands.len()].to_string();
             let split = split_of(i);
             let idx = per_split.entry(split).or_default();
             let rnr_index = *idx;
             *idx += 1;
+            let token = match split {
+                Split::RegsegTest => format!("regseg_test_{rnr_index}"),
+                _ => format!("{:032x}", i as u128 * 0x9e37_79b9_7f4a_7c15),
+            };
+            let image = match split {
+                Split::RegsegTest => format!("img_test_{rnr_index}.jpg"),
+                _ => format!("img_{split}_{rnr_index}.jpg"),
+            };
             Sample {
-                token: match split {
-                    Split::RegsegTest => format!("regseg_test_{rnr_index}"),
-                    _ => format!("{:032x}", i as u128 * 0x9e37_79b9_7f4a_7c15),
-                },
-                split,
-                image: match split {
-                    Split::RegsegTest => format!("img_test_{rnr_index}.jpg"),
-                    _ => format!("img_{split}_{rnr_index}.jpg"),
-                },
-                image_root: None,
                 image_size: Some([W, H]),
-                suggested_category: category::suggest(&command).category,
-                command,
                 box2d: Some(Box2d {
                     x: 600.0 + (i % 300) as f64,
                     y: 420.0,
                     w: 80.0,
                     h: 60.0,
                 }),
-                box3d: None,
                 object_class: Some("vehicle.car".into()),
-                nuscenes: Default::default(),
                 rnr_index: Some(rnr_index),
                 proposals: (0..8)
                     .map(|k| Proposal {
@@ -105,6 +98,7 @@ fn samples(n: usize) -> Vec<Sample> {
                         score: 0.9 - 0.1 * k as f64,
                     })
                     .collect(),
+                ..Sample::new(token, split, image, commands[i % commands.len()])
             }
         })
         .collect()
@@ -139,15 +133,11 @@ fn road(i: usize) -> Mask {
 
 fn build(root: &Path, n: usize) -> Project {
     let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "bench-export".into(),
         created: "2026-12-13T00:00:00Z".into(),
-        settings: Settings::default(),
-        roster: vec![Member {
-            name: "boss".into(),
-            roles: vec![Role::Annotator, Role::Maintainer],
-        }],
-        image_roots: BTreeMap::from([("main".into(), "images".into())]),
+        ..ProjectFile::new(
+            "bench-export",
+            vec![Member::new("boss", &[Role::Annotator, Role::Maintainer])],
+        )
     };
     let samples = samples(n);
     let project = Project::create(root, file, &samples).expect("create");

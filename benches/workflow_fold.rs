@@ -20,7 +20,7 @@ mod common;
 use regseg::core::category::Category;
 use regseg::core::mask::Mask;
 use regseg::core::mask_store::sha256_hex;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::project::{Project, Role};
 use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::event::{EVENT_VERSION, GENESIS};
@@ -107,24 +107,13 @@ struct Log {
 }
 
 fn build(root: &Path) {
-    let roster = ANNOTATORS
+    let roster: Vec<(&str, &[Role])> = ANNOTATORS
         .iter()
-        .map(|n| (n, Role::Annotator))
-        .chain(REVIEWERS.iter().map(|n| (n, Role::Reviewer)))
-        .chain([(&"boss", Role::Maintainer)])
-        .map(|(n, role)| Member {
-            name: (*n).into(),
-            roles: vec![role],
-        })
+        .map(|n| (*n, &[Role::Annotator][..]))
+        .chain(REVIEWERS.iter().map(|n| (*n, &[Role::Reviewer][..])))
+        .chain([("boss", &[Role::Maintainer][..])])
         .collect();
-    let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "bench-workflow".into(),
-        created: "2026-12-13T00:00:00Z".into(),
-        settings: Settings::default(),
-        roster,
-        image_roots: BTreeMap::from([("main".into(), "images".into())]),
-    };
+    let file = common::project_file("bench-workflow", &roster, "images");
     let samples = samples();
     let project = Project::create(root, file, &samples).expect("create");
     let masks: Vec<String> = (0..4u32)

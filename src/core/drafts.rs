@@ -359,7 +359,6 @@ pub fn escape_user(user: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::project::ProjectFile;
 
     fn painted(w: u32, h: u32) -> Mask {
         let mut m = Mask::new(w, h);
@@ -565,14 +564,7 @@ mod tests {
     fn new_uses_the_projects_drafts_folder() {
         let dir = tempfile::tempdir().unwrap();
         let root = dir.path().join("p");
-        let file = ProjectFile {
-            schema_version: crate::core::project::SCHEMA_VERSION,
-            name: "p".into(),
-            created: "2024-01-01T00:00:00Z".into(),
-            settings: Default::default(),
-            roster: Vec::new(),
-            image_roots: Default::default(),
-        };
+        let file = crate::core::test_fixtures::project_file();
         let project = Project::create(&root, file, &[]).unwrap();
         let store = DraftStore::new(&project, "ann");
         assert_eq!(store.dir(), root.join("drafts").join("ann"));

@@ -26,6 +26,8 @@ pub mod sample_state;
 pub mod stats_report;
 pub mod status;
 pub mod talk2car_import;
+#[cfg(test)]
+pub(crate) mod test_fixtures;
 pub mod text;
 pub mod train_schedule;
 pub mod workflow;

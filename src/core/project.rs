@@ -10,13 +10,13 @@
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs;
-use std::io::{self, BufWriter, Write};
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::atomic_file::{sync_dir, write_atomic};
+use super::atomic_file::{write_atomic, write_atomic_stream};
 use super::mask_store::MaskStore;
 use super::sample::Sample;
 
@@ -110,6 +110,15 @@ pub struct Member {
     pub roles: Vec<Role>,
 }
 
+impl Member {
+    pub fn new(name: impl Into<String>, roles: &[Role]) -> Member {
+        Member {
+            name: name.into(),
+            roles: roles.to_vec(),
+        }
+    }
+}
+
 /// The contents of `project.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ProjectFile {
@@ -123,6 +132,22 @@ pub struct ProjectFile {
     /// Named image folders; a sample's `image` is relative to one of them (`main` unless
     /// the sample says otherwise). Relative folders are relative to the project folder.
     pub image_roots: BTreeMap<String, String>,
+}
+
+impl ProjectFile {
+    /// A `project.json` of this build's schema, created now, with the default settings,
+    /// `roster` and one image folder, `main` = `images` (inside the project). Change the
+    /// rest with struct update syntax: `ProjectFile { settings, ..ProjectFile::new(…) }`.
+    pub fn new(name: impl Into<String>, roster: Vec<Member>) -> ProjectFile {
+        ProjectFile {
+            schema_version: SCHEMA_VERSION,
+            name: name.into(),
+            created: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true),
+            settings: Settings::default(),
+            roster,
+            image_roots: BTreeMap::from([("main".to_string(), "images".to_string())]),
+        }
+    }
 }
 
 /// Only the version, read first so a newer file is refused before anything else is parsed.
@@ -264,23 +289,15 @@ impl Project {
 }
 
 fn write_samples(path: &Path, samples: &[Sample]) -> Result<(), ProjectError> {
-    let tmp = path.with_extension("jsonl.tmp");
-    let file = fs::File::create(&tmp).map_err(io_err(&tmp))?;
-    let mut out = BufWriter::new(file);
-    for s in samples {
-        serde_json::to_writer(&mut out, s).map_err(|source| ProjectError::Json {
-            path: tmp.clone(),
-            source,
-        })?;
-        out.write_all(b"\n").map_err(io_err(&tmp))?;
-    }
-    let file = out.into_inner().map_err(|e| io_err(&tmp)(e.into_error()))?;
-    file.sync_all().map_err(io_err(&tmp))?;
-    fs::rename(&tmp, path).map_err(io_err(path))?;
-    if let Some(dir) = path.parent() {
-        sync_dir(dir).map_err(io_err(dir))?;
-    }
-    Ok(())
+    write_atomic_stream(path, |out| {
+        for s in samples {
+            // A sample serialises to JSON without error; what can fail is the write.
+            serde_json::to_writer(&mut *out, s)?;
+            out.write_all(b"\n")?;
+        }
+        io::Result::Ok(())
+    })
+    .map_err(io_err(path))
 }
 
 fn read_samples(path: &Path) -> Result<Vec<Sample>, ProjectError> {
@@ -303,40 +320,7 @@ fn read_samples(path: &Path) -> Result<Vec<Sample>, ProjectError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::category::Category;
-    use crate::core::sample::Split;
-
-    fn sample(token: &str) -> Sample {
-        Sample {
-            token: token.into(),
-            split: Split::Val,
-            image: "img_val_0.jpg".into(),
-            image_root: None,
-            image_size: Some([1600, 900]),
-            command: "park behind the van".into(),
-            box2d: None,
-            box3d: None,
-            object_class: None,
-            nuscenes: Default::default(),
-            rnr_index: None,
-            proposals: vec![],
-            suggested_category: Category::StopPark,
-        }
-    }
-
-    pub(crate) fn project_file() -> ProjectFile {
-        ProjectFile {
-            schema_version: SCHEMA_VERSION,
-            name: "t".into(),
-            created: "2026-12-13T00:00:00Z".into(),
-            settings: Settings::default(),
-            roster: vec![Member {
-                name: "ann".into(),
-                roles: vec![Role::Annotator],
-            }],
-            image_roots: BTreeMap::from([("main".to_string(), "images".to_string())]),
-        }
-    }
+    use crate::core::test_fixtures::{project_file, sample};
 
     #[test]
     fn create_then_open_round_trips() {

@@ -100,19 +100,8 @@ mod tests {
 
     fn sample(token: &str, command: &str, split: Split) -> Sample {
         Sample {
-            token: token.into(),
-            split,
-            image: "x.jpg".into(),
-            image_root: None,
-            image_size: None,
-            command: command.into(),
-            box2d: None,
-            box3d: None,
-            object_class: None,
-            nuscenes: Default::default(),
-            rnr_index: None,
-            proposals: vec![],
             suggested_category: Category::StopPark,
+            ..Sample::new(token, split, "x.jpg", command)
         }
     }
 

@@ -129,6 +129,34 @@ pub struct Sample {
 }
 
 impl Sample {
+    /// A sample with what every sample has: its token, split, image (in the project's
+    /// `main` image folder) and command, and the category the rules suggest for the
+    /// command. Everything optional is empty; set it with struct update syntax:
+    /// `Sample { box2d: Some(b), ..Sample::new(…) }`.
+    pub fn new(
+        token: impl Into<String>,
+        split: Split,
+        image: impl Into<String>,
+        command: impl Into<String>,
+    ) -> Sample {
+        let command = command.into();
+        Sample {
+            token: token.into(),
+            split,
+            image: image.into(),
+            image_root: None,
+            image_size: None,
+            suggested_category: super::category::suggest(&command).category,
+            command,
+            box2d: None,
+            box3d: None,
+            object_class: None,
+            nuscenes: NuscenesIds::default(),
+            rnr_index: None,
+            proposals: Vec::new(),
+        }
+    }
+
     pub fn image_root(&self) -> &str {
         self.image_root.as_deref().unwrap_or("main")
     }

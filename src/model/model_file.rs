@@ -19,7 +19,7 @@
 use std::borrow::Cow;
 use std::collections::{HashMap, HashSet};
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{Context, bail};
 use safetensors::tensor::{Dtype, SafeTensors, View};
@@ -289,27 +289,11 @@ pub fn write_tensors(
         .iter()
         .map(|(n, t)| Ok((n.clone(), TchView::new(t).with_context(|| n.clone())?)))
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .with_context(|| format!("{} is not a file path", path.display()))?
-        .to_string_lossy();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        safetensors::tensor::serialize_to_file(views, &Some(metadata), &tmp)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        std::fs::File::open(&tmp)?.sync_all()?;
-        std::fs::rename(&tmp, path)?;
-        crate::core::atomic_file::sync_dir(&dir)?;
-        anyhow::Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.with_context(|| format!("writing {}", path.display()))
+    crate::core::atomic_file::write_atomic_with(path, |tmp| {
+        safetensors::tensor::serialize_to_file(views, &Some(metadata), tmp)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+    })
+    .with_context(|| format!("writing {}", path.display()))
 }
 
 /// The vocabulary as metadata (words) and an optional tensor (vectors).

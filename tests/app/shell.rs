@@ -6,9 +6,10 @@ use std::collections::BTreeMap;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use regseg::app::RegsegApp;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::project::{Project, ProjectFile, Role};
 
 use crate::common::app::{sample, shows, step_until};
+use crate::common::project_file;
 
 fn project(dir: &std::path::Path) -> Project {
     let images = dir.join("images");
@@ -17,15 +18,8 @@ fn project(dir: &std::path::Path) -> Project {
         .save(images.join("img_val_0.jpg"))
         .unwrap();
     let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "gui-test".into(),
-        created: "2026-12-13T00:00:00Z".into(),
-        settings: Settings::default(),
-        roster: vec![Member {
-            name: "ann".into(),
-            roles: vec![Role::Annotator],
-        }],
         image_roots: BTreeMap::from([("main".into(), images.display().to_string())]),
+        ..project_file("gui-test", &[("ann", &[Role::Annotator])])
     };
     let samples = [
         sample("s0", "img_val_0.jpg", "park behind the grey van"),

@@ -5,29 +5,19 @@ use std::time::Duration;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{By, Queryable};
 use regseg::app::RegsegApp;
-use regseg::core::category;
 use regseg::core::sample::{Box2d, Sample, Split};
 
+/// A validation sample with a box around a car.
 pub fn sample(token: &str, image: &str, command: &str) -> Sample {
     Sample {
-        token: token.into(),
-        split: Split::Val,
-        image: image.into(),
-        image_root: None,
-        image_size: None,
-        command: command.into(),
         box2d: Some(Box2d {
             x: 10.0,
             y: 10.0,
             w: 30.0,
             h: 20.0,
         }),
-        box3d: None,
         object_class: Some("vehicle.car".into()),
-        nuscenes: Default::default(),
-        rnr_index: None,
-        proposals: vec![],
-        suggested_category: category::suggest(command).category,
+        ..Sample::new(token, Split::Val, image, command)
     }
 }
 
@@ -60,28 +50,18 @@ pub fn make_project(
     roster: &[(&str, &[regseg::core::project::Role])],
     samples: Vec<(Sample, image::RgbImage)>,
 ) -> regseg::core::project::Project {
-    use regseg::core::project::{Member, Project, ProjectFile, SCHEMA_VERSION, Settings};
+    use regseg::core::project::{Project, ProjectFile};
     let images = dir.join("images");
     std::fs::create_dir_all(&images).unwrap();
     for (s, img) in &samples {
         img.save(images.join(&s.image)).unwrap();
     }
     let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "app-test".into(),
-        created: "2026-12-13T00:00:00Z".into(),
-        settings: Settings::default(),
-        roster: roster
-            .iter()
-            .map(|(name, roles)| Member {
-                name: name.to_string(),
-                roles: roles.to_vec(),
-            })
-            .collect(),
         image_roots: std::collections::BTreeMap::from([(
             "main".into(),
             images.display().to_string(),
         )]),
+        ..super::project_file("app-test", roster)
     };
     let samples: Vec<Sample> = samples.into_iter().map(|(s, _)| s).collect();
     Project::create(&dir.join("p"), file, &samples).unwrap()

@@ -1,10 +1,36 @@
-//! Fixtures the integration tests share: small samples, the Python runner, the CLI runner.
+//! Fixtures the integration tests share: builders for samples and project files, the
+//! Python runner, the CLI runner.
 #![allow(dead_code)] // each test crate uses its own subset
 
 pub mod app;
 
-use regseg::core::category;
+use regseg::core::project::{Member, ProjectFile, Role};
 use regseg::core::sample::{Box2d, Sample, Split};
+
+/// The creation time of every test project, so two runs write the same bytes.
+pub const CREATED: &str = "2026-12-13T00:00:00Z";
+
+/// A `project.json` named `name` with `roster` (name, roles), the default settings and
+/// images in the project's `images/` folder. Change the rest with struct update syntax:
+/// `ProjectFile { settings, ..project_file("p", &[]) }`.
+pub fn project_file(name: &str, roster: &[(&str, &[Role])]) -> ProjectFile {
+    ProjectFile {
+        created: CREATED.into(),
+        ..ProjectFile::new(
+            name,
+            roster
+                .iter()
+                .map(|(name, roles)| Member::new(*name, roles))
+                .collect(),
+        )
+    }
+}
+
+/// A sample with only the required fields (category suggested from `command`); add the
+/// rest with struct update syntax: `Sample { image_size: …, ..sample_of(…) }`.
+pub fn sample_of(token: &str, split: Split, image: &str, command: &str) -> Sample {
+    Sample::new(token, split, image, command)
+}
 
 /// Sample number `i` of a test project: one of three commands, a small image size, a box.
 pub fn sample(token: String, split: Split, i: usize, size: [u32; 2]) -> Sample {
@@ -14,24 +40,15 @@ pub fn sample(token: String, split: Split, i: usize, size: [u32; 2]) -> Sample {
         "turn left after the bus",
     ][i % 3];
     Sample {
-        token,
-        split,
-        image: format!("img_{split}_{i}.jpg"),
-        image_root: None,
         image_size: Some(size),
-        command: command.into(),
         box2d: Some(Box2d {
             x: 4.0,
             y: 4.0,
             w: 8.0,
             h: 6.0,
         }),
-        box3d: None,
         object_class: Some("vehicle.car".into()),
-        nuscenes: Default::default(),
-        rnr_index: None,
-        proposals: vec![],
-        suggested_category: category::suggest(command).category,
+        ..Sample::new(token, split, format!("img_{split}_{i}.jpg"), command)
     }
 }
 

@@ -12,19 +12,19 @@ use std::process::{Command, Output};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use regseg::core::category::{self, Category};
+use regseg::core::category::Category;
 use regseg::core::export::manifest::MANIFEST_FILE;
 use regseg::core::export::verify::{VerifyStatus, verify};
 use regseg::core::export::{
     self, ExportError, ExportOptions, Format, ImageMode, Include, IndexMode, Progress,
 };
 use regseg::core::mask::Mask;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::project::{Project, ProjectFile, Role};
 use regseg::core::sample::{Box2d, Proposal, Sample, Split};
 use regseg::core::workflow::{Source, Verdict, Workflow};
 use serde_json::Value;
 
-use crate::common::python;
+use crate::common::{self, python};
 
 /// Runs `export_loaders.py MODE DIR` and returns its results, by command token.
 fn loaders(mode: &str, dir: &Path) -> BTreeMap<String, Value> {
@@ -152,22 +152,15 @@ fn fixture() -> Fixture {
                 _ => (format!("img_{split}_{i}.jpg"), None),
             };
             samples.push(Sample {
-                token: token(split, i),
-                split,
-                image,
                 image_root,
                 image_size: Some([W, H]),
-                suggested_category: category::suggest(&command).category,
-                command,
                 box2d: (!(split == Split::RegsegTest && i == 0)).then_some(Box2d {
                     x: 4.0 + i as f64,
                     y: 5.5,
                     w: 10.25,
                     h: 7.0,
                 }),
-                box3d: None,
                 object_class: Some("vehicle.car".into()),
-                nuscenes: Default::default(),
                 // Release indices, except one new train sample.
                 rnr_index: (split != Split::Test && !(split == Split::Train && i == 4))
                     .then_some(i),
@@ -184,6 +177,7 @@ fn fixture() -> Fixture {
                 } else {
                     vec![]
                 },
+                ..Sample::new(token(split, i), split, image, command)
             });
             n += 1;
         }
@@ -195,21 +189,7 @@ fn fixture() -> Fixture {
         };
         write_jpeg(&dir.join(folder).join(&smp.image), W, H, k as u32);
     }
-    let member = |name: &str, roles: &[Role]| Member {
-        name: name.into(),
-        roles: roles.to_vec(),
-    };
     let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "export-test".into(),
-        created: "2026-12-13T00:00:00Z".into(),
-        settings: Settings::default(),
-        roster: vec![
-            member("max", &[Role::Annotator, Role::Reviewer, Role::Maintainer]),
-            member("ann", &[Role::Annotator]),
-            member("r1", &[Role::Reviewer]),
-            member("r2", &[Role::Reviewer]),
-        ],
         image_roots: BTreeMap::from([
             ("main".to_string(), "../images".to_string()),
             (
@@ -217,6 +197,15 @@ fn fixture() -> Fixture {
                 "../images-regseg-test".to_string(),
             ),
         ]),
+        ..common::project_file(
+            "export-test",
+            &[
+                ("max", &[Role::Annotator, Role::Reviewer, Role::Maintainer]),
+                ("ann", &[Role::Annotator]),
+                ("r1", &[Role::Reviewer]),
+                ("r2", &[Role::Reviewer]),
+            ],
+        )
     };
     let project = Project::create(&root, file, &samples).expect("create project");
     let mut accepted = BTreeMap::new();
@@ -811,32 +800,21 @@ fn slow_fixture(dir: &Path, n: u32) -> PathBuf {
         .map(|i| {
             fs::write(images.join(format!("img_train_{i}.jpg")), &blob).unwrap();
             Sample {
-                token: format!("{i:032x}"),
-                split: Split::Train,
-                image: format!("img_train_{i}.jpg"),
-                image_root: None,
                 image_size: Some([1600, 900]),
-                command: "park behind the red van".into(),
-                box2d: None,
-                box3d: None,
-                object_class: None,
-                nuscenes: Default::default(),
                 rnr_index: Some(i),
-                proposals: vec![],
                 suggested_category: Category::StopPark,
+                ..Sample::new(
+                    format!("{i:032x}"),
+                    Split::Train,
+                    format!("img_train_{i}.jpg"),
+                    "park behind the red van",
+                )
             }
         })
         .collect();
     let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "big".into(),
-        created: "2026-12-13T00:00:00Z".into(),
-        settings: Settings::default(),
-        roster: vec![Member {
-            name: "max".into(),
-            roles: vec![Role::Annotator, Role::Maintainer],
-        }],
         image_roots: BTreeMap::from([("main".to_string(), s(&images).to_string())]),
+        ..common::project_file("big", &[("max", &[Role::Annotator, Role::Maintainer])])
     };
     let project = Project::create(&root, file, &samples).unwrap();
     let mut wf = Workflow::open(&project, Some("max")).unwrap();

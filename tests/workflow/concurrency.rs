@@ -19,7 +19,7 @@ use regseg::core::category::Category;
 use regseg::core::mask::Mask;
 use regseg::core::mask_png::encode_png;
 use regseg::core::mask_store::sha256_hex;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::project::{Project, ProjectFile, Role, Settings};
 use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::verify::verify;
@@ -46,25 +46,20 @@ fn sample(i: usize) -> Sample {
 /// A panel of one (quorum one), so one reviewer decides every round and the two writers
 /// keep handing samples to each other: submit, vote, resubmit, …
 fn create_project(root: &Path) -> Project {
-    let member = |name: &str, roles: Vec<Role>| Member {
-        name: name.into(),
-        roles,
-    };
     let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "workflow-concurrency".into(),
-        created: "2026-12-13T00:00:00Z".into(),
         settings: Settings {
             panel_size: 1,
             quorum: 1,
             ..Settings::default()
         },
-        roster: vec![
-            member("ann", vec![Role::Annotator]),
-            member("rev1", vec![Role::Reviewer]),
-            member("boss", vec![Role::Maintainer]),
-        ],
-        image_roots: BTreeMap::from([("main".into(), "images".into())]),
+        ..common::project_file(
+            "workflow-concurrency",
+            &[
+                ("ann", &[Role::Annotator]),
+                ("rev1", &[Role::Reviewer]),
+                ("boss", &[Role::Maintainer]),
+            ],
+        )
     };
     let samples: Vec<Sample> = (0..SAMPLES).map(sample).collect();
     Project::create(root, file, &samples).expect("create project")

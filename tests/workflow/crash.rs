@@ -24,7 +24,7 @@ use std::time::{Duration, Instant};
 use regseg::core::category::Category;
 use regseg::core::mask::Mask;
 use regseg::core::mask_store::sha256_hex;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::project::{Project, Role};
 use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::log::quarantine_path;
@@ -50,28 +50,10 @@ fn sample(i: usize) -> Sample {
 }
 
 fn create_project(root: &Path, samples: usize) -> Project {
-    let mut roster = vec![
-        Member {
-            name: "ann".into(),
-            roles: vec![Role::Annotator],
-        },
-        Member {
-            name: "boss".into(),
-            roles: vec![Role::Maintainer],
-        },
-    ];
-    roster.extend(REVIEWERS.iter().map(|r| Member {
-        name: (*r).into(),
-        roles: vec![Role::Reviewer],
-    }));
-    let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "workflow-crash".into(),
-        created: "2026-12-13T00:00:00Z".into(),
-        settings: Settings::default(),
-        roster,
-        image_roots: BTreeMap::from([("main".into(), "images".into())]),
-    };
+    let mut roster: Vec<(&str, &[Role])> =
+        vec![("ann", &[Role::Annotator]), ("boss", &[Role::Maintainer])];
+    roster.extend(REVIEWERS.iter().map(|r| (*r, &[Role::Reviewer][..])));
+    let file = common::project_file("workflow-crash", &roster);
     let samples: Vec<Sample> = (0..samples).map(sample).collect();
     Project::create(root, file, &samples).expect("create project")
 }

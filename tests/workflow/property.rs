@@ -18,7 +18,7 @@ use proptest::test_runner::{Config, TestCaseError, TestRunner};
 use regseg::core::category::Category;
 use regseg::core::mask::Mask;
 use regseg::core::mask_store::sha256_hex;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::project::{Project, ProjectFile, Role, Settings};
 use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::event::GENESIS;
@@ -51,20 +51,7 @@ fn sample(i: usize) -> Sample {
 }
 
 fn project_file() -> ProjectFile {
-    ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "workflow-property".into(),
-        created: "2026-12-13T00:00:00Z".into(),
-        settings: Settings::default(),
-        roster: USERS
-            .iter()
-            .map(|(name, roles)| Member {
-                name: (*name).into(),
-                roles: roles.to_vec(),
-            })
-            .collect(),
-        image_roots: BTreeMap::from([("main".into(), "images".into())]),
-    }
+    common::project_file("workflow-property", USERS)
 }
 
 /// One step of the script.

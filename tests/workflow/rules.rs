@@ -1,36 +1,24 @@
 //! Every transition and every refusal of docs/workflow.md, through the real write path.
 
-use std::collections::BTreeMap;
-
 use regseg::core::category::Category;
 use regseg::core::mask::Mask;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::project::{Project, Role, Settings};
 use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::{Decision, Pin, Source, Verdict, Workflow, WorkflowError};
 
+use crate::common;
+
 fn sample(token: &str) -> Sample {
     Sample {
-        token: token.into(),
-        split: Split::Train,
-        image: format!("{token}.jpg"),
-        image_root: None,
         image_size: Some([16, 9]),
-        command: "park behind the van".into(),
-        box2d: None,
-        box3d: None,
-        object_class: None,
-        nuscenes: Default::default(),
-        rnr_index: None,
-        proposals: vec![],
         suggested_category: Category::StopPark,
-    }
-}
-
-fn member(name: &str, roles: &[Role]) -> Member {
-    Member {
-        name: name.into(),
-        roles: roles.to_vec(),
+        ..Sample::new(
+            token,
+            Split::Train,
+            format!("{token}.jpg"),
+            "park behind the van",
+        )
     }
 }
 
@@ -42,21 +30,17 @@ struct Team {
 impl Team {
     fn new() -> Team {
         let dir = tempfile::tempdir().unwrap();
-        let file = ProjectFile {
-            schema_version: SCHEMA_VERSION,
-            name: "rules".into(),
-            created: "2026-12-13T00:00:00Z".into(),
-            settings: Settings::default(),
-            roster: vec![
-                member("ann", &[Role::Annotator]),
-                member("bea", &[Role::Annotator, Role::Reviewer]),
-                member("r1", &[Role::Reviewer]),
-                member("r2", &[Role::Reviewer]),
-                member("r3", &[Role::Reviewer]),
-                member("max", &[Role::Maintainer]),
+        let file = common::project_file(
+            "rules",
+            &[
+                ("ann", &[Role::Annotator]),
+                ("bea", &[Role::Annotator, Role::Reviewer]),
+                ("r1", &[Role::Reviewer]),
+                ("r2", &[Role::Reviewer]),
+                ("r3", &[Role::Reviewer]),
+                ("max", &[Role::Maintainer]),
             ],
-            image_roots: BTreeMap::from([("main".into(), "images".into())]),
-        };
+        );
         let project =
             Project::create(&dir.path().join("p"), file, &[sample("s1"), sample("s2")]).unwrap();
         Team { _dir: dir, project }

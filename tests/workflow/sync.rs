@@ -4,13 +4,13 @@
 //! work, and two revisions submitted for the same sample are both kept: the first in the
 //! total order wins, the other is flagged as a conflict and can be adopted.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 use std::fs;
 use std::path::Path;
 
 use regseg::core::category::Category;
 use regseg::core::mask::Mask;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg::core::project::{Project, Role};
 use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::verify::verify;
@@ -25,26 +25,18 @@ fn sample(i: usize) -> Sample {
 }
 
 fn create_project(root: &Path) -> Project {
-    let member = |name: &str, roles: Vec<Role>| Member {
-        name: name.into(),
-        roles,
-    };
-    let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: "workflow-sync".into(),
-        created: "2026-12-13T00:00:00Z".into(),
-        settings: Settings::default(),
-        roster: vec![
-            member("ann", vec![Role::Annotator]),
-            member("bob", vec![Role::Annotator]),
-            member("rev1", vec![Role::Reviewer]),
-            member("rev2", vec![Role::Reviewer]),
-            member("rev3", vec![Role::Reviewer]),
-            member("rev4", vec![Role::Reviewer]),
-            member("boss", vec![Role::Maintainer]),
+    let file = common::project_file(
+        "workflow-sync",
+        &[
+            ("ann", &[Role::Annotator]),
+            ("bob", &[Role::Annotator]),
+            ("rev1", &[Role::Reviewer]),
+            ("rev2", &[Role::Reviewer]),
+            ("rev3", &[Role::Reviewer]),
+            ("rev4", &[Role::Reviewer]),
+            ("boss", &[Role::Maintainer]),
         ],
-        image_roots: BTreeMap::from([("main".into(), "images".into())]),
-    };
+    );
     let samples: Vec<Sample> = (1..=6).map(sample).collect();
     Project::create(root, file, &samples).expect("create project")
 }
