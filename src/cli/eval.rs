@@ -11,7 +11,7 @@ use crate::core::metrics::{PaperSplit, ReportOptions};
 use crate::core::sample::Split;
 use crate::model::eval::{self, EvalOptions, EvalResult};
 use crate::model::model_file::Model;
-use crate::model::train_data::DataSource;
+use crate::model::train::data::DataSource;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {

@@ -16,11 +16,11 @@ use crate::model::import_reference;
 use crate::model::layers::InitMode;
 use crate::model::model_file::{Model, Provenance};
 use crate::model::net::Net;
+use crate::model::train::data::{DataSample, DataSource, Dataset};
 use crate::model::train::{
     self, EpochRecord, RunFile, ScheduleKind, Start, TrainData, TrainEvent, TrainOptions,
     TrainOutcome,
 };
-use crate::model::train_data::{DataSample, DataSource, Dataset};
 use crate::model::vocab::{Vocabulary, tokenize};
 
 #[derive(clap::Args, Debug, Default)]

@@ -1,8 +1,8 @@
 //! Training schedules, pure: learning-rate schedules, early stopping and best-checkpoint
 //! tracking, as serde state so that a resumed run continues exactly as an uninterrupted
-//! one would (docs/model.md, "Training recipe"). The trainer reads [`TrainSchedule::lr`] before each
-//! batch and passes it to its own AdamW step (`model::train_optim::AdamW::step(lr)`; tch's
-//! optimisers, and their `set_lr`, are not used).
+//! one would (docs/model.md, "Training"). The trainer reads [`TrainSchedule::lr`] before
+//! each batch and passes it to its own AdamW step (`model::train::optim::AdamW::step`);
+//! tch's optimisers, and their `set_lr`, are not used.
 //!
 //! - Polynomial decay (the paper: lr 1e-4, "polynomial decay (factor 0.5)"):
 //!   `lr_t = min_lr + (lr_0 - min_lr) * (1 - min(t, T) / T) ^ power`, with power 0.5 and

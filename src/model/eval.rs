@@ -14,7 +14,7 @@ use super::model_file::Model;
 use super::net::bce_with_logits_loss;
 use super::predict::Segmenter;
 use super::preprocess::{self, EncodedCommand};
-use super::train_data::{Batch, DataSample, Loader, PlanItem};
+use super::train::data::{Batch, DataSample, Loader, PlanItem};
 use super::vocab::Vocabulary;
 use crate::core::metrics::{DEFAULT_KS, EvalReport, Evaluator, SampleInput};
 

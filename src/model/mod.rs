@@ -5,9 +5,10 @@
 //! `level_convs`, `text_encoder`, `posenc`, `tbm`, `baseline`, `head`, `net` (the whole
 //! forward, the loss, parameter counts); `vocab` (tokeniser, word vectors),
 //! `preprocess`, `model_file` (one file: weights + config + vocabulary + provenance),
-//! `import_reference`, `predict`, `torchscript`; training and evaluation: `train_data`
-//! (samples with ground truth, the batch loader thread), `train_optim` (AdamW with its state
-//! in the open), `train` (the loop, checkpoints, resume), `eval` (the paper's metrics).
+//! `import_reference`, `predict`, `torchscript`; training and evaluation: `train` (the
+//! loop, checkpoints, resume; in it `train::data`: samples with ground truth and the batch
+//! loader thread, `train::optim`: AdamW with its state in the open, `train::run`: the run
+//! folder, `train::seeds`: the seeded streams), `eval` (the paper's metrics).
 
 pub mod backbone;
 pub mod baseline;
@@ -27,8 +28,4 @@ pub mod tbm;
 pub mod text_encoder;
 pub mod torchscript;
 pub mod train;
-pub mod train_data;
-pub mod train_optim;
-pub mod train_run;
-pub mod train_seeds;
 pub mod vocab;

@@ -20,10 +20,10 @@ use regseg::model::layers::InitMode;
 use regseg::model::model_file::{Model, Provenance};
 use regseg::model::net::Net;
 use regseg::model::predict::Segmenter;
+use regseg::model::train::data::{DataSample, DataSource, Dataset};
 use regseg::model::train::{
     self, ScheduleKind, Start, TrainData, TrainEvent, TrainOptions, TrainOutcome,
 };
-use regseg::model::train_data::{DataSample, DataSource, Dataset};
 use regseg::model::vocab::{Vocabulary, tokenize};
 use regseg::synth::{self, SynthConfig};
 use safetensors::SafeTensors;
@@ -417,14 +417,14 @@ fn eval_reports_equal_the_evaluator_and_an_oracle_scores_100() {
     // The same predictions through our own Evaluator, with the ground truth loaded apart.
     let mut evaluator = Evaluator::new(&DEFAULT_KS, 0.5);
     let mut seen = 0;
-    let mut forward = |batch: &regseg::model::train_data::Batch,
+    let mut forward = |batch: &regseg::model::train::data::Batch,
                        cmds: &[regseg::model::preprocess::EncodedCommand]|
      -> anyhow::Result<BatchOutput> {
         let p = model.probabilities(&batch.images, cmds)?;
         let flat = Vec::<f32>::try_from(p.flatten(0, -1)).unwrap();
         for (j, it) in batch.items.iter().enumerate() {
             let d = &samples[it.index];
-            let gt = regseg::model::train_data::load_sample(d, &prep, false)
+            let gt = regseg::model::train::data::load_sample(d, &prep, false)
                 .unwrap()
                 .mask;
             evaluator
@@ -473,7 +473,7 @@ fn eval_reports_equal_the_evaluator_and_an_oracle_scores_100() {
     assert_eq!((by_cat, by_len), (r.samples, r.samples));
 
     // The oracle.
-    let mut oracle = |batch: &regseg::model::train_data::Batch,
+    let mut oracle = |batch: &regseg::model::train::data::Batch,
                       _: &[regseg::model::preprocess::EncodedCommand]|
      -> anyhow::Result<BatchOutput> {
         Ok(BatchOutput {

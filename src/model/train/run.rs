@@ -17,12 +17,12 @@ use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 use tch::Tensor;
 
-use super::model_file::{self, Model, Provenance};
-use super::net::{Net, is_backbone_name};
-use super::train::TrainOptions;
-use super::train_data::DataSource;
-use super::train_optim::{AdamW, AdamWConfig};
+use super::TrainOptions;
+use super::data::DataSource;
+use super::optim::{AdamW, AdamWConfig};
 use crate::core::train_schedule::TrainSchedule;
+use crate::model::model_file::{self, Model, Provenance};
+use crate::model::net::{Net, is_backbone_name};
 
 pub const RUN_FILE: &str = "run.json";
 pub const INIT_MODEL: &str = "init.model";
@@ -45,7 +45,7 @@ pub struct RunFile {
     pub max_samples: Option<usize>,
     pub train_samples: usize,
     pub val_samples: usize,
-    /// `train_data::digest` of the training samples, then of the validation samples.
+    /// `data::digest` of the training samples, then of the validation samples.
     pub train_digest: String,
     pub val_digest: String,
     pub model: String,
@@ -203,15 +203,13 @@ pub fn load_checkpoint(path: &Path, net: &Net, opt: &mut AdamW) -> anyhow::Resul
 /// atomically.
 pub(super) fn link_last(run_dir: &Path, from: &Path) -> anyhow::Result<()> {
     let last = run_dir.join(LAST_CHECKPOINT);
-    let tmp = run_dir.join(format!(".{LAST_CHECKPOINT}.tmp-{}", std::process::id()));
-    let _ = std::fs::remove_file(&tmp);
-    if std::fs::hard_link(from, &tmp).is_err() {
-        std::fs::copy(from, &tmp)
-            .with_context(|| format!("copying {} to {}", from.display(), tmp.display()))?;
-    }
-    std::fs::rename(&tmp, &last).with_context(|| format!("writing {}", last.display()))?;
-    crate::core::atomic_file::sync_dir(run_dir)?;
-    Ok(())
+    crate::core::atomic_file::write_atomic_with(&last, |tmp| {
+        if std::fs::hard_link(from, tmp).is_err() {
+            std::fs::copy(from, tmp)?;
+        }
+        std::io::Result::Ok(())
+    })
+    .with_context(|| format!("writing {} from {}", last.display(), from.display()))
 }
 
 pub(super) fn read_history(run_dir: &Path) -> anyhow::Result<Vec<EpochRecord>> {

@@ -23,7 +23,6 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use tch::Tensor;
 
-use super::config::Preprocessing;
 use crate::core::category::Category;
 use crate::core::export::rnr::{TEST_FILE, TRAINVAL_FILE};
 use crate::core::mask::Mask;
@@ -34,6 +33,7 @@ use crate::core::sample::Split;
 use crate::core::sample_state::SampleState;
 use crate::core::talk2car_import::{ImageFolders, import_files};
 use crate::core::workflow::Workflow;
+use crate::model::config::Preprocessing;
 
 /// Where a sample's ground truth lives.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -284,7 +284,7 @@ pub fn load_sample(
     grayscale: bool,
 ) -> anyhow::Result<LoadedSample> {
     let size = p.image_size as u32;
-    let img = super::preprocess::load_image(&s.image)?;
+    let img = crate::model::preprocess::load_image(&s.image)?;
     let mut img = if img.dimensions() == (size, size) {
         img
     } else {
@@ -293,7 +293,7 @@ pub fn load_sample(
     if grayscale {
         grayscale_in_place(&mut img);
     }
-    let image = super::preprocess::image_tensor(&img, p);
+    let image = crate::model::preprocess::image_tensor(&img, p);
     let mask = s.mask.load()?;
     anyhow::ensure!(
         mask.width() > 0 && mask.height() > 0,

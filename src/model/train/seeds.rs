@@ -4,7 +4,7 @@
 //! generator is re-seeded from (seed, epoch, batch), so dropout draws the same masks in a
 //! resumed run.
 
-use super::train_data::PlanItem;
+use super::data::PlanItem;
 use crate::core::rng::Rng;
 
 /// A stream key from (seed, a, b, c).
