@@ -12,7 +12,7 @@ use crate::core::sample::Split;
 use crate::model::eval::{self, EvalOptions, EvalResult};
 use crate::model::eval_language;
 use crate::model::model_file::Model;
-use crate::model::train_data::DataSource;
+use crate::model::train::data::DataSource;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -232,7 +232,7 @@ pub struct Worst {
 
 /// The evaluated samples the model did worst on first (the pointing game's misses, by how
 /// far the best ground-truth pixel ranks), at most 50.
-pub fn worst_first(r: &EvalResult, samples: &[crate::model::train_data::DataSample]) -> Vec<Worst> {
+pub fn worst_first(r: &EvalResult, samples: &[crate::model::train::data::DataSample]) -> Vec<Worst> {
     let mut o: Vec<_> = r.outcomes.iter().filter(|o| !o.hit).collect();
     o.sort_by_key(|o| std::cmp::Reverse(o.gt_rank));
     o.into_iter()

@@ -14,7 +14,7 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use super::eval::SampleOutcome;
-use super::train_data::DataSample;
+use super::train::data::DataSample;
 
 /// Sample indices grouped by image content, groups in first-seen order.
 pub fn same_image_groups(samples: &[DataSample]) -> anyhow::Result<Vec<Vec<usize>>> {
@@ -124,7 +124,7 @@ mod tests {
     use super::*;
     use crate::core::category::Category;
     use crate::core::sample::Split;
-    use crate::model::train_data::MaskSource;
+    use crate::model::train::data::MaskSource;
 
     fn sample(i: usize, command: &str) -> DataSample {
         DataSample {

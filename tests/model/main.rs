@@ -7,4 +7,5 @@ mod common;
 mod glove_cache;
 mod model_files;
 mod preannotate;
+mod reference_torch;
 mod train;
