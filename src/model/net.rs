@@ -13,7 +13,7 @@ use serde::Serialize;
 use tch::nn::VarStore;
 use tch::{Device, Kind, Reduction, Tensor};
 
-use super::backbone::Backbone;
+use super::backbone::{Backbone, Features};
 use super::baseline::Baseline;
 use super::config::{Arch, Embedding, ModelConfig};
 use super::head::Head;
