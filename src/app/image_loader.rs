@@ -11,13 +11,19 @@
 //!
 //! Workers wake the UI (`wake`, e.g. `ctx.request_repaint`) only when they answer the
 //! current request; prefetched images wait in the queue until the next call files them.
+//!
+//! The workers are a pool on one queue, so they keep their own loop, but each runs as a
+//! [`Task`], which supervises it: a worker that panicked outside the decoder (which
+//! catches its own panics) is seen by `poll`, and once none is left the awaited image is
+//! answered with the reason instead of loading forever.
 
 use std::collections::{HashSet, VecDeque};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
-use std::thread::{self, JoinHandle};
+
+use super::task::{Task, Wake};
 
 /// About eleven 1600 x 900 RGBA images: the current one, a few ahead and a few behind.
 pub const DEFAULT_CACHE_BYTES: usize = 64 << 20;
@@ -69,12 +75,15 @@ struct Queue {
     hold: bool,
     #[cfg(test)]
     started: Vec<String>,
+    /// Test hook: the next worker to take a job panics (outside the decoder).
+    #[cfg(test)]
+    crash: bool,
 }
 
 struct Shared {
     queue: Mutex<Queue>,
     work: Condvar,
-    wake: Box<dyn Fn() + Send + Sync>,
+    wake: Wake,
     decodes: AtomicUsize,
 }
 
@@ -94,7 +103,9 @@ impl Shared {
 
 pub struct ImageLoader {
     shared: Arc<Shared>,
-    workers: Vec<JoinHandle<()>>,
+    workers: Vec<Task<()>>,
+    /// Why the workers stopped, once every one has (then nothing more is decoded).
+    stopped: Option<String>,
     cache: Lru,
     cache_bytes: usize,
     /// Answers for the next `poll`.
@@ -108,33 +119,28 @@ impl ImageLoader {
     /// `ctx.request_repaint`); the cache holds at most about `cache_bytes` of decoded
     /// pixels (the current image stays even when it alone is larger).
     pub fn spawn(wake: impl Fn() + Send + Sync + 'static, cache_bytes: usize) -> ImageLoader {
-        ImageLoader::spawn_with(Box::new(wake), cache_bytes, WORKERS, Queue::default())
+        ImageLoader::spawn_with(Arc::new(wake), cache_bytes, WORKERS, Queue::default())
     }
 
-    fn spawn_with(
-        wake: Box<dyn Fn() + Send + Sync>,
-        cache_bytes: usize,
-        workers: usize,
-        queue: Queue,
-    ) -> ImageLoader {
+    fn spawn_with(wake: Wake, cache_bytes: usize, workers: usize, queue: Queue) -> ImageLoader {
         let shared = Arc::new(Shared {
             queue: Mutex::new(queue),
             work: Condvar::new(),
-            wake,
+            wake: Arc::clone(&wake),
             decodes: AtomicUsize::new(0),
         });
         let workers = (0..workers)
             .map(|i| {
                 let shared = Arc::clone(&shared);
-                thread::Builder::new()
-                    .name(format!("image-loader-{i}"))
-                    .spawn(move || work(&shared))
-                    .expect("spawning an image loader thread")
+                Task::spawn_waking(&format!("image-loader-{i}"), Arc::clone(&wake), move |_| {
+                    work(&shared)
+                })
             })
             .collect();
         ImageLoader {
             shared,
             workers,
+            stopped: None,
             cache: Lru::default(),
             cache_bytes,
             ready: Vec::new(),
@@ -165,6 +171,12 @@ impl ImageLoader {
         }
         q.prefetch.retain(|job| job.key != key);
         q.wanted = Some(key.clone());
+        if self.stopped.is_some() {
+            // Nobody is left to decode it: answered (with why) by the next `poll`.
+            drop(q);
+            (shared.wake)();
+            return;
+        }
         // Already being decoded (a prefetch that the user caught up with): wait for it.
         if !q.in_flight.contains(&key) {
             q.request = Some(Job { key, path });
@@ -208,8 +220,40 @@ impl ImageLoader {
         let shared = Arc::clone(&self.shared);
         let mut q = shared.lock();
         self.file_finished(&mut q);
+        self.supervise(&mut q);
         drop(q);
         std::mem::take(&mut self.ready)
+    }
+
+    /// Why no image can be decoded any more (every worker stopped), if so.
+    pub fn stopped(&self) -> Option<&str> {
+        self.stopped.as_deref()
+    }
+
+    /// Notes workers that ended; once none is left, answers the awaited image (now and
+    /// every later request) with why, so the view says it instead of loading forever.
+    fn supervise(&mut self, q: &mut Queue) {
+        let mut last_error = None;
+        for worker in &mut self.workers {
+            if let Some(end) = worker.poll() {
+                last_error = Some(match end {
+                    Ok(()) => format!("the {} worker stopped", worker.name()),
+                    Err(e) => e.to_string(),
+                });
+            }
+        }
+        if self.stopped.is_none() && self.workers.iter().all(Task::is_finished) {
+            self.stopped = Some(last_error.unwrap_or_else(|| "the image workers stopped".into()));
+        }
+        if let Some(why) = &self.stopped
+            && let Some(key) = q.wanted.take()
+        {
+            q.request = None;
+            self.ready.push(Loaded {
+                key,
+                result: Err(format!("images cannot be decoded: {why}")),
+            });
+        }
     }
 
     /// Bytes of decoded pixels in the cache.
@@ -243,8 +287,8 @@ impl Drop for ImageLoader {
     fn drop(&mut self) {
         self.shared.lock().shutdown = true;
         self.shared.work.notify_all();
-        for worker in self.workers.drain(..) {
-            let _ = worker.join();
+        for worker in &mut self.workers {
+            worker.join();
         }
     }
 }
@@ -264,6 +308,10 @@ fn work(shared: &Shared) {
         q.in_flight.insert(job.key.clone());
         #[cfg(test)]
         {
+            if std::mem::take(&mut q.crash) {
+                drop(q);
+                panic!("test crash in the image loader");
+            }
             q.started.push(job.key.clone());
             while q.hold && !q.shutdown {
                 q = shared.wait(q);
@@ -392,6 +440,7 @@ impl Lru {
 mod tests {
     use super::*;
     use std::sync::Weak;
+    use std::thread;
     use std::time::{Duration, Instant};
 
     const W: u32 = 10;
@@ -425,7 +474,7 @@ mod tests {
             paused: true,
             ..Queue::default()
         };
-        ImageLoader::spawn_with(Box::new(|| {}), cache_bytes, 1, queue)
+        ImageLoader::spawn_with(Arc::new(|| {}), cache_bytes, 1, queue)
     }
 
     impl ImageLoader {
@@ -722,5 +771,25 @@ mod tests {
         let weak = Arc::downgrade(&held.shared);
         drop(held);
         assert!(weak.upgrade().is_none());
+    }
+
+    #[test]
+    fn a_crashed_worker_pool_answers_the_request_with_why() {
+        let dir = tempfile::tempdir().unwrap();
+        let items = images(dir.path(), &["a", "b"]);
+        let queue = Queue {
+            crash: true,
+            ..Queue::default()
+        };
+        let mut loader = ImageLoader::spawn_with(Arc::new(|| {}), 1 << 20, 1, queue);
+        request(&mut loader, &items[0]);
+        let got = answer(&mut loader);
+        assert_eq!(got.key, "a");
+        let err = got.result.err().expect("an error, not an image");
+        assert!(err.contains("test crash in the image loader"), "{err}");
+        assert!(loader.stopped().is_some());
+        // Later requests are answered at once too.
+        request(&mut loader, &items[1]);
+        assert!(answer(&mut loader).result.is_err());
     }
 }

@@ -1,6 +1,15 @@
-//! The egui app: small views over core state. Long work runs on worker threads.
+//! The egui app: small views over core state. Long work runs on worker threads
+//! ([`task::Task`]).
+//!
+//! The shell ([`RegsegApp`]) holds what every view shares, the [`Workspace`] (the open
+//! project, the workflow as the user, the image loader, the status-bar notice), and one
+//! struct per concern, each owning its fields and methods: [`AnnotateFlow`]
+//! (`annotate_flow.rs`), [`Drafts`] (`draft_flow.rs`), [`ReviewFlow`] (`review_flow.rs`),
+//! the dashboard, the history panel. A new view adds a struct and a [`View`] variant.
 
 pub mod annotate;
+mod annotate_flow;
+pub mod commands;
 mod counted;
 pub mod dashboard;
 mod dashboard_flow;
@@ -12,29 +21,26 @@ pub mod prefs;
 mod queue_view;
 pub mod review;
 mod review_flow;
-mod shortcuts;
 pub mod start_view;
+pub mod task;
 
-use egui::{Color32, Key, KeyboardShortcut, Modifiers};
+use egui::Color32;
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use crate::core::drafts::DraftStore;
 use crate::core::mask::Mask;
 use crate::core::project::Project;
-use crate::core::queue::{self, QueueFilter, SampleFacts};
-use crate::core::sample_state::SampleState;
-use crate::core::workflow::notes::last_round_notes;
-use crate::core::workflow::{EventKind, Source, Workflow};
+use crate::core::workflow::{Workflow, WorkflowError};
 
 use annotate::coords::ImageTransform;
 use annotate::overlay_texture::OverlayStyle;
 use annotate::tools::Tools;
-use annotate::view::{Action, AnnotateView, ImageSlot, Start};
-use draft_flow::{DraftMark, InFlight};
-use draft_writer::DraftWriter;
+use annotate_flow::AnnotateFlow;
+use commands::Command;
+use draft_flow::Drafts;
 use image_loader::{ImageLoader, Loaded};
 use prefs::Prefs;
+use review_flow::ReviewFlow;
 use start_view::{StartAction, StartView};
 
 /// The app's views, one at a time (tabs in the top bar).
@@ -55,102 +61,128 @@ struct Notice {
     error: bool,
 }
 
-pub struct RegsegApp {
+/// What every view works on: the open project, as whom, the workflow opened as them, the
+/// image loader, and the status bar's last message.
+struct Workspace {
     project: Project,
     /// The workflow opened as the user: the folded review state and the write path.
     workflow: Result<Workflow, String>,
     user: String,
-    selected: usize,
-    filter: QueueFilter,
-    /// The filtered queue (indices into the project's samples), and what it was built
-    /// from: the filter and the number of events folded.
-    queue: Vec<usize>,
-    queue_for: Option<(QueueFilter, usize)>,
     loader: ImageLoader,
-    annotate: AnnotateView,
     notice: Option<Notice>,
-    shortcuts_open: bool,
+}
+
+impl Workspace {
+    fn say(&mut self, text: impl Into<String>, error: bool) {
+        self.notice = Some(Notice {
+            text: text.into(),
+            error,
+        });
+    }
+
+    /// The result of an action as the status bar's message.
+    fn say_result(&mut self, result: Result<String, String>) {
+        match result {
+            Ok(text) => self.say(text, false),
+            Err(text) => self.say(text, true),
+        }
+    }
+
+    fn token_of(&self, index: usize) -> Option<String> {
+        self.project.samples().get(index).map(|s| s.token.clone())
+    }
+
+    /// Whether the workflow can be written (not read-only, readable at all).
+    fn read_only(&self) -> bool {
+        self.workflow
+            .as_ref()
+            .map_or(true, |wf| wf.read_only().is_some())
+    }
+
+    fn notice_label(&self, ui: &mut egui::Ui) {
+        if let Some(notice) = &self.notice {
+            let colour = if notice.error {
+                Color32::from_rgb(255, 110, 110)
+            } else {
+                Color32::from_rgb(120, 220, 120)
+            };
+            ui.colored_label(colour, &notice.text);
+        }
+    }
+}
+
+/// The sample history panel on the right, when open.
+#[derive(Default)]
+struct HistoryPanel {
+    view: history_view::HistoryView,
+    open: bool,
+}
+
+impl HistoryPanel {
+    fn show(&mut self, ui: &mut egui::Ui, ws: &Workspace, token: Option<&str>) {
+        let (true, Some(token), Ok(wf)) = (self.open, token, &ws.workflow) else {
+            return;
+        };
+        egui::Panel::right("history")
+            .default_size(340.0)
+            .show(ui, |ui| {
+                self.view.show(ui, token, wf.state(), wf.masks(), &ws.user);
+            });
+    }
+}
+
+pub struct RegsegApp {
+    ws: Workspace,
+    view: View,
+    annotate: AnnotateFlow,
+    drafts: Drafts,
+    review: ReviewFlow,
+    dashboard: dashboard::DashboardView,
+    history: HistoryPanel,
     /// The start screen, while it is open over the project.
     start: Option<StartView>,
-    view: View,
-    /// The review queue (rebuilt when the scope or the events change) and the sample
-    /// (index) whose latest revision is shown.
-    review: review::view::ReviewView,
-    review_scope: review::ReviewScope,
-    review_items: Vec<crate::core::review_queue::ReviewItem>,
-    review_for: Option<(review::ReviewScope, usize)>,
-    review_selected: Option<usize>,
-    dashboard: dashboard::DashboardView,
-    history: history_view::HistoryView,
-    history_open: bool,
-    /// Drafts: read here, written by the worker (none in a read-only window).
-    draft_store: DraftStore,
-    draft_writer: Option<DraftWriter>,
-    draft: Option<DraftMark>,
-    autosave_every: Duration,
+    shortcuts_open: bool,
     /// What is remembered between runs, and where (None: nothing is remembered, as in
     /// tests).
     prefs: Option<(std::path::PathBuf, Prefs)>,
-    /// A draft just discarded: the reload that follows must not pick it up again before
-    /// the writer has deleted it.
-    discarded_draft: Option<String>,
-    /// Drafts sent to the writer and not yet confirmed (or failed), newest per sample:
-    /// coming back to a sample before its save lands, or after a failed save, restores
-    /// from here, so nothing painted is lost to the race or the error.
-    in_flight: std::collections::HashMap<String, InFlight>,
 }
-
-const SUBMIT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Enter);
-const UNDO: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
-const REDO: KeyboardShortcut =
-    KeyboardShortcut::new(Modifiers::COMMAND.plus(Modifiers::SHIFT), Key::Z);
 
 impl RegsegApp {
     pub fn new(ctx: &egui::Context, project: Project, user: String) -> RegsegApp {
-        let wake_ctx = ctx.clone();
         let loader = ImageLoader::spawn(
-            move || wake_ctx.request_repaint(),
+            {
+                let ctx = ctx.clone();
+                move || ctx.request_repaint()
+            },
             image_loader::DEFAULT_CACHE_BYTES,
         );
         let workflow = Workflow::open(&project, Some(&user)).map_err(|e| e.to_string());
-        let draft_store = DraftStore::new(&project, &user);
         // A read-only window (another instance of this user is open) leaves drafts to it.
         let writable = workflow.as_ref().is_ok_and(|wf| wf.read_only().is_none());
-        let draft_writer = writable.then(|| {
-            let ctx = ctx.clone();
-            DraftWriter::spawn(draft_store.clone(), move || ctx.request_repaint())
-        });
+        let drafts = Drafts::new(ctx, &project, &user, writable);
+        let mut annotate = AnnotateFlow::default();
+        // After a crash or kill, open on the sample whose draft was saved last.
+        if let Some(i) = drafts.newest().and_then(|t| project.sample_index(&t)) {
+            annotate.selected = i;
+        }
         RegsegApp {
-            project,
-            workflow,
-            user,
-            selected: 0,
-            filter: QueueFilter::default(),
-            queue: Vec::new(),
-            queue_for: None,
-            loader,
-            annotate: AnnotateView::default(),
-            notice: None,
-            shortcuts_open: false,
-            start: None,
+            ws: Workspace {
+                project,
+                workflow,
+                user,
+                loader,
+                notice: None,
+            },
             view: View::Annotate,
-            review: Default::default(),
-            review_scope: Default::default(),
-            review_items: Vec::new(),
-            review_for: None,
-            review_selected: None,
+            annotate,
+            drafts,
+            review: ReviewFlow::default(),
             dashboard: Default::default(),
             history: Default::default(),
-            history_open: false,
-            draft_store,
-            draft_writer,
-            draft: None,
-            autosave_every: AUTOSAVE_EVERY,
+            start: None,
+            shortcuts_open: false,
             prefs: None,
-            discarded_draft: None,
-            in_flight: Default::default(),
         }
-        .resume_draft()
     }
 
     /// Remembers this project, its user and the overlay colour in the prefs file at
@@ -158,16 +190,14 @@ impl RegsegApp {
     pub fn remember_in(&mut self, path: std::path::PathBuf) {
         let (mut prefs, warning) = Prefs::load(&path);
         if let Some(w) = warning {
-            self.notice = Some(Notice {
-                text: w,
-                error: true,
-            });
+            self.ws.say(w, true);
         }
-        prefs.opened(self.project.root(), &self.user);
+        prefs.opened(self.ws.project.root(), &self.ws.user);
         if let Some([r, g, b, a]) = prefs.overlay_rgba {
-            self.annotate.style.colour = Color32::from_rgb(r, g, b);
+            let style = &mut self.annotate.view.style;
+            style.colour = Color32::from_rgb(r, g, b);
             // Stored as a byte: back to the slider's two decimals.
-            self.annotate.style.opacity = (a as f32 / 255.0 * 100.0).round() / 100.0;
+            style.opacity = (a as f32 / 255.0 * 100.0).round() / 100.0;
         }
         self.prefs = Some((path, prefs));
         self.save_prefs();
@@ -177,29 +207,12 @@ impl RegsegApp {
         let Some((path, prefs)) = &mut self.prefs else {
             return;
         };
-        let [r, g, b, _] = self.annotate.style.colour.to_srgba_unmultiplied();
-        prefs.overlay_rgba = Some([r, g, b, (self.annotate.style.opacity * 255.0) as u8]);
+        let style = &self.annotate.view.style;
+        let [r, g, b, _] = style.colour.to_srgba_unmultiplied();
+        prefs.overlay_rgba = Some([r, g, b, (style.opacity * 255.0) as u8]);
         if let Err(e) = prefs.save(path) {
-            self.notice = Some(Notice {
-                text: format!("preferences not saved: {e}"),
-                error: true,
-            });
+            self.ws.say(format!("preferences not saved: {e}"), true);
         }
-    }
-
-    /// The neighbours in the filtered queue, decoded ahead so N and P show at once.
-    fn prefetch_neighbours(&mut self) {
-        let Some(pos) = self.queue.iter().position(|&i| i == self.selected) else {
-            return;
-        };
-        let around = [pos + 1, pos + 2, pos.wrapping_sub(1)];
-        let items = around
-            .iter()
-            .filter_map(|&p| self.queue.get(p))
-            .filter_map(|&i| self.project.samples().get(i))
-            .map(|s| (s.token.clone(), self.project.image_path(s)))
-            .collect();
-        self.loader.prefetch(items);
     }
 
     /// Opens the start screen (choose project and user, or import a new project).
@@ -210,10 +223,15 @@ impl RegsegApp {
             .map(|(_, p)| p.recent.clone())
             .unwrap_or_default();
         self.start = Some(StartView::new(
-            Some(self.project.root()),
-            &self.user,
+            Some(self.ws.project.root()),
+            &self.ws.user,
             recent,
         ));
+    }
+
+    /// The start screen while it is open (tests replace what its import runs).
+    pub fn start_screen_mut(&mut self) -> Option<&mut StartView> {
+        self.start.as_mut()
     }
 
     /// Leaves this project for another (or the same one as another user).
@@ -239,6 +257,20 @@ impl RegsegApp {
         Ok(())
     }
 
+    /// Reopens this project as `user` (a roster member chosen in the read-only notice).
+    fn become_user(&mut self, ctx: &egui::Context, user: String) {
+        let root = self.ws.project.root().to_path_buf();
+        if let Err(e) = self.switch_project(ctx, &root, user) {
+            self.ws.say(e, true);
+        }
+    }
+
+    /// The current sample's edits, sent to the draft writer if due (`now`: at once).
+    fn autosave(&mut self, now: bool) {
+        self.drafts
+            .autosave(self.annotate.view.editing.as_ref(), now);
+    }
+
     /// The dashboard's review statistics once computed (for tests).
     pub fn dashboard_stats(&self) -> Option<&crate::core::workflow::stats::WorkflowStats> {
         self.dashboard.stats()
@@ -259,350 +291,88 @@ impl RegsegApp {
 
     /// The revision the review view shows (sample token, revision number).
     pub fn review_shown(&self) -> Option<(&str, u32)> {
-        self.review
-            .shown
-            .as_ref()
-            .filter(|_| matches!(self.review.image, Some(ImageSlot::Ready(..))))
-            .map(|(t, r)| (t.as_str(), *r))
+        self.review.shown()
     }
 
     /// Opens on the sample with `token` (for `regseg gui --sample`); an unknown token is
     /// said in the status bar and the queue's first sample is shown.
     pub fn open_sample(&mut self, token: &str) {
-        match self.project.sample_index(token) {
+        match self.ws.project.sample_index(token) {
             Some(i) => {
-                self.selected = i;
-                self.review_selected = Some(i);
+                self.annotate.selected = i;
+                self.review.selected = Some(i);
             }
-            None => {
-                self.notice = Some(Notice {
-                    text: format!("no sample {token} in this project"),
-                    error: true,
-                })
-            }
+            None => self
+                .ws
+                .say(format!("no sample {token} in this project"), true),
         }
     }
 
     pub fn project(&self) -> &Project {
-        &self.project
+        &self.ws.project
     }
 
     /// The mask being edited for the current sample (None until its image is shown).
     pub fn current_mask(&self) -> Option<&Mask> {
-        self.annotate.editing.as_ref().map(|e| e.session.mask())
+        self.annotate
+            .view
+            .editing
+            .as_ref()
+            .map(|e| e.session.mask())
     }
 
     /// The sample whose mask is being edited (None while its image loads or failed).
     pub fn editing_token(&self) -> Option<&str> {
-        self.annotate.editing.as_ref().map(|e| e.session.token())
+        self.annotate
+            .view
+            .editing
+            .as_ref()
+            .map(|e| e.session.token())
     }
 
     /// Where the canvas drew the image in the last frame (for tests and tools).
     pub fn canvas_transform(&self) -> Option<ImageTransform> {
-        self.annotate.transform
+        self.annotate.view.transform
     }
 
     pub fn tools(&self) -> &Tools {
-        &self.annotate.tools
+        &self.annotate.view.tools
     }
 
     pub fn overlay_style(&self) -> &OverlayStyle {
-        &self.annotate.style
+        &self.annotate.view.style
     }
 
-    /// Asks for the selected sample's image when the selection changed.
-    fn sync_image_request(&mut self) {
-        let Some(sample) = self.project.samples().get(self.selected) else {
-            return;
-        };
-        if self.annotate.shown.as_deref() != Some(sample.token.as_str()) {
-            let (token, path) = (sample.token.clone(), self.project.image_path(sample));
-            // What was painted on the sample being left is kept as its draft.
-            self.autosave(true);
-            // The last sample's news (a submit, a refusal) is not this one's.
-            if self.annotate.shown.is_some() {
-                self.notice = None;
-            }
-            self.annotate.switch_to(&token);
-            self.draft = None;
-            self.loader.request(token, path);
-            self.prefetch_neighbours();
-        }
+    /// How often edits are autosaved (tests use a short interval).
+    pub fn set_autosave_interval(&mut self, every: Duration) {
+        self.drafts.autosave_every = every;
     }
 
+    /// Decoded images to the view that asked for them.
     fn receive_images(&mut self, ctx: &egui::Context) {
-        for Loaded { key, result } in self.loader.poll() {
-            if self.view == View::Review
-                && self.review.shown.as_ref().is_some_and(|(t, _)| *t == key)
-            {
-                match result {
-                    Ok(img) => self.review_image_ready(ctx, &img),
-                    Err(message) => self.review.image_failed(message),
-                }
-                continue;
-            }
-            // A late answer for a sample no longer shown is dropped.
-            if self.annotate.shown.as_deref() != Some(key.as_str()) {
-                continue;
-            }
-            match result {
-                Ok(img) => {
-                    let size = [img.width, img.height];
-                    let start = self.start_for(&key, size);
-                    self.annotate.image_ready(ctx, &key, size, &img.rgba, start);
-                    let edits = self
-                        .annotate
-                        .editing
-                        .as_ref()
-                        .map_or(0, |e| e.session.edits());
-                    self.draft = Some(DraftMark {
-                        token: key.clone(),
-                        sent_edits: edits,
-                        sent_at: Instant::now(),
-                        saved_at: None,
-                    });
-                }
-                Err(message) => self.annotate.image_failed(message),
+        for Loaded { key, result } in self.ws.loader.poll() {
+            if self.view == View::Review && self.review.shows(&key) {
+                self.review.image_answered(ctx, &self.ws, result);
+            } else {
+                self.annotate
+                    .image_answered(ctx, &mut self.ws, &mut self.drafts, &key, result);
             }
         }
-    }
-
-    /// Where editing starts: the latest revision's mask (outlined as the previous
-    /// revision), or empty at the image size; with the last decided round's notes.
-    fn start_for(&mut self, token: &str, size: [u32; 2]) -> Start {
-        let empty = || Mask::new(size[0], size[1]);
-        let Ok(wf) = &self.workflow else {
-            return Start {
-                mask: empty(),
-                base_revision: None,
-                previous: None,
-                notes: None,
-                time_spent: 0.0,
-                from_draft: false,
-            };
-        };
-        let flow = wf.state().sample(token);
-        let notes = flow.and_then(last_round_notes);
-        let latest = flow.and_then(|f| f.latest());
-        let previous = latest.and_then(|r| match wf.masks().get(&r.mask) {
-            Ok(m) if [m.width(), m.height()] == size => Some(m),
-            Ok(m) => {
-                self.notice = Some(Notice {
-                    text: format!(
-                        "revision {}'s mask is {} x {}, the image {} x {}; starting empty",
-                        r.number,
-                        m.width(),
-                        m.height(),
-                        size[0],
-                        size[1]
-                    ),
-                    error: true,
-                });
-                None
-            }
-            Err(e) => {
-                self.notice = Some(Notice {
-                    text: format!(
-                        "revision {}'s mask cannot be read ({e}); starting empty",
-                        r.number
-                    ),
-                    error: true,
-                });
-                None
-            }
-        });
-        let base_revision = previous.as_ref().and(latest.map(|r| r.number));
-        let latest_number = latest.map(|r| r.number);
-        let skip = self.discarded_draft.take_if(|t| t == token).is_some();
-        if !skip && let Some(draft) = self.restore_draft(token, size, latest_number) {
-            return Start {
-                mask: draft.mask,
-                base_revision: draft.base_revision,
-                previous,
-                notes,
-                time_spent: draft.time_spent,
-                from_draft: true,
-            };
-        }
-        Start {
-            mask: previous.clone().unwrap_or_else(empty),
-            base_revision,
-            previous,
-            notes,
-            time_spent: 0.0,
-            from_draft: false,
-        }
-    }
-
-    fn select(&mut self, index: usize) {
-        if index < self.project.samples().len() {
-            self.selected = index;
-        }
-    }
-
-    /// Submits the mask on screen as the sample's next revision through the workflow.
-    fn submit(&mut self) {
-        self.notice = Some(match self.try_submit() {
-            Ok(text) => Notice { text, error: false },
-            Err(text) => Notice { text, error: true },
-        });
-    }
-
-    fn try_submit(&mut self) -> Result<String, String> {
-        let wf = self
-            .workflow
-            .as_mut()
-            .map_err(|e| format!("cannot submit: {e}"))?;
-        let editing = self
-            .annotate
-            .editing
-            .as_mut()
-            .ok_or("cannot submit: this sample's image is not shown")?;
-        editing.session.end_stroke();
-        let token = editing.session.token().to_string();
-        let category = wf
-            .category_of(&token)
-            .ok_or_else(|| format!("cannot submit: no sample {token} in the workflow"))?;
-        let event = wf
-            .submit(
-                &token,
-                editing.session.mask(),
-                category,
-                Source::Manual,
-                editing.session.elapsed_secs(),
-            )
-            .map_err(|e| format!("not submitted: {e}"))?;
-        let EventKind::Submit { revision, .. } = event.kind else {
-            return Err("the workflow answered a submit with another event".into());
-        };
-        editing.session.submitted(revision);
-        let edits = editing.session.edits();
-        if let Some(writer) = &self.draft_writer {
-            writer.discard(&token);
-        }
-        self.in_flight.remove(&token);
-        if let Some(m) = self.draft.as_mut().filter(|m| m.token == token) {
-            m.sent_edits = edits;
-            m.saved_at = None;
-        }
-        Ok(format!("submitted revision {revision} of {token}"))
-    }
-
-    fn set_category(&mut self, category: crate::core::category::Category) {
-        let Some(token) = self
-            .project
-            .samples()
-            .get(self.selected)
-            .map(|s| s.token.clone())
-        else {
-            return;
-        };
-        let result = match &mut self.workflow {
-            Ok(wf) => wf.set_category(&token, category).map_err(|e| e.to_string()),
-            Err(e) => Err(e.clone()),
-        };
-        self.notice = Some(match result {
-            Ok(_) => Notice {
-                text: format!("category of {token} set to {}", category.label()),
-                error: false,
-            },
-            Err(e) => Notice {
-                text: format!("category not changed: {e}"),
-                error: true,
-            },
-        });
-    }
-
-    /// Rebuilds the queue when the filter or the workflow changed since the last build.
-    fn refresh_queue(&mut self) {
-        let events = self
-            .workflow
-            .as_ref()
-            .map(|wf| wf.state().events)
-            .unwrap_or(0);
-        let key = (self.filter.clone(), events);
-        if self.queue_for.as_ref() == Some(&key) {
-            return;
-        }
-        let wf = self.workflow.as_ref().ok();
-        let user = self.user.as_str();
-        self.queue = queue::build(
-            self.project.samples(),
-            |s| {
-                let flow = wf.and_then(|wf| wf.state().sample(&s.token));
-                let state = flow.map(|f| f.state).unwrap_or(SampleState::Unannotated);
-                SampleFacts {
-                    state,
-                    category: wf
-                        .and_then(|wf| wf.category_of(&s.token))
-                        .unwrap_or(s.suggested_category),
-                    own_rework: state == SampleState::NeedsRework
-                        && flow
-                            .and_then(|f| f.latest())
-                            .is_some_and(|r| r.author == user),
-                }
-            },
-            &self.filter,
-        );
-        self.queue_for = Some(key);
     }
 
     /// Keys every view answers: ? / F1 for the shortcuts, F2 / F3 / F4 for the views.
     fn global_keys(&mut self, ctx: &egui::Context) {
-        let typing = ctx.egui_wants_keyboard_input();
-        let (help, views) = ctx.input_mut(|i| {
-            (
-                !typing
-                    && (i.consume_key(Modifiers::NONE, Key::Questionmark)
-                        || i.consume_key(Modifiers::NONE, Key::F1)),
-                [
-                    (i.consume_key(Modifiers::NONE, Key::F2), View::Annotate),
-                    (i.consume_key(Modifiers::NONE, Key::F3), View::Review),
-                    (i.consume_key(Modifiers::NONE, Key::F4), View::Dashboard),
-                ],
-            )
-        });
-        if help {
+        if Command::ToggleShortcuts.consume(ctx) {
             self.shortcuts_open = !self.shortcuts_open;
         }
-        if let Some((_, v)) = views.iter().find(|(pressed, _)| *pressed) {
-            self.set_view(*v);
-        }
-    }
-
-    /// Shortcuts that act on the sample: navigation, undo/redo, submit; then the view's.
-    fn handle_keys(&mut self, ctx: &egui::Context) {
-        // Plain-letter shortcuts stay out of the way while a text field is being typed in.
-        let typing = ctx.egui_wants_keyboard_input();
-        let (next, prev, redo, undo, submit) = ctx.input_mut(|i| {
-            (
-                !typing && i.consume_key(Modifiers::NONE, Key::N),
-                !typing && i.consume_key(Modifiers::NONE, Key::P),
-                // Redo first: Ctrl+Z also matches Ctrl+Shift+Z (extra Shift is ignored).
-                i.consume_shortcut(&REDO),
-                i.consume_shortcut(&UNDO),
-                i.consume_shortcut(&SUBMIT),
-            )
-        });
-        // N and P move through the queue as filtered, not through every sample.
-        if let Some(i) = (next || prev)
-            .then(|| queue::step(&self.queue, self.selected, next))
-            .flatten()
-        {
-            self.select(i);
-        }
-        if let Some(e) = &mut self.annotate.editing {
-            if redo {
-                e.session.redo();
-            } else if undo {
-                e.session.undo();
+        for (command, view) in [
+            (Command::ViewAnnotate, View::Annotate),
+            (Command::ViewReview, View::Review),
+            (Command::ViewDashboard, View::Dashboard),
+        ] {
+            if command.consume(ctx) {
+                self.set_view(view);
             }
-        }
-        if !typing {
-            self.annotate.handle_keys(ctx);
-        }
-        if submit {
-            self.submit();
         }
     }
 
@@ -610,28 +380,32 @@ impl RegsegApp {
         ui.horizontal(|ui| {
             ui.heading("regseg");
             let mut view = self.view;
-            for (v, label, key) in [
-                (View::Annotate, "Annotate", "F2"),
-                (View::Review, "Review", "F3"),
-                (View::Dashboard, "Dashboard", "F4"),
+            for (v, label, command) in [
+                (View::Annotate, "Annotate", Command::ViewAnnotate),
+                (View::Review, "Review", Command::ViewReview),
+                (View::Dashboard, "Dashboard", Command::ViewDashboard),
             ] {
-                ui.selectable_value(&mut view, v, label).on_hover_text(key);
+                ui.selectable_value(&mut view, v, label)
+                    .on_hover_text(command.hint(ui.ctx()));
             }
             self.set_view(view);
             ui.separator();
+            let ws = &self.ws;
             ui.label(format!(
                 "project {} · {} samples",
-                self.project.file.name,
-                self.project.samples().len()
+                ws.project.file.name,
+                ws.project.samples().len()
             ));
-            ui.label(format!("user {}", self.user));
-            match &self.workflow {
+            ui.label(format!("user {}", ws.user));
+            match &ws.workflow {
                 Ok(wf) => {
                     if let Some(why) = wf.read_only() {
-                        ui.colored_label(
-                            Color32::from_rgb(255, 170, 0),
-                            format!("read-only: {why}"),
-                        );
+                        let text = match why {
+                            // Said in full, with the names to work as, in the bar below.
+                            WorkflowError::NotAMember { .. } => "read-only".to_string(),
+                            why => format!("read-only: {why}"),
+                        };
+                        ui.colored_label(Color32::from_rgb(255, 170, 0), text);
                     }
                 }
                 Err(e) => {
@@ -645,7 +419,7 @@ impl RegsegApp {
                 if ui.button("Shortcuts (?)").clicked() {
                     self.shortcuts_open = !self.shortcuts_open;
                 }
-                ui.toggle_value(&mut self.history_open, "History")
+                ui.toggle_value(&mut self.history.open, "History")
                     .on_hover_text("the sample's rounds, votes and comments");
                 if ui
                     .button("Projects…")
@@ -659,75 +433,14 @@ impl RegsegApp {
     }
 
     fn status_bar(&self, ui: &mut egui::Ui) {
-        let n = self.project.samples().len();
         ui.horizontal_wrapped(|ui| {
-            if self.view != View::Annotate {
-                if self.view == View::Review {
-                    match self.review.shown.as_ref() {
-                        Some((token, rev)) => ui.label(format!("reviewing {token} revision {rev}")),
-                        None => ui.label("nothing to review"),
-                    };
-                    ui.label(format!("{} in the queue", self.review_items.len()));
-                    if let Some(z) = self.review.transform.map(|t| t.scale) {
-                        ui.label(format!("zoom {:.0} %", z * 100.0));
-                    }
-                }
-                self.notice_label(ui);
-                return;
+            match self.view {
+                View::Annotate => self.annotate.status(ui, &self.ws, &self.drafts),
+                View::Review => self.review.status(ui),
+                View::Dashboard => {}
             }
-            if let Some(s) = self.project.samples().get(self.selected) {
-                ui.label(format!("sample {} ({}/{})", s.token, self.selected + 1, n));
-                ui.label(format!("split {}", s.split));
-                if let Ok(wf) = &self.workflow {
-                    ui.label(format!("state {}", wf.state().state_of(&s.token).id()));
-                }
-            }
-            if let Some(e) = &self.annotate.editing {
-                ui.label(match e.session.base_revision() {
-                    Some(r) => format!("revision {r}"),
-                    None => "no revision yet".to_string(),
-                });
-            }
-            let image_state = match &self.annotate.image {
-                None | Some(ImageSlot::Loading) => "image loading…".to_string(),
-                Some(ImageSlot::Ready(_, [w, h])) => format!("image {w} x {h}"),
-                Some(ImageSlot::Failed(_)) => "image unavailable".to_string(),
-            };
-            ui.label(image_state);
-            if let Some(zoom) = self.annotate.zoom() {
-                ui.label(format!("zoom {:.0} %", zoom * 100.0));
-            }
-            let tools = &self.annotate.tools;
-            ui.label(if tools.tool.is_brush() {
-                format!("{} {}", tools.tool.label().to_lowercase(), tools.radius)
-            } else {
-                tools.tool.label().to_lowercase()
-            });
-            if let Some([x, y]) = self.annotate.hover {
-                ui.label(format!("x {x} y {y}"));
-            }
-            if let (Some(m), Some(e)) = (&self.draft, &self.annotate.editing) {
-                if self.draft_writer.is_none() {
-                    ui.label("drafts off (read-only)");
-                } else if e.session.edits() != m.sent_edits {
-                    ui.label("draft unsaved");
-                } else if let Some(at) = &m.saved_at {
-                    ui.label(format!("draft saved {}", short_time(at)));
-                }
-            }
-            self.notice_label(ui);
+            self.ws.notice_label(ui);
         });
-    }
-
-    fn notice_label(&self, ui: &mut egui::Ui) {
-        if let Some(notice) = &self.notice {
-            let colour = if notice.error {
-                Color32::from_rgb(255, 110, 110)
-            } else {
-                Color32::from_rgb(120, 220, 120)
-            };
-            ui.colored_label(colour, &notice.text);
-        }
     }
 }
 
@@ -751,18 +464,20 @@ impl eframe::App for RegsegApp {
             return;
         }
         self.receive_images(&ctx);
-        self.receive_drafts();
+        self.drafts.receive(&mut self.ws);
         self.global_keys(&ctx);
         match self.view {
             View::Annotate => {
-                self.refresh_queue();
-                self.handle_keys(&ctx);
-                self.sync_image_request();
+                self.annotate.refresh_queue(&self.ws);
+                self.annotate
+                    .handle_keys(&ctx, &mut self.ws, &mut self.drafts);
+                self.annotate
+                    .sync_image_request(&mut self.ws, &mut self.drafts);
             }
             View::Review => {
-                self.refresh_review_queue();
-                self.review_keys(&ctx);
-                self.sync_review_request();
+                self.review.refresh_queue(&self.ws);
+                self.review.keys(&ctx);
+                self.review.sync_request(&mut self.ws);
             }
             View::Dashboard => {}
         }
@@ -770,100 +485,73 @@ impl eframe::App for RegsegApp {
         self.receive_images(&ctx);
 
         egui::Panel::top("top_bar").show(ui, |ui| self.top_bar(ui));
+        let become_user = self.not_a_member_bar(ui);
         egui::Panel::bottom("status_bar").show(ui, |ui| self.status_bar(ui));
         match self.view {
-            View::Annotate => self.annotate_panels(ui),
-            View::Review => self.review_panels(ui),
-            View::Dashboard => self.dashboard_panel(ui),
+            View::Annotate => {
+                self.annotate
+                    .panels(ui, &mut self.ws, &mut self.drafts, &mut self.history)
+            }
+            View::Review => self.review.panels(ui, &mut self.ws, &mut self.history),
+            View::Dashboard => dashboard_flow::panel(ui, &mut self.dashboard, &mut self.ws),
         }
-        shortcuts::window(&ctx, &mut self.shortcuts_open);
+        commands::window(&ctx, &mut self.shortcuts_open);
+        if let Some(user) = become_user {
+            self.become_user(&ctx, user);
+            return;
+        }
         self.autosave(false);
-        if self
-            .draft
-            .as_ref()
-            .zip(self.annotate.editing.as_ref())
-            .is_some_and(|(m, e)| e.session.edits() != m.sent_edits)
-        {
+        if self.drafts.unsaved(self.annotate.view.editing.as_ref()) {
             // Come back for the autosave even if the user stops moving.
-            ctx.request_repaint_after(self.autosave_every);
+            ctx.request_repaint_after(self.drafts.autosave_every);
         }
     }
 
     fn on_exit(&mut self) {
         self.save_prefs();
         self.autosave(true);
-        if let Some(writer) = &mut self.draft_writer {
-            writer.flush();
-        }
+        self.drafts.flush();
     }
 }
 
 impl RegsegApp {
-    /// The history of `token` in a panel on the right, when open.
-    fn history_panel(&mut self, ui: &mut egui::Ui, token: Option<&str>) {
-        let (true, Some(token), Ok(wf)) = (self.history_open, token, &self.workflow) else {
-            return;
+    /// For a user who is not on the roster, a bar under the top bar: why nothing can be
+    /// written, and the roster's members as buttons, one click from working as one of
+    /// them. Answers the member clicked.
+    fn not_a_member_bar(&mut self, ui: &mut egui::Ui) -> Option<String> {
+        let Ok(wf) = &self.ws.workflow else {
+            return None;
         };
-        egui::Panel::right("history")
-            .default_size(340.0)
-            .show(ui, |ui| {
-                self.history
-                    .show(ui, token, wf.state(), wf.masks(), &self.user);
+        let Some(why @ WorkflowError::NotAMember { .. }) = wf.read_only() else {
+            return None;
+        };
+        let mut chosen = None;
+        egui::Panel::top("not_a_member").show(ui, |ui| {
+            ui.horizontal_wrapped(|ui| {
+                ui.colored_label(Color32::from_rgb(255, 170, 0), format!("read-only: {why}."));
+                ui.label("Work as:");
+                for (name, roles) in &wf.state().roster {
+                    if roles.is_empty() {
+                        continue;
+                    }
+                    let roles: Vec<String> = roles
+                        .iter()
+                        .map(|r| format!("{r:?}").to_lowercase())
+                        .collect();
+                    if ui
+                        .button(name)
+                        .on_hover_text(format!(
+                            "open this project as {name} ({})",
+                            roles.join(", ")
+                        ))
+                        .clicked()
+                    {
+                        chosen = Some(name.clone());
+                    }
+                }
             });
-    }
-
-    /// The queue on the left and the sample being annotated in the middle.
-    fn annotate_panels(&mut self, ui: &mut egui::Ui) {
-        let mut clicked = None;
-        egui::Panel::left("queue")
-            .default_size(300.0)
-            .show(ui, |ui| {
-                let workflow = self.workflow.as_ref().ok();
-                let state_of = |token: &str| {
-                    workflow
-                        .map(|wf| wf.state().state_of(token).id())
-                        .unwrap_or("?")
-                };
-                clicked = queue_view::show(
-                    ui,
-                    self.project.samples(),
-                    &self.queue,
-                    &mut self.filter,
-                    &state_of,
-                    self.selected,
-                );
-            });
-        if let Some(i) = clicked {
-            self.select(i);
-            self.sync_image_request();
-        }
-        let token = self
-            .project
-            .samples()
-            .get(self.selected)
-            .map(|s| s.token.clone());
-        self.history_panel(ui, token.as_deref());
-        let mut actions = Vec::new();
-        egui::CentralPanel::default_margins().show(ui, |ui| {
-            let Some(sample) = self.project.samples().get(self.selected) else {
-                ui.label("This project has no samples.");
-                return;
-            };
-            let wf = self.workflow.as_ref().ok();
-            let category = wf
-                .and_then(|wf| wf.category_of(&sample.token))
-                .unwrap_or(sample.suggested_category);
-            let read_only = wf.is_none_or(|wf| wf.read_only().is_some());
-            actions = self.annotate.show(ui, sample, category, read_only);
         });
-        for action in actions {
-            match action {
-                Action::Submit => self.submit(),
-                Action::SetCategory(c) => self.set_category(c),
-                Action::DiscardDraft => self.discard_draft(),
-                Action::Message { text, error } => self.notice = Some(Notice { text, error }),
-            }
-        }
+        chosen
     }
 }
 

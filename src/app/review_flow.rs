@@ -1,91 +1,129 @@
 //! The shell's side of reviewing: the review queue, which revision is shown, its image and
 //! masks, and votes through the workflow engine (refusals shown, nothing written).
 
-use egui::{Key, Modifiers};
+use std::sync::Arc;
 
 use crate::core::project::Role;
-use crate::core::review_queue;
+use crate::core::review_queue::{self, ReviewItem};
 use crate::core::workflow::Verdict;
 
+use super::annotate::view::ImageSlot;
+use super::commands::Command;
 use super::image_loader::DecodedImage;
-use super::review::view::{ReviewAction, Showing};
+use super::review::view::{ReviewAction, ReviewView, Showing};
 use super::review::{self, ReviewScope};
-use super::{Notice, RegsegApp};
+use super::{HistoryPanel, Workspace};
 
-impl RegsegApp {
+#[derive(Default)]
+pub(super) struct ReviewFlow {
+    view: ReviewView,
+    scope: ReviewScope,
+    /// The review queue, rebuilt when the scope or the events change, and what it was
+    /// built for.
+    items: Vec<ReviewItem>,
+    built_for: Option<(ReviewScope, usize)>,
+    /// The sample (index) whose latest revision is shown.
+    pub(super) selected: Option<usize>,
+}
+
+impl ReviewFlow {
+    /// The revision shown once its image is up (sample token, revision number).
+    pub(super) fn shown(&self) -> Option<(&str, u32)> {
+        self.view
+            .shown
+            .as_ref()
+            .filter(|_| matches!(self.view.image, Some(ImageSlot::Ready(..))))
+            .map(|(t, r)| (t.as_str(), *r))
+    }
+
+    /// Whether the revision shown (or loading) is of the sample `token`.
+    pub(super) fn shows(&self, token: &str) -> bool {
+        self.view.shown.as_ref().is_some_and(|(t, _)| t == token)
+    }
+
     /// Rebuilds the review queue when the scope or the workflow changed.
-    pub(super) fn refresh_review_queue(&mut self) {
-        let Ok(wf) = &self.workflow else {
-            self.review_items.clear();
+    pub(super) fn refresh_queue(&mut self, ws: &Workspace) {
+        let Ok(wf) = &ws.workflow else {
+            self.items.clear();
             return;
         };
-        let key = (self.review_scope, wf.state().events);
-        if self.review_for == Some(key) {
+        let key = (self.scope, wf.state().events);
+        if self.built_for == Some(key) {
             return;
         }
-        self.review_items = match self.review_scope {
+        self.items = match self.scope {
             ReviewScope::AwaitingMe => {
-                review_queue::awaiting_vote(self.project.samples(), wf.state(), &self.user)
+                review_queue::awaiting_vote(ws.project.samples(), wf.state(), &ws.user)
             }
             ReviewScope::AllInReview => {
-                review_queue::in_review(self.project.samples(), wf.state(), None)
+                review_queue::in_review(ws.project.samples(), wf.state(), None)
             }
         };
-        self.review_for = Some(key);
+        self.built_for = Some(key);
         // The item shown stays while it is in the queue; otherwise the next one opens.
         let still = self
-            .review_selected
-            .is_some_and(|i| self.review_items.iter().any(|it| it.index == i));
+            .selected
+            .is_some_and(|i| self.items.iter().any(|it| it.index == i));
         if !still {
-            self.review_selected = self.review_items.first().map(|it| it.index);
+            self.selected = self.items.first().map(|it| it.index);
         }
     }
 
     /// N / P through the review queue.
-    pub(super) fn review_keys(&mut self, ctx: &egui::Context) {
-        let typing = ctx.egui_wants_keyboard_input();
-        let (next, prev) = ctx.input_mut(|i| {
-            (
-                !typing && i.consume_key(Modifiers::NONE, Key::N),
-                !typing && i.consume_key(Modifiers::NONE, Key::P),
-            )
-        });
+    pub(super) fn keys(&mut self, ctx: &egui::Context) {
+        let next = Command::NextSample.consume(ctx);
+        let prev = Command::PreviousSample.consume(ctx);
         if !(next || prev) {
             return;
         }
-        let indices: Vec<usize> = self.review_items.iter().map(|it| it.index).collect();
-        let at = self.review_selected.unwrap_or(usize::MAX);
+        let indices: Vec<usize> = self.items.iter().map(|it| it.index).collect();
+        let at = self.selected.unwrap_or(usize::MAX);
         if let Some(i) = crate::core::queue::step(&indices, at, next) {
-            self.review_selected = Some(i);
+            self.selected = Some(i);
         }
     }
 
+    fn selected_item(&self) -> Option<&ReviewItem> {
+        self.selected
+            .and_then(|i| self.items.iter().find(|it| it.index == i))
+    }
+
     /// Asks for the image of the revision to show when it changed.
-    pub(super) fn sync_review_request(&mut self) {
-        let Some(item) = self
-            .review_selected
-            .and_then(|i| self.review_items.iter().find(|it| it.index == i))
-        else {
+    pub(super) fn sync_request(&mut self, ws: &mut Workspace) {
+        let Some(item) = self.selected_item() else {
             return;
         };
-        let Some(sample) = self.project.samples().get(item.index) else {
+        let Some(sample) = ws.project.samples().get(item.index) else {
             return;
         };
         let want = (sample.token.clone(), item.revision);
-        if self.review.shown.as_ref() != Some(&want) {
-            self.review.switch_to(&want.0, want.1);
-            self.loader
-                .request(sample.token.clone(), self.project.image_path(sample));
+        if self.view.shown.as_ref() != Some(&want) {
+            self.view.switch_to(&want.0, want.1);
+            ws.loader
+                .request(sample.token.clone(), ws.project.image_path(sample));
+        }
+    }
+
+    /// The loader's answer for the revision shown.
+    pub(super) fn image_answered(
+        &mut self,
+        ctx: &egui::Context,
+        ws: &Workspace,
+        result: Result<Arc<DecodedImage>, String>,
+    ) {
+        match result {
+            Ok(img) => self.image_ready(ctx, ws, &img),
+            Err(message) => self.view.image_failed(message),
         }
     }
 
     /// The decoded image for the revision under review: load its mask and the previous
     /// revision's, then hand all three to the view.
-    pub(super) fn review_image_ready(&mut self, ctx: &egui::Context, img: &DecodedImage) {
-        let Some((token, rev)) = self.review.shown.clone() else {
+    fn image_ready(&mut self, ctx: &egui::Context, ws: &Workspace, img: &DecodedImage) {
+        let Some((token, rev)) = self.view.shown.clone() else {
             return;
         };
-        let Ok(wf) = &self.workflow else {
+        let Ok(wf) = &ws.workflow else {
             return;
         };
         let flow = wf.state().sample(&token);
@@ -97,7 +135,7 @@ impl RegsegApp {
                     Some(Ok(p)) => Some(p),
                     _ => None,
                 };
-                self.review.image_ready(
+                self.view.image_ready(
                     ctx,
                     [img.width, img.height],
                     &img.rgba,
@@ -105,7 +143,7 @@ impl RegsegApp {
                     previous.as_ref(),
                 );
             }
-            Some(Ok(mask)) => self.review.image_failed(format!(
+            Some(Ok(mask)) => self.view.image_failed(format!(
                 "revision {rev}'s mask is {} x {}, the image {} x {}",
                 mask.width(),
                 mask.height(),
@@ -113,67 +151,60 @@ impl RegsegApp {
                 img.height
             )),
             Some(Err(e)) => self
-                .review
+                .view
                 .image_failed(format!("revision {rev}'s mask cannot be read: {e}")),
             None => self
-                .review
+                .view
                 .image_failed(format!("{token} has no revision {rev}")),
         }
     }
 
+    /// The review view's part of the status bar.
+    pub(super) fn status(&self, ui: &mut egui::Ui) {
+        match self.view.shown.as_ref() {
+            Some((token, rev)) => ui.label(format!("reviewing {token} revision {rev}")),
+            None => ui.label("nothing to review"),
+        };
+        ui.label(format!("{} in the queue", self.items.len()));
+        if let Some(z) = self.view.transform.map(|t| t.scale) {
+            ui.label(format!("zoom {:.0} %", z * 100.0));
+        }
+    }
+
     /// The review queue on the left and the revision in the middle.
-    pub(super) fn review_panels(&mut self, ui: &mut egui::Ui) {
+    pub(super) fn panels(
+        &mut self,
+        ui: &mut egui::Ui,
+        ws: &mut Workspace,
+        history: &mut HistoryPanel,
+    ) {
         let mut clicked = None;
         egui::Panel::left("review_queue")
             .default_size(300.0)
             .show(ui, |ui| {
                 clicked = review::queue_panel(
                     ui,
-                    self.project.samples(),
-                    &self.review_items,
-                    &mut self.review_scope,
-                    self.review_selected,
+                    ws.project.samples(),
+                    &self.items,
+                    &mut self.scope,
+                    self.selected,
                 );
             });
         if let Some(i) = clicked {
-            self.review_selected = Some(i);
-            self.sync_review_request();
+            self.selected = Some(i);
+            self.sync_request(ws);
         }
-        let token = self
-            .review_selected
-            .and_then(|i| self.project.samples().get(i))
-            .map(|s| s.token.clone());
-        self.history_panel(ui, token.as_deref());
+        let token = self.selected.and_then(|i| ws.token_of(i));
+        history.show(ui, ws, token.as_deref());
         let mut actions = Vec::new();
         egui::CentralPanel::default_margins().show(ui, |ui| {
-            let Some(item) = self
-                .review_selected
-                .and_then(|i| self.review_items.iter().find(|it| it.index == i))
+            let selected = self.selected;
+            let Some(item) = selected.and_then(|i| self.items.iter().find(|it| it.index == i))
             else {
-                let reviewer = self
-                    .workflow
-                    .as_ref()
-                    .is_ok_and(|wf| wf.state().has_role(&self.user, Role::Reviewer));
-                ui.add_space(40.0);
-                ui.vertical_centered(|ui| {
-                    ui.heading("Nothing to review");
-                    if reviewer {
-                        ui.label(
-                            "Revisions appear here when they are submitted and await your vote.",
-                        );
-                    } else {
-                        // Say why, or a non-reviewer waits for a queue that never fills.
-                        ui.label(format!(
-                            "{} is not a reviewer on this project's roster: votes would be \
-                             refused. Open the project as a reviewer (Projects…), or ask a \
-                             maintainer to add the role (the Dashboard's Team and settings tab).",
-                            self.user
-                        ));
-                    }
-                });
+                nothing_to_review(ui, ws);
                 return;
             };
-            let (Some(sample), Ok(wf)) = (self.project.samples().get(item.index), &self.workflow)
+            let (Some(sample), Ok(wf)) = (ws.project.samples().get(item.index), &ws.workflow)
             else {
                 return;
             };
@@ -183,18 +214,16 @@ impl RegsegApp {
                 Some(why) => Err(format!("read-only: {why}")),
                 None => Ok(()),
             };
-            actions = self.review.show(
-                ui,
-                Showing {
-                    sample,
-                    revision: item.revision,
-                    author: &item.author,
-                    time_spent: rev.map_or(0.0, |r| r.time_spent),
-                    visible_votes: wf.state().visible_votes(&sample.token, &self.user),
-                    votes_cast: rev.map_or(0, |r| r.votes.len()),
-                    can_vote,
-                },
-            );
+            let showing = Showing {
+                sample,
+                revision: item.revision,
+                author: &item.author,
+                time_spent: rev.map_or(0.0, |r| r.time_spent),
+                visible_votes: wf.state().visible_votes(&sample.token, &ws.user),
+                votes_cast: rev.map_or(0, |r| r.votes.len()),
+                can_vote,
+            };
+            actions = self.view.show(ui, showing);
         });
         for action in actions {
             match action {
@@ -203,8 +232,8 @@ impl RegsegApp {
                     comment,
                     pins,
                     scribbles,
-                } => self.cast_vote(verdict, &comment, pins, scribbles),
-                ReviewAction::Message { text, error } => self.notice = Some(Notice { text, error }),
+                } => self.cast_vote(ws, verdict, &comment, pins, scribbles),
+                ReviewAction::Message { text, error } => ws.say(text, error),
             }
         }
     }
@@ -212,45 +241,58 @@ impl RegsegApp {
     /// One vote through the engine; on success the next revision opens at once.
     fn cast_vote(
         &mut self,
+        ws: &mut Workspace,
         verdict: Verdict,
         comment: &str,
         pins: Vec<crate::core::workflow::Pin>,
         scribbles: Vec<crate::core::workflow::Scribble>,
     ) {
-        let Some((token, revision)) = self.review.shown.clone() else {
+        let Some((token, revision)) = self.view.shown.clone() else {
             return;
         };
-        let result = match &mut self.workflow {
+        let result = match &mut ws.workflow {
             Ok(wf) => wf
                 .vote_marked(&token, revision, verdict, comment, pins, scribbles)
                 .map_err(|e| e.to_string()),
             Err(e) => Err(e.clone()),
         };
-        self.notice = Some(match result {
+        let said = match result {
             Ok(_) => {
                 let did = match verdict {
                     Verdict::Accept => "accepted",
                     Verdict::SendBack => "sent back",
                 };
                 // Move on: the next item in the queue as it was, else the first.
-                let index = self.project.sample_index(&token);
-                let pos = self
-                    .review_items
-                    .iter()
-                    .position(|it| Some(it.index) == index);
-                let next = pos
-                    .and_then(|p| self.review_items.get(p + 1))
-                    .map(|it| it.index);
-                self.review_selected = next;
-                Notice {
-                    text: format!("{did} revision {revision} of {token}"),
-                    error: false,
-                }
+                let index = ws.project.sample_index(&token);
+                let pos = self.items.iter().position(|it| Some(it.index) == index);
+                self.selected = pos.and_then(|p| self.items.get(p + 1)).map(|it| it.index);
+                Ok(format!("{did} revision {revision} of {token}"))
             }
-            Err(e) => Notice {
-                text: format!("vote not recorded: {e}"),
-                error: true,
-            },
-        });
+            Err(e) => Err(format!("vote not recorded: {e}")),
+        };
+        ws.say_result(said);
     }
+}
+
+/// The review view with an empty queue: say why, or a non-reviewer waits for a queue that
+/// never fills.
+fn nothing_to_review(ui: &mut egui::Ui, ws: &Workspace) {
+    let reviewer = ws
+        .workflow
+        .as_ref()
+        .is_ok_and(|wf| wf.state().has_role(&ws.user, Role::Reviewer));
+    ui.add_space(40.0);
+    ui.vertical_centered(|ui| {
+        ui.heading("Nothing to review");
+        if reviewer {
+            ui.label("Revisions appear here when they are submitted and await your vote.");
+        } else {
+            ui.label(format!(
+                "{} is not a reviewer on this project's roster: votes would be \
+                 refused. Open the project as a reviewer (Projects…), or ask a \
+                 maintainer to add the role (the Dashboard's Team and settings tab).",
+                ws.user
+            ));
+        }
+    });
 }

@@ -3,14 +3,16 @@
 //! on worker threads; their answers come back through channels.
 
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, channel};
-use std::thread;
 
 use egui::{Color32, RichText, Ui};
 
+use crate::core::new_project::{ImportRequest, import_project};
 use crate::core::project::Project;
 use crate::core::sample_project;
+use crate::core::talk2car_import::ImageFolders;
 use crate::core::workflow::Workflow;
+
+use super::task::Task;
 
 /// A project's member names, or why they cannot be read.
 type Roster = Result<Vec<String>, String>;
@@ -24,7 +26,17 @@ pub enum StartAction {
 /// A folder or file dialog running on its own thread, and which field it fills.
 struct Picking {
     field: Field,
-    answer: Receiver<Option<PathBuf>>,
+    answer: Task<Option<PathBuf>>,
+}
+
+/// What the start screen's import runs (the core's `import_project`; tests put a failing
+/// one in its place).
+pub type ImportRunner = fn(&ImportRequest) -> Result<PathBuf, String>;
+
+fn run_import(req: &ImportRequest) -> Result<PathBuf, String> {
+    import_project(req)
+        .map(|imported| imported.project.root().to_path_buf())
+        .map_err(|e| e.to_string())
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -43,13 +55,14 @@ pub struct StartView {
     roster: Option<Roster>,
     roster_for: String,
     /// The worker reading a roster, answering with the project field it read it for.
-    roster_reading: Option<Receiver<(String, Roster)>>,
+    roster_reading: Option<Task<(String, Roster)>>,
     recent: Vec<PathBuf>,
     commands: String,
     images: String,
     out: String,
     picking: Option<Picking>,
-    importing: Option<Receiver<Result<PathBuf, String>>>,
+    importing: Option<Task<Result<PathBuf, String>>>,
+    import_runner: ImportRunner,
     message: Option<(String, bool)>,
     /// Whether a project is open behind the screen (so it can be closed).
     closable: bool,
@@ -69,6 +82,7 @@ impl StartView {
             out: String::new(),
             picking: None,
             importing: None,
+            import_runner: run_import,
             message: None,
             closable: current.is_some(),
         }
@@ -78,16 +92,23 @@ impl StartView {
         self.message = Some((text, error));
     }
 
+    /// Replaces what Import runs (for tests: a worker that fails or panics).
+    pub fn set_import_runner(&mut self, runner: ImportRunner) {
+        self.import_runner = runner;
+    }
+
     /// Re-reads the roster when the project field changed. The roster is `project.json`'s
     /// changed by every `roster` event since, so it takes a fold of the project's logs: on
     /// a worker thread, as a big project's fold takes a moment.
     fn refresh_roster(&mut self, ctx: &egui::Context) {
-        if let Some(rx) = &self.roster_reading
-            && let Ok((path, roster)) = rx.try_recv()
+        if let Some(task) = &mut self.roster_reading
+            && let Some(answer) = task.poll()
         {
             self.roster_reading = None;
-            if path == self.project {
-                self.roster = Some(roster);
+            match answer {
+                Ok((path, roster)) if path == self.project => self.roster = Some(roster),
+                Ok(_) => {}
+                Err(e) => self.roster = Some(Err(e.to_string())),
             }
         }
         if self.roster_for == self.project {
@@ -99,31 +120,30 @@ impl StartView {
             return;
         }
         self.roster = None;
-        let (tx, rx) = channel();
         let path = self.project.clone();
-        let ctx = ctx.clone();
-        thread::spawn(move || {
-            let _ = tx.send((path.clone(), read_roster(Path::new(path.trim()))));
-            ctx.request_repaint();
-        });
-        self.roster_reading = Some(rx);
+        self.roster_reading = Some(Task::spawn("roster-reader", ctx, move |_| {
+            let roster = read_roster(Path::new(path.trim()));
+            (path, roster)
+        }));
     }
 
     fn poll_workers(&mut self) {
-        if let Some(p) = &self.picking
-            && let Ok(answer) = p.answer.try_recv()
+        if let Some(p) = &mut self.picking
+            && let Some(answer) = p.answer.poll()
         {
             let field = p.field;
             self.picking = None;
-            if let Some(path) = answer {
-                *self.field_mut(field) = path.display().to_string();
+            match answer {
+                Ok(Some(path)) => *self.field_mut(field) = path.display().to_string(),
+                Ok(None) => {}
+                Err(e) => self.message = Some((e.to_string(), true)),
             }
         }
-        if let Some(rx) = &self.importing
-            && let Ok(result) = rx.try_recv()
+        if let Some(task) = &mut self.importing
+            && let Some(result) = task.poll()
         {
             self.importing = None;
-            match result {
+            match result.map_err(|e| e.to_string()).and_then(|r| r) {
                 Ok(root) => {
                     self.message = Some((format!("imported into {}", root.display()), false));
                     self.project = root.display().to_string();
@@ -144,19 +164,15 @@ impl StartView {
 
     /// Opens the system dialog off the UI thread (rfd's dialogs block until answered).
     fn pick(&mut self, ctx: &egui::Context, field: Field, folder: bool) {
-        let (tx, rx) = channel();
-        let ctx = ctx.clone();
-        thread::spawn(move || {
+        let answer = Task::spawn("file-dialog", ctx, move |_| {
             let dialog = rfd::FileDialog::new();
-            let answer = if folder {
+            if folder {
                 dialog.pick_folder()
             } else {
                 dialog.add_filter("JSON", &["json"]).pick_file()
-            };
-            let _ = tx.send(answer);
-            ctx.request_repaint();
+            }
         });
-        self.picking = Some(Picking { field, answer: rx });
+        self.picking = Some(Picking { field, answer });
     }
 
     fn path_row(&mut self, ui: &mut Ui, field: Field, label: &str, folder: bool) {
@@ -289,33 +305,24 @@ impl StartView {
         action
     }
 
-    /// Runs the same import as `regseg import talk2car` on a worker thread.
+    /// Runs the same import as `regseg import talk2car` (the core's `import_project`) on a
+    /// worker thread; the importer is the new project's first roster member.
     fn start_import(&mut self, ctx: &egui::Context) {
-        use crate::cli::import::{Args, Source, Talk2carArgs};
         let out = PathBuf::from(self.out.trim());
-        let args = Args {
-            source: Source::Talk2car(Talk2carArgs {
-                commands: vec![PathBuf::from(self.commands.trim())],
-                images: PathBuf::from(self.images.trim()),
-                regseg_test_images: None,
-                out: out.clone(),
-                user: Some(self.user.clone()).filter(|u| !u.trim().is_empty()),
-                name: None,
-                copy_images: false,
-                masks: None,
-                json: true,
-            }),
-        };
-        let (tx, rx) = channel();
-        let ctx = ctx.clone();
-        thread::spawn(move || {
-            let result = crate::cli::import::run(&args)
-                .map(|()| out)
-                .map_err(|e| format!("{e:#}"));
-            let _ = tx.send(result);
-            ctx.request_repaint();
-        });
-        self.importing = Some(rx);
+        let user = Some(self.user.trim())
+            .filter(|u| !u.is_empty())
+            .unwrap_or("maintainer");
+        let req = ImportRequest::new(
+            vec![PathBuf::from(self.commands.trim())],
+            ImageFolders {
+                main: PathBuf::from(self.images.trim()),
+                regseg_test: None,
+            },
+            out,
+            user,
+        );
+        let runner = self.import_runner;
+        self.importing = Some(Task::spawn("import", ctx, move |_| runner(&req)));
         self.message = None;
     }
 }

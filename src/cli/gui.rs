@@ -14,7 +14,7 @@ pub struct Args {
     /// Project folder; default: a working copy of the sample project.
     pub project: Option<PathBuf>,
     /// Who is working (a roster member); default: who last worked on this project here,
-    /// else $USER.
+    /// else $USER if on the roster, else on the sample project `ana` (an annotator).
     #[arg(long)]
     pub user: Option<String>,
     /// The view to open in.
@@ -75,12 +75,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     let root = resolve_project(args, &prefs)?;
     let project = Project::open(&root)?;
-    let user = args
-        .user
-        .clone()
-        .or_else(|| prefs.user_for(&root).map(str::to_string))
-        .or_else(|| std::env::var("USER").ok())
-        .unwrap_or_else(|| "annotator".into());
+    let login = std::env::var("USER").ok();
+    let user = sample_project::user_to_open_as(
+        &project,
+        args.user.as_deref(),
+        prefs.user_for(&root),
+        login.as_deref(),
+    );
     let sample = args.sample.clone();
     let view = args.view;
     let title = format!("regseg — {}", project.file.name);

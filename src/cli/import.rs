@@ -1,14 +1,10 @@
 //! `regseg import talk2car`: Talk2Car and RNR command files into a new project.
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{Context, bail};
-
-use crate::core::atomic_file::write_atomic;
-use crate::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
-use crate::core::rnr_masks::{IMPORT_USER, import_masks};
-use crate::core::talk2car_import::{ImageFolders, import_files};
+use crate::core::import_report::ImportReport;
+use crate::core::new_project::{ImportRequest, MaskLanding as Landing, import_project};
+use crate::core::talk2car_import::ImageFolders;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -69,24 +65,31 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
 }
 
-/// Stores `dir` relative to the project when it lies inside it, so the project can move.
-fn image_root_for(project: &Path, dir: &Path) -> String {
-    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-    let (project, dir) = (abs(project), abs(dir));
-    match dir.strip_prefix(&project) {
-        Ok(rel) if rel.as_os_str().is_empty() => ".".into(),
-        Ok(rel) => rel.display().to_string(),
-        Err(_) => dir.display().to_string(),
-    }
-}
-
-fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
+/// The request `regseg import talk2car` makes of the core: the first roster member is
+/// `--user`, else `$USER`, else `maintainer`.
+pub fn request(a: &Talk2carArgs) -> ImportRequest {
+    let user = a
+        .user
+        .clone()
+        .or_else(|| std::env::var("USER").ok())
+        .filter(|u| !u.trim().is_empty())
+        .unwrap_or_else(|| "maintainer".into());
     let folders = ImageFolders {
         main: a.images.clone(),
         regseg_test: a.regseg_test_images.clone(),
     };
-    let mut outcome = import_files(&a.commands, &folders);
-    let print = |report: &crate::core::import_report::ImportReport| -> anyhow::Result<()> {
+    let mut req = ImportRequest::new(a.commands.clone(), folders, a.out.clone(), &user);
+    req.name = a.name.clone();
+    req.copy_images = a.copy_images;
+    req.masks = a.masks.map(|m| match m {
+        MaskLanding::Accepted => Landing::Accepted,
+        MaskLanding::InReview => Landing::InReview,
+    });
+    req
+}
+
+fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
+    let print = |report: &ImportReport| -> anyhow::Result<()> {
         if a.json {
             println!("{}", serde_json::to_string_pretty(report)?);
         } else {
@@ -94,84 +97,22 @@ fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
         }
         Ok(())
     };
-    if outcome.samples.is_empty() {
-        print(&outcome.report)?;
-        bail!("nothing to import: no file gave a usable record; no project was created");
-    }
-    let user = a
-        .user
-        .clone()
-        .or_else(|| std::env::var("USER").ok())
-        .filter(|u| !u.trim().is_empty())
-        .unwrap_or_else(|| "maintainer".into());
-    let mut image_roots = BTreeMap::new();
-    if a.copy_images {
-        image_roots.insert("main".to_string(), "images".to_string());
-        if a.regseg_test_images.is_some() {
-            image_roots.insert("regseg_test".into(), "images-regseg-test".into());
-        }
-    } else {
-        image_roots.insert("main".to_string(), image_root_for(&a.out, &a.images));
-        if let Some(dir) = &a.regseg_test_images {
-            image_roots.insert("regseg_test".into(), image_root_for(&a.out, dir));
-        }
-    }
-    let name = a.name.clone().unwrap_or_else(|| {
-        a.out
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "project".into())
-    });
-    let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name,
-        created: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true),
-        settings: Settings::default(),
-        roster: {
-            let mut roster = vec![Member {
-                name: user,
-                roles: vec![Role::Annotator, Role::Reviewer, Role::Maintainer],
-            }];
-            if a.masks.is_some() {
-                roster.push(Member {
-                    name: IMPORT_USER.into(),
-                    roles: vec![Role::Annotator, Role::Maintainer],
-                });
+    let imported = match import_project(&request(a)) {
+        Ok(imported) => imported,
+        Err(failed) => {
+            if let Some(report) = &failed.report {
+                print(report)?;
             }
-            roster
-        },
-        image_roots,
+            return Err(failed.error);
+        }
     };
-    let project = Project::create(&a.out, file, &outcome.samples)
-        .with_context(|| format!("creating the project in {}", a.out.display()))?;
-    if a.copy_images {
-        folders.copy_into(&project)?;
-    }
-    if let Some(landing) = a.masks {
-        let dirs: Vec<std::path::PathBuf> = outcome
-            .report
-            .files
-            .iter()
-            .filter(|f| f.kind.starts_with("rnr"))
-            .filter_map(|f| Path::new(&f.file).parent().map(Path::to_path_buf))
-            .collect();
-        outcome.report.masks = Some(import_masks(
-            &project,
-            &dirs,
-            landing == MaskLanding::Accepted,
-        )?);
-    }
-    let report = &outcome.report;
-    print(report)?;
-    let report_path = project.root().join("samples/import-report.json");
-    write_atomic(&report_path, &serde_json::to_vec_pretty(report)?)
-        .with_context(|| format!("writing {}", report_path.display()))?;
+    print(&imported.report)?;
     if !a.json {
         println!(
             "Project written to {} ({} samples; full report in {}).",
-            project.root().display(),
-            project.samples().len(),
-            report_path.display()
+            imported.project.root().display(),
+            imported.project.samples().len(),
+            imported.report_path.display()
         );
     }
     Ok(())

@@ -13,6 +13,7 @@ pub mod mask;
 pub mod mask_png;
 pub mod mask_store;
 pub mod metrics;
+pub mod new_project;
 pub mod paint;
 pub mod project;
 pub mod queue;

@@ -5,6 +5,74 @@ use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
 
+use super::project::{Project, Role};
+use super::workflow::Workflow;
+
+/// The sample project's name in its `project.json` (`regseg synth --demo-project` writes
+/// it).
+pub const PROJECT_NAME: &str = "sample (synthetic scenes)";
+
+/// Who a newcomer is on the sample project when nobody says: one of its annotators, so the
+/// first window can paint and submit.
+pub const NEWCOMER: &str = "ana";
+
+/// Whether `project` is (a copy of) the sample project.
+pub fn is_sample(project: &Project) -> bool {
+    project.file.name == PROJECT_NAME
+}
+
+/// Who the app opens `project` as: `explicit` (`--user`), else who last worked on it here
+/// (`remembered`), else the login name (`login`, `$USER`) if it is on the roster; on the
+/// sample project, else [`NEWCOMER`]; else the login name (or `annotator`), who opens
+/// read-only and is offered the roster's names.
+pub fn user_to_open_as(
+    project: &Project,
+    explicit: Option<&str>,
+    remembered: Option<&str>,
+    login: Option<&str>,
+) -> String {
+    let given = |u: Option<&str>| {
+        u.map(str::trim)
+            .filter(|u| !u.is_empty())
+            .map(str::to_string)
+    };
+    if let Some(u) = given(explicit).or_else(|| given(remembered)) {
+        return u;
+    }
+    let login = given(login);
+    let members = members(project);
+    if let Some(u) = login
+        .as_ref()
+        .filter(|u| members.iter().any(|(m, _)| m == *u))
+    {
+        return u.clone();
+    }
+    let annotator = |name: &str| {
+        members
+            .iter()
+            .any(|(m, roles)| m == name && roles.contains(&Role::Annotator))
+    };
+    if is_sample(project) && annotator(NEWCOMER) {
+        return NEWCOMER.to_string();
+    }
+    login.unwrap_or_else(|| "annotator".into())
+}
+
+/// The roster as the project's logs leave it (members with at least one role), or empty
+/// when the logs cannot be read.
+pub fn members(project: &Project) -> Vec<(String, Vec<Role>)> {
+    Workflow::open(project, None)
+        .map(|wf| {
+            wf.state()
+                .roster
+                .iter()
+                .filter(|(_, roles)| !roles.is_empty())
+                .map(|(name, roles)| (name.clone(), roles.iter().copied().collect()))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// Where the repository's sample project is: `$REGSEG_SAMPLE_DIR`, else `dataset/sample`
 /// beside the executable's repository (the build's source tree).
 pub fn bundled_dir() -> PathBuf {

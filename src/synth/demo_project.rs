@@ -5,24 +5,24 @@
 //! the scripted team of [`demo_team`](super::demo_team) works on them through the workflow
 //! API, starting from the ground-truth regions the renderer wrote.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::HashMap;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::{Context, bail};
 
-use crate::core::atomic_file::write_atomic;
 use crate::core::category::Category;
 use crate::core::mask_png;
-use crate::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use crate::core::new_project::{ImportRequest, create_from};
+use crate::core::project::{Member, Project, Role};
 use crate::core::rnr_masks::find_mask;
 use crate::core::talk2car_import::{ImageFolders, import_files};
 
 use super::demo_team::{self, MAINTAINER, TeamSummary, Truth};
 use super::{ImageLayout, Split, SynthConfig, SynthSummary, generate_with_layout};
 
-pub const PROJECT_NAME: &str = "sample (synthetic scenes)";
+pub use crate::core::sample_project::PROJECT_NAME;
 
 #[derive(Clone, Debug)]
 pub struct DemoConfig {
@@ -90,24 +90,20 @@ pub fn build(config: &DemoConfig, dir: &Path) -> anyhow::Result<DemoSummary> {
             report.to_text(20)
         );
     }
-    let file = ProjectFile {
-        schema_version: SCHEMA_VERSION,
-        name: PROJECT_NAME.into(),
-        created: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true),
-        settings: Settings::default(),
+    let req = ImportRequest {
+        name: Some(PROJECT_NAME.into()),
         // The maintainer alone; they put the rest of the team on the roster with events.
         roster: vec![Member {
             name: MAINTAINER.into(),
             roles: vec![Role::Maintainer],
         }],
-        image_roots: BTreeMap::from([("main".to_string(), "images".to_string())]),
+        copy_images: true,
+        ..ImportRequest::new(files.to_vec(), folders, dir.to_path_buf(), MAINTAINER)
     };
-    let project = Project::create(dir, file, &outcome.samples)
-        .with_context(|| format!("creating the project in {}", dir.display()))?;
-    folders.copy_into(&project)?;
-    let report_path = project.root().join("samples/import-report.json");
-    write_atomic(&report_path, &serde_json::to_vec_pretty(report)?)
-        .with_context(|| format!("writing {}", report_path.display()))?;
+    let project = create_from(&req, outcome)
+        .map_err(|f| f.error)
+        .with_context(|| format!("creating the demo project in {}", dir.display()))?
+        .project;
 
     let truth = read_truth(&project, root)?;
     let team = demo_team::run(&project, &truth, config.seed)

@@ -8,6 +8,7 @@ mod common;
 mod accessibility;
 mod annotate;
 mod drafts;
+mod first_run;
 mod review;
 mod shell;
 mod snapshots;

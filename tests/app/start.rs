@@ -2,7 +2,7 @@
 //! its roster members, and creating a project from a real Talk2Car command file.
 
 use egui::accesskit::Role as A11y;
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 use regseg::core::project::Role;
 
 use crate::common::app::{make_project, open_app, sample, shows, step_until};
@@ -164,4 +164,44 @@ fn the_start_screen_imports_talk2car_commands_into_a_new_project() {
     harness.run_steps(2);
     harness.get_by_label("Open").click();
     step_until(&mut harness, "2447 samples");
+}
+
+/// A worker that panics ends as an error on screen, not as a spinner that never stops;
+/// the screen stays usable (Import can be pressed again).
+#[test]
+fn an_import_worker_that_panics_shows_an_error_instead_of_spinning() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = one_sample_project(dir.path(), "first", "ann");
+    let mut harness = open_app(regseg::core::project::Project::open(&first).unwrap(), "ann");
+    step_until(&mut harness, "sample first-0");
+    harness.get_by_label("Projects…").click();
+    step_until(&mut harness, "New project from a Talk2Car import");
+    harness
+        .state_mut()
+        .start_screen_mut()
+        .expect("the start screen is open")
+        .set_import_runner(|_| panic!("the importer fell over"));
+    for (label, text) in [
+        ("Commands JSON", "commands.json"),
+        ("Images folder", "imgs"),
+        ("New project folder", "out"),
+    ] {
+        type_into(&mut harness, label, text);
+    }
+    harness.get_by_label("Import").click();
+    step_until(
+        &mut harness,
+        "import failed: the import worker failed: the importer fell over",
+    );
+    assert!(
+        !shows(&harness, "importing…"),
+        "the spinner stops with the error"
+    );
+    assert!(
+        !harness
+            .get_by_label("Import")
+            .accesskit_node()
+            .is_disabled(),
+        "Import can be tried again"
+    );
 }

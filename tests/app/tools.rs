@@ -265,7 +265,7 @@ fn h_hides_the_mask_and_the_shortcuts_overlay_opens_with_question_mark() {
     harness.key_press(Key::Questionmark);
     harness.run_steps(3);
     assert!(shows(&harness, "Keyboard shortcuts"));
-    assert!(shows(&harness, "undo / redo one stroke"));
+    assert!(shows(&harness, "undo one stroke"));
 }
 
 #[test]
@@ -322,4 +322,31 @@ fn a_sent_back_sample_shows_the_reviewers_notes_pins_and_the_previous_outline() 
     harness.key_press(Key::O);
     harness.step();
     assert!(!harness.state().overlay_style().previous_outline);
+}
+
+/// The overlay lists the one command table the key handling reads: every command's keys
+/// and label are on screen (F2-F4, Esc and the review keys included). That the app reacts
+/// to no key outside the table is `commands::tests::no_key_is_handled_outside_the_table`.
+#[test]
+fn the_shortcuts_overlay_lists_every_command_of_the_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(project(dir.path()), "ann");
+    wait_for_canvas(&mut harness);
+    harness.key_press(Key::F1);
+    harness.run_steps(3);
+    assert!(shows(&harness, "Keyboard shortcuts"));
+    let rows = regseg::app::commands::overlay_rows(false);
+    assert_eq!(rows.len(), regseg::app::commands::Command::ALL.len());
+    for (scope, keys, label) in rows {
+        assert!(shows(&harness, scope.title()), "{:?} has no heading", scope);
+        assert!(shows(&harness, &keys), "{keys:?} ({label}) is not listed");
+        assert!(shows(&harness, label), "{label:?} is not listed");
+    }
+    for keys in ["F2", "F3", "F4", "Escape", "Ctrl+Enter", "Ctrl+Shift+Z"] {
+        assert!(shows(&harness, keys), "{keys} is not listed");
+    }
+    // F1 again closes it (the key works while the overlay is open).
+    harness.key_press(Key::F1);
+    harness.run_steps(3);
+    assert!(!shows(&harness, "Keyboard shortcuts"));
 }

@@ -3,10 +3,11 @@
 //! uses the tool in hand; the wheel zooms about the cursor; middle-drag or Space+drag pans.
 
 use egui::{
-    Color32, Key, Modifiers, PointerButton, Pos2, Rect, Response, Sense, Stroke, StrokeKind,
-    TextureId, Ui, pos2, vec2,
+    Color32, PointerButton, Pos2, Rect, Response, Sense, Stroke, StrokeKind, TextureId, Ui, pos2,
+    vec2,
 };
 
+use crate::app::commands::Command;
 use crate::core::sample::Sample;
 use crate::core::workflow::{Pin, Scribble};
 
@@ -81,8 +82,8 @@ pub fn show(
 
     let (space, alt, pointer) = ui.input(|i| {
         (
-            i.key_down(Key::Space),
-            i.modifiers.alt,
+            Command::Pan.held(i),
+            Command::EraseModifier.held(i),
             i.pointer.latest_pos(),
         )
     });
@@ -301,12 +302,8 @@ fn lasso_input(
         }
     }
     if !view.lasso.is_empty() {
-        let (enter, escape) = ui.input_mut(|i| {
-            (
-                i.consume_key(Modifiers::NONE, Key::Enter),
-                i.consume_key(Modifiers::NONE, Key::Escape),
-            )
-        });
+        let enter = Command::CloseLasso.consume(ui.ctx());
+        let escape = Command::CancelLasso.consume(ui.ctx());
         close |= enter;
         if escape {
             view.lasso.clear();

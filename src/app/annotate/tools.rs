@@ -1,7 +1,9 @@
 //! The paint tools and their keyboard shortcuts: brush (B), eraser (E), lasso (L), hole
 //! fill (F), colour fill (G), size ([ and ]); Alt makes the lasso and colour fill erase.
 
-use egui::{Key, Modifiers, Ui};
+use egui::Ui;
+
+use crate::app::commands::Command;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tool {
@@ -35,13 +37,14 @@ impl Tool {
         }
     }
 
-    pub fn key(&self) -> Key {
+    /// The command (and so the key) that picks the tool.
+    pub fn command(&self) -> Command {
         match self {
-            Tool::Brush => Key::B,
-            Tool::Eraser => Key::E,
-            Tool::Lasso => Key::L,
-            Tool::FillHole => Key::F,
-            Tool::ColourFill => Key::G,
+            Tool::Brush => Command::Brush,
+            Tool::Eraser => Command::Eraser,
+            Tool::Lasso => Command::Lasso,
+            Tool::FillHole => Command::FillHole,
+            Tool::ColourFill => Command::ColourFill,
         }
     }
 
@@ -99,21 +102,19 @@ impl Tools {
     }
 
     /// Applies tool keys and [ ] pressed this frame (plain keys only, so Ctrl+E etc.
-    /// stay free).
+    /// stay free; not while typing).
     pub fn handle_keys(&mut self, ctx: &egui::Context) {
-        ctx.input_mut(|i| {
-            for tool in Tool::ALL {
-                if i.consume_key(Modifiers::NONE, tool.key()) {
-                    self.tool = tool;
-                }
+        for tool in Tool::ALL {
+            if tool.command().consume(ctx) {
+                self.tool = tool;
             }
-            if i.consume_key(Modifiers::NONE, Key::OpenBracket) {
-                self.shrink();
-            }
-            if i.consume_key(Modifiers::NONE, Key::CloseBracket) {
-                self.grow();
-            }
-        });
+        }
+        if Command::SmallerBrush.consume(ctx) {
+            self.shrink();
+        }
+        if Command::LargerBrush.consume(ctx) {
+            self.grow();
+        }
     }
 
     /// The tool bar: tool choice and the settings of the tool in hand, each with an
@@ -121,7 +122,7 @@ impl Tools {
     pub fn show(&mut self, ui: &mut Ui) {
         for tool in Tool::ALL {
             ui.selectable_value(&mut self.tool, tool, tool.label())
-                .on_hover_text(tool.key().name());
+                .on_hover_text(tool.command().hint(ui.ctx()));
         }
         ui.separator();
         match self.tool {
@@ -175,10 +176,9 @@ mod tests {
     }
 
     #[test]
-    fn every_tool_has_its_own_key() {
-        let mut keys: Vec<_> = Tool::ALL.iter().map(|t| t.key()).collect();
-        keys.sort_by_key(|k| k.name());
-        keys.dedup();
-        assert_eq!(keys.len(), Tool::ALL.len());
+    fn every_tool_has_its_own_command() {
+        let mut commands: Vec<_> = Tool::ALL.iter().map(|t| t.command()).collect();
+        commands.dedup();
+        assert_eq!(commands.len(), Tool::ALL.len());
     }
 }

@@ -2,8 +2,9 @@
 //! and the canvas, over the sample being edited. The app shell decides which sample and
 //! what mask it starts from; this view edits it and reports what the user asked for.
 
-use egui::{Color32, Key, Modifiers, Rect, RichText, TextureHandle, TextureOptions, Ui};
+use egui::{Color32, Rect, RichText, TextureHandle, TextureOptions, Ui};
 
+use crate::app::commands::Command;
 use crate::core::category::Category;
 use crate::core::mask::Mask;
 use crate::core::sample::Sample;
@@ -144,14 +145,10 @@ impl AnnotateView {
     /// Zoom and the display keys: H hides the mask, O the previous outline, 0 fits,
     /// 1 shows 1:1; then the tool keys. Plain keys only, and never while typing.
     pub fn handle_keys(&mut self, ctx: &egui::Context) {
-        let (hide, outline, fit, one) = ctx.input_mut(|i| {
-            (
-                i.consume_key(Modifiers::NONE, Key::H),
-                i.consume_key(Modifiers::NONE, Key::O),
-                i.consume_key(Modifiers::NONE, Key::Num0),
-                i.consume_key(Modifiers::NONE, Key::Num1),
-            )
-        });
+        let hide = Command::ToggleMask.consume(ctx);
+        let outline = Command::ToggleOutline.consume(ctx);
+        let fit = Command::ZoomFit.consume(ctx);
+        let one = Command::ZoomOne.consume(ctx);
         if hide {
             self.style.visible = !self.style.visible;
         }

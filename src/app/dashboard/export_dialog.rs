@@ -4,9 +4,6 @@
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, channel};
-use std::thread;
 
 use egui::{Color32, Ui};
 
@@ -16,10 +13,13 @@ use crate::core::export::{
 };
 use crate::core::sample::Split;
 
+use crate::app::task::Task;
+
+/// The export on its worker: the core's `Progress` (atomics the worker updates as it
+/// goes, read by the UI every frame) and the task (its cancel flag is the core's).
 struct Running {
     progress: Arc<Progress>,
-    cancel: Arc<AtomicBool>,
-    answer: Receiver<Result<ExportReport, String>>,
+    task: Task<Result<ExportReport, String>>,
 }
 
 pub struct ExportDialog {
@@ -30,7 +30,7 @@ pub struct ExportDialog {
     images: ImageMode,
     skip_missing: bool,
     running: Option<Running>,
-    picking: Option<Receiver<Option<PathBuf>>>,
+    picking: Option<Task<Option<PathBuf>>>,
     result: Option<Result<String, String>>,
 }
 
@@ -56,18 +56,21 @@ impl ExportDialog {
     }
 
     fn poll(&mut self) {
-        if let Some(rx) = &self.picking
-            && let Ok(answer) = rx.try_recv()
+        if let Some(task) = &mut self.picking
+            && let Some(answer) = task.poll()
         {
             self.picking = None;
-            if let Some(p) = answer {
-                self.out = p.display().to_string();
+            match answer {
+                Ok(Some(p)) => self.out = p.display().to_string(),
+                Ok(None) => {}
+                Err(e) => self.result = Some(Err(e.to_string())),
             }
         }
-        if let Some(r) = &self.running
-            && let Ok(answer) = r.answer.try_recv()
+        if let Some(r) = &mut self.running
+            && let Some(answer) = r.task.poll()
         {
             self.running = None;
+            let answer = answer.map_err(|e| e.to_string()).and_then(|r| r);
             self.result = Some(answer.map(|rep| {
                 format!(
                     "exported {} samples ({} files, {:.1} MB) to {}{}",
@@ -95,13 +98,9 @@ impl ExportDialog {
                 .add_enabled(self.picking.is_none(), egui::Button::new("Browse…"))
                 .clicked()
             {
-                let (tx, rx) = channel();
-                let ctx = ui.ctx().clone();
-                thread::spawn(move || {
-                    let _ = tx.send(rfd::FileDialog::new().pick_folder());
-                    ctx.request_repaint();
-                });
-                self.picking = Some(rx);
+                self.picking = Some(Task::spawn("file-dialog", ui.ctx(), |_| {
+                    rfd::FileDialog::new().pick_folder()
+                }));
             }
         });
         ui.horizontal_wrapped(|ui| {
@@ -170,7 +169,7 @@ impl ExportDialog {
                         .desired_width(360.0),
                 );
                 if ui.button("Cancel").clicked() {
-                    r.cancel.store(true, Ordering::Relaxed);
+                    r.task.cancel();
                 }
             });
             // Keep the bar moving while the worker runs.
@@ -212,20 +211,12 @@ impl ExportDialog {
             OnMissingImage::Fail
         };
         let progress = Arc::new(Progress::new());
-        let cancel = Arc::new(AtomicBool::new(false));
-        let (tx, rx) = channel();
-        let (p, c, ctx) = (progress.clone(), cancel.clone(), ctx.clone());
+        let p = Arc::clone(&progress);
         let out = PathBuf::from(self.out.trim());
-        thread::spawn(move || {
-            let result = export_project(&project, &out, &opts, &p, &c).map_err(|e| e.to_string());
-            let _ = tx.send(result);
-            ctx.request_repaint();
+        let task = Task::spawn("export", ctx, move |r| {
+            export_project(&project, &out, &opts, &p, r.cancel_flag()).map_err(|e| e.to_string())
         });
-        self.running = Some(Running {
-            progress,
-            cancel,
-            answer: rx,
-        });
+        self.running = Some(Running { progress, task });
         self.result = None;
     }
 }

@@ -7,8 +7,6 @@ pub mod charts;
 pub mod export_dialog;
 
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, channel};
-use std::thread;
 
 use egui::{Color32, RichText, Ui};
 
@@ -21,6 +19,8 @@ use crate::core::workflow::Workflow;
 use crate::core::workflow::stats::{self, WorkflowStats};
 
 use export_dialog::ExportDialog;
+
+use super::task::Task;
 
 /// What the maintainer asked of the workflow this frame.
 pub enum DashboardAction {
@@ -46,7 +46,11 @@ pub struct DashboardView {
     /// The statistics for the number of events they were computed at, or the worker
     /// computing them.
     stats: Option<(usize, WorkflowStats)>,
-    computing: Option<(usize, Receiver<WorkflowStats>)>,
+    computing: Option<(usize, Task<WorkflowStats>)>,
+    /// Why the statistics could not be computed (the worker failed), for that event count.
+    stats_error: Option<(usize, String)>,
+    /// The report being written (its message, when done, goes to the status bar).
+    writing_report: Option<Task<DashboardAction>>,
     new_member: String,
     new_roles: [bool; 3],
     settings: Option<Settings>,
@@ -74,23 +78,26 @@ impl DashboardView {
         if self.counts.as_ref().is_none_or(|(n, _)| *n != events) {
             self.counts = Some((events, status::of_workflow(samples, wf)));
         }
-        if let Some((n, rx)) = &self.computing
-            && let Ok(s) = rx.try_recv()
+        if let Some((n, task)) = &mut self.computing
+            && let Some(answer) = task.poll()
         {
-            self.stats = Some((*n, s));
+            let n = *n;
             self.computing = None;
+            match answer {
+                Ok(s) => self.stats = Some((n, s)),
+                Err(e) => self.stats_error = Some((n, e.to_string())),
+            }
         }
         let stale = self.stats.as_ref().is_none_or(|(n, _)| *n != events);
         let started = self.computing.as_ref().is_some_and(|(n, _)| *n == events);
-        if stale && !started {
+        // A computation that failed is not retried until the events change.
+        let failed = self.stats_error.as_ref().is_some_and(|(n, _)| *n == events);
+        if stale && !started && !failed {
             let state = wf.state().clone();
-            let (tx, rx) = channel();
-            let ctx = ctx.clone();
-            thread::spawn(move || {
-                let _ = tx.send(stats::compute(&state, Some(&masks)));
-                ctx.request_repaint();
+            let task = Task::spawn("review-stats", ctx, move |_| {
+                stats::compute(&state, Some(&masks))
             });
-            self.computing = Some((events, rx));
+            self.computing = Some((events, task));
         }
     }
 
@@ -103,6 +110,15 @@ impl DashboardView {
     ) -> Vec<DashboardAction> {
         let mut actions = Vec::new();
         self.refresh(ui.ctx(), wf, project.samples(), project.masks());
+        if let Some(task) = &mut self.writing_report
+            && let Some(answer) = task.poll()
+        {
+            self.writing_report = None;
+            actions.push(answer.unwrap_or_else(|e| DashboardAction::Message {
+                text: format!("report not written: {e}"),
+                error: true,
+            }));
+        }
         let (project_root, project_name) = (project.root(), project.file.name.as_str());
         let maintainer = wf.state().has_role(user, Role::Maintainer);
         ui.horizontal(|ui| {
@@ -122,7 +138,7 @@ impl DashboardView {
             .auto_shrink([false, false])
             .show(ui, |ui| match self.tab {
                 Tab::Progress => self.progress(ui),
-                Tab::Review => self.review_stats(ui, project_name, &mut actions),
+                Tab::Review => self.review_stats(ui, project_name),
                 Tab::Team => self.team(ui, wf, &mut actions),
                 Tab::Export => self.export.show(ui, project_root),
             });
@@ -157,26 +173,35 @@ impl DashboardView {
                     &charts::from_map(&s.votes_per_reviewer),
                 );
             }
-            None => {
+            None => self.stats_pending(ui, "counting per person…"),
+        }
+    }
+
+    /// In place of the statistics: the spinner while they are computed, or why they could
+    /// not be.
+    fn stats_pending(&self, ui: &mut Ui, what: &str) {
+        match &self.stats_error {
+            Some((_, e)) if self.computing.is_none() => {
+                ui.colored_label(
+                    Color32::from_rgb(255, 110, 110),
+                    format!("the review statistics could not be computed: {e}"),
+                );
+            }
+            _ => {
                 ui.horizontal(|ui| {
                     ui.spinner();
-                    ui.label("counting per person…");
+                    ui.label(what);
                 });
             }
         }
     }
 
-    fn review_stats(
-        &mut self,
-        ui: &mut Ui,
-        project_name: &str,
-        actions: &mut Vec<DashboardAction>,
-    ) {
+    fn review_stats(&mut self, ui: &mut Ui, project_name: &str) {
         let Some((_, s)) = &self.stats else {
-            ui.horizontal(|ui| {
-                ui.spinner();
-                ui.label("computing the review statistics (reading every revision's mask)…");
-            });
+            self.stats_pending(
+                ui,
+                "computing the review statistics (reading every revision's mask)…",
+            );
             return;
         };
         let pct = |r: Option<f64>| {
@@ -238,9 +263,10 @@ impl DashboardView {
             let label = ui.label("Report folder");
             ui.add(egui::TextEdit::singleline(&mut self.report_dir).desired_width(360.0))
                 .labelled_by(label.id);
+            let writing = self.writing_report.is_some();
             if ui
                 .add_enabled(
-                    !self.report_dir.trim().is_empty(),
+                    !self.report_dir.trim().is_empty() && !writing,
                     egui::Button::new("Export report"),
                 )
                 .on_hover_text("writes review-report.md and review-report.csv")
@@ -249,12 +275,14 @@ impl DashboardView {
                 let (Some((_, c)), Some((_, s))) = (&self.counts, &self.stats) else {
                     return;
                 };
-                actions.push(write_report(
-                    Path::new(self.report_dir.trim()),
-                    project_name,
-                    c,
-                    s,
-                ));
+                let dir = PathBuf::from(self.report_dir.trim());
+                let files = report_files(&dir, project_name, c, s);
+                self.writing_report = Some(Task::spawn("report-writer", ui.ctx(), move |_| {
+                    write_report(&files)
+                }));
+            }
+            if writing {
+                ui.spinner();
             }
         });
     }
@@ -377,14 +405,14 @@ fn roles_of(flags: [bool; 3]) -> Vec<Role> {
         .collect()
 }
 
-/// Writes `review-report.md` and `review-report.csv` into `dir` (atomically, each).
-fn write_report(
+/// `review-report.md` and `review-report.csv` in `dir`, and their text.
+fn report_files(
     dir: &Path,
     project: &str,
     counts: &StatusCounts,
     stats: &WorkflowStats,
-) -> DashboardAction {
-    let files: [(PathBuf, String); 2] = [
+) -> [(PathBuf, String); 2] {
+    [
         (
             dir.join("review-report.md"),
             stats_report::to_markdown(project, counts, stats),
@@ -393,8 +421,12 @@ fn write_report(
             dir.join("review-report.csv"),
             stats_report::to_csv(counts, stats),
         ),
-    ];
-    for (path, text) in &files {
+    ]
+}
+
+/// Writes the report's files (atomically, each; on the report worker: fsyncs).
+fn write_report(files: &[(PathBuf, String); 2]) -> DashboardAction {
+    for (path, text) in files {
         if let Err(e) = write_atomic(path, text.as_bytes()) {
             return DashboardAction::Message {
                 text: format!("{}: cannot write the report: {e}", path.display()),

@@ -5,10 +5,10 @@
 //! Ctrl+Enter sends back), N / P to skip.
 
 use egui::{
-    Color32, Key, KeyboardShortcut, Modifiers, PointerButton, Rect, RichText, Sense, Stroke,
-    TextureHandle, TextureOptions, Ui, pos2,
+    Color32, PointerButton, Rect, RichText, Sense, Stroke, TextureHandle, TextureOptions, Ui, pos2,
 };
 
+use crate::app::commands::Command;
 use crate::core::mask::Mask;
 use crate::core::sample::Sample;
 use crate::core::workflow::state::VoteRecord;
@@ -27,7 +27,6 @@ use crate::app::counted::counted;
 use super::diff::{ADDED, REMOVED, diff_counts, diff_pixels};
 
 const OUTLINE_COLOUR: Color32 = Color32::from_rgb(255, 210, 0);
-const SEND_BACK: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Enter);
 
 /// How the revision's mask is drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -156,18 +155,14 @@ impl ReviewView {
     /// A, R and Ctrl+Enter (send back with the comment typed), H, O, D and the display
     /// modes; plain letters only while no text field has the keyboard.
     fn keys(&mut self, ui: &Ui, can_vote: bool, actions: &mut Vec<ReviewAction>) {
-        let typing = ui.ctx().egui_wants_keyboard_input();
-        let (accept, send_back, send_typed, hide, fill, outline, diff) = ui.input_mut(|i| {
-            (
-                !typing && i.consume_key(Modifiers::NONE, Key::A),
-                !typing && i.consume_key(Modifiers::NONE, Key::R),
-                i.consume_shortcut(&SEND_BACK),
-                !typing && i.consume_key(Modifiers::NONE, Key::H),
-                !typing && i.consume_key(Modifiers::NONE, Key::Num1),
-                !typing && i.consume_key(Modifiers::NONE, Key::Num2),
-                !typing && i.consume_key(Modifiers::NONE, Key::Num3),
-            )
-        });
+        let ctx = ui.ctx();
+        let accept = Command::Accept.consume(ctx);
+        let send_back = Command::SendBack.consume(ctx);
+        let send_typed = Command::SendBackWithComment.consume(ctx);
+        let hide = Command::ReviewToggleMask.consume(ctx);
+        let fill = Command::ShowFill.consume(ctx);
+        let outline = Command::ShowOutline.consume(ctx);
+        let diff = Command::ShowDiff.consume(ctx);
         if hide {
             self.style.visible = !self.style.visible;
         }
@@ -412,7 +407,7 @@ impl ReviewView {
         let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
         response
             .widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "Review canvas"));
-        let space = ui.input(|i| i.key_down(Key::Space));
+        let space = ui.input(|i| Command::Pan.held(i));
         navigate(ui, &mut self.viewport, &response, rect, size, space);
         let t = self.viewport.transform(rect, size);
         self.transform = Some(t);

@@ -1,0 +1,411 @@
+//! The shell's side of annotating: the filtered queue and the selected sample, which
+//! image is asked for, what mask editing starts from (draft, latest revision, or empty),
+//! submit and category changes through the workflow engine, and the annotate view's
+//! panels and status bar.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::core::category::Category;
+use crate::core::mask::Mask;
+use crate::core::queue::{self, QueueFilter, SampleFacts};
+use crate::core::sample_state::SampleState;
+use crate::core::workflow::notes::last_round_notes;
+use crate::core::workflow::{EventKind, Source};
+
+use super::annotate::view::{Action, AnnotateView, ImageSlot, Start};
+use super::commands::Command;
+use super::draft_flow::{DraftMark, Drafts};
+use super::image_loader::DecodedImage;
+use super::{HistoryPanel, Workspace, queue_view, short_time};
+
+#[derive(Default)]
+pub(super) struct AnnotateFlow {
+    /// The sample shown (index into the project's samples).
+    pub(super) selected: usize,
+    filter: QueueFilter,
+    /// The filtered queue (indices into the project's samples), and what it was built
+    /// from: the filter and the number of events folded.
+    queue: Vec<usize>,
+    queue_for: Option<(QueueFilter, usize)>,
+    /// The view: the image, the mask being edited, tools and overlay style.
+    pub(super) view: AnnotateView,
+}
+
+impl AnnotateFlow {
+    /// The neighbours in the filtered queue, decoded ahead so N and P show at once.
+    fn prefetch_neighbours(&self, ws: &mut Workspace) {
+        let Some(pos) = self.queue.iter().position(|&i| i == self.selected) else {
+            return;
+        };
+        let around = [pos + 1, pos + 2, pos.wrapping_sub(1)];
+        let items = around
+            .iter()
+            .filter_map(|&p| self.queue.get(p))
+            .filter_map(|&i| ws.project.samples().get(i))
+            .map(|s| (s.token.clone(), ws.project.image_path(s)))
+            .collect();
+        ws.loader.prefetch(items);
+    }
+
+    /// Asks for the selected sample's image when the selection changed.
+    pub(super) fn sync_image_request(&mut self, ws: &mut Workspace, drafts: &mut Drafts) {
+        let Some(sample) = ws.project.samples().get(self.selected) else {
+            return;
+        };
+        if self.view.shown.as_deref() != Some(sample.token.as_str()) {
+            let (token, path) = (sample.token.clone(), ws.project.image_path(sample));
+            // What was painted on the sample being left is kept as its draft.
+            drafts.autosave(self.view.editing.as_ref(), true);
+            // The last sample's news (a submit, a refusal) is not this one's.
+            if self.view.shown.is_some() {
+                ws.notice = None;
+            }
+            self.view.switch_to(&token);
+            drafts.mark = None;
+            ws.loader.request(token, path);
+            self.prefetch_neighbours(ws);
+        }
+    }
+
+    /// The loader's answer for `key`: editing starts if it is the sample shown (a late
+    /// answer for a sample no longer shown is dropped).
+    pub(super) fn image_answered(
+        &mut self,
+        ctx: &egui::Context,
+        ws: &mut Workspace,
+        drafts: &mut Drafts,
+        key: &str,
+        result: Result<Arc<DecodedImage>, String>,
+    ) {
+        if self.view.shown.as_deref() != Some(key) {
+            return;
+        }
+        match result {
+            Ok(img) => {
+                let size = [img.width, img.height];
+                let start = start_for(ws, drafts, key, size);
+                self.view.image_ready(ctx, key, size, &img.rgba, start);
+                let edits = self.view.editing.as_ref().map_or(0, |e| e.session.edits());
+                drafts.mark = Some(DraftMark {
+                    token: key.to_string(),
+                    sent_edits: edits,
+                    sent_at: Instant::now(),
+                    saved_at: None,
+                });
+            }
+            Err(message) => self.view.image_failed(message),
+        }
+    }
+
+    fn select(&mut self, ws: &Workspace, index: usize) {
+        if index < ws.project.samples().len() {
+            self.selected = index;
+        }
+    }
+
+    /// Submits the mask on screen as the sample's next revision through the workflow.
+    fn submit(&mut self, ws: &mut Workspace, drafts: &mut Drafts) {
+        let result = self.try_submit(ws, drafts);
+        ws.say_result(result);
+    }
+
+    fn try_submit(&mut self, ws: &mut Workspace, drafts: &mut Drafts) -> Result<String, String> {
+        let wf = ws
+            .workflow
+            .as_mut()
+            .map_err(|e| format!("cannot submit: {e}"))?;
+        let editing = self
+            .view
+            .editing
+            .as_mut()
+            .ok_or("cannot submit: this sample's image is not shown")?;
+        editing.session.end_stroke();
+        let token = editing.session.token().to_string();
+        let category = wf
+            .category_of(&token)
+            .ok_or_else(|| format!("cannot submit: no sample {token} in the workflow"))?;
+        let event = wf
+            .submit(
+                &token,
+                editing.session.mask(),
+                category,
+                Source::Manual,
+                editing.session.elapsed_secs(),
+            )
+            .map_err(|e| format!("not submitted: {e}"))?;
+        let EventKind::Submit { revision, .. } = event.kind else {
+            return Err("the workflow answered a submit with another event".into());
+        };
+        editing.session.submitted(revision);
+        drafts.submitted(&token, editing.session.edits());
+        Ok(format!("submitted revision {revision} of {token}"))
+    }
+
+    fn set_category(&mut self, ws: &mut Workspace, category: Category) {
+        let Some(token) = ws.token_of(self.selected) else {
+            return;
+        };
+        let result = match &mut ws.workflow {
+            Ok(wf) => wf.set_category(&token, category).map_err(|e| e.to_string()),
+            Err(e) => Err(e.clone()),
+        };
+        ws.say_result(
+            result
+                .map(|_| format!("category of {token} set to {}", category.label()))
+                .map_err(|e| format!("category not changed: {e}")),
+        );
+    }
+
+    /// Deletes the current sample's draft and reloads it from its latest revision.
+    fn discard_draft(&mut self, ws: &mut Workspace, drafts: &mut Drafts) {
+        let Some(token) = self
+            .view
+            .editing
+            .as_ref()
+            .map(|e| e.session.token().to_string())
+        else {
+            return;
+        };
+        drafts.discard(&token);
+        // Forget the sample so the next frame loads it afresh (the image is cached).
+        self.view.shown = None;
+        ws.say(format!("discarded your draft of {token}"), false);
+    }
+
+    /// Rebuilds the queue when the filter or the workflow changed since the last build.
+    pub(super) fn refresh_queue(&mut self, ws: &Workspace) {
+        let events = ws
+            .workflow
+            .as_ref()
+            .map(|wf| wf.state().events)
+            .unwrap_or(0);
+        let key = (self.filter.clone(), events);
+        if self.queue_for.as_ref() == Some(&key) {
+            return;
+        }
+        let wf = ws.workflow.as_ref().ok();
+        let user = ws.user.as_str();
+        self.queue = queue::build(
+            ws.project.samples(),
+            |s| {
+                let flow = wf.and_then(|wf| wf.state().sample(&s.token));
+                let state = flow.map(|f| f.state).unwrap_or(SampleState::Unannotated);
+                SampleFacts {
+                    state,
+                    category: wf
+                        .and_then(|wf| wf.category_of(&s.token))
+                        .unwrap_or(s.suggested_category),
+                    own_rework: state == SampleState::NeedsRework
+                        && flow
+                            .and_then(|f| f.latest())
+                            .is_some_and(|r| r.author == user),
+                }
+            },
+            &self.filter,
+        );
+        self.queue_for = Some(key);
+    }
+
+    /// Shortcuts that act on the sample: navigation, undo/redo, submit; then the view's.
+    /// Plain-letter shortcuts stay out of the way while a text field is being typed in.
+    pub(super) fn handle_keys(
+        &mut self,
+        ctx: &egui::Context,
+        ws: &mut Workspace,
+        drafts: &mut Drafts,
+    ) {
+        let next = Command::NextSample.consume(ctx);
+        let prev = Command::PreviousSample.consume(ctx);
+        // Redo first: Ctrl+Z also matches Ctrl+Shift+Z (extra Shift is ignored).
+        let redo = Command::Redo.consume(ctx);
+        let undo = Command::Undo.consume(ctx);
+        let submit = Command::Submit.consume(ctx);
+        // N and P move through the queue as filtered, not through every sample.
+        if let Some(i) = (next || prev)
+            .then(|| queue::step(&self.queue, self.selected, next))
+            .flatten()
+        {
+            self.select(ws, i);
+        }
+        if let Some(e) = &mut self.view.editing {
+            if redo {
+                e.session.redo();
+            } else if undo {
+                e.session.undo();
+            }
+        }
+        self.view.handle_keys(ctx);
+        if submit {
+            self.submit(ws, drafts);
+        }
+    }
+
+    /// The annotate view's part of the status bar.
+    pub(super) fn status(&self, ui: &mut egui::Ui, ws: &Workspace, drafts: &Drafts) {
+        let n = ws.project.samples().len();
+        if let Some(s) = ws.project.samples().get(self.selected) {
+            ui.label(format!("sample {} ({}/{})", s.token, self.selected + 1, n));
+            ui.label(format!("split {}", s.split));
+            if let Ok(wf) = &ws.workflow {
+                ui.label(format!("state {}", wf.state().state_of(&s.token).id()));
+            }
+        }
+        let view = &self.view;
+        if let Some(e) = &view.editing {
+            ui.label(match e.session.base_revision() {
+                Some(r) => format!("revision {r}"),
+                None => "no revision yet".to_string(),
+            });
+        }
+        let image_state = match &view.image {
+            None | Some(ImageSlot::Loading) => "image loading…".to_string(),
+            Some(ImageSlot::Ready(_, [w, h])) => format!("image {w} x {h}"),
+            Some(ImageSlot::Failed(_)) => "image unavailable".to_string(),
+        };
+        ui.label(image_state);
+        if let Some(zoom) = view.zoom() {
+            ui.label(format!("zoom {:.0} %", zoom * 100.0));
+        }
+        let tools = &view.tools;
+        ui.label(if tools.tool.is_brush() {
+            format!("{} {}", tools.tool.label().to_lowercase(), tools.radius)
+        } else {
+            tools.tool.label().to_lowercase()
+        });
+        if let Some([x, y]) = view.hover {
+            ui.label(format!("x {x} y {y}"));
+        }
+        if let (Some(m), Some(e)) = (&drafts.mark, &view.editing) {
+            if !drafts.writes() {
+                ui.label("drafts off (read-only)");
+            } else if e.session.edits() != m.sent_edits {
+                ui.label("draft unsaved");
+            } else if let Some(at) = &m.saved_at {
+                ui.label(format!("draft saved {}", short_time(at)));
+            }
+        }
+    }
+
+    /// The queue on the left and the sample being annotated in the middle.
+    pub(super) fn panels(
+        &mut self,
+        ui: &mut egui::Ui,
+        ws: &mut Workspace,
+        drafts: &mut Drafts,
+        history: &mut HistoryPanel,
+    ) {
+        let mut clicked = None;
+        egui::Panel::left("queue")
+            .default_size(300.0)
+            .show(ui, |ui| {
+                let workflow = ws.workflow.as_ref().ok();
+                let state_of = |token: &str| {
+                    workflow
+                        .map(|wf| wf.state().state_of(token).id())
+                        .unwrap_or("?")
+                };
+                clicked = queue_view::show(
+                    ui,
+                    ws.project.samples(),
+                    &self.queue,
+                    &mut self.filter,
+                    &state_of,
+                    self.selected,
+                );
+            });
+        if let Some(i) = clicked {
+            self.select(ws, i);
+            self.sync_image_request(ws, drafts);
+        }
+        let token = ws.token_of(self.selected);
+        history.show(ui, ws, token.as_deref());
+        let mut actions = Vec::new();
+        egui::CentralPanel::default_margins().show(ui, |ui| {
+            let Some(sample) = ws.project.samples().get(self.selected) else {
+                ui.label("This project has no samples.");
+                return;
+            };
+            let category = ws
+                .workflow
+                .as_ref()
+                .ok()
+                .and_then(|wf| wf.category_of(&sample.token))
+                .unwrap_or(sample.suggested_category);
+            actions = self.view.show(ui, sample, category, ws.read_only());
+        });
+        for action in actions {
+            match action {
+                Action::Submit => self.submit(ws, drafts),
+                Action::SetCategory(c) => self.set_category(ws, c),
+                Action::DiscardDraft => self.discard_draft(ws, drafts),
+                Action::Message { text, error } => ws.say(text, error),
+            }
+        }
+    }
+}
+
+/// Where editing starts: the latest revision's mask (outlined as the previous revision),
+/// or empty at the image size; with the last decided round's notes; a draft left over
+/// (after a crash, a kill or a move to another sample) takes the place of both.
+fn start_for(ws: &mut Workspace, drafts: &mut Drafts, token: &str, size: [u32; 2]) -> Start {
+    let empty = || Mask::new(size[0], size[1]);
+    let Ok(wf) = &ws.workflow else {
+        return Start {
+            mask: empty(),
+            base_revision: None,
+            previous: None,
+            notes: None,
+            time_spent: 0.0,
+            from_draft: false,
+        };
+    };
+    let flow = wf.state().sample(token);
+    let notes = flow.and_then(last_round_notes);
+    let latest = flow.and_then(|f| f.latest());
+    let mut problem = None;
+    let previous = latest.and_then(|r| match wf.masks().get(&r.mask) {
+        Ok(m) if [m.width(), m.height()] == size => Some(m),
+        Ok(m) => {
+            problem = Some(format!(
+                "revision {}'s mask is {} x {}, the image {} x {}; starting empty",
+                r.number,
+                m.width(),
+                m.height(),
+                size[0],
+                size[1]
+            ));
+            None
+        }
+        Err(e) => {
+            problem = Some(format!(
+                "revision {}'s mask cannot be read ({e}); starting empty",
+                r.number
+            ));
+            None
+        }
+    });
+    let base_revision = previous.as_ref().and(latest.map(|r| r.number));
+    let latest_number = latest.map(|r| r.number);
+    if let Some(p) = problem {
+        ws.say(p, true);
+    }
+    if let Some(draft) = drafts.restore(ws, token, size, latest_number) {
+        return Start {
+            mask: draft.mask,
+            base_revision: draft.base_revision,
+            previous,
+            notes,
+            time_spent: draft.time_spent,
+            from_draft: true,
+        };
+    }
+    Start {
+        mask: previous.clone().unwrap_or_else(empty),
+        base_revision,
+        previous,
+        notes,
+        time_spent: 0.0,
+        from_draft: false,
+    }
+}
