@@ -15,6 +15,7 @@ pub mod mask_png;
 pub mod mask_store;
 pub mod metrics;
 pub mod names;
+pub mod new_project;
 pub mod paint;
 pub mod project;
 pub mod proposal_cache;
