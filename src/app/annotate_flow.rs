@@ -17,6 +17,8 @@ use super::annotate::view::{Action, AnnotateView, ImageSlot, Start};
 use super::commands::Command;
 use super::draft_flow::{DraftMark, Drafts};
 use super::image_loader::DecodedImage;
+use super::preannotate_flow::{PreAction, PreannotateFlow};
+use super::proposals::Request;
 use super::{HistoryPanel, Workspace, queue_view, short_time};
 
 #[derive(Default)]
@@ -30,6 +32,10 @@ pub(super) struct AnnotateFlow {
     queue_for: Option<(QueueFilter, usize)>,
     /// The view: the image, the mask being edited, tools and overlay style.
     pub(super) view: AnnotateView,
+    /// The model's proposals: heatmap, threshold, taking one as the mask.
+    pre: PreannotateFlow,
+    /// The selection changed since proposals were last asked for.
+    moved_to_sample: bool,
 }
 
 impl AnnotateFlow {
@@ -46,6 +52,61 @@ impl AnnotateFlow {
             .map(|s| (s.token.clone(), ws.project.image_path(s)))
             .collect();
         ws.loader.prefetch(items);
+    }
+
+    /// The proposal request for queue entry `index`.
+    fn proposal_request(ws: &Workspace, index: usize) -> Option<Request> {
+        let s = ws.project.samples().get(index)?;
+        Some(Request {
+            token: s.token.clone(),
+            image: ws.project.image_path(s),
+            command: s.command.clone(),
+        })
+    }
+
+    /// Asks the model for the shown sample's proposal, then the next two in the queue.
+    fn request_proposals(&mut self, ctx: &egui::Context, ws: &Workspace) {
+        let Some(first) = Self::proposal_request(ws, self.selected) else {
+            return;
+        };
+        let pos = self.queue.iter().position(|&i| i == self.selected);
+        let then = pos
+            .map(|p| {
+                [p + 1, p + 2]
+                    .iter()
+                    .filter_map(|&q| self.queue.get(q))
+                    .filter_map(|&i| Self::proposal_request(ws, i))
+                    .collect()
+            })
+            .unwrap_or_default();
+        self.pre.request(ctx, ws.project.root(), first, then);
+    }
+
+    /// Takes the shown sample's proposal as the mask (one undo step).
+    fn use_proposal(&mut self, ws: &mut Workspace) {
+        if ws.read_only() {
+            ws.say("this window is read-only: the proposal was not taken", true);
+            return;
+        }
+        let Some(e) = &mut self.view.editing else {
+            return;
+        };
+        let token = e.session.token().to_string();
+        let size = [e.session.mask().width(), e.session.mask().height()];
+        match self.pre.take(&token, size) {
+            Some(mask) => {
+                let n = mask.count_foreground();
+                e.session.replace_with(&mask);
+                ws.say(
+                    format!(
+                        "took the model's proposal at threshold {:.2} ({n} pixels); Ctrl+Z undoes it",
+                        self.pre.threshold
+                    ),
+                    false,
+                );
+            }
+            None => ws.say("no proposal for this sample yet: press M first", true),
+        }
     }
 
     /// Asks for the selected sample's image when the selection changed.
@@ -65,6 +126,7 @@ impl AnnotateFlow {
             drafts.mark = None;
             ws.loader.request(token, path);
             self.prefetch_neighbours(ws);
+            self.moved_to_sample = true;
         }
     }
 
@@ -125,15 +187,17 @@ impl AnnotateFlow {
         let category = wf
             .category_of(&token)
             .ok_or_else(|| format!("cannot submit: no sample {token} in the workflow"))?;
+        let source = self.pre.source_of(&token, editing.session.mask());
         let event = wf
             .submit(
                 &token,
                 editing.session.mask(),
                 category,
-                Source::Manual,
+                source,
                 editing.session.elapsed_secs(),
             )
             .map_err(|e| format!("not submitted: {e}"))?;
+        self.pre.submitted(&token);
         let EventKind::Submit { revision, .. } = event.kind else {
             return Err("the workflow answered a submit with another event".into());
         };
@@ -221,6 +285,8 @@ impl AnnotateFlow {
         let redo = Command::Redo.consume(ctx);
         let undo = Command::Undo.consume(ctx);
         let submit = Command::Submit.consume(ctx);
+        let preannotate = Command::Preannotate.consume(ctx);
+        let use_proposal = Command::UseProposal.consume(ctx);
         // N and P move through the queue as filtered, not through every sample.
         if let Some(i) = (next || prev)
             .then(|| queue::step(&self.queue, self.selected, next))
@@ -236,6 +302,12 @@ impl AnnotateFlow {
             }
         }
         self.view.handle_keys(ctx);
+        if preannotate {
+            self.request_proposals(ctx, ws);
+        }
+        if use_proposal {
+            self.use_proposal(ws);
+        }
         if submit {
             self.submit(ws, drafts);
         }
@@ -320,12 +392,21 @@ impl AnnotateFlow {
         }
         let token = ws.token_of(self.selected);
         history.show(ui, ws, token.as_deref());
+        let ctx = ui.ctx().clone();
+        self.pre.poll(&ctx);
+        if std::mem::take(&mut self.moved_to_sample) && self.pre.active() {
+            self.request_proposals(&ctx, ws);
+        }
         let mut actions = Vec::new();
+        let mut pre_action = PreAction::None;
+        let can_edit = !ws.read_only();
         egui::CentralPanel::default_margins().show(ui, |ui| {
             let Some(sample) = ws.project.samples().get(self.selected) else {
                 ui.label("This project has no samples.");
                 return;
             };
+            pre_action = self.pre.toolbar(ui, &sample.token, can_edit);
+            self.view.heatmap = self.pre.heatmap_for(ui.ctx(), &sample.token);
             let category = ws
                 .workflow
                 .as_ref()
@@ -334,6 +415,15 @@ impl AnnotateFlow {
                 .unwrap_or(sample.suggested_category);
             actions = self.view.show(ui, sample, category, ws.read_only());
         });
+        match pre_action {
+            PreAction::None => {}
+            PreAction::Request => self.request_proposals(&ctx, ws),
+            PreAction::Cancel => {
+                self.pre.cancel();
+                ws.say("pre-annotation cancelled", false);
+            }
+            PreAction::UseProposal => self.use_proposal(ws),
+        }
         for action in actions {
             match action {
                 Action::Submit => self.submit(ws, drafts),

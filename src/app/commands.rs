@@ -156,6 +156,8 @@ commands! {
     ToggleMask = (Annotate, "hide or show the mask", [press(Key::H)]),
     ToggleOutline = (Annotate, "hide or show the last revision's outline", [press(Key::O)]),
     Submit = (Annotate, "submit the mask for review", [ctrl(Key::Enter)]),
+    Preannotate = (Annotate, "pre-annotate with the model (and the next samples)", [press(Key::M)]),
+    UseProposal = (Annotate, "take the model's proposal as the mask (one undo step)", [press(Key::U)]),
 
     Accept = (Review, "accept the revision", [press(Key::A)]),
     SendBack = (Review, "send back (asks for a comment)", [press(Key::R)]),

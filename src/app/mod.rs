@@ -18,6 +18,8 @@ mod draft_writer;
 mod history_view;
 pub mod image_loader;
 pub mod prefs;
+mod preannotate_flow;
+pub mod proposals;
 mod queue_view;
 pub mod review;
 mod review_flow;

@@ -85,10 +85,6 @@ struct Report {
     seconds: f64,
 }
 
-/// The shipped demo model (`assets/models/demo.model`), when no model is named.
-pub fn default_model() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/models/demo.model")
-}
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
     let state = parse_state(&a.state)?;
@@ -112,7 +108,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         },
         &filter,
     );
-    let model_path = a.model.clone().unwrap_or_else(default_model);
+    let model_path = a
+        .model
+        .clone()
+        .unwrap_or_else(crate::model::preannotate::shipped_demo_model);
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
     let mut pre = Preannotator::open(&model_path, device)
         .with_context(|| format!("loading the model {}", model_path.display()))?;

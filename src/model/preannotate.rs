@@ -22,6 +22,12 @@ use super::text_encoder::Words;
 /// one's ~13 MB at 448.
 pub const DEFAULT_CACHE_BYTES: usize = 256 << 20;
 
+/// The demo model shipped with regseg (`assets/models/demo.model`), what pre-annotation
+/// uses when a project names none.
+pub fn shipped_demo_model() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/demo.model")
+}
+
 /// A loaded model ready to propose masks.
 pub struct Preannotator {
     kind: Kind_,

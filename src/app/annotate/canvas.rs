@@ -51,6 +51,8 @@ pub struct Layers<'a> {
     pub size: [u32; 2],
     pub overlay: &'a mut OverlayTexture,
     pub outline: Option<TextureId>,
+    /// The model's proposal as a heatmap (S x S, stretched over the image).
+    pub heatmap: Option<TextureId>,
     pub style: OverlayStyle,
     /// The image as RGB, for the colour fill.
     pub rgb: &'a [u8],
@@ -118,6 +120,9 @@ pub fn show(
     let uv = Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0));
     painter.rect_filled(rect, 0.0, Color32::from_gray(24));
     painter.image(layers.image, image_rect, uv, Color32::WHITE);
+    if let Some(heatmap) = layers.heatmap {
+        painter.image(heatmap, image_rect, uv, Color32::WHITE);
+    }
     if layers.style.visible {
         painter.image(layers.overlay.id(), image_rect, uv, layers.style.tint());
     }

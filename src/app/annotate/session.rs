@@ -157,6 +157,25 @@ impl EditSession {
         self.edit(|m, r| fill::fill_similar_colour(m, r, rgb, x, y, tolerance, value))
     }
 
+    /// Replaces the whole mask with `with` (a model's proposal), as one undo step; false
+    /// when the size differs or nothing would change.
+    pub fn replace_with(&mut self, with: &Mask) -> bool {
+        if (with.width(), with.height()) != (self.mask.width(), self.mask.height())
+            || with.as_bytes() == self.mask.as_bytes()
+        {
+            return false;
+        }
+        self.edit(|m, r| {
+            let all = m.full_rect();
+            r.touch(m, all);
+            for y in 0..m.height() {
+                m.row_mut(y).copy_from_slice(with.row(y));
+            }
+            m.mark_dirty(all);
+        });
+        true
+    }
+
     /// Clears the whole mask (undoable like any stroke); false if it was already empty.
     pub fn clear(&mut self) -> bool {
         if self.mask.count_foreground() == 0 {

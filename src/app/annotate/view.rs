@@ -76,6 +76,8 @@ pub struct AnnotateView {
     pub transform: Option<ImageTransform>,
     pub canvas_rect: Option<Rect>,
     pub hover: Option<[u32; 2]>,
+    /// The model's proposal to draw over the image this frame (set by the shell).
+    pub heatmap: Option<egui::TextureId>,
 }
 
 impl AnnotateView {
@@ -277,6 +279,7 @@ impl AnnotateView {
                         size: *size,
                         overlay: &mut editing.overlay,
                         outline: editing.outline.as_ref().map(|t| t.id()),
+                        heatmap: self.heatmap,
                         style: self.style,
                         rgb: &editing.rgb,
                         pins: &editing.pins,

@@ -1,0 +1,270 @@
+//! Pre-annotation in the annotate view: **Pre-annotate** (M) asks the model for the shown
+//! sample's proposal (and the next samples' in the queue, so they are ready on N); the
+//! answer shows as a heatmap over the image with a threshold slider; **Use as mask** (U)
+//! takes `p > threshold` as the mask, one undo step, to edit with every tool. A submit of
+//! a sample whose mask started from a proposal records the model, the threshold and the
+//! share of pixels changed by hand.
+//!
+//! The model is the project's `models/preannotate.model` when there is one, else the
+//! shipped demo model (`assets/models/demo.model`); the worker (`proposals.rs`) loads it
+//! on the first request.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use egui::{TextureHandle, TextureOptions};
+
+use crate::core::mask::Mask;
+use crate::core::proposal_cache::ProbabilityMap;
+use crate::core::sample_project::data_home;
+use crate::core::workflow::Source;
+
+use super::proposals::{self, Proposal, Proposals, Request};
+use super::task::waker;
+
+/// A proposal taken as the mask, for the submit's record.
+struct Taken {
+    digest: String,
+    threshold: f32,
+    mask: Mask,
+}
+
+/// What the toolbar asks for this frame.
+#[derive(Debug, PartialEq)]
+pub(super) enum PreAction {
+    None,
+    /// Ask for the shown sample (and its neighbours).
+    Request,
+    Cancel,
+    UseProposal,
+}
+
+pub(super) struct PreannotateFlow {
+    proposals: Option<Proposals>,
+    /// Once asked for, moving to another sample asks for its proposal too.
+    active: bool,
+    pub(super) threshold: f32,
+    pub(super) show_heatmap: bool,
+    /// The heatmap texture of the shown sample, and the threshold it was drawn for.
+    heatmap: Option<(String, f32, TextureHandle)>,
+    taken: HashMap<String, Taken>,
+}
+
+impl Default for PreannotateFlow {
+    fn default() -> Self {
+        PreannotateFlow {
+            proposals: None,
+            active: false,
+            threshold: 0.5,
+            show_heatmap: true,
+            heatmap: None,
+            taken: HashMap::new(),
+        }
+    }
+}
+
+/// The model the app pre-annotates with for a project.
+pub fn model_for(project_root: &Path) -> std::path::PathBuf {
+    let own = project_root.join("models/preannotate.model");
+    if own.is_file() {
+        own
+    } else {
+        crate::model::preannotate::shipped_demo_model()
+    }
+}
+
+impl PreannotateFlow {
+    /// Takes the worker's answers; starts the worker on first use.
+    pub(super) fn poll(&mut self, ctx: &egui::Context) {
+        if let Some(p) = &mut self.proposals {
+            let before = p.default_threshold;
+            p.poll();
+            if before.is_none()
+                && let Some(t) = p.default_threshold
+            {
+                self.threshold = t as f32;
+            }
+            if p.busy() {
+                // The spinner and elapsed time move while the worker runs.
+                ctx.request_repaint_after(std::time::Duration::from_millis(100));
+            }
+        }
+    }
+
+    /// Asks for `first` (the shown sample) and `then` (its neighbours).
+    pub(super) fn request(
+        &mut self,
+        ctx: &egui::Context,
+        project_root: &Path,
+        first: Request,
+        then: Vec<Request>,
+    ) {
+        self.active = true;
+        let p = self.proposals.get_or_insert_with(|| {
+            Proposals::start(
+                model_for(project_root),
+                data_home().join("proposals"),
+                waker(ctx),
+            )
+        });
+        p.request(Some(first), then);
+    }
+
+    /// Whether moving to a sample should ask for its proposal.
+    pub(super) fn active(&self) -> bool {
+        self.active
+    }
+
+    pub(super) fn cancel(&mut self) {
+        if let Some(p) = &mut self.proposals {
+            p.cancel();
+        }
+        self.active = false;
+    }
+
+    fn proposal(&self, token: &str) -> Option<&Proposal> {
+        self.proposals.as_ref()?.by_token.get(token)
+    }
+
+    /// The shown sample's ready map, if any.
+    pub(super) fn ready_map(&self, token: &str) -> Option<&ProbabilityMap> {
+        match self.proposal(token)? {
+            Proposal::Ready { map, .. } => Some(map),
+            _ => None,
+        }
+    }
+
+    /// The heatmap texture to draw over `token`'s image (remade when the threshold moves).
+    pub(super) fn heatmap_for(
+        &mut self,
+        ctx: &egui::Context,
+        token: &str,
+    ) -> Option<egui::TextureId> {
+        if !self.show_heatmap {
+            return None;
+        }
+        let map = self.ready_map(token)?.clone();
+        let stale = !matches!(&self.heatmap, Some((t, th, _)) if t == token && *th == self.threshold);
+        if stale {
+            let rgba = proposals::heatmap_rgba(&map, self.threshold);
+            let image = egui::ColorImage::from_rgba_unmultiplied([map.size, map.size], &rgba);
+            let tex = ctx.load_texture(format!("heatmap:{token}"), image, TextureOptions::LINEAR);
+            self.heatmap = Some((token.to_string(), self.threshold, tex));
+        }
+        self.heatmap.as_ref().map(|(_, _, t)| t.id())
+    }
+
+    /// The proposal as a mask of `size`, remembered for the submit.
+    pub(super) fn take(&mut self, token: &str, size: [u32; 2]) -> Option<Mask> {
+        let digest = self.proposals.as_ref()?.digest.clone()?;
+        let map = self.ready_map(token)?;
+        let mask = proposals::mask_from(map, self.threshold, size[0], size[1]);
+        self.taken.insert(
+            token.to_string(),
+            Taken {
+                digest,
+                threshold: self.threshold,
+                mask: mask.clone(),
+            },
+        );
+        Some(mask)
+    }
+
+    /// Where a submitted mask came from: the model, if its proposal was taken for this
+    /// sample (with the share of pixels changed since), else by hand.
+    pub(super) fn source_of(&self, token: &str, submitted: &Mask) -> Source {
+        match self.taken.get(token) {
+            Some(t) if t.mask.width() == submitted.width() && t.mask.height() == submitted.height() => {
+                let changed = t
+                    .mask
+                    .as_bytes()
+                    .iter()
+                    .zip(submitted.as_bytes())
+                    .filter(|(a, b)| a != b)
+                    .count();
+                let total = submitted.as_bytes().len().max(1);
+                Source::Model {
+                    id: t.digest.clone(),
+                    edited: changed as f64 / total as f64,
+                    threshold: Some(f64::from(t.threshold)),
+                }
+            }
+            _ => Source::Manual,
+        }
+    }
+
+    /// After a submit: the next revision starts from the submitted mask, not the proposal.
+    pub(super) fn submitted(&mut self, token: &str) {
+        self.taken.remove(token);
+    }
+
+    /// The model bar above the canvas: Pre-annotate / Cancel, what the model is doing,
+    /// the heatmap switch, the threshold and Use as mask.
+    pub(super) fn toolbar(&mut self, ui: &mut egui::Ui, token: &str, can_edit: bool) -> PreAction {
+        let mut action = PreAction::None;
+        ui.horizontal(|ui| {
+            let state = self.proposal(token).cloned();
+            let running = matches!(state, Some(Proposal::Queued | Proposal::Running { .. }));
+            if running {
+                ui.spinner();
+                let what = match &state {
+                    Some(Proposal::Running { since }) => {
+                        format!("the model is working ({:.1} s)", since.elapsed().as_secs_f32())
+                    }
+                    _ => "waiting for the model…".to_string(),
+                };
+                ui.label(what);
+                if ui
+                    .button("Cancel")
+                    .on_hover_text("Stop pre-annotating: nothing half-done is kept")
+                    .clicked()
+                {
+                    action = PreAction::Cancel;
+                }
+            } else if ui
+                .button("Pre-annotate (M)")
+                .on_hover_text("Ask the model for this sample's region (and the next samples')")
+                .clicked()
+            {
+                action = PreAction::Request;
+            }
+            match &state {
+                Some(Proposal::Ready {
+                    seconds, from_disk, ..
+                }) => {
+                    ui.label(if *from_disk {
+                        "proposal ready (cached)".to_string()
+                    } else {
+                        format!("proposal ready ({seconds:.2} s)")
+                    });
+                    ui.checkbox(&mut self.show_heatmap, "heatmap");
+                    ui.add(
+                        egui::Slider::new(&mut self.threshold, 0.05..=0.95)
+                            .step_by(0.05)
+                            .text("threshold"),
+                    )
+                    .on_hover_text("Pixels above this probability become the mask");
+                    let use_it = ui.add_enabled(can_edit, egui::Button::new("Use as mask (U)"));
+                    let use_it = if can_edit {
+                        use_it.on_hover_text("Replace the mask with p > threshold (one undo step)")
+                    } else {
+                        use_it.on_disabled_hover_text("This window cannot edit the mask (read-only)")
+                    };
+                    if use_it.clicked() {
+                        action = PreAction::UseProposal;
+                    }
+                }
+                Some(Proposal::Failed(why)) => {
+                    ui.colored_label(ui.visuals().error_fg_color, format!("pre-annotation failed: {why}"));
+                }
+                _ => {}
+            }
+            if let Some(e) = self.proposals.as_ref().and_then(|p| p.model_error.as_ref())
+                && !matches!(state, Some(Proposal::Failed(_)))
+            {
+                ui.colored_label(ui.visuals().error_fg_color, e);
+            }
+        });
+        action
+    }
+}
