@@ -60,10 +60,12 @@ fn demo(c: &mut Criterion) {
     group.bench_function("demo_224_cold", |b| {
         b.iter(|| {
             pre.clear_cache();
-            pre.propose(&img, "scene", "park behind the red van").unwrap()
+            pre.propose(&img, "scene", "park behind the red van")
+                .unwrap()
         })
     });
-    pre.propose(&img, "scene", "park behind the red van").unwrap();
+    pre.propose(&img, "scene", "park behind the red van")
+        .unwrap();
     group.bench_function("demo_224_features_cached", |b| {
         b.iter(|| pre.propose(&img, "scene", "follow the bus").unwrap())
     });

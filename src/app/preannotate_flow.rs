@@ -144,7 +144,8 @@ impl PreannotateFlow {
             return None;
         }
         let map = self.ready_map(token)?.clone();
-        let stale = !matches!(&self.heatmap, Some((t, th, _)) if t == token && *th == self.threshold);
+        let stale =
+            !matches!(&self.heatmap, Some((t, th, _)) if t == token && *th == self.threshold);
         if stale {
             let rgba = proposals::heatmap_rgba(&map, self.threshold);
             let image = egui::ColorImage::from_rgba_unmultiplied([map.size, map.size], &rgba);
@@ -174,7 +175,9 @@ impl PreannotateFlow {
     /// sample (with the share of pixels changed since), else by hand.
     pub(super) fn source_of(&self, token: &str, submitted: &Mask) -> Source {
         match self.taken.get(token) {
-            Some(t) if t.mask.width() == submitted.width() && t.mask.height() == submitted.height() => {
+            Some(t)
+                if t.mask.width() == submitted.width() && t.mask.height() == submitted.height() =>
+            {
                 let changed = t
                     .mask
                     .as_bytes()
@@ -209,7 +212,10 @@ impl PreannotateFlow {
                 ui.spinner();
                 let what = match &state {
                     Some(Proposal::Running { since }) => {
-                        format!("the model is working ({:.1} s)", since.elapsed().as_secs_f32())
+                        format!(
+                            "the model is working ({:.1} s)",
+                            since.elapsed().as_secs_f32()
+                        )
                     }
                     _ => "waiting for the model…".to_string(),
                 };
@@ -248,14 +254,18 @@ impl PreannotateFlow {
                     let use_it = if can_edit {
                         use_it.on_hover_text("Replace the mask with p > threshold (one undo step)")
                     } else {
-                        use_it.on_disabled_hover_text("This window cannot edit the mask (read-only)")
+                        use_it
+                            .on_disabled_hover_text("This window cannot edit the mask (read-only)")
                     };
                     if use_it.clicked() {
                         action = PreAction::UseProposal;
                     }
                 }
                 Some(Proposal::Failed(why)) => {
-                    ui.colored_label(ui.visuals().error_fg_color, format!("pre-annotation failed: {why}"));
+                    ui.colored_label(
+                        ui.visuals().error_fg_color,
+                        format!("pre-annotation failed: {why}"),
+                    );
                 }
                 _ => {}
             }

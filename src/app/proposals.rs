@@ -35,11 +35,16 @@ pub struct Request {
 #[derive(Clone, Debug)]
 pub enum Answer {
     /// The model is loaded: its file's SHA-256 and its default threshold.
-    Model { digest: String, threshold: f64 },
+    Model {
+        digest: String,
+        threshold: f64,
+    },
     /// The model could not be loaded (every request fails until another is chosen).
     ModelFailed(String),
     /// Working on `token`.
-    Started { token: String },
+    Started {
+        token: String,
+    },
     Ready {
         token: String,
         command: String,
@@ -48,14 +53,19 @@ pub enum Answer {
         seconds: f64,
         from_disk: bool,
     },
-    Failed { token: String, message: String },
+    Failed {
+        token: String,
+        message: String,
+    },
 }
 
 /// What the annotate view knows about one sample's proposal.
 #[derive(Clone, Debug)]
 pub enum Proposal {
     Queued,
-    Running { since: Instant },
+    Running {
+        since: Instant,
+    },
     Ready {
         command: String,
         map: Arc<ProbabilityMap>,
@@ -94,8 +104,11 @@ impl Proposals {
         let generation = Arc::new(AtomicU64::new(0));
         let (nudge, woken) = channel();
         let worker = {
-            let (requests, generation, model) =
-                (Arc::clone(&requests), Arc::clone(&generation), model.clone());
+            let (requests, generation, model) = (
+                Arc::clone(&requests),
+                Arc::clone(&generation),
+                model.clone(),
+            );
             Task::spawn_waking("preannotate", wake, move |r: &Reporter<Answer>| {
                 work(&model, &cache_root, &requests, &generation, &woken, r)
             })
@@ -295,12 +308,14 @@ fn work(
                 continue;
             }
         };
-        let gen = generation.load(Ordering::SeqCst);
+        let asked_at = generation.load(Ordering::SeqCst);
         r.progress(Answer::Started {
             token: req.token.clone(),
         });
-        let answer = propose_one(pre, cache, &req, || generation.load(Ordering::SeqCst) != gen);
-        if generation.load(Ordering::SeqCst) != gen {
+        let answer = propose_one(pre, cache, &req, || {
+            generation.load(Ordering::SeqCst) != asked_at
+        });
+        if generation.load(Ordering::SeqCst) != asked_at {
             continue;
         }
         if !r.progress(answer) {
@@ -380,7 +395,11 @@ pub fn heatmap_rgba(map: &ProbabilityMap, threshold: f32) -> Vec<u8> {
     for &p in &map.values {
         let p = p.clamp(0.0, 1.0);
         let above = p > threshold;
-        let (r, g, b) = if above { (255, 190, 40) } else { (255, 60, 160) };
+        let (r, g, b) = if above {
+            (255, 190, 40)
+        } else {
+            (255, 60, 160)
+        };
         let a = (p * 200.0) as u8;
         out.extend_from_slice(&[r, g, b, a]);
     }

@@ -232,7 +232,10 @@ pub struct Worst {
 
 /// The evaluated samples the model did worst on first (the pointing game's misses, by how
 /// far the best ground-truth pixel ranks), at most 50.
-pub fn worst_first(r: &EvalResult, samples: &[crate::model::train::data::DataSample]) -> Vec<Worst> {
+pub fn worst_first(
+    r: &EvalResult,
+    samples: &[crate::model::train::data::DataSample],
+) -> Vec<Worst> {
     let mut o: Vec<_> = r.outcomes.iter().filter(|o| !o.hit).collect();
     o.sort_by_key(|o| std::cmp::Reverse(o.gt_rank));
     o.into_iter()

@@ -85,7 +85,6 @@ struct Report {
     seconds: f64,
 }
 
-
 pub fn run(a: &Args) -> anyhow::Result<()> {
     let state = parse_state(&a.state)?;
     if let Some(t) = a.threads {
@@ -144,7 +143,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         let bytes = match std::fs::read(&path) {
             Ok(b) => b,
             Err(e) => {
-                report.failed.push(format!("{}: {}: {e}", sample.token, path.display()));
+                report
+                    .failed
+                    .push(format!("{}: {}: {e}", sample.token, path.display()));
                 continue;
             }
         };

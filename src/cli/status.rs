@@ -123,7 +123,11 @@ fn stats_text(s: &WorkflowStats) -> String {
     if !s.preannotated.is_empty() {
         t += "  pre-annotated revisions per annotator (mean share of pixels changed by hand):\n";
         for (who, u) in &s.preannotated {
-            t += &format!("    {who:<16} {} ({} revisions)\n", pct(u.mean_edited), u.revisions);
+            t += &format!(
+                "    {who:<16} {} ({} revisions)\n",
+                pct(u.mean_edited),
+                u.revisions
+            );
         }
         let r = &s.preannotated_first_round_acceptance;
         t += &format!(

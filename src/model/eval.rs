@@ -95,7 +95,9 @@ impl SampleOutcome {
 
     /// Whether pixel `i` (at S x S) is in the ground truth.
     pub fn in_gt(&self, i: usize) -> bool {
-        self.gt_bits.get(i / 64).is_some_and(|w| w >> (i % 64) & 1 == 1)
+        self.gt_bits
+            .get(i / 64)
+            .is_some_and(|w| w >> (i % 64) & 1 == 1)
     }
 }
 

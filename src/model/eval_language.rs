@@ -84,8 +84,7 @@ pub fn two_command_pairs(
     groups: &[Vec<usize>],
     outcomes: &[SampleOutcome],
 ) -> PairReport {
-    let by_index: BTreeMap<usize, &SampleOutcome> =
-        outcomes.iter().map(|o| (o.index, o)).collect();
+    let by_index: BTreeMap<usize, &SampleOutcome> = outcomes.iter().map(|o| (o.index, o)).collect();
     let mut r = PairReport::default();
     for g in groups {
         for (a_pos, &a) in g.iter().enumerate() {

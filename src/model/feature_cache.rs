@@ -175,7 +175,10 @@ mod tests {
             grayscale: true,
             ..key("a")
         };
-        assert!(c.get(&gray).is_none(), "the grayscale variant is its own entry");
+        assert!(
+            c.get(&gray).is_none(),
+            "the grayscale variant is its own entry"
+        );
         assert_eq!(c.bytes(), 2 * one);
         assert_eq!(c.stats(), (2, 2));
     }

@@ -43,7 +43,11 @@ fn tiny_model(path: &Path) {
 
 fn scene(w: u32, h: u32) -> image::RgbImage {
     image::RgbImage::from_fn(w, h, |x, y| {
-        image::Rgb([(x * 255 / w) as u8, (y * 255 / h) as u8, ((x ^ y) % 256) as u8])
+        image::Rgb([
+            (x * 255 / w) as u8,
+            (y * 255 / h) as u8,
+            ((x ^ y) % 256) as u8,
+        ])
     })
 }
 
@@ -76,7 +80,9 @@ fn cached_features_give_the_cold_proposal_and_serve_a_second_command() {
     assert_eq!(pre.cache().len(), 1);
     assert_eq!(pre.cache().stats(), (2, 1));
     // Another image is a miss.
-    let p = pre.propose(&scene(100, 100), "img-2", "follow the bus").unwrap();
+    let p = pre
+        .propose(&scene(100, 100), "img-2", "follow the bus")
+        .unwrap();
     assert!(!p.features_cached);
 }
 
@@ -96,12 +102,24 @@ fn preannotate_fills_the_cache_and_refuses_a_bad_model() {
     let data = dir.path().join("synth");
     let project = dir.path().join("p");
     let (d, p) = (data.to_str().unwrap(), project.to_str().unwrap());
-    ok(&run(&home, &["synth", "--out", d, "--scenes", "2", "--seed", "3", "--size", "160x90", "--split", "val"]));
     ok(&run(
         &home,
         &[
-            "import", "talk2car", "--commands", &format!("{d}/val_commands.json"), "--images",
-            &format!("{d}/imgs"), "--out", p,
+            "synth", "--out", d, "--scenes", "2", "--seed", "3", "--size", "160x90", "--split",
+            "val",
+        ],
+    ));
+    ok(&run(
+        &home,
+        &[
+            "import",
+            "talk2car",
+            "--commands",
+            &format!("{d}/val_commands.json"),
+            "--images",
+            &format!("{d}/imgs"),
+            "--out",
+            p,
         ],
     ));
     let model = dir.path().join("tiny.model");
@@ -117,7 +135,10 @@ fn preannotate_fills_the_cache_and_refuses_a_bad_model() {
     assert_eq!(first["computed"].as_u64(), Some(n), "{first}");
     assert!(first["failed"].as_array().unwrap().is_empty(), "{first}");
     // Talk2Car keeps one image copy per command: identical bytes share features.
-    assert!(first["features_reused"].as_u64().unwrap() >= n - 2, "{first}");
+    assert!(
+        first["features_reused"].as_u64().unwrap() >= n - 2,
+        "{first}"
+    );
     let again: serde_json::Value = serde_json::from_str(&ok(&run(
         &home,
         &["preannotate", p, "--model", m, "--state", "all", "--json"],
@@ -138,7 +159,10 @@ fn preannotate_fills_the_cache_and_refuses_a_bad_model() {
     let bad = dir.path().join("bad.model");
     std::fs::write(&bad, b"not a model").unwrap();
     let home2 = dir.path().join("home2");
-    let out = run(&home2, &["preannotate", p, "--model", bad.to_str().unwrap()]);
+    let out = run(
+        &home2,
+        &["preannotate", p, "--model", bad.to_str().unwrap()],
+    );
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.model"), "{err}");

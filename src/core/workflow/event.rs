@@ -210,7 +210,8 @@ mod tests {
         let json = serde_json::to_string(&src).unwrap();
         assert!(json.contains(r#""threshold":0.4"#), "{json}");
         assert_eq!(serde_json::from_str::<Source>(&json).unwrap(), src);
-        let old: Source = serde_json::from_str(r#"{"type":"model","id":"rnr-v1","edited":0.12}"#).unwrap();
+        let old: Source =
+            serde_json::from_str(r#"{"type":"model","id":"rnr-v1","edited":0.12}"#).unwrap();
         assert_eq!(
             old,
             Source::Model {
