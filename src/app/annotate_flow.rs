@@ -54,6 +54,10 @@ impl AnnotateFlow {
         ws.loader.prefetch(items);
     }
 
+    pub(super) fn set_proposal_cache(&mut self, dir: std::path::PathBuf) {
+        self.pre.cache_root = Some(dir);
+    }
+
     /// The proposal request for queue entry `index`.
     fn proposal_request(ws: &Workspace, index: usize) -> Option<Request> {
         let s = ws.project.samples().get(index)?;

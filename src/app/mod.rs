@@ -337,6 +337,11 @@ impl RegsegApp {
         self.annotate.view.transform
     }
 
+    /// Keeps model proposals under `dir` instead of the data home's `proposals/` (tests).
+    pub fn set_proposal_cache(&mut self, dir: std::path::PathBuf) {
+        self.annotate.set_proposal_cache(dir);
+    }
+
     pub fn tools(&self) -> &Tools {
         &self.annotate.view.tools
     }

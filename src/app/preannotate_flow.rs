@@ -48,6 +48,8 @@ pub(super) struct PreannotateFlow {
     /// The heatmap texture of the shown sample, and the threshold it was drawn for.
     heatmap: Option<(String, f32, TextureHandle)>,
     taken: HashMap<String, Taken>,
+    /// Where proposals are cached (default: the data home's `proposals/`).
+    pub(super) cache_root: Option<std::path::PathBuf>,
 }
 
 impl Default for PreannotateFlow {
@@ -59,6 +61,7 @@ impl Default for PreannotateFlow {
             show_heatmap: true,
             heatmap: None,
             taken: HashMap::new(),
+            cache_root: None,
         }
     }
 }
@@ -100,12 +103,12 @@ impl PreannotateFlow {
         then: Vec<Request>,
     ) {
         self.active = true;
+        let cache_root = self
+            .cache_root
+            .clone()
+            .unwrap_or_else(|| data_home().join("proposals"));
         let p = self.proposals.get_or_insert_with(|| {
-            Proposals::start(
-                model_for(project_root),
-                data_home().join("proposals"),
-                waker(ctx),
-            )
+            Proposals::start(model_for(project_root), cache_root, waker(ctx))
         });
         p.request(Some(first), then);
     }

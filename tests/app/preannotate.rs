@@ -1,0 +1,157 @@
+//! Pre-annotation in the annotate view, on the real app: M asks the model while frames
+//! keep coming, the heatmap and threshold show, U takes the proposal as the mask (one
+//! undo step), the submit records the model; Cancel keeps no half result; a broken
+//! model file says which file and why.
+
+use std::path::Path;
+
+use egui::Key;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use regseg::app::RegsegApp;
+use regseg::app::proposals::mask_from;
+use regseg::core::project::{Project, Role};
+use regseg::core::proposal_cache::ProposalCache;
+use regseg::model::config::{Embedding, ModelConfig};
+use regseg::model::layers::InitMode;
+use regseg::model::model_file::{Model, Provenance};
+use regseg::model::net::Net;
+use regseg::model::preannotate::image_hash;
+use regseg::model::vocab::Vocabulary;
+use sha2::Digest;
+use tch::Device;
+
+use crate::common::app::{shows, step_until, two_grey_samples};
+
+/// A small TBM (random weights, seeded) as the project's pre-annotation model.
+fn write_model(project_root: &Path) -> String {
+    let mut c = ModelConfig::demo();
+    c.channels = 16;
+    c.heads = 4;
+    c.ff_dim = 32;
+    c.aspp_channels = 16;
+    c.head_widths = [16, 8, 8];
+    c.preprocessing.image_size = 64;
+    c.preprocessing.max_words = 8;
+    let words: Vec<String> = [
+        "park", "behind", "the", "grey", "van", "follow", "white", "car",
+    ]
+    .iter()
+    .map(|w| w.to_string())
+    .collect();
+    let vocab = Vocabulary::learned(words, 300);
+    c.embedding = Embedding::Learned {
+        vocab_size: vocab.len() as i64,
+    };
+    tch::manual_seed(11);
+    let net = Net::new(&c, Device::Cpu, InitMode::Random).unwrap();
+    let path = project_root.join("models/preannotate.model");
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    Model::new(net, vocab, Provenance::now("test", vec![]))
+        .unwrap()
+        .save(&path)
+        .unwrap();
+    hex::encode(sha2::Sha256::digest(std::fs::read(&path).unwrap()))
+}
+
+fn app(project: Project, cache: &Path) -> Harness<'static, RegsegApp> {
+    let cache = cache.to_path_buf();
+    Harness::builder()
+        .with_size(egui::vec2(1200.0, 800.0))
+        .build_eframe(move |cc| {
+            let mut app = RegsegApp::new(&cc.egui_ctx, project, "ann".into());
+            app.set_proposal_cache(cache);
+            app
+        })
+}
+
+fn project(dir: &Path) -> Project {
+    two_grey_samples(dir, &[("ann", &[Role::Annotator])])
+}
+
+#[test]
+fn m_proposes_u_takes_it_and_the_submit_records_the_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = project(dir.path());
+    let root = project.root().to_path_buf();
+    let digest = write_model(&root);
+    let cache_dir = dir.path().join("proposals");
+    let mut harness = app(project, &cache_dir);
+    step_until(&mut harness, "image 160 x 90");
+    harness.key_press(Key::M);
+    // The UI keeps drawing while the worker runs: frames are stepped one by one.
+    let mut frames = 0;
+    while !shows(&harness, "proposal ready") {
+        harness.step();
+        frames += 1;
+        assert!(frames < 3000, "no proposal");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert!(frames >= 1);
+    assert!(shows(&harness, "threshold"));
+    // The proposal went to the cache the CLI fills too.
+    let p = Project::open(&root).unwrap();
+    let s0 = p.sample("s0").unwrap();
+    let bytes = std::fs::read(p.image_path(s0)).unwrap();
+    let cache = ProposalCache::new(&cache_dir, &digest);
+    let map = cache.get(&image_hash(&bytes), &s0.command).expect("cached");
+    harness.key_press(Key::U);
+    harness.step();
+    let taken = harness.state().current_mask().unwrap().clone();
+    let expected = mask_from(&map, 0.5, 160, 90);
+    let differ = taken
+        .as_bytes()
+        .iter()
+        .zip(expected.as_bytes())
+        .filter(|(a, b)| a != b)
+        .count();
+    // The cache holds the map in 1/255 steps: a pixel right at the threshold may differ.
+    assert!(differ <= 160 * 90 / 100, "{differ} pixels differ");
+    harness.get_by_label("Submit").click();
+    step_until(&mut harness, "submitted revision 1 of s0");
+    let log = std::fs::read_to_string(root.join("events/ann.jsonl")).unwrap();
+    let submit: serde_json::Value = serde_json::from_str(log.lines().last().unwrap()).unwrap();
+    assert_eq!(submit["source"]["type"], "model", "{submit}");
+    assert_eq!(submit["source"]["id"], digest.as_str());
+    assert_eq!(submit["source"]["edited"], 0.0);
+    assert_eq!(submit["source"]["threshold"], 0.5);
+    // The next sample was asked for ahead: its proposal shows without pressing M.
+    harness.key_press(Key::N);
+    step_until(&mut harness, "sample s1");
+    step_until(&mut harness, "proposal ready");
+}
+
+#[test]
+fn cancel_keeps_no_half_result_and_a_broken_model_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = project(dir.path());
+    let root = project.root().to_path_buf();
+    write_model(&root);
+    let cache_dir = dir.path().join("proposals");
+    let mut harness = app(project, &cache_dir);
+    step_until(&mut harness, "image 160 x 90");
+    harness.key_press(Key::M);
+    harness.step();
+    harness.get_by_label("Cancel").click();
+    step_until(&mut harness, "pre-annotation cancelled");
+    for _ in 0..100 {
+        harness.step();
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(!shows(&harness, "proposal ready"));
+    harness.key_press(Key::U);
+    step_until(&mut harness, "no proposal for this sample yet");
+    assert_eq!(
+        harness.state().current_mask().unwrap().count_foreground(),
+        0
+    );
+    drop(harness);
+
+    // A project whose model file is corrupt: the app says which file and why.
+    std::fs::write(root.join("models/preannotate.model"), b"not a model").unwrap();
+    let mut harness = app(Project::open(&root).unwrap(), &dir.path().join("p2"));
+    step_until(&mut harness, "image 160 x 90");
+    harness.key_press(Key::M);
+    step_until(&mut harness, "pre-annotation failed");
+    assert!(shows(&harness, "preannotate.model"));
+}
