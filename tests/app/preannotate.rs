@@ -12,46 +12,17 @@ use regseg::app::RegsegApp;
 use regseg::app::proposals::mask_from;
 use regseg::core::project::{Project, Role};
 use regseg::core::proposal_cache::ProposalCache;
-use regseg::model::config::{Embedding, ModelConfig};
-use regseg::model::layers::InitMode;
-use regseg::model::model_file::{Model, Provenance};
-use regseg::model::net::Net;
 use regseg::model::preannotate::image_hash;
-use regseg::model::vocab::Vocabulary;
-use sha2::Digest;
-use tch::Device;
 
 use crate::common::app::{shows, step_until, two_grey_samples};
+use crate::common::write_tiny_model;
 
 /// A small TBM (random weights, seeded) as the project's pre-annotation model.
 fn write_model(project_root: &Path) -> String {
-    let mut c = ModelConfig::demo();
-    c.channels = 16;
-    c.heads = 4;
-    c.ff_dim = 32;
-    c.aspp_channels = 16;
-    c.head_widths = [16, 8, 8];
-    c.preprocessing.image_size = 64;
-    c.preprocessing.max_words = 8;
-    let words: Vec<String> = [
+    let words = [
         "park", "behind", "the", "grey", "van", "follow", "white", "car",
-    ]
-    .iter()
-    .map(|w| w.to_string())
-    .collect();
-    let vocab = Vocabulary::learned(words, 300);
-    c.embedding = Embedding::Learned {
-        vocab_size: vocab.len() as i64,
-    };
-    tch::manual_seed(11);
-    let net = Net::new(&c, Device::Cpu, InitMode::Random).unwrap();
-    let path = project_root.join("models/preannotate.model");
-    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-    Model::new(net, vocab, Provenance::now("test", vec![]))
-        .unwrap()
-        .save(&path)
-        .unwrap();
-    hex::encode(sha2::Sha256::digest(std::fs::read(&path).unwrap()))
+    ];
+    write_tiny_model(&project_root.join("models/preannotate.model"), &words, 11)
 }
 
 fn app(project: Project, cache: &Path) -> Harness<'static, RegsegApp> {

@@ -90,3 +90,36 @@ pub fn ok(out: &std::process::Output) -> String {
     );
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
+
+/// A small TBM (C = 16, 64 x 64 input, T = 8) with a learned embedding over `words`,
+/// seeded: a real model file fast enough for tests. Returns the file's SHA-256.
+pub fn write_tiny_model(path: &std::path::Path, words: &[&str], seed: i64) -> String {
+    use regseg::model::config::{Embedding, ModelConfig};
+    use regseg::model::layers::InitMode;
+    use regseg::model::model_file::{Model, Provenance};
+    use regseg::model::net::Net;
+    use regseg::model::vocab::Vocabulary;
+    use sha2::Digest;
+    let mut c = ModelConfig::demo();
+    c.channels = 16;
+    c.heads = 4;
+    c.ff_dim = 32;
+    c.aspp_channels = 16;
+    c.head_widths = [16, 8, 8];
+    c.preprocessing.image_size = 64;
+    c.preprocessing.max_words = 8;
+    let vocab = Vocabulary::learned(words.iter().map(|w| w.to_string()), 300);
+    c.embedding = Embedding::Learned {
+        vocab_size: vocab.len() as i64,
+    };
+    tch::manual_seed(seed);
+    let net = Net::new(&c, tch::Device::Cpu, InitMode::Random).unwrap();
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).unwrap();
+    }
+    Model::new(net, vocab, Provenance::now("test", vec![]))
+        .unwrap()
+        .save(path)
+        .unwrap();
+    hex::encode(sha2::Sha256::digest(std::fs::read(path).unwrap()))
+}

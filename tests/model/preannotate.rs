@@ -5,40 +5,16 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 use regseg::core::proposal_cache::ProposalCache;
-use regseg::model::config::{Embedding, ModelConfig};
-use regseg::model::layers::InitMode;
-use regseg::model::model_file::{Model, Provenance};
-use regseg::model::net::Net;
+use regseg::model::model_file::Model;
 use regseg::model::preannotate::{Preannotator, image_hash};
 use regseg::model::predict;
-use regseg::model::vocab::Vocabulary;
 use tch::Device;
 
-use crate::common::ok;
+use crate::common::{ok, write_tiny_model};
 
 fn tiny_model(path: &Path) {
-    let mut c = ModelConfig::demo();
-    c.channels = 16;
-    c.heads = 4;
-    c.ff_dim = 32;
-    c.aspp_channels = 16;
-    c.head_widths = [16, 8, 8];
-    c.preprocessing.image_size = 64;
-    c.preprocessing.max_words = 8;
-    let words: Vec<String> = ["park", "behind", "the", "red", "van", "follow", "bus"]
-        .iter()
-        .map(|w| w.to_string())
-        .collect();
-    let vocab = Vocabulary::learned(words, 300);
-    c.embedding = Embedding::Learned {
-        vocab_size: vocab.len() as i64,
-    };
-    tch::manual_seed(5);
-    let net = Net::new(&c, Device::Cpu, InitMode::Random).unwrap();
-    Model::new(net, vocab, Provenance::now("test", vec![]))
-        .unwrap()
-        .save(path)
-        .unwrap();
+    let words = ["park", "behind", "the", "red", "van", "follow", "bus"];
+    write_tiny_model(path, &words, 5);
 }
 
 fn scene(w: u32, h: u32) -> image::RgbImage {
