@@ -148,19 +148,8 @@ impl Preannotator {
         let probs = model
             .net
             .probabilities_from_features(&features, words, &batch.mask);
-        let s = p.image_size;
-        let probabilities = Vec::<f32>::try_from(
-            probs
-                .to_device(Device::Cpu)
-                .to_kind(Kind::Float)
-                .flatten(0, -1),
-        )?;
         Ok(Proposal {
-            prediction: Prediction {
-                size: s as usize,
-                probabilities,
-                command: cmd,
-            },
+            prediction: predict::prediction_from(&probs, p.image_size, cmd)?,
             features_cached: cached,
         })
     }

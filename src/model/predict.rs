@@ -121,7 +121,15 @@ pub fn predict(seg: &dyn Segmenter, image: &RgbImage, command: &str) -> anyhow::
     let cmd = preprocess::encode_command(command, seg.vocabulary(), p);
     let images = preprocess::image_tensor(image, p).unsqueeze(0);
     let probs = seg.probabilities(&images, std::slice::from_ref(&cmd))?;
-    let s = p.image_size;
+    prediction_from(&probs, p.image_size, cmd)
+}
+
+/// One [1,1,S,S] probability map (any device) as a `Prediction`.
+pub(crate) fn prediction_from(
+    probs: &Tensor,
+    s: i64,
+    command: EncodedCommand,
+) -> anyhow::Result<Prediction> {
     anyhow::ensure!(
         probs.size() == [1, 1, s, s],
         "the model returned {:?}, expected [1, 1, {s}, {s}]",
@@ -136,7 +144,7 @@ pub fn predict(seg: &dyn Segmenter, image: &RgbImage, command: &str) -> anyhow::
     Ok(Prediction {
         size: s as usize,
         probabilities,
-        command: cmd,
+        command,
     })
 }
 
