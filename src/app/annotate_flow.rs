@@ -83,7 +83,13 @@ impl AnnotateFlow {
                     .collect()
             })
             .unwrap_or_default();
-        self.pre.request(ctx, ws.project.root(), first, then);
+        let settings = ws
+            .workflow
+            .as_ref()
+            .map(|wf| wf.state().settings.clone())
+            .unwrap_or_default();
+        self.pre
+            .request(ctx, ws.project.root(), &settings, first, then);
     }
 
     /// Takes the shown sample's proposal as the mask (one undo step).

@@ -4,7 +4,13 @@
 use super::Workspace;
 use super::dashboard::{DashboardAction, DashboardView};
 
-pub(super) fn panel(ui: &mut egui::Ui, dashboard: &mut DashboardView, ws: &mut Workspace) {
+/// Returns the sample to open in the annotate view, if the maintainer clicked one.
+pub(super) fn panel(
+    ui: &mut egui::Ui,
+    dashboard: &mut DashboardView,
+    ws: &mut Workspace,
+) -> Option<String> {
+    let mut open = None;
     let mut actions = Vec::new();
     egui::CentralPanel::default_margins().show(ui, |ui| {
         let Ok(wf) = &ws.workflow else {
@@ -17,6 +23,10 @@ pub(super) fn panel(ui: &mut egui::Ui, dashboard: &mut DashboardView, ws: &mut W
         use DashboardAction as D;
         let (ok, text) = match (action, &mut ws.workflow) {
             (D::Message { text, error }, _) => (!error, text),
+            (D::OpenSample { token }, _) => {
+                open = Some(token);
+                continue;
+            }
             (_, Err(e)) => (false, e.clone()),
             (D::SetRoster { member, roles }, Ok(wf)) => match wf.set_roster(&member, roles) {
                 Ok(_) => (true, format!("roster: {member} updated")),
@@ -37,7 +47,28 @@ pub(super) fn panel(ui: &mut egui::Ui, dashboard: &mut DashboardView, ws: &mut W
                 }
                 Err(e) => (false, format!("not reopened: {e}")),
             },
+            (D::UseModel { path }, Ok(wf)) => match use_model(ws.project.root(), wf, &path) {
+                Ok(rel) => (true, format!("pre-annotation now uses {rel}")),
+                Err(e) => (false, format!("pre-annotation model not changed: {e}")),
+            },
         };
         ws.say(text, !ok);
     }
+    open
+}
+
+/// Copies the model into the project's `models/` and records it as the setting.
+fn use_model(
+    root: &std::path::Path,
+    wf: &mut crate::core::workflow::Workflow,
+    path: &std::path::Path,
+) -> Result<String, String> {
+    let setting = crate::core::project_models::install(root, path).map_err(|e| e.to_string())?;
+    let rel = setting.path.clone();
+    let settings = crate::core::project::Settings {
+        preannotation_model: Some(setting),
+        ..wf.state().settings.clone()
+    };
+    wf.set_settings(settings).map_err(|e| e.to_string())?;
+    Ok(rel)
 }

@@ -274,6 +274,10 @@ impl RegsegApp {
     }
 
     /// The dashboard's review statistics once computed (for tests).
+    pub fn dashboard(&self) -> &dashboard::DashboardView {
+        &self.dashboard
+    }
+
     pub fn dashboard_stats(&self) -> Option<&crate::core::workflow::stats::WorkflowStats> {
         self.dashboard.stats()
     }
@@ -500,7 +504,12 @@ impl eframe::App for RegsegApp {
                     .panels(ui, &mut self.ws, &mut self.drafts, &mut self.history)
             }
             View::Review => self.review.panels(ui, &mut self.ws, &mut self.history),
-            View::Dashboard => dashboard_flow::panel(ui, &mut self.dashboard, &mut self.ws),
+            View::Dashboard => {
+                if let Some(token) = dashboard_flow::panel(ui, &mut self.dashboard, &mut self.ws) {
+                    self.open_sample(&token);
+                    self.set_view(View::Annotate);
+                }
+            }
         }
         commands::window(&ctx, &mut self.shortcuts_open);
         if let Some(user) = become_user {

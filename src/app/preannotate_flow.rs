@@ -5,9 +5,10 @@
 //! a sample whose mask started from a proposal records the model, the threshold and the
 //! share of pixels changed by hand.
 //!
-//! The model is the project's `models/preannotate.model` when there is one, else the
-//! shipped demo model (`assets/models/demo.model`); the worker (`proposals.rs`) loads it
-//! on the first request.
+//! The model is the project's setting (Dashboard, Model tab), else its
+//! `models/preannotate.model` when there is one, else the shipped demo model
+//! (`assets/models/demo.model`); the worker (`proposals.rs`) loads it on the first
+//! request, and starts again when the setting changes.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -15,6 +16,8 @@ use std::path::Path;
 use egui::{TextureHandle, TextureOptions};
 
 use crate::core::mask::Mask;
+use crate::core::project::Settings;
+use crate::core::project_models::{self, ModelChoice};
 use crate::core::proposal_cache::ProbabilityMap;
 use crate::core::sample_project::data_home;
 use crate::core::workflow::Source;
@@ -67,13 +70,12 @@ impl Default for PreannotateFlow {
 }
 
 /// The model the app pre-annotates with for a project.
-pub fn model_for(project_root: &Path) -> std::path::PathBuf {
-    let own = project_root.join("models/preannotate.model");
-    if own.is_file() {
-        own
-    } else {
-        crate::model::preannotate::shipped_demo_model()
-    }
+pub fn model_for(project_root: &Path, settings: &Settings) -> ModelChoice {
+    project_models::choose(project_root, settings).unwrap_or_else(|| ModelChoice {
+        path: crate::model::preannotate::shipped_demo_model(),
+        sha256: None,
+        origin: "the shipped demo model",
+    })
 }
 
 impl PreannotateFlow {
@@ -99,6 +101,7 @@ impl PreannotateFlow {
         &mut self,
         ctx: &egui::Context,
         project_root: &Path,
+        settings: &Settings,
         first: Request,
         then: Vec<Request>,
     ) {
@@ -107,9 +110,19 @@ impl PreannotateFlow {
             .cache_root
             .clone()
             .unwrap_or_else(|| data_home().join("proposals"));
-        let p = self.proposals.get_or_insert_with(|| {
-            Proposals::start(model_for(project_root), cache_root, waker(ctx))
-        });
+        let choice = model_for(project_root, settings);
+        if self
+            .proposals
+            .as_ref()
+            .is_some_and(|p| *p.model() != choice)
+        {
+            // The project's model changed: its proposals are another model's.
+            self.proposals = None;
+            self.heatmap = None;
+        }
+        let p = self
+            .proposals
+            .get_or_insert_with(|| Proposals::start(choice, cache_root, waker(ctx)));
         p.request(Some(first), then);
     }
 

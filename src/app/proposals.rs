@@ -17,6 +17,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::core::mask::Mask;
+use crate::core::project_models::ModelChoice;
 use crate::core::proposal_cache::{ProbabilityMap, ProposalCache};
 use crate::model::preannotate::{Preannotator, image_hash};
 use crate::model::preprocess::load_image;
@@ -83,7 +84,7 @@ struct Pending {
 
 /// The proposals of one model, and the worker that makes them.
 pub struct Proposals {
-    model: PathBuf,
+    model: ModelChoice,
     requests: Arc<Mutex<Pending>>,
     nudge: Sender<()>,
     /// Bumped by Cancel: answers for older generations are dropped by the worker.
@@ -99,7 +100,7 @@ pub struct Proposals {
 impl Proposals {
     /// Starts the worker for `model` (a model file or TorchScript module); proposals are
     /// cached under `cache_root/<model sha256>/`.
-    pub fn start(model: PathBuf, cache_root: PathBuf, wake: Wake) -> Proposals {
+    pub fn start(model: ModelChoice, cache_root: PathBuf, wake: Wake) -> Proposals {
         let requests = Arc::new(Mutex::new(Pending::default()));
         let generation = Arc::new(AtomicU64::new(0));
         let (nudge, woken) = channel();
@@ -127,6 +128,10 @@ impl Proposals {
     }
 
     pub fn model_path(&self) -> &PathBuf {
+        &self.model.path
+    }
+
+    pub fn model(&self) -> &ModelChoice {
         &self.model
     }
 
@@ -255,7 +260,7 @@ impl Drop for Proposals {
 
 /// The worker: loads the model on the first request, then serves the queue's front.
 fn work(
-    model_path: &std::path::Path,
+    choice: &ModelChoice,
     cache_root: &std::path::Path,
     requests: &Mutex<Pending>,
     generation: &AtomicU64,
@@ -280,8 +285,19 @@ fn work(
         };
         let loaded = model.get_or_insert_with(|| {
             let device = crate::model::device::choose().unwrap_or(tch::Device::Cpu);
+            let model_path = &choice.path;
             let m = Preannotator::open(model_path, device)
-                .map_err(|e| format!("{}: {e:#}", model_path.display()));
+                .map_err(|e| format!("{}: {e:#}", model_path.display()))
+                .and_then(|p| match &choice.sha256 {
+                    Some(want) if want != p.digest() => Err(format!(
+                        "{}: this file is not the model {} names (SHA-256 {}, expected {want}); \
+                         copy the team's file again or choose the model anew in the Dashboard",
+                        model_path.display(),
+                        choice.origin,
+                        p.digest()
+                    )),
+                    _ => Ok(p),
+                });
             match &m {
                 Ok(p) => {
                     r.progress(Answer::Model {

@@ -52,15 +52,6 @@ pub struct Args {
     pub swap_commands: bool,
 }
 
-/// The paper's split a project split is compared with.
-pub fn paper_split(split: Split) -> Option<PaperSplit> {
-    match split {
-        Split::Val => Some(PaperSplit::Val),
-        Split::RegsegTest => Some(PaperSplit::Test),
-        Split::Train | Split::Test => None,
-    }
-}
-
 pub fn run(a: &Args) -> anyhow::Result<()> {
     super::train::set_threads(a.threads);
     if let Some(t) = a.threshold {
@@ -153,9 +144,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             )
         };
     bar.finish_and_clear();
-    let paper = paper_split(split);
+    let paper = PaperSplit::for_split(split);
     let pairs = eval_language::two_command_pairs(&samples, &groups, &result.outcomes);
-    let worst = worst_first(&result, &samples);
+    let worst = eval::worst_first(&result, &samples);
     let mut json = report_json(&result, &a.model, &source, split, paper)?;
     if let serde_json::Value::Object(m) = &mut json {
         m.insert("two_command_pairs".into(), serde_json::to_value(&pairs)?);
@@ -219,33 +210,6 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         }
     }
     Ok(())
-}
-
-/// One entry of the worst-first list.
-#[derive(serde::Serialize)]
-pub struct Worst {
-    pub token: String,
-    pub command: String,
-    /// Pixels the model scored above the best ground-truth pixel.
-    pub gt_rank: u64,
-}
-
-/// The evaluated samples the model did worst on first (the pointing game's misses, by how
-/// far the best ground-truth pixel ranks), at most 50.
-pub fn worst_first(
-    r: &EvalResult,
-    samples: &[crate::model::train::data::DataSample],
-) -> Vec<Worst> {
-    let mut o: Vec<_> = r.outcomes.iter().filter(|o| !o.hit).collect();
-    o.sort_by_key(|o| std::cmp::Reverse(o.gt_rank));
-    o.into_iter()
-        .take(50)
-        .map(|o| Worst {
-            token: samples[o.index].token.clone(),
-            command: samples[o.index].command.clone(),
-            gt_rank: o.gt_rank,
-        })
-        .collect()
 }
 
 /// The report's JSON (with the paper's numbers for val and Test-RegSeg) and what was

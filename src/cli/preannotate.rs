@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::Context;
+use anyhow::{Context, bail};
 use serde::Serialize;
 
 use crate::core::category::Category;
@@ -107,13 +107,35 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         },
         &filter,
     );
-    let model_path = a
-        .model
-        .clone()
-        .unwrap_or_else(crate::model::preannotate::shipped_demo_model);
+    // --model, else the project's (its setting, else models/preannotate.model), else
+    // the shipped demo model: what the app would use.
+    let choice = match &a.model {
+        Some(path) => crate::core::project_models::ModelChoice {
+            path: path.clone(),
+            sha256: None,
+            origin: "--model",
+        },
+        None => crate::core::project_models::choose(project.root(), &wf.state().settings)
+            .unwrap_or(crate::core::project_models::ModelChoice {
+                path: crate::model::preannotate::shipped_demo_model(),
+                sha256: None,
+                origin: "the shipped demo model",
+            }),
+    };
+    let model_path = choice.path.clone();
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
     let mut pre = Preannotator::open(&model_path, device)
         .with_context(|| format!("loading the model {}", model_path.display()))?;
+    if let Some(want) = &choice.sha256
+        && want != pre.digest()
+    {
+        bail!(
+            "{}: this file is not the model {} names (SHA-256 {}, expected {want})",
+            model_path.display(),
+            choice.origin,
+            pre.digest()
+        );
+    }
     let cache = ProposalCache::new(&data_home().join("proposals"), pre.digest());
     let started = Instant::now();
     let mut report = Report {

@@ -21,7 +21,7 @@ use crate::model::train::{
     self, EpochRecord, RunFile, ScheduleKind, Start, TrainData, TrainEvent, TrainOptions,
     TrainOutcome,
 };
-use crate::model::vocab::{Vocabulary, tokenize};
+use crate::model::vocab::Vocabulary;
 
 #[derive(clap::Args, Debug, Default)]
 pub struct Args {
@@ -89,6 +89,11 @@ pub struct Args {
     /// CPU threads for libtorch and the image decoders.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// MiB of frozen-backbone features kept in memory, so each distinct image goes
+    /// through the backbone once a run (default 3072; 0: every time). The weights do not
+    /// depend on it; it may change on --resume.
+    #[arg(long)]
+    pub feature_cache: Option<usize>,
     /// Print the outcome and history as JSON (no progress bar).
     #[arg(long)]
     pub json: bool,
@@ -180,22 +185,8 @@ fn options_from_args(a: &Args) -> TrainOptions {
         threshold: a.threshold.unwrap_or(reference.threshold),
         keep: a.keep.unwrap_or(0),
         prefetch: reference.prefetch,
+        feature_cache_mib: a.feature_cache.unwrap_or(reference.feature_cache_mib),
     }
-}
-
-/// The words of the commands, in first-seen order, as the model tokenises them.
-fn words_of(samples: &[DataSample], config: &ModelConfig) -> Vec<String> {
-    let p = &config.preprocessing;
-    let mut seen = HashSet::new();
-    let mut out = Vec::new();
-    for s in samples {
-        for w in tokenize(&s.command, p.tokenizer, p.lowercase) {
-            if seen.insert(w.clone()) {
-                out.push(w);
-            }
-        }
-    }
-    out
 }
 
 fn initial_model(
@@ -221,13 +212,15 @@ fn initial_model(
         Some(g) => {
             let mut all = train.to_vec();
             all.extend_from_slice(val);
-            let keep: HashSet<String> = words_of(&all, &config).into_iter().collect();
+            let keep: HashSet<String> = crate::model::train::words_of(&all, &config)
+                .into_iter()
+                .collect();
             config.embedding = Embedding::Glove;
             details.push(format!("word vectors: {}", g.display()));
             import_reference::load_word_vectors(g, dim, Some(&keep))?
         }
         None => {
-            let v = Vocabulary::learned(words_of(train, &config), dim);
+            let v = Vocabulary::learned(crate::model::train::words_of(train, &config), dim);
             config.embedding = Embedding::Learned {
                 vocab_size: v.len() as i64,
             };
@@ -298,7 +291,8 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             if given {
                 bail!(
                     "{what} cannot change on --resume: the run keeps its settings ({}); only \
-                     --epochs, --threshold, --keep and the data folders' paths may be given",
+                     --epochs, --threshold, --keep, --feature-cache and the data folders' \
+                     paths may be given",
                     a.out.join(train::RUN_FILE).display()
                 );
             }
@@ -312,6 +306,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         }
         if let Some(k) = a.keep {
             options.keep = k;
+        }
+        if let Some(m) = a.feature_cache {
+            options.feature_cache_mib = m;
         }
         let source = source_of(a).unwrap_or(run.source.clone());
         (options, source, run.max_samples)
@@ -430,6 +427,16 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     b.finish_and_clear();
                 }
                 print_epoch(r, epochs);
+            }
+            TrainEvent::Features {
+                hits,
+                misses,
+                bytes,
+            } => {
+                println!(
+                    "  backbone: {misses} image(s) computed, {hits} from the feature cache ({:.0} MiB held)",
+                    *bytes as f64 / (1 << 20) as f64
+                );
             }
             TrainEvent::Interrupted {
                 epoch,

@@ -18,6 +18,7 @@ pub mod names;
 pub mod new_project;
 pub mod paint;
 pub mod project;
+pub mod project_models;
 pub mod proposal_cache;
 pub mod queue;
 pub mod review_queue;

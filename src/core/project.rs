@@ -86,10 +86,37 @@ pub struct Settings {
     /// projects, without the field, are blind: the paper's process).
     #[serde(default = "blind_by_default")]
     pub blind_votes: bool,
+    /// The model the app pre-annotates with, a file in the project (absent: the project's
+    /// `models/preannotate.model` if there is one, else the shipped demo model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preannotation_model: Option<ModelSetting>,
 }
 
 fn blind_by_default() -> bool {
     true
+}
+
+/// A model file the project names, with the SHA-256 of its bytes (so a teammate whose
+/// copy differs is told, not served another model's proposals).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ModelSetting {
+    /// Relative to the project folder (the path rule of `confine`).
+    pub path: String,
+    pub sha256: String,
+}
+
+impl ModelSetting {
+    pub fn check(&self) -> Result<(), String> {
+        crate::core::confine::check_relative(&self.path)
+            .map_err(|e| format!("pre-annotation model {:?}: {e}", self.path))?;
+        if self.sha256.len() != 64 || !self.sha256.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return Err(format!(
+                "pre-annotation model {:?}: {:?} is not a SHA-256 in hex",
+                self.path, self.sha256
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Settings {
@@ -101,6 +128,9 @@ impl Settings {
                 "settings: quorum {} with a panel of {}; the quorum must be at least 1 and at most the panel size",
                 self.quorum, self.panel_size
             ));
+        }
+        if let Some(m) = &self.preannotation_model {
+            m.check()?;
         }
         Ok(())
     }
@@ -157,6 +187,7 @@ impl Default for Settings {
             panel_size: 3,
             quorum: 2,
             blind_votes: true,
+            preannotation_model: None,
         }
     }
 }

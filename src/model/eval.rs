@@ -5,6 +5,7 @@
 //! loader thread; the metrics of a batch are measured in parallel (rayon).
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use tch::{Device, Kind, Tensor};
@@ -14,7 +15,8 @@ use super::model_file::Model;
 use super::net::bce_with_logits_loss;
 use super::predict::Segmenter;
 use super::preprocess::{self, EncodedCommand};
-use super::train::data::{Batch, DataSample, Loader, PlanItem};
+use super::train::data::{Batch, DataSample, Loader, PlanItem, SkipImage};
+use super::train::features::FeatureStore;
 use super::vocab::Vocabulary;
 use crate::core::metrics::{DEFAULT_KS, EvalReport, Evaluator, SampleInput};
 
@@ -25,7 +27,14 @@ pub struct EvalOptions {
     pub threshold: f32,
     /// Batches decoded ahead.
     pub prefetch: usize,
+    /// Raised, the evaluation stops after the batch at hand with [`Cancelled`].
+    pub cancel: Option<Arc<AtomicBool>>,
 }
+
+/// The error of an evaluation stopped by its cancel flag.
+#[derive(Debug, thiserror::Error)]
+#[error("the evaluation was cancelled")]
+pub struct Cancelled;
 
 impl Default for EvalOptions {
     fn default() -> Self {
@@ -33,6 +42,7 @@ impl Default for EvalOptions {
             batch: 8,
             threshold: crate::core::metrics::DEFAULT_THRESHOLD,
             prefetch: 2,
+            cancel: None,
         }
     }
 }
@@ -124,6 +134,19 @@ pub fn evaluate_with(
     forward: &mut dyn FnMut(&Batch, &[EncodedCommand]) -> anyhow::Result<BatchOutput>,
     on_progress: &mut dyn FnMut(usize, usize),
 ) -> anyhow::Result<EvalResult> {
+    evaluate_batches(samples, prep, vocab, opts, None, forward, on_progress)
+}
+
+/// [`evaluate_with`], the loader leaving out the images `skip` names.
+fn evaluate_batches(
+    samples: &[DataSample],
+    prep: &Preprocessing,
+    vocab: &Vocabulary,
+    opts: &EvalOptions,
+    skip: Option<SkipImage>,
+    forward: &mut dyn FnMut(&Batch, &[EncodedCommand]) -> anyhow::Result<BatchOutput>,
+    on_progress: &mut dyn FnMut(usize, usize),
+) -> anyhow::Result<EvalResult> {
     let t0 = Instant::now();
     anyhow::ensure!(!samples.is_empty(), "no samples to evaluate");
     let s = prep.image_size as usize;
@@ -142,6 +165,7 @@ pub fn evaluate_with(
         0,
         prep.clone(),
         opts.prefetch,
+        skip,
     );
     let mut evaluator = Evaluator::new(&DEFAULT_KS, opts.threshold);
     let mut loss_sum = 0.0;
@@ -149,6 +173,13 @@ pub fn evaluate_with(
     let mut done = 0;
     let mut outcomes = Vec::with_capacity(samples.len());
     while let Some(batch) = loader.next_batch() {
+        if opts
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
+        {
+            return Err(Cancelled.into());
+        }
         let batch = batch?;
         let cmds: Vec<EncodedCommand> = batch
             .items
@@ -227,7 +258,7 @@ pub fn evaluate_model(
     let mut forward = |batch: &Batch, cmds: &[EncodedCommand]| -> anyhow::Result<BatchOutput> {
         let wb = preprocess::word_batch(cmds, dim, device);
         let words = super::train::words_for(net, &wb)?;
-        let images = batch.images.to_kind(Kind::Float).to_device(device);
+        let images = batch.image_tensor()?.to_kind(Kind::Float).to_device(device);
         let target = batch.mask_tensor(s).to_device(device);
         tch::no_grad(|| {
             let logits = net.forward_t(&images, words, &wb.mask, false);
@@ -248,6 +279,47 @@ pub fn evaluate_model(
     )
 }
 
+/// [`evaluate_model`] with the backbone's features from `store` (computed one image at a
+/// time, kept while it has room): what training validates with, so a run's validation
+/// does not depend on the cache's size.
+pub fn evaluate_model_with_features(
+    model: &Model,
+    samples: &[DataSample],
+    opts: &EvalOptions,
+    store: &mut FeatureStore,
+    on_progress: &mut dyn FnMut(usize, usize),
+) -> anyhow::Result<EvalResult> {
+    let net = &model.net;
+    let device = net.device();
+    let prep = net.config().preprocessing.clone();
+    let s = prep.image_size;
+    let dim = model.vocab.dim();
+    let skip = store.skip_decoding();
+    let mut forward = |batch: &Batch, cmds: &[EncodedCommand]| -> anyhow::Result<BatchOutput> {
+        let wb = preprocess::word_batch(cmds, dim, device);
+        let words = super::train::words_for(net, &wb)?;
+        let target = batch.mask_tensor(s).to_device(device);
+        tch::no_grad(|| {
+            let features = store.batch_features(net, batch)?;
+            let logits = net.forward_from_features_t(&features, words, &wb.mask, false);
+            let loss = bce_with_logits_loss(&logits, &target).double_value(&[]);
+            Ok(BatchOutput {
+                probabilities: logits.sigmoid(),
+                loss_sum: Some(loss * batch.items.len() as f64),
+            })
+        })
+    };
+    evaluate_batches(
+        samples,
+        &prep,
+        &model.vocab,
+        opts,
+        skip,
+        &mut forward,
+        on_progress,
+    )
+}
+
 /// Evaluates any segmenter (a TorchScript module, say): no loss.
 pub fn evaluate_segmenter(
     seg: &dyn Segmenter,
@@ -258,7 +330,7 @@ pub fn evaluate_segmenter(
     let prep = seg.preprocessing().clone();
     let mut forward = |batch: &Batch, cmds: &[EncodedCommand]| -> anyhow::Result<BatchOutput> {
         Ok(BatchOutput {
-            probabilities: seg.probabilities(&batch.images.to_kind(Kind::Float), cmds)?,
+            probabilities: seg.probabilities(&batch.image_tensor()?.to_kind(Kind::Float), cmds)?,
             loss_sum: None,
         })
     };
@@ -270,4 +342,28 @@ pub fn evaluate_segmenter(
         &mut forward,
         on_progress,
     )
+}
+
+/// One entry of the worst-first list.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Worst {
+    pub token: String,
+    pub command: String,
+    /// Pixels the model scored above the best ground-truth pixel.
+    pub gt_rank: u64,
+}
+
+/// The evaluated samples the model did worst on first (the pointing game's misses, by how
+/// far the best ground-truth pixel ranks), at most 50.
+pub fn worst_first(r: &EvalResult, samples: &[DataSample]) -> Vec<Worst> {
+    let mut o: Vec<_> = r.outcomes.iter().filter(|o| !o.hit).collect();
+    o.sort_by_key(|o| std::cmp::Reverse(o.gt_rank));
+    o.into_iter()
+        .take(50)
+        .map(|o| Worst {
+            token: samples[o.index].token.clone(),
+            command: samples[o.index].command.clone(),
+            gt_rank: o.gt_rank,
+        })
+        .collect()
 }

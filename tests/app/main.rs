@@ -9,6 +9,7 @@ mod accessibility;
 mod annotate;
 mod drafts;
 mod first_run;
+mod model_tab;
 mod preannotate;
 mod review;
 mod shell;

@@ -24,6 +24,7 @@ use regseg::model::train::data::{DataSample, DataSource, Dataset};
 use regseg::model::train::{
     self, ScheduleKind, Start, TrainData, TrainEvent, TrainOptions, TrainOutcome,
 };
+use regseg::model::train::{features, seeds};
 use regseg::model::vocab::{Vocabulary, tokenize};
 use regseg::synth::{self, SynthConfig};
 use safetensors::SafeTensors;
@@ -104,6 +105,7 @@ fn options(schedule: ScheduleKind, epochs: u64) -> TrainOptions {
         threshold: 0.5,
         keep: 0,
         prefetch: 2,
+        feature_cache_mib: 64,
     }
 }
 
@@ -346,6 +348,85 @@ fn resume_and_cancel_equal_an_uninterrupted_run() {
 /// Plateau schedule: one epoch, then `--resume` with more epochs continues the same run
 /// as a two-epoch run (the plateau schedule does not depend on the epoch count); a fresh
 /// start into a run folder is refused, and so is resuming on other data.
+/// The feature cache changes the work, not the maths: the same weights and history, bit
+/// for bit, with the cache and without it, and fewer backbone passes with it (the
+/// synthetic scenes share an image between commands, and epoch 2 finds every image).
+#[test]
+fn the_feature_cache_changes_no_weight() {
+    let _g = lock();
+    let f = fixture(6);
+    let init = || Start::Fresh(Box::new(tiny_model(&f.train, 6)));
+    let passes = |run: &str, mib: usize| {
+        let opts = TrainOptions {
+            feature_cache_mib: mib,
+            ..options(ScheduleKind::Plateau, 2)
+        };
+        let cancel = AtomicBool::new(false);
+        let mut last = (0, 0);
+        train::train(
+            &f.root.join(run),
+            init(),
+            &f.data(),
+            &opts,
+            &cancel,
+            &mut |e| {
+                if let TrainEvent::Features { hits, misses, .. } = e {
+                    last = (*hits, *misses);
+                }
+            },
+        )
+        .unwrap();
+        last
+    };
+    let (cold_hits, cold_misses) = passes("uncached", 0);
+    let (hits, misses) = passes("cached", 64);
+    // 2 epochs of 6 training and 2 validation samples.
+    assert_eq!((cold_hits, cold_misses), (0, 16));
+    assert_eq!(hits + misses, 16);
+    // With the cache the backbone sees each distinct (image, grayscale) once.
+    let opts = options(ScheduleKind::Plateau, 2);
+    let train_ids = features::content_ids(&f.train).unwrap();
+    let val_ids = features::content_ids(&f.val).unwrap();
+    let mut keys = std::collections::HashSet::new();
+    for epoch in 1..=2 {
+        for batch in seeds::epoch_plan(opts.seed, epoch, 6, opts.batch, opts.grayscale) {
+            for it in batch {
+                keys.insert((0, train_ids[it.index], it.grayscale));
+            }
+        }
+    }
+    for id in val_ids {
+        keys.insert((1, id, false));
+    }
+    assert_eq!(misses as usize, keys.len(), "{hits} hits, {misses} misses");
+    assert!(misses < 16, "the fixture's scenes share images");
+    assert_same_tensors(
+        &f.root.join("uncached").join(train::LAST_CHECKPOINT),
+        &f.root.join("cached").join(train::LAST_CHECKPOINT),
+    );
+    assert_same_tensors(
+        &f.root.join("uncached").join(train::BEST_MODEL),
+        &f.root.join("cached").join(train::BEST_MODEL),
+    );
+    // The same history but for the clock.
+    let maths = |run: &str| {
+        train::history(&f.root.join(run))
+            .unwrap()
+            .into_iter()
+            .map(|r| {
+                (
+                    r.train_loss.to_bits(),
+                    r.val_loss.map(f64::to_bits),
+                    r.val_pgm.map(f64::to_bits),
+                    r.val_iou.map(f64::to_bits),
+                    r.best,
+                )
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(maths("uncached"), maths("cached"));
+}
+
 #[test]
 fn plateau_run_extended_by_resume_equals_a_longer_run() {
     let _g = lock();
@@ -409,6 +490,7 @@ fn eval_reports_equal_the_evaluator_and_an_oracle_scores_100() {
         batch: 4,
         threshold: 0.5,
         prefetch: 2,
+        cancel: None,
     };
     let prep = model.net.config().preprocessing.clone();
     let side = prep.image_size as usize;
@@ -420,7 +502,7 @@ fn eval_reports_equal_the_evaluator_and_an_oracle_scores_100() {
     let mut forward = |batch: &regseg::model::train::data::Batch,
                        cmds: &[regseg::model::preprocess::EncodedCommand]|
      -> anyhow::Result<BatchOutput> {
-        let p = model.probabilities(&batch.images, cmds)?;
+        let p = model.probabilities(&batch.image_tensor()?, cmds)?;
         let flat = Vec::<f32>::try_from(p.flatten(0, -1)).unwrap();
         for (j, it) in batch.items.iter().enumerate() {
             let d = &samples[it.index];

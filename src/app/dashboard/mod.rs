@@ -5,6 +5,8 @@
 
 pub mod charts;
 pub mod export_dialog;
+pub mod model_jobs;
+pub mod model_tab;
 
 use std::path::{Path, PathBuf};
 
@@ -24,10 +26,27 @@ use super::task::Task;
 
 /// What the maintainer asked of the workflow this frame.
 pub enum DashboardAction {
-    SetRoster { member: String, roles: Vec<Role> },
+    SetRoster {
+        member: String,
+        roles: Vec<Role>,
+    },
     SetSettings(Settings),
-    Reopen { token: String, reason: String },
-    Message { text: String, error: bool },
+    Reopen {
+        token: String,
+        reason: String,
+    },
+    Message {
+        text: String,
+        error: bool,
+    },
+    /// Open a sample in the annotate view (the Model tab's worst samples).
+    OpenSample {
+        token: String,
+    },
+    /// Make this model file the project's pre-annotation model.
+    UseModel {
+        path: PathBuf,
+    },
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, Default)]
@@ -37,6 +56,7 @@ enum Tab {
     Review,
     Team,
     Export,
+    Model,
 }
 
 #[derive(Default)]
@@ -58,12 +78,18 @@ pub struct DashboardView {
     reopen_reason: String,
     report_dir: String,
     export: ExportDialog,
+    model: model_tab::ModelTab,
 }
 
 impl DashboardView {
     /// The statistics as of the last finished computation (for tests and the report).
     pub fn stats(&self) -> Option<&WorkflowStats> {
         self.stats.as_ref().map(|(_, s)| s)
+    }
+
+    /// The Model tab (for tests).
+    pub fn model_tab(&self) -> &model_tab::ModelTab {
+        &self.model
     }
 
     /// Starts the statistics worker when the events changed; takes its answer when ready.
@@ -119,6 +145,11 @@ impl DashboardView {
                 error: true,
             }));
         }
+        self.model.poll();
+        if self.model.busy() {
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(100));
+        }
         let (project_root, project_name) = (project.root(), project.file.name.as_str());
         let maintainer = wf.state().has_role(user, Role::Maintainer);
         ui.horizontal(|ui| {
@@ -126,6 +157,7 @@ impl DashboardView {
             ui.selectable_value(&mut self.tab, Tab::Review, "Review statistics");
             ui.selectable_value(&mut self.tab, Tab::Team, "Team and settings");
             ui.selectable_value(&mut self.tab, Tab::Export, "Export");
+            ui.selectable_value(&mut self.tab, Tab::Model, "Model");
             if !maintainer {
                 ui.colored_label(
                     Color32::from_rgb(255, 170, 0),
@@ -141,6 +173,18 @@ impl DashboardView {
                 Tab::Review => self.review_stats(ui, project_name),
                 Tab::Team => self.team(ui, wf, &mut actions),
                 Tab::Export => self.export.show(ui, project_root),
+                Tab::Model => {
+                    let info = model_tab::ProjectInfo {
+                        root: project_root,
+                        name: project_name,
+                        preannotation_model: super::preannotate_flow::model_for(
+                            project_root,
+                            &wf.state().settings,
+                        )
+                        .path,
+                    };
+                    self.model.show(ui, &info, &mut actions);
+                }
             });
         actions
     }

@@ -28,6 +28,17 @@ impl PaperSplit {
         }
     }
 
+    /// The paper's split a project split is compared with (val with val, Test-RegSeg
+    /// with test; the paper reports nothing on train or Talk2Car test).
+    pub fn for_split(split: crate::core::sample::Split) -> Option<PaperSplit> {
+        use crate::core::sample::Split;
+        match split {
+            Split::Val => Some(PaperSplit::Val),
+            Split::RegsegTest => Some(PaperSplit::Test),
+            Split::Train | Split::Test => None,
+        }
+    }
+
     pub fn parse(s: &str) -> Option<PaperSplit> {
         match s {
             "val" | "validation" => Some(PaperSplit::Val),

@@ -62,6 +62,8 @@ pub enum WorkflowError {
     Empty { field: &'static str },
     #[error("invalid settings: quorum {quorum} must be between 1 and the panel size {panel_size}")]
     BadSettings { panel_size: u32, quorum: u32 },
+    #[error("invalid settings: {why}")]
+    BadModelSetting { why: String },
     #[error("the roster would have no maintainer left")]
     LastMaintainer,
     #[error("pre-accepted revisions come only from a maintainer's import")]

@@ -219,6 +219,11 @@ pub fn check(
         }
         EventKind::Settings { settings } => {
             need(Role::Maintainer, "change the settings")?;
+            if let Some(m) = &settings.preannotation_model
+                && let Err(why) = m.check()
+            {
+                return Err(WorkflowError::BadModelSetting { why });
+            }
             if settings.check().is_err() {
                 return Err(WorkflowError::BadSettings {
                     panel_size: settings.panel_size,

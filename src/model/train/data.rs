@@ -271,8 +271,9 @@ pub fn mask_resized(mask: &Mask, s: usize) -> Vec<u8> {
 
 /// One decoded sample.
 pub struct LoadedSample {
-    /// [3,S,S] normalised.
-    pub image: Tensor,
+    /// [3,S,S] normalised; `None` when the loader was told the image's features are
+    /// already cached (`features::FeatureStore`).
+    pub image: Option<Tensor>,
     /// S x S bytes, 1 for foreground.
     pub mask: Vec<u8>,
 }
@@ -283,17 +284,31 @@ pub fn load_sample(
     p: &Preprocessing,
     grayscale: bool,
 ) -> anyhow::Result<LoadedSample> {
+    load_sample_with(s, p, grayscale, true)
+}
+
+/// [`load_sample`], leaving the image out unless `with_image`.
+fn load_sample_with(
+    s: &DataSample,
+    p: &Preprocessing,
+    grayscale: bool,
+    with_image: bool,
+) -> anyhow::Result<LoadedSample> {
     let size = p.image_size as u32;
-    let img = crate::model::preprocess::load_image(&s.image)?;
-    let mut img = if img.dimensions() == (size, size) {
-        img
+    let image = if with_image {
+        let img = crate::model::preprocess::load_image(&s.image)?;
+        let mut img = if img.dimensions() == (size, size) {
+            img
+        } else {
+            image::imageops::resize(&img, size, size, FilterType::Triangle)
+        };
+        if grayscale {
+            grayscale_in_place(&mut img);
+        }
+        Some(crate::model::preprocess::image_tensor(&img, p))
     } else {
-        image::imageops::resize(&img, size, size, FilterType::Triangle)
+        None
     };
-    if grayscale {
-        grayscale_in_place(&mut img);
-    }
-    let image = crate::model::preprocess::image_tensor(&img, p);
     let mask = s.mask.load()?;
     anyhow::ensure!(
         mask.width() > 0 && mask.height() > 0,
@@ -318,13 +333,26 @@ pub struct Batch {
     /// Position of this batch in the plan.
     pub position: usize,
     pub items: Vec<PlanItem>,
-    /// [B,3,S,S].
-    pub images: Tensor,
+    /// B images [3,S,S]; `None` where the loader skipped a cached image.
+    pub images: Vec<Option<Tensor>>,
     /// B masks of S x S bytes.
     pub masks: Vec<Vec<u8>>,
 }
 
 impl Batch {
+    /// The images as one [B,3,S,S] tensor (a loader without a skip decodes them all).
+    pub fn image_tensor(&self) -> anyhow::Result<Tensor> {
+        let images: Vec<&Tensor> = self
+            .images
+            .iter()
+            .map(|t| {
+                t.as_ref()
+                    .with_context(|| format!("batch {}: an image was not decoded", self.position))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        Ok(Tensor::stack(&images, 0))
+    }
+
     /// The masks as a [B,1,S,S] f32 tensor of 0 and 1.
     pub fn mask_tensor(&self, s: i64) -> Tensor {
         let flat: Vec<f32> = self
@@ -335,6 +363,10 @@ impl Batch {
         Tensor::from_slice(&flat).view([self.masks.len() as i64, 1, s, s])
     }
 }
+
+/// The loader's question before decoding an item's image: true leaves it out (its
+/// backbone features are cached).
+pub type SkipImage = Arc<dyn Fn(&PlanItem) -> bool + Send + Sync>;
 
 /// Decodes the batches of a plan, in order, on a worker thread, up to `ahead` batches
 /// before they are asked for. Dropping the loader stops the thread (after the batch it is
@@ -352,11 +384,12 @@ impl Loader {
         first: usize,
         p: Preprocessing,
         ahead: usize,
+        skip: Option<SkipImage>,
     ) -> Loader {
         let (tx, rx) = sync_channel(ahead.max(1));
         let handle = std::thread::Builder::new()
             .name("regseg-loader".into())
-            .spawn(move || load_all(&samples, plan, first, &p, tx))
+            .spawn(move || load_all(&samples, plan, first, &p, skip, tx))
             .expect("spawn the loader thread");
         Loader {
             rx: Some(rx),
@@ -384,20 +417,23 @@ fn load_all(
     plan: Vec<Vec<PlanItem>>,
     first: usize,
     p: &Preprocessing,
+    skip: Option<SkipImage>,
     tx: SyncSender<anyhow::Result<Batch>>,
 ) {
     for (i, items) in plan.into_iter().enumerate() {
         let loaded: anyhow::Result<Vec<LoadedSample>> = items
             .par_iter()
-            .map(|it| load_sample(&samples[it.index], p, it.grayscale))
+            .map(|it| {
+                let with_image = !skip.as_ref().is_some_and(|f| f(it));
+                load_sample_with(&samples[it.index], p, it.grayscale, with_image)
+            })
             .collect();
         let batch = loaded.map(|v| {
-            let (images, masks): (Vec<Tensor>, Vec<Vec<u8>>) =
-                v.into_iter().map(|l| (l.image, l.mask)).unzip();
+            let (images, masks) = v.into_iter().map(|l| (l.image, l.mask)).unzip();
             Batch {
                 position: first + i,
                 items,
-                images: Tensor::stack(&images, 0),
+                images,
                 masks,
             }
         });

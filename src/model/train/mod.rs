@@ -13,11 +13,13 @@
 //! weights, bit for bit, as one that was not.
 
 pub mod data;
+pub mod features;
 pub mod optim;
 pub mod run;
 pub mod seeds;
 mod session;
 
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -31,10 +33,13 @@ pub use self::run::{
     checkpoint_name, history,
 };
 use self::session::Session;
-use super::model_file::Model;
+use super::config::{Embedding, ModelConfig};
+use super::layers::InitMode;
+use super::model_file::{Model, Provenance};
 use super::net::Net;
 use super::preprocess::WordBatch;
 use super::text_encoder::Words;
+use super::vocab::{Vocabulary, tokenize};
 use crate::core::train_schedule::{
     EarlyStoppingConfig, LrScheduleConfig, Monitor, PlateauConfig, PolyDecayConfig, StepUnit,
     TrainScheduleConfig,
@@ -83,6 +88,18 @@ pub struct TrainOptions {
     pub keep: usize,
     /// Batches decoded ahead by the loader.
     pub prefetch: usize,
+    /// MiB of backbone features kept in memory (`features`); 0 computes them afresh
+    /// every time. The weights do not depend on it.
+    #[serde(default = "default_feature_cache_mib")]
+    pub feature_cache_mib: usize,
+}
+
+/// 3 GiB: at 224 an image's features take 1 MiB; the demo recipe's 600 distinct
+/// training images (2,056 commands) and their grayscale variants take about 1.2 GiB.
+pub const DEFAULT_FEATURE_CACHE_MIB: usize = 3072;
+
+fn default_feature_cache_mib() -> usize {
+    DEFAULT_FEATURE_CACHE_MIB
 }
 
 impl TrainOptions {
@@ -101,6 +118,7 @@ impl TrainOptions {
             threshold: crate::core::metrics::DEFAULT_THRESHOLD,
             keep: 0,
             prefetch: 2,
+            feature_cache_mib: DEFAULT_FEATURE_CACHE_MIB,
         }
     }
 
@@ -204,6 +222,14 @@ pub enum TrainEvent<'a> {
         samples: usize,
     },
     Epoch(&'a EpochRecord),
+    /// After each epoch: the frozen backbone's passes so far, training and validation
+    /// together (`misses`: images it computed; `hits`: images the feature store had).
+    Features {
+        hits: u64,
+        misses: u64,
+        /// Bytes of features held.
+        bytes: usize,
+    },
     Interrupted {
         epoch: u64,
         batch: usize,
@@ -243,6 +269,46 @@ pub fn words_for<'a>(net: &Net, wb: &'a WordBatch) -> anyhow::Result<Words<'a>> 
         (Some(v), _) if net.learned_embedding().is_none() => Ok(Words::Vectors(v)),
         _ => bail!("the commands were encoded for another vocabulary"),
     }
+}
+
+/// The words of the commands, in first-seen order, as the model tokenises them.
+pub fn words_of(samples: &[DataSample], config: &ModelConfig) -> Vec<String> {
+    let p = &config.preprocessing;
+    let mut seen = HashSet::new();
+    let mut out = Vec::new();
+    for s in samples {
+        for w in tokenize(&s.command, p.tokenizer, p.lowercase) {
+            if seen.insert(w.clone()) {
+                out.push(w);
+            }
+        }
+    }
+    out
+}
+
+/// A fresh model of `config` (a preset) for `train`: random weights from `seed`, a
+/// learned embedding over the training words (what `regseg train --preset` builds
+/// without --glove).
+pub fn fresh_model(
+    mut config: ModelConfig,
+    train: &[DataSample],
+    seed: u64,
+    device: tch::Device,
+) -> anyhow::Result<Model> {
+    let vocab = Vocabulary::learned(words_of(train, &config), config.word_dim as usize);
+    config.embedding = Embedding::Learned {
+        vocab_size: vocab.len() as i64,
+    };
+    tch::manual_seed(seed as i64);
+    let net = Net::new(&config, device, InitMode::Random).map_err(anyhow::Error::msg)?;
+    let details = vec![
+        format!("preset {}, seed {seed}", config.preset),
+        format!(
+            "learned embedding over the {} training words",
+            vocab.len() - 2
+        ),
+    ];
+    Model::new(net, vocab, Provenance::now("new", details))
 }
 
 /// Trains into `run_dir` until the run's epochs are done, early stopping ends it, or

@@ -20,9 +20,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use tch::Kind;
 
 use super::data::{self, DataSample, Loader};
+use super::features::FeatureStore;
 use super::optim::{AdamW, AdamWConfig};
 use super::run::{
     RUN_FORMAT, link_last, load_checkpoint, prune, read_history, save_best, save_checkpoint,
@@ -54,6 +54,9 @@ pub(super) struct Session<'a> {
     commands: Vec<EncodedCommand>,
     /// `last.safetensors`.
     last_path: PathBuf,
+    /// The backbone's features of the training and validation images.
+    train_features: FeatureStore,
+    val_features: FeatureStore,
 }
 
 /// What an epoch's batches leave for the rest of the epoch.
@@ -164,7 +167,13 @@ impl<'a> Session<'a> {
             .iter()
             .map(|d| preprocess::encode_command(&d.command, &model.vocab, &prep))
             .collect();
+        // An eighth of the budget for validation (80 synthetic images take ~80 MiB).
+        let cache_bytes = options.feature_cache_mib << 20;
+        let train_features = FeatureStore::new(&data.train, cache_bytes - cache_bytes / 8)?;
+        let val_features = FeatureStore::new(&data.val, cache_bytes / 8)?;
         Ok(Session {
+            train_features,
+            val_features,
             run_dir,
             data,
             options,
@@ -235,6 +244,7 @@ impl<'a> Session<'a> {
             first,
             prep,
             options.prefetch,
+            self.train_features.skip_decoding(),
         );
         let mut lr_last = self.state.schedule.lr();
         loop {
@@ -268,10 +278,11 @@ impl<'a> Session<'a> {
                 .map(|i| self.commands[i.index].clone())
                 .collect();
             let wb = preprocess::word_batch(&bc, dim, device);
-            let images = batch.images.to_kind(Kind::Float).to_device(device);
             let target = batch.mask_tensor(s).to_device(device);
             let net = &self.model.net;
-            let logits = net.forward_t(&images, words_for(net, &wb)?, &wb.mask, true);
+            let features = self.train_features.batch_features(net, &batch)?;
+            let logits =
+                net.forward_from_features_t(&features, words_for(net, &wb)?, &wb.mask, true);
             let loss = bce_with_logits_loss(&logits, &target);
             self.opt.zero_grad();
             loss.backward();
@@ -306,7 +317,7 @@ impl<'a> Session<'a> {
 
     /// Step 3: the validation split's loss and metrics (nothing without validation data).
     pub(super) fn validate(
-        &self,
+        &mut self,
         epoch: u64,
         on_event: &mut dyn FnMut(&TrainEvent<'_>),
     ) -> anyhow::Result<Validation> {
@@ -322,14 +333,16 @@ impl<'a> Session<'a> {
             samples: val.len(),
         });
         let t0 = Instant::now();
-        let result = eval::evaluate_model(
+        let result = eval::evaluate_model_with_features(
             &self.model,
             val,
             &EvalOptions {
                 batch: self.options.batch,
                 threshold: self.options.threshold,
                 prefetch: self.options.prefetch,
+                cancel: None,
             },
+            &mut self.val_features,
             &mut |_, _| {},
         )?;
         Ok(Validation {
@@ -383,6 +396,13 @@ impl<'a> Session<'a> {
         on_event(&TrainEvent::Epoch(
             self.records.last().expect("just pushed"),
         ));
+        let (th, tm) = self.train_features.stats();
+        let (vh, vm) = self.val_features.stats();
+        on_event(&TrainEvent::Features {
+            hits: th + vh,
+            misses: tm + vm,
+            bytes: self.train_features.bytes() + self.val_features.bytes(),
+        });
         Ok(outcome.stop)
     }
 

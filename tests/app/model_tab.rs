@@ -1,0 +1,207 @@
+//! The Dashboard's Model tab on the real app: an evaluation on a worker equals
+//! `regseg eval --json` for the same model and split; a worst sample opens in the
+//! annotate view; "Use for pre-annotation" copies the model into the project and records
+//! the choice as a settings event, which the annotate view's pre-annotation follows.
+
+use std::path::{Path, PathBuf};
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use regseg::app::{RegsegApp, View};
+use regseg::core::project::Project;
+use regseg::core::workflow::Workflow;
+use regseg::synth::{self, SynthConfig};
+
+use crate::common::app::open_app;
+use crate::common::{ok, regseg, write_tiny_model};
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A project of two synthetic scenes' commands (val split), every sample accepted, with a
+/// small random model as its `models/preannotate.model`.
+fn project(root: &Path) -> (PathBuf, PathBuf) {
+    let va = root.join("synth-val");
+    synth::generate(
+        &SynthConfig {
+            scenes: 2,
+            seed: 12,
+            width: 160,
+            height: 90,
+            split: synth::Split::Val,
+            overlays: false,
+        },
+        &va,
+    )
+    .unwrap();
+    let project = root.join("project");
+    ok(&regseg(&[
+        "import",
+        "talk2car",
+        "--commands",
+        s(&va.join("talk2car_w_rpn_no_duplicates.json")),
+        "--images",
+        s(&va.join("imgs")),
+        "--out",
+        s(&project),
+        "--masks",
+        "accepted",
+        "--user",
+        "max",
+    ]));
+    let model = project.join("models/preannotate.model");
+    write_tiny_model(&model, &["park", "the", "car", "behind", "left"], 21);
+    (project, model)
+}
+
+fn step_while(harness: &mut Harness<'_, RegsegApp>, busy: impl Fn(&RegsegApp) -> bool) {
+    for _ in 0..3000 {
+        harness.step();
+        if !busy(harness.state()) {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    panic!("the worker never answered");
+}
+
+#[test]
+fn the_model_tab_equals_regseg_eval_and_sets_the_preannotation_model() {
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let (root, model) = project(dir.path());
+    // Tall enough that the whole tab, the worst samples included, is on screen.
+    let project = Project::open(&root).unwrap();
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 2400.0))
+        .build_eframe(move |cc| RegsegApp::new(&cc.egui_ctx, project, "max".into()));
+    harness.state_mut().set_view(View::Dashboard);
+    harness.run_steps(2);
+    harness.get_by_label("Model").click();
+    harness.run_steps(2);
+    // Model A defaults to the project's pre-annotation model, on the val split.
+    harness.get_all_by_label("Evaluate").next().unwrap().click();
+    step_while(&mut harness, |app| {
+        app.dashboard().model_tab().evaluated(0).is_none()
+    });
+    harness.run_steps(2);
+    let tab = harness.state().dashboard().model_tab();
+    let ours = tab.evaluated(0).unwrap().clone();
+    assert_eq!(ours.model, model);
+
+    let json = ok(&regseg(&[
+        "eval",
+        "--model",
+        s(&model),
+        "--project",
+        s(&root),
+        "--split",
+        "val",
+        "--json",
+        "--threads",
+        "1",
+    ]));
+    let cli: serde_json::Value = serde_json::from_str(&json).unwrap();
+    // The CLI's JSON holds the report's fields at its top level, with more beside them.
+    // Through text both ways: serde_json's parser may round the last digit of a float.
+    let report: serde_json::Value =
+        serde_json::from_str(&serde_json::to_string(&ours.report).unwrap()).unwrap();
+    for (key, value) in report.as_object().unwrap() {
+        assert_eq!(&cli[key], value, "{key}");
+    }
+    let worst: Vec<String> = cli["worst_samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["token"].as_str().unwrap().to_string())
+        .collect();
+    let ours_worst: Vec<String> = ours.worst.iter().map(|w| w.token.clone()).collect();
+    assert_eq!(ours_worst, worst);
+    let pgm = format!("{:.2}", ours.report.overall.pgm.unwrap());
+    assert!(
+        harness.query_all_by_label(&pgm).next().is_some(),
+        "the table shows PGM {pgm}"
+    );
+
+    // The worst sample opens in the annotate view.
+    if let Some(first) = worst.first() {
+        harness.get_by_label(first).click();
+        harness.run_steps(2);
+        assert_eq!(harness.state().view(), View::Annotate);
+        assert_eq!(harness.state().editing_token(), Some(first.as_str()));
+        harness.state_mut().set_view(View::Dashboard);
+        harness.run_steps(2);
+    }
+
+    // Use it for pre-annotation: the model is copied under its content name and the
+    // choice is an event in max's log.
+    harness.get_by_label("Use for pre-annotation").click();
+    harness.run_steps(2);
+    let project = Project::open(&root).unwrap();
+    let wf = Workflow::open(&project, None).unwrap();
+    let setting = wf
+        .state()
+        .settings
+        .preannotation_model
+        .clone()
+        .expect("the setting was recorded");
+    assert!(
+        setting.path.starts_with("models/preannotate-"),
+        "{setting:?}"
+    );
+    assert_eq!(
+        std::fs::read(root.join(&setting.path)).unwrap(),
+        std::fs::read(&model).unwrap()
+    );
+    let log = std::fs::read_to_string(root.join("events/max.jsonl")).unwrap();
+    assert!(log.contains("preannotation_model"), "{log}");
+    assert!(
+        crate::common::app::shows(
+            &harness,
+            &format!("Pre-annotation uses {}", root.join(&setting.path).display())
+        ),
+        "the tab names the new model"
+    );
+}
+
+/// A missing model file: the tab says which file and why; nothing is recorded.
+#[test]
+fn a_missing_model_is_named_in_the_tab() {
+    let dir = tempfile::tempdir().unwrap();
+    let (root, _) = project(dir.path());
+    let mut harness = open_app(Project::open(&root).unwrap(), "max");
+    harness.state_mut().set_view(View::Dashboard);
+    harness.run_steps(2);
+    harness.get_by_label("Model").click();
+    harness.run_steps(2);
+    let missing = dir.path().join("nowhere.model");
+    harness.get_by_label("Model B").click();
+    harness.run_steps(1);
+    harness
+        .get_by_label("Model B")
+        .type_text(missing.to_str().unwrap());
+    harness.run_steps(2);
+    harness.get_all_by_label("Evaluate").nth(1).unwrap().click();
+    for _ in 0..3000 {
+        harness.step();
+        if crate::common::app::shows(&harness, "Model B: ") {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(
+        crate::common::app::shows(&harness, "nowhere.model: "),
+        "the error names the file"
+    );
+    assert!(
+        harness
+            .state()
+            .dashboard()
+            .model_tab()
+            .evaluated(1)
+            .is_none()
+    );
+    let log = std::fs::read_to_string(root.join("events/max.jsonl")).unwrap_or_default();
+    assert!(!log.contains("preannotation_model"));
+}
