@@ -16,7 +16,6 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use crate::core::mask::Mask;
 use crate::core::project_models::ModelChoice;
 use crate::core::proposal_cache::{ProbabilityMap, ProposalCache};
 use crate::model::preannotate::{Preannotator, image_hash};
@@ -390,19 +389,7 @@ fn propose_one(
     }
 }
 
-/// The proposal as a mask at the image's size: `p > threshold` (nearest neighbour from
-/// the square map, as `regseg predict` writes it).
-pub fn mask_from(map: &ProbabilityMap, threshold: f32, width: u32, height: u32) -> Mask {
-    let mut m = Mask::new(width, height);
-    for y in 0..height {
-        let row = m.row_mut(y);
-        for (x, px) in row.iter_mut().enumerate() {
-            *px = (map.at_image(x as u32, y, width, height) > threshold) as u8;
-        }
-    }
-    m.mark_dirty(m.full_rect());
-    m
-}
+pub use crate::core::proposal_cache::mask_from;
 
 /// The heatmap as RGBA (S x S): a warm colour whose opacity follows the probability, and
 /// the pixels above the threshold outlined brighter.

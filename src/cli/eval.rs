@@ -50,6 +50,10 @@ pub struct Args {
     /// original ground truth): how much the language matters.
     #[arg(long)]
     pub swap_commands: bool,
+    /// Also run the scripted annotator (NoC@90): brush and eraser strokes on the largest
+    /// error until IoU >= 90 %, from an empty mask and from the model's proposal.
+    #[arg(long, conflicts_with = "swap_commands")]
+    pub noc: bool,
 }
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
@@ -144,6 +148,11 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             )
         };
     bar.finish_and_clear();
+    let noc = if a.noc {
+        Some(noc_study(a, &samples, device)?)
+    } else {
+        None
+    };
     let paper = PaperSplit::for_split(split);
     let pairs = eval_language::two_command_pairs(&samples, &groups, &result.outcomes);
     let worst = eval::worst_first(&result, &samples);
@@ -151,6 +160,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     if let serde_json::Value::Object(m) = &mut json {
         m.insert("two_command_pairs".into(), serde_json::to_value(&pairs)?);
         m.insert("worst_samples".into(), serde_json::to_value(&worst)?);
+        if let Some(n) = &noc {
+            m.insert("noc".into(), serde_json::to_value(n)?);
+        }
         if let Some(n) = swapped_out {
             m.insert("swapped_commands".into(), true.into());
             m.insert("left_out_without_another_command".into(), n.into());
@@ -176,8 +188,12 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         ),
         None => String::new(),
     };
+    let noc_md = noc
+        .as_ref()
+        .map(|n| format!("\n{}", n.to_markdown()))
+        .unwrap_or_default();
     let markdown = format!(
-        "## Evaluation of {} on {} ({split})\n\n{swap_line}{markdown}\n{pair_line}{} samples in {:.1} s ({:.2} samples/s){}.\n",
+        "## Evaluation of {} on {} ({split})\n\n{swap_line}{markdown}\n{pair_line}{noc_md}{} samples in {:.1} s ({:.2} samples/s){}.\n",
         a.model.display(),
         source.describe(),
         result.samples,
@@ -238,4 +254,36 @@ fn report_json(
         m.insert("samples_per_second".into(), r.samples_per_second().into());
     }
     Ok(v)
+}
+
+/// The scripted annotator over `samples` with the model's proposals, a progress bar as
+/// it goes.
+fn noc_study(
+    a: &Args,
+    samples: &[crate::model::train::data::DataSample],
+    device: tch::Device,
+) -> anyhow::Result<crate::model::noc_study::NocReport> {
+    let mut pre = crate::model::preannotate::Preannotator::open(&a.model, device)?;
+    let threshold = a.threshold.unwrap_or(pre.threshold() as f32);
+    let bar = if a.json {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(samples.len() as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "scripted annotator [{bar:30}] {pos}/{len} samples · ETA {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let report = crate::model::noc_study::run(
+        &mut pre,
+        samples,
+        threshold,
+        &crate::core::scripted_annotator::Script::default(),
+        &mut |done, _| bar.set_position(done as u64),
+    )?;
+    bar.finish_and_clear();
+    Ok(report)
 }

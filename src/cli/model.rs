@@ -37,6 +37,17 @@ pub enum ModelCommand {
     ImportReference(ImportArgs),
     /// Trace a model file into TorchScript (+ a JSON and a vocabulary file beside it).
     ExportTorchscript(ExportArgs),
+    /// Store a model file's float tensors in fp16 (half the size; it loads as f32, so
+    /// evaluate the half file, not the original).
+    Half(HalfArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct HalfArgs {
+    #[arg(long)]
+    pub model: PathBuf,
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 #[derive(clap::Args, Debug)]
@@ -124,7 +135,22 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         ModelCommand::New(a) => new(a),
         ModelCommand::ImportReference(a) => import(a),
         ModelCommand::ExportTorchscript(a) => export(a),
+        ModelCommand::Half(a) => half(a),
     }
+}
+
+fn half(a: &HalfArgs) -> anyhow::Result<()> {
+    let model = Model::load(&a.model, tch::Device::Cpu)?;
+    model.save_half(&a.out)?;
+    let size = |p: &std::path::Path| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
+    println!(
+        "wrote {} ({:.1} MB; {} was {:.1} MB)",
+        a.out.display(),
+        size(&a.out) as f64 / 1e6,
+        a.model.display(),
+        size(&a.model) as f64 / 1e6
+    );
+    Ok(())
 }
 
 fn preset(name: &str) -> anyhow::Result<ModelConfig> {

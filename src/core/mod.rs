@@ -28,6 +28,7 @@ pub mod rnr_masks;
 pub mod sample;
 pub mod sample_project;
 pub mod sample_state;
+pub mod scripted_annotator;
 pub mod stats_report;
 pub mod status;
 pub mod talk2car_import;

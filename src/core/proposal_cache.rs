@@ -14,12 +14,27 @@ use sha2::{Digest, Sha256};
 
 use super::atomic_file::write_atomic;
 use super::confine;
+use super::mask::Mask;
 
 /// A probability map: `size` x `size` values in [0, 1], row-major.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ProbabilityMap {
     pub size: usize,
     pub values: Vec<f32>,
+}
+
+/// The proposal as a mask at the image's size: `p > threshold` (nearest neighbour from
+/// the square map, as `regseg predict` writes it).
+pub fn mask_from(map: &ProbabilityMap, threshold: f32, width: u32, height: u32) -> Mask {
+    let mut m = Mask::new(width, height);
+    for y in 0..height {
+        let row = m.row_mut(y);
+        for (x, px) in row.iter_mut().enumerate() {
+            *px = (map.at_image(x as u32, y, width, height) > threshold) as u8;
+        }
+    }
+    m.mark_dirty(m.full_rect());
+    m
 }
 
 impl ProbabilityMap {

@@ -249,6 +249,7 @@ impl TchView {
         let tensor = t.detach().to_device(Device::Cpu).contiguous();
         let dtype = match tensor.kind() {
             Kind::Float => Dtype::F32,
+            Kind::Half => Dtype::F16,
             Kind::Int64 => Dtype::I64,
             k => bail!("cannot store a {k:?} tensor"),
         };
@@ -419,8 +420,29 @@ impl Model {
     }
 
     pub fn save(&self, path: &Path) -> anyhow::Result<()> {
-        let mut tensors: Vec<(String, Tensor)> =
-            self.net.var_store().variables().into_iter().collect();
+        self.save_as(path, false)
+    }
+
+    /// Saves with every f32 tensor stored as fp16 (loaded back as f32): half the size.
+    pub fn save_half(&self, path: &Path) -> anyhow::Result<()> {
+        self.save_as(path, true)
+    }
+
+    fn save_as(&self, path: &Path, half: bool) -> anyhow::Result<()> {
+        let mut tensors: Vec<(String, Tensor)> = self
+            .net
+            .var_store()
+            .variables()
+            .into_iter()
+            .map(|(n, t)| {
+                let t = if half && t.kind() == Kind::Float {
+                    t.to_kind(Kind::Half)
+                } else {
+                    t
+                };
+                (n, t)
+            })
+            .collect();
         tensors.sort_by(|a, b| a.0.cmp(&b.0));
         let (vocab_meta, vocab_tensor) = vocab_parts(&self.vocab)?;
         if let Some(t) = vocab_tensor {

@@ -674,3 +674,42 @@ fn reference_pytorch_agrees() {
         );
     }
 }
+
+/// `regseg model half`: fp16 storage halves the file, loads as f32, and predicts what
+/// the f32 file predicts within fp16's rounding.
+#[test]
+fn a_half_model_file_is_half_the_size_and_predicts_the_same() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = tiny_model(Embedding::Learned { vocab_size: 4 }, 31);
+    let full = dir.path().join("full.model");
+    model.save(&full).unwrap();
+    let half = dir.path().join("half.model");
+    ok(&regseg(&[
+        "model",
+        "half",
+        "--model",
+        full.to_str().unwrap(),
+        "--out",
+        half.to_str().unwrap(),
+    ]));
+    let (a, b) = (
+        std::fs::metadata(&full).unwrap().len(),
+        std::fs::metadata(&half).unwrap().len(),
+    );
+    assert!(b < a * 55 / 100, "{b} bytes against {a}");
+    let back = Model::load(&half, Device::Cpu).unwrap();
+    for (_, t) in back.net.var_store().variables() {
+        assert!(
+            matches!(t.kind(), Kind::Float | Kind::Int64),
+            "{:?}",
+            t.kind()
+        );
+    }
+    let img = image::RgbImage::from_fn(96, 54, |x, y| {
+        image::Rgb([(x * 2) as u8, (y * 4) as u8, 90])
+    });
+    let p = predict::predict(&model, &img, "go left.").unwrap();
+    let q = predict::predict(&back, &img, "go left.").unwrap();
+    let d = max_abs_diff(&p.probabilities, &q.probabilities);
+    assert!(d < 2e-2, "fp16 storage moved a probability by {d}");
+}
