@@ -21,7 +21,7 @@ fn s(p: &Path) -> &str {
 
 /// A project of two synthetic scenes' commands (val split), every sample accepted, with a
 /// small random model as its `models/preannotate.model`.
-fn project(root: &Path) -> (PathBuf, PathBuf) {
+pub(crate) fn project(root: &Path) -> (PathBuf, PathBuf) {
     let va = root.join("synth-val");
     synth::generate(
         &SynthConfig {
@@ -159,7 +159,7 @@ fn the_model_tab_equals_regseg_eval_and_sets_the_preannotation_model() {
     assert!(
         crate::common::app::shows(
             &harness,
-            &format!("Pre-annotation uses {}", root.join(&setting.path).display())
+            &format!("Pre-annotation uses {}", setting.path)
         ),
         "the tab names the new model"
     );

@@ -126,3 +126,56 @@ fn annotate_view_on_an_unannotated_sample_with_the_shortcuts_overlay() {
     harness.run_steps(3);
     harness.snapshot("annotate_shortcuts_overlay");
 }
+
+/// A proposal's heatmap over the image (a small random model on a synthetic scene), then
+/// the Model tab after evaluating it.
+#[test]
+fn preannotation_heatmap_and_the_model_tab() {
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let (root, _) = crate::model_tab::project(dir.path());
+    let project = Project::open(&root).unwrap();
+    let cache = dir.path().join("proposals");
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1440.0, 900.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            let mut app = RegsegApp::new(&cc.egui_ctx, project, "max".into());
+            app.set_proposal_cache(cache);
+            app
+        });
+    step_until(&mut harness, "image 160 x 90");
+    harness.key_press(egui::Key::M);
+    for _ in 0..3000 {
+        harness.step();
+        if shows(&harness, "proposal ready") {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    harness.run_steps(3);
+    // The status shows the proposal's time ("proposal ready (0.46 s)"): its digits may
+    // differ from run to run.
+    harness.snapshot_options(
+        "annotate_preannotation_heatmap",
+        &egui_kittest::SnapshotOptions::new().max_failed_pixels(800),
+    );
+    harness.state_mut().set_view(regseg::app::View::Dashboard);
+    harness.run_steps(2);
+    harness.get_by_label("Model").click();
+    harness.run_steps(2);
+    harness.get_all_by_label("Evaluate").next().unwrap().click();
+    for _ in 0..3000 {
+        harness.step();
+        if harness.state().dashboard().model_tab().evaluated(0).is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    harness.run_steps(3);
+    // "9 val samples in 2.2 s": the time's digits may differ.
+    harness.snapshot_options(
+        "dashboard_model_tab",
+        &egui_kittest::SnapshotOptions::new().max_failed_pixels(800),
+    );
+}

@@ -166,12 +166,15 @@ impl ModelTab {
         actions: &mut Vec<DashboardAction>,
     ) {
         if self.slots[0].path.is_empty() {
-            self.slots[0].path = info.preannotation_model.display().to_string();
+            self.slots[0].path = shown_path(info.root, &info.preannotation_model);
         }
-        ui.label(format!(
-            "Pre-annotation uses {}",
-            info.preannotation_model.display()
-        ));
+        let current = if info.preannotation_model == crate::model::preannotate::shipped_demo_model()
+        {
+            "the shipped demo model".to_string()
+        } else {
+            shown_path(info.root, &info.preannotation_model)
+        };
+        ui.label(format!("Pre-annotation uses {current}"));
         ui.add_space(4.0);
         self.data_row(ui);
         for i in 0..2 {
@@ -245,7 +248,8 @@ impl ModelTab {
                 .clicked()
                 && let Some(data) = data.clone()
             {
-                let model = PathBuf::from(slot.path.trim());
+                // A relative path is the project's.
+                let model = info.root.join(slot.path.trim());
                 let cancel = Arc::new(AtomicBool::new(false));
                 slot.cancel = Arc::clone(&cancel);
                 slot.error = None;
@@ -567,6 +571,13 @@ fn spawn_training(
             },
         )
     }));
+}
+
+/// A path inside the project relative to it (how a teammate finds it too), others whole.
+fn shown_path(root: &std::path::Path, p: &std::path::Path) -> String {
+    p.strip_prefix(root)
+        .map(|r| r.display().to_string())
+        .unwrap_or_else(|_| p.display().to_string())
 }
 
 fn pct(v: Option<f64>) -> String {
