@@ -278,6 +278,10 @@ impl RegsegApp {
         &self.dashboard
     }
 
+    pub fn dashboard_mut(&mut self) -> &mut dashboard::DashboardView {
+        &mut self.dashboard
+    }
+
     pub fn dashboard_stats(&self) -> Option<&crate::core::workflow::stats::WorkflowStats> {
         self.dashboard.stats()
     }

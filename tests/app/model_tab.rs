@@ -157,10 +157,7 @@ fn the_model_tab_equals_regseg_eval_and_sets_the_preannotation_model() {
     let log = std::fs::read_to_string(root.join("events/max.jsonl")).unwrap();
     assert!(log.contains("preannotation_model"), "{log}");
     assert!(
-        crate::common::app::shows(
-            &harness,
-            &format!("Pre-annotation uses {}", setting.path)
-        ),
+        crate::common::app::shows(&harness, &format!("Pre-annotation uses {}", setting.path)),
         "the tab names the new model"
     );
 }
@@ -204,4 +201,112 @@ fn a_missing_model_is_named_in_the_tab() {
     );
     let log = std::fs::read_to_string(root.join("events/max.jsonl")).unwrap_or_default();
     assert!(!log.contains("preannotation_model"));
+}
+
+/// Training from the tab on the project's accepted samples: progress comes while it runs,
+/// Cancel stops it with a checkpoint, Resume finishes it, and its best model can become
+/// the pre-annotation model.
+#[test]
+fn train_from_the_tab_cancel_resume_and_use_it() {
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let tr = dir.path().join("synth-train");
+    synth::generate(
+        &SynthConfig {
+            scenes: 2,
+            seed: 14,
+            width: 160,
+            height: 90,
+            split: synth::Split::Train,
+            overlays: false,
+        },
+        &tr,
+    )
+    .unwrap();
+    let root = dir.path().join("project");
+    ok(&regseg(&[
+        "import",
+        "talk2car",
+        "--commands",
+        s(&tr.join("talk2car_w_rpn_no_duplicates.json")),
+        "--images",
+        s(&tr.join("imgs")),
+        "--out",
+        s(&root),
+        "--masks",
+        "accepted",
+        "--user",
+        "max",
+    ]));
+    write_tiny_model(
+        &root.join("models/preannotate.model"),
+        &["park", "the", "car"],
+        22,
+    );
+    let runs = dir.path().join("runs");
+    let project = Project::open(&root).unwrap();
+    let runs_root = runs.clone();
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1400.0, 2400.0))
+        .build_eframe(move |cc| {
+            let mut app = RegsegApp::new(&cc.egui_ctx, project, "max".into());
+            app.dashboard_mut().model_tab_mut().set_runs_root(runs_root);
+            app
+        });
+    harness.state_mut().set_view(View::Dashboard);
+    harness.run_steps(2);
+    harness.get_by_label("Model").click();
+    harness.run_steps(2);
+    harness.get_by_label("Start training").click();
+    let mut frames = 0;
+    while !crate::common::app::shows(&harness, "batch loss") {
+        harness.step();
+        frames += 1;
+        assert!(frames < 5000, "no batch came");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    harness.get_by_label("Cancel").click();
+    step_while(&mut harness, |app| {
+        app.dashboard().model_tab().training_busy()
+    });
+    harness.run_steps(2);
+    assert!(
+        crate::common::app::shows(&harness, "stopped (Resume goes on)"),
+        "Cancel wrote a checkpoint"
+    );
+    harness.get_by_label("Resume").click();
+    harness.run_steps(1);
+    step_while(&mut harness, |app| {
+        app.dashboard().model_tab().training_busy()
+    });
+    harness.run_steps(2);
+    // Resume went on to the end (or to early stopping: the tiny model soon stops
+    // improving).
+    let outcome = harness
+        .state()
+        .dashboard()
+        .model_tab()
+        .training_outcome()
+        .cloned()
+        .expect("the run ended")
+        .expect("the run succeeded");
+    assert!(!outcome.interrupted, "{outcome:?}");
+    assert!(outcome.epochs == 10 || outcome.early_stopped, "{outcome:?}");
+    assert!(
+        crate::common::app::shows(&harness, &format!("after {} epoch(s)", outcome.epochs)),
+        "the tab says how the run ended"
+    );
+    harness.get_by_label("Use it for pre-annotation").click();
+    harness.run_steps(2);
+    let wf = Workflow::open(&Project::open(&root).unwrap(), None).unwrap();
+    let setting = wf.state().settings.preannotation_model.clone().unwrap();
+    let run_dirs: Vec<_> = std::fs::read_dir(runs.join("project"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(run_dirs.len(), 1, "one run, resumed in place");
+    assert_eq!(
+        std::fs::read(root.join(&setting.path)).unwrap(),
+        std::fs::read(run_dirs[0].join("best.model")).unwrap()
+    );
 }

@@ -167,7 +167,13 @@ fn preannotation_heatmap_and_the_model_tab() {
     harness.get_all_by_label("Evaluate").next().unwrap().click();
     for _ in 0..3000 {
         harness.step();
-        if harness.state().dashboard().model_tab().evaluated(0).is_some() {
+        if harness
+            .state()
+            .dashboard()
+            .model_tab()
+            .evaluated(0)
+            .is_some()
+        {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(10));

@@ -92,6 +92,10 @@ impl DashboardView {
         &self.model
     }
 
+    pub fn model_tab_mut(&mut self) -> &mut model_tab::ModelTab {
+        &mut self.model
+    }
+
     /// Starts the statistics worker when the events changed; takes its answer when ready.
     fn refresh(
         &mut self,

@@ -211,8 +211,9 @@ pub fn train_on_project(
     train::train(run_dir, start, &data, &options, cancel, &mut on_event)
 }
 
-/// A new run folder for `project` under the data home: `runs/<project>/<UTC time>`.
-pub fn new_run_dir(project_name: &str) -> PathBuf {
+/// A new run folder for `project` under `runs` (the data home's `runs/`):
+/// `<runs>/<project>/<UTC time>`.
+pub fn new_run_dir(runs: &Path, project_name: &str) -> PathBuf {
     let safe: String = project_name
         .chars()
         .map(|c| {
@@ -223,8 +224,6 @@ pub fn new_run_dir(project_name: &str) -> PathBuf {
             }
         })
         .collect();
-    crate::core::sample_project::data_home()
-        .join("runs")
-        .join(safe)
+    runs.join(safe)
         .join(chrono::Utc::now().format("%Y%m%d-%H%M%S").to_string())
 }

@@ -72,6 +72,8 @@ pub struct ModelTab {
     /// Which slot's worst samples are listed.
     worst_of: usize,
     trainer: Trainer,
+    /// Where training runs go (default: the data home's `runs/`).
+    runs_root: Option<PathBuf>,
 }
 
 impl Default for ModelTab {
@@ -83,6 +85,7 @@ impl Default for ModelTab {
             split: Split::Val,
             worst_of: 0,
             trainer: Trainer::default(),
+            runs_root: None,
         }
     }
 }
@@ -152,6 +155,21 @@ impl ModelTab {
                 });
             }
         }
+    }
+
+    /// Puts training runs under `dir` instead of the data home's `runs/` (for tests).
+    pub fn set_runs_root(&mut self, dir: PathBuf) {
+        self.runs_root = Some(dir);
+    }
+
+    /// How the last training run ended (for tests).
+    pub fn training_outcome(&self) -> Option<&Result<TrainOutcome, String>> {
+        self.trainer.outcome.as_ref()
+    }
+
+    /// Whether the training run is going (for tests).
+    pub fn training_busy(&self) -> bool {
+        self.trainer.task.is_some()
     }
 
     /// Whether a worker runs (the caller keeps frames coming for the progress).
@@ -453,6 +471,10 @@ impl ModelTab {
         actions: &mut Vec<DashboardAction>,
     ) {
         ui.strong("Train on the accepted samples");
+        let runs_root = self
+            .runs_root
+            .clone()
+            .unwrap_or_else(|| crate::core::sample_project::data_home().join("runs"));
         let t = &mut self.trainer;
         let running = t.task.is_some();
         ui.horizontal(|ui| {
@@ -471,7 +493,7 @@ impl ModelTab {
                 .add_enabled(!running, egui::Button::new("Start training"))
                 .clicked()
             {
-                let run_dir = model_jobs::new_run_dir(info.name);
+                let run_dir = model_jobs::new_run_dir(&runs_root, info.name);
                 let start = Some((t.start, info.preannotation_model.clone()));
                 t.history.clear();
                 t.losses.clear();
