@@ -126,3 +126,50 @@ fn cancel_keeps_no_half_result_and_a_broken_model_says_so() {
     step_until(&mut harness, "pre-annotation failed");
     assert!(shows(&harness, "preannotate.model"));
 }
+
+/// A model file whose vocabulary does not fit its embedding (one word dropped from the
+/// header): the app names the file and the vocabulary, and nothing is proposed or saved.
+#[test]
+fn a_model_of_another_vocabulary_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = project(dir.path());
+    let root = project.root().to_path_buf();
+    write_model(&root);
+    let path = root.join("models/preannotate.model");
+    let bytes = std::fs::read(&path).unwrap();
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let mut header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+    let meta = header["__metadata__"]["regseg.vocabulary"].as_str().unwrap();
+    let mut vocab: serde_json::Value = serde_json::from_str(meta).unwrap();
+    vocab["words"].as_array_mut().unwrap().pop();
+    header["__metadata__"]["regseg.vocabulary"] = vocab.to_string().into();
+    let new_header = header.to_string().into_bytes();
+    let mut out = (new_header.len() as u64).to_le_bytes().to_vec();
+    out.extend_from_slice(&new_header);
+    out.extend_from_slice(&bytes[8 + n..]);
+    std::fs::write(&path, out).unwrap();
+    let cache_dir = dir.path().join("proposals");
+    let mut harness = app(Project::open(&root).unwrap(), &cache_dir);
+    step_until(&mut harness, "image 160 x 90");
+    harness.key_press(Key::M);
+    step_until(&mut harness, "pre-annotation failed");
+    assert!(shows(&harness, "preannotate.model"));
+    assert!(shows(&harness, "vocabulary"), "the message says what does not fit");
+    assert!(
+        !cache_dir.exists() || std::fs::read_dir(&cache_dir).unwrap().next().is_none(),
+        "nothing was cached"
+    );
+    // The CLI says the same and writes nothing.
+    let out = crate::common::regseg(&[
+        "preannotate",
+        root.to_str().unwrap(),
+        "--model",
+        path.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("preannotate.model") && err.contains("vocabulary"),
+        "{err}"
+    );
+}
