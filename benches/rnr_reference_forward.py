@@ -41,7 +41,7 @@ PRESETS = {
                 head_widths=[512, 256, 128], image_size=448, max_words=40),
     "demo": dict(arch="tbm", backbone="resnet18", channels=128, word_dim=300, heads=8,
                  ff_dim=256, dropout=0.25, aspp_channels=256, aspp_rates=[6, 12, 24],
-                 head_widths=[128, 64, 32], image_size=448, max_words=40),
+                 head_widths=[128, 64, 32], image_size=224, max_words=40),
 }
 
 BLOCKS = {"resnet18": (False, [2, 2, 2, 2]), "resnet34": (False, [3, 4, 6, 3]),
