@@ -144,3 +144,37 @@ fn preannotate_fills_the_cache_and_refuses_a_bad_model() {
     assert!(err.contains("bad.model"), "{err}");
     assert!(!home2.join("proposals").exists());
 }
+
+/// The shipped model's PGM on the sample project's 44 accepted samples was 65.9 % (29 of
+/// 44) when it was committed; this leaves room for a few maxima that move with the thread
+/// count, not for a broken or swapped model.
+const SHIPPED_MIN_PGM: f64 = 55.0;
+
+/// The shipped demo model (`assets/models/demo.model`): within the 40 MB budget, the
+/// `demo` preset, loads through the same model file and `Segmenter` path as any model,
+/// and points into the region on the sample project's accepted samples far more often
+/// than the centre baseline does.
+#[test]
+fn the_shipped_demo_model_fits_its_budget_and_finds_regions_on_the_sample_project() {
+    use regseg::core::sample::Split;
+    use regseg::model::eval::{self, EvalOptions};
+    use regseg::model::train::data::Dataset;
+    let path = regseg::model::preannotate::shipped_demo_model();
+    let bytes = std::fs::metadata(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .len();
+    assert!(bytes <= 40_000_000, "{bytes} bytes");
+    let model = Model::load(&path, Device::Cpu).unwrap();
+    assert_eq!(model.net.config().preset, "demo");
+    let sample = regseg::core::sample_project::bundled_dir();
+    let samples = Dataset::from_project(&sample)
+        .unwrap()
+        .split(Split::Val, None);
+    assert!(samples.len() >= 40, "{} accepted samples", samples.len());
+    let r = eval::evaluate_model(&model, &samples, &EvalOptions::default(), &mut |_, _| {})
+        .unwrap();
+    let pgm = r.report.overall.pgm.unwrap();
+    let centre = r.report.overall.centre_pgm.unwrap();
+    assert!(pgm >= SHIPPED_MIN_PGM, "PGM {pgm:.1} % on the sample project");
+    assert!(pgm > centre + 20.0, "PGM {pgm:.1} % against the centre's {centre:.1} %");
+}
