@@ -16,7 +16,7 @@ use anyhow::Context;
 use sha2::{Digest, Sha256};
 use tch::{Device, Kind, Tensor};
 
-use super::data::{Batch, DataSample, PlanItem};
+use super::data::{Batch, DataSample, PlanItem, SkipImage};
 use crate::model::backbone::Features;
 use crate::model::net::Net;
 
@@ -77,7 +77,7 @@ impl FeatureStore {
     }
 
     /// What the loader asks before decoding an item's image: "is it cached?".
-    pub fn skip_decoding(&self) -> Option<Arc<dyn Fn(&PlanItem) -> bool + Send + Sync>> {
+    pub fn skip_decoding(&self) -> Option<SkipImage> {
         if self.max_bytes == 0 {
             return None;
         }
