@@ -20,9 +20,8 @@ use tch::{Device, Kind, Tensor};
 const BATCH: i64 = 8;
 
 fn cat(per: &[Features]) -> Features {
-    let level = |pick: fn(&Features) -> &Tensor| {
-        Tensor::cat(&per.iter().map(pick).collect::<Vec<_>>(), 0)
-    };
+    let level =
+        |pick: fn(&Features) -> &Tensor| Tensor::cat(&per.iter().map(pick).collect::<Vec<_>>(), 0);
     Features {
         layer2: level(|f| &f.layer2),
         layer3: level(|f| &f.layer3),
@@ -66,7 +65,9 @@ fn steps(c: &mut Criterion) {
             .iter()
             .map(|i| net.backbone_features(i))
             .collect::<Vec<_>>());
-        group.bench_function(format!("{preset}_features_cached"), |b| b.iter(|| step(&cached)));
+        group.bench_function(format!("{preset}_features_cached"), |b| {
+            b.iter(|| step(&cached))
+        });
         group.finish();
     }
 }

@@ -139,7 +139,9 @@ fn a_model_of_another_vocabulary_says_so() {
     let bytes = std::fs::read(&path).unwrap();
     let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
     let mut header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).unwrap();
-    let meta = header["__metadata__"]["regseg.vocabulary"].as_str().unwrap();
+    let meta = header["__metadata__"]["regseg.vocabulary"]
+        .as_str()
+        .unwrap();
     let mut vocab: serde_json::Value = serde_json::from_str(meta).unwrap();
     vocab["words"].as_array_mut().unwrap().pop();
     header["__metadata__"]["regseg.vocabulary"] = vocab.to_string().into();
@@ -154,7 +156,10 @@ fn a_model_of_another_vocabulary_says_so() {
     harness.key_press(Key::M);
     step_until(&mut harness, "pre-annotation failed");
     assert!(shows(&harness, "preannotate.model"));
-    assert!(shows(&harness, "vocabulary"), "the message says what does not fit");
+    assert!(
+        shows(&harness, "vocabulary"),
+        "the message says what does not fit"
+    );
     assert!(
         !cache_dir.exists() || std::fs::read_dir(&cache_dir).unwrap().next().is_none(),
         "nothing was cached"

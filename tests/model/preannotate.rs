@@ -171,10 +171,16 @@ fn the_shipped_demo_model_fits_its_budget_and_finds_regions_on_the_sample_projec
         .unwrap()
         .split(Split::Val, None);
     assert!(samples.len() >= 40, "{} accepted samples", samples.len());
-    let r = eval::evaluate_model(&model, &samples, &EvalOptions::default(), &mut |_, _| {})
-        .unwrap();
+    let r =
+        eval::evaluate_model(&model, &samples, &EvalOptions::default(), &mut |_, _| {}).unwrap();
     let pgm = r.report.overall.pgm.unwrap();
     let centre = r.report.overall.centre_pgm.unwrap();
-    assert!(pgm >= SHIPPED_MIN_PGM, "PGM {pgm:.1} % on the sample project");
-    assert!(pgm > centre + 20.0, "PGM {pgm:.1} % against the centre's {centre:.1} %");
+    assert!(
+        pgm >= SHIPPED_MIN_PGM,
+        "PGM {pgm:.1} % on the sample project"
+    );
+    assert!(
+        pgm > centre + 20.0,
+        "PGM {pgm:.1} % against the centre's {centre:.1} %"
+    );
 }
