@@ -173,6 +173,7 @@ fn build(root: &Path, n: usize) -> Project {
                 source: Source::Manual,
                 time_spent: 40.0,
                 pre_accepted: true,
+                reply: String::new(),
             },
         };
         let line = serde_json::to_vec(&event).expect("serialise");

@@ -157,6 +157,7 @@ fn build(root: &Path) {
                             },
                             time_spent: 41.5,
                             pre_accepted: false,
+                            reply: String::new(),
                         },
                     ),
                     Step::Vote(user, revision, verdict) => (

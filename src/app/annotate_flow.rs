@@ -10,7 +10,7 @@ use crate::core::category::Category;
 use crate::core::mask::Mask;
 use crate::core::queue::{self, QueueFilter, SampleFacts};
 use crate::core::sample_state::SampleState;
-use crate::core::workflow::EventKind;
+use crate::core::workflow::{EventKind, rules};
 use crate::core::workflow::notes::last_round_notes;
 
 use super::annotate::view::{Action, AnnotateView, ImageSlot, Start};
@@ -92,10 +92,28 @@ impl AnnotateFlow {
             .request(ctx, ws.project.root(), &settings, first, then);
     }
 
+    /// Why this window cannot edit and submit the selected sample, if it cannot: a
+    /// read-only window, a user who is not an annotator, a sample in review or accepted.
+    /// The tools, the canvas and Submit are greyed out with it, rather than refusing
+    /// after the press (and strokes that could never be submitted are not painted).
+    pub(super) fn edit_block(&self, ws: &Workspace) -> Option<String> {
+        let wf = match &ws.workflow {
+            Ok(wf) => wf,
+            Err(e) => return Some(format!("the project's log cannot be read: {e}")),
+        };
+        if let Some(why) = wf.read_only() {
+            return Some(format!("this window is read-only: {why}"));
+        }
+        let token = ws.token_of(self.selected)?;
+        rules::may_submit(wf.state(), &ws.user, &token)
+            .err()
+            .map(|e| e.to_string())
+    }
+
     /// Takes the shown sample's proposal as the mask (one undo step).
     fn use_proposal(&mut self, ws: &mut Workspace) {
-        if ws.read_only() {
-            ws.say("this window is read-only: the proposal was not taken", true);
+        if let Some(why) = self.edit_block(ws) {
+            ws.say(format!("the proposal was not taken: {why}"), true);
             return;
         }
         let Some(e) = &mut self.view.editing else {
@@ -199,14 +217,16 @@ impl AnnotateFlow {
             .ok_or_else(|| format!("cannot submit: no sample {token} in the workflow"))?;
         let source = self.pre.source_of(&token, editing.session.mask());
         let event = wf
-            .submit(
+            .submit_replying(
                 &token,
                 editing.session.mask(),
                 category,
                 source,
                 editing.session.elapsed_secs(),
+                &editing.reply,
             )
             .map_err(|e| format!("not submitted: {e}"))?;
+        editing.reply.clear();
         self.pre.submitted(&token);
         let EventKind::Submit { revision, .. } = event.kind else {
             return Err("the workflow answered a submit with another event".into());
@@ -292,8 +312,8 @@ impl AnnotateFlow {
         let next = Command::NextSample.consume(ctx);
         let prev = Command::PreviousSample.consume(ctx);
         // Redo first: Ctrl+Z also matches Ctrl+Shift+Z (extra Shift is ignored).
-        let redo = Command::Redo.consume(ctx);
-        let undo = Command::Undo.consume(ctx);
+        let redo = Command::Redo.presses(ctx);
+        let undo = Command::Undo.presses(ctx);
         let submit = Command::Submit.consume(ctx);
         let preannotate = Command::Preannotate.consume(ctx);
         let use_proposal = Command::UseProposal.consume(ctx);
@@ -304,10 +324,15 @@ impl AnnotateFlow {
         {
             self.select(ws, i);
         }
-        if let Some(e) = &mut self.view.editing {
-            if redo {
+        let editable = self.edit_block(ws).is_none();
+        if let Some(e) = &mut self.view.editing
+            && editable
+        {
+            // Every press counts: three quick Ctrl+Z in one slow frame undo three strokes.
+            for _ in 0..redo {
                 e.session.redo();
-            } else if undo {
+            }
+            for _ in 0..undo {
                 e.session.undo();
             }
         }
@@ -325,9 +350,13 @@ impl AnnotateFlow {
 
     /// The annotate view's part of the status bar.
     pub(super) fn status(&self, ui: &mut egui::Ui, ws: &Workspace, drafts: &Drafts) {
-        let n = ws.project.samples().len();
         if let Some(s) = ws.project.samples().get(self.selected) {
-            ui.label(format!("sample {} ({}/{})", s.token, self.selected + 1, n));
+            // The position in the queue as filtered, the order N and P follow.
+            let n = self.queue.len();
+            match self.queue.iter().position(|&i| i == self.selected) {
+                Some(at) => ui.label(format!("sample {} ({}/{n})", s.token, at + 1)),
+                None => ui.label(format!("sample {} (not in the queue of {n})", s.token)),
+            };
             ui.label(format!("split {}", s.split));
             if let Ok(wf) = &ws.workflow {
                 ui.label(format!("state {}", wf.state().state_of(&s.token).id()));
@@ -409,13 +438,13 @@ impl AnnotateFlow {
         }
         let mut actions = Vec::new();
         let mut pre_action = PreAction::None;
-        let can_edit = !ws.read_only();
+        let block = self.edit_block(ws);
         egui::CentralPanel::default_margins().show(ui, |ui| {
             let Some(sample) = ws.project.samples().get(self.selected) else {
                 ui.label("This project has no samples.");
                 return;
             };
-            pre_action = self.pre.toolbar(ui, &sample.token, can_edit);
+            pre_action = self.pre.toolbar(ui, &sample.token, block.as_deref());
             self.view.heatmap = self.pre.heatmap_for(ui.ctx(), &sample.token);
             let category = ws
                 .workflow
@@ -423,7 +452,7 @@ impl AnnotateFlow {
                 .ok()
                 .and_then(|wf| wf.category_of(&sample.token))
                 .unwrap_or(sample.suggested_category);
-            actions = self.view.show(ui, sample, category, ws.read_only());
+            actions = self.view.show(ui, sample, category, block.as_deref());
         });
         match pre_action {
             PreAction::None => {}

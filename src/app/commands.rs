@@ -4,7 +4,7 @@
 //! lists it, so a key cannot be handled without being listed (rerun's `UICommand` is the
 //! model). No other file of the app names a `Key`.
 
-use egui::{InputState, Key, KeyboardShortcut, ModifierNames, Modifiers};
+use egui::{InputState, Key, KeyboardShortcut, ModifierNames, Modifiers, RichText};
 
 /// Where a command works.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -12,16 +12,24 @@ pub enum Scope {
     Everywhere,
     Annotate,
     Review,
+    /// While this list is open (it takes Escape before the view does).
+    Shortcuts,
 }
 
 impl Scope {
-    pub const ALL: [Scope; 3] = [Scope::Everywhere, Scope::Annotate, Scope::Review];
+    pub const ALL: [Scope; 4] = [
+        Scope::Everywhere,
+        Scope::Annotate,
+        Scope::Review,
+        Scope::Shortcuts,
+    ];
 
     pub fn title(self) -> &'static str {
         match self {
             Scope::Everywhere => "Everywhere",
             Scope::Annotate => "Annotate (F2)",
             Scope::Review => "Review (F3)",
+            Scope::Shortcuts => "This list",
         }
     }
 }
@@ -168,16 +176,35 @@ commands! {
     ShowDiff = (Review, "show what changed since the last revision", [press(Key::Num3)]),
     Pin = (Review, "pin a spot (click), scribble (drag)", [Trigger::Gesture("Click, drag")]),
     RemoveMark = (Review, "remove the nearest pin or scribble", [Trigger::Gesture("Right-click")]),
+
+    CloseShortcuts = (Shortcuts, "close this list", [press(Key::Escape)]),
 }
 
 impl Command {
-    /// Whether one of the command's keys was pressed this frame; consumes it. Plain keys
-    /// are left to a text field that has the keyboard (`typing`).
+    /// How many times the command's keys were pressed this frame (a slow frame can hold
+    /// several presses of `]`: each counts); consumes them. Plain keys are left to a text
+    /// field that has the keyboard (`typing`).
+    pub fn presses_in(self, input: &mut InputState, typing: bool) -> usize {
+        self.triggers()
+            .iter()
+            .map(|t| match t {
+                Trigger::Press(sc) if !(typing && t.yields_to_typing()) => {
+                    input.count_and_consume_key(sc.modifiers, sc.logical_key)
+                }
+                _ => 0,
+            })
+            .sum()
+    }
+
+    /// Whether one of the command's keys was pressed this frame; consumes it.
     pub fn consume_in(self, input: &mut InputState, typing: bool) -> bool {
-        self.triggers().iter().any(|t| match t {
-            Trigger::Press(sc) => !(typing && t.yields_to_typing()) && input.consume_shortcut(sc),
-            Trigger::Hold(_) | Trigger::HoldModifier(..) | Trigger::Gesture(_) => false,
-        })
+        self.presses_in(input, typing) > 0
+    }
+
+    /// `presses_in` on the context's input, with `typing` read from it.
+    pub fn presses(self, ctx: &egui::Context) -> usize {
+        let typing = ctx.egui_wants_keyboard_input();
+        ctx.input_mut(|i| self.presses_in(i, typing))
     }
 
     /// `consume_in` on the context's input, with `typing` read from it.
@@ -186,10 +213,11 @@ impl Command {
         ctx.input_mut(|i| self.consume_in(i, typing))
     }
 
-    /// Whether one of the command's hold keys (or modifiers) is down.
+    /// Whether one of the command's hold keys (or modifiers) is down, or was pressed this
+    /// frame (a quick tap can go down and up within one slow frame).
     pub fn held(self, input: &InputState) -> bool {
         self.triggers().iter().any(|t| match t {
-            Trigger::Hold(key) => input.key_down(*key),
+            Trigger::Hold(key) => input.key_down(*key) || input.key_pressed(*key),
             Trigger::HoldModifier(m, _) => input.modifiers.contains(*m),
             Trigger::Press(_) | Trigger::Gesture(_) => false,
         })
@@ -245,8 +273,16 @@ pub fn window(ctx: &egui::Context, open: &mut bool) {
                             .striped(true)
                             .show(ui, |ui| {
                                 for (_, keys, what) in rows.iter().filter(|r| r.0 == scope) {
-                                    ui.strong(keys);
-                                    ui.label(*what);
+                                    // Extend, never wrap or truncate: the window sizes to
+                                    // the text even on its first frame.
+                                    ui.add(
+                                        egui::Label::new(RichText::new(keys).strong())
+                                            .wrap_mode(egui::TextWrapMode::Extend),
+                                    );
+                                    ui.add(
+                                        egui::Label::new(*what)
+                                            .wrap_mode(egui::TextWrapMode::Extend),
+                                    );
                                     ui.end_row();
                                 }
                             });

@@ -36,7 +36,7 @@ use crate::core::workflow::{Workflow, WorkflowError};
 
 use annotate::coords::ImageTransform;
 use annotate::overlay_texture::OverlayStyle;
-use annotate::tools::Tools;
+use annotate::tools::{MAX_RADIUS, MIN_RADIUS, Tools};
 use annotate_flow::AnnotateFlow;
 use commands::Command;
 use draft_flow::Drafts;
@@ -94,13 +94,6 @@ impl Workspace {
         self.project.samples().get(index).map(|s| s.token.clone())
     }
 
-    /// Whether the workflow can be written (not read-only, readable at all).
-    fn read_only(&self) -> bool {
-        self.workflow
-            .as_ref()
-            .map_or(true, |wf| wf.read_only().is_some())
-    }
-
     fn notice_label(&self, ui: &mut egui::Ui) {
         if let Some(notice) = &self.notice {
             let colour = if notice.error {
@@ -122,13 +115,24 @@ struct HistoryPanel {
 
 impl HistoryPanel {
     fn show(&mut self, ui: &mut egui::Ui, ws: &Workspace, token: Option<&str>) {
-        let (true, Some(token), Ok(wf)) = (self.open, token, &ws.workflow) else {
+        if !self.open {
             return;
-        };
+        }
         egui::Panel::right("history")
             .default_size(340.0)
-            .show(ui, |ui| {
-                self.view.show(ui, token, wf.state(), wf.masks(), &ws.user);
+            .show(ui, |ui| match (token, &ws.workflow) {
+                (Some(token), Ok(wf)) => {
+                    self.view.show(ui, token, wf.state(), wf.masks(), &ws.user);
+                }
+                // An open panel says why it is empty rather than showing nothing.
+                (None, _) => {
+                    ui.heading("History");
+                    ui.label("No sample selected: the queue is empty.");
+                }
+                (Some(_), Err(e)) => {
+                    ui.heading("History");
+                    ui.label(format!("The project's log cannot be read: {e}"));
+                }
             });
     }
 }
@@ -201,6 +205,9 @@ impl RegsegApp {
             // Stored as a byte: back to the slider's two decimals.
             style.opacity = (a as f32 / 255.0 * 100.0).round() / 100.0;
         }
+        if let Some(r) = prefs.brush_radius.filter(|r| r.is_finite()) {
+            self.annotate.view.tools.radius = r.clamp(MIN_RADIUS, MAX_RADIUS);
+        }
         self.prefs = Some((path, prefs));
         self.save_prefs();
     }
@@ -212,6 +219,7 @@ impl RegsegApp {
         let style = &self.annotate.view.style;
         let [r, g, b, _] = style.colour.to_srgba_unmultiplied();
         prefs.overlay_rgba = Some([r, g, b, (style.opacity * 255.0) as u8]);
+        prefs.brush_radius = Some(self.annotate.view.tools.radius);
         if let Err(e) = prefs.save(path) {
             self.ws.say(format!("preferences not saved: {e}"), true);
         }
@@ -296,6 +304,8 @@ impl RegsegApp {
             // Edits on the sample being annotated are kept as its draft.
             self.autosave(true);
             self.view = view;
+            // The list is of the view it was opened over.
+            self.shortcuts_open = false;
         }
     }
 
@@ -379,6 +389,10 @@ impl RegsegApp {
     fn global_keys(&mut self, ctx: &egui::Context) {
         if Command::ToggleShortcuts.consume(ctx) {
             self.shortcuts_open = !self.shortcuts_open;
+        }
+        // Escape belongs to the list while it is open (the lasso's cancel otherwise).
+        if self.shortcuts_open && Command::CloseShortcuts.consume(ctx) {
+            self.shortcuts_open = false;
         }
         for (command, view) in [
             (Command::ViewAnnotate, View::Annotate),

@@ -219,7 +219,12 @@ impl PreannotateFlow {
 
     /// The model bar above the canvas: Pre-annotate / Cancel, what the model is doing,
     /// the heatmap switch, the threshold and Use as mask.
-    pub(super) fn toolbar(&mut self, ui: &mut egui::Ui, token: &str, can_edit: bool) -> PreAction {
+    pub(super) fn toolbar(
+        &mut self,
+        ui: &mut egui::Ui,
+        token: &str,
+        block: Option<&str>,
+    ) -> PreAction {
         let mut action = PreAction::None;
         ui.horizontal(|ui| {
             let state = self.proposal(token).cloned();
@@ -266,13 +271,10 @@ impl PreannotateFlow {
                             .text("threshold"),
                     )
                     .on_hover_text("Pixels above this probability become the mask");
-                    let use_it = ui.add_enabled(can_edit, egui::Button::new("Use as mask (U)"));
-                    let use_it = if can_edit {
-                        use_it.on_hover_text("Replace the mask with p > threshold (one undo step)")
-                    } else {
-                        use_it
-                            .on_disabled_hover_text("This window cannot edit the mask (read-only)")
-                    };
+                    let use_it = ui
+                        .add_enabled(block.is_none(), egui::Button::new("Use as mask (U)"))
+                        .on_hover_text("Replace the mask with p > threshold (one undo step)")
+                        .on_disabled_hover_text(block.unwrap_or_default());
                     if use_it.clicked() {
                         action = PreAction::UseProposal;
                     }

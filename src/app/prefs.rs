@@ -27,6 +27,8 @@ pub struct Prefs {
     /// The user last chosen for each project, keyed by the project's (canonical) path.
     pub users: BTreeMap<String, String>,
     pub overlay_rgba: Option<[u8; 4]>,
+    /// The brush and eraser radius in image pixels, as last left.
+    pub brush_radius: Option<f32>,
 }
 
 impl Prefs {
@@ -138,6 +140,7 @@ mod tests {
         fs::create_dir(&project).unwrap();
         let mut prefs = Prefs {
             overlay_rgba: Some([255, 40, 0, 120]),
+            brush_radius: Some(20.0),
             ..Prefs::default()
         };
         prefs.opened(&project, "ann");

@@ -6,6 +6,7 @@ use std::sync::Arc;
 use crate::core::project::Role;
 use crate::core::review_queue::{self, ReviewItem};
 use crate::core::workflow::Verdict;
+use crate::core::workflow::notes::own_earlier_notes;
 
 use super::annotate::view::ImageSlot;
 use super::commands::Command;
@@ -161,7 +162,8 @@ impl ReviewFlow {
 
     /// The review view's part of the status bar.
     pub(super) fn status(&self, ui: &mut egui::Ui) {
-        match self.view.shown.as_ref() {
+        // Once the queue is empty, the last revision shown is no longer under review.
+        match self.selected.and(self.view.shown.as_ref()) {
             Some((token, rev)) => ui.label(format!("reviewing {token} revision {rev}")),
             None => ui.label("nothing to review"),
         };
@@ -222,6 +224,10 @@ impl ReviewFlow {
                 visible_votes: wf.state().visible_votes(&sample.token, &ws.user),
                 votes_cast: rev.map_or(0, |r| r.votes.len()),
                 can_vote,
+                reply: rev.map_or("", |r| r.reply.as_str()),
+                own_earlier: flow
+                    .map(|f| own_earlier_notes(f, &ws.user, item.revision))
+                    .unwrap_or_default(),
             };
             actions = self.view.show(ui, showing);
         });

@@ -35,10 +35,21 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     println!("{}: {} — {}", sample.token, state.id(), sample.command);
     for e in events {
         let what = match &e.kind {
-            EventKind::Submit { revision, mask, .. } => format!(
-                "submitted revision {revision} (mask {})",
-                mask.get(..12).unwrap_or(mask)
-            ),
+            EventKind::Submit {
+                revision,
+                mask,
+                reply,
+                ..
+            } => {
+                let mut line = format!(
+                    "submitted revision {revision} (mask {})",
+                    mask.get(..12).unwrap_or(mask)
+                );
+                if !reply.is_empty() {
+                    line += &format!(", replying: {reply}");
+                }
+                line
+            }
             EventKind::Vote {
                 revision,
                 verdict,

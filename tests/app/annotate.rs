@@ -6,7 +6,7 @@ use std::path::Path;
 
 use egui::{Key, Modifiers, Pos2, pos2};
 use egui_kittest::Harness;
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 use regseg::app::RegsegApp;
 use regseg::core::mask::Mask;
 use regseg::core::paint::brush;
@@ -33,6 +33,11 @@ fn wait_for_canvas(harness: &mut Harness<'_, RegsegApp>) {
     step_until(harness, "image 160 x 90");
     harness.step();
     assert!(harness.state().canvas_transform().is_some());
+}
+
+/// Whether the widget labelled `label` is greyed out.
+fn disabled(harness: &Harness<'_, RegsegApp>, label: &str) -> bool {
+    harness.get_by_label(label).accesskit_node().is_disabled()
 }
 
 /// Drags the primary button through image points `path`, one frame per pointer sample,
@@ -172,7 +177,12 @@ fn submit_appends_the_event_and_the_sample_goes_to_review() {
     ));
     assert!(shows(&harness, "revision 1"));
 
-    // A second submit of a sample in review is refused, and the refusal is shown.
+    // Submit follows the state: greyed out, its tooltip says why, before any press.
+    assert!(disabled(&harness, "Submit"));
+    harness.get_by_label("Submit").hover();
+    harness.run_steps(60);
+    assert!(shows(&harness, "is in_review; its revision is being reviewed"));
+    // The shortcut is refused the same way, and nothing is written.
     harness.key_press_modifiers(Modifiers::COMMAND, Key::Enter);
     step_until(&mut harness, "not submitted:");
     assert_eq!(submit_lines(&root).len(), 1);
@@ -204,8 +214,11 @@ fn a_second_instance_of_the_user_is_read_only_and_says_so() {
     wait_for_canvas(&mut harness);
     assert!(shows(&harness, "read-only:"));
 
+    // A read-only window paints nothing (the strokes could never be saved).
     drag(&mut harness, &[(30.5, 60.5), (120.5, 60.5)]);
+    assert_eq!(mask(&harness).count_foreground(), 0, "a read-only window painted");
     // The button is greyed out; the shortcut says why nothing is written.
+    assert!(disabled(&harness, "Submit"));
     harness.get_by_label("Submit").click();
     harness.run_steps(2);
     assert!(!shows(&harness, "submitted revision"));
@@ -267,4 +280,26 @@ fn queue_filters_narrow_the_queue_and_a_submitted_sample_leaves_the_to_do_queue(
     // N goes to what is left to do.
     harness.key_press(Key::N);
     step_until(&mut harness, "sample s1 (2/2)");
+}
+
+/// A reviewer who is not an annotator sees the annotate view greyed out with the reason:
+/// no tool paints, and Submit says "not an annotator" before it is pressed.
+#[test]
+fn a_reviewer_who_is_not_an_annotator_cannot_paint_and_is_told_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = two_grey_samples(
+        dir.path(),
+        &[("ann", &[Role::Annotator]), ("rev", &[Role::Reviewer])],
+    );
+    let root = project.root().to_path_buf();
+    let mut harness = open_app(project, "rev");
+    wait_for_canvas(&mut harness);
+    drag(&mut harness, &[(30.5, 60.5), (120.5, 60.5)]);
+    assert_eq!(mask(&harness).count_foreground(), 0, "the reviewer painted");
+    assert!(disabled(&harness, "Submit"));
+    assert!(disabled(&harness, "Brush"), "the tools are greyed out too");
+    harness.get_by_label("Submit").hover();
+    harness.run_steps(60);
+    assert!(shows(&harness, "rev is not an annotator"));
+    assert!(submit_lines(&root).is_empty());
 }

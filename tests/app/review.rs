@@ -191,6 +191,41 @@ fn two_send_backs_put_it_in_the_annotators_rework_queue_with_comments_and_pins()
     assert!(shows(&ann, "misses the left lane"));
     assert!(shows(&ann, "stops short of the van"));
     assert!(shows(&ann, "pins #2"));
+
+    // The annotator answers in the reply field and resubmits; the reply travels with
+    // the revision.
+    ann.get_by_role_and_label(A11y::TextInput, "Reply to the reviewers")
+        .click();
+    ann.run_steps(2);
+    ann.get_by_role_and_label(A11y::TextInput, "Reply to the reviewers")
+        .type_text("widened to the left lane; the van is where it stops");
+    ann.run_steps(2);
+    ann.get_by_label("Submit").click();
+    step_until(&mut ann, "submitted revision 2 of s0");
+    drop(ann);
+    let wf = Workflow::open(&project, None).unwrap();
+    let rev2 = wf.state().sample("s0").unwrap().latest().unwrap().clone();
+    assert_eq!(rev2.number, 2);
+    assert_eq!(
+        rev2.reply,
+        "widened to the left lane; the van is where it stops"
+    );
+
+    // r1 on round 2 sees the reply and their own round-1 comment and pin.
+    let mut r1 = reviewer(&project, "r1");
+    assert_eq!(wait_for_revision(&mut r1), ("s0".into(), 2));
+    r1.step();
+    assert!(shows(&r1, "ann replies:"));
+    assert!(shows(
+        &r1,
+        "widened to the left lane; the van is where it stops"
+    ));
+    assert!(shows(&r1, "revision 1: you sent back"));
+    assert!(shows(&r1, "\u{201c}misses the left lane\u{201d}"));
+    assert!(
+        !shows(&r1, "\u{201c}stops short of the van\u{201d}"),
+        "only r1's own notes, not r2's"
+    );
 }
 
 /// A drag on the image scribbles a line (a click pins); the send-back carries it, and the
@@ -451,18 +486,20 @@ fn the_dashboard_shows_what_regseg_status_stats_says() {
         &format!("Fleiss' kappa of the panel: {kappa:.3}")
     ));
 
-    // The report: the same numbers written as Markdown and CSV.
+    // The report: the same numbers written as Markdown and CSV, into a folder that does
+    // not exist yet (it is made).
+    let reports = dir.path().join("reports").join("week-51");
     app.get_by_role_and_label(A11y::TextInput, "Report folder")
         .click();
     app.run_steps(2);
     app.get_by_role_and_label(A11y::TextInput, "Report folder")
-        .type_text(&dir.path().display().to_string());
+        .type_text(&reports.display().to_string());
     app.run_steps(2);
     app.get_by_label("Export report").click();
     step_until(&mut app, "report written to");
-    let md = std::fs::read_to_string(dir.path().join("review-report.md")).unwrap();
+    let md = std::fs::read_to_string(reports.join("review-report.md")).unwrap();
     assert!(md.contains(&format!("Fleiss' kappa of the panel: {kappa:.3}")));
-    let csv = std::fs::read_to_string(dir.path().join("review-report.csv")).unwrap();
+    let csv = std::fs::read_to_string(reports.join("review-report.csv")).unwrap();
     assert!(csv.contains(&format!("review,\"fleiss_kappa\",{kappa}")));
     assert!(csv.contains(&format!(
         "state,\"accepted\",{}",
@@ -492,6 +529,18 @@ fn the_dashboard_export_dialog_exports_on_a_worker_thread_and_the_export_verifie
     app.run_steps(2);
     app.get_by_label("refcoco").click();
     app.run_steps(2);
+    let accepted = Workflow::open(&Project::open(&root).unwrap(), None)
+        .unwrap()
+        .state()
+        .samples
+        .values()
+        .filter(|f| f.state == SampleState::Accepted)
+        .count();
+    // Before Start, the dialog says how many samples will go out.
+    assert!(
+        shows(&app, &format!("to export: {accepted} samples")),
+        "the count before Start"
+    );
     app.get_by_label("Start export").click();
     for _ in 0..1000 {
         app.step();
@@ -500,13 +549,6 @@ fn the_dashboard_export_dialog_exports_on_a_worker_thread_and_the_export_verifie
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    let accepted = Workflow::open(&Project::open(&root).unwrap(), None)
-        .unwrap()
-        .state()
-        .samples
-        .values()
-        .filter(|f| f.state == SampleState::Accepted)
-        .count();
     assert!(
         shows(&app, &format!("exported {accepted} samples")),
         "the dialog reports the accepted samples"

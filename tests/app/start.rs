@@ -205,3 +205,30 @@ fn an_import_worker_that_panics_shows_an_error_instead_of_spinning() {
         "Import can be tried again"
     );
 }
+
+/// The brush size is remembered with the other preferences: left at 15 in one run, it is
+/// 15 in the next.
+#[test]
+fn the_brush_size_is_remembered_between_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = one_sample_project(dir.path(), "first", "ann");
+    let prefs_path = dir.path().join("prefs.json");
+    let mut harness = open_app(regseg::core::project::Project::open(&root).unwrap(), "ann");
+    harness.state_mut().remember_in(prefs_path.clone());
+    step_until(&mut harness, "sample first-0");
+    for _ in 0..3 {
+        harness.key_press(egui::Key::CloseBracket);
+    }
+    harness.step();
+    let radius = harness.state().tools().radius;
+    assert_eq!(radius, 16.0, "8 -> 10 -> 13 -> 16");
+    eframe::App::on_exit(harness.state_mut());
+    drop(harness);
+    let (prefs, _) = regseg::app::prefs::Prefs::load(&prefs_path);
+    assert_eq!(prefs.brush_radius, Some(radius));
+
+    let mut harness = open_app(regseg::core::project::Project::open(&root).unwrap(), "ann");
+    assert_eq!(harness.state().tools().radius, 8.0, "no prefs: the default");
+    harness.state_mut().remember_in(prefs_path);
+    assert_eq!(harness.state().tools().radius, radius);
+}

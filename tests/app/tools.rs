@@ -349,4 +349,80 @@ fn the_shortcuts_overlay_lists_every_command_of_the_table() {
     harness.key_press(Key::F1);
     harness.run_steps(3);
     assert!(!shows(&harness, "Keyboard shortcuts"));
+    // Escape closes it too, and so does going to another view.
+    harness.key_press(Key::F1);
+    harness.run_steps(3);
+    harness.key_press(Key::Escape);
+    harness.run_steps(3);
+    assert!(!shows(&harness, "Keyboard shortcuts"), "Escape closes the list");
+    harness.key_press(Key::F1);
+    harness.run_steps(3);
+    harness.key_press(Key::F3);
+    harness.run_steps(3);
+    assert!(!shows(&harness, "Keyboard shortcuts"), "another view closes it");
+}
+
+/// A slow frame can hold several presses: each one counts (six `]` are six steps, not
+/// one).
+#[test]
+fn six_presses_of_a_bracket_in_one_frame_are_six_steps() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(project(dir.path()), "ann");
+    wait_for_canvas(&mut harness);
+    let mut want = *harness.state().tools();
+    for _ in 0..6 {
+        harness.key_press(Key::CloseBracket);
+        want.grow();
+    }
+    harness.step();
+    assert_eq!(harness.state().tools().radius, want.radius);
+    assert!(want.radius >= 30.0, "six steps from 8 reach {}", want.radius);
+    for _ in 0..2 {
+        harness.key_press(Key::OpenBracket);
+        want.shrink();
+    }
+    harness.step();
+    assert_eq!(harness.state().tools().radius, want.radius);
+}
+
+/// Space down, button down, Space up while dragging: the whole drag pans and paints
+/// nothing (it used to turn into a brush stroke as soon as Space came up).
+#[test]
+fn a_quick_space_drag_pans_to_its_end_and_paints_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(project(dir.path()), "ann");
+    wait_for_canvas(&mut harness);
+    let before = harness.state().canvas_transform().unwrap();
+    let start = screen(&harness, 40.0, 45.0);
+    harness.hover_at(start);
+    harness.step();
+    let space = |pressed| Event::Key {
+        key: Key::Space,
+        physical_key: None,
+        pressed,
+        repeat: false,
+        modifiers: Modifiers::NONE,
+    };
+    // Space taps down and up inside the frame of the button press.
+    harness.event(space(true));
+    harness.event(Event::PointerButton {
+        pos: start,
+        button: PointerButton::Primary,
+        pressed: true,
+        modifiers: Modifiers::NONE,
+    });
+    harness.event(space(false));
+    harness.step();
+    for dx in [10.0, 25.0, 40.0] {
+        harness.hover_at(start + vec2(dx, 0.0));
+        harness.step();
+    }
+    press(&mut harness, start + vec2(40.0, 0.0), false, Modifiers::NONE);
+    let after = harness.state().canvas_transform().unwrap();
+    assert!(
+        (after.origin.x - before.origin.x - 40.0).abs() < 0.5,
+        "panned by {}",
+        after.origin.x - before.origin.x
+    );
+    assert_eq!(mask(&harness).count_foreground(), 0, "the pan painted");
 }

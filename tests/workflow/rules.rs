@@ -482,3 +482,33 @@ fn a_conflicting_revision_is_kept_and_can_be_adopted() {
         Err(WorkflowError::NoSuchConflict { .. })
     ));
 }
+
+/// `may_submit` (what the app greys Submit out with) says no exactly where a submit is
+/// refused, with the same message, and yes where it goes through.
+#[test]
+fn may_submit_answers_as_the_submit_would() {
+    use regseg::core::workflow::rules::may_submit;
+    let t = Team::new();
+    let agree = |user: &str, sample: &str| {
+        let wf = t.as_user(user);
+        let asked = may_submit(wf.state(), user, sample).map_err(|e| e.to_string());
+        let mut wf = t.as_user(user);
+        let done = submit(&mut wf, sample, 5).map_err(|e| e.to_string());
+        assert_eq!(asked.is_ok(), done.is_ok(), "{user} on {sample}: {asked:?} vs {done:?}");
+        if let (Err(a), Err(d)) = (&asked, &done) {
+            assert_eq!(a, d);
+        }
+        asked
+    };
+    assert!(agree("r1", "s1").unwrap_err().contains("not an annotator"));
+    let anyone = Workflow::open(&t.project, None).unwrap();
+    let stranger = may_submit(anyone.state(), "zed", "s1").unwrap_err().to_string();
+    assert!(stranger.contains("not on the project's roster"), "{stranger}");
+    assert!(agree("ann", "s1").is_ok());
+    let refused = agree("ann", "s1").unwrap_err();
+    assert!(refused.contains("in_review"), "{refused}");
+    assert!(!refused.contains("InReview"), "one spelling: {refused}");
+    accept(&mut t.as_user("r1"), "s1", 1).unwrap();
+    accept(&mut t.as_user("r2"), "s1", 1).unwrap();
+    assert!(agree("bea", "s1").unwrap_err().contains("reopen"));
+}

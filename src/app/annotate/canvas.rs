@@ -77,6 +77,7 @@ pub fn show(
     session: &mut EditSession,
     tools: &Tools,
     sample: &Sample,
+    paint: bool,
 ) -> CanvasOutput {
     let size = layers.size;
     let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
@@ -89,7 +90,7 @@ pub fn show(
             i.pointer.latest_pos(),
         )
     });
-    navigate(ui, &mut view.viewport, &response, rect, size, space);
+    let space = navigate(ui, &mut view.viewport, &response, rect, size, space);
     let transform = view.viewport.transform(rect, size);
     let to_image = |p: Pos2| {
         let q = transform.to_image(p);
@@ -97,7 +98,9 @@ pub fn show(
     };
 
     let mut message = None;
-    if !space {
+    // A window that cannot submit does not paint: strokes it could never save would only
+    // vanish later (pan and zoom still work).
+    if !space && paint {
         match tools.tool {
             Tool::Brush | Tool::Eraser => {
                 brush_input(ui, &response, rect, session, tools, &to_image)
@@ -145,6 +148,8 @@ pub fn show(
     if let Some(p) = hover {
         if space || response.dragged_by(PointerButton::Middle) {
             ui.ctx().set_cursor_icon(egui::CursorIcon::Grabbing);
+        } else if !paint {
+            ui.ctx().set_cursor_icon(egui::CursorIcon::NotAllowed);
         } else {
             if tools.tool.is_brush() {
                 let colour = if tools.paints() {
@@ -165,7 +170,10 @@ pub fn show(
     }
 }
 
-/// Wheel zoom about the cursor, Ctrl+wheel / pinch zoom, and panning drags.
+/// Wheel zoom about the cursor, Ctrl+wheel / pinch zoom, and panning drags. Returns
+/// whether primary drags pan this frame: a press made with Space down stays a pan until
+/// the button is released, even when Space comes up first (a quick Space + drag), so
+/// the rest of that drag never paints.
 pub(crate) fn navigate(
     ui: &Ui,
     viewport: &mut Viewport,
@@ -173,7 +181,7 @@ pub(crate) fn navigate(
     rect: Rect,
     size: [u32; 2],
     space: bool,
-) {
+) -> bool {
     if let Some(at) = response.hover_pos() {
         let (scroll, zoom) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
         if zoom != 1.0 {
@@ -182,11 +190,21 @@ pub(crate) fn navigate(
             viewport.wheel(rect, size, at, scroll);
         }
     }
+    let latch = response.id.with("space-pan");
+    let (pressed, down) = ui.input(|i| (i.pointer.primary_pressed(), i.pointer.primary_down()));
+    let mut latched = ui.data(|d| d.get_temp::<bool>(latch)).unwrap_or(false);
+    if space && (pressed || response.drag_started_by(PointerButton::Primary)) {
+        latched = true;
+    }
+    let space_pan = space || latched;
     let panning = response.dragged_by(PointerButton::Middle)
-        || (space && response.dragged_by(PointerButton::Primary));
+        || (space_pan && response.dragged_by(PointerButton::Primary));
     if panning {
         viewport.pan(rect, size, response.drag_delta());
     }
+    // The latch lasts while the button is held (a release this frame still pans).
+    ui.data_mut(|d| d.insert_temp(latch, latched && down));
+    space_pan
 }
 
 /// One step of a primary-button drag.
@@ -387,6 +405,24 @@ pub(crate) fn draw_pins(painter: &egui::Painter, t: &ImageTransform, pins: &[Pin
             (i + 1).to_string(),
             egui::FontId::proportional(12.0),
             Color32::WHITE,
+        );
+    }
+}
+
+/// A reviewer's own pins from earlier revisions: hollow and grey, labelled with the
+/// revision (`r1`), so they read as context beside this round's filled pins.
+pub(crate) fn draw_earlier_pins(painter: &egui::Painter, t: &ImageTransform, pins: &[(u32, Pin)]) {
+    let grey = Color32::from_gray(215);
+    for (rev, pin) in pins {
+        let at = t.to_screen(pos2(pin.x, pin.y));
+        painter.circle_stroke(at, 9.0, Stroke::new(2.5, Color32::BLACK));
+        painter.circle_stroke(at, 9.0, Stroke::new(1.5, grey));
+        painter.text(
+            at + egui::vec2(0.0, -17.0),
+            egui::Align2::CENTER_CENTER,
+            format!("r{rev}"),
+            egui::FontId::proportional(12.0),
+            grey,
         );
     }
 }

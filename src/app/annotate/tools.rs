@@ -109,10 +109,10 @@ impl Tools {
                 self.tool = tool;
             }
         }
-        if Command::SmallerBrush.consume(ctx) {
+        for _ in 0..Command::SmallerBrush.presses(ctx) {
             self.shrink();
         }
-        if Command::LargerBrush.consume(ctx) {
+        for _ in 0..Command::LargerBrush.presses(ctx) {
             self.grow();
         }
     }

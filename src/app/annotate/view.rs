@@ -49,6 +49,8 @@ pub struct Editing {
     pins: Vec<Pin>,
     scribbles: Vec<Scribble>,
     from_draft: bool,
+    /// The annotator's answer to the notes, sent with the next submit.
+    pub reply: String,
 }
 
 /// What the user asked of the app this frame.
@@ -140,6 +142,7 @@ impl AnnotateView {
             pins,
             scribbles,
             from_draft: start.from_draft,
+            reply: String::new(),
         });
         self.image = Some(ImageSlot::Ready(texture, size));
     }
@@ -183,8 +186,9 @@ impl AnnotateView {
         ui: &mut Ui,
         sample: &Sample,
         category: Category,
-        read_only: bool,
+        block: Option<&str>,
     ) -> Vec<Action> {
+        let editable = block.is_none();
         let mut actions = Vec::new();
         ui.label(RichText::new(&sample.command).size(24.0).strong());
         ui.horizontal(|ui| {
@@ -211,30 +215,49 @@ impl AnnotateView {
                 sample.object_class.as_deref().unwrap_or("unknown")
             ));
         });
-        if let Some(editing) = &self.editing {
+        if let Some(editing) = &mut self.editing {
             notes_list(ui, editing);
+            if editable && editing.notes.as_ref().is_some_and(|(_, n)| !n.is_empty()) {
+                ui.horizontal(|ui| {
+                    let label = ui.label("Reply to the reviewers");
+                    ui.add(
+                        egui::TextEdit::singleline(&mut editing.reply)
+                            .hint_text("optional: what you changed, or why not")
+                            .desired_width(520.0),
+                    )
+                    .labelled_by(label.id);
+                });
+            }
         }
-        ui.horizontal_wrapped(|ui| self.tools.show(ui));
+        ui.add_enabled_ui(editable, |ui| {
+            ui.horizontal_wrapped(|ui| self.tools.show(ui));
+        });
         ui.horizontal_wrapped(|ui| {
             self.display_bar(ui);
             ui.separator();
             if let Some(e) = &mut self.editing {
                 if ui
-                    .add_enabled(e.session.history().can_undo(), egui::Button::new("Undo"))
+                    .add_enabled(
+                        editable && e.session.history().can_undo(),
+                        egui::Button::new("Undo"),
+                    )
                     .on_hover_text("Ctrl+Z")
                     .clicked()
                 {
                     e.session.undo();
                 }
                 if ui
-                    .add_enabled(e.session.history().can_redo(), egui::Button::new("Redo"))
+                    .add_enabled(
+                        editable && e.session.history().can_redo(),
+                        egui::Button::new("Redo"),
+                    )
                     .on_hover_text("Ctrl+Shift+Z")
                     .clicked()
                 {
                     e.session.redo();
                 }
                 if ui
-                    .button("Clear")
+                    .add_enabled(editable, egui::Button::new("Clear"))
                     .on_hover_text("clears the whole mask (undoable)")
                     .clicked()
                 {
@@ -251,8 +274,9 @@ impl AnnotateView {
             }
             ui.separator();
             let submit = ui
-                .add_enabled(!read_only, egui::Button::new("Submit"))
-                .on_hover_text("Ctrl+Enter");
+                .add_enabled(editable, egui::Button::new("Submit"))
+                .on_hover_text("Ctrl+Enter")
+                .on_disabled_hover_text(block.unwrap_or_default());
             if submit.clicked() {
                 actions.push(Action::Submit);
             }
@@ -288,6 +312,7 @@ impl AnnotateView {
                     &mut editing.session,
                     &self.tools,
                     sample,
+                    editable,
                 );
                 self.transform = Some(out.transform);
                 self.canvas_rect = Some(out.rect);

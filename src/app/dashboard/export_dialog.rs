@@ -11,8 +11,11 @@ use crate::core::export::{
     ExportOptions, ExportReport, Format, ImageMode, Include, OnMissingImage, Progress, Stage,
     export_project,
 };
-use crate::core::sample::Split;
+use crate::core::export::select;
+use crate::core::sample::{Sample, Split};
+use crate::core::workflow::WorkflowState;
 
+use crate::app::counted::counted;
 use crate::app::task::Task;
 
 /// The export on its worker: the core's `Progress` (atomics the worker updates as it
@@ -88,7 +91,13 @@ impl ExportDialog {
         }
     }
 
-    pub fn show(&mut self, ui: &mut Ui, project_root: &std::path::Path) {
+    pub fn show(
+        &mut self,
+        ui: &mut Ui,
+        project_root: &std::path::Path,
+        samples: &[Sample],
+        state: &WorkflowState,
+    ) {
         self.poll();
         ui.horizontal(|ui| {
             let label = ui.label("Export folder");
@@ -175,12 +184,20 @@ impl ExportDialog {
             // Keep the bar moving while the worker runs.
             ui.ctx()
                 .request_repaint_after(std::time::Duration::from_millis(100));
-        } else if ui
-            .add_enabled(ready, egui::Button::new("Start export"))
-            .on_disabled_hover_text("choose a folder, a format and a split")
-            .clicked()
-        {
-            self.start(ui.ctx(), project_root.to_path_buf());
+        } else {
+            // What will go out, before Start (images are checked when it runs).
+            let n = select::count_wanted(samples, state, &self.options());
+            ui.label(format!(
+                "to export: {} (their images are checked as it runs)",
+                counted(n, "sample")
+            ));
+            if ui
+                .add_enabled(ready, egui::Button::new("Start export"))
+                .on_disabled_hover_text("choose a folder, a format and a split")
+                .clicked()
+            {
+                self.start(ui.ctx(), project_root.to_path_buf());
+            }
         }
         match &self.result {
             Some(Ok(text)) => {
@@ -193,7 +210,8 @@ impl ExportDialog {
         }
     }
 
-    fn start(&mut self, ctx: &egui::Context, project: PathBuf) {
+    /// The export the dialog's choices describe.
+    fn options(&self) -> ExportOptions {
         let mut opts = ExportOptions::new(self.formats.iter().copied());
         // Only the splits some chosen format can hold (RNR has no official test split).
         let held: BTreeSet<Split> = self
@@ -210,6 +228,11 @@ impl ExportDialog {
         } else {
             OnMissingImage::Fail
         };
+        opts
+    }
+
+    fn start(&mut self, ctx: &egui::Context, project: PathBuf) {
+        let opts = self.options();
         let progress = Arc::new(Progress::new());
         let p = Arc::clone(&progress);
         let out = PathBuf::from(self.out.trim());

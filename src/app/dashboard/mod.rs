@@ -71,6 +71,8 @@ pub struct DashboardView {
     stats_error: Option<(usize, String)>,
     /// The report being written (its message, when done, goes to the status bar).
     writing_report: Option<Task<DashboardAction>>,
+    /// The folder dialog of the report's Browse button, while it is open.
+    picking_report_dir: Option<Task<Option<PathBuf>>>,
     new_member: String,
     new_roles: [bool; 3],
     settings: Option<Settings>,
@@ -140,6 +142,19 @@ impl DashboardView {
     ) -> Vec<DashboardAction> {
         let mut actions = Vec::new();
         self.refresh(ui.ctx(), wf, project.samples(), project.masks());
+        if let Some(task) = &mut self.picking_report_dir
+            && let Some(answer) = task.poll()
+        {
+            self.picking_report_dir = None;
+            match answer {
+                Ok(Some(dir)) => self.report_dir = dir.display().to_string(),
+                Ok(None) => {}
+                Err(e) => actions.push(DashboardAction::Message {
+                    text: format!("the folder dialog failed: {e}"),
+                    error: true,
+                }),
+            }
+        }
         if let Some(task) = &mut self.writing_report
             && let Some(answer) = task.poll()
         {
@@ -176,7 +191,9 @@ impl DashboardView {
                 Tab::Progress => self.progress(ui),
                 Tab::Review => self.review_stats(ui, project_name),
                 Tab::Team => self.team(ui, wf, &mut actions),
-                Tab::Export => self.export.show(ui, project_root),
+                Tab::Export => self
+                    .export
+                    .show(ui, project_root, project.samples(), wf.state()),
                 Tab::Model => {
                     let info = model_tab::ProjectInfo {
                         root: project_root,
@@ -265,13 +282,15 @@ impl DashboardView {
         );
         ui.label(format!("mean rounds per sample: {}", num(s.mean_rounds, 2)));
         ui.add_space(6.0);
-        for (title, rates) in [
+        for (title, who_column, rates) in [
             (
                 "First-round acceptance per annotator",
+                "annotator",
                 &s.first_round_acceptance,
             ),
             (
                 "Agreement with the final decision per reviewer",
+                "reviewer",
                 &s.reviewer_agreement,
             ),
         ] {
@@ -280,6 +299,10 @@ impl DashboardView {
                 .striped(true)
                 .num_columns(3)
                 .show(ui, |ui| {
+                    ui.strong(who_column);
+                    ui.strong("rate");
+                    ui.strong("count");
+                    ui.end_row();
                     for (who, r) in rates {
                         ui.label(who);
                         ui.label(pct(r.rate));
@@ -311,6 +334,18 @@ impl DashboardView {
             let label = ui.label("Report folder");
             ui.add(egui::TextEdit::singleline(&mut self.report_dir).desired_width(360.0))
                 .labelled_by(label.id);
+            if ui
+                .add_enabled(
+                    self.picking_report_dir.is_none(),
+                    egui::Button::new("Browse…"),
+                )
+                .on_hover_text("choose the report folder")
+                .clicked()
+            {
+                self.picking_report_dir = Some(Task::spawn("file-dialog", ui.ctx(), |_| {
+                    rfd::FileDialog::new().pick_folder()
+                }));
+            }
             let writing = self.writing_report.is_some();
             if ui
                 .add_enabled(
@@ -474,6 +509,15 @@ fn report_files(
 
 /// Writes the report's files (atomically, each; on the report worker: fsyncs).
 fn write_report(files: &[(PathBuf, String); 2]) -> DashboardAction {
+    // A folder typed in that does not exist yet is made, as `regseg export` does.
+    if let Some(dir) = files[0].0.parent()
+        && let Err(e) = std::fs::create_dir_all(dir)
+    {
+        return DashboardAction::Message {
+            text: format!("{}: cannot make the report folder: {e}", dir.display()),
+            error: true,
+        };
+    }
     for (path, text) in files {
         if let Err(e) = write_atomic(path, text.as_bytes()) {
             return DashboardAction::Message {

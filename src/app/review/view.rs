@@ -11,11 +11,12 @@ use egui::{
 use crate::app::commands::Command;
 use crate::core::mask::Mask;
 use crate::core::sample::Sample;
+use crate::core::workflow::notes::ReviewNote;
 use crate::core::workflow::state::VoteRecord;
 use crate::core::workflow::{Pin, Scribble, Verdict};
 
 use crate::app::annotate::canvas::{
-    DragStep, draw_box, draw_pins, draw_scribbles, navigate, primary_drag_steps,
+    DragStep, draw_box, draw_earlier_pins, draw_pins, draw_scribbles, navigate, primary_drag_steps,
 };
 use crate::app::annotate::coords::ImageTransform;
 use crate::app::annotate::outline::outline_pixels;
@@ -70,6 +71,10 @@ pub struct Showing<'a> {
     pub visible_votes: Vec<&'a VoteRecord>,
     pub votes_cast: usize,
     pub can_vote: Result<(), String>,
+    /// The author's reply to the previous round's notes ("" for none).
+    pub reply: &'a str,
+    /// This reviewer's own notes on earlier revisions of the sample (revision, note).
+    pub own_earlier: Vec<(u32, ReviewNote)>,
 }
 
 #[derive(Default)]
@@ -86,6 +91,8 @@ pub struct ReviewView {
     pub scribbles: Vec<Scribble>,
     /// The scribble being drawn (primary-button drag on the image).
     stroke: Option<Scribble>,
+    /// This reviewer's pins on earlier revisions (revision, pin), drawn hollow.
+    earlier_pins: Vec<(u32, Pin)>,
     focus_comment: bool,
     /// The comment field gives up the keyboard on the next frame: after a vote the next
     /// revision opens, and A / R must act on it rather than type into its comment.
@@ -219,6 +226,12 @@ impl ReviewView {
             sample.object_class.as_deref().unwrap_or("unknown")
         ));
         votes_line(ui, &showing);
+        earlier_context(ui, &showing);
+        self.earlier_pins = showing
+            .own_earlier
+            .iter()
+            .flat_map(|(rev, n)| n.pins.iter().map(|p| (*rev, *p)))
+            .collect();
         ui.horizontal_wrapped(|ui| {
             ui.checkbox(&mut self.style.visible, "Mask")
                 .on_hover_text("H");
@@ -408,7 +421,7 @@ impl ReviewView {
         response
             .widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "Review canvas"));
         let space = ui.input(|i| Command::Pan.held(i));
-        navigate(ui, &mut self.viewport, &response, rect, size, space);
+        let space = navigate(ui, &mut self.viewport, &response, rect, size, space);
         let t = self.viewport.transform(rect, size);
         self.transform = Some(t);
         // A click pins a spot, a drag scribbles; a right-click removes the nearest mark.
@@ -459,6 +472,7 @@ impl ReviewView {
         if let Some(s) = &self.stroke {
             draw_scribbles(&painter, &t, std::slice::from_ref(s));
         }
+        draw_earlier_pins(&painter, &t, &self.earlier_pins);
         draw_pins(&painter, &t, &self.pins);
         if response.hovered() {
             ui.ctx().set_cursor_icon(egui::CursorIcon::Crosshair);
@@ -500,4 +514,39 @@ fn votes_line(ui: &mut Ui, showing: &Showing<'_>) {
             }
         });
     }
+}
+
+/// The author's reply to the last round, and what this reviewer said on earlier
+/// revisions (their pins are drawn hollow on the image, labelled with the revision).
+fn earlier_context(ui: &mut Ui, showing: &Showing<'_>) {
+    if showing.reply.is_empty() && showing.own_earlier.is_empty() {
+        return;
+    }
+    egui::Frame::group(ui.style()).show(ui, |ui| {
+        if !showing.reply.is_empty() {
+            ui.horizontal_wrapped(|ui| {
+                ui.strong(format!("{} replies:", showing.author));
+                ui.label(showing.reply);
+            });
+        }
+        for (rev, note) in &showing.own_earlier {
+            let said = match note.verdict {
+                Some(Verdict::Accept) => "you accepted",
+                Some(Verdict::SendBack) => "you sent back",
+                None => "you commented",
+            };
+            ui.horizontal_wrapped(|ui| {
+                ui.weak(format!("revision {rev}: {said}"));
+                if !note.text.is_empty() {
+                    ui.label(format!("\u{201c}{}\u{201d}", note.text));
+                }
+                if !note.pins.is_empty() {
+                    ui.weak(counted(note.pins.len(), "pin"));
+                }
+                if !note.scribbles.is_empty() {
+                    ui.weak(counted(note.scribbles.len(), "scribble"));
+                }
+            });
+        }
+    });
 }

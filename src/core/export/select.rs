@@ -2,7 +2,7 @@
 //! digest of the state exported. Everything here is a pure function of the project's
 //! samples and folded workflow state, so the same state always selects the same way.
 
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::path::{Component, Path, PathBuf};
 
 use rayon::prelude::*;
@@ -13,7 +13,7 @@ use crate::core::category::Category;
 use crate::core::project::Project;
 use crate::core::sample::{Sample, Split};
 use crate::core::sample_state::SampleState;
-use crate::core::workflow::Workflow;
+use crate::core::workflow::{Revision, SampleFlow, Workflow, WorkflowState};
 
 use super::{
     Counts, ExportError, ExportOptions, Format, ImageMode, Include, IndexMode, OnMissingImage,
@@ -60,6 +60,36 @@ pub struct Selection<'a> {
     pub notes: Vec<String>,
 }
 
+/// The flow and revision an export of `splits` with `include` takes of `sample`, if any
+/// (before its image is checked).
+fn wanted<'s>(
+    sample: &Sample,
+    state: &'s WorkflowState,
+    splits: &BTreeSet<Split>,
+    include: Include,
+) -> Option<(&'s SampleFlow, &'s Revision)> {
+    if !splits.contains(&sample.split) {
+        return None;
+    }
+    let flow = state.sample(&sample.token)?;
+    let latest = flow.latest()?;
+    let taken = match include {
+        Include::Accepted => flow.state == SampleState::Accepted,
+        Include::AllLatest => true,
+    };
+    taken.then_some((flow, latest))
+}
+
+/// How many samples an export with `opts` would take, before their images are checked:
+/// what the app says before Start (cheap: no file is touched).
+pub fn count_wanted(samples: &[Sample], state: &WorkflowState, opts: &ExportOptions) -> usize {
+    let splits = opts.effective_splits();
+    samples
+        .iter()
+        .filter(|s| wanted(s, state, &splits, opts.include).is_some())
+        .count()
+}
+
 /// Chooses the samples and revisions `opts` asks for, and checks their images.
 pub fn select<'a>(
     project: &'a Project,
@@ -88,22 +118,9 @@ pub fn select<'a>(
         .collect();
     let mut items: Vec<Selected<'a>> = Vec::new();
     for sample in project.samples() {
-        if !splits.contains(&sample.split) {
-            continue;
-        }
-        let Some(flow) = state.sample(&sample.token) else {
+        let Some((flow, latest)) = wanted(sample, state, &splits, opts.include) else {
             continue;
         };
-        let Some(latest) = flow.latest() else {
-            continue;
-        };
-        let wanted = match opts.include {
-            Include::Accepted => flow.state == SampleState::Accepted,
-            Include::AllLatest => true,
-        };
-        if !wanted {
-            continue;
-        }
         items.push(Selected {
             sample,
             state: flow.state,

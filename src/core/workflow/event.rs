@@ -69,6 +69,10 @@ pub enum EventKind {
         /// An imported revision a maintainer declares accepted without a review round.
         #[serde(default, skip_serializing_if = "std::ops::Not::not")]
         pre_accepted: bool,
+        /// The annotator's answer to the last round's notes, for the reviewers of this
+        /// revision (optional; logs written before it read as no reply).
+        #[serde(default, skip_serializing_if = "String::is_empty")]
+        reply: String,
     },
     Vote {
         sample: String,
@@ -198,6 +202,25 @@ mod tests {
         assert!(line.contains(r#""kind":"vote""#) && line.contains(r#""verdict":"send_back""#));
         assert!(line.contains(r#""scribbles":[[{"x":1.0,"y":2.0},{"x":30.5,"y":4.0}]]"#));
         assert_eq!(serde_json::from_str::<Event>(&line).unwrap(), e);
+    }
+
+    #[test]
+    fn a_submit_carries_its_reply_and_older_lines_read_as_no_reply() {
+        let old = r#"{"kind":"submit","sample":"s","revision":2,"mask":"ab","category":"stop_park","source":{"type":"manual"},"time_spent":3.0}"#;
+        let kind: EventKind = serde_json::from_str(old).unwrap();
+        let EventKind::Submit { reply, .. } = &kind else {
+            panic!("{kind:?}");
+        };
+        assert_eq!(reply, "");
+        // No reply writes no field, so the line is what it was before replies existed.
+        assert!(!serde_json::to_string(&kind).unwrap().contains("reply"));
+        let mut with = kind.clone();
+        if let EventKind::Submit { reply, .. } = &mut with {
+            *reply = "widened it".into();
+        }
+        let line = serde_json::to_string(&with).unwrap();
+        assert!(line.contains(r#""reply":"widened it""#), "{line}");
+        assert_eq!(serde_json::from_str::<EventKind>(&line).unwrap(), with);
     }
 
     #[test]

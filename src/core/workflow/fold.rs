@@ -59,6 +59,7 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
             source,
             time_spent,
             pre_accepted,
+            reply,
         } => {
             let flow = state.samples.entry(sample.clone()).or_default();
             let rev = Revision {
@@ -71,6 +72,7 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
                 time: e.time.clone(),
                 event: e.id(),
                 pre_accepted: *pre_accepted,
+                reply: reply.clone(),
                 votes: Vec::new(),
                 late_votes: Vec::new(),
                 decision: pre_accepted.then_some(Decision::Accepted),

@@ -51,3 +51,49 @@ pub fn last_round_notes(flow: &SampleFlow) -> Option<(u32, Vec<ReviewNote>)> {
     notes.sort_by(|a, b| a.time.cmp(&b.time));
     Some((rev.number, notes))
 }
+
+/// What `user` said about the revisions of `flow` before `revision` (their votes and
+/// comments, with the revision each was about), oldest first: a reviewer on round 2 sees
+/// what they asked for on round 1 beside the revision that answers it.
+pub fn own_earlier_notes(flow: &SampleFlow, user: &str, revision: u32) -> Vec<(u32, ReviewNote)> {
+    let mut notes: Vec<(u32, ReviewNote)> = flow
+        .revisions
+        .iter()
+        .filter(|r| r.number < revision)
+        .flat_map(|r| {
+            r.votes
+                .iter()
+                .chain(&r.late_votes)
+                .filter(|v| v.user == user)
+                .map(|v| {
+                    let note = ReviewNote {
+                        user: v.user.clone(),
+                        verdict: Some(v.verdict),
+                        text: v.comment.clone(),
+                        pins: v.pins.clone(),
+                        scribbles: v.scribbles.clone(),
+                        time: v.time.clone(),
+                    };
+                    (r.number, note)
+                })
+        })
+        .collect();
+    notes.extend(
+        flow.comments
+            .iter()
+            .filter(|c| c.user == user && c.revision.is_some_and(|r| r < revision))
+            .map(|c| {
+                let note = ReviewNote {
+                    user: c.user.clone(),
+                    verdict: None,
+                    text: c.text.clone(),
+                    pins: c.pins.clone(),
+                    scribbles: Vec::new(),
+                    time: c.time.clone(),
+                };
+                (c.revision.unwrap_or(0), note)
+            }),
+    );
+    notes.sort_by(|a, b| (a.0, &a.1.time).cmp(&(b.0, &b.1.time)));
+    notes
+}

@@ -22,6 +22,20 @@ pub enum Landing {
     VoteOnConflict,
 }
 
+/// Why a new revision of `sample` cannot be submitted in its state, if it cannot.
+fn state_refusal(state: &WorkflowState, sample: &str) -> Option<WorkflowError> {
+    let what = match state.state_of(sample) {
+        SampleState::InReview => "its revision is being reviewed; wait for the verdict",
+        SampleState::Accepted => "a maintainer must reopen it first",
+        SampleState::Unannotated | SampleState::NeedsRework => return None,
+    };
+    Some(WorkflowError::WrongState {
+        sample: sample.into(),
+        state: state.state_of(sample),
+        what,
+    })
+}
+
 /// Why the writer refuses a submit the fold would keep as a conflict: it knows the
 /// sample's state, so a submit now would not be concurrent.
 pub fn submit_refusal(state: &WorkflowState, sample: &str, revision: u32) -> WorkflowError {
@@ -30,23 +44,27 @@ pub fn submit_refusal(state: &WorkflowState, sample: &str, revision: u32) -> Wor
         .and_then(|f| f.latest())
         .map(|r| r.number)
         .unwrap_or(0);
-    match state.state_of(sample) {
-        st @ SampleState::InReview if revision > latest => WorkflowError::WrongState {
-            sample: sample.into(),
-            state: st,
-            what: "its revision is being reviewed; wait for the verdict",
-        },
-        st @ SampleState::Accepted if revision > latest => WorkflowError::WrongState {
-            sample: sample.into(),
-            state: st,
-            what: "a maintainer must reopen it first",
-        },
+    match state_refusal(state, sample) {
+        Some(refusal) if revision > latest => refusal,
         _ => WorkflowError::WrongRevisionNumber {
             sample: sample.into(),
             expected: latest + 1,
             got: revision,
         },
     }
+}
+
+/// Whether `user` may submit the next revision of `sample` now, and if not, why: the
+/// same refusals a submit would meet, asked before the press so the app can grey the
+/// tools and Submit out with the reason instead of refusing afterwards.
+pub fn may_submit(state: &WorkflowState, user: &str, sample: &str) -> Result<(), WorkflowError> {
+    if !state.roster.contains_key(user) {
+        return Err(WorkflowError::NotAMember { user: user.into() });
+    }
+    if !state.has_role(user, Role::Annotator) {
+        return Err(WorkflowError::NotAnAnnotator { user: user.into() });
+    }
+    state_refusal(state, sample).map_or(Ok(()), Err)
 }
 
 /// Checks `kind` written by `user` against `state`. `known` says whether a sample exists.

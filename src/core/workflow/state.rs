@@ -37,6 +37,8 @@ pub struct Revision {
     pub time: String,
     pub event: String,
     pub pre_accepted: bool,
+    /// The annotator's reply to the previous round's notes ("" for none).
+    pub reply: String,
     /// Votes that counted, in order.
     pub votes: Vec<VoteRecord>,
     /// Votes that came after the round was decided (kept, marked late, not counted).

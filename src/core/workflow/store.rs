@@ -359,6 +359,20 @@ impl Workflow {
         source: Source,
         time_spent: f64,
     ) -> Result<Event, WorkflowError> {
+        self.submit_replying(sample, mask, category, source, time_spent, "")
+    }
+
+    /// `submit` with the annotator's reply to the last round's notes, which the reviewers
+    /// of the new revision see beside it.
+    pub fn submit_replying(
+        &mut self,
+        sample: &str,
+        mask: &Mask,
+        category: Category,
+        source: Source,
+        time_spent: f64,
+        reply: &str,
+    ) -> Result<Event, WorkflowError> {
         if let Some(why) = self.read_only() {
             return Err(why);
         }
@@ -366,7 +380,7 @@ impl Workflow {
             .masks
             .put(mask)
             .map_err(|e| WorkflowError::io(self.masks.dir(), e))?;
-        self.submit_stored(sample, &hash, category, source, time_spent, false)
+        self.write_submit(sample, &hash, category, source, time_spent, false, reply)
     }
 
     /// Submits a mask already in `masks/` (e.g. an imported one, or a conflict adopted).
@@ -378,6 +392,20 @@ impl Workflow {
         source: Source,
         time_spent: f64,
         pre_accepted: bool,
+    ) -> Result<Event, WorkflowError> {
+        self.write_submit(sample, mask_hash, category, source, time_spent, pre_accepted, "")
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn write_submit(
+        &mut self,
+        sample: &str,
+        mask_hash: &str,
+        category: Category,
+        source: Source,
+        time_spent: f64,
+        pre_accepted: bool,
+        reply: &str,
     ) -> Result<Event, WorkflowError> {
         if !self.masks.contains(mask_hash) {
             return Err(WorkflowError::MissingMask {
@@ -394,6 +422,7 @@ impl Workflow {
             source,
             time_spent,
             pre_accepted,
+            reply: reply.trim().to_string(),
         })
     }
 
