@@ -95,6 +95,7 @@ fn paint(c: &mut Criterion) {
                     800,
                     700,
                     8,
+                    0,
                     true,
                 ))
             },

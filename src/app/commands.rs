@@ -151,9 +151,12 @@ commands! {
     Lasso = (Annotate, "lasso: drag an outline, or click vertices", [press(Key::L)]),
     FillHole = (Annotate, "fill the enclosed hole under a click", [press(Key::F)]),
     ColourFill = (Annotate, "colour fill: similar colour under a click", [press(Key::G)]),
+    SuperpixelBrush = (Annotate, "superpixel brush: paint whole superpixels", [press(Key::S)]),
+    SuperpixelFill = (Annotate, "superpixel fill: similar superpixels up to strong edges", [press(Key::W)]),
+    ToggleSuperpixels = (Annotate, "show or hide the superpixel outlines", [press(Key::V)]),
     SmallerBrush = (Annotate, "brush size smaller", [press(Key::OpenBracket)]),
     LargerBrush = (Annotate, "brush size larger", [press(Key::CloseBracket)]),
-    EraseModifier = (Annotate, "lasso and colour fill erase instead", [Trigger::HoldModifier(Modifiers::ALT, "click")]),
+    EraseModifier = (Annotate, "lasso, fills and superpixel brush erase instead", [Trigger::HoldModifier(Modifiers::ALT, "click")]),
     CloseLasso = (Annotate, "close the lasso's outline", [press(Key::Enter)]),
     CancelLasso = (Annotate, "cancel the lasso's outline", [press(Key::Escape)]),
     // Redo before Undo: Ctrl+Z also matches Ctrl+Shift+Z (extra Shift is ignored).

@@ -341,6 +341,11 @@ impl RegsegApp {
             .map(|e| e.session.mask())
     }
 
+    /// The shown sample's superpixels, once the worker has computed them.
+    pub fn superpixels(&self) -> Option<&std::sync::Arc<crate::core::superpixels::Superpixels>> {
+        self.annotate.view.editing.as_ref()?.superpixels()
+    }
+
     /// The sample whose mask is being edited (None while its image loads or failed).
     pub fn editing_token(&self) -> Option<&str> {
         self.annotate

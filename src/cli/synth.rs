@@ -14,7 +14,7 @@ pub struct Args {
     /// Output folder (created if missing).
     #[arg(
         long,
-        required_unless_present_any = ["standard", "demo_project"],
+        required_unless_present_any = ["standard", "demo_project", "tool_study"],
         conflicts_with_all = ["standard", "demo_project"]
     )]
     pub out: Option<PathBuf>,
@@ -50,6 +50,14 @@ pub struct Args {
     /// `dataset/sample/` is made.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["overlays", "image_per_scene", "split"])]
     pub demo_project: Option<PathBuf>,
+    /// Write nothing: measure the region tools instead (the scripted annotator reaching
+    /// IoU 0.9 from an empty mask with each tool first) on --scenes roughened scenes
+    /// (default 40) of --seed at --size, and print the table.
+    #[arg(long, conflicts_with_all = ["out", "standard", "demo_project"])]
+    pub tool_study: bool,
+    /// With --tool-study: print JSON.
+    #[arg(long, requires = "tool_study")]
+    pub json: bool,
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -75,6 +83,39 @@ fn print_summary(name: &str, s: &SynthSummary, secs: f64) {
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let start = Instant::now();
+    if args.tool_study {
+        let study = synth::tool_study::run(
+            args.seed.unwrap_or(0),
+            args.scenes.unwrap_or(40),
+            args.size,
+            synth::texture::Roughness::default(),
+        );
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&study)?);
+            return Ok(());
+        }
+        println!(
+            "{} commands on {} roughened scenes ({} x {}, blotches ±{}, grain ±{}), {:.1} s",
+            study.commands,
+            study.scenes,
+            study.size.0,
+            study.size.1,
+            study.blotch,
+            study.grain,
+            start.elapsed().as_secs_f64()
+        );
+        println!(
+            "{:<18} {:>8} {:>8} {:>10} {:>10}",
+            "tool", "median", "mean", "reached %", "<= 3 %"
+        );
+        for r in &study.rows {
+            println!(
+                "{:<18} {:>8.1} {:>8.2} {:>10.1} {:>10.1}",
+                r.tool, r.median_actions, r.mean_actions, r.reached_pct, r.within_three_pct
+            );
+        }
+        return Ok(());
+    }
     if let Some(root) = &args.standard {
         for (split, summary) in synth::generate_standard(root)? {
             let dir = root.join(split.dir);

@@ -8,6 +8,7 @@ pub mod confine;
 pub mod drafts;
 pub mod export;
 pub mod glove;
+pub mod horizon;
 pub mod import_report;
 pub mod length_bucket;
 pub mod mask;
@@ -31,6 +32,7 @@ pub mod sample_state;
 pub mod scripted_annotator;
 pub mod stats_report;
 pub mod status;
+pub mod superpixels;
 pub mod talk2car_import;
 #[cfg(test)]
 pub(crate) mod test_fixtures;

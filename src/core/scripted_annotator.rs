@@ -11,8 +11,9 @@
 //! they would for a person.
 
 use super::mask::{Mask, PixelRect};
-use super::paint::brush;
 use super::paint::undo::StrokeRecorder;
+use super::paint::{brush, fill, superpixel};
+use super::superpixels::Superpixels;
 
 /// How the annotator works.
 #[derive(Clone, Copy, Debug)]
@@ -54,10 +55,39 @@ pub fn iou(a: &Mask, b: &Mask) -> f64 {
     }
 }
 
-/// Corrects `start` towards `gt` (same size) as `script` says.
+/// Corrects `start` towards `gt` (same size) as `script` says, with the brush and the
+/// eraser only.
 pub fn correct(start: &Mask, gt: &Mask, script: &Script) -> Effort {
+    correct_with(start, gt, script, Primary::Brush)
+}
+
+/// The tool the annotator reaches for first to add a missed region; the eraser takes
+/// spurious ones away, and the brush steps in where the tool made things worse.
+#[derive(Clone, Copy)]
+pub enum Primary<'a> {
+    Brush,
+    /// A colour-fill click at the missed region's innermost pixel (`rgb`: the image).
+    ColourFill {
+        rgb: &'a [u8],
+        tolerance: u8,
+        horizon: u32,
+    },
+    /// A superpixel-brush stroke along the missed region's interior.
+    SuperpixelBrush { sp: &'a Superpixels, horizon: u32 },
+    /// A superpixel-fill click at the missed region's innermost pixel.
+    SuperpixelFill {
+        sp: &'a Superpixels,
+        tolerance: f32,
+        horizon: u32,
+    },
+}
+
+/// Corrects `start` towards `gt` with `primary` first. Every stroke, click and undo
+/// counts as one action (`Effort::strokes`): a fill that made the IoU worse is undone
+/// (two actions spent) and the brush does that region instead, as a person would.
+pub fn correct_with(start: &Mask, gt: &Mask, script: &Script, primary: Primary<'_>) -> Effort {
     let mut mask = start.clone();
-    // Outside the box around both masks (grown by each stroke) nothing differs, so
+    // Outside the box around both masks (grown by each change) nothing differs, so
     // every measure is taken inside it.
     let mut rect = bounds(&mask).union(&bounds(gt));
     let mut effort = Effort {
@@ -78,15 +108,32 @@ pub fn correct(start: &Mask, gt: &Mask, script: &Script) -> Effort {
         let Some(region) = largest_error(&mask, gt, rect) else {
             return effort;
         };
+        let before_iou = effort.iou;
+        let before = mask.clone();
+        let tool_rect = if region.paint {
+            apply_primary(&mut mask, &region, script.max_radius, primary)
+        } else {
+            None
+        };
+        if let Some(changed) = tool_rect {
+            effort.strokes += 1;
+            let wider = rect.union(&changed);
+            if iou_in(&mask, gt, wider) >= before_iou && changed_pixels(&before, &mask) > 0 {
+                effort.painted += changed_pixels(&before, &mask);
+                rect = wider;
+                continue;
+            }
+            // Worse (or nothing): undo it, and stroke with the brush instead.
+            mask = before.clone();
+            effort.strokes += 1;
+            if effort.strokes >= script.max_strokes {
+                return effort;
+            }
+        }
         let grown = grow(rect, script.max_radius + 2.0, &mask);
-        let before = mask.copy_rect(grown);
         stroke(&mut mask, &region, script.max_radius);
         effort.strokes += 1;
-        let changed = before
-            .iter()
-            .zip(mask.copy_rect(grown))
-            .filter(|(a, b)| (**a != 0) != (*b != 0))
-            .count() as u64;
+        let changed = changed_pixels(&before, &mask);
         effort.painted += changed;
         rect = grown;
         if changed == 0 {
@@ -94,6 +141,72 @@ pub fn correct(start: &Mask, gt: &Mask, script: &Script) -> Effort {
             return effort;
         }
     }
+}
+
+fn changed_pixels(a: &Mask, b: &Mask) -> u64 {
+    a.as_bytes()
+        .iter()
+        .zip(b.as_bytes())
+        .filter(|(p, q)| (**p != 0) != (**q != 0))
+        .count() as u64
+}
+
+/// The primary tool on a missed region; the rectangle it may have changed, or None for
+/// the plain brush (the caller strokes).
+fn apply_primary(
+    mask: &mut Mask,
+    region: &Region,
+    max_radius: f32,
+    primary: Primary<'_>,
+) -> Option<PixelRect> {
+    let mut rec = StrokeRecorder::default();
+    match primary {
+        Primary::Brush => None,
+        Primary::ColourFill {
+            rgb,
+            tolerance,
+            horizon,
+        } => {
+            let (x, y) = innermost(region);
+            Some(
+                fill::fill_similar_colour(mask, &mut rec, rgb, x, y, tolerance, horizon, true)
+                    .unwrap_or(NOTHING),
+            )
+        }
+        Primary::SuperpixelFill {
+            sp,
+            tolerance,
+            horizon,
+        } => {
+            let (x, y) = innermost(region);
+            let labels = superpixel::grow(sp, x, y, tolerance, horizon).unwrap_or_default();
+            Some(superpixel::paint_labels(mask, &mut rec, sp, &labels, horizon, true))
+        }
+        Primary::SuperpixelBrush { sp, horizon } => {
+            let (ends, radius) = ridge_ends(region, max_radius)?;
+            let labels = superpixel::labels_along(sp, &[ends.0, ends.1], radius);
+            Some(superpixel::paint_labels(mask, &mut rec, sp, &labels, horizon, true))
+        }
+    }
+}
+
+const NOTHING: PixelRect = PixelRect {
+    x0: 0,
+    y0: 0,
+    x1: 0,
+    y1: 0,
+};
+
+/// The region's pixel farthest from its edge: where a person clicks a fill.
+fn innermost(r: &Region) -> (u32, u32) {
+    let d = distances(r);
+    let w = r.rect.width() as usize;
+    let i = d
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(0, |(i, _)| i);
+    (r.rect.x0 + (i % w) as u32, r.rect.y0 + (i / w) as u32)
 }
 
 /// `rect` grown by `by` pixels on every side, within the mask.
@@ -276,8 +389,9 @@ fn distances(r: &Region) -> Vec<f32> {
     d.into_iter().map(|v| v as f32 / 3.0).collect()
 }
 
-/// One stroke along the region's interior (see the module comment).
-fn stroke(mask: &mut Mask, r: &Region, max_radius: f32) {
+/// The two ends of the region's interior along its longest axis, and the brush radius
+/// that stays inside (see the module comment); None for an empty region.
+fn ridge_ends(r: &Region, max_radius: f32) -> Option<(((f32, f32), (f32, f32)), f32)> {
     let d = distances(r);
     let w = r.rect.width() as usize;
     let deepest = d.iter().copied().fold(0.0f32, f32::max);
@@ -295,7 +409,7 @@ fn stroke(mask: &mut Mask, r: &Region, max_radius: f32) {
         })
         .collect();
     if ridge.is_empty() || r.size == 0 {
-        return;
+        return None;
     }
     // Its longest axis (principal component) and the two ends along it.
     let n = ridge.len() as f32;
@@ -322,6 +436,14 @@ fn stroke(mask: &mut Mask, r: &Region, max_radius: f32) {
         .max_by(|a, b| proj(a).total_cmp(&proj(b)))
         .copied()
         .unwrap_or((mx, my));
+    Some(((lo, hi), radius))
+}
+
+/// One brush (or eraser) stroke along the region's interior.
+fn stroke(mask: &mut Mask, r: &Region, max_radius: f32) {
+    let Some(((lo, hi), radius)) = ridge_ends(r, max_radius) else {
+        return;
+    };
     let mut rec = StrokeRecorder::default();
     brush::dab(mask, &mut rec, lo.0, lo.1, radius, r.paint);
     brush::segment(mask, &mut rec, lo, hi, radius, r.paint);
@@ -370,6 +492,70 @@ mod tests {
         }
         let e = correct(&extra, &gt, &Script::default());
         assert!(e.reached && e.strokes >= 1, "{e:?}");
+    }
+
+    /// A trapezoid of road on a textured image: the superpixel fill gets there in one
+    /// click where the brush needs several strokes; a colour fill that floods is undone.
+    #[test]
+    fn a_fill_that_fits_takes_one_click_and_one_that_floods_is_undone() {
+        let (w, h) = (200u32, 120u32);
+        let mut gt = Mask::new(w, h);
+        let mut rgb = vec![0u8; (w * h * 3) as usize];
+        for y in 0..h {
+            // The road widens towards the bottom, from x 80..120 at row 60.
+            let half = 20 + (y.saturating_sub(60)) * 3 / 2;
+            for x in 0..w {
+                let road = y >= 60 && x + half >= 100 && x < 100 + half;
+                if road {
+                    gt.set(x, y, true);
+                }
+                let n = ((x * 37 + y * 11) % 13) as u8;
+                let v = if road { 70 + n } else { 150 + n };
+                let i = ((y * w + x) * 3) as usize;
+                rgb[i..i + 3].copy_from_slice(&[v, v, v]);
+            }
+        }
+        let sp = crate::core::superpixels::compute(
+            &rgb,
+            w,
+            h,
+            crate::core::superpixels::SlicParams {
+                step: 10,
+                ..Default::default()
+            },
+            &std::sync::atomic::AtomicBool::new(false),
+        )
+        .unwrap();
+        let empty = Mask::new(w, h);
+        let script = Script::default();
+        let brush = correct(&empty, &gt, &script);
+        let fill = correct_with(
+            &empty,
+            &gt,
+            &script,
+            Primary::SuperpixelFill {
+                sp: &sp,
+                tolerance: 8.0,
+                horizon: 0,
+            },
+        );
+        assert!(brush.reached && fill.reached, "{brush:?} {fill:?}");
+        assert_eq!(fill.strokes, 1, "{fill:?}");
+        assert!(brush.strokes > fill.strokes, "{brush:?}");
+        // A colour fill with a tolerance that takes the whole image floods: undone, and
+        // the brush does the rest.
+        let flood = correct_with(
+            &empty,
+            &gt,
+            &script,
+            Primary::ColourFill {
+                rgb: &rgb,
+                tolerance: 255,
+                horizon: 0,
+            },
+        );
+        assert!(flood.strokes > brush.strokes, "{flood:?} vs {brush:?}");
+        assert!(flood.painted <= brush.painted * 2, "the floods were undone: {flood:?}");
     }
 
     #[test]

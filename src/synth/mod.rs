@@ -17,6 +17,8 @@ mod layout;
 mod overlay;
 mod props;
 mod road;
+pub mod texture;
+pub mod tool_study;
 mod writer;
 
 use std::fmt;

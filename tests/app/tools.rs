@@ -426,3 +426,81 @@ fn a_quick_space_drag_pans_to_its_end_and_paints_nothing() {
     );
     assert_eq!(mask(&harness).count_foreground(), 0, "the pan painted");
 }
+
+/// Steps until the shown sample's superpixels are computed (a worker thread).
+fn wait_for_superpixels(harness: &mut Harness<'_, RegsegApp>) {
+    for _ in 0..500 {
+        harness.step();
+        if harness.state().superpixels().is_some() {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    panic!("the superpixels never came");
+}
+
+/// W and a click on the road: the road half below the horizon, nothing above it and
+/// nothing of the pavement; one undo step takes it back.
+#[test]
+fn the_superpixel_fill_takes_the_road_below_the_horizon_in_one_click() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(project(dir.path()), "ann");
+    wait_for_canvas(&mut harness);
+    wait_for_superpixels(&mut harness);
+    tool(&mut harness, Key::W, Tool::SuperpixelFill);
+    click_image(&mut harness, 40.5, 70.5, Modifiers::NONE);
+    let horizon = regseg::core::horizon::horizon_row(H);
+    let mut want = Mask::new(W, H);
+    for y in horizon..H {
+        want.fill_span(y, 0, W / 2, true);
+    }
+    same(&mask(&harness), &want);
+    harness.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    harness.step();
+    assert_eq!(mask(&harness).count_foreground(), 0);
+    // Above the horizon a click fills nothing and says why.
+    click_image(&mut harness, 40.5, 10.5, Modifiers::NONE);
+    assert_eq!(mask(&harness).count_foreground(), 0);
+    assert!(shows(&harness, "above the horizon"));
+}
+
+/// S and a drag: every superpixel the stroke touches is painted whole, below the horizon.
+#[test]
+fn the_superpixel_brush_paints_whole_superpixels() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(project(dir.path()), "ann");
+    wait_for_canvas(&mut harness);
+    wait_for_superpixels(&mut harness);
+    tool(&mut harness, Key::S, Tool::SuperpixelBrush);
+    let (a, b) = (screen(&harness, 10.5, 70.5), screen(&harness, 30.5, 70.5));
+    harness.hover_at(a);
+    harness.step();
+    press(&mut harness, a, true, Modifiers::NONE);
+    for k in 1..=4 {
+        harness.hover_at(a + (b - a) * (k as f32 / 4.0));
+        harness.step();
+    }
+    press(&mut harness, b, false, Modifiers::NONE);
+    let sp = harness.state().superpixels().unwrap().clone();
+    let horizon = regseg::core::horizon::horizon_row(H);
+    let painted = mask(&harness);
+    // Whole superpixels: each one below the horizon is all painted or not at all.
+    let mut seen: std::collections::BTreeMap<u32, bool> = Default::default();
+    for y in horizon..H {
+        for x in 0..W {
+            let l = sp.label_at(x, y).unwrap();
+            let on = painted.get(x, y);
+            assert_eq!(*seen.entry(l).or_insert(on), on, "superpixel {l} is cut at ({x}, {y})");
+        }
+    }
+    // The ones under the stroke are in, the pavement and the sky are not.
+    for x in 10..=30 {
+        assert!(painted.get(x, 70), "({x}, 70) is under the stroke");
+    }
+    assert!((0..H).all(|y| (W / 2..W).all(|x| !painted.get(x, y))), "the pavement");
+    assert!((0..horizon).all(|y| (0..W).all(|x| !painted.get(x, y))), "above the horizon");
+    // One undo step.
+    harness.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    harness.step();
+    assert_eq!(mask(&harness).count_foreground(), 0);
+}

@@ -8,7 +8,10 @@ use egui::{
 };
 
 use crate::app::commands::Command;
+use std::sync::Arc;
+
 use crate::core::sample::Sample;
+use crate::core::superpixels::Superpixels;
 use crate::core::workflow::{Pin, Scribble};
 
 use super::coords::ImageTransform;
@@ -58,6 +61,9 @@ pub struct Layers<'a> {
     pub rgb: &'a [u8],
     pub pins: &'a [Pin],
     pub scribbles: &'a [Scribble],
+    /// The sample's superpixels once computed, and their outline when shown.
+    pub superpixels: Option<&'a Arc<Superpixels>>,
+    pub superpixel_outline: Option<TextureId>,
 }
 
 /// What the canvas tells the rest of the view after a frame.
@@ -113,6 +119,24 @@ pub fn show(
                     message = click_fill(session, tools, &transform, p, layers.rgb, !alt);
                 }
             }
+            // Without superpixels yet (computing, or failed) these do nothing; the tool
+            // bar says why.
+            Tool::SuperpixelBrush => {
+                if let Some(sp) = layers.superpixels {
+                    superpixel_brush_input(ui, &response, rect, session, tools, sp, !alt, &to_image);
+                }
+            }
+            Tool::SuperpixelFill => {
+                if let Some(sp) = layers.superpixels
+                    && response.clicked_by(PointerButton::Primary)
+                    && let Some([x, y]) = response.interact_pointer_pos().and_then(|p| transform.pixel_at(p))
+                {
+                    message = session
+                        .fill_superpixels(sp, x, y, tools.superpixel_tolerance, !alt)
+                        .err()
+                        .map(|e| format!("nothing filled: {e}"));
+                }
+            }
         }
     }
     // Upload this frame's edits before drawing, so they show at once.
@@ -128,6 +152,9 @@ pub fn show(
     }
     if layers.style.visible {
         painter.image(layers.overlay.id(), image_rect, uv, layers.style.tint());
+    }
+    if let Some(outline) = layers.superpixel_outline {
+        painter.image(outline, image_rect, uv, Color32::WHITE);
     }
     if layers.style.previous_outline
         && let Some(outline) = layers.outline
@@ -151,7 +178,7 @@ pub fn show(
         } else if !paint {
             ui.ctx().set_cursor_icon(egui::CursorIcon::NotAllowed);
         } else {
-            if tools.tool.is_brush() {
+            if tools.tool.is_brush() || tools.tool == Tool::SuperpixelBrush {
                 let colour = if tools.paints() {
                     Color32::WHITE
                 } else {
@@ -268,6 +295,35 @@ fn brush_input(
             }
             DragStep::Release(pos) if session.is_stroking() => {
                 // Join the release position before closing.
+                session.continue_stroke(to_image(pos));
+                session.end_stroke();
+            }
+            DragStep::Lost if session.is_stroking() => session.end_stroke(),
+            _ => {}
+        }
+    }
+}
+
+/// Superpixel brush: like the brush, but each pointer step paints the superpixels it
+/// touches whole; the stroke is one undo step.
+#[allow(clippy::too_many_arguments)]
+fn superpixel_brush_input(
+    ui: &Ui,
+    response: &Response,
+    rect: Rect,
+    session: &mut EditSession,
+    tools: &Tools,
+    sp: &Arc<Superpixels>,
+    value: bool,
+    to_image: &dyn Fn(Pos2) -> (f32, f32),
+) {
+    for step in primary_drag_steps(ui, response, rect) {
+        match step {
+            DragStep::Press(pos) => {
+                session.begin_superpixel_stroke(Arc::clone(sp), to_image(pos), tools.radius, value);
+            }
+            DragStep::Move(pos) if session.is_stroking() => session.continue_stroke(to_image(pos)),
+            DragStep::Release(pos) if session.is_stroking() => {
                 session.continue_stroke(to_image(pos));
                 session.end_stroke();
             }

@@ -2,12 +2,15 @@
 //!
 //! No egui here: the canvas turns pointer events into image coordinates and calls these.
 
+use std::sync::Arc;
 use std::time::Instant;
 
+use crate::core::horizon::horizon_row;
 use crate::core::mask::{Mask, PixelRect};
 use crate::core::paint::fill::{self, FillError};
 use crate::core::paint::undo::{History, StrokeRecorder};
-use crate::core::paint::{brush, lasso};
+use crate::core::paint::{brush, lasso, superpixel};
+use crate::core::superpixels::Superpixels;
 
 /// Undo memory per sample: deep enough for hundreds of brush strokes on a 1600 x 900 mask.
 const HISTORY_BYTES: usize = 128 << 20;
@@ -17,6 +20,8 @@ struct ActiveStroke {
     last: (f32, f32),
     radius: f32,
     value: bool,
+    /// Set for a superpixel-brush stroke: it paints whole superpixels, not a disc.
+    superpixels: Option<Arc<Superpixels>>,
 }
 
 pub struct EditSession {
@@ -91,6 +96,30 @@ impl EditSession {
             last: at,
             radius,
             value,
+            superpixels: None,
+        });
+    }
+
+    /// Starts a superpixel-brush stroke at `at`: the superpixels within `radius` are
+    /// painted whole (below the horizon), and so is every one the stroke goes on to touch.
+    pub fn begin_superpixel_stroke(
+        &mut self,
+        sp: Arc<Superpixels>,
+        at: (f32, f32),
+        radius: f32,
+        value: bool,
+    ) {
+        self.end_stroke();
+        let mut recorder = StrokeRecorder::default();
+        let labels = superpixel::labels_along(&sp, &[at], radius);
+        let horizon = horizon_row(self.mask.height());
+        superpixel::paint_labels(&mut self.mask, &mut recorder, &sp, &labels, horizon, value);
+        self.stroke = Some(ActiveStroke {
+            recorder,
+            last: at,
+            radius,
+            value,
+            superpixels: Some(sp),
         });
     }
 
@@ -100,6 +129,13 @@ impl EditSession {
             return;
         };
         if s.last == to {
+            return;
+        }
+        if let Some(sp) = &s.superpixels {
+            let labels = superpixel::labels_along(sp, &[s.last, to], s.radius);
+            let horizon = horizon_row(self.mask.height());
+            superpixel::paint_labels(&mut self.mask, &mut s.recorder, sp, &labels, horizon, s.value);
+            s.last = to;
             return;
         }
         brush::segment(
@@ -154,7 +190,27 @@ impl EditSession {
         tolerance: u8,
         value: bool,
     ) -> Result<PixelRect, FillError> {
-        self.edit(|m, r| fill::fill_similar_colour(m, r, rgb, x, y, tolerance, value))
+        self.edit(|m, r| {
+            let horizon = horizon_row(m.height());
+            fill::fill_similar_colour(m, r, rgb, x, y, tolerance, horizon, value)
+        })
+    }
+
+    /// Fills (or clears) the superpixels grown from the one under (x, y): similar mean
+    /// colour, no strong edge crossed, nothing above the horizon.
+    pub fn fill_superpixels(
+        &mut self,
+        sp: &Superpixels,
+        x: u32,
+        y: u32,
+        tolerance: f32,
+        value: bool,
+    ) -> Result<PixelRect, FillError> {
+        self.edit(|m, r| {
+            let horizon = horizon_row(m.height());
+            let labels = superpixel::grow(sp, x, y, tolerance, horizon)?;
+            Ok(superpixel::paint_labels(m, r, sp, &labels, horizon, value))
+        })
     }
 
     /// Replaces the whole mask with `with` (a model's proposal), as one undo step; false

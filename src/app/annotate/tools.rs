@@ -1,5 +1,6 @@
 //! The paint tools and their keyboard shortcuts: brush (B), eraser (E), lasso (L), hole
-//! fill (F), colour fill (G), size ([ and ]); Alt makes the lasso and colour fill erase.
+//! fill (F), colour fill (G), superpixel brush (S) and superpixel fill (W), size ([ and
+//! ]); Alt makes the lasso, the fills and the superpixel brush erase.
 
 use egui::Ui;
 
@@ -16,15 +17,22 @@ pub enum Tool {
     FillHole,
     /// Click the image: the connected region of similar colour is filled.
     ColourFill,
+    /// Drag: every superpixel the stroke touches is painted whole.
+    SuperpixelBrush,
+    /// Click: the clicked superpixel and its neighbours of similar colour, up to strong
+    /// edges and the horizon.
+    SuperpixelFill,
 }
 
 impl Tool {
-    pub const ALL: [Tool; 5] = [
+    pub const ALL: [Tool; 7] = [
         Tool::Brush,
         Tool::Eraser,
         Tool::Lasso,
         Tool::FillHole,
         Tool::ColourFill,
+        Tool::SuperpixelBrush,
+        Tool::SuperpixelFill,
     ];
 
     pub fn label(&self) -> &'static str {
@@ -34,6 +42,8 @@ impl Tool {
             Tool::Lasso => "Lasso",
             Tool::FillHole => "Fill hole",
             Tool::ColourFill => "Colour fill",
+            Tool::SuperpixelBrush => "Superpixel brush",
+            Tool::SuperpixelFill => "Superpixel fill",
         }
     }
 
@@ -45,7 +55,14 @@ impl Tool {
             Tool::Lasso => Command::Lasso,
             Tool::FillHole => Command::FillHole,
             Tool::ColourFill => Command::ColourFill,
+            Tool::SuperpixelBrush => Command::SuperpixelBrush,
+            Tool::SuperpixelFill => Command::SuperpixelFill,
         }
+    }
+
+    /// Whether the tool works over the sample's superpixels (usable once computed).
+    pub fn needs_superpixels(&self) -> bool {
+        matches!(self, Tool::SuperpixelBrush | Tool::SuperpixelFill)
     }
 
     /// Whether the tool draws a round footprint that follows the pointer.
@@ -62,13 +79,14 @@ pub struct Tools {
     pub radius: f32,
     /// Colour fill: the largest per-channel difference from the clicked pixel (0–255).
     pub tolerance: u8,
+    /// Superpixel fill: the largest ΔE between a neighbour's mean colour and the region's.
+    pub superpixel_tolerance: f32,
 }
 
 pub const MIN_RADIUS: f32 = 1.0;
 pub const MAX_RADIUS: f32 = 200.0;
 pub const DEFAULT_RADIUS: f32 = 8.0;
-/// Road asphalt in the Talk2Car photos varies by about this much within a lane.
-pub const DEFAULT_TOLERANCE: u8 = 24;
+pub const DEFAULT_TOLERANCE: u8 = crate::core::paint::fill::DEFAULT_COLOUR_TOLERANCE;
 
 impl Default for Tools {
     fn default() -> Self {
@@ -76,6 +94,7 @@ impl Default for Tools {
             tool: Tool::Brush,
             radius: DEFAULT_RADIUS,
             tolerance: DEFAULT_TOLERANCE,
+            superpixel_tolerance: crate::core::paint::superpixel::DEFAULT_TOLERANCE,
         }
     }
 }
@@ -119,10 +138,15 @@ impl Tools {
 
     /// The tool bar: tool choice and the settings of the tool in hand, each with an
     /// accessible label.
-    pub fn show(&mut self, ui: &mut Ui) {
+    /// `no_superpixels`: why the superpixel tools cannot be used yet, if they cannot.
+    pub fn show(&mut self, ui: &mut Ui, no_superpixels: Option<&str>) {
         for tool in Tool::ALL {
-            ui.selectable_value(&mut self.tool, tool, tool.label())
-                .on_hover_text(tool.command().hint(ui.ctx()));
+            let usable = !tool.needs_superpixels() || no_superpixels.is_none();
+            ui.add_enabled_ui(usable, |ui| {
+                ui.selectable_value(&mut self.tool, tool, tool.label())
+                    .on_hover_text(tool.command().hint(ui.ctx()))
+                    .on_disabled_hover_text(no_superpixels.unwrap_or_default());
+            });
         }
         ui.separator();
         match self.tool {
@@ -146,6 +170,25 @@ impl Tools {
             }
             Tool::FillHole => {
                 ui.label("click inside a gap enclosed by the mask");
+            }
+            Tool::SuperpixelBrush => {
+                ui.add(
+                    egui::Slider::new(&mut self.radius, MIN_RADIUS..=MAX_RADIUS)
+                        .logarithmic(true)
+                        .integer()
+                        .text("Brush size"),
+                )
+                .on_hover_text("every superpixel the brush touches is painted whole; Alt erases");
+            }
+            Tool::SuperpixelFill => {
+                ui.add(
+                    egui::Slider::new(&mut self.superpixel_tolerance, 1.0..=40.0)
+                        .text("Superpixel tolerance"),
+                )
+                .on_hover_text(
+                    "largest colour difference (ΔE) between neighbouring superpixels; \
+                     stops at strong edges and the horizon; Alt+click erases",
+                );
             }
         }
     }

@@ -2,12 +2,16 @@
 //! and the canvas, over the sample being edited. The app shell decides which sample and
 //! what mask it starts from; this view edits it and reports what the user asked for.
 
+use std::sync::Arc;
+
 use egui::{Color32, Rect, RichText, TextureHandle, TextureOptions, Ui};
 
 use crate::app::commands::Command;
+use crate::app::task::Task;
 use crate::core::category::Category;
 use crate::core::mask::Mask;
 use crate::core::sample::Sample;
+use crate::core::superpixels::{self, SlicParams, Superpixels};
 use crate::core::workflow::notes::ReviewNote;
 use crate::core::workflow::{Pin, Scribble, Verdict};
 
@@ -38,6 +42,49 @@ pub struct Start {
     pub from_draft: bool,
 }
 
+/// The sample's superpixels: computed on a worker thread when the image arrives.
+pub enum SuperpixelSlot {
+    Computing(Task<Result<(Superpixels, egui::ColorImage), String>>),
+    /// The superpixels and their outline texture.
+    Ready(Arc<Superpixels>, TextureHandle),
+    Failed(String),
+}
+
+impl SuperpixelSlot {
+    /// Starts SLIC over `rgb` on a worker; the outline image is made there too, so the
+    /// UI thread only uploads it.
+    fn spawn(ctx: &egui::Context, rgb: Vec<u8>, size: [u32; 2]) -> SuperpixelSlot {
+        SuperpixelSlot::Computing(Task::spawn("superpixels", ctx, move |r| {
+            let sp = superpixels::compute(&rgb, size[0], size[1], SlicParams::default(), r.cancel_flag())
+                .map_err(|e| e.to_string())?;
+            let outline = superpixel_outline(&sp);
+            Ok((sp, outline))
+        }))
+    }
+
+    pub fn ready(&self) -> Option<&Arc<Superpixels>> {
+        match self {
+            SuperpixelSlot::Ready(sp, _) => Some(sp),
+            _ => None,
+        }
+    }
+}
+
+/// Superpixel boundaries as a white, half-transparent overlay.
+fn superpixel_outline(sp: &Superpixels) -> egui::ColorImage {
+    let (w, h) = (sp.width(), sp.height());
+    let mut pixels = vec![Color32::TRANSPARENT; w as usize * h as usize];
+    for y in 0..h {
+        for x in 0..w {
+            if sp.is_boundary(x, y) {
+                pixels[y as usize * w as usize + x as usize] =
+                    Color32::from_white_alpha(150);
+            }
+        }
+    }
+    egui::ColorImage::new([w as usize, h as usize], pixels)
+}
+
 /// The mask being edited and what is drawn with it; they exist once the image is shown.
 pub struct Editing {
     pub session: EditSession,
@@ -51,6 +98,36 @@ pub struct Editing {
     from_draft: bool,
     /// The annotator's answer to the notes, sent with the next submit.
     pub reply: String,
+    pub superpixels: SuperpixelSlot,
+}
+
+impl Editing {
+    /// Takes the superpixels once the worker is done (the outline is uploaded here).
+    fn poll_superpixels(&mut self, ctx: &egui::Context, token: &str) {
+        let SuperpixelSlot::Computing(task) = &mut self.superpixels else {
+            return;
+        };
+        let Some(answer) = task.poll() else {
+            return;
+        };
+        self.superpixels = match answer {
+            Ok(Ok((sp, outline))) => {
+                let texture = ctx.load_texture(
+                    format!("superpixels:{token}"),
+                    outline,
+                    TextureOptions::NEAREST,
+                );
+                SuperpixelSlot::Ready(Arc::new(sp), texture)
+            }
+            Ok(Err(why)) => SuperpixelSlot::Failed(why),
+            Err(e) => SuperpixelSlot::Failed(e.to_string()),
+        };
+    }
+
+    /// The superpixels, once computed.
+    pub fn superpixels(&self) -> Option<&Arc<Superpixels>> {
+        self.superpixels.ready()
+    }
 }
 
 /// What the user asked of the app this frame.
@@ -80,11 +157,20 @@ pub struct AnnotateView {
     pub hover: Option<[u32; 2]>,
     /// The model's proposal to draw over the image this frame (set by the shell).
     pub heatmap: Option<egui::TextureId>,
+    /// Whether the superpixel outlines are drawn (V).
+    pub show_superpixels: bool,
 }
 
 impl AnnotateView {
     /// Forgets the previous sample; the image for `token` is on its way.
     pub fn switch_to(&mut self, token: &str) {
+        if let Some(Editing {
+            superpixels: SuperpixelSlot::Computing(task),
+            ..
+        }) = &self.editing
+        {
+            task.cancel();
+        }
         self.shown = Some(token.to_string());
         self.image = Some(ImageSlot::Loading);
         self.editing = None;
@@ -121,6 +207,7 @@ impl AnnotateView {
         for p in rgba.chunks_exact(4) {
             rgb.extend_from_slice(&p[..3]);
         }
+        let superpixels = SuperpixelSlot::spawn(ctx, rgb.clone(), size);
         let pins = start
             .notes
             .iter()
@@ -143,6 +230,7 @@ impl AnnotateView {
             scribbles,
             from_draft: start.from_draft,
             reply: String::new(),
+            superpixels,
         });
         self.image = Some(ImageSlot::Ready(texture, size));
     }
@@ -150,6 +238,9 @@ impl AnnotateView {
     /// Zoom and the display keys: H hides the mask, O the previous outline, 0 fits,
     /// 1 shows 1:1; then the tool keys. Plain keys only, and never while typing.
     pub fn handle_keys(&mut self, ctx: &egui::Context) {
+        if Command::ToggleSuperpixels.presses(ctx) % 2 == 1 {
+            self.show_superpixels = !self.show_superpixels;
+        }
         let hide = Command::ToggleMask.consume(ctx);
         let outline = Command::ToggleOutline.consume(ctx);
         let fit = Command::ZoomFit.consume(ctx);
@@ -190,6 +281,9 @@ impl AnnotateView {
     ) -> Vec<Action> {
         let editable = block.is_none();
         let mut actions = Vec::new();
+        if let Some(e) = &mut self.editing {
+            e.poll_superpixels(ui.ctx(), &sample.token);
+        }
         ui.label(RichText::new(&sample.command).size(24.0).strong());
         ui.horizontal(|ui| {
             let mut chosen = category;
@@ -229,8 +323,22 @@ impl AnnotateView {
                 });
             }
         }
+        let superpixels = match self.editing.as_ref().map(|e| &e.superpixels) {
+            Some(SuperpixelSlot::Ready(..)) => Ok(()),
+            Some(SuperpixelSlot::Failed(why)) => Err(format!("no superpixels: {why}")),
+            _ => Err("superpixels are being computed…".to_string()),
+        };
         ui.add_enabled_ui(editable, |ui| {
-            ui.horizontal_wrapped(|ui| self.tools.show(ui));
+            ui.horizontal_wrapped(|ui| {
+                self.tools.show(ui, superpixels.as_ref().err().map(String::as_str));
+                ui.separator();
+                ui.add_enabled(
+                    superpixels.is_ok(),
+                    egui::Checkbox::new(&mut self.show_superpixels, "Superpixels"),
+                )
+                .on_hover_text("V: outline the superpixels")
+                .on_disabled_hover_text(superpixels.as_ref().err().cloned().unwrap_or_default());
+            });
         });
         ui.horizontal_wrapped(|ui| {
             self.display_bar(ui);
@@ -308,6 +416,11 @@ impl AnnotateView {
                         rgb: &editing.rgb,
                         pins: &editing.pins,
                         scribbles: &editing.scribbles,
+                        superpixels: editing.superpixels.ready(),
+                        superpixel_outline: match &editing.superpixels {
+                            SuperpixelSlot::Ready(_, t) if self.show_superpixels => Some(t.id()),
+                            _ => None,
+                        },
                     },
                     &mut editing.session,
                     &self.tools,

@@ -12,6 +12,8 @@ pub enum FillError {
     AlreadyFilled { x: u32, y: u32, what: &'static str },
     #[error("the region at ({x}, {y}) reaches the image border: it is not an enclosed hole")]
     NotEnclosed { x: u32, y: u32 },
+    #[error("({x}, {y}) is above the horizon (row {horizon}): no road is up there")]
+    AboveHorizon { x: u32, y: u32, horizon: u32 },
 }
 
 /// What a scanline flood explores: whether a pixel may join the region (not yet taken),
@@ -128,6 +130,10 @@ pub fn fill_hole(
     Ok(bounds)
 }
 
+/// The colour fill's default tolerance: road asphalt in the Talk2Car photos varies by
+/// about this much within a lane.
+pub const DEFAULT_COLOUR_TOLERANCE: u8 = 24;
+
 /// The colour fill explores the image, keeping what it took in a bitmap of its own (the
 /// mask may already hold the value it paints).
 struct SimilarColour<'a> {
@@ -135,13 +141,16 @@ struct SimilarColour<'a> {
     width: usize,
     seed: [u8; 3],
     tolerance: i16,
+    /// Rows above this are never taken: on real frames the grey road and a grey sky or
+    /// building would otherwise join.
+    horizon: u32,
     taken: Vec<bool>,
 }
 
 impl Grid for SimilarColour<'_> {
     fn fillable(&self, x: u32, y: u32) -> bool {
         let p = y as usize * self.width + x as usize;
-        if self.taken[p] {
+        if y < self.horizon || self.taken[p] {
             return false;
         }
         let c = &self.rgb[p * 3..p * 3 + 3];
@@ -154,7 +163,9 @@ impl Grid for SimilarColour<'_> {
 }
 
 /// Paints the region of the image around (x, y) whose colour is within `tolerance`
-/// (0–255, max channel difference) of the clicked pixel: road surface in one click.
+/// (0–255, max channel difference) of the clicked pixel, at or below the `horizon` row
+/// (0: the whole image): road surface in one click.
+#[allow(clippy::too_many_arguments)]
 pub fn fill_similar_colour(
     mask: &mut Mask,
     rec: &mut StrokeRecorder,
@@ -162,11 +173,15 @@ pub fn fill_similar_colour(
     x: u32,
     y: u32,
     tolerance: u8,
+    horizon: u32,
     value: bool,
 ) -> Result<PixelRect, FillError> {
     let (w, h) = (mask.width(), mask.height());
     if x >= w || y >= h || rgb.len() != w as usize * h as usize * 3 {
         return Err(FillError::Outside { x, y });
+    }
+    if y < horizon {
+        return Err(FillError::AboveHorizon { x, y, horizon });
     }
     let i = (y as usize * w as usize + x as usize) * 3;
     let mut grid = SimilarColour {
@@ -174,6 +189,7 @@ pub fn fill_similar_colour(
         width: w as usize,
         seed: [rgb[i], rgb[i + 1], rgb[i + 2]],
         tolerance: tolerance as i16,
+        horizon,
         taken: vec![false; w as usize * h as usize],
     };
     let (_, bounds) = flood(&mut grid, w, h, x, y);

@@ -5,6 +5,7 @@
 pub mod brush;
 pub mod fill;
 pub mod lasso;
+pub mod superpixel;
 pub mod undo;
 
 #[cfg(test)]

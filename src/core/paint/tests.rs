@@ -135,8 +135,18 @@ fn colour_fill_takes_the_similar_region_only() {
     }
     let mut m = Mask::new(w, h);
     let mut rec = StrokeRecorder::default();
-    fill_similar_colour(&mut m, &mut rec, &rgb, 3, 3, 5, true).unwrap();
+    fill_similar_colour(&mut m, &mut rec, &rgb, 3, 3, 5, 0, true).unwrap();
     assert_eq!(m.count_foreground(), 25 * 20);
+    // With a horizon at row 10 nothing above it is taken, and a click up there is refused.
+    let mut low = Mask::new(w, h);
+    fill_similar_colour(&mut low, &mut StrokeRecorder::default(), &rgb, 3, 12, 5, 10, true)
+        .unwrap();
+    assert!(low.count_foreground() > 0);
+    assert!((0..10).all(|y| (0..w).all(|x| !low.get(x, y))));
+    assert!(matches!(
+        fill_similar_colour(&mut low, &mut StrokeRecorder::default(), &rgb, 3, 3, 5, 10, true),
+        Err(FillError::AboveHorizon { .. })
+    ));
     let mut strict = Mask::new(w, h);
     fill_similar_colour(
         &mut strict,
@@ -144,6 +154,7 @@ fn colour_fill_takes_the_similar_region_only() {
         &rgb,
         3,
         3,
+        0,
         0,
         true,
     )

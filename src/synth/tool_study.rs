@@ -1,0 +1,146 @@
+//! What each region tool saves a person, measured as interactive-segmentation papers do:
+//! the scripted annotator (`core::scripted_annotator`) reaches IoU 0.9 with the ground
+//! truth from an empty mask using one tool first (the eraser and, where the tool made
+//! things worse, the brush doing the rest), on synthetic scenes roughened so the road is
+//! not one flat colour (`texture`). Counted per command: actions (strokes, clicks, undos)
+//! and whether 0.9 was reached within 20.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::core::horizon::horizon_row;
+use crate::core::mask::Mask;
+use crate::core::paint::superpixel;
+use crate::core::scripted_annotator::{Primary, Script, correct_with};
+use crate::core::superpixels::{self, SlicParams};
+
+use super::render_scene;
+use super::texture::{Roughness, roughen};
+
+/// The tools compared, in the table's order.
+pub const TOOLS: [&str; 4] = ["brush", "colour fill", "superpixel brush", "superpixel fill"];
+
+/// One tool's row.
+#[derive(Clone, Debug, Serialize)]
+pub struct ToolRow {
+    pub tool: &'static str,
+    pub median_actions: f64,
+    pub mean_actions: f64,
+    /// Share of commands that reached IoU 0.9 within the 20 actions, percent.
+    pub reached_pct: f64,
+    /// Share done in at most three actions, percent.
+    pub within_three_pct: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ToolStudy {
+    pub scenes: usize,
+    pub commands: usize,
+    pub size: (u32, u32),
+    pub blotch: f32,
+    pub grain: f32,
+    pub colour_tolerance: u8,
+    pub superpixel_tolerance: f32,
+    pub rows: Vec<ToolRow>,
+}
+
+/// Runs the study on `scenes` scenes of the set `seed` at `size`.
+pub fn run(seed: u64, scenes: usize, size: (u32, u32), roughness: Roughness) -> ToolStudy {
+    let colour_tolerance = crate::core::paint::fill::DEFAULT_COLOUR_TOLERANCE;
+    let superpixel_tolerance = superpixel::DEFAULT_TOLERANCE;
+    let script = Script::default();
+    // Actions per tool per command, scene by scene (scenes in parallel).
+    let per_scene: Vec<Vec<[(u32, bool); 4]>> = (0..scenes as u64)
+        .into_par_iter()
+        .map(|index| {
+            let mut scene = render_scene(seed, index, size);
+            let (w, h) = size;
+            roughen(&mut scene.rgb, w, h, seed ^ index, roughness);
+            let never = std::sync::atomic::AtomicBool::new(false);
+            let sp = superpixels::compute(&scene.rgb, w, h, SlicParams::default(), &never)
+                .expect("a rendered scene has the size it was rendered at");
+            let horizon = horizon_row(h);
+            let empty = Mask::new(w, h);
+            scene
+                .commands
+                .iter()
+                .map(|c| {
+                    let tools = [
+                        Primary::Brush,
+                        Primary::ColourFill {
+                            rgb: &scene.rgb,
+                            tolerance: colour_tolerance,
+                            horizon,
+                        },
+                        Primary::SuperpixelBrush { sp: &sp, horizon },
+                        Primary::SuperpixelFill {
+                            sp: &sp,
+                            tolerance: superpixel_tolerance,
+                            horizon,
+                        },
+                    ];
+                    tools.map(|t| {
+                        let e = correct_with(&empty, &c.region, &script, t);
+                        (e.strokes, e.reached)
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let all: Vec<[(u32, bool); 4]> = per_scene.into_iter().flatten().collect();
+    let rows = TOOLS
+        .iter()
+        .enumerate()
+        .map(|(k, &tool)| {
+            let mut actions: Vec<u32> = all.iter().map(|r| r[k].0).collect();
+            actions.sort_unstable();
+            let n = actions.len().max(1) as f64;
+            ToolRow {
+                tool,
+                median_actions: median(&actions),
+                mean_actions: actions.iter().map(|&a| a as f64).sum::<f64>() / n,
+                reached_pct: 100.0 * all.iter().filter(|r| r[k].1).count() as f64 / n,
+                within_three_pct: 100.0 * all.iter().filter(|r| r[k].1 && r[k].0 <= 3).count()
+                    as f64
+                    / n,
+            }
+        })
+        .collect();
+    ToolStudy {
+        scenes,
+        commands: all.len(),
+        size,
+        blotch: roughness.blotch,
+        grain: roughness.grain,
+        colour_tolerance,
+        superpixel_tolerance,
+        rows,
+    }
+}
+
+fn median(sorted: &[u32]) -> f64 {
+    match sorted.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => sorted[n / 2] as f64,
+        n => (sorted[n / 2 - 1] + sorted[n / 2]) as f64 / 2.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two small scenes: every tool gets a row, the counts are whole commands, and on
+    /// roughened scenes the superpixel fill needs fewer actions than the brush alone.
+    #[test]
+    fn the_study_compares_the_tools_on_roughened_scenes() {
+        let s = run(3, 2, (480, 270), Roughness::default());
+        assert_eq!(s.rows.len(), 4);
+        assert!(s.commands >= 2);
+        for r in &s.rows {
+            assert!(r.mean_actions >= 1.0 && r.mean_actions <= 20.0, "{r:?}");
+        }
+        let (brush, fill) = (&s.rows[0], &s.rows[3]);
+        assert!(fill.mean_actions < brush.mean_actions, "{fill:?} vs {brush:?}");
+    }
+}
