@@ -55,6 +55,10 @@ pub struct Args {
     /// (default 40) of --seed at --size, and print the table.
     #[arg(long, conflicts_with_all = ["out", "standard", "demo_project"])]
     pub tool_study: bool,
+    /// Roughen the images (blotches and grain) so the road is not one flat colour, as on
+    /// real frames; the regions are unchanged.
+    #[arg(long)]
+    pub roughen: bool,
     /// With --tool-study: print JSON.
     #[arg(long, requires = "tool_study")]
     pub json: bool,
@@ -139,6 +143,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         height: args.size.1,
         split: args.split,
         overlays: args.overlays,
+        roughness: args.roughen.then(synth::texture::Roughness::default),
     };
     let layout = if args.image_per_scene {
         ImageLayout::PerScene

@@ -83,8 +83,9 @@ pub enum Primary<'a> {
 }
 
 /// Corrects `start` towards `gt` with `primary` first. Every stroke, click and undo
-/// counts as one action (`Effort::strokes`): a fill that made the IoU worse is undone
-/// (two actions spent) and the brush does that region instead, as a person would.
+/// counts as one action (`Effort::strokes`): a fill that spilled (more of what it added
+/// lies outside the ground truth than inside) is undone, two actions spent, and the
+/// brush does that region instead, as a person would.
 pub fn correct_with(start: &Mask, gt: &Mask, script: &Script, primary: Primary<'_>) -> Effort {
     let mut mask = start.clone();
     // Outside the box around both masks (grown by each change) nothing differs, so
@@ -108,28 +109,26 @@ pub fn correct_with(start: &Mask, gt: &Mask, script: &Script, primary: Primary<'
         let Some(region) = largest_error(&mask, gt, rect) else {
             return effort;
         };
-        let before_iou = effort.iou;
         let before = mask.clone();
-        let tool_rect = if region.paint {
+        // The tool is tried while there is room for it, its undo and a stroke.
+        let tool_rect = if region.paint && effort.strokes + 2 < script.max_strokes {
             apply_primary(&mut mask, &region, script.max_radius, primary)
         } else {
             None
         };
         if let Some(changed) = tool_rect {
             effort.strokes += 1;
-            let wider = rect.union(&changed);
-            if iou_in(&mask, gt, wider) >= before_iou && changed_pixels(&before, &mask) > 0 {
-                effort.painted += changed_pixels(&before, &mask);
-                rect = wider;
+            let (inside, outside) = added_split(&before, &mask, gt);
+            if inside > outside {
+                effort.painted += inside + outside;
+                rect = rect.union(&changed);
                 continue;
             }
-            // Worse (or nothing): undo it, and stroke with the brush instead.
+            // Spilled (or took nothing): undo it, and stroke with the brush instead.
             mask = before.clone();
             effort.strokes += 1;
-            if effort.strokes >= script.max_strokes {
-                return effort;
-            }
         }
+
         let grown = grow(rect, script.max_radius + 2.0, &mask);
         stroke(&mut mask, &region, script.max_radius);
         effort.strokes += 1;
@@ -141,6 +140,21 @@ pub fn correct_with(start: &Mask, gt: &Mask, script: &Script, primary: Primary<'
             return effort;
         }
     }
+}
+
+/// Pixels set in `after` but not in `before`, inside and outside `gt`.
+fn added_split(before: &Mask, after: &Mask, gt: &Mask) -> (u64, u64) {
+    let (mut inside, mut outside) = (0, 0);
+    for ((b, a), g) in before.as_bytes().iter().zip(after.as_bytes()).zip(gt.as_bytes()) {
+        if *a != 0 && *b == 0 {
+            if *g != 0 {
+                inside += 1;
+            } else {
+                outside += 1;
+            }
+        }
+    }
+    (inside, outside)
 }
 
 fn changed_pixels(a: &Mask, b: &Mask) -> u64 {

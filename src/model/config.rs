@@ -197,16 +197,27 @@ impl ModelConfig {
         }
     }
 
+    /// The paper's baseline fusion at the demo's size: the shipped model's recipe with
+    /// the other fusion, for the comparison README reports.
+    pub fn demo_baseline() -> ModelConfig {
+        ModelConfig {
+            preset: "demo-baseline".into(),
+            arch: Arch::Baseline,
+            ..ModelConfig::demo()
+        }
+    }
+
     pub fn preset(name: &str) -> Option<ModelConfig> {
         match name {
             "rnr" => Some(ModelConfig::rnr()),
             "rnr-baseline" => Some(ModelConfig::rnr_baseline()),
             "demo" => Some(ModelConfig::demo()),
+            "demo-baseline" => Some(ModelConfig::demo_baseline()),
             _ => None,
         }
     }
 
-    pub const PRESETS: [&'static str; 3] = ["rnr", "rnr-baseline", "demo"];
+    pub const PRESETS: [&'static str; 4] = ["rnr", "rnr-baseline", "demo", "demo-baseline"];
 
     /// Side of the fused feature grid (14 at 448: output stride 32 after the level convs).
     pub fn grid(&self) -> i64 {

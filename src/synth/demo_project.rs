@@ -69,6 +69,7 @@ pub fn build(config: &DemoConfig, dir: &Path) -> anyhow::Result<DemoSummary> {
         height: config.height,
         split: Split::Val,
         overlays: false,
+        roughness: None,
     };
     let synth = generate_with_layout(&synth_config, ImageLayout::PerScene, root)?;
 

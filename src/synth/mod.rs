@@ -79,6 +79,9 @@ pub struct SynthConfig {
     /// Also write `overlays/overlay_{split}_{idx}.jpg`: the region and referred box drawn
     /// over the image, for looking at what was generated.
     pub overlays: bool,
+    /// Roughen the images (blotches and grain, `texture`) so the road is not one flat
+    /// colour, as on real frames; the regions are unchanged.
+    pub roughness: Option<texture::Roughness>,
 }
 
 impl Default for SynthConfig {
@@ -90,6 +93,7 @@ impl Default for SynthConfig {
             height: 900,
             split: Split::Train,
             overlays: false,
+            roughness: None,
         }
     }
 }

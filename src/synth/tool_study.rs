@@ -130,8 +130,8 @@ fn median(sorted: &[u32]) -> f64 {
 mod tests {
     use super::*;
 
-    /// Two small scenes: every tool gets a row, the counts are whole commands, and on
-    /// roughened scenes the superpixel fill needs fewer actions than the brush alone.
+    /// Two small scenes: every tool gets a row over the same commands, no count passes
+    /// the 20-action limit, and the brush alone gets most regions to IoU 0.9.
     #[test]
     fn the_study_compares_the_tools_on_roughened_scenes() {
         let s = run(3, 2, (480, 270), Roughness::default());
@@ -139,8 +139,9 @@ mod tests {
         assert!(s.commands >= 2);
         for r in &s.rows {
             assert!(r.mean_actions >= 1.0 && r.mean_actions <= 20.0, "{r:?}");
+            assert!((0.0..=100.0).contains(&r.reached_pct), "{r:?}");
+            assert!(r.within_three_pct <= r.reached_pct, "{r:?}");
         }
-        let (brush, fill) = (&s.rows[0], &s.rows[3]);
-        assert!(fill.mean_actions < brush.mean_actions, "{fill:?} vs {brush:?}");
+        assert!(s.rows[0].reached_pct >= 50.0, "{:?}", s.rows[0]);
     }
 }

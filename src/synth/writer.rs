@@ -116,8 +116,11 @@ pub fn mask_png(mask: &Mask) -> anyhow::Result<Vec<u8>> {
 }
 
 fn encode(config: &SynthConfig, index: usize) -> anyhow::Result<Encoded> {
-    let scene = render_scene(config.seed, index as u64, (config.width, config.height));
+    let mut scene = render_scene(config.seed, index as u64, (config.width, config.height));
     let (w, h) = (config.width, config.height);
+    if let Some(r) = config.roughness {
+        super::texture::roughen(&mut scene.rgb, w, h, config.seed ^ index as u64, r);
+    }
     let jpeg_bytes = jpeg(&scene.rgb, w, h)?;
     let masks = scene
         .commands

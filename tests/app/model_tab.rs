@@ -31,6 +31,7 @@ pub(crate) fn project(root: &Path) -> (PathBuf, PathBuf) {
             height: 90,
             split: synth::Split::Val,
             overlays: false,
+            roughness: None,
         },
         &va,
     )
@@ -219,6 +220,7 @@ fn train_from_the_tab_cancel_resume_and_use_it() {
             height: 90,
             split: synth::Split::Train,
             overlays: false,
+            roughness: None,
         },
         &tr,
     )

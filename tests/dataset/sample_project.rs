@@ -165,6 +165,7 @@ fn one_image_per_scene_changes_only_the_image_files_and_names() {
         height: 180,
         split: Split::Val,
         overlays: false,
+        roughness: None,
     };
     let per_command = generate(&config, a.path()).unwrap();
     let per_scene = generate_with_layout(&config, ImageLayout::PerScene, b.path()).unwrap();

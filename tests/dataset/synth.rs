@@ -19,6 +19,7 @@ fn config(split: Split, seed: u64, scenes: usize) -> SynthConfig {
         height: H,
         split,
         overlays: false,
+        roughness: None,
     }
 }
 

@@ -60,6 +60,7 @@ fn synth_data(root: &Path) -> (PathBuf, PathBuf) {
             height: 90,
             split,
             overlays: false,
+            roughness: None,
         };
         synth::generate(&c, dir).unwrap();
     }
