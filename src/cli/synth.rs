@@ -108,15 +108,21 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             study.grain,
             start.elapsed().as_secs_f64()
         );
-        println!(
-            "{:<18} {:>8} {:>8} {:>10} {:>10}",
-            "tool", "median", "mean", "reached %", "<= 3 %"
-        );
-        for r in &study.rows {
+        for (target, rows) in [
+            ("each command's navigable region", &study.rows),
+            ("each scene's road surface", &study.road_rows),
+        ] {
+            println!("actions to IoU 0.9 with {target}:");
             println!(
-                "{:<18} {:>8.1} {:>8.2} {:>10.1} {:>10.1}",
-                r.tool, r.median_actions, r.mean_actions, r.reached_pct, r.within_three_pct
+                "{:<18} {:>8} {:>8} {:>10} {:>10}",
+                "tool", "median", "mean", "reached %", "<= 3 %"
             );
+            for r in rows {
+                println!(
+                    "{:<18} {:>8.1} {:>8.2} {:>10.1} {:>10.1}",
+                    r.tool, r.median_actions, r.mean_actions, r.reached_pct, r.within_three_pct
+                );
+            }
         }
         return Ok(());
     }

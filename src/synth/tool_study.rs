@@ -3,7 +3,9 @@
 //! truth from an empty mask using one tool first (the eraser and, where the tool made
 //! things worse, the brush doing the rest), on synthetic scenes roughened so the road is
 //! not one flat colour (`texture`). Counted per command: actions (strokes, clicks, undos)
-//! and whether 0.9 was reached within 20.
+//! and whether 0.9 was reached within 20. Two targets: each command's navigable region,
+//! and each scene's whole road surface (what a fill is for: the road, then the brush and
+//! eraser cut the region out of it).
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -41,7 +43,10 @@ pub struct ToolStudy {
     pub grain: f32,
     pub colour_tolerance: u8,
     pub superpixel_tolerance: f32,
+    /// Reaching each command's navigable region.
     pub rows: Vec<ToolRow>,
+    /// Reaching each scene's road surface.
+    pub road_rows: Vec<ToolRow>,
 }
 
 /// Runs the study on `scenes` scenes of the set `seed` at `size`.
@@ -49,8 +54,9 @@ pub fn run(seed: u64, scenes: usize, size: (u32, u32), roughness: Roughness) -> 
     let colour_tolerance = crate::core::paint::fill::DEFAULT_COLOUR_TOLERANCE;
     let superpixel_tolerance = superpixel::DEFAULT_TOLERANCE;
     let script = Script::default();
-    // Actions per tool per command, scene by scene (scenes in parallel).
-    let per_scene: Vec<Vec<[(u32, bool); 4]>> = (0..scenes as u64)
+    // Actions per tool per command, and for the road, scene by scene (in parallel).
+    type Counts = [(u32, bool); 4];
+    let per_scene: Vec<(Vec<Counts>, Counts)> = (0..scenes as u64)
         .into_par_iter()
         .map(|index| {
             let mut scene = render_scene(seed, index, size);
@@ -61,10 +67,7 @@ pub fn run(seed: u64, scenes: usize, size: (u32, u32), roughness: Roughness) -> 
                 .expect("a rendered scene has the size it was rendered at");
             let horizon = horizon_row(h);
             let empty = Mask::new(w, h);
-            scene
-                .commands
-                .iter()
-                .map(|c| {
+            let measure = |gt: &Mask| -> Counts {
                     let tools = [
                         Primary::Brush,
                         Primary::ColourFill {
@@ -80,15 +83,32 @@ pub fn run(seed: u64, scenes: usize, size: (u32, u32), roughness: Roughness) -> 
                         },
                     ];
                     tools.map(|t| {
-                        let e = correct_with(&empty, &c.region, &script, t);
+                        let e = correct_with(&empty, gt, &script, t);
                         (e.strokes, e.reached)
                     })
-                })
-                .collect()
+            };
+            let commands = scene.commands.iter().map(|c| measure(&c.region)).collect();
+            (commands, measure(&scene.road))
         })
         .collect();
-    let all: Vec<[(u32, bool); 4]> = per_scene.into_iter().flatten().collect();
-    let rows = TOOLS
+    let road: Vec<Counts> = per_scene.iter().map(|s| s.1).collect();
+    let all: Vec<Counts> = per_scene.into_iter().flat_map(|s| s.0).collect();
+    ToolStudy {
+        scenes,
+        commands: all.len(),
+        size,
+        blotch: roughness.blotch,
+        grain: roughness.grain,
+        colour_tolerance,
+        superpixel_tolerance,
+        rows: table(&all),
+        road_rows: table(&road),
+    }
+}
+
+/// One row per tool: actions (median, mean), reached and within-three shares.
+fn table(all: &[[(u32, bool); 4]]) -> Vec<ToolRow> {
+    TOOLS
         .iter()
         .enumerate()
         .map(|(k, &tool)| {
@@ -105,17 +125,7 @@ pub fn run(seed: u64, scenes: usize, size: (u32, u32), roughness: Roughness) -> 
                     / n,
             }
         })
-        .collect();
-    ToolStudy {
-        scenes,
-        commands: all.len(),
-        size,
-        blotch: roughness.blotch,
-        grain: roughness.grain,
-        colour_tolerance,
-        superpixel_tolerance,
-        rows,
-    }
+        .collect()
 }
 
 fn median(sorted: &[u32]) -> f64 {

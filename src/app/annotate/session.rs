@@ -316,14 +316,21 @@ mod tests {
         assert!(s.mask().get(15, 15));
         assert!(s.fill_hole(0, 0).is_err(), "the outside is not a hole");
         let rgb = vec![7u8; 40 * 30 * 3];
-        s.fill_colour(&rgb, 0, 0, 0, true).unwrap();
-        assert_eq!(s.mask().count_foreground(), 40 * 30);
+        // The colour fill takes everything at or below the horizon, nothing above it,
+        // and refuses a click above it.
+        let horizon = crate::core::horizon::horizon_row(30);
+        assert!(s.fill_colour(&rgb, 0, 0, 0, true).is_err(), "above the horizon");
+        s.fill_colour(&rgb, 0, 29, 0, true).unwrap();
+        let filled = s.mask().count_foreground();
+        let below = 40 * (30 - horizon as u64);
+        let square_above = 30 * (horizon as u64 - 5);
+        assert_eq!(filled, below + square_above);
         assert!(s.clear());
         assert_eq!(s.mask().count_foreground(), 0);
-        // Five steps (the refused fill left none), undone one by one.
+        // Five steps (the refused fills left none), undone one by one.
         assert_eq!(s.history().len(), 5);
         assert!(s.undo());
-        assert_eq!(s.mask().count_foreground(), 40 * 30);
+        assert_eq!(s.mask().count_foreground(), filled);
         assert!(s.undo());
         assert!(s.undo());
         assert!(!s.mask().get(15, 15));
