@@ -110,8 +110,13 @@ pub fn correct_with(start: &Mask, gt: &Mask, script: &Script, primary: Primary<'
             return effort;
         };
         let before = mask.clone();
-        // The tool is tried while there is room for it, its undo and a stroke.
-        let tool_rect = if region.paint && effort.strokes + 2 < script.max_strokes {
+        // The tool is for areas, the brush for slivers (a person switches too): it is
+        // tried on a missed region at least `MIN_TOOL_DEPTH` deep, while there is room
+        // for it, its undo and a stroke.
+        let tool_rect = if region.paint
+            && effort.strokes + 2 < script.max_strokes
+            && depth(&region) >= MIN_TOOL_DEPTH
+        {
             apply_primary(&mut mask, &region, script.max_radius, primary)
         } else {
             None
@@ -140,6 +145,15 @@ pub fn correct_with(start: &Mask, gt: &Mask, script: &Script, primary: Primary<'
             return effort;
         }
     }
+}
+
+/// How deep (pixels from its edge) a missed region must be for the annotator to reach
+/// for the region tool rather than the brush: half a superpixel.
+const MIN_TOOL_DEPTH: f32 = 10.0;
+
+/// The region's largest distance from its edge.
+fn depth(r: &Region) -> f32 {
+    distances(r).into_iter().fold(0.0, f32::max)
 }
 
 /// Pixels set in `after` but not in `before`, inside and outside `gt`.

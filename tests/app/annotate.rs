@@ -277,9 +277,9 @@ fn queue_filters_narrow_the_queue_and_a_submitted_sample_leaves_the_to_do_queue(
         &harness,
         "unannotated · val · Follow · follow the white car"
     ));
-    // N goes to what is left to do.
+    // N goes to what is left to do; the position counts the filtered queue.
     harness.key_press(Key::N);
-    step_until(&mut harness, "sample s1 (2/2)");
+    step_until(&mut harness, "sample s1 (1/1)");
 }
 
 /// A reviewer who is not an annotator sees the annotate view greyed out with the reason:

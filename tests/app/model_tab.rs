@@ -130,6 +130,14 @@ fn the_model_tab_equals_regseg_eval_and_sets_the_preannotation_model() {
         harness.get_by_label(first).click();
         harness.run_steps(2);
         assert_eq!(harness.state().view(), View::Annotate);
+        // Its image decodes on a worker: wait for the canvas.
+        for _ in 0..500 {
+            if harness.state().editing_token().is_some() {
+                break;
+            }
+            harness.step();
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
         assert_eq!(harness.state().editing_token(), Some(first.as_str()));
         harness.state_mut().set_view(View::Dashboard);
         harness.run_steps(2);

@@ -11,7 +11,7 @@ use regseg::core::sample_project;
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::Workflow;
 
-use crate::common::app::{shows, step_until};
+use crate::common::app::{shows, step_until, wait_for_superpixels};
 
 /// A working copy of the sample project, opened by `user`, on the first sample in
 /// `state`, in a window the size the app opens at.
@@ -41,6 +41,7 @@ fn sample_app(
             app
         });
     step_until(&mut harness, "image 1600 x 900");
+    wait_for_superpixels(&mut harness);
     harness.run_steps(3);
     harness
 }
@@ -145,6 +146,7 @@ fn preannotation_heatmap_and_the_model_tab() {
             app
         });
     step_until(&mut harness, "image 160 x 90");
+    wait_for_superpixels(&mut harness);
     harness.key_press(egui::Key::M);
     for _ in 0..3000 {
         harness.step();

@@ -15,7 +15,9 @@ use regseg::core::paint::undo::StrokeRecorder;
 use regseg::core::project::{Project, Role};
 use regseg::core::workflow::{Pin, Source, Verdict, Workflow};
 
-use crate::common::app::{make_project, open_app, sample, shows, step_until};
+use crate::common::app::{
+    make_project, open_app, sample, shows, step_until, wait_for_superpixels,
+};
 
 const W: u32 = 160;
 const H: u32 = 90;
@@ -176,13 +178,16 @@ fn colour_fill_takes_the_region_of_similar_colour_and_alt_takes_it_back() {
     tool(&mut harness, Key::G, Tool::ColourFill);
     click_image(&mut harness, 10.5, 60.5, Modifiers::NONE);
     let m = mask(&harness);
+    // The dark half at and below the horizon: nothing above it, where no road can be.
+    let horizon = regseg::core::horizon::horizon_row(H);
     assert_eq!(
         m.count_foreground(),
-        (W / 2 * H) as u64,
-        "exactly the dark half"
+        (W / 2 * (H - horizon)) as u64,
+        "exactly the dark half below the horizon"
     );
-    assert!(m.get(0, 0) && m.get(W / 2 - 1, H - 1) && !m.get(W / 2, 0));
-    click_image(&mut harness, 30.5, 30.5, Modifiers::ALT);
+    assert!(m.get(0, horizon) && m.get(W / 2 - 1, H - 1) && !m.get(W / 2, H - 1));
+    assert!(!m.get(0, horizon - 1), "above the horizon");
+    click_image(&mut harness, 30.5, 70.5, Modifiers::ALT);
     assert_eq!(mask(&harness).count_foreground(), 0);
 }
 
@@ -427,17 +432,6 @@ fn a_quick_space_drag_pans_to_its_end_and_paints_nothing() {
     assert_eq!(mask(&harness).count_foreground(), 0, "the pan painted");
 }
 
-/// Steps until the shown sample's superpixels are computed (a worker thread).
-fn wait_for_superpixels(harness: &mut Harness<'_, RegsegApp>) {
-    for _ in 0..500 {
-        harness.step();
-        if harness.state().superpixels().is_some() {
-            return;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
-    panic!("the superpixels never came");
-}
 
 /// W and a click on the road: the road half below the horizon, nothing above it and
 /// nothing of the pavement; one undo step takes it back.

@@ -100,3 +100,17 @@ pub fn two_grey_samples(
         ],
     )
 }
+
+/// Steps until the shown sample's superpixels are computed (a worker thread), so what is
+/// drawn (the superpixel tools enabled) does not depend on how fast it was.
+pub fn wait_for_superpixels(harness: &mut Harness<'_, RegsegApp>) {
+    for _ in 0..1000 {
+        harness.step();
+        if harness.state().superpixels().is_some() {
+            harness.step();
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    panic!("the superpixels never came");
+}

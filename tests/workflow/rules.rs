@@ -490,8 +490,11 @@ fn may_submit_answers_as_the_submit_would() {
     use regseg::core::workflow::rules::may_submit;
     let t = Team::new();
     let agree = |user: &str, sample: &str| {
-        let wf = t.as_user(user);
-        let asked = may_submit(wf.state(), user, sample).map_err(|e| e.to_string());
+        // One window at a time: a second open of the user's log would be read-only.
+        let asked = {
+            let wf = t.as_user(user);
+            may_submit(wf.state(), user, sample).map_err(|e| e.to_string())
+        };
         let mut wf = t.as_user(user);
         let done = submit(&mut wf, sample, 5).map_err(|e| e.to_string());
         assert_eq!(asked.is_ok(), done.is_ok(), "{user} on {sample}: {asked:?} vs {done:?}");
