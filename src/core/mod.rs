@@ -17,6 +17,7 @@ pub mod metrics;
 pub mod names;
 pub mod new_project;
 pub mod paint;
+pub mod plan;
 pub mod project;
 pub mod project_models;
 pub mod proposal_cache;

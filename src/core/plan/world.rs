@@ -1,0 +1,214 @@
+//! What the robot may not touch: obstacle footprints (inflated by a margin), and, when the
+//! plan is confined to the road, the ground cells off it. A car pose is checked exactly
+//! (separating axes against every obstacle, its outline against the road cells) unless
+//! the clearance map proves it free at a glance.
+
+use super::edt;
+use super::geometry::{OrientedRect, Pose};
+use super::grid::GridSpec;
+use super::steer::Motion;
+
+/// The ego car: 4.8 x 1.9 m.
+pub const CAR_LENGTH: f64 = 4.8;
+pub const CAR_WIDTH: f64 = 1.9;
+/// Where the car's centre starts: nuScenes' CAM_FRONT sits 1.70 m ahead of the rear axle,
+/// and a 4.8 m car with a 1.0 m rear overhang has its centre 1.4 m ahead of the axle, so
+/// the centre is 0.3 m behind the camera.
+pub const START_Z: f64 = -0.3;
+/// Poses along a motion are checked at most this far apart.
+pub const CHECK_STEP: f64 = 0.1;
+
+/// What moves: the car's rectangle, or a point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Robot {
+    Car,
+    Point,
+}
+
+/// The car's rectangle at a pose (the pose is its centre).
+pub fn car_rect(p: &Pose) -> OrientedRect {
+    OrientedRect::new(p.x, p.z, p.heading, CAR_LENGTH / 2.0, CAR_WIDTH / 2.0)
+}
+
+#[derive(Clone, Debug)]
+pub struct World {
+    pub spec: GridSpec,
+    pub robot: Robot,
+    /// Inflated obstacle footprints.
+    pub obstacles: Vec<OrientedRect>,
+    /// Cells the robot may not enter (off the road), when confined to it.
+    pub off_road: Option<Vec<bool>>,
+    /// Metres from each cell's centre to the nearest cell an obstacle touches or that is
+    /// off the road.
+    clearance: Vec<f32>,
+    /// Below this clearance a pose needs the exact test.
+    fast_free: f64,
+}
+
+impl World {
+    /// `obstacles` already inflated; `off_road` one flag per cell of `spec`.
+    pub fn new(
+        spec: GridSpec,
+        robot: Robot,
+        obstacles: Vec<OrientedRect>,
+        off_road: Option<Vec<bool>>,
+    ) -> World {
+        let half_diag = spec.cell * std::f64::consts::FRAC_1_SQRT_2;
+        let mut blocked = off_road.clone().unwrap_or_else(|| vec![false; spec.len()]);
+        for o in &obstacles {
+            // Every cell the rectangle touches: its centre lies within half a diagonal.
+            mark_rect(&spec, &o.inflated(half_diag), &mut blocked);
+        }
+        let clearance = edt::distance_to_set(&blocked, spec.nx, spec.nz, spec.cell);
+        let body = match robot {
+            Robot::Car => car_rect(&Pose::new(0.0, 0.0, 0.0)).bound_radius(),
+            Robot::Point => 0.0,
+        };
+        World {
+            spec,
+            robot,
+            obstacles,
+            off_road,
+            clearance,
+            // The pose is within half a diagonal of its cell's centre, and an obstacle
+            // within half a diagonal of the blocked centre nearest it.
+            fast_free: body + 2.0 * half_diag + 1e-6,
+        }
+    }
+
+    /// Clearance (metres) at a point in the grid; `None` outside it.
+    pub fn clearance_at(&self, x: f64, z: f64) -> Option<f64> {
+        self.spec.index(x, z).map(|i| self.clearance[i] as f64)
+    }
+
+    fn off_road_at(&self, x: f64, z: f64) -> bool {
+        match (&self.off_road, self.spec.index(x, z)) {
+            (Some(off), Some(i)) => off[i],
+            _ => false,
+        }
+    }
+
+    /// Whether a point is inside the planning area: across the grid, not beyond its far
+    /// end (behind its near end is where the car starts from).
+    fn in_bounds(&self, x: f64, z: f64) -> bool {
+        x >= self.spec.x0 && x <= self.spec.x_max() && z <= self.spec.z_max()
+    }
+
+    /// Whether the robot at `p` touches nothing.
+    pub fn pose_free(&self, p: &Pose) -> bool {
+        match self.robot {
+            Robot::Point => {
+                self.in_bounds(p.x, p.z)
+                    && !self.off_road_at(p.x, p.z)
+                    && !self.obstacles.iter().any(|o| o.contains(p.x, p.z))
+            }
+            Robot::Car => self.car_free(p),
+        }
+    }
+
+    fn car_free(&self, p: &Pose) -> bool {
+        let car = car_rect(p);
+        let corners = car.corners();
+        if !corners.iter().all(|&(x, z)| self.in_bounds(x, z)) {
+            return false;
+        }
+        if self.clearance_at(p.x, p.z).is_some_and(|c| c > self.fast_free) {
+            return true;
+        }
+        let r = car.bound_radius();
+        for o in &self.obstacles {
+            let reach = r + o.bound_radius();
+            if (o.cx - p.x).powi(2) + (o.cz - p.z).powi(2) <= reach * reach && car.overlaps(o) {
+                return false;
+            }
+        }
+        if self.off_road.is_some() {
+            // The outline, sampled finer than a cell: off-road ground can only come under
+            // the car by crossing it.
+            let step = self.spec.cell / 2.0;
+            for k in 0..4 {
+                let (a, b) = (corners[k], corners[(k + 1) % 4]);
+                let len = (b.0 - a.0).hypot(b.1 - a.1);
+                let n = (len / step).ceil() as usize;
+                for i in 0..=n {
+                    let t = i as f64 / n as f64;
+                    if self.off_road_at(a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t) {
+                        return false;
+                    }
+                }
+            }
+            if self.off_road_at(p.x, p.z) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Whether every pose along the motion, at most [`CHECK_STEP`] apart, is free.
+    pub fn motion_free(&self, m: &Motion) -> bool {
+        m.poses(CHECK_STEP).all(|p| self.pose_free(&p))
+    }
+}
+
+/// Sets the flag of every cell whose centre lies in the rectangle.
+pub fn mark_rect(spec: &GridSpec, r: &OrientedRect, flags: &mut [bool]) {
+    let c = r.corners();
+    let (mut x0, mut x1, mut z0, mut z1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, z) in &c {
+        (x0, x1, z0, z1) = (x0.min(x), x1.max(x), z0.min(z), z1.max(z));
+    }
+    let ix0 = (((x0 - spec.x0) / spec.cell).floor().max(0.0)) as usize;
+    let iz0 = (((z0 - spec.z0) / spec.cell).floor().max(0.0)) as usize;
+    let ix1 = (((x1 - spec.x0) / spec.cell).ceil().max(0.0) as usize).min(spec.nx);
+    let iz1 = (((z1 - spec.z0) / spec.cell).ceil().max(0.0) as usize).min(spec.nz);
+    for iz in iz0..iz1 {
+        for ix in ix0..ix1 {
+            let i = iz * spec.nx + ix;
+            let (x, z) = spec.centre(i);
+            if r.contains(x, z) {
+                flags[i] = true;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::FRAC_PI_2;
+
+    fn world(obstacles: Vec<OrientedRect>) -> World {
+        World::new(GridSpec::default(), Robot::Car, obstacles, None)
+    }
+
+    #[test]
+    fn the_fast_path_agrees_with_the_exact_test() {
+        let w = world(vec![OrientedRect::new(1.0, 12.0, 0.3, 2.3, 1.0)]);
+        let bare = World {
+            fast_free: f64::INFINITY,
+            ..w.clone()
+        };
+        for iz in 0..120 {
+            for ix in 0..60 {
+                let p = Pose::new(-3.0 + ix as f64 * 0.1, 5.0 + iz as f64 * 0.1, FRAC_PI_2 + 0.2);
+                assert_eq!(w.pose_free(&p), bare.pose_free(&p), "{p:?}");
+            }
+        }
+        assert!(w.pose_free(&Pose::new(0.0, START_Z, FRAC_PI_2)));
+        assert!(!w.pose_free(&Pose::new(1.0, 12.0, 0.0)));
+        assert!(!w.pose_free(&Pose::new(24.5, 12.0, FRAC_PI_2)), "sticks out of the grid");
+    }
+
+    #[test]
+    fn off_road_cells_under_the_outline_block_the_car() {
+        let spec = GridSpec::default();
+        let mut off = vec![false; spec.len()];
+        for i in 0..spec.len() {
+            off[i] = spec.centre(i).0 > 3.0;
+        }
+        let w = World::new(spec, Robot::Car, vec![], Some(off));
+        assert!(w.pose_free(&Pose::new(1.9, 10.0, FRAC_PI_2)));
+        assert!(!w.pose_free(&Pose::new(2.2, 10.0, FRAC_PI_2)));
+        assert!(!w.pose_free(&Pose::new(1.0, 10.0, 0.0)), "turned across, its nose is off");
+    }
+}
