@@ -66,6 +66,21 @@ pub enum Kind {
 }
 
 impl Kind {
+    /// A plain name, for the scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Car => "car",
+            Kind::Van => "van",
+            Kind::Truck => "truck",
+            Kind::Bus => "bus",
+            Kind::Pedestrian => "pedestrian",
+            Kind::Bin => "bin",
+            Kind::Cone => "cone",
+            Kind::Tree => "tree",
+            Kind::StreetLight => "street_light",
+            Kind::TrafficLight => "traffic_light",
+        }
+    }
     /// The nuScenes class Talk2Car records use; `None` for scenery nuScenes does not
     /// annotate (so commands never refer to it). nuScenes has no van class: vans are cars.
     pub fn obj_name(self) -> Option<&'static str> {

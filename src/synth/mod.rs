@@ -192,6 +192,23 @@ pub struct Scene {
     pub scene_token: String,
     pub sample_token: String,
     pub commands: Vec<SceneCommand>,
+    /// Every object's 3-D box (scenery too), for planning around them.
+    pub objects: Vec<SceneObject>,
+}
+
+/// One object's 3-D box in the camera frame, as a Talk2Car record gives it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneObject {
+    /// The nuScenes class, `None` for scenery nuScenes does not annotate.
+    pub obj_name: Option<&'static str>,
+    /// What it is (`car`, `tree`, ...).
+    pub kind: &'static str,
+    pub box_token: String,
+    pub translation: [f64; 3],
+    /// `[w, l, h]` metres.
+    pub size: [f64; 3],
+    /// Quaternion (w, x, y, z).
+    pub rotation: [f64; 4],
 }
 
 #[derive(Clone, Debug)]
@@ -256,11 +273,42 @@ pub fn render_scene(seed: u64, index: u64, size: (u32, u32)) -> Scene {
     let scene_token = tokens.token();
     let sample_token = tokens.token();
     let box_tokens: Vec<String> = world.objects.iter().map(|_| tokens.token()).collect();
+    let object_box = |o: &layout::Object| {
+        (
+            [
+                round4(o.foot.x),
+                round4(cam.mount_height - o.height / 2.0),
+                round4(o.foot.z),
+            ],
+            [
+                round4(o.foot.width),
+                round4(o.foot.length),
+                round4(o.height),
+            ],
+            o.foot.heading.quaternion(),
+        )
+    };
+    let objects = world
+        .objects
+        .iter()
+        .zip(&box_tokens)
+        .map(|(o, token)| {
+            let (translation, size, rotation) = object_box(o);
+            SceneObject {
+                obj_name: o.kind.obj_name(),
+                kind: o.kind.name(),
+                box_token: token.clone(),
+                translation,
+                size,
+                rotation,
+            }
+        })
+        .collect();
     let commands = chosen
         .into_iter()
         .filter_map(|c| {
             let (obj_name, box_2d) = refs[c.object]?;
-            let o = &world.objects[c.object];
+            let (translation, size, rotation) = object_box(&world.objects[c.object]);
             Some(SceneCommand {
                 command: c.text,
                 category: c.category,
@@ -269,17 +317,9 @@ pub fn render_scene(seed: u64, index: u64, size: (u32, u32)) -> Scene {
                     obj_name,
                     box_token: box_tokens[c.object].clone(),
                     box_2d,
-                    translation: [
-                        round4(o.foot.x),
-                        round4(cam.mount_height - o.height / 2.0),
-                        round4(o.foot.z),
-                    ],
-                    size: [
-                        round4(o.foot.width),
-                        round4(o.foot.length),
-                        round4(o.height),
-                    ],
-                    rotation: o.foot.heading.quaternion(),
+                    translation,
+                    size,
+                    rotation,
                 },
                 region: c.region,
             })
@@ -293,6 +333,7 @@ pub fn render_scene(seed: u64, index: u64, size: (u32, u32)) -> Scene {
         scene_token,
         sample_token,
         commands,
+        objects,
     }
 }
 

@@ -8,7 +8,10 @@
 //! - `talk2car_w_rpn_no_duplicates.json` (train, val) or `talk2car_test.json` (test, with
 //!   `command_token` kept as an extra field): the RNR index;
 //! - `masks/gt_img_ann_{split}_{idx}.png`: 8-bit grayscale, 0 or 255, image size;
-//! - `overlays/overlay_{split}_{idx}.jpg` when asked for.
+//! - `overlays/overlay_{split}_{idx}.jpg` when asked for;
+//! - `{split}_scenes.json` and `road/road_{split}_{scene}.png`: per scene (keyed by
+//!   `sample_token`) every object's 3-D box, scenery included, and the road surface mask,
+//!   for the planner (`regseg plan`); readers of the Talk2Car and RNR files ignore them.
 //!
 //! Scenes render in parallel in chunks; files are written in index order, so the bytes
 //! depend only on the config.
@@ -53,6 +56,52 @@ struct Record {
     synth_category: &'static str,
 }
 
+/// One object's box in `{split}_scenes.json` (Talk2Car's field names).
+#[derive(Serialize)]
+struct ObjectRecord {
+    obj_name: Option<&'static str>,
+    kind: &'static str,
+    box_token: String,
+    translation: [f64; 3],
+    size: [f64; 3],
+    rotation: [String; 4],
+}
+
+#[derive(Serialize)]
+struct SceneRecord {
+    scene_token: String,
+    sample_token: String,
+    road_mask: String,
+    objects: Vec<ObjectRecord>,
+}
+
+impl SceneRecord {
+    fn of(s: &Scene, split: &str, index: usize) -> SceneRecord {
+        SceneRecord {
+            scene_token: s.scene_token.clone(),
+            sample_token: s.sample_token.clone(),
+            road_mask: format!("road/road_{split}_{index}.png"),
+            objects: s
+                .objects
+                .iter()
+                .map(|o| ObjectRecord {
+                    obj_name: o.obj_name,
+                    kind: o.kind,
+                    box_token: o.box_token.clone(),
+                    translation: o.translation,
+                    size: o.size,
+                    rotation: o.rotation.map(|q| q.to_string()),
+                })
+                .collect(),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Scenes<'a> {
+    scenes: &'a [SceneRecord],
+}
+
 #[derive(Serialize)]
 struct Commands<'a> {
     scene_tokens: &'a [String],
@@ -93,6 +142,7 @@ impl<T: Serialize> Serialize for Indexed<'_, T> {
 struct Encoded {
     scene: Scene,
     jpeg: Vec<u8>,
+    road: Vec<u8>,
     masks: Vec<Vec<u8>>,
     overlays: Vec<Vec<u8>>,
 }
@@ -119,6 +169,7 @@ fn encode(config: &SynthConfig, index: usize) -> anyhow::Result<Encoded> {
     let scene = render_scene(config.seed, index as u64, (config.width, config.height));
     let (w, h) = (config.width, config.height);
     let jpeg_bytes = jpeg(&scene.rgb, w, h)?;
+    let road = mask_png(&scene.road)?;
     let masks = scene
         .commands
         .iter()
@@ -136,6 +187,7 @@ fn encode(config: &SynthConfig, index: usize) -> anyhow::Result<Encoded> {
     Ok(Encoded {
         scene,
         jpeg: jpeg_bytes,
+        road,
         masks,
         overlays,
     })
@@ -166,7 +218,7 @@ pub fn write_dataset(
         );
     }
     let split = config.split.as_str();
-    for dir in ["imgs", "masks"]
+    for dir in ["imgs", "masks", "road"]
         .into_iter()
         .chain(config.overlays.then_some("overlays"))
     {
@@ -190,6 +242,7 @@ pub fn write_dataset(
 
     let mut scene_tokens = Vec::with_capacity(config.scenes);
     let mut records: Vec<Record> = Vec::new();
+    let mut scene_records: Vec<SceneRecord> = Vec::new();
     let mut summary = SynthSummary {
         scenes: config.scenes,
         per_category: CATEGORIES.iter().map(|&c| (c, 0)).collect(),
@@ -203,6 +256,10 @@ pub fn write_dataset(
             let e = e?;
             summary.night_scenes += e.scene.night as usize;
             let scene_img = format!("img_{split}_{scene}.jpg");
+            write(
+                &out.join("road").join(format!("road_{split}_{scene}.png")),
+                &e.road,
+            )?;
             if layout == ImageLayout::PerScene {
                 write(&out.join("imgs").join(&scene_img), &e.jpeg)?;
             }
@@ -250,9 +307,16 @@ pub fn write_dataset(
                     synth_category: c.category.id(),
                 });
             }
+            scene_records.push(SceneRecord::of(&e.scene, split, scene));
             scene_tokens.push(e.scene.scene_token);
         }
     }
+    write_json(
+        &out.join(format!("{split}_scenes.json")),
+        &Scenes {
+            scenes: &scene_records,
+        },
+    )?;
     summary.commands = records.len();
     write_json(
         &out.join(format!("{split}_commands.json")),
