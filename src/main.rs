@@ -44,6 +44,8 @@ enum Command {
     Train(cli::train::Args),
     /// The paper's metrics (PGM, Recall@k, IoU, breakdowns) of a model on a split.
     Eval(cli::eval::Args),
+    /// Plan a path for the car to a sample's region (plan.json, image and bird's-eye PNGs).
+    Plan(cli::plan::Args),
 }
 
 fn long_version() -> String {
@@ -121,6 +123,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Preannotate(a)) => cli::preannotate::run(a),
         Some(Command::Train(a)) => cli::train::run(a),
         Some(Command::Eval(a)) => cli::eval::run(a),
+        Some(Command::Plan(a)) => cli::plan::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -6,6 +6,8 @@ pub mod gui;
 pub mod history;
 pub mod import;
 pub mod model;
+pub mod plan;
+mod plan_source;
 pub mod preannotate;
 pub mod predict;
 pub mod reopen;

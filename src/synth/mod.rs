@@ -184,7 +184,7 @@ pub fn generate_standard(root: &Path) -> anyhow::Result<Vec<(StandardSplit, Synt
 #[derive(Clone, Debug)]
 pub struct Scene {
     pub camera: Camera,
-    /// RGB bytes, row-major, `width * height * 3`.
+    /// RGB bytes, row-major, `width * height * 3` (empty from [`scene_geometry`]).
     pub rgb: Vec<u8>,
     /// The drivable road surface (carriageway and side roads), for checking regions.
     pub road: Mask,
@@ -242,6 +242,16 @@ const MAX_LAYOUTS: usize = 40;
 
 /// Renders scene `index` of the set `seed` at `size` (width, height).
 pub fn render_scene(seed: u64, index: u64, size: (u32, u32)) -> Scene {
+    compose_scene(seed, index, size, true)
+}
+
+/// Scene `index` without painting the picture (`rgb` is empty): its regions, road and
+/// objects, for checking the planner on many scenes quickly.
+pub fn scene_geometry(seed: u64, index: u64, size: (u32, u32)) -> Scene {
+    compose_scene(seed, index, size, false)
+}
+
+fn compose_scene(seed: u64, index: u64, size: (u32, u32), paint: bool) -> Scene {
     let (width, height) = size;
     let cam = Camera::for_image(width, height);
     let mut rng = Rng::for_stream(seed, index, 0);
@@ -264,8 +274,11 @@ pub fn render_scene(seed: u64, index: u64, size: (u32, u32)) -> Scene {
         }
     }
     let (world, refs, chosen) = best;
-    let rgb =
-        draw::paint(&world, &cam).unwrap_or_else(|| vec![0; width as usize * height as usize * 3]);
+    let rgb = if paint {
+        draw::paint(&world, &cam).unwrap_or_else(|| vec![0; width as usize * height as usize * 3])
+    } else {
+        Vec::new()
+    };
     let mut road = Mask::new(width, height);
     cam.fill_ground_rects(&mut road, &world.road.surface());
     // Tokens come from their own stream so they never disturb the layout's draws.

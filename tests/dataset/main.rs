@@ -9,6 +9,7 @@ mod codec_props;
 mod export;
 mod import_talk2car;
 mod rle_interop;
+mod plan;
 mod sample_project;
 mod synth;
 mod tokenizer_spacy;

@@ -82,6 +82,11 @@ impl Projection {
     pub fn new(spec: GridSpec, cam: &PlanCamera) -> Projection {
         let proj = cam.ground_projector();
         let (w, h) = (cam.width as f64, cam.height as f64);
+        // The blind strip: nearer than the bottom row's ground line, and no wider than it.
+        let blind = match (cam.pixel_to_ground(0.0, h), cam.pixel_to_ground(w, h)) {
+            (Some(l), Some(r)) => (l.0.min(r.0), l.0.max(r.0)),
+            _ => (0.0, -1.0),
+        };
         let mut pixel = Vec::with_capacity(spec.len());
         for iz in 0..spec.nz {
             let z = spec.z0 + (iz as f64 + 0.5) * spec.cell;
@@ -91,7 +96,7 @@ impl Projection {
                     Some((u, v)) if u >= 0.0 && u < w && v >= 0.0 && v < h => {
                         v as u32 * cam.width + u as u32
                     }
-                    Some((u, v)) if v >= h && u >= 0.0 && u < w => BELOW_IMAGE,
+                    Some((_, v)) if v >= h && x >= blind.0 && x <= blind.1 => BELOW_IMAGE,
                     _ => OUTSIDE,
                 });
             }
@@ -109,7 +114,8 @@ impl Projection {
     }
 
     /// Whether cell `i` lies in the strip just ahead of the car that the image's bottom
-    /// edge cuts off (seen by no pixel, but straight in front of the bonnet).
+    /// edge cuts off (seen by no pixel, but straight in front of the bonnet): nearer than
+    /// the bottom row's ground line and within its width.
     pub fn below_image(&self, i: usize) -> bool {
         self.pixel[i] == BELOW_IMAGE
     }

@@ -102,14 +102,28 @@ pub fn build_world(req: &PlanRequest, projection: &Projection, robot: Robot, war
         // The point stands for the car's centre: keep half its width off everything.
         obstacles = obstacles.iter().map(|o| o.inflated(world::CAR_WIDTH / 2.0)).collect();
     }
-    let off_road = req.road.map(|road| {
-        let g = projection.sample_mask(road);
-        // Unknown cells are off the road, except the strip the image's bottom edge hides.
-        (0..g.values.len())
-            .map(|i| !(g.values[i] >= 0.5 || projection.below_image(i)))
-            .collect()
-    });
+    let off_road = req.road.map(|road| off_road_cells(projection, road));
     World::new(projection.spec, robot, obstacles, off_road)
+}
+
+/// Which cells are off the road, from a road mask in the image. The car stands on ground
+/// the image does not see (the bottom edge cuts it off, ~4.7 m ahead, wider further up):
+/// there the road runs on towards the car, so an unseen cell nearer than its column's
+/// first seen cell takes that cell's value. Unseen cells beyond it are off the road.
+pub fn off_road_cells(projection: &Projection, road: &Mask) -> Vec<bool> {
+    let g = projection.sample_mask(road);
+    let spec = projection.spec;
+    let mut off: Vec<bool> = g.values.iter().map(|&v| !(v >= 0.5)).collect();
+    for ix in 0..spec.nx {
+        let Some(first) = (0..spec.nz).find(|&iz| projection.known(iz * spec.nx + ix)) else {
+            continue;
+        };
+        let value = off[first * spec.nx + ix];
+        for iz in 0..first {
+            off[iz * spec.nx + ix] = value;
+        }
+    }
+    off
 }
 
 /// Plans for one request. Never panics on its input: every failure is a status.

@@ -22,10 +22,14 @@ pub struct PlannerConfig {
     pub seed: u64,
     /// Probability of sampling the goal itself.
     pub goal_bias: f64,
-    /// Longest motion added at once, metres (OMPL: a fifth of the space's extent).
-    pub range: f64,
+    /// Longest motion added at once, metres; `None`: as OMPL, a fifth of the sampled
+    /// area's extent.
+    pub range: Option<f64>,
     /// Tries of the shortcut pass on the found path.
     pub shortcut_tries: usize,
+    /// Samples come from the box around start and goal grown by this much (metres),
+    /// within the grid: most of the grid is far from any path worth taking.
+    pub sample_margin: f64,
 }
 
 impl PlannerConfig {
@@ -35,8 +39,9 @@ impl PlannerConfig {
             iterations: 2000,
             seed,
             goal_bias: 0.05,
-            range: 16.0,
+            range: None,
             shortcut_tries: 100,
+            sample_margin: 10.0,
         }
     }
 }
@@ -167,7 +172,16 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
         children: Vec::new(),
     });
     let spec = &world.spec;
-    let (zlo, zhi) = (start.z.min(spec.z0), spec.z_max());
+    let m = cfg.sample_margin;
+    let (xlo, xhi) = (
+        (start.x.min(goal.x) - m).max(spec.x0),
+        (start.x.max(goal.x) + m).min(spec.x_max()),
+    );
+    let (zlo, zhi) = (
+        start.z.min(goal.z).min(spec.z0),
+        (start.z.max(goal.z) + m).min(spec.z_max()),
+    );
+    let range = cfg.range.unwrap_or(0.2 * (xhi - xlo).hypot(zhi - zlo));
     let k_rrt = 1.1 * std::f64::consts::E * (1.0 + 1.0 / steering.dimension() as f64);
     let mut best_goal: Option<usize> = None;
     let mut closest = (start.distance_to(&goal), 0usize);
@@ -176,7 +190,7 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
             goal
         } else {
             Pose::new(
-                rng.range(spec.x0, spec.x_max()),
+                rng.range(xlo, xhi),
                 rng.range(zlo, zhi),
                 rng.range(-std::f64::consts::PI, std::f64::consts::PI),
             )
@@ -187,8 +201,8 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
         let Some((near, to_sample)) = tree.nearest(&steering, sample, 1, scan).pop() else {
             continue;
         };
-        let step = if to_sample.length() > cfg.range {
-            to_sample.truncated(cfg.range)
+        let step = if to_sample.length() > range {
+            to_sample.truncated(range)
         } else {
             to_sample
         };
@@ -246,7 +260,7 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
         } else if let Some(m) = steering.connect(new_pose, goal) {
             let cost = tree.nodes[new].cost + m.length();
             let better = best_goal.is_none_or(|g| cost < tree.nodes[g].cost - 1e-9);
-            if better && m.length() <= cfg.range && world.motion_free(&m) {
+            if better && m.length() <= range && world.motion_free(&m) {
                 let g = tree.add(Node {
                     pose: goal,
                     parent: Some(new),

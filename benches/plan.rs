@@ -1,0 +1,127 @@
+//! The planner's budget (issue 16): RRT* with Dubins steering, 2,000 iterations (target
+//! median <= 100 ms), the holonomic point robot (<= 20 ms), and filling the ground grid
+//! from a 1600 x 900 mask (<= 5 ms). Cases are synthetic scenes (every object, the road)
+//! whose direct motion is blocked, so every run spends its whole iteration budget; and
+//! a 10 m lane with 10 obstacles, as the erdos-project RRT* planner reports on.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use regseg::core::plan::camera::PlanCamera;
+use regseg::core::plan::geometry::{OrientedRect, Pose};
+use regseg::core::plan::grid::{GridSpec, Projection};
+use regseg::core::plan::rrt_star::{self, PlannerConfig};
+use regseg::core::plan::steer::Steering;
+use regseg::core::plan::world::{Robot, World};
+use regseg::core::plan::{self, boxes, goal};
+use regseg::synth;
+
+fn camera(c: &synth::Camera) -> PlanCamera {
+    PlanCamera {
+        name: "synth".into(),
+        width: c.width,
+        height: c.height,
+        fx: c.fx,
+        fy: c.fy,
+        cx: c.cx,
+        cy: c.cy,
+        height_m: c.mount_height,
+        pitch_deg: 0.0,
+        roll_deg: 0.0,
+    }
+}
+
+/// (world, start, goal) for synthetic scenes where the direct motion is not free.
+fn cases(robot: Robot, steering: Steering, n: usize) -> Vec<(World, Pose, Pose)> {
+    let mut out = Vec::new();
+    for i in 0..400u64 {
+        if out.len() == n {
+            break;
+        }
+        let s = synth::scene_geometry(20_260_016, i, (1600, 900));
+        let Some(c) = s.commands.first() else { continue };
+        let cam = camera(&s.camera);
+        let projection = Projection::new(GridSpec::default(), &cam);
+        let extra = if robot == Robot::Point { plan::world::CAR_WIDTH / 2.0 } else { 0.0 };
+        let obstacles: Vec<OrientedRect> = s
+            .objects
+            .iter()
+            .filter_map(|o| {
+                let b = regseg::core::sample::Box3d {
+                    translation: o.translation,
+                    size: o.size,
+                    rotation: o.rotation,
+                };
+                boxes::footprint(&b, &cam)
+            })
+            .map(|f| f.inflated(plan::DEFAULT_MARGIN + extra))
+            .collect();
+        let off_road = plan::off_road_cells(&projection, &s.road);
+        let world = World::new(projection.spec, robot, obstacles, Some(off_road));
+        let grid = projection.sample_mask(&c.region);
+        let start = plan::start_pose();
+        if !world.pose_free(&start) {
+            continue;
+        }
+        let Ok(g) = goal::choose_goal(&grid, 0.5, &world, &start, goal::GoalMode::RegionCentroid, None) else {
+            continue;
+        };
+        let direct_free = steering.connect(start, g.pose).is_some_and(|m| world.motion_free(&m));
+        if !direct_free {
+            out.push((world, start, g.pose));
+        }
+    }
+    out
+}
+
+/// A 10 m lane, 59 m long, with 10 staggered 2 x 4.5 m obstacles; the goal at its end.
+fn lane(robot: Robot) -> (World, Pose, Pose) {
+    let spec = GridSpec::default();
+    let off: Vec<bool> = (0..spec.len()).map(|i| spec.centre(i).0.abs() > 5.0).collect();
+    let extra = if robot == Robot::Point { plan::world::CAR_WIDTH / 2.0 } else { 0.0 };
+    let obstacles = (0..10)
+        .map(|k| {
+            let x = if k % 2 == 0 { -2.2 } else { 2.2 };
+            OrientedRect::new(x, 8.0 + 4.8 * k as f64, std::f64::consts::FRAC_PI_2, 2.25, 1.0).inflated(0.3 + extra)
+        })
+        .collect();
+    let world = World::new(spec, robot, obstacles, Some(off));
+    (world, plan::start_pose(), Pose::new(0.0, 57.0, std::f64::consts::FRAC_PI_2))
+}
+
+fn planners(c: &mut Criterion) {
+    let mut g = c.benchmark_group("plan");
+    g.sample_size(20);
+    for (name, robot, steering) in [
+        ("dubins_rrt_star_2000", Robot::Car, Steering::Dubins { radius: 5.0 }),
+        ("holonomic_rrt_star_2000", Robot::Point, Steering::Holonomic),
+    ] {
+        let cases = cases(robot, steering, 8);
+        assert!(!cases.is_empty(), "no synthetic case with a blocked direct motion");
+        let mut k = 0usize;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) % cases.len();
+                let (w, s, goal) = &cases[k];
+                black_box(rrt_star::plan(w, *s, *goal, &PlannerConfig::new(steering, k as u64)))
+            })
+        });
+        let (w, s, goal) = lane(robot);
+        g.bench_function(format!("{name}_lane_10_obstacles"), |b| {
+            b.iter(|| black_box(rrt_star::plan(&w, s, goal, &PlannerConfig::new(steering, 1))))
+        });
+    }
+    let scene = synth::scene_geometry(20_260_016, 0, (1600, 900));
+    let cam = camera(&scene.camera);
+    let region = scene.commands.first().map(|c| c.region.clone()).unwrap_or_else(|| scene.road.clone());
+    g.bench_function("grid_fill_1600x900", |b| {
+        b.iter(|| {
+            let p = Projection::new(GridSpec::default(), &cam);
+            black_box(p.sample_mask(&region))
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, planners);
+criterion_main!(benches);
