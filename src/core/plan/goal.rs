@@ -16,6 +16,12 @@ use super::world::World;
 /// How far inside the region's edge the goal should be, metres (less for regions too
 /// narrow for it: half their widest inner distance).
 pub const EDGE_CLEARANCE: f64 = 1.0;
+/// A goal has room when the car can also stand this far behind it (metres, straight
+/// back along its heading): it can drive in, not only be placed there.
+pub const APPROACH_ROOM: f64 = 3.0;
+/// The heading follows the region's axis within this radius of the goal (metres), so the
+/// arm of an L-shaped region (a side road) sets it, not the whole region.
+const LOCAL_AXIS_RADIUS: f64 = 4.0;
 /// Below this relative eigenvalue gap the region has no clear axis: the heading is the
 /// direction from the start instead.
 const ISOTROPIC: f64 = 0.1;
@@ -70,30 +76,55 @@ struct Region {
     axis: Option<f64>,
 }
 
-fn largest_region(grid: &GroundGrid, threshold: f32) -> Option<Region> {
-    let cells = grid.components(threshold).into_iter().next()?;
+/// Weighted centroid and principal axis of `cells` (those within `radius` of `around`
+/// when given); the axis is `None` for a round set.
+fn centroid_axis(grid: &GroundGrid, cells: &[usize], around: Option<((f64, f64), f64)>) -> Option<((f64, f64), Option<f64>)> {
     let spec = &grid.spec;
+    let near = |x: f64, z: f64| around.is_none_or(|(c, r)| (x - c.0).powi(2) + (z - c.1).powi(2) <= r * r);
     let (mut sw, mut sx, mut sz) = (0.0, 0.0, 0.0);
-    for &i in &cells {
-        let w = grid.values[i] as f64;
+    for &i in cells {
         let (x, z) = spec.centre(i);
-        (sw, sx, sz) = (sw + w, sx + w * x, sz + w * z);
+        if near(x, z) {
+            let w = grid.values[i] as f64;
+            (sw, sx, sz) = (sw + w, sx + w * x, sz + w * z);
+        }
+    }
+    if !(sw > 0.0) {
+        return None;
     }
     let (mx, mz) = (sx / sw, sz / sw);
     let (mut cxx, mut czz, mut cxz) = (0.0, 0.0, 0.0);
-    for &i in &cells {
-        let w = grid.values[i] as f64;
+    for &i in cells {
         let (x, z) = spec.centre(i);
-        let (dx, dz) = (x - mx, z - mz);
-        (cxx, czz, cxz) = (cxx + w * dx * dx, czz + w * dz * dz, cxz + w * dx * dz);
+        if near(x, z) {
+            let w = grid.values[i] as f64;
+            let (dx, dz) = (x - mx, z - mz);
+            (cxx, czz, cxz) = (cxx + w * dx * dx, czz + w * dz * dz, cxz + w * dx * dz);
+        }
     }
     let (tr, det) = (cxx + czz, cxx * czz - cxz * cxz);
     let gap = (tr * tr / 4.0 - det).max(0.0).sqrt();
     let axis = (tr > 0.0 && 2.0 * gap / tr > ISOTROPIC).then(|| 0.5 * (2.0 * cxz).atan2(cxx - czz));
+    Some(((mx, mz), axis))
+}
+
+fn largest_region(grid: &GroundGrid, threshold: f32) -> Option<Region> {
+    let cells = grid.components(threshold).into_iter().next()?;
+    let (centroid, axis) = centroid_axis(grid, &cells, None)?;
     Some(Region {
         cells,
-        centroid: (mx, mz),
+        centroid,
         axis,
+    })
+}
+
+/// Whether the car fits at `pose` and also straight behind it for [`APPROACH_ROOM`].
+fn has_room(world: &World, pose: &Pose) -> bool {
+    let (s, c) = pose.heading.sin_cos();
+    let steps = (APPROACH_ROOM / 0.5).round() as usize;
+    (0..=steps).all(|k| {
+        let d = k as f64 * 0.5;
+        world.pose_free(&Pose::new(pose.x - c * d, pose.z - s * d, pose.heading))
     })
 }
 
@@ -146,42 +177,55 @@ pub fn choose_goal(
     let widest = inner.iter().map(|&(_, d)| d).fold(0.0, f64::max);
     let need = EDGE_CLEARANCE.min(widest / 2.0);
     let c = region.centroid;
-    if let Some(i) = spec.index(c.0, c.1) {
-        let edge = inner.iter().find(|&&(j, _)| j == i).map(|&(_, d)| d);
-        let pose = Pose::new(c.0, c.1, heading(region.axis, c, start));
-        if edge.is_some_and(|d| d >= need) && world.pose_free(&pose) {
-            return Ok(Goal {
-                pose,
-                source: GoalSource::Centroid,
-                centroid: c,
-                region_area_m2: area,
-            });
+    let pose_at = |at: (f64, f64)| Pose::new(at.0, at.1, heading(region.axis, at, start));
+    // The centroid when it is inside with room; else the nearest cell that is, then the
+    // nearest cell the car merely fits in.
+    let centroid_ok = spec.index(c.0, c.1).is_some_and(|i| {
+        inner
+            .binary_search_by_key(&i, |&(j, _)| j)
+            .is_ok_and(|k| inner[k].1 >= need)
+    });
+    let mut chosen = (centroid_ok && has_room(world, &pose_at(c))).then_some((c, GoalSource::Centroid));
+    if chosen.is_none() {
+        let mut candidates: Vec<(f64, usize)> = inner
+            .iter()
+            .filter(|&&(_, d)| d >= need)
+            .map(|&(i, _)| {
+                let (x, z) = spec.centre(i);
+                ((x - c.0).powi(2) + (z - c.1).powi(2), i)
+            })
+            .collect();
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let first = |test: &dyn Fn(&Pose) -> bool| {
+            candidates
+                .iter()
+                .map(|&(_, i)| spec.centre(i))
+                .find(|&at| test(&pose_at(at)))
+        };
+        chosen = first(&|p| has_room(world, p))
+            .or_else(|| first(&|p| world.pose_free(p)))
+            .map(|at| (at, GoalSource::Snapped));
+    }
+    let Some((at, source)) = chosen else {
+        return Err(format!(
+            "no cell of the region ({area:.1} m²) has room for the car clear of the obstacles"
+        ));
+    };
+    // The axis of the region around the goal, when the car has room along it too.
+    let mut pose = pose_at(at);
+    if let Some((_, Some(local))) = centroid_axis(grid, &region.cells, Some((at, LOCAL_AXIS_RADIUS))) {
+        let turned = Pose::new(at.0, at.1, heading(Some(local), at, start));
+        let room = has_room(world, &pose);
+        if (room && has_room(world, &turned)) || (!room && world.pose_free(&turned)) {
+            pose = turned;
         }
     }
-    let mut candidates: Vec<(f64, usize)> = inner
-        .iter()
-        .filter(|&&(_, d)| d >= need)
-        .map(|&(i, _)| {
-            let (x, z) = spec.centre(i);
-            ((x - c.0).powi(2) + (z - c.1).powi(2), i)
-        })
-        .collect();
-    candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    for (_, i) in candidates {
-        let at = spec.centre(i);
-        let pose = Pose::new(at.0, at.1, heading(region.axis, at, start));
-        if world.pose_free(&pose) {
-            return Ok(Goal {
-                pose,
-                source: GoalSource::Snapped,
-                centroid: c,
-                region_area_m2: area,
-            });
-        }
-    }
-    Err(format!(
-        "no cell of the region ({area:.1} m²) has room for the car clear of the obstacles"
-    ))
+    Ok(Goal {
+        pose,
+        source,
+        centroid: c,
+        region_area_m2: area,
+    })
 }
 
 /// For each region cell, metres to the nearest cell outside the region (computed on the

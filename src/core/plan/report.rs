@@ -8,7 +8,7 @@ use super::calibration::ChosenCamera;
 use super::geometry::Pose;
 use super::goal::Goal;
 use super::rrt_star::Planned;
-use super::steer::{Motion, Steering};
+use super::steer::{GoalTolerance, Motion, Steering};
 
 /// Spacing of the path's points, metres.
 pub const PATH_STEP: f64 = 0.1;
@@ -65,8 +65,9 @@ pub struct PlanReport {
     pub confined_to_road: bool,
     pub start: Pose,
     pub goal: Option<Goal>,
+    pub goal_tolerance: GoalTolerance,
     pub length_m: Option<f64>,
-    /// How far the end of an approximate path is from the goal.
+    /// How far the path's end is from the goal (within the goal tolerance when solved).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_gap_m: Option<f64>,
     pub warnings: Vec<String>,
@@ -104,6 +105,10 @@ impl PlanReport {
             confined_to_road: req.road.is_some(),
             start: rounded(start),
             goal: None,
+            goal_tolerance: GoalTolerance {
+                metres: req.planner.goal_tolerance.metres,
+                radians: round(req.planner.goal_tolerance.radians, 4),
+            },
             length_m: None,
             goal_gap_m: None,
             warnings,
@@ -122,8 +127,8 @@ impl PlanReport {
                 "no path reached the goal in {} iterations: the path ends {:.2} m from it",
                 planned.iterations, planned.goal_gap
             ));
-            self.goal_gap_m = Some(round(planned.goal_gap, 4));
         }
+        self.goal_gap_m = Some(round(planned.goal_gap, 4));
         let mut g = goal.clone();
         g.pose = rounded(g.pose);
         g.centroid = (round(g.centroid.0, 4), round(g.centroid.1, 4));

@@ -4,14 +4,15 @@
 //! lazy collision checks, then those neighbours rewired through it. A fixed iteration
 //! budget and a seeded generator make it deterministic. The direct motion is tried first
 //! (when free it is the optimum, for Dubins and Reeds-Shepp as for a point); each new node
-//! also tries to reach the goal. Unsolved, the node closest to the goal is returned,
+//! also tries to reach the goal exactly; a node within the goal tolerance (0.25 m and 10
+//! degrees by default) counts as there, as OMPL's goal threshold does. Unsolved, the node closest to the goal is returned,
 //! marked approximate, as OMPL does.
 
 use rstar::RTree;
 use rstar::primitives::GeomWithData;
 
 use super::geometry::Pose;
-use super::steer::{Motion, Steering};
+use super::steer::{GoalTolerance, Motion, Steering};
 use super::world::World;
 use crate::core::rng::Rng;
 
@@ -30,6 +31,8 @@ pub struct PlannerConfig {
     /// Samples come from the box around start and goal grown by this much (metres),
     /// within the grid: most of the grid is far from any path worth taking.
     pub sample_margin: f64,
+    /// A node this close to the goal pose has reached it.
+    pub goal_tolerance: GoalTolerance,
 }
 
 impl PlannerConfig {
@@ -42,6 +45,7 @@ impl PlannerConfig {
             range: None,
             shortcut_tries: 100,
             sample_margin: 10.0,
+            goal_tolerance: GoalTolerance::PARKED,
         }
     }
 }
@@ -56,7 +60,7 @@ pub struct Planned {
     /// Iterations run (0 when the direct motion was free).
     pub iterations: usize,
     pub nodes: usize,
-    /// Distance left from the end to the goal (0 when solved).
+    /// Metres left from the path's end to the goal (within the tolerance when solved).
     pub goal_gap: f64,
 }
 
@@ -253,7 +257,7 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
             }
         }
         // Goal: reached by this node, or reachable from it within range.
-        if steering.reached(new_pose, goal) {
+        if steering.reached(new_pose, goal, cfg.goal_tolerance) {
             if best_goal.is_none_or(|g| tree.nodes[new].cost < tree.nodes[g].cost) {
                 best_goal = Some(new);
             }
@@ -279,7 +283,7 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
     let nodes = tree.nodes.len();
     // Rewiring may have lowered the cost of goal nodes other than the recorded one.
     let best_goal = (0..nodes)
-        .filter(|&i| steering.reached(tree.nodes[i].pose, goal))
+        .filter(|&i| steering.reached(tree.nodes[i].pose, goal, cfg.goal_tolerance))
         .min_by(|&a, &b| tree.nodes[a].cost.total_cmp(&tree.nodes[b].cost).then(a.cmp(&b)))
         .or(best_goal);
     let (solved, end) = match best_goal {
@@ -290,7 +294,7 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
     Planned {
         solved,
         length: motions.iter().map(Motion::length).sum(),
-        goal_gap: if solved { 0.0 } else { closest.0 },
+        goal_gap: tree.nodes[end].pose.distance_to(&goal),
         motions,
         iterations: cfg.iterations,
         nodes,

@@ -74,14 +74,30 @@ impl Steering {
         }
     }
 
-    /// Whether `p` is at the goal pose (headings count except for the point robot).
-    pub fn reached(&self, p: Pose, goal: Pose) -> bool {
-        let near = p.distance_to(&goal) < 1e-6;
+    /// Whether `p` is within `tol` of the goal pose: metres and radians (headings count
+    /// except for the point robot).
+    pub fn reached(&self, p: Pose, goal: Pose, tol: GoalTolerance) -> bool {
+        let near = p.distance_to(&goal) <= tol.metres;
         match self {
             Steering::Holonomic => near,
-            _ => near && wrap_angle(p.heading - goal.heading).abs() < 1e-6,
+            _ => near && wrap_angle(p.heading - goal.heading).abs() <= tol.radians,
         }
     }
+}
+
+/// How close to the goal pose counts as there.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct GoalTolerance {
+    pub metres: f64,
+    pub radians: f64,
+}
+
+impl GoalTolerance {
+    /// A parked car is where it should be within a quarter metre and ten degrees.
+    pub const PARKED: GoalTolerance = GoalTolerance {
+        metres: 0.25,
+        radians: 10.0 * std::f64::consts::PI / 180.0,
+    };
 }
 
 fn dubins(a: Pose, b: Pose, radius: f64) -> Option<Motion> {
