@@ -39,10 +39,16 @@ fn cases(robot: Robot, steering: Steering, n: usize) -> Vec<(World, Pose, Pose)>
             break;
         }
         let s = synth::scene_geometry(20_260_016, i, (1600, 900));
-        let Some(c) = s.commands.first() else { continue };
+        let Some(c) = s.commands.first() else {
+            continue;
+        };
         let cam = camera(&s.camera);
         let projection = Projection::new(GridSpec::default(), &cam);
-        let extra = if robot == Robot::Point { plan::world::CAR_WIDTH / 2.0 } else { 0.0 };
+        let extra = if robot == Robot::Point {
+            plan::world::CAR_WIDTH / 2.0
+        } else {
+            0.0
+        };
         let obstacles: Vec<OrientedRect> = s
             .objects
             .iter()
@@ -63,10 +69,19 @@ fn cases(robot: Robot, steering: Steering, n: usize) -> Vec<(World, Pose, Pose)>
         if !world.pose_free(&start) {
             continue;
         }
-        let Ok(g) = goal::choose_goal(&grid, 0.5, &world, &start, goal::GoalMode::RegionCentroid, None) else {
+        let Ok(g) = goal::choose_goal(
+            &grid,
+            0.5,
+            &world,
+            &start,
+            goal::GoalMode::RegionCentroid,
+            None,
+        ) else {
             continue;
         };
-        let direct_free = steering.connect(start, g.pose).is_some_and(|m| world.motion_free(&m));
+        let direct_free = steering
+            .connect(start, g.pose)
+            .is_some_and(|m| world.motion_free(&m));
         if !direct_free {
             out.push((world, start, g.pose));
         }
@@ -77,43 +92,83 @@ fn cases(robot: Robot, steering: Steering, n: usize) -> Vec<(World, Pose, Pose)>
 /// A 10 m lane, 59 m long, with 10 staggered 2 x 4.5 m obstacles; the goal at its end.
 fn lane(robot: Robot) -> (World, Pose, Pose) {
     let spec = GridSpec::default();
-    let off: Vec<bool> = (0..spec.len()).map(|i| spec.centre(i).0.abs() > 5.0).collect();
-    let extra = if robot == Robot::Point { plan::world::CAR_WIDTH / 2.0 } else { 0.0 };
+    let off: Vec<bool> = (0..spec.len())
+        .map(|i| spec.centre(i).0.abs() > 5.0)
+        .collect();
+    let extra = if robot == Robot::Point {
+        plan::world::CAR_WIDTH / 2.0
+    } else {
+        0.0
+    };
     let obstacles = (0..10)
         .map(|k| {
             let x = if k % 2 == 0 { -2.2 } else { 2.2 };
-            OrientedRect::new(x, 8.0 + 4.8 * k as f64, std::f64::consts::FRAC_PI_2, 2.25, 1.0).inflated(0.3 + extra)
+            OrientedRect::new(
+                x,
+                8.0 + 4.8 * k as f64,
+                std::f64::consts::FRAC_PI_2,
+                2.25,
+                1.0,
+            )
+            .inflated(0.3 + extra)
         })
         .collect();
     let world = World::new(spec, robot, obstacles, Some(off));
-    (world, plan::start_pose(), Pose::new(0.0, 57.0, std::f64::consts::FRAC_PI_2))
+    (
+        world,
+        plan::start_pose(),
+        Pose::new(0.0, 57.0, std::f64::consts::FRAC_PI_2),
+    )
 }
 
 fn planners(c: &mut Criterion) {
     let mut g = c.benchmark_group("plan");
     g.sample_size(20);
     for (name, robot, steering) in [
-        ("dubins_rrt_star_2000", Robot::Car, Steering::Dubins { radius: 5.0 }),
+        (
+            "dubins_rrt_star_2000",
+            Robot::Car,
+            Steering::Dubins { radius: 5.0 },
+        ),
         ("holonomic_rrt_star_2000", Robot::Point, Steering::Holonomic),
     ] {
         let cases = cases(robot, steering, 8);
-        assert!(!cases.is_empty(), "no synthetic case with a blocked direct motion");
+        assert!(
+            !cases.is_empty(),
+            "no synthetic case with a blocked direct motion"
+        );
         let mut k = 0usize;
         g.bench_function(name, |b| {
             b.iter(|| {
                 k = (k + 1) % cases.len();
                 let (w, s, goal) = &cases[k];
-                black_box(rrt_star::plan(w, *s, *goal, &PlannerConfig::new(steering, k as u64)))
+                black_box(rrt_star::plan(
+                    w,
+                    *s,
+                    *goal,
+                    &PlannerConfig::new(steering, k as u64),
+                ))
             })
         });
         let (w, s, goal) = lane(robot);
         g.bench_function(format!("{name}_lane_10_obstacles"), |b| {
-            b.iter(|| black_box(rrt_star::plan(&w, s, goal, &PlannerConfig::new(steering, 1))))
+            b.iter(|| {
+                black_box(rrt_star::plan(
+                    &w,
+                    s,
+                    goal,
+                    &PlannerConfig::new(steering, 1),
+                ))
+            })
         });
     }
     let scene = synth::scene_geometry(20_260_016, 0, (1600, 900));
     let cam = camera(&scene.camera);
-    let region = scene.commands.first().map(|c| c.region.clone()).unwrap_or_else(|| scene.road.clone());
+    let region = scene
+        .commands
+        .first()
+        .map(|c| c.region.clone())
+        .unwrap_or_else(|| scene.road.clone());
     g.bench_function("grid_fill_1600x900", |b| {
         b.iter(|| {
             let p = Projection::new(GridSpec::default(), &cam);

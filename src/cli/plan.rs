@@ -82,20 +82,33 @@ pub struct Args {
 
 /// A map file at `width` x `height` (nearest neighbour), values in [0, 1].
 fn read_map(path: &Path, width: u32, height: u32) -> anyhow::Result<Vec<f32>> {
-    let (w, h, values) = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("npy")) {
+    let (w, h, values) = if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("npy"))
+    {
         read_npy(path)?
     } else {
         let img = image::open(path)
             .with_context(|| format!("reading probability map {}", path.display()))?
             .into_luma16();
         let (w, h) = img.dimensions();
-        (w as usize, h as usize, img.pixels().map(|p| p.0[0] as f32 / 65535.0).collect())
+        (
+            w as usize,
+            h as usize,
+            img.pixels().map(|p| p.0[0] as f32 / 65535.0).collect(),
+        )
     };
     if w == 0 || h == 0 {
         bail!("probability map {} is empty", path.display());
     }
-    if values.iter().any(|v: &f32| !v.is_finite() || *v < -1e-6 || *v > 1.0 + 1e-6) {
-        bail!("probability map {} has values outside [0, 1]", path.display());
+    if values
+        .iter()
+        .any(|v: &f32| !v.is_finite() || *v < -1e-6 || *v > 1.0 + 1e-6)
+    {
+        bail!(
+            "probability map {} has values outside [0, 1]",
+            path.display()
+        );
     }
     let mut out = Vec::with_capacity(width as usize * height as usize);
     for y in 0..height as usize {
@@ -121,11 +134,16 @@ fn read_npy(path: &Path) -> anyhow::Result<(usize, usize, Vec<f32>)> {
         let b = bytes.get(8..12).ok_or_else(bad)?;
         (u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize, 12)
     };
-    let header = std::str::from_utf8(bytes.get(start..start + hlen).ok_or_else(bad)?).map_err(|_| bad())?;
+    let header =
+        std::str::from_utf8(bytes.get(start..start + hlen).ok_or_else(bad)?).map_err(|_| bad())?;
     if !header.contains("'<f4'") || header.contains("'fortran_order': True") {
         return Err(bad());
     }
-    let shape = header.split("'shape':").nth(1).and_then(|s| s.split(')').next()).ok_or_else(bad)?;
+    let shape = header
+        .split("'shape':")
+        .nth(1)
+        .and_then(|s| s.split(')').next())
+        .ok_or_else(bad)?;
     let dims: Vec<usize> = shape
         .trim_start_matches([' ', '('])
         .split(',')
@@ -139,7 +157,10 @@ fn read_npy(path: &Path) -> anyhow::Result<(usize, usize, Vec<f32>)> {
     if data.len() != w * h * 4 {
         return Err(bad());
     }
-    let values = data.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    let values = data
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
     Ok((w, h, values))
 }
 
@@ -147,14 +168,17 @@ fn read_npy(path: &Path) -> anyhow::Result<(usize, usize, Vec<f32>)> {
 fn read_image(src: &Source) -> anyhow::Result<Option<image::RgbImage>> {
     match &src.image {
         Some(p) => Ok(Some(
-            image::open(p).with_context(|| format!("reading image {}", p.display()))?.to_rgb8(),
+            image::open(p)
+                .with_context(|| format!("reading image {}", p.display()))?
+                .to_rgb8(),
         )),
         None => Ok(None),
     }
 }
 
 fn read_mask(path: &Path) -> anyhow::Result<Mask> {
-    crate::core::mask_png::read_png_file(path).with_context(|| format!("reading mask {}", path.display()))
+    crate::core::mask_png::read_png_file(path)
+        .with_context(|| format!("reading mask {}", path.display()))
 }
 
 enum RegionData {
@@ -166,23 +190,43 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let src = match (&a.sample, a.index) {
         (Some(t), None) => plan_source::from_project(&a.source, t)?,
         (None, Some(i)) => plan_source::from_folder(&a.source, a.split.as_deref(), i)?,
-        _ => bail!("name exactly one of --sample (a project) or --index (an RNR or synthetic folder)"),
+        _ => bail!(
+            "name exactly one of --sample (a project) or --index (an RNR or synthetic folder)"
+        ),
     };
-    anyhow::ensure!(a.radius > 0.0 && a.radius.is_finite(), "--radius {} is not a positive length", a.radius);
-    anyhow::ensure!(a.margin >= 0.0 && a.margin.is_finite(), "--margin {} is not a length", a.margin);
-    anyhow::ensure!((0.0..=1.0).contains(&a.threshold), "--threshold {} is not in [0, 1]", a.threshold);
+    anyhow::ensure!(
+        a.radius > 0.0 && a.radius.is_finite(),
+        "--radius {} is not a positive length",
+        a.radius
+    );
+    anyhow::ensure!(
+        a.margin >= 0.0 && a.margin.is_finite(),
+        "--margin {} is not a length",
+        a.margin
+    );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&a.threshold),
+        "--threshold {} is not in [0, 1]",
+        a.threshold
+    );
     let image = read_image(&src)?;
     let mut notes = src.warnings.clone();
     let region = if let Some(p) = &a.mask {
         RegionData::Mask(read_mask(p)?)
     } else if let Some(model) = &a.model {
-        let img = image.as_ref().ok_or_else(|| anyhow!("{}: the model needs the image, which is missing", src.label))?;
+        let img = image
+            .as_ref()
+            .ok_or_else(|| anyhow!("{}: the model needs the image, which is missing", src.label))?;
         let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
         let seg = crate::model::predict::open(model, device)?;
         let pred = crate::model::predict::predict(seg.as_ref(), img, &src.command)?;
         RegionData::Map(pred.probabilities_at(img.width(), img.height()))
     } else if let Some(p) = &a.map {
-        let (w, h) = image.as_ref().map(|i| i.dimensions()).or(src.camera.as_ref().map(|c| (c.width, c.height))).unwrap_or(calibration::TALK2CAR_SIZE);
+        let (w, h) = image
+            .as_ref()
+            .map(|i| i.dimensions())
+            .or(src.camera.as_ref().map(|c| (c.width, c.height)))
+            .unwrap_or(calibration::TALK2CAR_SIZE);
         RegionData::Map(read_map(p, w, h)?)
     } else {
         match &src.default_region {
@@ -191,18 +235,31 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 notes.push(format!("region: {what}"));
                 RegionData::Mask((**m).clone())
             }
-            None => bail!("{} has no mask yet: give --mask, --map or --model", src.label),
+            None => bail!(
+                "{} has no mask yet: give --mask, --map or --model",
+                src.label
+            ),
         }
     };
     let size = match (&region, &image) {
         (RegionData::Mask(m), _) => (m.width(), m.height()),
         (RegionData::Map(_), Some(i)) => i.dimensions(),
-        (RegionData::Map(_), None) => src.camera.as_ref().map(|c| (c.width, c.height)).unwrap_or(calibration::TALK2CAR_SIZE),
+        (RegionData::Map(_), None) => src
+            .camera
+            .as_ref()
+            .map(|c| (c.width, c.height))
+            .unwrap_or(calibration::TALK2CAR_SIZE),
     };
     if let Some(img) = &image
         && img.dimensions() != size
     {
-        bail!("the region is {}x{} but the image {}x{}", size.0, size.1, img.width(), img.height());
+        bail!(
+            "the region is {}x{} but the image {}x{}",
+            size.0,
+            size.1,
+            img.width(),
+            img.height()
+        );
     }
     if src.box3d.is_none() {
         notes.push("the sample has no 3-D box: its referred object is not an obstacle".to_string());
@@ -268,7 +325,8 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let write = |name: &str, bytes: &[u8]| {
             let p = dir.join(name);
-            crate::core::atomic_file::write_atomic(&p, bytes).with_context(|| format!("writing {}", p.display()))
+            crate::core::atomic_file::write_atomic(&p, bytes)
+                .with_context(|| format!("writing {}", p.display()))
         };
         write("plan.json", json.as_bytes())?;
         write("plan_birdseye.png", &render::birds_eye(&outcome)?)?;
@@ -277,7 +335,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 RegionData::Mask(m) => Some(m.as_bytes().to_vec()),
                 RegionData::Map(p) => Some(p.iter().map(|&v| u8::from(v >= a.threshold)).collect()),
             };
-            write("plan_image.png", &render::on_image(&outcome, img.as_raw(), tint.as_deref())?)?;
+            write(
+                "plan_image.png",
+                &render::on_image(&outcome, img.as_raw(), tint.as_deref())?,
+            )?;
         }
     }
     if a.json {
@@ -289,7 +350,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     println!(
         "camera {}{}",
         r.camera.camera.name,
-        r.camera.residual_px.map(|v| format!(" (box residual {v:.1} px)")).unwrap_or_default()
+        r.camera
+            .residual_px
+            .map(|v| format!(" (box residual {v:.1} px)"))
+            .unwrap_or_default()
     );
     match (&r.goal, r.length_m) {
         (Some(g), Some(len)) => println!(
@@ -302,7 +366,11 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             r.iterations,
             r.nodes
         ),
-        _ => println!("{}: {}", r.status.as_str(), r.reason.as_deref().unwrap_or("")),
+        _ => println!(
+            "{}: {}",
+            r.status.as_str(),
+            r.reason.as_deref().unwrap_or("")
+        ),
     }
     if let Some(reason) = r.reason.as_deref().filter(|_| r.goal.is_some()) {
         println!("  {reason}");

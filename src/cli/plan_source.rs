@@ -66,9 +66,14 @@ pub fn from_project(root: &Path, token: &str) -> anyhow::Result<Source> {
     let frame = sample.nuscenes.sample_token.as_deref();
     let mut seen = HashSet::new();
     for s in project.samples() {
-        let same = s.token == sample.token || (frame.is_some() && s.nuscenes.sample_token.as_deref() == frame);
+        let same = s.token == sample.token
+            || (frame.is_some() && s.nuscenes.sample_token.as_deref() == frame);
         if let (true, Some(b)) = (same, &s.box3d) {
-            let key = s.nuscenes.box_token.clone().unwrap_or_else(|| format!("{:?}", b.translation));
+            let key = s
+                .nuscenes
+                .box_token
+                .clone()
+                .unwrap_or_else(|| format!("{:?}", b.translation));
             if seen.insert(key) {
                 src.boxes.push(b.clone());
             }
@@ -130,7 +135,11 @@ fn infer_split(dir: &Path) -> anyhow::Result<String> {
             "{} has no train/val/test_commands.json: name the split with --split",
             dir.display()
         ),
-        _ => bail!("{} holds several splits ({}): name one with --split", dir.display(), found.join(", ")),
+        _ => bail!(
+            "{} holds several splits ({}): name one with --split",
+            dir.display(),
+            found.join(", ")
+        ),
     }
 }
 
@@ -148,7 +157,12 @@ fn folder_camera(dir: &Path) -> anyhow::Result<Option<PlanCamera>> {
         v[k].as_u64()
             .and_then(|x| u32::try_from(x).ok())
             .filter(|&x| x > 0)
-            .ok_or_else(|| anyhow!("{}: {k} is missing or not a positive integer", path.display()))
+            .ok_or_else(|| {
+                anyhow!(
+                    "{}: {k} is missing or not a positive integer",
+                    path.display()
+                )
+            })
     };
     Ok(Some(PlanCamera {
         name: "synth".to_string(),
@@ -176,7 +190,11 @@ pub fn from_folder(dir: &Path, split: Option<&str>, index: usize) -> anyhow::Res
         .as_array()
         .ok_or_else(|| anyhow!("{} has no \"commands\" list", cmd_path.display()))?;
     let r = records.get(index).ok_or_else(|| {
-        anyhow!("{} has {} records: no index {index}", cmd_path.display(), records.len())
+        anyhow!(
+            "{} has {} records: no index {index}",
+            cmd_path.display(),
+            records.len()
+        )
     })?;
     let img = r["t2c_img"].as_str().unwrap_or_default();
     let image = crate::core::confine::regular_file_in(&dir.join("imgs"), img).ok();
@@ -196,7 +214,8 @@ pub fn from_folder(dir: &Path, split: Option<&str>, index: usize) -> anyhow::Res
         ..Source::default()
     };
     if src.image.is_none() {
-        src.warnings.push(format!("image imgs/{img} not found: no image drawing"));
+        src.warnings
+            .push(format!("image imgs/{img} not found: no image drawing"));
     }
     let frame = r["sample_token"].as_str();
     let scenes = scene_file::read_scenes(dir, &split)?;
@@ -211,9 +230,13 @@ pub fn from_folder(dir: &Path, split: Option<&str>, index: usize) -> anyhow::Res
             // Older splits (or Talk2Car itself): the boxes of the commands on this frame.
             let mut seen = HashSet::new();
             for other in records {
-                let same = std::ptr::eq(other, r) || (frame.is_some() && other["sample_token"].as_str() == frame);
+                let same = std::ptr::eq(other, r)
+                    || (frame.is_some() && other["sample_token"].as_str() == frame);
                 if let (true, Some(b)) = (same, record_box(other)) {
-                    let key = other["box_token"].as_str().map(String::from).unwrap_or_else(|| format!("{:?}", b.translation));
+                    let key = other["box_token"]
+                        .as_str()
+                        .map(String::from)
+                        .unwrap_or_else(|| format!("{:?}", b.translation));
                     if seen.insert(key) {
                         src.boxes.push(b);
                     }
@@ -221,7 +244,9 @@ pub fn from_folder(dir: &Path, split: Option<&str>, index: usize) -> anyhow::Res
             }
         }
     }
-    let gt = dir.join("masks").join(format!("gt_img_ann_{split}_{index}.png"));
+    let gt = dir
+        .join("masks")
+        .join(format!("gt_img_ann_{split}_{index}.png"));
     if gt.is_file() {
         src.default_region = Some(DefaultRegion::File(gt));
     }

@@ -46,7 +46,13 @@ fn chosen(camera: PlanCamera) -> ChosenCamera {
     }
 }
 
-fn request<'a>(cam: PlanCamera, region: &'a Mask, boxes: Vec<Box3d>, road: Option<&'a Mask>, steering: Steering) -> PlanRequest<'a> {
+fn request<'a>(
+    cam: PlanCamera,
+    region: &'a Mask,
+    boxes: Vec<Box3d>,
+    road: Option<&'a Mask>,
+    steering: Steering,
+) -> PlanRequest<'a> {
     PlanRequest {
         camera: chosen(cam),
         region: Region::Mask(region),
@@ -82,7 +88,11 @@ fn ground_pixel_ground_round_trips_for_both_calibrations() {
         for &(x, z) in &[(0.0, 4.0), (-6.5, 15.0), (9.0, 33.0), (-2.0, 58.0)] {
             let (u, v) = cam.ground_to_pixel(x, z).unwrap();
             let (x2, z2) = cam.pixel_to_ground(u, v).unwrap();
-            assert!((x - x2).abs() < 1e-6 && (z - z2).abs() < 1e-6, "{}: {x},{z}", cam.name);
+            assert!(
+                (x - x2).abs() < 1e-6 && (z - z2).abs() < 1e-6,
+                "{}: {x},{z}",
+                cam.name
+            );
         }
         assert_eq!(cam.pixel_to_ground(800.0, 0.0), None, "sky");
     }
@@ -101,20 +111,36 @@ fn a_rasterised_ground_rectangle_gives_back_its_centroid() {
             for x in [-4.0, -1.0, 0.0, 3.5] {
                 let (x0, x1, z0, z1) = (x - 1.5, x + 1.5, z - 2.0, z + 2.0);
                 // Only rectangles the image sees whole: a clipped one has another centroid.
-                let seen = [(x0, z0), (x1, z0), (x0, z1), (x1, z1)].iter().all(|&(a, b)| {
-                    cam.ground_to_pixel(a, b)
-                        .is_some_and(|(u, v)| u >= 0.0 && v >= 0.0 && u < cam.width as f64 && v < cam.height as f64)
-                });
+                let seen = [(x0, z0), (x1, z0), (x0, z1), (x1, z1)]
+                    .iter()
+                    .all(|&(a, b)| {
+                        cam.ground_to_pixel(a, b).is_some_and(|(u, v)| {
+                            u >= 0.0 && v >= 0.0 && u < cam.width as f64 && v < cam.height as f64
+                        })
+                    });
                 if !seen {
                     continue;
                 }
                 tested += 1;
                 let region = rasterise(&cam, x0, x1, z0, z1);
-                let o = plan::plan(&request(cam.clone(), &region, vec![], None, Steering::Holonomic));
-                let g = o.goal.unwrap_or_else(|| panic!("{} ({x}, {z}): {:?}", cam.name, o.report.reason));
+                let o = plan::plan(&request(
+                    cam.clone(),
+                    &region,
+                    vec![],
+                    None,
+                    Steering::Holonomic,
+                ));
+                let g = o
+                    .goal
+                    .unwrap_or_else(|| panic!("{} ({x}, {z}): {:?}", cam.name, o.report.reason));
                 let err = (g.centroid.0 - x).hypot(g.centroid.1 - z);
                 let range = x.hypot(z);
-                assert!(err <= 0.1 + 0.01 * range, "{} ({x}, {z}): centroid {:?}, error {err:.3} m", cam.name, g.centroid);
+                assert!(
+                    err <= 0.1 + 0.01 * range,
+                    "{} ({x}, {z}): centroid {:?}, error {err:.3} m",
+                    cam.name,
+                    g.centroid
+                );
             }
         }
         assert!(tested >= 20, "{}: {tested} rectangles seen whole", cam.name);
@@ -122,7 +148,8 @@ fn a_rasterised_ground_rectangle_gives_back_its_centroid() {
 }
 
 fn num(v: &Value) -> Option<f64> {
-    v.as_f64().or_else(|| v.as_str().and_then(|s| s.parse().ok()))
+    v.as_f64()
+        .or_else(|| v.as_str().and_then(|s| s.parse().ok()))
 }
 
 fn nums<const N: usize>(v: &Value) -> Option<[f64; N]> {
@@ -136,7 +163,10 @@ fn nums<const N: usize>(v: &Value) -> Option<[f64; N]> {
 
 #[test]
 fn auto_calibration_reproduces_the_real_2d_boxes() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/talk2car/test_commands.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/talk2car/test_commands.json"
+    );
     let file: Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
     let (mut unclipped, mut within, mut picked_b) = (0usize, 0usize, 0usize);
     for r in file["commands"].as_array().unwrap() {
@@ -170,10 +200,16 @@ fn auto_calibration_reproduces_the_real_2d_boxes() {
         within += c.residual_px.is_some_and(|r| r <= 3.0) as usize;
     }
     let rate = within as f64 / unclipped as f64;
-    eprintln!("auto calibration: {within} / {unclipped} unclipped boxes within 3 px ({:.1} %), {picked_b} chose B", 100.0 * rate);
+    eprintln!(
+        "auto calibration: {within} / {unclipped} unclipped boxes within 3 px ({:.1} %), {picked_b} chose B",
+        100.0 * rate
+    );
     assert!(unclipped > 1500, "{unclipped}");
     assert!(rate >= 0.90, "{:.3}", rate);
-    assert!(picked_b > unclipped / 4 && picked_b < unclipped * 3 / 4, "both calibrations occur: {picked_b} B");
+    assert!(
+        picked_b > unclipped / 4 && picked_b < unclipped * 3 / 4,
+        "both calibrations occur: {picked_b} B"
+    );
 }
 
 #[test]
@@ -186,7 +222,12 @@ fn with_no_obstacles_the_path_is_the_exact_dubins_path() {
         Pose::new(-12.0, 18.0, 2.8),
         Pose::new(8.0, 9.0, 0.2),
     ] {
-        let p = plan::rrt_star::plan(&world, start, goal, &PlannerConfig::new(Steering::Dubins { radius: 5.0 }, 1));
+        let p = plan::rrt_star::plan(
+            &world,
+            start,
+            goal,
+            &PlannerConfig::new(Steering::Dubins { radius: 5.0 }, 1),
+        );
         let exact = DubinsPath::shortest_from(
             PosRot::from_floats(start.x, start.z, start.heading),
             PosRot::from_floats(goal.x, goal.z, goal.heading),
@@ -258,7 +299,16 @@ fn point_reaches(spec: &GridSpec, blocked: &[bool], goal: (f64, f64)) -> bool {
         |&i| {
             let (x, z) = ((i % spec.nx) as i64, (i / spec.nx) as i64);
             let mut out = Vec::with_capacity(8);
-            for (dx, dz, c) in [(1, 0, 10), (-1, 0, 10), (0, 1, 10), (0, -1, 10), (1, 1, 14), (1, -1, 14), (-1, 1, 14), (-1, -1, 14)] {
+            for (dx, dz, c) in [
+                (1, 0, 10),
+                (-1, 0, 10),
+                (0, 1, 10),
+                (0, -1, 10),
+                (1, 1, 14),
+                (1, -1, 14),
+                (-1, 1, 14),
+                (-1, -1, 14),
+            ] {
                 let (a, b) = (x + dx, z + dz);
                 if a >= 0 && b >= 0 && a < nx && b < spec.nz as i64 {
                     let j = (b * nx + a) as usize;
@@ -280,16 +330,26 @@ fn point_reaches(spec: &GridSpec, blocked: &[bool], goal: (f64, f64)) -> bool {
 
 /// Independent of the planner's checks: poses every 2 cm along the reported path, and at
 /// each a 10 cm lattice over the whole car, every point outside every obstacle and on road.
-fn dense_collision_free(report: &PlanReport, obstacles: &[OrientedRect], spec: &GridSpec, off_road: &[bool]) -> Result<(), String> {
+fn dense_collision_free(
+    report: &PlanReport,
+    obstacles: &[OrientedRect],
+    spec: &GridSpec,
+    off_road: &[bool],
+) -> Result<(), String> {
     let reach = CAR_LENGTH.hypot(CAR_WIDTH) / 2.0;
-    let (nl, nw) = ((CAR_LENGTH / 0.1).round() as i64, (CAR_WIDTH / 0.1).round() as i64);
+    let (nl, nw) = (
+        (CAR_LENGTH / 0.1).round() as i64,
+        (CAR_WIDTH / 0.1).round() as i64,
+    );
     for w in report.path.windows(2) {
         let (a, b) = (&w[0], &w[1]);
         for k in 0..5 {
             let t = k as f64 / 5.0;
             let x = a.x + (b.x - a.x) * t;
             let z = a.z + (b.z - a.z) * t;
-            let dh = (b.heading - a.heading + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            let dh = (b.heading - a.heading + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
             let h = a.heading + dh * t;
             let (s, c) = h.sin_cos();
             let near: Vec<&OrientedRect> = obstacles
@@ -298,20 +358,29 @@ fn dense_collision_free(report: &PlanReport, obstacles: &[OrientedRect], spec: &
                 .collect();
             for i in 0..=nl {
                 for j in 0..=nw {
-                    let (l, wd) = (-CAR_LENGTH / 2.0 + CAR_LENGTH * i as f64 / nl as f64, -CAR_WIDTH / 2.0 + CAR_WIDTH * j as f64 / nw as f64);
+                    let (l, wd) = (
+                        -CAR_LENGTH / 2.0 + CAR_LENGTH * i as f64 / nl as f64,
+                        -CAR_WIDTH / 2.0 + CAR_WIDTH * j as f64 / nw as f64,
+                    );
                     let (px, pz) = (x + c * l - s * wd, z + s * l + c * wd);
                     for o in &near {
                         let (ox, oz) = (px - o.cx, pz - o.cz);
                         let (os, oc) = o.heading.sin_cos();
                         // Strictly inside, with a hair's tolerance for the file's rounding.
-                        if (ox * oc + oz * os).abs() < o.half_length - 2e-3 && (-ox * os + oz * oc).abs() < o.half_width - 2e-3 {
-                            return Err(format!("car at ({x:.2}, {z:.2}) touches an obstacle at ({px:.2}, {pz:.2})"));
+                        if (ox * oc + oz * os).abs() < o.half_length - 2e-3
+                            && (-ox * os + oz * oc).abs() < o.half_width - 2e-3
+                        {
+                            return Err(format!(
+                                "car at ({x:.2}, {z:.2}) touches an obstacle at ({px:.2}, {pz:.2})"
+                            ));
                         }
                     }
                     if let Some(i) = spec.index(px, pz)
                         && off_road[i]
                     {
-                        return Err(format!("car at ({x:.2}, {z:.2}) leaves the road at ({px:.2}, {pz:.2})"));
+                        return Err(format!(
+                            "car at ({x:.2}, {z:.2}) leaves the road at ({px:.2}, {pz:.2})"
+                        ));
                     }
                 }
             }
@@ -324,13 +393,19 @@ fn dense_collision_free(report: &PlanReport, obstacles: &[OrientedRect], spec: &
 fn respects_turning_radius(report: &PlanReport, radius: f64) -> Result<(), String> {
     for w in report.path.windows(2) {
         let ds = (w[1].x - w[0].x).hypot(w[1].z - w[0].z);
-        let dh = ((w[1].heading - w[0].heading + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI).abs();
+        let dh = ((w[1].heading - w[0].heading + std::f64::consts::PI)
+            .rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI)
+            .abs();
         if ds > 0.1 + 1e-3 {
             return Err(format!("points {ds:.4} m apart at s = {}", w[0].s));
         }
         // Rounding to 1e-4 in the file allows a little slack.
         if dh > ds / radius + 5e-4 {
-            return Err(format!("heading turns {dh:.5} rad over {ds:.4} m at s = {}", w[0].s));
+            return Err(format!(
+                "heading turns {dh:.5} rad over {ds:.4} m at s = {}",
+                w[0].s
+            ));
         }
         if w[0].curvature.abs() > 1.0 / radius + 1e-4 {
             return Err(format!("curvature {} at s = {}", w[0].curvature, w[0].s));
@@ -354,13 +429,20 @@ fn segment_hits(a: (f64, f64), b: (f64, f64), r: &OrientedRect) -> bool {
         }
     }
     let (nx, nz) = (-hz, hx);
-    let extent: f64 = axes.iter().map(|&(ax, az, half)| half * (ax * nx + az * nz).abs()).sum();
+    let extent: f64 = axes
+        .iter()
+        .map(|&(ax, az, half)| half * (ax * nx + az * nz).abs())
+        .sum();
     (mx * nx + mz * nz).abs() <= extent
 }
 
 /// The shortest path for a point among rectangles: Dijkstra over the visibility graph of
 /// start, goal and the rectangles' corners (pushed out a hair).
-fn visibility_optimum(start: (f64, f64), goal: (f64, f64), obstacles: &[OrientedRect]) -> Option<f64> {
+fn visibility_optimum(
+    start: (f64, f64),
+    goal: (f64, f64),
+    obstacles: &[OrientedRect],
+) -> Option<f64> {
     let mut nodes = vec![start, goal];
     for o in obstacles {
         nodes.extend(o.inflated(1e-4).corners());
@@ -368,26 +450,44 @@ fn visibility_optimum(start: (f64, f64), goal: (f64, f64), obstacles: &[Oriented
     let mut edges: HashMap<usize, Vec<(usize, u64)>> = HashMap::new();
     for i in 0..nodes.len() {
         for j in i + 1..nodes.len() {
-            if !obstacles.iter().any(|o| segment_hits(nodes[i], nodes[j], o)) {
+            if !obstacles
+                .iter()
+                .any(|o| segment_hits(nodes[i], nodes[j], o))
+            {
                 let d = ((nodes[i].0 - nodes[j].0).hypot(nodes[i].1 - nodes[j].1) * 1e6) as u64;
                 edges.entry(i).or_default().push((j, d));
                 edges.entry(j).or_default().push((i, d));
             }
         }
     }
-    pathfinding::prelude::dijkstra(&0usize, |i| edges.get(i).cloned().unwrap_or_default(), |&i| i == 1).map(|(_, c)| c as f64 / 1e6)
+    pathfinding::prelude::dijkstra(
+        &0usize,
+        |i| edges.get(i).cloned().unwrap_or_default(),
+        |&i| i == 1,
+    )
+    .map(|(_, c)| c as f64 / 1e6)
 }
 
 #[test]
 fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
     let t0 = std::time::Instant::now();
     let cases = cases(104);
-    eprintln!("{} scenes composed in {:.1} s", cases.len(), t0.elapsed().as_secs_f64());
+    eprintln!(
+        "{} scenes composed in {:.1} s",
+        cases.len(),
+        t0.elapsed().as_secs_f64()
+    );
     assert!(cases.len() >= 100, "{} scenes with a command", cases.len());
     let results: Vec<_> = cases
         .par_iter()
         .map(|case| {
-            let req = request(case.cam.clone(), &case.region, case.boxes.clone(), Some(&case.road), Steering::Dubins { radius: 5.0 });
+            let req = request(
+                case.cam.clone(),
+                &case.region,
+                case.boxes.clone(),
+                Some(&case.road),
+                Steering::Dubins { radius: 5.0 },
+            );
             let car = plan::plan(&req);
             let projection = Projection::new(GridSpec::default(), &case.cam);
             let off_road = plan::off_road_cells(&projection, &case.road);
@@ -397,20 +497,36 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
             for o in footprints(case, CAR_WIDTH / 2.0) {
                 plan::world::mark_rect(&spec, &o, &mut blocked);
             }
-            let reachable = car.goal.as_ref().map(|g| point_reaches(&spec, &blocked, (g.pose.x, g.pose.z)));
+            let reachable = car
+                .goal
+                .as_ref()
+                .map(|g| point_reaches(&spec, &blocked, (g.pose.x, g.pose.z)));
             let check = match car.report.status {
-                PlanStatus::Solved | PlanStatus::Approximate => dense_collision_free(&car.report, &footprints(case, 0.0), &spec, &off_road)
-                    .and_then(|_| respects_turning_radius(&car.report, 5.0)),
+                PlanStatus::Solved | PlanStatus::Approximate => {
+                    dense_collision_free(&car.report, &footprints(case, 0.0), &spec, &off_road)
+                        .and_then(|_| respects_turning_radius(&car.report, 5.0))
+                }
                 _ => Ok(()),
             };
             // Holonomic, on obstacles only (the visibility graph knows no road cells).
             let hreq = PlanRequest {
                 road: None,
-                ..request(case.cam.clone(), &case.region, case.boxes.clone(), None, Steering::Holonomic)
+                ..request(
+                    case.cam.clone(),
+                    &case.region,
+                    case.boxes.clone(),
+                    None,
+                    Steering::Holonomic,
+                )
             };
             let point = plan::plan(&hreq);
             let ratio = match (&point.report.status, &point.goal, point.report.length_m) {
-                (PlanStatus::Solved, Some(g), Some(len)) => visibility_optimum((0.0, START_Z), (g.pose.x, g.pose.z), &footprints(case, CAR_WIDTH / 2.0)).map(|opt| len / opt.max(1e-9)),
+                (PlanStatus::Solved, Some(g), Some(len)) => visibility_optimum(
+                    (0.0, START_Z),
+                    (g.pose.x, g.pose.z),
+                    &footprints(case, CAR_WIDTH / 2.0),
+                )
+                .map(|opt| len / opt.max(1e-9)),
                 _ => None,
             };
             // A reachable goal left unsolved: its bird's-eye view, for a person to look at.
@@ -422,10 +538,13 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
                     "case {}: {} goal {:?} ({:?}), ends {:.2} m off, heading {:.1} deg off",
                     case.index,
                     car.report.status.as_str(),
-                    car.goal.as_ref().map(|g| (g.pose.x, g.pose.z, g.pose.heading.to_degrees())),
+                    car.goal
+                        .as_ref()
+                        .map(|g| (g.pose.x, g.pose.z, g.pose.heading.to_degrees())),
                     car.goal.as_ref().map(|g| g.source),
                     car.report.goal_gap_m.unwrap_or(f64::NAN),
-                    end.zip(car.goal.as_ref()).map_or(f64::NAN, |(e, g)| (e.heading - g.pose.heading).to_degrees())
+                    end.zip(car.goal.as_ref())
+                        .map_or(f64::NAN, |(e, g)| (e.heading - g.pose.heading).to_degrees())
                 );
                 if let Ok(png) = plan::render::birds_eye(&car) {
                     let _ = std::fs::write(dir.join(format!("case_{}.png", case.index)), png);
@@ -456,10 +575,12 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
         100.0 * solved as f64 / reachable as f64,
         ratios.len(),
         ratios.last().copied().unwrap_or(f64::NAN),
-        statuses.iter().fold(HashMap::<&str, usize>::new(), |mut m, s| {
-            *m.entry(s).or_default() += 1;
-            m
-        })
+        statuses
+            .iter()
+            .fold(HashMap::<&str, usize>::new(), |mut m, s| {
+                *m.entry(s).or_default() += 1;
+                m
+            })
     );
     assert!(failures.is_empty(), "{failures:#?}");
     assert!(reachable >= 80, "{reachable} reachable goals");
@@ -467,7 +588,10 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
     // above, pictures in the temp folder) sit between parked cars or a few metres beside
     // the car's line: a forward-only car with a 5 m radius cannot get there (10,000
     // iterations solve none of them either); the point robot can. Held at what it does.
-    assert!(solved as f64 >= 0.93 * reachable as f64, "{solved} / {reachable}");
+    assert!(
+        solved as f64 >= 0.93 * reachable as f64,
+        "{solved} / {reachable}"
+    );
     assert!(ratios.len() >= 50, "{} holonomic plans", ratios.len());
     assert!(median <= 1.05, "median {median}");
 }
@@ -476,11 +600,24 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
 fn the_same_seed_gives_the_same_plan_json_on_one_or_two_threads() {
     let cases = cases(4);
     let run = |threads: usize| -> Vec<String> {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             cases
                 .par_iter()
-                .map(|c| plan::plan(&request(c.cam.clone(), &c.region, c.boxes.clone(), Some(&c.road), Steering::Dubins { radius: 5.0 })).report.to_json())
+                .map(|c| {
+                    plan::plan(&request(
+                        c.cam.clone(),
+                        &c.region,
+                        c.boxes.clone(),
+                        Some(&c.road),
+                        Steering::Dubins { radius: 5.0 },
+                    ))
+                    .report
+                    .to_json()
+                })
                 .collect()
         })
     };
@@ -493,16 +630,32 @@ fn the_same_seed_gives_the_same_plan_json_on_one_or_two_threads() {
 fn bad_input_gives_a_status_not_a_panic() {
     let cam = synth_camera(&synth::Camera::for_image(320, 180));
     let empty = Mask::new(320, 180);
-    let o = plan::plan(&request(cam.clone(), &empty, vec![], None, Steering::Dubins { radius: 5.0 }));
+    let o = plan::plan(&request(
+        cam.clone(),
+        &empty,
+        vec![],
+        None,
+        Steering::Dubins { radius: 5.0 },
+    ));
     assert_eq!(o.report.status, PlanStatus::NoGoal);
-    assert!(o.report.reason.as_deref().unwrap().contains("no region"), "{:?}", o.report.reason);
+    assert!(
+        o.report.reason.as_deref().unwrap().contains("no region"),
+        "{:?}",
+        o.report.reason
+    );
 
     // A region only above the horizon: its centre pixel's ray never meets the ground.
     let mut sky = Mask::new(320, 180);
     for y in 0..40 {
         sky.fill_span(y, 100, 200, true);
     }
-    let mut req = request(cam.clone(), &sky, vec![], None, Steering::Dubins { radius: 5.0 });
+    let mut req = request(
+        cam.clone(),
+        &sky,
+        vec![],
+        None,
+        Steering::Dubins { radius: 5.0 },
+    );
     req.goal_mode = GoalMode::ImageCentre;
     let o = plan::plan(&req);
     assert_eq!(o.report.status, PlanStatus::NoGoal);
@@ -513,7 +666,13 @@ fn bad_input_gives_a_status_not_a_panic() {
     for y in 0..60 {
         straddle.fill_span(y, 0, 320, true);
     }
-    let mut req = request(cam.clone(), &straddle, vec![], None, Steering::Dubins { radius: 5.0 });
+    let mut req = request(
+        cam.clone(),
+        &straddle,
+        vec![],
+        None,
+        Steering::Dubins { radius: 5.0 },
+    );
     req.goal_mode = GoalMode::ImageCentre;
     let o = plan::plan(&req);
     assert_eq!(o.report.status, PlanStatus::NoGoal, "{:?}", o.report.reason);
@@ -526,7 +685,13 @@ fn bad_input_gives_a_status_not_a_panic() {
         size: [1.8, 4.5, 1.5],
         rotation: [0.5, 0.5, -0.5, 0.5],
     };
-    let o = plan::plan(&request(cam.clone(), &ahead, vec![on_car.clone()], None, Steering::Dubins { radius: 5.0 }));
+    let o = plan::plan(&request(
+        cam.clone(),
+        &ahead,
+        vec![on_car.clone()],
+        None,
+        Steering::Dubins { radius: 5.0 },
+    ));
     assert_eq!(o.report.status, PlanStatus::StartInCollision);
 
     // A box that is not a box (no rotation) is skipped with a warning; the plan goes on.
@@ -534,9 +699,19 @@ fn bad_input_gives_a_status_not_a_panic() {
         rotation: [0.0; 4],
         ..on_car
     };
-    let o = plan::plan(&request(cam, &ahead, vec![broken], None, Steering::Dubins { radius: 5.0 }));
+    let o = plan::plan(&request(
+        cam,
+        &ahead,
+        vec![broken],
+        None,
+        Steering::Dubins { radius: 5.0 },
+    ));
     assert_eq!(o.report.status, PlanStatus::Solved);
-    assert!(o.report.warnings.iter().any(|w| w.contains("box 0")), "{:?}", o.report.warnings);
+    assert!(
+        o.report.warnings.iter().any(|w| w.contains("box 0")),
+        "{:?}",
+        o.report.warnings
+    );
 }
 
 #[test]
@@ -553,10 +728,21 @@ fn regseg_plan_writes_the_plan_and_both_pictures() {
     };
     synth::generate(&config, &data).unwrap();
     let out = dir.path().join("out");
-    let o = crate::common::regseg(&["plan", data.to_str().unwrap(), "--index", "0", "--out", out.to_str().unwrap(), "--json"]);
+    let o = crate::common::regseg(&[
+        "plan",
+        data.to_str().unwrap(),
+        "--index",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
     let text = crate::common::ok(&o);
     let j: Value = serde_json::from_str(&text).unwrap();
-    assert!(["solved", "approximate"].contains(&j["status"].as_str().unwrap()), "{text}");
+    assert!(
+        ["solved", "approximate"].contains(&j["status"].as_str().unwrap()),
+        "{text}"
+    );
     assert_eq!(j["confined_to_road"], Value::Bool(true));
     assert_eq!(j["camera"]["camera"]["name"], "synth");
     assert!(j["path"].as_array().unwrap().len() > 10);
@@ -572,7 +758,15 @@ fn regseg_plan_writes_the_plan_and_both_pictures() {
     assert!(String::from_utf8_lossy(&past.stderr).contains("no index 999"));
     let blank = dir.path().join("blank.png");
     regseg::core::mask_png::write_png_file(&blank, &Mask::new(640, 360)).unwrap();
-    let o = crate::common::regseg(&["plan", data.to_str().unwrap(), "--index", "0", "--mask", blank.to_str().unwrap(), "--json"]);
+    let o = crate::common::regseg(&[
+        "plan",
+        data.to_str().unwrap(),
+        "--index",
+        "0",
+        "--mask",
+        blank.to_str().unwrap(),
+        "--json",
+    ]);
     let j: Value = serde_json::from_str(&crate::common::ok(&o)).unwrap();
     assert_eq!(j["status"], "no_goal");
 }

@@ -102,12 +102,17 @@ mod tests {
         };
         let f = footprint(&b, &level()).unwrap();
         let c = f.corners();
-        let (zmin, zmax) = c.iter().fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.1), a.1.max(p.1)));
-        let (xmin, xmax) = c.iter().fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.0), a.1.max(p.0)));
+        let (zmin, zmax) = c
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+        let (xmin, xmax) = c
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.0), a.1.max(p.0)));
         assert!((zmax - zmin - 4.5).abs() < 1e-9 && (xmax - xmin - 1.9).abs() < 1e-9);
         let k = corners(&b).unwrap();
         let ys: Vec<f64> = k.iter().map(|p| p[1]).collect();
-        let span = ys.iter().cloned().fold(f64::MIN, f64::max) - ys.iter().cloned().fold(f64::MAX, f64::min);
+        let span = ys.iter().cloned().fold(f64::MIN, f64::max)
+            - ys.iter().cloned().fold(f64::MAX, f64::min);
         assert!((span - 1.6).abs() < 1e-9, "height runs along camera y");
     }
 

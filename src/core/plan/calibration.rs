@@ -73,12 +73,7 @@ pub fn box_residual(cam: &PlanCamera, b3: &Box3d, b2: &Box2d) -> Option<f64> {
     }
     let (w, h) = (cam.width as f64, cam.height as f64);
     let (x0, y0, x1, y1) = (x0.max(0.0), y0.max(0.0), x1.min(w), y1.min(h));
-    let edges = [
-        (b2.x, x0),
-        (b2.y, y0),
-        (b2.x + b2.w, x1),
-        (b2.y + b2.h, y1),
-    ];
+    let edges = [(b2.x, x0), (b2.y, y0), (b2.x + b2.w, x1), (b2.y + b2.h, y1)];
     Some(edges.iter().map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
 }
 
@@ -115,7 +110,10 @@ pub fn choose(
             (None, None) => (
                 a,
                 None,
-                Some("the record has no usable 3-D and 2-D box pair: calibration A assumed".to_string()),
+                Some(
+                    "the record has no usable 3-D and 2-D box pair: calibration A assumed"
+                        .to_string(),
+                ),
             ),
         },
     };
@@ -150,23 +148,67 @@ mod tests {
     use super::*;
 
     #[test]
-    fn record_zero_of_the_test_file_fits_a() {
-        // test_commands.json record 0 (see src/synth/camera.rs's test).
-        let b3 = Box3d {
-            translation: [3.1321602, -1.5933224, 79.452099],
-            size: [1.0, 1.0, 1.0],
-            rotation: [0.5, 0.5, -0.5, 0.5],
+    fn records_of_the_test_file_fit_their_calibration() {
+        // test_commands.json records 0 and 1 (a car at 79 m, a pedestrian at 56 m).
+        let car = Box3d {
+            translation: [3.1321602166753797, -1.5933223513754353, 79.45209915092123],
+            size: [2.001, 4.777, 2.0],
+            rotation: [
+                -0.501628147282561,
+                -0.5236824171855293,
+                0.48486296564168646,
+                -0.48891086338282025,
+            ],
         };
-        let b2 = Box2d {
+        let car_2d = Box2d {
             x: 847.0,
             y: 448.0,
             w: 36.0,
             h: 35.0,
         };
-        let ra = box_residual(&talk2car_a(), &b3, &b2).unwrap();
-        assert!(ra < 20.0, "{ra}");
+        let person = Box3d {
+            translation: [-9.943723150099162, -0.3225844036916779, 55.85299910593578],
+            size: [0.614, 0.566, 1.715],
+            rotation: [
+                0.5593551907098933,
+                0.541960922882232,
+                0.4519964727285518,
+                -0.434855513171313,
+            ],
+        };
+        let person_2d = Box2d {
+            x: 581.0,
+            y: 463.0,
+            w: 18.0,
+            h: 41.0,
+        };
+        for (b3, b2) in [(&car, &car_2d), (&person, &person_2d)] {
+            let c = choose(CalibrationChoice::Auto, Some(b3), Some(b2), (1600, 900));
+            let other = if c.camera.name == "talk2car_a" {
+                talk2car_b()
+            } else {
+                talk2car_a()
+            };
+            let r = c.residual_px.unwrap();
+            assert!(r <= 3.0, "{}: {r}", c.camera.name);
+            assert!(box_residual(&other, b3, b2).unwrap() >= r);
+            assert!(c.note.is_none());
+        }
         let none = choose(CalibrationChoice::Auto, None, None, (1600, 900));
         assert_eq!(none.camera.name, "talk2car_a");
         assert!(none.note.unwrap().contains("assumed"));
+        let half = choose(
+            CalibrationChoice::B,
+            Some(&car),
+            Some(&Box2d {
+                x: 423.5,
+                y: 224.0,
+                w: 18.0,
+                h: 17.5,
+            }),
+            (800, 450),
+        );
+        assert_eq!((half.camera.width, half.camera.height), (800, 450));
+        assert!((half.camera.fx - 1252.813 / 2.0).abs() < 1e-9);
     }
 }

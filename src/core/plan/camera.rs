@@ -98,7 +98,12 @@ impl PlanCamera {
 
     /// Image position of a camera-frame point; `None` behind (or at) the camera.
     pub fn project_camera(&self, p: [f64; 3]) -> Option<(f64, f64)> {
-        (p[2] > 1e-6).then(|| (self.cx + self.fx * p[0] / p[2], self.cy + self.fy * p[1] / p[2]))
+        (p[2] > 1e-6).then(|| {
+            (
+                self.cx + self.fx * p[0] / p[2],
+                self.cy + self.fy * p[1] / p[2],
+            )
+        })
     }
 
     /// Image position of the ground point (x, z); `None` when it is behind the camera.
@@ -177,7 +182,10 @@ mod tests {
             for &(x, z) in &[(0.0, 5.0), (-3.2, 12.0), (7.5, 40.0), (-20.0, 59.0)] {
                 let (u, v) = c.ground_to_pixel(x, z).unwrap();
                 let (x2, z2) = c.pixel_to_ground(u, v).unwrap();
-                assert!((x - x2).abs() < 1e-6 && (z - z2).abs() < 1e-6, "{x},{z} -> {x2},{z2}");
+                assert!(
+                    (x - x2).abs() < 1e-6 && (z - z2).abs() < 1e-6,
+                    "{x},{z} -> {x2},{z2}"
+                );
                 let fast = c.ground_projector().project(x, z).unwrap();
                 assert!((fast.0 - u).abs() < 1e-9 && (fast.1 - v).abs() < 1e-9);
             }

@@ -90,8 +90,16 @@ mod tests {
                 .map(|j| ((j % nx) as f64 - x).hypot((j / nx) as f64 - z))
                 .fold(f64::INFINITY, f64::min)
                 * 0.1;
-            assert!((d[i] as f64 - want).abs() < 1e-5, "cell {i}: {} vs {want}", d[i]);
+            assert!(
+                (d[i] as f64 - want).abs() < 1e-5,
+                "cell {i}: {} vs {want}",
+                d[i]
+            );
         }
-        assert!(distance_to_set(&[false; 4], 2, 2, 1.0).iter().all(|v| v.is_infinite()));
+        assert!(
+            distance_to_set(&[false; 4], 2, 2, 1.0)
+                .iter()
+                .all(|v| v.is_infinite())
+        );
     }
 }

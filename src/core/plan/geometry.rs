@@ -85,7 +85,8 @@ impl OrientedRect {
     pub fn contains(&self, x: f64, z: f64) -> bool {
         let [(lx, lz), (wx, wz)] = self.axes();
         let (dx, dz) = (x - self.cx, z - self.cz);
-        (dx * lx + dz * lz).abs() <= self.half_length && (dx * wx + dz * wz).abs() <= self.half_width
+        (dx * lx + dz * lz).abs() <= self.half_length
+            && (dx * wx + dz * wz).abs() <= self.half_width
     }
 
     /// Separating-axis test: two rectangles overlap unless one of their four edge normals

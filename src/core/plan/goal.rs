@@ -78,9 +78,14 @@ struct Region {
 
 /// Weighted centroid and principal axis of `cells` (those within `radius` of `around`
 /// when given); the axis is `None` for a round set.
-fn centroid_axis(grid: &GroundGrid, cells: &[usize], around: Option<((f64, f64), f64)>) -> Option<((f64, f64), Option<f64>)> {
+fn centroid_axis(
+    grid: &GroundGrid,
+    cells: &[usize],
+    around: Option<((f64, f64), f64)>,
+) -> Option<((f64, f64), Option<f64>)> {
     let spec = &grid.spec;
-    let near = |x: f64, z: f64| around.is_none_or(|(c, r)| (x - c.0).powi(2) + (z - c.1).powi(2) <= r * r);
+    let near =
+        |x: f64, z: f64| around.is_none_or(|(c, r)| (x - c.0).powi(2) + (z - c.1).powi(2) <= r * r);
     let (mut sw, mut sx, mut sz) = (0.0, 0.0, 0.0);
     for &i in cells {
         let (x, z) = spec.centre(i);
@@ -185,7 +190,8 @@ pub fn choose_goal(
             .binary_search_by_key(&i, |&(j, _)| j)
             .is_ok_and(|k| inner[k].1 >= need)
     });
-    let mut chosen = (centroid_ok && has_room(world, &pose_at(c))).then_some((c, GoalSource::Centroid));
+    let mut chosen =
+        (centroid_ok && has_room(world, &pose_at(c))).then_some((c, GoalSource::Centroid));
     if chosen.is_none() {
         let mut candidates: Vec<(f64, usize)> = inner
             .iter()
@@ -213,7 +219,9 @@ pub fn choose_goal(
     };
     // The axis of the region around the goal, when the car has room along it too.
     let mut pose = pose_at(at);
-    if let Some((_, Some(local))) = centroid_axis(grid, &region.cells, Some((at, LOCAL_AXIS_RADIUS))) {
+    if let Some((_, Some(local))) =
+        centroid_axis(grid, &region.cells, Some((at, LOCAL_AXIS_RADIUS)))
+    {
         let turned = Pose::new(at.0, at.1, heading(Some(local), at, start));
         let room = has_room(world, &pose);
         if (room && has_room(world, &turned)) || (!room && world.pose_free(&turned)) {

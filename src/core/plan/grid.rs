@@ -129,7 +129,11 @@ impl Projection {
     /// A grid of a mask's values (0 or 1; unknown cells NaN).
     pub fn sample_mask(&self, mask: &Mask) -> GroundGrid {
         let bytes = mask.as_bytes();
-        self.sample(|p| bytes.get(p as usize).map_or(f32::NAN, |&b| (b != 0) as u8 as f32))
+        self.sample(|p| {
+            bytes
+                .get(p as usize)
+                .map_or(f32::NAN, |&b| (b != 0) as u8 as f32)
+        })
     }
 
     /// A grid of a probability map's values (row-major, the image's size).
@@ -225,7 +229,9 @@ mod tests {
         let s = p.spec;
         assert!(p.below_image(s.index(0.0, 1.0).unwrap()));
         assert!(p.known(s.index(0.0, 10.0).unwrap()));
-        assert!(!p.known(s.index(-24.0, 5.0).unwrap()) && !p.below_image(s.index(-24.0, 5.0).unwrap()));
+        assert!(
+            !p.known(s.index(-24.0, 5.0).unwrap()) && !p.below_image(s.index(-24.0, 5.0).unwrap())
+        );
     }
 
     #[test]

@@ -87,7 +87,12 @@ pub fn start_pose() -> Pose {
 }
 
 /// Builds the world (obstacles, road) for a request.
-pub fn build_world(req: &PlanRequest, projection: &Projection, robot: Robot, warnings: &mut Vec<String>) -> World {
+pub fn build_world(
+    req: &PlanRequest,
+    projection: &Projection,
+    robot: Robot,
+    warnings: &mut Vec<String>,
+) -> World {
     let cam = &req.camera.camera;
     let mut obstacles: Vec<OrientedRect> = Vec::new();
     for (i, b) in req.boxes.iter().enumerate() {
@@ -100,7 +105,10 @@ pub fn build_world(req: &PlanRequest, projection: &Projection, robot: Robot, war
     }
     if robot == Robot::Point {
         // The point stands for the car's centre: keep half its width off everything.
-        obstacles = obstacles.iter().map(|o| o.inflated(world::CAR_WIDTH / 2.0)).collect();
+        obstacles = obstacles
+            .iter()
+            .map(|o| o.inflated(world::CAR_WIDTH / 2.0))
+            .collect();
     }
     let off_road = req.road.map(|road| off_road_cells(projection, road));
     World::new(projection.spec, robot, obstacles, off_road)
@@ -154,9 +162,8 @@ pub fn plan(req: &PlanRequest) -> PlanOutcome {
     };
     if !world.pose_free(&start) {
         report.status = PlanStatus::StartInCollision;
-        report.reason = Some(
-            "an obstacle (with its margin) overlaps the car where it stands".to_string(),
-        );
+        report.reason =
+            Some("an obstacle (with its margin) overlaps the car where it stands".to_string());
         return finish(report, None, None);
     }
     let centre = match (req.goal_mode, req.region) {
@@ -166,7 +173,8 @@ pub fn plan(req: &PlanRequest) -> PlanOutcome {
         }
         _ => None,
     };
-    let goal = match goal::choose_goal(&grid, req.threshold, &world, &start, req.goal_mode, centre) {
+    let goal = match goal::choose_goal(&grid, req.threshold, &world, &start, req.goal_mode, centre)
+    {
         Ok(g) => g,
         Err(reason) => {
             report.status = PlanStatus::NoGoal;
@@ -180,7 +188,12 @@ pub fn plan(req: &PlanRequest) -> PlanOutcome {
 }
 
 /// The probability-weighted centre pixel of the region in the image.
-fn region_centre_pixel(region: Region, threshold: f32, width: u32, height: u32) -> Option<(f64, f64)> {
+fn region_centre_pixel(
+    region: Region,
+    threshold: f32,
+    width: u32,
+    height: u32,
+) -> Option<(f64, f64)> {
     let (mut sw, mut su, mut sv) = (0.0, 0.0, 0.0);
     let w = width as usize;
     let mut add = |i: usize, p: f64| {

@@ -63,7 +63,13 @@ pub fn on_image(o: &PlanOutcome, rgb: &[u8], region: Option<&[u8]>) -> anyhow::R
     let mut pm = Pixmap::new(w, h).context("image size is zero")?;
     let n = w as usize * h as usize;
     if rgb.len() < n * 3 {
-        anyhow::bail!("image has {} bytes, {}x{} RGB needs {}", rgb.len(), w, h, n * 3);
+        anyhow::bail!(
+            "image has {} bytes, {}x{} RGB needs {}",
+            rgb.len(),
+            w,
+            h,
+            n * 3
+        );
     }
     for (i, px) in pm.data_mut().chunks_exact_mut(4).enumerate() {
         let mut c = [rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2]];
@@ -77,7 +83,11 @@ pub fn on_image(o: &PlanOutcome, rgb: &[u8], region: Option<&[u8]>) -> anyhow::R
     let path = path_poses(o);
     let ident = Transform::identity();
     for p in footprint_poses(&path) {
-        let pts: Option<Vec<(f32, f32)>> = car_rect(&p).corners().iter().map(|c| to_image(c.0, c.1)).collect();
+        let pts: Option<Vec<(f32, f32)>> = car_rect(&p)
+            .corners()
+            .iter()
+            .map(|c| to_image(c.0, c.1))
+            .collect();
         if let Some(poly) = pts.as_deref().and_then(|p| polyline(p, true)) {
             let stroke = Stroke {
                 width: 2.0,
@@ -104,7 +114,13 @@ pub fn on_image(o: &PlanOutcome, rgb: &[u8], region: Option<&[u8]>) -> anyhow::R
         && let Some((u, v)) = to_image(g.pose.x, g.pose.z)
         && let Some(c) = PathBuilder::from_circle(u, v, 6.0 * (w as f32 / 1600.0).max(0.5))
     {
-        pm.fill_path(&c, &paint([255, 200, 0, 255]), FillRule::Winding, ident, None);
+        pm.fill_path(
+            &c,
+            &paint([255, 200, 0, 255]),
+            FillRule::Winding,
+            ident,
+            None,
+        );
     }
     pm.encode_png().context("encoding the plan image")
 }
@@ -122,7 +138,11 @@ pub fn birds_eye(o: &PlanOutcome) -> anyhow::Result<Vec<u8>> {
         let v = o.grid.values[i];
         let off = o.world.off_road.as_ref().is_some_and(|off| off[i]);
         let c = if !o.projection.known(i) {
-            if o.projection.below_image(i) { [70, 70, 78] } else { [40, 40, 44] }
+            if o.projection.below_image(i) {
+                [70, 70, 78]
+            } else {
+                [40, 40, 44]
+            }
         } else if v >= o.threshold {
             let g = (120.0 + 135.0 * v.clamp(0.0, 1.0)) as u8;
             [30, g, 60]
@@ -148,7 +168,13 @@ pub fn birds_eye(o: &PlanOutcome) -> anyhow::Result<Vec<u8>> {
     let ident = Transform::identity();
     for ob in &o.world.obstacles {
         if let Some(p) = rect(ob) {
-            pm.fill_path(&p, &paint([220, 40, 40, 200]), FillRule::Winding, ident, None);
+            pm.fill_path(
+                &p,
+                &paint([220, 40, 40, 200]),
+                FillRule::Winding,
+                ident,
+                None,
+            );
         }
     }
     let path = path_poses(o);
@@ -176,7 +202,13 @@ pub fn birds_eye(o: &PlanOutcome) -> anyhow::Result<Vec<u8>> {
     if let Some(g) = &o.goal {
         let (u, v) = to_px(g.pose.x, g.pose.z);
         if let Some(c) = PathBuilder::from_circle(u, v, 5.0) {
-            pm.fill_path(&c, &paint([255, 200, 0, 255]), FillRule::Winding, ident, None);
+            pm.fill_path(
+                &c,
+                &paint([255, 200, 0, 255]),
+                FillRule::Winding,
+                ident,
+                None,
+            );
         }
     }
     pm.encode_png().context("encoding the bird's-eye view")

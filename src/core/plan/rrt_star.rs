@@ -83,7 +83,8 @@ struct Tree {
 impl Tree {
     fn add(&mut self, node: Node) -> usize {
         let id = self.nodes.len();
-        self.index.insert(Point::new([node.pose.x, node.pose.z], id));
+        self.index
+            .insert(Point::new([node.pose.x, node.pose.z], id));
         if let Some(p) = node.parent {
             self.nodes[p].children.push(id);
         }
@@ -152,7 +153,10 @@ impl Tree {
 /// Plans from `start` to `goal`; `start` must be free (the caller says otherwise).
 pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Planned {
     let steering = cfg.steering;
-    if let Some(direct) = steering.connect(start, goal).filter(|m| world.motion_free(m)) {
+    if let Some(direct) = steering
+        .connect(start, goal)
+        .filter(|m| world.motion_free(m))
+    {
         let length = direct.length();
         return Planned {
             solved: true,
@@ -251,7 +255,8 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
             let Some(m) = steering.connect(new_pose, tree.nodes[i].pose) else {
                 continue;
             };
-            if tree.nodes[new].cost + m.length() < tree.nodes[i].cost - 1e-9 && world.motion_free(&m)
+            if tree.nodes[new].cost + m.length() < tree.nodes[i].cost - 1e-9
+                && world.motion_free(&m)
             {
                 tree.reparent(i, new, m);
             }
@@ -284,7 +289,12 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
     // Rewiring may have lowered the cost of goal nodes other than the recorded one.
     let best_goal = (0..nodes)
         .filter(|&i| steering.reached(tree.nodes[i].pose, goal, cfg.goal_tolerance))
-        .min_by(|&a, &b| tree.nodes[a].cost.total_cmp(&tree.nodes[b].cost).then(a.cmp(&b)))
+        .min_by(|&a, &b| {
+            tree.nodes[a]
+                .cost
+                .total_cmp(&tree.nodes[b].cost)
+                .then(a.cmp(&b))
+        })
         .or(best_goal);
     let (solved, end) = match best_goal {
         Some(g) => (true, g),
@@ -303,7 +313,12 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
 
 /// The seeded shortcut pass: joins two random waypoints directly when that motion is
 /// free and shorter than the stretch it replaces.
-fn shortcut(world: &World, steering: &Steering, mut motions: Vec<Motion>, cfg: &PlannerConfig) -> Vec<Motion> {
+fn shortcut(
+    world: &World,
+    steering: &Steering,
+    mut motions: Vec<Motion>,
+    cfg: &PlannerConfig,
+) -> Vec<Motion> {
     let mut rng = Rng::new(cfg.seed ^ 0x5DEE_CE66_D1CE_5EED);
     for _ in 0..cfg.shortcut_tries {
         if motions.len() < 2 {

@@ -3,8 +3,8 @@
 //! `reeds_shepp`), and a holonomic point robot (a straight line). Every motion is kept as
 //! a few constant-curvature segments, so one sampler serves all three.
 
-use dubins_paths::f64::{DubinsPath, PosRot};
 use dubins_paths::SegmentType;
+use dubins_paths::f64::{DubinsPath, PosRot};
 use serde::Serialize;
 
 use super::geometry::{Pose, wrap_angle};
@@ -13,8 +13,12 @@ use super::geometry::{Pose, wrap_angle};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(tag = "model", rename_all = "snake_case")]
 pub enum Steering {
-    Dubins { radius: f64 },
-    ReedsShepp { radius: f64 },
+    Dubins {
+        radius: f64,
+    },
+    ReedsShepp {
+        radius: f64,
+    },
     /// A point that moves in any direction: headings are ignored.
     Holonomic,
 }
@@ -48,7 +52,9 @@ impl Steering {
 
     /// The shortest motion from `a` to `b`; `None` when the poses are not finite.
     pub fn connect(&self, a: Pose, b: Pose) -> Option<Motion> {
-        let finite = [a.x, a.z, a.heading, b.x, b.z, b.heading].iter().all(|v| v.is_finite());
+        let finite = [a.x, a.z, a.heading, b.x, b.z, b.heading]
+            .iter()
+            .all(|v| v.is_finite());
         if !finite {
             return None;
         }
@@ -179,7 +185,11 @@ pub struct PathPoint {
 fn advance(p: Pose, k: f64, d: f64) -> Pose {
     let h = p.heading + k * d;
     if k == 0.0 {
-        Pose::new(p.x + d * p.heading.cos(), p.z + d * p.heading.sin(), p.heading)
+        Pose::new(
+            p.x + d * p.heading.cos(),
+            p.z + d * p.heading.sin(),
+            p.heading,
+        )
     } else {
         Pose::new(
             p.x + (h.sin() - p.heading.sin()) / k,
@@ -280,10 +290,16 @@ mod tests {
     #[test]
     fn every_steering_ends_on_its_target() {
         let pairs = [
-            (Pose::new(0.0, -0.3, FRAC_PI_2), Pose::new(3.0, 20.0, FRAC_PI_2)),
+            (
+                Pose::new(0.0, -0.3, FRAC_PI_2),
+                Pose::new(3.0, 20.0, FRAC_PI_2),
+            ),
             (Pose::new(0.0, 0.0, FRAC_PI_2), Pose::new(-12.0, 9.0, 3.0)),
             (Pose::new(1.0, 2.0, 0.3), Pose::new(1.5, 2.0, -2.0)),
-            (Pose::new(0.0, 0.0, FRAC_PI_2), Pose::new(0.0, -6.0, FRAC_PI_2)),
+            (
+                Pose::new(0.0, 0.0, FRAC_PI_2),
+                Pose::new(0.0, -6.0, FRAC_PI_2),
+            ),
         ];
         for (a, b) in pairs {
             for s in [
@@ -302,7 +318,10 @@ mod tests {
 
     #[test]
     fn reversing_is_never_longer_than_forward_only() {
-        let (a, b) = (Pose::new(0.0, 0.0, FRAC_PI_2), Pose::new(0.0, -6.0, FRAC_PI_2));
+        let (a, b) = (
+            Pose::new(0.0, 0.0, FRAC_PI_2),
+            Pose::new(0.0, -6.0, FRAC_PI_2),
+        );
         let d = Steering::Dubins { radius: 5.0 }.distance(a, b);
         let r = Steering::ReedsShepp { radius: 5.0 }.distance(a, b);
         assert!((r - 6.0).abs() < 1e-6, "straight back: {r}");

@@ -112,7 +112,10 @@ impl World {
         if !corners.iter().all(|&(x, z)| self.in_bounds(x, z)) {
             return false;
         }
-        if self.clearance_at(p.x, p.z).is_some_and(|c| c > self.fast_free) {
+        if self
+            .clearance_at(p.x, p.z)
+            .is_some_and(|c| c > self.fast_free)
+        {
             return true;
         }
         let r = car.bound_radius();
@@ -190,13 +193,20 @@ mod tests {
         };
         for iz in 0..120 {
             for ix in 0..60 {
-                let p = Pose::new(-3.0 + ix as f64 * 0.1, 5.0 + iz as f64 * 0.1, FRAC_PI_2 + 0.2);
+                let p = Pose::new(
+                    -3.0 + ix as f64 * 0.1,
+                    5.0 + iz as f64 * 0.1,
+                    FRAC_PI_2 + 0.2,
+                );
                 assert_eq!(w.pose_free(&p), bare.pose_free(&p), "{p:?}");
             }
         }
         assert!(w.pose_free(&Pose::new(0.0, START_Z, FRAC_PI_2)));
         assert!(!w.pose_free(&Pose::new(1.0, 12.0, 0.0)));
-        assert!(!w.pose_free(&Pose::new(24.5, 12.0, FRAC_PI_2)), "sticks out of the grid");
+        assert!(
+            !w.pose_free(&Pose::new(24.5, 12.0, FRAC_PI_2)),
+            "sticks out of the grid"
+        );
     }
 
     #[test]
@@ -209,6 +219,9 @@ mod tests {
         let w = World::new(spec, Robot::Car, vec![], Some(off));
         assert!(w.pose_free(&Pose::new(1.9, 10.0, FRAC_PI_2)));
         assert!(!w.pose_free(&Pose::new(2.2, 10.0, FRAC_PI_2)));
-        assert!(!w.pose_free(&Pose::new(1.0, 10.0, 0.0)), "turned across, its nose is off");
+        assert!(
+            !w.pose_free(&Pose::new(1.0, 10.0, 0.0)),
+            "turned across, its nose is off"
+        );
     }
 }
