@@ -210,7 +210,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         a.threshold
     );
     let image = read_image(&src)?;
-    let mut notes = src.warnings.clone();
+    let mut notes = src.notes.clone();
     let region = if let Some(p) = &a.mask {
         RegionData::Mask(read_mask(p)?)
     } else if let Some(model) = &a.model {
@@ -317,7 +317,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         margin: a.margin,
         goal_mode: a.goal,
         planner,
-        warnings: notes,
+        notes: notes,
     };
     let outcome = plan::plan(&req);
     let json = outcome.report.to_json();
@@ -375,8 +375,8 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     if let Some(reason) = r.reason.as_deref().filter(|_| r.goal.is_some()) {
         println!("  {reason}");
     }
-    for w in &r.warnings {
-        println!("warning: {w}");
+    for w in &r.notes {
+        println!("note: {w}");
     }
     if let Some(dir) = &a.out {
         println!("wrote {}", dir.display());

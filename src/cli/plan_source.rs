@@ -32,7 +32,7 @@ pub struct Source {
     pub road: Option<PathBuf>,
     /// The region used when none is given.
     pub default_region: Option<DefaultRegion>,
-    pub warnings: Vec<String>,
+    pub notes: Vec<String>,
 }
 
 #[derive(Debug)]
@@ -57,7 +57,7 @@ pub fn from_project(root: &Path, token: &str) -> anyhow::Result<Source> {
         ..Source::default()
     };
     if src.image.is_none() {
-        src.warnings.push(format!(
+        src.notes.push(format!(
             "the image {} is not in the project's image folder: no image drawing",
             sample.image
         ));
@@ -214,7 +214,7 @@ pub fn from_folder(dir: &Path, split: Option<&str>, index: usize) -> anyhow::Res
         ..Source::default()
     };
     if src.image.is_none() {
-        src.warnings
+        src.notes
             .push(format!("image imgs/{img} not found: no image drawing"));
     }
     let frame = r["sample_token"].as_str();
@@ -224,7 +224,7 @@ pub fn from_folder(dir: &Path, split: Option<&str>, index: usize) -> anyhow::Res
             let s = &scenes[t];
             src.boxes = s.boxes.clone();
             src.road = s.road_mask.clone();
-            src.warnings.extend(s.unreadable.iter().cloned());
+            src.notes.extend(s.unreadable.iter().cloned());
         }
         _ => {
             // Older splits (or Talk2Car itself): the boxes of the commands on this frame.

@@ -62,7 +62,7 @@ fn request<'a>(
         margin: plan::DEFAULT_MARGIN,
         goal_mode: GoalMode::RegionCentroid,
         planner: PlannerConfig::new(steering, 7),
-        warnings: Vec::new(),
+        notes: Vec::new(),
     }
 }
 
@@ -708,9 +708,9 @@ fn bad_input_gives_a_status_not_a_panic() {
     ));
     assert_eq!(o.report.status, PlanStatus::Solved);
     assert!(
-        o.report.warnings.iter().any(|w| w.contains("box 0")),
+        o.report.notes.iter().any(|w| w.contains("box 0")),
         "{:?}",
-        o.report.warnings
+        o.report.notes
     );
 }
 

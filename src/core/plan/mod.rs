@@ -59,7 +59,7 @@ pub struct PlanRequest<'a> {
     pub goal_mode: GoalMode,
     pub planner: PlannerConfig,
     /// Notes the caller wants in the report (e.g. a box it could not read).
-    pub warnings: Vec<String>,
+    pub notes: Vec<String>,
 }
 
 /// Default obstacle margin, metres.
@@ -91,14 +91,14 @@ pub fn build_world(
     req: &PlanRequest,
     projection: &Projection,
     robot: Robot,
-    warnings: &mut Vec<String>,
+    notes: &mut Vec<String>,
 ) -> World {
     let cam = &req.camera.camera;
     let mut obstacles: Vec<OrientedRect> = Vec::new();
     for (i, b) in req.boxes.iter().enumerate() {
         match boxes::footprint(b, cam) {
             Some(f) => obstacles.push(f.inflated(req.margin)),
-            None => warnings.push(format!(
+            None => notes.push(format!(
                 "box {i} has no usable size or rotation: not an obstacle"
             )),
         }
@@ -142,14 +142,14 @@ pub fn plan(req: &PlanRequest) -> PlanOutcome {
         Region::Mask(m) => projection.sample_mask(m),
         Region::Map(p) => projection.sample_map(p),
     };
-    let mut warnings = req.warnings.clone();
+    let mut notes = req.notes.clone();
     let robot = match req.planner.steering {
         steer::Steering::Holonomic => Robot::Point,
         _ => Robot::Car,
     };
-    let world = build_world(req, &projection, robot, &mut warnings);
+    let world = build_world(req, &projection, robot, &mut notes);
     let start = start_pose();
-    let mut report = PlanReport::new(req, start, warnings);
+    let mut report = PlanReport::new(req, start, notes);
     let finish = |report: PlanReport, goal: Option<Goal>, planned: Option<Planned>| PlanOutcome {
         report,
         start,

@@ -70,7 +70,9 @@ pub struct PlanReport {
     /// How far the path's end is from the goal (within the goal tolerance when solved).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_gap_m: Option<f64>,
-    pub warnings: Vec<String>,
+    /// What a reader should know: the camera choice, boxes skipped, where the region came
+    /// from.
+    pub notes: Vec<String>,
     pub path: Vec<PathPoint>,
 }
 
@@ -85,10 +87,10 @@ fn rounded(p: Pose) -> Pose {
 }
 
 impl PlanReport {
-    pub fn new(req: &PlanRequest, start: Pose, warnings: Vec<String>) -> PlanReport {
-        let mut warnings = warnings;
+    pub fn new(req: &PlanRequest, start: Pose, notes: Vec<String>) -> PlanReport {
+        let mut notes = notes;
         if let Some(n) = &req.camera.note {
-            warnings.insert(0, n.clone());
+            notes.insert(0, n.clone());
         }
         let mut camera = req.camera.clone();
         camera.residual_px = camera.residual_px.map(|r| round(r, 3));
@@ -111,7 +113,7 @@ impl PlanReport {
             },
             length_m: None,
             goal_gap_m: None,
-            warnings,
+            notes,
             path: Vec::new(),
         }
     }

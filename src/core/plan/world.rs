@@ -15,6 +15,8 @@ pub const CAR_WIDTH: f64 = 1.9;
 /// and a 4.8 m car with a 1.0 m rear overhang has its centre 1.4 m ahead of the axle, so
 /// the centre is 0.3 m behind the camera.
 pub const START_Z: f64 = -0.3;
+/// The start's rear bumper: nothing goes behind it.
+const REAR_LIMIT: f64 = START_Z - CAR_LENGTH / 2.0 - 1e-9;
 /// Poses along a motion are checked at most this far apart.
 pub const CHECK_STEP: f64 = 0.1;
 
@@ -82,6 +84,8 @@ impl World {
     }
 
     fn off_road_at(&self, x: f64, z: f64) -> bool {
+        // Between the car's rear and the grid's near edge the grid's first row holds.
+        let z = z.max(self.spec.z0 + self.spec.cell / 2.0);
         match (&self.off_road, self.spec.index(x, z)) {
             (Some(off), Some(i)) => off[i],
             _ => false,
@@ -89,9 +93,9 @@ impl World {
     }
 
     /// Whether a point is inside the planning area: across the grid, not beyond its far
-    /// end (behind its near end is where the car starts from).
+    /// end, and not behind the car's rear where it starts (nothing is known there).
     fn in_bounds(&self, x: f64, z: f64) -> bool {
-        x >= self.spec.x0 && x <= self.spec.x_max() && z <= self.spec.z_max()
+        x >= self.spec.x0 && x <= self.spec.x_max() && z <= self.spec.z_max() && z >= REAR_LIMIT
     }
 
     /// Whether the robot at `p` touches nothing.
