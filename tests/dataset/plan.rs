@@ -526,7 +526,7 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
                     (g.pose.x, g.pose.z),
                     &footprints(case, CAR_WIDTH / 2.0),
                 )
-                .map(|opt| len / opt.max(1e-9)),
+                .map(|opt| (len / opt.max(1e-9), point.report.iterations > 0)),
                 _ => None,
             };
             // A reachable goal left unsolved: its bird's-eye view, for a person to look at.
@@ -566,9 +566,18 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
             solved += (*status == PlanStatus::Solved) as usize;
         }
     }
-    let mut ratios: Vec<f64> = results.iter().filter_map(|r| r.3).collect();
+    let mut ratios: Vec<f64> = results.iter().filter_map(|r| r.3.map(|x| x.0)).collect();
     ratios.sort_by(f64::total_cmp);
     let median = ratios.get(ratios.len() / 2).copied().unwrap_or(f64::NAN);
+    // Those where the straight line was blocked and RRT* had to search.
+    let mut searched: Vec<f64> = results.iter().filter_map(|r| r.3.filter(|x| x.1).map(|x| x.0)).collect();
+    searched.sort_by(f64::total_cmp);
+    eprintln!(
+        "holonomic plans that searched: {}, length / optimum median {:.4}, max {:.4}",
+        searched.len(),
+        searched.get(searched.len() / 2).copied().unwrap_or(f64::NAN),
+        searched.last().copied().unwrap_or(f64::NAN)
+    );
     let statuses: Vec<&str> = results.iter().map(|r| r.0.as_str()).collect();
     eprintln!(
         "synthetic plans: {solved} / {reachable} A*-reachable goals solved ({:.1} %); {} holonomic ratios, median {median:.4}, max {:.4}; statuses {:?}",
