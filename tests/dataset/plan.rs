@@ -570,12 +570,18 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
     ratios.sort_by(f64::total_cmp);
     let median = ratios.get(ratios.len() / 2).copied().unwrap_or(f64::NAN);
     // Those where the straight line was blocked and RRT* had to search.
-    let mut searched: Vec<f64> = results.iter().filter_map(|r| r.3.filter(|x| x.1).map(|x| x.0)).collect();
+    let mut searched: Vec<f64> = results
+        .iter()
+        .filter_map(|r| r.3.filter(|x| x.1).map(|x| x.0))
+        .collect();
     searched.sort_by(f64::total_cmp);
     eprintln!(
         "holonomic plans that searched: {}, length / optimum median {:.4}, max {:.4}",
         searched.len(),
-        searched.get(searched.len() / 2).copied().unwrap_or(f64::NAN),
+        searched
+            .get(searched.len() / 2)
+            .copied()
+            .unwrap_or(f64::NAN),
         searched.last().copied().unwrap_or(f64::NAN)
     );
     let statuses: Vec<&str> = results.iter().map(|r| r.0.as_str()).collect();

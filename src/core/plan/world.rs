@@ -7,6 +7,7 @@ use super::edt;
 use super::geometry::{OrientedRect, Pose};
 use super::grid::GridSpec;
 use super::steer::Motion;
+use std::ops::Not;
 
 /// The ego car: 4.8 x 1.9 m.
 pub const CAR_LENGTH: f64 = 4.8;
@@ -43,8 +44,32 @@ pub struct World {
     /// Metres from each cell's centre to the nearest cell an obstacle touches or that is
     /// off the road.
     clearance: Vec<f32>,
-    /// Below this clearance a pose needs the exact test.
-    fast_free: f64,
+    /// The obstacles with their axes worked out once.
+    prepared: Vec<Prepared>,
+    /// Clearance a disc needs beyond its radius to be free for sure: the point is within
+    /// half a cell diagonal of its cell's centre, an obstacle within half a diagonal of
+    /// the blocked centre nearest it.
+    slack: f64,
+    /// Take the clearance map's word when it proves a pose free (off: exact tests only).
+    fast: bool,
+}
+
+/// An obstacle ready for many tests.
+#[derive(Clone, Debug)]
+struct Prepared {
+    cx: f64,
+    cz: f64,
+    half_length: f64,
+    half_width: f64,
+    axes: [(f64, f64); 2],
+    reach: f64,
+}
+
+/// The car is covered by three discs along its length (each over a third of it): a pose
+/// is free at a glance when each disc's centre has clearance beyond its radius.
+const DISC_OFFSETS: [f64; 3] = [-CAR_LENGTH / 3.0, 0.0, CAR_LENGTH / 3.0];
+fn disc_radius() -> f64 {
+    (CAR_LENGTH / 6.0).hypot(CAR_WIDTH / 2.0)
 }
 
 impl World {
@@ -62,19 +87,26 @@ impl World {
             mark_rect(&spec, &o.inflated(half_diag), &mut blocked);
         }
         let clearance = edt::distance_to_set(&blocked, spec.nx, spec.nz, spec.cell);
-        let body = match robot {
-            Robot::Car => car_rect(&Pose::new(0.0, 0.0, 0.0)).bound_radius(),
-            Robot::Point => 0.0,
-        };
+        let prepared = obstacles
+            .iter()
+            .map(|o| Prepared {
+                cx: o.cx,
+                cz: o.cz,
+                half_length: o.half_length,
+                half_width: o.half_width,
+                axes: o.axes(),
+                reach: o.bound_radius(),
+            })
+            .collect();
         World {
             spec,
             robot,
             obstacles,
             off_road,
             clearance,
-            // The pose is within half a diagonal of its cell's centre, and an obstacle
-            // within half a diagonal of the blocked centre nearest it.
-            fast_free: body + 2.0 * half_diag + 1e-6,
+            prepared,
+            slack: 2.0 * half_diag + 1e-6,
+            fast: true,
         }
     }
 
@@ -101,13 +133,24 @@ impl World {
     /// Whether the robot at `p` touches nothing.
     pub fn pose_free(&self, p: &Pose) -> bool {
         match self.robot {
-            Robot::Point => {
-                self.in_bounds(p.x, p.z)
-                    && !self.off_road_at(p.x, p.z)
-                    && !self.obstacles.iter().any(|o| o.contains(p.x, p.z))
-            }
+            Robot::Point => self.point_free(p.x, p.z),
             Robot::Car => self.car_free(p),
         }
+    }
+
+    fn point_free(&self, x: f64, z: f64) -> bool {
+        if !self.in_bounds(x, z) {
+            return false;
+        }
+        if self.fast && self.clearance_at(x, z).is_some_and(|c| c > self.slack) {
+            return true;
+        }
+        !self.off_road_at(x, z)
+            && !self.prepared.iter().any(|o| {
+                let (dx, dz) = (x - o.cx, z - o.cz);
+                (dx * o.axes[0].0 + dz * o.axes[0].1).abs() <= o.half_length
+                    && (dx * o.axes[1].0 + dz * o.axes[1].1).abs() <= o.half_width
+            })
     }
 
     fn car_free(&self, p: &Pose) -> bool {
@@ -116,16 +159,23 @@ impl World {
         if !corners.iter().all(|&(x, z)| self.in_bounds(x, z)) {
             return false;
         }
-        if self
-            .clearance_at(p.x, p.z)
-            .is_some_and(|c| c > self.fast_free)
-        {
-            return true;
+        let ca = car.axes();
+        if self.fast {
+            let need = disc_radius() + self.slack;
+            let clear = DISC_OFFSETS.iter().all(|&d| {
+                self.clearance_at(p.x + ca[0].0 * d, p.z + ca[0].1 * d)
+                    .is_some_and(|c| c > need)
+            });
+            if clear {
+                return true;
+            }
         }
         let r = car.bound_radius();
-        for o in &self.obstacles {
-            let reach = r + o.bound_radius();
-            if (o.cx - p.x).powi(2) + (o.cz - p.z).powi(2) <= reach * reach && car.overlaps(o) {
+        for o in &self.prepared {
+            let reach = r + o.reach;
+            if (o.cx - p.x).powi(2) + (o.cz - p.z).powi(2) <= reach * reach
+                && separated(&car, &ca, o).not()
+            {
                 return false;
             }
         }
@@ -155,6 +205,18 @@ impl World {
     pub fn motion_free(&self, m: &Motion) -> bool {
         m.poses(CHECK_STEP).all(|p| self.pose_free(&p))
     }
+}
+
+/// Whether a separating axis (of the car's or the obstacle's edges) parts the two.
+fn separated(car: &OrientedRect, ca: &[(f64, f64); 2], o: &Prepared) -> bool {
+    let (dx, dz) = (o.cx - car.cx, o.cz - car.cz);
+    ca.iter().chain(o.axes.iter()).any(|&(ax, az)| {
+        let rc = car.half_length * (ca[0].0 * ax + ca[0].1 * az).abs()
+            + car.half_width * (ca[1].0 * ax + ca[1].1 * az).abs();
+        let ro = o.half_length * (o.axes[0].0 * ax + o.axes[0].1 * az).abs()
+            + o.half_width * (o.axes[1].0 * ax + o.axes[1].1 * az).abs();
+        (dx * ax + dz * az).abs() > rc + ro
+    })
 }
 
 /// Sets the flag of every cell whose centre lies in the rectangle.
@@ -190,26 +252,42 @@ mod tests {
 
     #[test]
     fn the_fast_path_agrees_with_the_exact_test() {
-        let w = world(vec![OrientedRect::new(1.0, 12.0, 0.3, 2.3, 1.0)]);
-        let bare = World {
-            fast_free: f64::INFINITY,
-            ..w.clone()
-        };
-        for iz in 0..120 {
-            for ix in 0..60 {
-                let p = Pose::new(
-                    -3.0 + ix as f64 * 0.1,
-                    5.0 + iz as f64 * 0.1,
-                    FRAC_PI_2 + 0.2,
+        let spec = GridSpec::default();
+        let off: Vec<bool> = (0..spec.len()).map(|i| spec.centre(i).0 < -4.0).collect();
+        for robot in [Robot::Car, Robot::Point] {
+            for road in [None, Some(off.clone())] {
+                let w = World::new(
+                    spec,
+                    robot,
+                    vec![OrientedRect::new(1.0, 12.0, 0.3, 2.3, 1.0)],
+                    road,
                 );
-                assert_eq!(w.pose_free(&p), bare.pose_free(&p), "{p:?}");
+                let bare = World {
+                    fast: false,
+                    ..w.clone()
+                };
+                for iz in 0..120 {
+                    for ix in 0..100 {
+                        let p = Pose::new(
+                            -6.0 + ix as f64 * 0.1,
+                            5.0 + iz as f64 * 0.1,
+                            FRAC_PI_2 + 0.2,
+                        );
+                        assert_eq!(w.pose_free(&p), bare.pose_free(&p), "{robot:?} {p:?}");
+                    }
+                }
             }
         }
+        let w = world(vec![OrientedRect::new(1.0, 12.0, 0.3, 2.3, 1.0)]);
         assert!(w.pose_free(&Pose::new(0.0, START_Z, FRAC_PI_2)));
         assert!(!w.pose_free(&Pose::new(1.0, 12.0, 0.0)));
         assert!(
             !w.pose_free(&Pose::new(24.5, 12.0, FRAC_PI_2)),
             "sticks out of the grid"
+        );
+        assert!(
+            !w.pose_free(&Pose::new(0.0, -1.0, FRAC_PI_2)),
+            "behind where it stands"
         );
     }
 
