@@ -270,11 +270,41 @@ impl Motion {
         m
     }
 
-    /// Poses at most `step` metres apart along the motion, both ends included.
+    /// Poses at most `step` metres apart along the motion, both ends included. Walks the
+    /// segments once (collision checks take thousands of these per plan).
     pub fn poses(&self, step: f64) -> impl Iterator<Item = Pose> + '_ {
         let len = self.length();
         let n = (len / step).ceil().max(1.0) as usize;
-        (0..=n).map(move |i| self.at(len * i as f64 / n as f64).pose)
+        let mut seg = 0usize;
+        let mut seg_start = self.start;
+        let mut trig = self.start.heading.sin_cos();
+        let mut before = 0.0;
+        (0..=n).map(move |i| {
+            let s = len * i as f64 / n as f64;
+            while seg + 1 < self.n && s > before + self.segs[seg].1.abs() {
+                let (k, l) = self.segs[seg];
+                seg_start = advance(seg_start, k, l);
+                trig = seg_start.heading.sin_cos();
+                before += l.abs();
+                seg += 1;
+            }
+            let Some(&(k, l)) = self.segments().get(seg) else {
+                return seg_start;
+            };
+            let d = (s - before).min(l.abs()) * l.signum();
+            let (s0, c0) = trig;
+            if k == 0.0 {
+                Pose::new(
+                    seg_start.x + d * c0,
+                    seg_start.z + d * s0,
+                    seg_start.heading,
+                )
+            } else {
+                let h = seg_start.heading + k * d;
+                let (sh, ch) = h.sin_cos();
+                Pose::new(seg_start.x + (sh - s0) / k, seg_start.z - (ch - c0) / k, h)
+            }
+        })
     }
 }
 
@@ -326,6 +356,21 @@ mod tests {
         let r = Steering::ReedsShepp { radius: 5.0 }.distance(a, b);
         assert!((r - 6.0).abs() < 1e-6, "straight back: {r}");
         assert!(d > 20.0, "a Dubins car must loop round: {d}");
+    }
+
+    #[test]
+    fn poses_walk_the_motion_as_at_does() {
+        let m = Steering::ReedsShepp { radius: 5.0 }
+            .connect(Pose::new(0.0, 0.0, FRAC_PI_2), Pose::new(-3.0, 4.0, 2.5))
+            .unwrap();
+        let len = m.length();
+        let poses: Vec<Pose> = m.poses(0.1).collect();
+        let n = poses.len() - 1;
+        assert!(len / n as f64 <= 0.1 + 1e-12);
+        for (i, p) in poses.iter().enumerate() {
+            let q = m.at(len * i as f64 / n as f64).pose;
+            assert!(p.distance_to(&q) < 1e-9 && wrap_angle(p.heading - q.heading).abs() < 1e-9);
+        }
     }
 
     #[test]

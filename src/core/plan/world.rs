@@ -155,11 +155,23 @@ impl World {
 
     fn car_free(&self, p: &Pose) -> bool {
         let car = car_rect(p);
-        let corners = car.corners();
+        let ca = car.axes();
+        let (hl, hw) = (car.half_length, car.half_width);
+        let corner = |a: f64, b: f64| {
+            (
+                p.x + ca[0].0 * a + ca[1].0 * b,
+                p.z + ca[0].1 * a + ca[1].1 * b,
+            )
+        };
+        let corners = [
+            corner(hl, hw),
+            corner(-hl, hw),
+            corner(-hl, -hw),
+            corner(hl, -hw),
+        ];
         if !corners.iter().all(|&(x, z)| self.in_bounds(x, z)) {
             return false;
         }
-        let ca = car.axes();
         if self.fast {
             let need = disc_radius() + self.slack;
             let clear = DISC_OFFSETS.iter().all(|&d| {
