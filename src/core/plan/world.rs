@@ -41,9 +41,10 @@ pub struct World {
     pub obstacles: Vec<OrientedRect>,
     /// Cells the robot may not enter (off the road), when confined to it.
     pub off_road: Option<Vec<bool>>,
-    /// Metres from each cell's centre to the nearest cell an obstacle touches or that is
-    /// off the road.
+    /// Metres from each cell's centre to the nearest cell an obstacle touches.
     clearance: Vec<f32>,
+    /// Metres from each cell's centre to the nearest cell off the road (when confined).
+    road_clearance: Option<Vec<f32>>,
     /// The obstacles with their axes worked out once.
     prepared: Vec<Prepared>,
     /// Clearance a disc needs beyond its radius to be free for sure: the point is within
@@ -81,12 +82,15 @@ impl World {
         off_road: Option<Vec<bool>>,
     ) -> World {
         let half_diag = spec.cell * std::f64::consts::FRAC_1_SQRT_2;
-        let mut blocked = off_road.clone().unwrap_or_else(|| vec![false; spec.len()]);
+        let mut blocked = vec![false; spec.len()];
         for o in &obstacles {
             // Every cell the rectangle touches: its centre lies within half a diagonal.
             mark_rect(&spec, &o.inflated(half_diag), &mut blocked);
         }
         let clearance = edt::distance_to_set(&blocked, spec.nx, spec.nz, spec.cell);
+        let road_clearance = off_road
+            .as_ref()
+            .map(|off| edt::distance_to_set(off, spec.nx, spec.nz, spec.cell));
         let prepared = obstacles
             .iter()
             .map(|o| Prepared {
@@ -104,15 +108,28 @@ impl World {
             obstacles,
             off_road,
             clearance,
+            road_clearance,
             prepared,
             slack: 2.0 * half_diag + 1e-6,
             fast: true,
         }
     }
 
-    /// Clearance (metres) at a point in the grid; `None` outside it.
+    /// Clearance (metres) from obstacles and, when confined, the road's edge at a point
+    /// in the grid; `None` outside it.
     pub fn clearance_at(&self, x: f64, z: f64) -> Option<f64> {
-        self.spec.index(x, z).map(|i| self.clearance[i] as f64)
+        self.spec.index(x, z).map(|i| {
+            let road = self.road_clearance.as_ref().map_or(f32::INFINITY, |r| r[i]);
+            self.clearance[i].min(road) as f64
+        })
+    }
+
+    /// Whether discs of `radius` at these points are clear of `map` for sure.
+    fn discs_clear(&self, map: &[f32], points: &[(f64, f64)], radius: f64) -> bool {
+        let need = (radius + self.slack) as f32;
+        points
+            .iter()
+            .all(|&(x, z)| self.spec.index(x, z).is_some_and(|i| map[i] > need))
     }
 
     fn off_road_at(&self, x: f64, z: f64) -> bool {
@@ -172,18 +189,14 @@ impl World {
         if !corners.iter().all(|&(x, z)| self.in_bounds(x, z)) {
             return false;
         }
-        if self.fast {
-            let need = disc_radius() + self.slack;
-            let clear = DISC_OFFSETS.iter().all(|&d| {
-                self.clearance_at(p.x + ca[0].0 * d, p.z + ca[0].1 * d)
-                    .is_some_and(|c| c > need)
-            });
-            if clear {
-                return true;
-            }
-        }
+        let discs = DISC_OFFSETS.map(|d| (p.x + ca[0].0 * d, p.z + ca[0].1 * d));
+        let obstacles_clear = self.fast && self.discs_clear(&self.clearance, &discs, disc_radius());
+        let road_clear = match &self.road_clearance {
+            None => true,
+            Some(map) => self.fast && self.discs_clear(map, &discs, disc_radius()),
+        };
         let r = car.bound_radius();
-        for o in &self.prepared {
+        for o in self.prepared.iter().filter(|_| !obstacles_clear) {
             let reach = r + o.reach;
             if (o.cx - p.x).powi(2) + (o.cz - p.z).powi(2) <= reach * reach
                 && separated(&car, &ca, o).not()
@@ -191,7 +204,7 @@ impl World {
                 return false;
             }
         }
-        if self.off_road.is_some() {
+        if !road_clear {
             // The outline, sampled finer than a cell: off-road ground can only come under
             // the car by crossing it.
             let step = self.spec.cell / 2.0;
