@@ -204,26 +204,46 @@ impl World {
                 return false;
             }
         }
-        if !road_clear {
-            // The outline, sampled finer than a cell: off-road ground can only come under
-            // the car by crossing it.
-            let step = self.spec.cell / 2.0;
-            for k in 0..4 {
-                let (a, b) = (corners[k], corners[(k + 1) % 4]);
-                let len = (b.0 - a.0).hypot(b.1 - a.1);
-                let n = (len / step).ceil() as usize;
-                for i in 0..=n {
-                    let t = i as f64 / n as f64;
-                    if self.off_road_at(a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t) {
-                        return false;
-                    }
-                }
-            }
-            if self.off_road_at(p.x, p.z) {
-                return false;
-            }
+        if !road_clear && !self.outline_on_road(&corners, p) {
+            return false;
         }
         true
+    }
+
+    /// Whether the car's outline (and centre) stays on road cells: off-road ground can only
+    /// come under the car by crossing its outline. Each edge is walked in steps of half a
+    /// cell, striding further where the road clearance proves the stretch ahead on road.
+    fn outline_on_road(&self, corners: &[(f64, f64); 4], p: &Pose) -> bool {
+        let Some(road) = &self.road_clearance else {
+            return true;
+        };
+        let step = self.spec.cell / 2.0;
+        let lookup = |x: f64, z: f64| {
+            let z = z.max(self.spec.z0 + self.spec.cell / 2.0);
+            self.spec.index(x, z)
+        };
+        for k in 0..4 {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            let len = (b.0 - a.0).hypot(b.1 - a.1);
+            let (dx, dz) = ((b.0 - a.0) / len, (b.1 - a.1) / len);
+            let mut t: f64 = 0.0;
+            loop {
+                let t_here = t.min(len);
+                let (x, z) = (a.0 + dx * t_here, a.1 + dz * t_here);
+                let Some(i) = lookup(x, z) else {
+                    // Beside the grid: in_bounds already refused it.
+                    return false;
+                };
+                if self.off_road.as_ref().is_some_and(|off| off[i]) {
+                    return false;
+                }
+                if t_here >= len {
+                    break;
+                }
+                t += step.max(road[i] as f64 - self.slack);
+            }
+        }
+        !self.off_road_at(p.x, p.z)
     }
 
     /// Whether every pose along the motion, at most [`CHECK_STEP`] apart, is free.
