@@ -8,6 +8,7 @@ mod common;
 mod codec_props;
 mod export;
 mod import_talk2car;
+mod plan;
 mod rle_interop;
 mod sample_project;
 mod synth;
