@@ -22,7 +22,15 @@ fn superpixel_bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("superpixels_1600x900");
     g.sample_size(20);
     g.bench_function("slic", |b| {
-        b.iter(|| black_box(superpixels::compute(&scene.rgb, w, h, SlicParams::default(), &never)))
+        b.iter(|| {
+            black_box(superpixels::compute(
+                &scene.rgb,
+                w,
+                h,
+                SlicParams::default(),
+                &never,
+            ))
+        })
     });
     let sp = superpixels::compute(&scene.rgb, w, h, SlicParams::default(), &never).unwrap();
     let horizon = horizon_row(h);

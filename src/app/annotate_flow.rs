@@ -10,8 +10,8 @@ use crate::core::category::Category;
 use crate::core::mask::Mask;
 use crate::core::queue::{self, QueueFilter, SampleFacts};
 use crate::core::sample_state::SampleState;
-use crate::core::workflow::{EventKind, rules};
 use crate::core::workflow::notes::last_round_notes;
+use crate::core::workflow::{EventKind, rules};
 
 use super::annotate::view::{Action, AnnotateView, ImageSlot, Start};
 use super::commands::Command;

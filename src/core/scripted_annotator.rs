@@ -73,7 +73,10 @@ pub enum Primary<'a> {
         horizon: u32,
     },
     /// A superpixel-brush stroke along the missed region's interior.
-    SuperpixelBrush { sp: &'a Superpixels, horizon: u32 },
+    SuperpixelBrush {
+        sp: &'a Superpixels,
+        horizon: u32,
+    },
     /// A superpixel-fill click at the missed region's innermost pixel.
     SuperpixelFill {
         sp: &'a Superpixels,
@@ -159,7 +162,12 @@ fn depth(r: &Region) -> f32 {
 /// Pixels set in `after` but not in `before`, inside and outside `gt`.
 fn added_split(before: &Mask, after: &Mask, gt: &Mask) -> (u64, u64) {
     let (mut inside, mut outside) = (0, 0);
-    for ((b, a), g) in before.as_bytes().iter().zip(after.as_bytes()).zip(gt.as_bytes()) {
+    for ((b, a), g) in before
+        .as_bytes()
+        .iter()
+        .zip(after.as_bytes())
+        .zip(gt.as_bytes())
+    {
         if *a != 0 && *b == 0 {
             if *g != 0 {
                 inside += 1;
@@ -208,12 +216,16 @@ fn apply_primary(
         } => {
             let (x, y) = innermost(region);
             let labels = superpixel::grow(sp, x, y, tolerance, horizon).unwrap_or_default();
-            Some(superpixel::paint_labels(mask, &mut rec, sp, &labels, horizon, true))
+            Some(superpixel::paint_labels(
+                mask, &mut rec, sp, &labels, horizon, true,
+            ))
         }
         Primary::SuperpixelBrush { sp, horizon } => {
             let (ends, radius) = ridge_ends(region, max_radius)?;
             let labels = superpixel::labels_along(sp, &[ends.0, ends.1], radius);
-            Some(superpixel::paint_labels(mask, &mut rec, sp, &labels, horizon, true))
+            Some(superpixel::paint_labels(
+                mask, &mut rec, sp, &labels, horizon, true,
+            ))
         }
     }
 }
@@ -583,7 +595,10 @@ mod tests {
             },
         );
         assert!(flood.strokes > brush.strokes, "{flood:?} vs {brush:?}");
-        assert!(flood.painted <= brush.painted * 2, "the floods were undone: {flood:?}");
+        assert!(
+            flood.painted <= brush.painted * 2,
+            "the floods were undone: {flood:?}"
+        );
     }
 
     #[test]

@@ -185,29 +185,26 @@ pub fn compute(
         if cancel.load(Ordering::Relaxed) {
             return Err(SuperpixelError::Cancelled);
         }
-        labels
-            .par_chunks_mut(w)
-            .enumerate()
-            .for_each(|(y, row)| {
-                let j = y / step;
-                for (x, out) in row.iter_mut().enumerate() {
-                    let i = x / step;
-                    let c = &lab[y * w + x];
-                    let mut best = (f32::INFINITY, 0u32);
-                    for jj in j.saturating_sub(1)..(j + 2).min(gy) {
-                        for ii in i.saturating_sub(1)..(i + 2).min(gx) {
-                            let k = jj * gx + ii;
-                            let m = &centres[k];
-                            let d = lab_distance2(c, &[m[0], m[1], m[2]])
-                                + spatial * ((x as f32 - m[3]).powi(2) + (y as f32 - m[4]).powi(2));
-                            if d < best.0 {
-                                best = (d, k as u32);
-                            }
+        labels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            let j = y / step;
+            for (x, out) in row.iter_mut().enumerate() {
+                let i = x / step;
+                let c = &lab[y * w + x];
+                let mut best = (f32::INFINITY, 0u32);
+                for jj in j.saturating_sub(1)..(j + 2).min(gy) {
+                    for ii in i.saturating_sub(1)..(i + 2).min(gx) {
+                        let k = jj * gx + ii;
+                        let m = &centres[k];
+                        let d = lab_distance2(c, &[m[0], m[1], m[2]])
+                            + spatial * ((x as f32 - m[3]).powi(2) + (y as f32 - m[4]).powi(2));
+                        if d < best.0 {
+                            best = (d, k as u32);
                         }
                     }
-                    *out = best.1;
                 }
-            });
+                *out = best.1;
+            }
+        });
         // New centres: the mean of each cluster, summed per band of rows.
         let sums = labels
             .par_chunks(w * 16)
@@ -269,14 +266,11 @@ fn enforce_connectivity(labels: &[u32], w: usize, h: usize, min_size: usize) -> 
         let old = labels[start];
         // The label of an already numbered 4-neighbour of the first pixel, for merging.
         let (x, y) = (start % w, start / w);
-        let adjacent = [
-            (x > 0).then(|| start - 1),
-            (y > 0).then(|| start - w),
-        ]
-        .into_iter()
-        .flatten()
-        .map(|q| out[q])
-        .find(|&l| l != UNSET);
+        let adjacent = [(x > 0).then(|| start - 1), (y > 0).then(|| start - w)]
+            .into_iter()
+            .flatten()
+            .map(|q| out[q])
+            .find(|&l| l != UNSET);
         piece.clear();
         piece.push(start);
         out[start] = next;
@@ -401,13 +395,20 @@ mod tests {
         let (w, h) = (120, 60);
         let rgb = two_tone(w, h);
         let sp = compute(&rgb, w, h, SlicParams::default(), &AtomicBool::new(false)).unwrap();
-        assert!(sp.count() >= 6 && sp.count() <= 40, "{} superpixels", sp.count());
+        assert!(
+            sp.count() >= 6 && sp.count() <= 40,
+            "{} superpixels",
+            sp.count()
+        );
         // No superpixel straddles the edge at x = 60.
         for y in 0..h {
             for x in 0..w {
                 let l = sp.label_at(x, y).unwrap();
                 let b = sp.bounds(l);
-                assert!(b[2] <= 60 || b[0] >= 60, "superpixel {l} crosses the edge: {b:?}");
+                assert!(
+                    b[2] <= 60 || b[0] >= 60,
+                    "superpixel {l} crosses the edge: {b:?}"
+                );
             }
         }
         // Each label is one 4-connected piece: a flood from one pixel reaches its size.

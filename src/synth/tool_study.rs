@@ -20,7 +20,12 @@ use super::render_scene;
 use super::texture::{Roughness, roughen};
 
 /// The tools compared, in the table's order.
-pub const TOOLS: [&str; 4] = ["brush", "colour fill", "superpixel brush", "superpixel fill"];
+pub const TOOLS: [&str; 4] = [
+    "brush",
+    "colour fill",
+    "superpixel brush",
+    "superpixel fill",
+];
 
 /// One tool's row.
 #[derive(Clone, Debug, Serialize)]
@@ -68,24 +73,24 @@ pub fn run(seed: u64, scenes: usize, size: (u32, u32), roughness: Roughness) -> 
             let horizon = horizon_row(h);
             let empty = Mask::new(w, h);
             let measure = |gt: &Mask| -> Counts {
-                    let tools = [
-                        Primary::Brush,
-                        Primary::ColourFill {
-                            rgb: &scene.rgb,
-                            tolerance: colour_tolerance,
-                            horizon,
-                        },
-                        Primary::SuperpixelBrush { sp: &sp, horizon },
-                        Primary::SuperpixelFill {
-                            sp: &sp,
-                            tolerance: superpixel_tolerance,
-                            horizon,
-                        },
-                    ];
-                    tools.map(|t| {
-                        let e = correct_with(&empty, gt, &script, t);
-                        (e.strokes, e.reached)
-                    })
+                let tools = [
+                    Primary::Brush,
+                    Primary::ColourFill {
+                        rgb: &scene.rgb,
+                        tolerance: colour_tolerance,
+                        horizon,
+                    },
+                    Primary::SuperpixelBrush { sp: &sp, horizon },
+                    Primary::SuperpixelFill {
+                        sp: &sp,
+                        tolerance: superpixel_tolerance,
+                        horizon,
+                    },
+                ];
+                tools.map(|t| {
+                    let e = correct_with(&empty, gt, &script, t);
+                    (e.strokes, e.reached)
+                })
             };
             let commands = scene.commands.iter().map(|c| measure(&c.region)).collect();
             (commands, measure(&scene.road))
@@ -120,8 +125,8 @@ fn table(all: &[[(u32, bool); 4]]) -> Vec<ToolRow> {
                 median_actions: median(&actions),
                 mean_actions: actions.iter().map(|&a| a as f64).sum::<f64>() / n,
                 reached_pct: 100.0 * all.iter().filter(|r| r[k].1).count() as f64 / n,
-                within_three_pct: 100.0 * all.iter().filter(|r| r[k].1 && r[k].0 <= 3).count()
-                    as f64
+                within_three_pct: 100.0
+                    * all.iter().filter(|r| r[k].1 && r[k].0 <= 3).count() as f64
                     / n,
             }
         })

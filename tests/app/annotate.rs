@@ -181,7 +181,10 @@ fn submit_appends_the_event_and_the_sample_goes_to_review() {
     assert!(disabled(&harness, "Submit"));
     harness.get_by_label("Submit").hover();
     harness.run_steps(60);
-    assert!(shows(&harness, "is in_review; its revision is being reviewed"));
+    assert!(shows(
+        &harness,
+        "is in_review; its revision is being reviewed"
+    ));
     // The shortcut is refused the same way, and nothing is written.
     harness.key_press_modifiers(Modifiers::COMMAND, Key::Enter);
     step_until(&mut harness, "not submitted:");
@@ -216,7 +219,11 @@ fn a_second_instance_of_the_user_is_read_only_and_says_so() {
 
     // A read-only window paints nothing (the strokes could never be saved).
     drag(&mut harness, &[(30.5, 60.5), (120.5, 60.5)]);
-    assert_eq!(mask(&harness).count_foreground(), 0, "a read-only window painted");
+    assert_eq!(
+        mask(&harness).count_foreground(),
+        0,
+        "a read-only window painted"
+    );
     // The button is greyed out; the shortcut says why nothing is written.
     assert!(disabled(&harness, "Submit"));
     harness.get_by_label("Submit").click();

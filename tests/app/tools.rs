@@ -15,9 +15,7 @@ use regseg::core::paint::undo::StrokeRecorder;
 use regseg::core::project::{Project, Role};
 use regseg::core::workflow::{Pin, Source, Verdict, Workflow};
 
-use crate::common::app::{
-    make_project, open_app, sample, shows, step_until, wait_for_superpixels,
-};
+use crate::common::app::{make_project, open_app, sample, shows, step_until, wait_for_superpixels};
 
 const W: u32 = 160;
 const H: u32 = 90;
@@ -359,12 +357,18 @@ fn the_shortcuts_overlay_lists_every_command_of_the_table() {
     harness.run_steps(3);
     harness.key_press(Key::Escape);
     harness.run_steps(3);
-    assert!(!shows(&harness, "Keyboard shortcuts"), "Escape closes the list");
+    assert!(
+        !shows(&harness, "Keyboard shortcuts"),
+        "Escape closes the list"
+    );
     harness.key_press(Key::F1);
     harness.run_steps(3);
     harness.key_press(Key::F3);
     harness.run_steps(3);
-    assert!(!shows(&harness, "Keyboard shortcuts"), "another view closes it");
+    assert!(
+        !shows(&harness, "Keyboard shortcuts"),
+        "another view closes it"
+    );
 }
 
 /// A slow frame can hold several presses: each one counts (six `]` are six steps, not
@@ -381,7 +385,11 @@ fn six_presses_of_a_bracket_in_one_frame_are_six_steps() {
     }
     harness.step();
     assert_eq!(harness.state().tools().radius, want.radius);
-    assert!(want.radius >= 30.0, "six steps from 8 reach {}", want.radius);
+    assert!(
+        want.radius >= 30.0,
+        "six steps from 8 reach {}",
+        want.radius
+    );
     for _ in 0..2 {
         harness.key_press(Key::OpenBracket);
         want.shrink();
@@ -422,7 +430,12 @@ fn a_quick_space_drag_pans_to_its_end_and_paints_nothing() {
         harness.hover_at(start + vec2(dx, 0.0));
         harness.step();
     }
-    press(&mut harness, start + vec2(40.0, 0.0), false, Modifiers::NONE);
+    press(
+        &mut harness,
+        start + vec2(40.0, 0.0),
+        false,
+        Modifiers::NONE,
+    );
     let after = harness.state().canvas_transform().unwrap();
     assert!(
         (after.origin.x - before.origin.x - 40.0).abs() < 0.5,
@@ -431,7 +444,6 @@ fn a_quick_space_drag_pans_to_its_end_and_paints_nothing() {
     );
     assert_eq!(mask(&harness).count_foreground(), 0, "the pan painted");
 }
-
 
 /// W and a click on the road: the road half below the horizon, nothing above it and
 /// nothing of the pavement; one undo step takes it back.
@@ -484,15 +496,25 @@ fn the_superpixel_brush_paints_whole_superpixels() {
         for x in 0..W {
             let l = sp.label_at(x, y).unwrap();
             let on = painted.get(x, y);
-            assert_eq!(*seen.entry(l).or_insert(on), on, "superpixel {l} is cut at ({x}, {y})");
+            assert_eq!(
+                *seen.entry(l).or_insert(on),
+                on,
+                "superpixel {l} is cut at ({x}, {y})"
+            );
         }
     }
     // The ones under the stroke are in, the pavement and the sky are not.
     for x in 10..=30 {
         assert!(painted.get(x, 70), "({x}, 70) is under the stroke");
     }
-    assert!((0..H).all(|y| (W / 2..W).all(|x| !painted.get(x, y))), "the pavement");
-    assert!((0..horizon).all(|y| (0..W).all(|x| !painted.get(x, y))), "above the horizon");
+    assert!(
+        (0..H).all(|y| (W / 2..W).all(|x| !painted.get(x, y))),
+        "the pavement"
+    );
+    assert!(
+        (0..horizon).all(|y| (0..W).all(|x| !painted.get(x, y))),
+        "above the horizon"
+    );
     // One undo step.
     harness.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     harness.step();

@@ -497,7 +497,11 @@ fn may_submit_answers_as_the_submit_would() {
         };
         let mut wf = t.as_user(user);
         let done = submit(&mut wf, sample, 5).map_err(|e| e.to_string());
-        assert_eq!(asked.is_ok(), done.is_ok(), "{user} on {sample}: {asked:?} vs {done:?}");
+        assert_eq!(
+            asked.is_ok(),
+            done.is_ok(),
+            "{user} on {sample}: {asked:?} vs {done:?}"
+        );
         if let (Err(a), Err(d)) = (&asked, &done) {
             assert_eq!(a, d);
         }
@@ -505,8 +509,13 @@ fn may_submit_answers_as_the_submit_would() {
     };
     assert!(agree("r1", "s1").unwrap_err().contains("not an annotator"));
     let anyone = Workflow::open(&t.project, None).unwrap();
-    let stranger = may_submit(anyone.state(), "zed", "s1").unwrap_err().to_string();
-    assert!(stranger.contains("not on the project's roster"), "{stranger}");
+    let stranger = may_submit(anyone.state(), "zed", "s1")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        stranger.contains("not on the project's roster"),
+        "{stranger}"
+    );
     assert!(agree("ann", "s1").is_ok());
     let refused = agree("ann", "s1").unwrap_err();
     assert!(refused.contains("in_review"), "{refused}");

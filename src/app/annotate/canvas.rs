@@ -123,13 +123,17 @@ pub fn show(
             // bar says why.
             Tool::SuperpixelBrush => {
                 if let Some(sp) = layers.superpixels {
-                    superpixel_brush_input(ui, &response, rect, session, tools, sp, !alt, &to_image);
+                    superpixel_brush_input(
+                        ui, &response, rect, session, tools, sp, !alt, &to_image,
+                    );
                 }
             }
             Tool::SuperpixelFill => {
                 if let Some(sp) = layers.superpixels
                     && response.clicked_by(PointerButton::Primary)
-                    && let Some([x, y]) = response.interact_pointer_pos().and_then(|p| transform.pixel_at(p))
+                    && let Some([x, y]) = response
+                        .interact_pointer_pos()
+                        .and_then(|p| transform.pixel_at(p))
                 {
                     message = session
                         .fill_superpixels(sp, x, y, tools.superpixel_tolerance, !alt)

@@ -134,7 +134,14 @@ impl EditSession {
         if let Some(sp) = &s.superpixels {
             let labels = superpixel::labels_along(sp, &[s.last, to], s.radius);
             let horizon = horizon_row(self.mask.height());
-            superpixel::paint_labels(&mut self.mask, &mut s.recorder, sp, &labels, horizon, s.value);
+            superpixel::paint_labels(
+                &mut self.mask,
+                &mut s.recorder,
+                sp,
+                &labels,
+                horizon,
+                s.value,
+            );
             s.last = to;
             return;
         }
@@ -319,7 +326,10 @@ mod tests {
         // The colour fill takes everything at or below the horizon, nothing above it,
         // and refuses a click above it.
         let horizon = crate::core::horizon::horizon_row(30);
-        assert!(s.fill_colour(&rgb, 0, 0, 0, true).is_err(), "above the horizon");
+        assert!(
+            s.fill_colour(&rgb, 0, 0, 0, true).is_err(),
+            "above the horizon"
+        );
         s.fill_colour(&rgb, 0, 29, 0, true).unwrap();
         let filled = s.mask().count_foreground();
         let below = 40 * (30 - horizon as u64);

@@ -55,8 +55,14 @@ impl SuperpixelSlot {
     /// UI thread only uploads it.
     fn spawn(ctx: &egui::Context, rgb: Vec<u8>, size: [u32; 2]) -> SuperpixelSlot {
         SuperpixelSlot::Computing(Task::spawn("superpixels", ctx, move |r| {
-            let sp = superpixels::compute(&rgb, size[0], size[1], SlicParams::default(), r.cancel_flag())
-                .map_err(|e| e.to_string())?;
+            let sp = superpixels::compute(
+                &rgb,
+                size[0],
+                size[1],
+                SlicParams::default(),
+                r.cancel_flag(),
+            )
+            .map_err(|e| e.to_string())?;
             let outline = superpixel_outline(&sp);
             Ok((sp, outline))
         }))
@@ -77,8 +83,7 @@ fn superpixel_outline(sp: &Superpixels) -> egui::ColorImage {
     for y in 0..h {
         for x in 0..w {
             if sp.is_boundary(x, y) {
-                pixels[y as usize * w as usize + x as usize] =
-                    Color32::from_white_alpha(150);
+                pixels[y as usize * w as usize + x as usize] = Color32::from_white_alpha(150);
             }
         }
     }
@@ -330,7 +335,8 @@ impl AnnotateView {
         };
         ui.add_enabled_ui(editable, |ui| {
             ui.horizontal_wrapped(|ui| {
-                self.tools.show(ui, superpixels.as_ref().err().map(String::as_str));
+                self.tools
+                    .show(ui, superpixels.as_ref().err().map(String::as_str));
                 ui.separator();
                 ui.add_enabled(
                     superpixels.is_ok(),

@@ -7,11 +7,11 @@ use std::sync::Arc;
 
 use egui::{Color32, Ui};
 
+use crate::core::export::select;
 use crate::core::export::{
     ExportOptions, ExportReport, Format, ImageMode, Include, OnMissingImage, Progress, Stage,
     export_project,
 };
-use crate::core::export::select;
 use crate::core::sample::{Sample, Split};
 use crate::core::workflow::WorkflowState;
 

@@ -213,9 +213,18 @@ mod tests {
                 }
             }
         }
-        assert!(road as f32 >= 0.95 * road_px as f32, "{road} of {road_px} road pixels");
-        assert!(wrong as f32 <= 0.02 * road_px as f32, "{wrong} pixels off the road");
-        assert!((0..horizon).all(|y| (0..w).all(|x| !mask.get(x, y))), "above the horizon");
+        assert!(
+            road as f32 >= 0.95 * road_px as f32,
+            "{road} of {road_px} road pixels"
+        );
+        assert!(
+            wrong as f32 <= 0.02 * road_px as f32,
+            "{wrong} pixels off the road"
+        );
+        assert!(
+            (0..horizon).all(|y| (0..w).all(|x| !mask.get(x, y))),
+            "above the horizon"
+        );
         assert!(matches!(
             grow(&sp, 30, 10, DEFAULT_TOLERANCE, horizon),
             Err(FillError::AboveHorizon { .. })

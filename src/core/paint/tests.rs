@@ -139,12 +139,30 @@ fn colour_fill_takes_the_similar_region_only() {
     assert_eq!(m.count_foreground(), 25 * 20);
     // With a horizon at row 10 nothing above it is taken, and a click up there is refused.
     let mut low = Mask::new(w, h);
-    fill_similar_colour(&mut low, &mut StrokeRecorder::default(), &rgb, 3, 12, 5, 10, true)
-        .unwrap();
+    fill_similar_colour(
+        &mut low,
+        &mut StrokeRecorder::default(),
+        &rgb,
+        3,
+        12,
+        5,
+        10,
+        true,
+    )
+    .unwrap();
     assert!(low.count_foreground() > 0);
     assert!((0..10).all(|y| (0..w).all(|x| !low.get(x, y))));
     assert!(matches!(
-        fill_similar_colour(&mut low, &mut StrokeRecorder::default(), &rgb, 3, 3, 5, 10, true),
+        fill_similar_colour(
+            &mut low,
+            &mut StrokeRecorder::default(),
+            &rgb,
+            3,
+            3,
+            5,
+            10,
+            true
+        ),
         Err(FillError::AboveHorizon { .. })
     ));
     let mut strict = Mask::new(w, h);

@@ -393,7 +393,15 @@ impl Workflow {
         time_spent: f64,
         pre_accepted: bool,
     ) -> Result<Event, WorkflowError> {
-        self.write_submit(sample, mask_hash, category, source, time_spent, pre_accepted, "")
+        self.write_submit(
+            sample,
+            mask_hash,
+            category,
+            source,
+            time_spent,
+            pre_accepted,
+            "",
+        )
     }
 
     #[allow(clippy::too_many_arguments)]
