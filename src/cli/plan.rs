@@ -317,7 +317,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         margin: a.margin,
         goal_mode: a.goal,
         planner,
-        notes: notes,
+        notes,
     };
     let outcome = plan::plan(&req);
     let json = outcome.report.to_json();

@@ -115,7 +115,8 @@ impl PlanCamera {
     /// when the ray is at or above the horizon.
     pub fn pixel_to_ground(&self, u: f64, v: f64) -> Option<(f64, f64)> {
         let ray = self.to_level([(u - self.cx) / self.fx, (v - self.cy) / self.fy, 1.0]);
-        if !(ray[1] > MIN_DOWN) {
+        // NaN (a non-finite pixel) is rejected too.
+        if ray[1].is_nan() || ray[1] <= MIN_DOWN {
             return None;
         }
         let t = self.height_m / ray[1];

@@ -83,7 +83,7 @@ mod tests {
             flags[i] = true;
         }
         let d = distance_to_set(&flags, nx, nz, 0.1);
-        for i in 0..nx * nz {
+        for (i, &got) in d.iter().enumerate() {
             let (x, z) = ((i % nx) as f64, (i / nx) as f64);
             let want = (0..nx * nz)
                 .filter(|&j| flags[j])
@@ -91,9 +91,8 @@ mod tests {
                 .fold(f64::INFINITY, f64::min)
                 * 0.1;
             assert!(
-                (d[i] as f64 - want).abs() < 1e-5,
-                "cell {i}: {} vs {want}",
-                d[i]
+                (got as f64 - want).abs() < 1e-5,
+                "cell {i}: {got} vs {want}"
             );
         }
         assert!(

@@ -94,7 +94,7 @@ fn centroid_axis(
             (sw, sx, sz) = (sw + w, sx + w * x, sz + w * z);
         }
     }
-    if !(sw > 0.0) {
+    if sw.is_nan() || sw <= 0.0 {
         return None;
     }
     let (mx, mz) = (sx / sw, sz / sw);

@@ -121,7 +121,7 @@ pub fn build_world(
 pub fn off_road_cells(projection: &Projection, road: &Mask) -> Vec<bool> {
     let g = projection.sample_mask(road);
     let spec = projection.spec;
-    let mut off: Vec<bool> = g.values.iter().map(|&v| !(v >= 0.5)).collect();
+    let mut off: Vec<bool> = g.values.iter().map(|&v| v.is_nan() || v < 0.5).collect();
     for ix in 0..spec.nx {
         let Some(first) = (0..spec.nz).find(|&iz| projection.known(iz * spec.nx + ix)) else {
             continue;

@@ -339,10 +339,7 @@ mod tests {
     #[test]
     fn off_road_cells_under_the_outline_block_the_car() {
         let spec = GridSpec::default();
-        let mut off = vec![false; spec.len()];
-        for i in 0..spec.len() {
-            off[i] = spec.centre(i).0 > 3.0;
-        }
+        let off: Vec<bool> = (0..spec.len()).map(|i| spec.centre(i).0 > 3.0).collect();
         let w = World::new(spec, Robot::Car, vec![], Some(off));
         assert!(w.pose_free(&Pose::new(1.9, 10.0, FRAC_PI_2)));
         assert!(!w.pose_free(&Pose::new(2.2, 10.0, FRAC_PI_2)));
