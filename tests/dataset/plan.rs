@@ -767,6 +767,16 @@ fn regseg_plan_writes_the_plan_and_both_pictures() {
     let again = crate::common::regseg(&["plan", data.to_str().unwrap(), "--index", "0", "--json"]);
     assert_eq!(crate::common::ok(&again), text, "same seed, same plan");
 
+    // A split written before the scenes file existed: the commands' boxes, no road.
+    let old = dir.path().join("old");
+    synth::generate(&config, &old).unwrap();
+    std::fs::remove_file(old.join("val_scenes.json")).unwrap();
+    std::fs::remove_dir_all(old.join("road")).unwrap();
+    let o = crate::common::regseg(&["plan", old.to_str().unwrap(), "--index", "0", "--json"]);
+    let j: Value = serde_json::from_str(&crate::common::ok(&o)).unwrap();
+    assert_eq!(j["confined_to_road"], Value::Bool(false));
+    assert!(j["obstacles"].as_u64().unwrap() >= 1);
+
     // Bad input: an index past the end, a mask with no region.
     let past = crate::common::regseg(&["plan", data.to_str().unwrap(), "--index", "999"]);
     assert!(!past.status.success());
