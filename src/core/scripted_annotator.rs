@@ -431,7 +431,10 @@ fn distances(r: &Region) -> Vec<f32> {
 
 /// The two ends of the region's interior along its longest axis, and the brush radius
 /// that stays inside (see the module comment); None for an empty region.
-fn ridge_ends(r: &Region, max_radius: f32) -> Option<(((f32, f32), (f32, f32)), f32)> {
+/// A straight stroke: its two ends (image pixels) and its radius.
+type StrokeLine = (((f32, f32), (f32, f32)), f32);
+
+fn ridge_ends(r: &Region, max_radius: f32) -> Option<StrokeLine> {
     let d = distances(r);
     let w = r.rect.width() as usize;
     let deepest = d.iter().copied().fold(0.0f32, f32::max);

@@ -740,6 +740,7 @@ fn regseg_plan_writes_the_plan_and_both_pictures() {
         height: 360,
         split: synth::Split::Val,
         overlays: false,
+        roughness: None,
     };
     synth::generate(&config, &data).unwrap();
     let out = dir.path().join("out");

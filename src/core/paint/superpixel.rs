@@ -24,17 +24,27 @@ const NOTHING: PixelRect = PixelRect {
     y1: 0,
 };
 
-/// The superpixels under a stroke: every superpixel with a pixel within `radius` of a
-/// point, sampled along the polyline `points` every half radius.
+/// The superpixels under a stroke: every superpixel with a pixel under the brush's disc
+/// of `radius` swept along the polyline `points` (probed on a 4-pixel lattice, at the
+/// disc's centre and every half radius along the way).
 pub fn labels_along(sp: &Superpixels, points: &[(f32, f32)], radius: f32) -> Vec<u32> {
     let mut out = BTreeSet::new();
     let step = (radius / 2.0).max(1.0);
+    let lattice = 4.0f32.min(radius.max(1.0));
+    let reach = radius.max(0.5);
     let mut probe = |x: f32, y: f32| {
-        // The centre and the rim's compass points: a small brush still takes what it covers.
-        for (dx, dy) in [(0.0, 0.0), (1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
-            let (px, py) = (x + dx * radius * 0.7, y + dy * radius * 0.7);
-            if px >= 0.0 && py >= 0.0 {
-                if let Some(l) = sp.label_at(px as u32, py as u32) {
+        let n = (reach / lattice).floor() as i32;
+        for j in -n..=n {
+            for i in -n..=n {
+                let (dx, dy) = (i as f32 * lattice, j as f32 * lattice);
+                if dx * dx + dy * dy > reach * reach {
+                    continue;
+                }
+                let (px, py) = (x + dx, y + dy);
+                if px >= 0.0
+                    && py >= 0.0
+                    && let Some(l) = sp.label_at(px as u32, py as u32)
+                {
                     out.insert(l);
                 }
             }
