@@ -8,7 +8,9 @@ use std::time::Instant;
 
 use crate::core::category::Category;
 use crate::core::mask::Mask;
+use crate::core::plan::for_sample;
 use crate::core::queue::{self, QueueFilter, SampleFacts};
+use crate::core::sample::Sample;
 use crate::core::sample_state::SampleState;
 use crate::core::workflow::notes::last_round_notes;
 use crate::core::workflow::{EventKind, rules};
@@ -17,6 +19,7 @@ use super::annotate::view::{Action, AnnotateView, ImageSlot, Start};
 use super::commands::Command;
 use super::draft_flow::{DraftMark, Drafts};
 use super::image_loader::DecodedImage;
+use super::plan_overlay::{PlanInput, RegionInput};
 use super::preannotate_flow::{PreAction, PreannotateFlow};
 use super::proposals::Request;
 use super::{HistoryPanel, Workspace, queue_view, short_time};
@@ -111,6 +114,41 @@ impl AnnotateFlow {
     }
 
     /// Takes the shown sample's proposal as the mask (one undo step).
+    /// Plans the mask on screen once it has settled (the model's proposal while the mask
+    /// is empty and one is shown), when the Plan toggle is on.
+    fn update_plan(&mut self, ctx: &egui::Context, samples: &[Sample], sample: &Sample) {
+        let view = &mut self.view;
+        view.plan.forget_unless(&sample.token);
+        let Some(e) = view.editing.as_ref().filter(|_| view.plan.enabled) else {
+            return;
+        };
+        let mask = e.session.mask();
+        let map = (mask.count_foreground() == 0)
+            .then(|| self.pre.ready_map(&sample.token))
+            .flatten();
+        // The key changes with every edit, and with the threshold while a map is planned.
+        let key = match map {
+            Some(_) => (1 << 63) | u64::from(self.pre.threshold.to_bits()),
+            None => e.session.edits(),
+        };
+        let threshold = self.pre.threshold;
+        view.plan.update(ctx, (sample.token.clone(), key), || {
+            let region = match map {
+                Some(m) => RegionInput::Map {
+                    map: m.clone(),
+                    width: mask.width(),
+                    height: mask.height(),
+                    threshold,
+                },
+                None => RegionInput::Mask(mask.clone()),
+            };
+            Some(PlanInput {
+                frame: for_sample::frame_of(samples, sample),
+                region,
+            })
+        });
+    }
+
     fn use_proposal(&mut self, ws: &mut Workspace) {
         if let Some(why) = self.edit_block(ws) {
             ws.say(format!("the proposal was not taken: {why}"), true);
@@ -452,6 +490,7 @@ impl AnnotateFlow {
                 .ok()
                 .and_then(|wf| wf.category_of(&sample.token))
                 .unwrap_or(sample.suggested_category);
+            self.update_plan(ui.ctx(), ws.project.samples(), sample);
             actions = self.view.show(ui, sample, category, block.as_deref());
         });
         match pre_action {

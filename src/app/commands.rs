@@ -166,6 +166,7 @@ commands! {
     ZoomOne = (Annotate, "one image pixel per screen pixel", [press(Key::Num1)]),
     ToggleMask = (Annotate, "hide or show the mask", [press(Key::H)]),
     ToggleOutline = (Annotate, "hide or show the last revision's outline", [press(Key::O)]),
+    TogglePlan = (Annotate, "show or hide the plan: the path to the mask, from above", [press(Key::T)]),
     Submit = (Annotate, "submit the mask for review", [ctrl(Key::Enter)]),
     Preannotate = (Annotate, "pre-annotate with the model (and the next samples)", [press(Key::M)]),
     UseProposal = (Annotate, "take the model's proposal as the mask (one undo step)", [press(Key::U)]),
@@ -177,6 +178,7 @@ commands! {
     ShowFill = (Review, "show the mask filled", [press(Key::Num1)]),
     ShowOutline = (Review, "show the mask's outline", [press(Key::Num2)]),
     ShowDiff = (Review, "show what changed since the last revision", [press(Key::Num3)]),
+    ReviewTogglePlan = (Review, "show or hide the plan: the path to the mask, from above", [press(Key::T)]),
     Pin = (Review, "pin a spot (click), scribble (drag)", [Trigger::Gesture("Click, drag")]),
     RemoveMark = (Review, "remove the nearest pin or scribble", [Trigger::Gesture("Right-click")]),
 

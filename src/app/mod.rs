@@ -17,6 +17,7 @@ mod draft_flow;
 mod draft_writer;
 mod history_view;
 pub mod image_loader;
+pub mod plan_overlay;
 mod preannotate_flow;
 pub mod prefs;
 pub mod proposals;
@@ -339,6 +340,14 @@ impl RegsegApp {
             .editing
             .as_ref()
             .map(|e| e.session.mask())
+    }
+
+    /// The plan the shown view draws (the Plan toggle, T), once computed.
+    pub fn plan_picture(&self) -> Option<&plan_overlay::PlanPicture> {
+        match self.view {
+            View::Review => self.review.plan_picture(),
+            _ => self.annotate.view.plan.picture(),
+        }
     }
 
     /// The shown sample's superpixels, once the worker has computed them.

@@ -38,6 +38,11 @@ impl ReviewFlow {
     }
 
     /// Whether the revision shown (or loading) is of the sample `token`.
+    /// The plan the review view draws (the Plan toggle), once computed.
+    pub(super) fn plan_picture(&self) -> Option<&super::plan_overlay::PlanPicture> {
+        self.view.plan.picture()
+    }
+
     pub(super) fn shows(&self, token: &str) -> bool {
         self.view.shown.as_ref().is_some_and(|(t, _)| t == token)
     }
@@ -229,6 +234,10 @@ impl ReviewFlow {
                     .map(|f| own_earlier_notes(f, &ws.user, item.revision))
                     .unwrap_or_default(),
             };
+            let samples = ws.project.samples();
+            self.view.update_plan(ui.ctx(), sample, || {
+                crate::core::plan::for_sample::frame_of(samples, sample)
+            });
             actions = self.view.show(ui, showing);
         });
         for action in actions {

@@ -1,7 +1,8 @@
 //! `regseg eval`: a model over one split of a project (accepted samples) or RNR folders;
 //! prints the paper's tables (overall PGM, Recall@k, IoU, the centre baseline, PGM by
 //! action category and by command length, with the paper's numbers beside them for val and
-//! Test-RegSeg) and writes them as `eval.json` and `eval.md` into --out.
+//! Test-RegSeg) and writes them as `eval.json` and `eval.md` into --out. `--noc` adds the
+//! scripted annotator, `--plan` the planner over each predicted map.
 
 use std::path::PathBuf;
 
@@ -54,6 +55,11 @@ pub struct Args {
     /// error until IoU >= 90 %, from an empty mask and from the model's proposal.
     #[arg(long, conflicts_with = "swap_commands")]
     pub noc: bool,
+    /// Also plan a path to each predicted map (Dubins RRT*, `regseg plan`'s defaults):
+    /// how often the planned goal lies inside the ground-truth region, and how often the
+    /// path is solved with it there, beside PGM.
+    #[arg(long, conflicts_with = "swap_commands")]
+    pub plan: bool,
 }
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
@@ -106,17 +112,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         groups
     };
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
-    let bar = if a.json {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(samples.len() as u64)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "eval [{bar:30}] {pos}/{len} samples · {per_sec} · ETA {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
+    let bar = progress_bar(
+        a.json,
+        samples.len(),
+        "eval [{bar:30}] {pos}/{len} samples · {per_sec} · ETA {eta}",
     );
     let mut progress = |done: usize, _: usize| bar.set_position(done as u64);
     let (result, name): (EvalResult, String) =
@@ -153,6 +152,11 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     } else {
         None
     };
+    let plan = if a.plan {
+        Some(plan_study(a, &samples, device)?)
+    } else {
+        None
+    };
     let paper = PaperSplit::for_split(split);
     let pairs = eval_language::two_command_pairs(&samples, &groups, &result.outcomes);
     let worst = eval::worst_first(&result, &samples);
@@ -162,6 +166,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         m.insert("worst_samples".into(), serde_json::to_value(&worst)?);
         if let Some(n) = &noc {
             m.insert("noc".into(), serde_json::to_value(n)?);
+        }
+        if let Some(p) = &plan {
+            m.insert("plan".into(), serde_json::to_value(p)?);
         }
         if let Some(n) = swapped_out {
             m.insert("swapped_commands".into(), true.into());
@@ -192,8 +199,15 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         .as_ref()
         .map(|n| format!("\n{}", n.to_markdown()))
         .unwrap_or_default();
+    let plan_md = plan
+        .as_ref()
+        .map(|p| {
+            let pgm = result.report.overall.pgm.unwrap_or(f64::NAN);
+            format!("\n{}", p.to_markdown(pgm))
+        })
+        .unwrap_or_default();
     let markdown = format!(
-        "## Evaluation of {} on {} ({split})\n\n{swap_line}{markdown}\n{pair_line}{noc_md}{} samples in {:.1} s ({:.2} samples/s){}.\n",
+        "## Evaluation of {} on {} ({split})\n\n{swap_line}{markdown}\n{pair_line}{noc_md}{plan_md}{} samples in {:.1} s ({:.2} samples/s){}.\n",
         a.model.display(),
         source.describe(),
         result.samples,
@@ -265,17 +279,10 @@ fn noc_study(
 ) -> anyhow::Result<crate::model::noc_study::NocReport> {
     let mut pre = crate::model::preannotate::Preannotator::open(&a.model, device)?;
     let threshold = a.threshold.unwrap_or(pre.threshold() as f32);
-    let bar = if a.json {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(samples.len() as u64)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "scripted annotator [{bar:30}] {pos}/{len} samples · ETA {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
+    let bar = progress_bar(
+        a.json,
+        samples.len(),
+        "scripted annotator [{bar:30}] {pos}/{len} samples · ETA {eta}",
     );
     let report = crate::model::noc_study::run(
         &mut pre,
@@ -286,4 +293,40 @@ fn noc_study(
     )?;
     bar.finish_and_clear();
     Ok(report)
+}
+
+/// A progress bar over `len` samples (hidden under --json).
+fn progress_bar(json: bool, len: usize, template: &str) -> indicatif::ProgressBar {
+    let bar = if json {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(len as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// The planner over each sample's predicted map and its ground truth, a progress bar as
+/// it goes.
+fn plan_study(
+    a: &Args,
+    samples: &[crate::model::train::data::DataSample],
+    device: tch::Device,
+) -> anyhow::Result<crate::model::plan_study::PlanStudy> {
+    let mut pre = crate::model::preannotate::Preannotator::open(&a.model, device)?;
+    let threshold = a.threshold.unwrap_or(pre.threshold() as f32);
+    let bar = progress_bar(
+        a.json,
+        samples.len(),
+        "planning [{bar:30}] {pos}/{len} samples · ETA {eta}",
+    );
+    let study = crate::model::plan_study::run(&mut pre, samples, threshold, &mut |done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    Ok(study)
 }

@@ -3,7 +3,6 @@
 //! referred box, the other boxes of the same frame, the camera, the road, and a default
 //! region (the latest revision, or the folder's ground-truth mask).
 
-use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow, bail};
@@ -11,7 +10,7 @@ use serde_json::Value;
 
 use crate::core::mask::Mask;
 use crate::core::plan::camera::PlanCamera;
-use crate::core::plan::scene_file;
+use crate::core::plan::{for_sample, scene_file};
 use crate::core::project::Project;
 use crate::core::sample::{Box2d, Box3d};
 use crate::core::workflow::Workflow;
@@ -63,22 +62,7 @@ pub fn from_project(root: &Path, token: &str) -> anyhow::Result<Source> {
         ));
     }
     // The other commands on the same frame carry its other boxes.
-    let frame = sample.nuscenes.sample_token.as_deref();
-    let mut seen = HashSet::new();
-    for s in project.samples() {
-        let same = s.token == sample.token
-            || (frame.is_some() && s.nuscenes.sample_token.as_deref() == frame);
-        if let (true, Some(b)) = (same, &s.box3d) {
-            let key = s
-                .nuscenes
-                .box_token
-                .clone()
-                .unwrap_or_else(|| format!("{:?}", b.translation));
-            if seen.insert(key) {
-                src.boxes.push(b.clone());
-            }
-        }
-    }
+    src.boxes = for_sample::frame_of(project.samples(), sample).boxes;
     let wf = Workflow::open(&project, None)?;
     if let Some(rev) = wf.state().samples.get(token).and_then(|f| f.latest()) {
         let mask = wf
@@ -228,7 +212,7 @@ pub fn from_folder(dir: &Path, split: Option<&str>, index: usize) -> anyhow::Res
         }
         _ => {
             // Older splits (or Talk2Car itself): the boxes of the commands on this frame.
-            let mut seen = HashSet::new();
+            let mut seen = std::collections::HashSet::new();
             for other in records {
                 let same = std::ptr::eq(other, r)
                     || (frame.is_some() && other["sample_token"].as_str() == frame);

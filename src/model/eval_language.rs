@@ -135,6 +135,7 @@ mod tests {
             },
             command: command.into(),
             category: Category::StopPark,
+            frame: Default::default(),
         }
     }
 

@@ -24,6 +24,7 @@ pub mod level_convs;
 pub mod model_file;
 pub mod net;
 pub mod noc_study;
+pub mod plan_study;
 pub mod posenc;
 pub mod preannotate;
 pub mod predict;

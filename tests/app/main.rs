@@ -10,6 +10,7 @@ mod annotate;
 mod drafts;
 mod first_run;
 mod model_tab;
+mod plan;
 mod preannotate;
 mod review;
 mod shell;

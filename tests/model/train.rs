@@ -625,6 +625,46 @@ fn eval_reports_equal_the_evaluator_and_an_oracle_scores_100() {
     let md = std::fs::read_to_string(out_dir.join("eval.md")).unwrap();
     assert!(md.contains("| method | PGM | Recall@5"), "{md}");
     assert!(md.contains("Paper TBM (val)") && md.contains("by action category"));
+
+    // --plan: the planner over each predicted map and each ground truth, beside PGM.
+    let plan_out = f.root.join("eval-plan");
+    let stdout = ok(&regseg(&[
+        "eval",
+        "--model",
+        s(&model_path),
+        "--rnr",
+        s(va),
+        "--split",
+        "val",
+        "--max-samples",
+        "2",
+        "--threads",
+        "1",
+        "--plan",
+        "--out",
+        s(&plan_out),
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let plan = &v["plan"];
+    assert_eq!(plan["samples"], 2, "{plan}");
+    let share = |k: &str| plan[k].as_f64().unwrap();
+    for k in ["goal_in_region", "solved", "success", "ground_truth_solved"] {
+        assert!((0.0..=1.0).contains(&share(k)), "{k}: {plan}");
+    }
+    assert!(share("success") <= share("solved").min(share("goal_in_region")));
+    // The synthetic scenes' ground-truth regions are on open road: the planner reaches them.
+    assert_eq!(share("ground_truth_solved"), 1.0, "{plan}");
+    let per: &Vec<serde_json::Value> = plan["per_sample"].as_array().unwrap();
+    for p in per {
+        let ok = p["status"] == "solved" && p["goal_in_region"] == true;
+        assert_eq!(p["success"], ok, "{p}");
+    }
+    let md = std::fs::read_to_string(plan_out.join("eval.md")).unwrap();
+    assert!(
+        md.contains("### Planning to the model's regions (2 samples"),
+        "{md}"
+    );
 }
 
 /// One RNR folder holding both synthetic splits (what `regseg import talk2car` reads).

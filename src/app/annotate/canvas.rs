@@ -19,6 +19,7 @@ use super::overlay_texture::{OverlayStyle, OverlayTexture};
 use super::session::EditSession;
 use super::tools::{Tool, Tools};
 use super::viewport::Viewport;
+use crate::app::plan_overlay::PlanOverlay;
 
 const BOX_COLOUR: Color32 = Color32::from_rgb(0, 220, 255);
 const OUTLINE_COLOUR: Color32 = Color32::from_rgb(255, 210, 0);
@@ -64,6 +65,8 @@ pub struct Layers<'a> {
     /// The sample's superpixels once computed, and their outline when shown.
     pub superpixels: Option<&'a Arc<Superpixels>>,
     pub superpixel_outline: Option<TextureId>,
+    /// The Plan toggle's path, drawn when it is on.
+    pub plan: &'a PlanOverlay,
 }
 
 /// What the canvas tells the rest of the view after a frame.
@@ -166,6 +169,9 @@ pub fn show(
         painter.image(outline, image_rect, uv, OUTLINE_COLOUR);
     }
     draw_box(&painter, &transform, sample);
+    layers
+        .plan
+        .draw_on_image(&painter, &transform, &sample.token);
     draw_scribbles(&painter, &transform, layers.scribbles);
     draw_pins(&painter, &transform, layers.pins);
     draw_lasso(&painter, &transform, view, pointer);

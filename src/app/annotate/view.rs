@@ -7,6 +7,7 @@ use std::sync::Arc;
 use egui::{Color32, Rect, RichText, TextureHandle, TextureOptions, Ui};
 
 use crate::app::commands::Command;
+use crate::app::plan_overlay::PlanOverlay;
 use crate::app::task::Task;
 use crate::core::category::Category;
 use crate::core::mask::Mask;
@@ -164,6 +165,8 @@ pub struct AnnotateView {
     pub heatmap: Option<egui::TextureId>,
     /// Whether the superpixel outlines are drawn (V).
     pub show_superpixels: bool,
+    /// The Plan toggle (T): the path to the mask on screen, and the bird's-eye panel.
+    pub plan: PlanOverlay,
 }
 
 impl AnnotateView {
@@ -245,6 +248,9 @@ impl AnnotateView {
     pub fn handle_keys(&mut self, ctx: &egui::Context) {
         if Command::ToggleSuperpixels.presses(ctx) % 2 == 1 {
             self.show_superpixels = !self.show_superpixels;
+        }
+        if Command::TogglePlan.presses(ctx) % 2 == 1 {
+            self.plan.enabled = !self.plan.enabled;
         }
         let hide = Command::ToggleMask.consume(ctx);
         let outline = Command::ToggleOutline.consume(ctx);
@@ -409,6 +415,7 @@ impl AnnotateView {
                 });
             }
             (Some(ImageSlot::Ready(texture, size)), Some(editing)) => {
+                self.plan.side_panel(ui, "annotate_plan", &sample.token);
                 let out = canvas::show(
                     ui,
                     &mut self.canvas,
@@ -427,6 +434,7 @@ impl AnnotateView {
                             SuperpixelSlot::Ready(_, t) if self.show_superpixels => Some(t.id()),
                             _ => None,
                         },
+                        plan: &self.plan,
                     },
                     &mut editing.session,
                     &self.tools,
@@ -459,6 +467,8 @@ impl AnnotateView {
             egui::Checkbox::new(&mut self.style.previous_outline, "Previous revision"),
         )
         .on_hover_text("O: the outline of the last submitted revision");
+        ui.checkbox(&mut self.plan.enabled, "Plan")
+            .on_hover_text("T: the path a car would drive to the mask (or to the model's proposal while the mask is empty), and a bird's-eye view");
         ui.separator();
         if ui.button("Fit").on_hover_text("0").clicked() {
             self.canvas.viewport = Default::default();

@@ -9,6 +9,7 @@ use egui::{
 };
 
 use crate::app::commands::Command;
+use crate::app::plan_overlay::{PlanInput, PlanOverlay, RegionInput};
 use crate::core::mask::Mask;
 use crate::core::sample::Sample;
 use crate::core::workflow::notes::ReviewNote;
@@ -98,13 +99,41 @@ pub struct ReviewView {
     /// revision opens, and A / R must act on it rather than type into its comment.
     release_comment: bool,
     pub transform: Option<ImageTransform>,
+    /// The revision's mask, for the Plan toggle.
+    region: Option<Mask>,
+    /// The Plan toggle (T): the path to the revision's mask, and the bird's-eye panel.
+    pub plan: PlanOverlay,
 }
 
 impl ReviewView {
+    /// Plans the revision's mask when the Plan toggle is on (`frame`: the sample's and its
+    /// frame's boxes, asked for only when a plan starts).
+    pub fn update_plan(
+        &mut self,
+        ctx: &egui::Context,
+        sample: &Sample,
+        frame: impl FnOnce() -> crate::core::plan::for_sample::SampleFrame,
+    ) {
+        self.plan.forget_unless(&sample.token);
+        let (Some((token, rev)), Some(mask)) = (&self.shown, &self.region) else {
+            return;
+        };
+        if token != &sample.token {
+            return;
+        }
+        self.plan.update(ctx, (token.clone(), u64::from(*rev)), || {
+            Some(PlanInput {
+                frame: frame(),
+                region: RegionInput::Mask(mask.clone()),
+            })
+        });
+    }
+
     pub fn switch_to(&mut self, token: &str, revision: u32) {
         self.shown = Some((token.to_string(), revision));
         self.image = Some(ImageSlot::Loading);
         self.layers = None;
+        self.region = None;
         self.viewport = Viewport::Fit;
         self.comment.clear();
         self.pins.clear();
@@ -153,6 +182,7 @@ impl ReviewView {
                 )
             }),
         });
+        self.region = Some(mask.clone());
         if previous.is_none() && self.mode == MaskMode::Diff {
             self.mode = MaskMode::Fill;
         }
@@ -167,6 +197,9 @@ impl ReviewView {
         let send_back = Command::SendBack.consume(ctx);
         let send_typed = Command::SendBackWithComment.consume(ctx);
         let hide = Command::ReviewToggleMask.consume(ctx);
+        if Command::ReviewTogglePlan.presses(ctx) % 2 == 1 {
+            self.plan.enabled = !self.plan.enabled;
+        }
         let fill = Command::ShowFill.consume(ctx);
         let outline = Command::ShowOutline.consume(ctx);
         let diff = Command::ShowDiff.consume(ctx);
@@ -255,6 +288,8 @@ impl ReviewView {
                 ui.colored_label(ADDED, format!("+{added}"));
                 ui.colored_label(REMOVED, format!("-{removed}"));
             }
+            ui.checkbox(&mut self.plan.enabled, "Plan")
+                .on_hover_text("T: the path a car would drive to this mask, and a bird's-eye view");
             if ui.button("Fit").clicked() {
                 self.viewport = Viewport::Fit;
             }
@@ -417,6 +452,7 @@ impl ReviewView {
                 return;
             }
         };
+        self.plan.side_panel(ui, "review_plan", &sample.token);
         let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
         response
             .widget_info(|| egui::WidgetInfo::labeled(egui::Role::Canvas, true, "Review canvas"));
@@ -468,6 +504,7 @@ impl ReviewView {
             painter.image(prev.id(), image_rect, uv, OUTLINE_COLOUR);
         }
         draw_box(&painter, &t, sample);
+        self.plan.draw_on_image(&painter, &t, &sample.token);
         draw_scribbles(&painter, &t, &self.scribbles);
         if let Some(s) = &self.stroke {
             draw_scribbles(&painter, &t, std::slice::from_ref(s));

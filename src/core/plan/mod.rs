@@ -7,12 +7,14 @@
 //! `grid` (the 0.1 m ground grid), `goal`, `geometry` (poses, separating axes), `edt`
 //! (distance transform), `world` (what the car may not touch), `steer` (Dubins,
 //! Reeds-Shepp, straight lines), `rrt_star`, `report` (`plan.json`), `render` (the path
-//! on the image and from above).
+//! on the image and from above), `for_sample` (a project sample's frame boxes and the
+//! default request the app, `regseg plan` and `regseg eval --plan` share).
 
 pub mod boxes;
 pub mod calibration;
 pub mod camera;
 pub mod edt;
+pub mod for_sample;
 pub mod geometry;
 pub mod goal;
 pub mod grid;

@@ -125,8 +125,20 @@ pub fn on_image(o: &PlanOutcome, rgb: &[u8], region: Option<&[u8]>) -> anyhow::R
     pm.encode_png().context("encoding the plan image")
 }
 
-/// The bird's-eye view, one pixel per grid cell.
+/// The bird's-eye view, one pixel per grid cell, as a PNG.
 pub fn birds_eye(o: &PlanOutcome) -> anyhow::Result<Vec<u8>> {
+    birds_eye_pixmap(o)?
+        .encode_png()
+        .context("encoding the bird's-eye view")
+}
+
+/// The bird's-eye view as opaque RGBA (width, height, bytes): the app shows it as is.
+pub fn birds_eye_rgba(o: &PlanOutcome) -> anyhow::Result<(u32, u32, Vec<u8>)> {
+    let pm = birds_eye_pixmap(o)?;
+    Ok((pm.width(), pm.height(), pm.take()))
+}
+
+fn birds_eye_pixmap(o: &PlanOutcome) -> anyhow::Result<Pixmap> {
     let spec = o.grid.spec;
     let (w, h) = (spec.nx as u32, spec.nz as u32);
     let mut pm = Pixmap::new(w, h).context("grid size is zero")?;
@@ -211,5 +223,5 @@ pub fn birds_eye(o: &PlanOutcome) -> anyhow::Result<Vec<u8>> {
             );
         }
     }
-    pm.encode_png().context("encoding the bird's-eye view")
+    Ok(pm)
 }

@@ -27,6 +27,7 @@ use crate::core::category::Category;
 use crate::core::export::rnr::{TEST_FILE, TRAINVAL_FILE};
 use crate::core::mask::Mask;
 use crate::core::mask_store::MaskStore;
+use crate::core::plan::for_sample::{FrameIndex, SampleFrame};
 use crate::core::project::Project;
 use crate::core::rnr_masks::find_mask;
 use crate::core::sample::Split;
@@ -74,6 +75,8 @@ pub struct DataSample {
     pub mask: MaskSource,
     pub command: String,
     pub category: Category,
+    /// Its boxes and its frame's, for `regseg eval --plan`.
+    pub frame: SampleFrame,
 }
 
 /// Where samples come from (stored in the run so `--resume` can find them again).
@@ -125,6 +128,7 @@ impl Dataset {
             .with_context(|| format!("reading the workflow of {}", dir.display()))?;
         let store_dir = project.masks().dir().to_path_buf();
         let mut out = Dataset::default();
+        let frames = FrameIndex::new(project.samples());
         for p in wf.problems() {
             out.notes.push(format!("workflow log: {p}"));
         }
@@ -153,6 +157,7 @@ impl Dataset {
                 },
                 command: s.command.clone(),
                 category: wf.category_of(&s.token).unwrap_or(s.suggested_category),
+                frame: frames.frame_of(s),
             });
         }
         Ok(out)
@@ -180,6 +185,10 @@ impl Dataset {
                     regseg_test: None,
                 },
             );
+            let frames = FrameIndex::new(&outcome.samples);
+            // A synthetic split's scenes file has every object's box, not only the
+            // referred ones: the planner's obstacles.
+            let mut scenes = std::collections::HashMap::new();
             for s in outcome.samples {
                 let image = images.join(&s.image);
                 let Some(mask) = find_mask(std::slice::from_ref(dir), &s) else {
@@ -190,11 +199,32 @@ impl Dataset {
                     out.skip(format!("{}: image missing: {}", s.token, image.display()));
                     continue;
                 }
+                let mut frame = frames.frame_of(&s);
+                let scenes = scenes.entry(s.split).or_insert_with(|| {
+                    match crate::core::plan::scene_file::read_scenes(dir, s.split.as_str()) {
+                        Ok(scenes) => scenes,
+                        Err(e) => {
+                            out.notes.push(format!(
+                                "{e:#}: the planner's obstacles are the commands' boxes"
+                            ));
+                            None
+                        }
+                    }
+                });
+                if let Some(scene) = s
+                    .nuscenes
+                    .sample_token
+                    .as_ref()
+                    .and_then(|t| scenes.as_ref()?.get(t))
+                {
+                    frame.boxes = scene.boxes.clone();
+                }
                 out.samples.push(DataSample {
                     token: s.token,
                     split: s.split,
                     image,
                     mask: MaskSource::File { path: mask },
+                    frame,
                     command: s.command,
                     category: s.suggested_category,
                 });
