@@ -531,6 +531,14 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
             };
             // A reachable goal left unsolved: its bird's-eye view, for a person to look at.
             if reachable == Some(true) && car.report.status != PlanStatus::Solved {
+                let rs = plan::plan(&request(
+                    case.cam.clone(),
+                    &case.region,
+                    case.boxes.clone(),
+                    Some(&case.road),
+                    Steering::ReedsShepp { radius: 5.0 },
+                ));
+                eprintln!("case {}: reeds-shepp {}", case.index, rs.report.status.as_str());
                 let dir = std::env::temp_dir().join("regseg-plan-unsolved");
                 let _ = std::fs::create_dir_all(&dir);
                 let end = car.report.path.last();
@@ -600,9 +608,11 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
     assert!(failures.is_empty(), "{failures:#?}");
     assert!(reachable >= 80, "{reachable} reachable goals");
     // Issue 16 asks for 98 %; measured 96 / 103 (93.2 %). The unsolved goals (printed
-    // above, pictures in the temp folder) sit between parked cars or a few metres beside
-    // the car's line: a forward-only car with a 5 m radius cannot get there (10,000
-    // iterations solve none of them either); the point robot can. Held at what it does.
+    // above with what Reeds-Shepp makes of them, pictures in the temp folder) are gaps
+    // between cars parked at the kerb, about 5.5 m long, or a strip between a parked car
+    // and the kerb: the point robot (which has no length) gets in, a 4.8 m car with a
+    // 5 m radius does not, forward-only (10,000 iterations solve none) or reversing
+    // (Reeds-Shepp at 2,000 iterations solves none either). Held at what it does.
     assert!(
         solved as f64 >= 0.93 * reachable as f64,
         "{solved} / {reachable}"
