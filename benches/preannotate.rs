@@ -20,6 +20,7 @@ use regseg::model::model_file::{Model, Provenance};
 use regseg::model::net::Net;
 use regseg::model::preannotate::Preannotator;
 use regseg::model::text_encoder::Words;
+use regseg::model::torchscript::CodeConsent;
 use regseg::model::vocab::Vocabulary;
 use tch::{Device, Kind, Tensor};
 
@@ -55,7 +56,7 @@ fn demo(c: &mut Criterion) {
         .unwrap()
         .save(&path)
         .unwrap();
-    let mut pre = Preannotator::open(&path, Device::Cpu).unwrap();
+    let mut pre = Preannotator::open(&path, Device::Cpu, &CodeConsent::Granted).unwrap();
     let img = scene();
     group.bench_function("demo_224_cold", |b| {
         b.iter(|| {

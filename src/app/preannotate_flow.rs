@@ -122,7 +122,7 @@ impl PreannotateFlow {
         }
         let p = self
             .proposals
-            .get_or_insert_with(|| Proposals::start(choice, cache_root, waker(ctx)));
+            .get_or_insert_with(|| Proposals::start(choice, project_root, cache_root, waker(ctx)));
         p.request(Some(first), then);
     }
 

@@ -20,6 +20,7 @@ use crate::core::project_models::ModelChoice;
 use crate::core::proposal_cache::{ProbabilityMap, ProposalCache};
 use crate::model::preannotate::{Preannotator, image_hash};
 use crate::model::preprocess::load_image;
+use crate::model::torchscript::CodeConsent;
 
 use super::task::{Reporter, Task, Wake};
 
@@ -97,9 +98,16 @@ pub struct Proposals {
 }
 
 impl Proposals {
-    /// Starts the worker for `model` (a model file or TorchScript module); proposals are
-    /// cached under `cache_root/<model sha256>/`.
-    pub fn start(model: ModelChoice, cache_root: PathBuf, wake: Wake) -> Proposals {
+    /// Starts the worker for `model` (a model file, or a TorchScript module inside the
+    /// project's `models/` at `project_root`: one elsewhere runs code nobody agreed to, and
+    /// is refused with the reason); proposals are cached under `cache_root/<model sha256>/`.
+    pub fn start(
+        model: ModelChoice,
+        project_root: &std::path::Path,
+        cache_root: PathBuf,
+        wake: Wake,
+    ) -> Proposals {
+        let consent = CodeConsent::project(project_root);
         let requests = Arc::new(Mutex::new(Pending::default()));
         let generation = Arc::new(AtomicU64::new(0));
         let (nudge, woken) = channel();
@@ -110,7 +118,15 @@ impl Proposals {
                 model.clone(),
             );
             Task::spawn_waking("preannotate", wake, move |r: &Reporter<Answer>| {
-                work(&model, &cache_root, &requests, &generation, &woken, r)
+                work(
+                    &model,
+                    &consent,
+                    &cache_root,
+                    &requests,
+                    &generation,
+                    &woken,
+                    r,
+                )
             })
         };
         Proposals {
@@ -260,6 +276,7 @@ impl Drop for Proposals {
 /// The worker: loads the model on the first request, then serves the queue's front.
 fn work(
     choice: &ModelChoice,
+    consent: &CodeConsent,
     cache_root: &std::path::Path,
     requests: &Mutex<Pending>,
     generation: &AtomicU64,
@@ -285,7 +302,7 @@ fn work(
         let loaded = model.get_or_insert_with(|| {
             let device = crate::model::device::choose().unwrap_or(tch::Device::Cpu);
             let model_path = &choice.path;
-            let m = Preannotator::open(model_path, device)
+            let m = Preannotator::open(model_path, device, consent)
                 .map_err(|e| format!("{}: {e:#}", model_path.display()))
                 .and_then(|p| match &choice.sha256 {
                     Some(want) if want != p.digest() => Err(format!(

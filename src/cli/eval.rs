@@ -20,6 +20,8 @@ pub struct Args {
     /// A regseg model file, or a TorchScript module with its JSON beside it.
     #[arg(long)]
     pub model: PathBuf,
+    #[arg(long, help = super::consent::FLAG_HELP)]
+    pub allow_torchscript: bool,
     /// A project: its accepted samples of --split.
     #[arg(long, conflicts_with = "rnr")]
     pub project: Option<PathBuf>,
@@ -112,6 +114,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         groups
     };
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
+    let consent = consent(a);
     let bar = progress_bar(
         a.json,
         samples.len(),
@@ -120,7 +123,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let mut progress = |done: usize, _: usize| bar.set_position(done as u64);
     let (result, name): (EvalResult, String) =
         if crate::model::torchscript::is_torchscript(&a.model) {
-            let seg = crate::model::predict::open(&a.model, device)?;
+            let seg = crate::model::predict::open(&a.model, device, &consent)?;
             let threshold = a.threshold.unwrap_or(seg.threshold() as f32);
             let opts = EvalOptions {
                 batch: a.batch,
@@ -148,12 +151,12 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         };
     bar.finish_and_clear();
     let noc = if a.noc {
-        Some(noc_study(a, &samples, device)?)
+        Some(noc_study(a, &samples, device, &consent)?)
     } else {
         None
     };
     let plan = if a.plan {
-        Some(plan_study(a, &samples, device)?)
+        Some(plan_study(a, &samples, device, &consent)?)
     } else {
         None
     };
@@ -276,8 +279,9 @@ fn noc_study(
     a: &Args,
     samples: &[crate::model::train::data::DataSample],
     device: tch::Device,
+    consent: &crate::model::torchscript::CodeConsent,
 ) -> anyhow::Result<crate::model::noc_study::NocReport> {
-    let mut pre = crate::model::preannotate::Preannotator::open(&a.model, device)?;
+    let mut pre = crate::model::preannotate::Preannotator::open(&a.model, device, consent)?;
     let threshold = a.threshold.unwrap_or(pre.threshold() as f32);
     let bar = progress_bar(
         a.json,
@@ -316,8 +320,9 @@ fn plan_study(
     a: &Args,
     samples: &[crate::model::train::data::DataSample],
     device: tch::Device,
+    consent: &crate::model::torchscript::CodeConsent,
 ) -> anyhow::Result<crate::model::plan_study::PlanStudy> {
-    let mut pre = crate::model::preannotate::Preannotator::open(&a.model, device)?;
+    let mut pre = crate::model::preannotate::Preannotator::open(&a.model, device, consent)?;
     let threshold = a.threshold.unwrap_or(pre.threshold() as f32);
     let bar = progress_bar(
         a.json,
@@ -329,4 +334,9 @@ fn plan_study(
     })?;
     bar.finish_and_clear();
     Ok(study)
+}
+
+/// The consent to load --model when it is a TorchScript module (said once, on stderr).
+fn consent(a: &Args) -> crate::model::torchscript::CodeConsent {
+    super::consent::for_model(&a.model, a.allow_torchscript, a.project.as_deref())
 }

@@ -1,5 +1,6 @@
 //! One file per subcommand; each exposes an `Args` struct (clap) and `run`.
 
+mod consent;
 pub mod eval;
 pub mod export;
 pub mod gui;

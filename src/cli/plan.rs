@@ -46,6 +46,8 @@ pub struct Args {
     /// Run this model on the image and command, and plan to its probability map.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    #[arg(long, help = super::consent::FLAG_HELP)]
+    pub allow_torchscript: bool,
     /// The goal: the region's ground centroid (moved to room if needed), or the paper's
     /// literal reading, its centre pixel.
     #[arg(long, default_value = "region-centroid")]
@@ -218,7 +220,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             .as_ref()
             .ok_or_else(|| anyhow!("{}: the model needs the image, which is missing", src.label))?;
         let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
-        let seg = crate::model::predict::open(model, device)?;
+        let project = a.sample.is_some().then_some(a.source.as_path());
+        let consent = super::consent::for_model(model, a.allow_torchscript, project);
+        let seg = crate::model::predict::open(model, device, &consent)?;
         let pred = crate::model::predict::predict(seg.as_ref(), img, &src.command)?;
         RegionData::Map(pred.probabilities_at(img.width(), img.height()))
     } else if let Some(p) = &a.map {

@@ -26,6 +26,8 @@ pub struct Args {
     /// A regseg model file (or TorchScript module). Default: the shipped demo model.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    #[arg(long, help = super::consent::FLAG_HELP)]
+    pub allow_torchscript: bool,
     /// Which states: all, todo (unannotated and needs rework), or one state.
     #[arg(long, default_value = "todo")]
     pub state: String,
@@ -124,7 +126,8 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     };
     let model_path = choice.path.clone();
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
-    let mut pre = Preannotator::open(&model_path, device)
+    let consent = super::consent::for_model(&model_path, a.allow_torchscript, Some(project.root()));
+    let mut pre = Preannotator::open(&model_path, device, &consent)
         .with_context(|| format!("loading the model {}", model_path.display()))?;
     if let Some(want) = &choice.sha256
         && want != pre.digest()

@@ -16,6 +16,8 @@ pub struct Args {
     /// A regseg model file, or a TorchScript module with its JSON beside it.
     #[arg(long)]
     pub model: PathBuf,
+    #[arg(long, help = super::consent::FLAG_HELP)]
+    pub allow_torchscript: bool,
     #[arg(long)]
     pub image: PathBuf,
     #[arg(long)]
@@ -53,7 +55,8 @@ struct PredictJson {
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
-    let seg = predict::open(&a.model, device)?;
+    let consent = super::consent::for_model(&a.model, a.allow_torchscript, None);
+    let seg = predict::open(&a.model, device, &consent)?;
     let image = load_image(&a.image)?;
     let threshold = a.threshold.unwrap_or(seg.threshold());
     anyhow::ensure!(

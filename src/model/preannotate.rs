@@ -52,13 +52,17 @@ pub struct Proposal {
 
 impl Preannotator {
     /// Opens a model file (or TorchScript module) and names it by its content.
-    pub fn open(path: &Path, device: Device) -> anyhow::Result<Preannotator> {
+    pub fn open(
+        path: &Path,
+        device: Device,
+        consent: &super::torchscript::CodeConsent,
+    ) -> anyhow::Result<Preannotator> {
         let bytes = std::fs::read(path)
             .with_context(|| format!("{}: cannot read the model", path.display()))?;
         let digest = hex::encode(Sha256::digest(&bytes));
         drop(bytes);
         let kind = if super::torchscript::is_torchscript(path) {
-            Kind_::Script(predict::open(path, device)?)
+            Kind_::Script(predict::open(path, device, consent)?)
         } else {
             let model = Model::load(path, device)?;
             let backbone = backbone_digest(&model);

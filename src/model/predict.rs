@@ -61,9 +61,14 @@ impl Segmenter for Model {
 }
 
 /// Opens a model file or a TorchScript module (told apart by content: TorchScript
-/// archives are zip files).
-pub fn open(path: &Path, device: Device) -> anyhow::Result<Box<dyn Segmenter>> {
+/// archives are zip files); a module only as far as `consent` allows.
+pub fn open(
+    path: &Path,
+    device: Device,
+    consent: &super::torchscript::CodeConsent,
+) -> anyhow::Result<Box<dyn Segmenter>> {
     if super::torchscript::is_torchscript(path) {
+        consent.check(path)?;
         Ok(Box::new(super::torchscript::TorchScriptModel::load(
             path, device,
         )?))

@@ -68,6 +68,60 @@ pub fn sidecar_path(module: &Path) -> PathBuf {
     module.with_extension("json")
 }
 
+/// What the app and the CLI say before a TorchScript module is loaded.
+pub const RUNS_CODE: &str = "is a TorchScript module: loading it runs the code it contains \
+(TorchScript is a program, not only weights)";
+
+/// Whether a TorchScript module may be loaded. Loading one runs the code it holds, so a
+/// module is loaded only with the user's yes (`--allow-torchscript`, a confirmation in
+/// the app) or from a folder the user's project keeps its own models in; a native
+/// `.model` file (safetensors: weights and JSON) needs neither.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum CodeConsent {
+    /// The user said yes to this load.
+    Granted,
+    /// Only modules inside these folders.
+    Within(Vec<PathBuf>),
+}
+
+impl CodeConsent {
+    /// Modules of the project at `root` (its `models/`), nothing else.
+    pub fn project(root: &Path) -> CodeConsent {
+        CodeConsent::Within(vec![root.join("models")])
+    }
+
+    /// The user's yes when `allowed`, else the project's own models (if any project).
+    pub fn from_flag(allowed: bool, project: Option<&Path>) -> CodeConsent {
+        match (allowed, project) {
+            (true, _) => CodeConsent::Granted,
+            (false, Some(root)) => CodeConsent::project(root),
+            (false, None) => CodeConsent::Within(Vec::new()),
+        }
+    }
+
+    /// Refuses a TorchScript `path` this consent does not cover (with what to do).
+    pub fn check(&self, path: &Path) -> anyhow::Result<()> {
+        let dirs = match self {
+            CodeConsent::Granted => return Ok(()),
+            CodeConsent::Within(dirs) => dirs,
+        };
+        // Links resolved, so a link in models/ to a module elsewhere is elsewhere.
+        let real = path.canonicalize().ok();
+        let inside = real.as_ref().is_some_and(|p| {
+            dirs.iter()
+                .filter_map(|d| d.canonicalize().ok())
+                .any(|d| p.starts_with(d))
+        });
+        anyhow::ensure!(
+            inside,
+            "{} {RUNS_CODE}; it is not one of the project's own models, so it is loaded \
+             only when you say so: pass --allow-torchscript (in the app: confirm the load)",
+            path.display()
+        );
+        Ok(())
+    }
+}
+
 /// TorchScript archives are zip files.
 pub fn is_torchscript(path: &Path) -> bool {
     use std::io::Read;

@@ -212,6 +212,58 @@ fn a_missing_model_is_named_in_the_tab() {
     assert!(!log.contains("preannotation_model"));
 }
 
+/// TorchScript is code: a module from outside the project's models/ is loaded only after
+/// the user says yes; Cancel loads nothing.
+#[test]
+fn a_torchscript_module_from_elsewhere_asks_before_it_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (root, _) = project(dir.path());
+    // A zip archive is what TorchScript modules are; this one is never loaded.
+    let module = dir.path().join("downloaded.pt");
+    std::fs::write(&module, b"PK\x03\x04 not a real module").unwrap();
+    let mut harness = open_app(Project::open(&root).unwrap(), "max");
+    harness.state_mut().set_view(View::Dashboard);
+    harness.run_steps(2);
+    harness.get_by_label("Model").click();
+    harness.run_steps(2);
+    harness.get_by_label("Model B").click();
+    harness.run_steps(1);
+    harness
+        .get_by_label("Model B")
+        .type_text(module.to_str().unwrap());
+    harness.run_steps(2);
+    harness.get_all_by_label("Evaluate").nth(1).unwrap().click();
+    harness.run_steps(2);
+    assert!(
+        crate::common::app::shows(&harness, "loading it runs the code it contains"),
+        "the tab says what loading it means"
+    );
+    assert!(harness.query_by_label("Load and run it").is_some());
+    assert!(
+        !harness.state().dashboard().model_tab().busy(),
+        "nothing started"
+    );
+    harness.get_by_label("Cancel").click();
+    harness.run_steps(2);
+    assert!(harness.query_by_label("Load and run it").is_none());
+    assert!(!harness.state().dashboard().model_tab().busy());
+    // Yes loads it (this file is not a module: the tab says so, naming it).
+    harness.get_all_by_label("Evaluate").nth(1).unwrap().click();
+    harness.run_steps(2);
+    harness.get_by_label("Load and run it").click();
+    for _ in 0..3000 {
+        harness.step();
+        if crate::common::app::shows(&harness, "Model B: ") {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(
+        crate::common::app::shows(&harness, "downloaded"),
+        "the error names the file"
+    );
+}
+
 /// Training from the tab on the project's accepted samples: progress comes while it runs,
 /// Cancel stops it with a checkpoint, Resume finishes it, and its best model can become
 /// the pre-annotation model.

@@ -11,7 +11,7 @@ use regseg::model::layers::InitMode;
 use regseg::model::model_file::{Model, Provenance};
 use regseg::model::net::Net;
 use regseg::model::predict::{self, Segmenter};
-use regseg::model::torchscript::{self, Output as TsOutput, TorchScriptModel};
+use regseg::model::torchscript::{self, CodeConsent, Output as TsOutput, TorchScriptModel};
 use regseg::model::vocab::Vocabulary;
 use tch::{Device, Kind, Tensor};
 
@@ -488,8 +488,67 @@ fn torchscript_traced_with_tch_loads_and_predicts() {
         pred.probabilities[100]
     );
     // predict::open tells TorchScript from a model file.
-    let opened = predict::open(&pt, Device::Cpu).unwrap();
+    let opened = predict::open(&pt, Device::Cpu, &CodeConsent::Granted).unwrap();
     assert!(opened.describe().starts_with("TorchScript"));
+
+    // TorchScript is code: without the user's yes a module from outside a project's
+    // models/ is not loaded, and the CLI says why and what to pass.
+    let refused = predict::open(&pt, Device::Cpu, &CodeConsent::Within(vec![]))
+        .err()
+        .expect("refused without consent");
+    let why = format!("{refused:#}");
+    assert!(
+        why.contains("runs the code it contains") && why.contains("--allow-torchscript"),
+        "{why}"
+    );
+    let image = dir.path().join("grey.png");
+    img.save(&image).unwrap();
+    let args = [
+        "predict",
+        "--model",
+        pt.to_str().unwrap(),
+        "--image",
+        image.to_str().unwrap(),
+        "--command",
+        "go car",
+    ];
+    let err = fails(&regseg(&args));
+    assert!(err.contains("runs the code it contains"), "{err}");
+    let out = regseg(&[&args[..], &["--allow-torchscript"]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("is a TorchScript module: loading it runs"),
+        "the CLI says so when it loads one"
+    );
+    // A project's own models/ needs no flag; a link there to a module elsewhere does.
+    let project = dir.path().join("project");
+    std::fs::create_dir_all(project.join("models")).unwrap();
+    let own = project.join("models/toy.pt");
+    std::fs::copy(&pt, &own).unwrap();
+    std::fs::copy(
+        torchscript::sidecar_path(&pt),
+        torchscript::sidecar_path(&own),
+    )
+    .unwrap();
+    std::fs::copy(&vocab_path, project.join("models/toy.vocab.safetensors")).unwrap();
+    let consent = CodeConsent::project(&project);
+    assert!(predict::open(&own, Device::Cpu, &consent).is_ok());
+    #[cfg(unix)]
+    {
+        let link = project.join("models/elsewhere.pt");
+        std::os::unix::fs::symlink(&pt, &link).unwrap();
+        let e = predict::open(&link, Device::Cpu, &consent)
+            .err()
+            .expect("refused");
+        assert!(
+            format!("{e:#}").contains("runs the code it contains"),
+            "{e:#}"
+        );
+    }
 }
 
 #[test]

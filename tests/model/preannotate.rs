@@ -8,6 +8,7 @@ use regseg::core::proposal_cache::ProposalCache;
 use regseg::model::model_file::Model;
 use regseg::model::preannotate::{Preannotator, image_hash};
 use regseg::model::predict;
+use regseg::model::torchscript::CodeConsent;
 use tch::Device;
 
 use crate::common::{ok, write_tiny_model};
@@ -33,7 +34,7 @@ fn cached_features_give_the_cold_proposal_and_serve_a_second_command() {
     let path = dir.path().join("tiny.model");
     tiny_model(&path);
     let img = scene(160, 90);
-    let mut pre = Preannotator::open(&path, Device::Cpu).unwrap();
+    let mut pre = Preannotator::open(&path, Device::Cpu, &CodeConsent::Granted).unwrap();
     assert_eq!(pre.digest().len(), 64);
     let model = Model::load(&path, Device::Cpu).unwrap();
     for (command, cached) in [

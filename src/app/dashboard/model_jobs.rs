@@ -13,6 +13,7 @@ use crate::core::sample::Split;
 use crate::model::config::ModelConfig;
 use crate::model::eval::{self, EvalOptions, Worst};
 use crate::model::model_file::Model;
+use crate::model::torchscript::CodeConsent;
 use crate::model::train::data::{DataSample, Dataset};
 use crate::model::train::{self, EpochRecord, Start, TrainData, TrainEvent, TrainOutcome};
 
@@ -70,6 +71,7 @@ pub fn samples_of(data: &EvalData, split: Split) -> anyhow::Result<Vec<DataSampl
 /// `regseg eval` does by default); `progress(done, total)` after each batch.
 pub fn evaluate(
     model: &Path,
+    consent: &CodeConsent,
     data: &EvalData,
     split: Split,
     cancel: Arc<AtomicBool>,
@@ -78,7 +80,7 @@ pub fn evaluate(
     let samples = samples_of(data, split)?;
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
     let (result, name) = if crate::model::torchscript::is_torchscript(model) {
-        let seg = crate::model::predict::open(model, device)?;
+        let seg = crate::model::predict::open(model, device, consent)?;
         let opts = EvalOptions {
             threshold: seg.threshold() as f32,
             cancel: Some(cancel),

@@ -15,6 +15,7 @@ use egui_plot::{Bar, BarChart, Legend, Line, Plot, PlotPoints};
 
 use crate::core::metrics::{GroupScores, PaperReference, PaperSplit, paper::paper_reference};
 use crate::core::sample::Split;
+use crate::model::torchscript::{CodeConsent, RUNS_CODE, is_torchscript};
 use crate::model::train::{EpochRecord, TrainOutcome};
 
 use super::super::task::Task;
@@ -29,6 +30,9 @@ struct Slot {
     cancel: Arc<AtomicBool>,
     result: Option<Evaluated>,
     error: Option<String>,
+    /// A TorchScript module from outside the project's models/ waiting for the user's
+    /// yes (loading it runs its code).
+    confirm: Option<PathBuf>,
 }
 
 /// The background training run and what it has reported.
@@ -254,6 +258,30 @@ impl ModelTab {
         let split = self.split;
         let slot = &mut self.slots[i];
         let name = ["Model A", "Model B"][i];
+        let mut start = None;
+        // A module from elsewhere waits for the user's yes, on a row of its own.
+        if let Some(model) = slot.confirm.clone() {
+            ui.horizontal_wrapped(|ui| {
+                ui.colored_label(
+                    Color32::from_rgb(255, 190, 80),
+                    format!(
+                        "{name}: {} {RUNS_CODE}. Load it?",
+                        shown_path(info.root, &model)
+                    ),
+                );
+                if ui
+                    .button("Load and run it")
+                    .on_hover_text("only for a module you trust: it runs with your rights")
+                    .clicked()
+                {
+                    slot.confirm = None;
+                    start = Some((model, CodeConsent::Granted));
+                }
+                if ui.button("Cancel").clicked() {
+                    slot.confirm = None;
+                }
+            });
+        }
         ui.horizontal(|ui| {
             let label = ui.label(RichText::new(name).color(COLOURS[i]));
             ui.add(egui::TextEdit::singleline(&mut slot.path).desired_width(420.0))
@@ -261,20 +289,39 @@ impl ModelTab {
             let running = slot.task.is_some();
             let ready = !slot.path.trim().is_empty() && data.is_some() && !running;
             if ui
-                .add_enabled(ready, egui::Button::new("Evaluate"))
+                .add_enabled(
+                    ready && slot.confirm.is_none(),
+                    egui::Button::new("Evaluate"),
+                )
                 .on_disabled_hover_text("a model file and the data to evaluate on")
                 .clicked()
-                && let Some(data) = data.clone()
             {
                 // A relative path is the project's.
                 let model = info.root.join(slot.path.trim());
+                let own = CodeConsent::project(info.root);
+                if is_torchscript(&model) && own.check(&model).is_err() {
+                    slot.confirm = Some(model);
+                } else {
+                    start = Some((model, own));
+                }
+            }
+            if let Some((model, consent)) = start
+                && let Some(data) = data.clone()
+            {
                 let cancel = Arc::new(AtomicBool::new(false));
                 slot.cancel = Arc::clone(&cancel);
                 slot.error = None;
                 slot.task = Some(Task::spawn("evaluate", ui.ctx(), move |r| {
-                    model_jobs::evaluate(&model, &data, split, cancel, &mut |done, total| {
-                        r.progress((done, total));
-                    })
+                    model_jobs::evaluate(
+                        &model,
+                        &consent,
+                        &data,
+                        split,
+                        cancel,
+                        &mut |done, total| {
+                            r.progress((done, total));
+                        },
+                    )
                 }));
             }
             if let Some(task) = &slot.task {
