@@ -166,6 +166,7 @@ fn build(root: &Path) {
                             sample,
                             revision,
                             of: None,
+                            mask: None,
                             verdict,
                             comment: if verdict == Verdict::SendBack {
                                 "the region crosses into the oncoming lane".into()

@@ -28,7 +28,9 @@ enum Command {
     Reopen(cli::reopen::Args),
     /// List the roster, or change it (maintainers).
     Roster(cli::roster::Args),
-    /// Check hash chains and referenced masks; exit code 1 on any break.
+    /// Show, register, rotate or revoke signing keys.
+    Key(cli::key::Args),
+    /// Check hash chains, signatures and referenced masks; exit code 1 on any break.
     Verify(cli::verify::Args),
     /// Every event about one sample.
     History(cli::history::Args),
@@ -115,6 +117,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Vote(a)) => cli::vote::run(a),
         Some(Command::Reopen(a)) => cli::reopen::run(a),
         Some(Command::Roster(a)) => cli::roster::run(a),
+        Some(Command::Key(a)) => cli::key::run(a),
         Some(Command::Verify(a)) => cli::verify::run(a),
         Some(Command::History(a)) => cli::history::run(a),
         Some(Command::Export(a)) => cli::export::run(a),

@@ -165,6 +165,7 @@ impl RegsegApp {
         let workflow = Workflow::open(&project, Some(&user)).map_err(|e| e.to_string());
         // A read-only window (another instance of this user is open) leaves drafts to it.
         let writable = workflow.as_ref().is_ok_and(|wf| wf.read_only().is_none());
+        let untrusted = workflow.as_ref().ok().and_then(Workflow::untrusted_hint);
         let drafts = Drafts::new(ctx, &project, &user, writable);
         let mut annotate = AnnotateFlow::default();
         // After a crash or kill, open on the sample whose draft was saved last.
@@ -177,7 +178,8 @@ impl RegsegApp {
                 workflow,
                 user,
                 loader,
-                notice: None,
+                // Forged or foreign lines say so at once, not only in `regseg verify`.
+                notice: untrusted.map(|text| Notice { text, error: true }),
             },
             view: View::Annotate,
             annotate,

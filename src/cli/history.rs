@@ -74,7 +74,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             } => format!("category {previous} -> {category}"),
             EventKind::Reopen { reason, .. } => format!("reopened: {reason}"),
             EventKind::Comment { text, .. } => format!("commented: {text}"),
-            EventKind::Roster { .. } | EventKind::Settings { .. } => continue,
+            EventKind::Roster { .. } | EventKind::Settings { .. } | EventKind::Key { .. } => {
+                continue;
+            }
         };
         let refused = wf
             .state()
@@ -87,9 +89,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     }
     if let Some(flow) = wf.state().sample(&a.sample) {
         for c in &flow.conflicts {
+            // Named by its mask: two copies of a log can both have an `ann#8`.
             println!(
-                "  conflict: revision {} by {} ({}) lost the race and is kept (adopt it: regseg submit --adopt {})",
-                c.number, c.author, c.event, c.event
+                "  conflict: revision {} by {} (mask {}, event {}) lost the race and is kept (adopt it: regseg submit --adopt {})",
+                c.number, c.author, c.mask, c.event, c.mask
             );
         }
         for rev in &flow.revisions {
@@ -99,10 +102,26 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     rev.number, v.user
                 );
             }
+            for v in &rev.other_mask_votes {
+                let at = v
+                    .vote
+                    .event
+                    .split_once('#')
+                    .and_then(|(u, s)| wf.line_of(u, s.parse().ok()?))
+                    .map(|(f, l)| format!(" at {}: line {l}", f.display()))
+                    .unwrap_or_default();
+                println!(
+                    "  conflict: {} voted on revision {} with mask {}, but the counted revision {} is mask {} (not counted{at})",
+                    v.vote.user, rev.number, v.mask, rev.number, rev.mask
+                );
+            }
         }
     }
     if let Some(hint) = wf.integrity_hint() {
         println!("warning: {hint}");
+    }
+    if let Some(note) = wf.signing_note() {
+        println!("note: {note}");
     }
     Ok(())
 }

@@ -11,6 +11,7 @@ mod plan_source;
 pub mod preannotate;
 pub mod predict;
 pub mod reopen;
+pub mod key;
 pub mod roster;
 pub mod status;
 pub mod submit;

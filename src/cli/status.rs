@@ -7,7 +7,8 @@ use serde::Serialize;
 
 use crate::core::project::Project;
 use crate::core::status::{self, StatusCounts};
-use crate::core::workflow::Workflow;
+use crate::core::workflow::state::IgnoredEvent;
+use crate::core::workflow::{Refusal, Workflow};
 use crate::core::workflow::stats::{self, WorkflowStats};
 
 #[derive(clap::Args, Debug)]
@@ -31,6 +32,12 @@ struct StatusJson<'a> {
     problems: Vec<String>,
     chain_breaks: Vec<String>,
     refused_events: Vec<String>,
+    /// Counted events without a signature (from before the project signed its events).
+    unsigned_events: usize,
+    /// Counted events whose signature was verified.
+    verified_events: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    signing: Option<String>,
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
@@ -47,12 +54,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             stats: stats.as_ref(),
             problems,
             chain_breaks: wf.chain_breaks().iter().map(|p| p.to_string()).collect(),
-            refused_events: wf
-                .state()
-                .ignored
-                .iter()
-                .map(|i| format!("{}: {}", i.event, i.reason))
-                .collect(),
+            refused_events: wf.state().ignored.iter().map(|i| refused(&wf, i)).collect(),
+            unsigned_events: wf.state().signing.unsigned,
+            verified_events: wf.state().signing.verified,
+            signing: wf.signing_note(),
         };
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
@@ -66,13 +71,33 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     for p in &problems {
         println!("warning: {p}");
     }
+    // Forged, edited or foreign lines, and votes on another mask, are named one by one.
+    for i in wf
+        .state()
+        .ignored
+        .iter()
+        .filter(|i| i.refusal != Refusal::Rule)
+    {
+        println!("warning: {}", refused(&wf, i));
+    }
     if let Some(hint) = wf.integrity_hint() {
         println!("warning: {hint}");
+    }
+    if let Some(note) = wf.signing_note() {
+        println!("note: {note}");
     }
     if let Some(s) = stats {
         print!("{}", stats_text(&s));
     }
     Ok(())
+}
+
+/// A refused event with its file and line.
+fn refused(wf: &Workflow, i: &IgnoredEvent) -> String {
+    match wf.line_of(&i.user, i.seq) {
+        Some((file, line)) => format!("{}: line {line}: {}: {}", file.display(), i.event, i.reason),
+        None => format!("{}: {}", i.event, i.reason),
+    }
 }
 
 fn pct(r: Option<f64>) -> String {

@@ -22,8 +22,8 @@ pub struct Args {
     /// The mask PNG (image-sized; any value > 0 is foreground).
     #[arg(long, required_unless_present = "adopt")]
     pub mask: Option<PathBuf>,
-    /// Instead of a mask file: adopt a conflicting revision, named by its event
-    /// (`user#seq`, as `regseg history` shows it).
+    /// Instead of a mask file: adopt a conflicting revision, named by its mask's SHA-256
+    /// (or a unique prefix of 8+ hex digits), as `regseg history` shows it.
     #[arg(long, conflicts_with = "mask")]
     pub adopt: Option<String>,
     /// The category (default: the sample's current one).

@@ -12,4 +12,5 @@ mod crash;
 mod hostile;
 mod property;
 mod rules;
+mod signatures;
 mod sync;

@@ -56,8 +56,12 @@ pub enum WorkflowError {
         expected: u32,
         got: u32,
     },
-    #[error("sample {sample} has no conflicting revision from event {event}")]
-    NoSuchConflict { sample: String, event: String },
+    #[error("sample {sample}: {event:?}: {why}")]
+    NoSuchConflict {
+        sample: String,
+        event: String,
+        why: String,
+    },
     #[error("{field} must not be empty")]
     Empty { field: &'static str },
     #[error("invalid settings: quorum {quorum} must be between 1 and the panel size {panel_size}")]
@@ -91,6 +95,20 @@ pub enum WorkflowError {
         "the project's Lamport clock is at {clock}, the most an event may carry; the event that set it is {event} (see `regseg verify`); nothing was written"
     )]
     ClockExhausted { clock: u64, event: String },
+    #[error(
+        "{user}'s signing key was revoked; only a maintainer can register a new one (`regseg key --register`)"
+    )]
+    KeyRevoked { user: String },
+    #[error(
+        "the roster holds signing key {registered} for {user}, and this machine ({dir}) does not have its secret; \
+         copy {user}'s key folder from the machine that made it, or ask a maintainer to register this machine's key {ours}"
+    )]
+    ForeignKey {
+        user: String,
+        registered: String,
+        ours: String,
+        dir: PathBuf,
+    },
     #[error("{path}: not written: the event would not read back ({reason})")]
     UnreadableEvent { path: PathBuf, reason: String },
 }

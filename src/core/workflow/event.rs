@@ -81,6 +81,10 @@ pub enum EventKind {
         /// one number raced, this says which one the reviewer saw.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         of: Option<String>,
+        /// SHA-256 of the mask the reviewer judged: a vote counts only for a revision
+        /// with this mask (absent in logs written before votes carried it).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mask: Option<String>,
         verdict: Verdict,
         #[serde(default, skip_serializing_if = "String::is_empty")]
         comment: String,
@@ -107,6 +111,14 @@ pub enum EventKind {
     Settings {
         settings: Settings,
     },
+    /// Registers, rotates or revokes `member`'s signing key (docs/workflow.md, "Signed
+    /// events"): `public` is the new ed25519 public key as 64 hex digits, or null to
+    /// revoke. Written by the member (a first registration signed by the new key, a
+    /// rotation or revocation by the old one) or by a maintainer.
+    Key {
+        member: String,
+        public: Option<String>,
+    },
     Comment {
         sample: String,
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -126,7 +138,7 @@ impl EventKind {
             | EventKind::Category { sample, .. }
             | EventKind::Reopen { sample, .. }
             | EventKind::Comment { sample, .. } => Some(sample),
-            EventKind::Roster { .. } | EventKind::Settings { .. } => None,
+            EventKind::Roster { .. } | EventKind::Settings { .. } | EventKind::Key { .. } => None,
         }
     }
 
@@ -138,6 +150,7 @@ impl EventKind {
             EventKind::Reopen { .. } => "reopen",
             EventKind::Roster { .. } => "roster",
             EventKind::Settings { .. } => "settings",
+            EventKind::Key { .. } => "key",
             EventKind::Comment { .. } => "comment",
         }
     }
@@ -188,6 +201,7 @@ mod tests {
                 sample: "s".into(),
                 revision: 1,
                 of: Some("bob#1".into()),
+                mask: Some("ab".repeat(32)),
                 verdict: Verdict::SendBack,
                 comment: "misses the right lane".into(),
                 pins: vec![Pin { x: 10.0, y: 20.5 }],
@@ -251,6 +265,7 @@ mod tests {
             sample: "s".into(),
             revision: 1,
             of: None,
+            mask: None,
             verdict: Verdict::Accept,
             comment: String::new(),
             pins: vec![],

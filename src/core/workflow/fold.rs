@@ -5,9 +5,10 @@ use crate::core::sample_state::SampleState;
 
 use super::event::{Event, EventKind};
 use super::rules::{self, Landing};
+use super::sign::{self, SigField, Signatures, Unsigned, fingerprint};
 use super::state::{
-    CategoryChange, CommentRecord, Decision, IgnoredEvent, Reopening, Revision, VoteRecord,
-    WorkflowState,
+    CategoryChange, CommentRecord, Decision, IgnoredEvent, KeyState, OtherMaskVote, Refusal,
+    Reopening, Revision, VoteRecord, WorkflowState,
 };
 
 /// Sorts events into the total order (Lamport clock, user, seq).
@@ -15,28 +16,140 @@ pub fn sort_events(events: &mut [Event]) {
     events.sort_by(|a, b| a.order_key().cmp(&b.order_key()));
 }
 
-/// Folds events (already in the total order) onto `state`.
+/// Folds bare events (already in the total order, no lines, so none signed) onto `state`.
 pub fn fold<'a>(
     state: &mut WorkflowState,
     known: &dyn Fn(&str) -> bool,
     events: impl IntoIterator<Item = &'a Event>,
 ) {
+    fold_signed(state, known, events, &mut Unsigned)
+}
+
+/// Folds events (already in the total order) onto `state`, asking `sigs` about the
+/// signature of the line each was read from.
+pub fn fold_signed<'a>(
+    state: &mut WorkflowState,
+    known: &dyn Fn(&str) -> bool,
+    events: impl IntoIterator<Item = &'a Event>,
+    sigs: &mut dyn Signatures,
+) {
     for e in events {
-        apply(state, known, e);
+        apply_signed(state, known, e, sigs);
     }
 }
 
-/// Applies one event if the rules let it land; otherwise records it as ignored.
+/// Applies one bare (unsigned) event; see [`apply_signed`].
 pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event) {
-    state.max_clock = state.max_clock.max(e.clock);
+    apply_signed(state, known, e, &mut Unsigned)
+}
+
+/// Whether `e`'s line was made by the key the roster holds for its user at this point
+/// (`Ok(true)`), is an unsigned line from before the project signed its events
+/// (`Ok(false)`), or must not count (`Err`, why).
+fn check_signature(
+    state: &WorkflowState,
+    sigs: &mut dyn Signatures,
+    e: &Event,
+) -> Result<bool, String> {
+    let signed = !matches!(
+        sigs.field(&e.user, e.seq),
+        None | Some(SigField::Unsigned)
+    );
+    let keys = &state.signing.keys;
+    // A member's first key event is signed by the key it registers (it proves the writer
+    // holds the secret); every other line by the key the roster holds for its user.
+    let registering = match &e.kind {
+        EventKind::Key {
+            member,
+            public: Some(p),
+        } if *member == e.user && !keys.contains_key(member) => sign::parse_key(p).ok(),
+        _ => None,
+    };
+    let key = registering.or_else(|| keys.get(&e.user).and_then(|k| k.active().copied()));
+    let Some(key) = key else {
+        if keys.get(&e.user) == Some(&KeyState::Revoked) {
+            return Err(format!(
+                "{}'s signing key was revoked before this line; only a maintainer can register a new one",
+                e.user
+            ));
+        }
+        if signed {
+            return Err(format!(
+                "signed, but {} has no key registered at this point (a `key` event registers one first)",
+                e.user
+            ));
+        }
+        return match &state.signing.since {
+            Some(since) => Err(format!(
+                "not signed, in a project that signs its events since {since} ({} has no key registered)",
+                e.user
+            )),
+            None => Ok(false),
+        };
+    };
+    if !signed {
+        return Err(format!(
+            "not signed, but the roster holds {}'s key {} at this point",
+            e.user,
+            fingerprint(&key)
+        ));
+    }
+    match sigs.verify(&e.user, e.seq, &key) {
+        Ok(()) => Ok(true),
+        Err(why) => {
+            let other = keys
+                .iter()
+                .filter(|(u, _)| **u != e.user)
+                .filter_map(|(u, k)| Some((u, k.active()?)))
+                .find(|(_, k)| sigs.verify(&e.user, e.seq, k).is_ok())
+                .map(|(u, _)| u.clone());
+            Err(match other {
+                Some(u) => format!(
+                    "signed with {u}'s key, not with {}'s ({}): a line forged in {}'s name",
+                    e.user,
+                    fingerprint(&key),
+                    e.user
+                ),
+                None => format!(
+                    "{why} for {}'s key {} (the line was changed after it was signed, or made with another key)",
+                    e.user,
+                    fingerprint(&key)
+                ),
+            })
+        }
+    }
+}
+
+/// Applies one event if its signature holds and the rules let it land; otherwise records
+/// it as ignored.
+pub fn apply_signed(
+    state: &mut WorkflowState,
+    known: &dyn Fn(&str) -> bool,
+    e: &Event,
+    sigs: &mut dyn Signatures,
+) {
     state.events += 1;
+    let ignored = |reason: String, refusal: Refusal| IgnoredEvent {
+        event: e.id(),
+        user: e.user.clone(),
+        seq: e.seq,
+        reason,
+        refusal,
+    };
+    match check_signature(state, sigs, e) {
+        Ok(true) => state.signing.verified += 1,
+        Ok(false) => state.signing.unsigned += 1,
+        Err(why) => {
+            // A forged line moves nothing, not even the clock.
+            state.ignored.push(ignored(why, Refusal::Signature));
+            return;
+        }
+    }
+    state.max_clock = state.max_clock.max(e.clock);
     let landing = match rules::check(state, known, &e.user, &e.kind) {
         Ok(l) => l,
         Err(why) => {
-            state.ignored.push(IgnoredEvent {
-                event: e.id(),
-                reason: why.to_string(),
-            });
+            state.ignored.push(ignored(why.to_string(), Refusal::Rule));
             return;
         }
     };
@@ -75,6 +188,7 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
                 reply: reply.clone(),
                 votes: Vec::new(),
                 late_votes: Vec::new(),
+                other_mask_votes: Vec::new(),
                 decision: pre_accepted.then_some(Decision::Accepted),
             };
             if landing == Landing::ConflictingRevision {
@@ -92,6 +206,7 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
             sample,
             revision,
             of,
+            mask,
             verdict,
             comment,
             pins,
@@ -106,13 +221,13 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
                 scribbles: scribbles.clone(),
                 time: e.time.clone(),
                 event: e.id(),
+                mask: mask.clone(),
             };
             if landing == Landing::VoteOnConflict {
-                if let Some(c) = flow
-                    .conflicts
-                    .iter_mut()
-                    .find(|c| Some(&c.event) == of.as_ref())
-                {
+                if let Some(c) = flow.conflicts.iter_mut().find(|c| match mask {
+                    Some(m) => c.number == *revision && c.mask == *m,
+                    None => Some(&c.event) == of.as_ref(),
+                }) {
                     c.late_votes.push(record);
                 }
                 return;
@@ -120,6 +235,21 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
             let Some(rev) = flow.revisions.iter_mut().find(|r| r.number == *revision) else {
                 return;
             };
+            if landing == Landing::OtherMask {
+                let judged = mask.clone().unwrap_or_default();
+                state.ignored.push(ignored(
+                    format!(
+                        "a vote on revision {revision} of {sample} that judged mask {judged}, but the counted revision {revision} is mask {} ({}'s): the reviewer never saw this mask (merged copies of the project?); not counted",
+                        rev.mask, rev.author
+                    ),
+                    Refusal::OtherMask,
+                ));
+                rev.other_mask_votes.push(OtherMaskVote {
+                    vote: record,
+                    mask: judged,
+                });
+                return;
+            }
             if landing == Landing::LateVote {
                 rev.late_votes.push(record);
                 return;
@@ -167,6 +297,18 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
             }
         }
         EventKind::Settings { settings } => state.settings = settings.clone(),
+        EventKind::Key { member, public } => {
+            let key = match public.as_deref().map(sign::parse_key) {
+                Some(Ok(k)) => KeyState::Active(k),
+                // The rules refused a key that does not parse.
+                Some(Err(_)) => return,
+                None => KeyState::Revoked,
+            };
+            state.signing.keys.insert(member.clone(), key);
+            if state.signing.since.is_none() {
+                state.signing.since = Some(e.id());
+            }
+        }
         EventKind::Comment {
             sample,
             revision,
@@ -182,5 +324,248 @@ pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event)
                 time: e.time.clone(),
             });
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::{BTreeMap, BTreeSet, HashMap};
+
+    use ed25519_dalek::SigningKey;
+
+    use super::*;
+    use crate::core::category::Category;
+    use crate::core::project::{Role, Settings};
+    use crate::core::workflow::event::{EVENT_VERSION, GENESIS, Source, Verdict};
+    use crate::core::workflow::sign::{LineSig, key_hex, sign_line, split_line};
+
+    const PROJECT: [u8; 32] = [7; 32];
+
+    fn key(user: &str) -> SigningKey {
+        let mut seed = [0u8; 32];
+        seed[..user.len()].copy_from_slice(user.as_bytes());
+        SigningKey::from_bytes(&seed)
+    }
+
+    /// Events with their lines' signatures, as the store hands them to the fold.
+    #[derive(Default)]
+    struct Lines {
+        events: Vec<Event>,
+        sigs: HashMap<(String, u64), LineSig>,
+        clock: u64,
+    }
+
+    impl Lines {
+        /// Appends `user`'s next event, signed by `signer`'s key (unsigned for `None`).
+        fn add(&mut self, user: &str, signer: Option<&str>, kind: EventKind) -> String {
+            self.clock += 1;
+            let seq = self.events.iter().filter(|e| e.user == user).count() as u64 + 1;
+            let e = Event {
+                v: EVENT_VERSION,
+                user: user.into(),
+                seq,
+                clock: self.clock,
+                time: "2026-12-18T00:00:00Z".into(),
+                prev: GENESIS.into(),
+                kind,
+            };
+            let unsigned = serde_json::to_vec(&e).unwrap();
+            let sig = match signer {
+                Some(s) => sign_line(&key(s), &PROJECT, &unsigned).1,
+                None => split_line(&unsigned),
+            };
+            self.sigs.insert((user.into(), seq), sig);
+            self.events.push(e.clone());
+            e.id()
+        }
+
+        fn register(&mut self, user: &str) {
+            self.add(
+                user,
+                Some(user),
+                EventKind::Key {
+                    member: user.into(),
+                    public: Some(key_hex(&key(user).verifying_key())),
+                },
+            );
+        }
+
+        fn fold(&self) -> WorkflowState {
+            let roster: BTreeMap<String, BTreeSet<Role>> = [
+                ("ann", Role::Annotator),
+                ("eve", Role::Annotator),
+                ("rev1", Role::Reviewer),
+                ("rev2", Role::Reviewer),
+                ("boss", Role::Maintainer),
+            ]
+            .into_iter()
+            .map(|(u, r)| (u.to_string(), BTreeSet::from([r])))
+            .collect();
+            let mut state = WorkflowState::new(roster, Settings::default());
+            let mut sigs = Sigs(&self.sigs);
+            fold_signed(&mut state, &|t| t == "s1", &self.events, &mut sigs);
+            state
+        }
+    }
+
+    struct Sigs<'a>(&'a HashMap<(String, u64), LineSig>);
+
+    impl Signatures for Sigs<'_> {
+        fn field(&self, user: &str, seq: u64) -> Option<&SigField> {
+            self.0.get(&(user.to_string(), seq)).map(|l| &l.sig)
+        }
+        fn verify(&mut self, user: &str, seq: u64, key: &[u8; 32]) -> Result<(), String> {
+            let line = self.0.get(&(user.to_string(), seq)).ok_or("no line")?;
+            sign::verify(&PROJECT, line, key)
+        }
+    }
+
+    fn submit(mask: &str) -> EventKind {
+        EventKind::Submit {
+            sample: "s1".into(),
+            revision: 1,
+            mask: mask.into(),
+            category: Category::Turn,
+            source: Source::Manual,
+            time_spent: 1.0,
+            pre_accepted: false,
+            reply: String::new(),
+        }
+    }
+
+    fn accept(mask: Option<&str>) -> EventKind {
+        EventKind::Vote {
+            sample: "s1".into(),
+            revision: 1,
+            of: None,
+            mask: mask.map(str::to_string),
+            verdict: Verdict::Accept,
+            comment: String::new(),
+            pins: vec![],
+            scribbles: vec![],
+        }
+    }
+
+    fn refusals(state: &WorkflowState) -> Vec<(String, Refusal)> {
+        state
+            .ignored
+            .iter()
+            .map(|i| (i.event.clone(), i.refusal))
+            .collect()
+    }
+
+    #[test]
+    fn signed_lines_count_and_forged_unsigned_or_foreign_ones_do_not() {
+        let mut l = Lines::default();
+        for u in ["ann", "rev1", "rev2", "eve"] {
+            l.register(u);
+        }
+        l.add("ann", Some("ann"), submit("x"));
+        // eve signs a vote in rev1's name; rev2's line has no signature.
+        let forged = l.add("rev1", Some("eve"), accept(Some("x")));
+        let unsigned = l.add("rev2", None, accept(Some("x")));
+        let state = l.fold();
+        assert_eq!(
+            refusals(&state),
+            [
+                (forged, Refusal::Signature),
+                (unsigned, Refusal::Signature)
+            ]
+        );
+        assert!(state.ignored[0].reason.contains("eve's key"), "{:?}", state.ignored);
+        assert!(state.ignored[1].reason.contains("not signed"));
+        let rev = state.sample("s1").unwrap().latest().unwrap();
+        assert!(rev.votes.is_empty());
+        assert_eq!((state.signing.verified, state.signing.unsigned), (5, 0));
+        assert_eq!(state.signing.since.as_deref(), Some("ann#1"));
+    }
+
+    #[test]
+    fn unsigned_history_counts_until_the_first_key_and_is_counted_as_such() {
+        let mut l = Lines::default();
+        l.add("ann", None, submit("x"));
+        l.add("rev1", None, accept(None));
+        l.register("rev2");
+        let late = l.add("rev1", None, accept(None));
+        let state = l.fold();
+        assert_eq!((state.signing.unsigned, state.signing.verified), (2, 1));
+        assert_eq!(refusals(&state), [(late, Refusal::Signature)]);
+        assert_eq!(state.sample("s1").unwrap().latest().unwrap().votes.len(), 1);
+    }
+
+    #[test]
+    fn rotation_and_revocation_change_the_key_from_their_point_on() {
+        let mut l = Lines::default();
+        l.register("ann");
+        l.register("boss");
+        // ann rotates to the key "ann2" (signed by the old one) and submits with it.
+        l.add(
+            "ann",
+            Some("ann"),
+            EventKind::Key {
+                member: "ann".into(),
+                public: Some(key_hex(&key("ann2").verifying_key())),
+            },
+        );
+        l.add("ann", Some("ann2"), submit("x"));
+        let old_key_line = l.add("ann", Some("ann"), EventKind::Reopen {
+            sample: "s1".into(),
+            reason: "r".into(),
+        });
+        // A maintainer revokes it: ann's next line is refused whatever signs it.
+        l.add(
+            "boss",
+            Some("boss"),
+            EventKind::Key {
+                member: "ann".into(),
+                public: None,
+            },
+        );
+        let after = l.add("ann", Some("ann2"), submit("y"));
+        let state = l.fold();
+        assert_eq!(
+            refusals(&state),
+            [
+                (old_key_line, Refusal::Signature),
+                (after, Refusal::Signature)
+            ]
+        );
+        assert!(state.ignored[1].reason.contains("revoked"));
+        assert_eq!(state.signing.keys["ann"], KeyState::Revoked);
+        assert_eq!(state.sample("s1").unwrap().revisions.len(), 1);
+    }
+
+    #[test]
+    fn a_vote_counts_only_for_the_mask_it_judged_and_old_votes_still_count() {
+        let mut l = Lines::default();
+        l.add("ann", None, submit("x"));
+        // rev1 judged mask y (another copy's revision 1); rev2's older vote has no mask.
+        let other = l.add("rev1", None, accept(Some("y")));
+        l.add("rev2", None, accept(None));
+        let state = l.fold();
+        assert_eq!(refusals(&state), [(other, Refusal::OtherMask)]);
+        assert!(state.ignored[0].reason.contains("judged mask y"));
+        let flow = state.sample("s1").unwrap();
+        let rev = flow.latest().unwrap();
+        assert_eq!(rev.votes.len(), 1);
+        assert_eq!(rev.other_mask_votes[0].mask, "y");
+        assert_eq!(flow.state, crate::core::sample_state::SampleState::InReview);
+    }
+
+    #[test]
+    fn a_key_registered_for_someone_else_needs_a_maintainer() {
+        let mut l = Lines::default();
+        l.register("eve");
+        let grab = l.add(
+            "eve",
+            Some("eve"),
+            EventKind::Key {
+                member: "ann".into(),
+                public: Some(key_hex(&key("eve").verifying_key())),
+            },
+        );
+        let state = l.fold();
+        assert_eq!(refusals(&state), [(grab, Refusal::Rule)]);
+        assert!(!state.signing.keys.contains_key("ann"));
     }
 }

@@ -11,6 +11,7 @@ use crate::core::{confine, names};
 
 use super::error::WorkflowError;
 use super::event::{EVENT_VERSION, Event, EventKind, GENESIS};
+use super::sign::{self, LineSig};
 
 /// A line that could not be used (or a whole file that was not read), with where it is.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,6 +48,10 @@ pub struct LogCursor {
     /// SHA-256 of the last complete line (what the next line's `prev` must be).
     pub last_hash: String,
     pub last_seq: u64,
+    /// The clock of the last counted line (in a signed log, clocks must increase).
+    pub last_clock: u64,
+    /// A counted line of this log was signed: every later one must be too.
+    pub signed: bool,
     /// The last line was complete but had no newline yet (its writer adds one on open,
     /// or was about to): a `\n` at `offset` belongs to it, not to a new line.
     pub unterminated: bool,
@@ -57,6 +62,8 @@ pub struct LogRead {
     pub events: Vec<Event>,
     /// The line number of each event in `events`.
     pub lines: Vec<usize>,
+    /// The signature of each event's line.
+    pub sigs: Vec<LineSig>,
     /// Counted events whose `prev` or `seq` does not follow the line before (a line was
     /// changed, removed or inserted): `regseg verify` explains; status hints at them.
     pub chain_breaks: Vec<LogProblem>,
@@ -134,6 +141,7 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
     let mut out = LogRead {
         events: Vec::new(),
         lines: Vec::new(),
+        sigs: Vec::new(),
         chain_breaks: Vec::new(),
         problems: Vec::new(),
         cursor: cursor.clone(),
@@ -195,15 +203,36 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
                 "seq {} on line {line_no}: a log's seq runs 1, 2, 3, … and cannot exceed its line number (a hand-made line?); not counted",
                 e.seq
             ))),
+            Ok(e) if e.seq <= out.cursor.last_seq => out.problems.push(problem(format!(
+                "seq {} again (this log's last counted seq is {}): a replayed or duplicated line; not counted",
+                e.seq, out.cursor.last_seq
+            ))),
             Ok(e) => {
+                let sig = sign::split_line(line);
+                if out.cursor.signed && !sig.is_signed() {
+                    out.problems.push(problem(
+                        "an unsigned line after signed ones in this log (regseg signs every line once a log is signed): not counted".into(),
+                    ));
+                    continue;
+                }
+                if (out.cursor.signed || sig.is_signed()) && e.clock <= out.cursor.last_clock {
+                    out.problems.push(problem(format!(
+                        "clock {} does not pass the clock {} of this log's previous line (a writer's clock only grows; a back-dated line?): not counted",
+                        e.clock, out.cursor.last_clock
+                    )));
+                    continue;
+                }
                 if e.prev != prev_hash || e.seq != out.cursor.last_seq + 1 {
                     out.chain_breaks.push(problem(
                         "hash chain or seq broken here (a line was changed, removed or inserted); run `regseg verify`".into(),
                     ));
                 }
-                out.cursor.last_seq = out.cursor.last_seq.max(e.seq);
+                out.cursor.signed |= sig.is_signed();
+                out.cursor.last_seq = e.seq;
+                out.cursor.last_clock = e.clock;
                 out.events.push(e);
                 out.lines.push(line_no);
+                out.sigs.push(sig);
             }
             Err(err) => out.problems.push(problem(format!(
                 "not a valid event ({err}); quarantined, not counted"
@@ -308,15 +337,17 @@ impl LogWriter {
         &self.path
     }
 
-    /// Appends one event with the next seq and the given Lamport clock; returns it once
-    /// it is on disk (fsync'd).
+    /// Appends one event with the next seq and the given Lamport clock, signed with
+    /// `signer` for the project (unsigned without); returns it and its line's signature
+    /// once it is on disk (fsync'd).
     pub fn append(
         &mut self,
         user: &str,
         clock: u64,
         time: String,
         kind: EventKind,
-    ) -> Result<Event, WorkflowError> {
+        signer: Option<(&ed25519_dalek::SigningKey, &[u8; 32])>,
+    ) -> Result<(Event, LineSig), WorkflowError> {
         let event = Event {
             v: EVENT_VERSION,
             user: user.to_string(),
@@ -336,6 +367,13 @@ impl LogWriter {
                 reason: e.to_string(),
             });
         }
+        let (line, sig) = match signer {
+            Some((key, project)) => sign::sign_line(key, project, &line),
+            None => {
+                let sig = sign::split_line(&line);
+                (line, sig)
+            }
+        };
         let mut buf = line.clone();
         buf.push(b'\n');
         // One write of the whole line: a crash leaves at most a torn tail, never a mix.
@@ -347,7 +385,9 @@ impl LogWriter {
         self.cursor.lines += 1;
         self.cursor.last_hash = sha256_hex(&line);
         self.cursor.last_seq = event.seq;
-        Ok(event)
+        self.cursor.last_clock = event.clock;
+        self.cursor.signed |= sig.is_signed();
+        Ok((event, sig))
     }
 
     pub fn cursor(&self) -> &LogCursor {

@@ -4,9 +4,11 @@
 pub mod error;
 pub mod event;
 pub mod fold;
+pub mod keystore;
 pub mod log;
 pub mod notes;
 pub mod rules;
+pub mod sign;
 pub mod state;
 pub mod stats;
 pub mod store;
@@ -14,5 +16,6 @@ pub mod verify;
 
 pub use error::WorkflowError;
 pub use event::{Event, EventKind, Pin, Scribble, Source, Verdict};
-pub use state::{Decision, Revision, SampleFlow, WorkflowState};
+pub use keystore::KeyStore;
+pub use state::{Decision, Refusal, Revision, SampleFlow, WorkflowState};
 pub use store::Workflow;

@@ -7,7 +7,7 @@ use crate::core::sample_state::SampleState;
 
 use super::error::WorkflowError;
 use super::event::{EventKind, Pin, Scribble, Verdict};
-use super::state::WorkflowState;
+use super::state::{KeyState, WorkflowState};
 
 /// How an event that passes the rules lands.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -20,6 +20,9 @@ pub enum Landing {
     ConflictingRevision,
     /// A vote on a revision that lost a race: kept with that revision, not counted.
     VoteOnConflict,
+    /// A vote that judged a mask no revision of that number in this state has (cast in
+    /// another copy of the project): kept with the revision, not counted, reported.
+    OtherMask,
 }
 
 /// Why a new revision of `sample` cannot be submitted in its state, if it cannot.
@@ -138,6 +141,7 @@ pub fn check(
             sample,
             revision,
             of,
+            mask,
             verdict,
             comment,
             ..
@@ -152,7 +156,24 @@ pub fn check(
             let rev = flow
                 .and_then(|f| f.revisions.iter().find(|r| r.number == *revision))
                 .ok_or_else(no_such)?;
-            if let Some(of) = of.as_deref().filter(|of| *of != rev.event) {
+            // The mask the reviewer judged decides which revision the vote is about; the
+            // submit's `user#seq` (`of`) only where older votes lack the mask.
+            if let Some(mask) = mask.as_deref().filter(|m| *m != rev.mask) {
+                let on_conflict = flow.is_some_and(|f| {
+                    f.conflicts
+                        .iter()
+                        .any(|c| c.number == *revision && c.mask == mask)
+                });
+                return Ok(if on_conflict {
+                    Landing::VoteOnConflict
+                } else {
+                    Landing::OtherMask
+                });
+            }
+            if let Some(of) = of
+                .as_deref()
+                .filter(|of| *of != rev.event && mask.is_none())
+            {
                 let on_conflict = flow.is_some_and(|f| {
                     f.conflicts
                         .iter()
@@ -246,6 +267,36 @@ pub fn check(
                 return Err(WorkflowError::BadSettings {
                     panel_size: settings.panel_size,
                     quorum: settings.quorum,
+                });
+            }
+            Ok(Landing::Apply)
+        }
+        EventKind::Key { member, public } => {
+            crate::core::names::check_user(member)?;
+            if !state.roster.contains_key(member) {
+                return Err(WorkflowError::NotAMember {
+                    user: member.clone(),
+                });
+            }
+            if let Some(p) = public
+                && let Err(why) = super::sign::parse_key(p)
+            {
+                return Err(WorkflowError::BadValue {
+                    field: "public key",
+                    why,
+                });
+            }
+            let current = state.signing.keys.get(member);
+            if member != user {
+                need(Role::Maintainer, "register, rotate or revoke another member's key")?;
+            } else if public.is_some() && current == Some(&KeyState::Revoked) {
+                return Err(WorkflowError::KeyRevoked {
+                    user: member.clone(),
+                });
+            } else if public.is_none() && current.is_none() {
+                return Err(WorkflowError::BadValue {
+                    field: "key revocation",
+                    why: format!("{member} has no key to revoke"),
                 });
             }
             Ok(Landing::Apply)

@@ -17,6 +17,16 @@ pub struct VoteRecord {
     pub scribbles: Vec<Scribble>,
     pub time: String,
     pub event: String,
+    /// The mask the vote names (absent in older logs).
+    pub mask: Option<String>,
+}
+
+/// A vote whose mask is not the revision's: what it judged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OtherMaskVote {
+    pub vote: VoteRecord,
+    /// SHA-256 of the mask the reviewer saw.
+    pub mask: String,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -43,6 +53,8 @@ pub struct Revision {
     pub votes: Vec<VoteRecord>,
     /// Votes that came after the round was decided (kept, marked late, not counted).
     pub late_votes: Vec<VoteRecord>,
+    /// Votes on this revision's number that judged another mask (kept, not counted).
+    pub other_mask_votes: Vec<OtherMaskVote>,
     pub decision: Option<Decision>,
 }
 
@@ -119,6 +131,35 @@ impl SampleFlow {
         self.revisions.last()
     }
 
+    /// The conflicting revision a name stands for: its mask's SHA-256 (or a prefix of at
+    /// least 8 hex digits naming one mask), or, where it is unique, its event `user#seq`.
+    pub fn conflict_named(&self, name: &str) -> Result<&Revision, String> {
+        let by_mask: Vec<&Revision> = if name.len() >= 8 {
+            self.conflicts
+                .iter()
+                .filter(|c| c.mask.starts_with(name))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let found: Vec<&Revision> = if by_mask.is_empty() {
+            self.conflicts.iter().filter(|c| c.event == name).collect()
+        } else {
+            by_mask
+        };
+        let masks: std::collections::BTreeSet<&str> =
+            found.iter().map(|c| c.mask.as_str()).collect();
+        match (found.first(), masks.len()) {
+            (None, _) => Err("no conflicting revision by that name".into()),
+            (Some(c), 1) => Ok(c),
+            _ => Err(format!(
+                "{name:?} names {} conflicting revisions; name one by its mask: {}",
+                found.len(),
+                masks.into_iter().collect::<Vec<_>>().join(", ")
+            )),
+        }
+    }
+
     /// The category people chose last, if anyone overrode the suggestion.
     pub fn category_override(&self) -> Option<Category> {
         self.category_changes.last().map(|c| c.to)
@@ -131,11 +172,60 @@ impl Default for SampleFlow {
     }
 }
 
+/// Why the fold did not count an event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refusal {
+    /// It broke a workflow rule (a stale or raced action): worth knowing, nothing forged.
+    Rule,
+    /// Its signature is missing (in a signed project), wrong, or made with a key that is
+    /// not the one the roster held for its user at that point.
+    Signature,
+    /// A vote on a mask that is not the counted revision's (e.g. cast in another copy of
+    /// the project on another revision with the same number).
+    OtherMask,
+}
+
 /// An event the fold did not apply, and why (it broke a rule when it was read).
 #[derive(Clone, Debug, PartialEq)]
 pub struct IgnoredEvent {
+    /// `user#seq`.
     pub event: String,
+    pub user: String,
+    pub seq: u64,
     pub reason: String,
+    pub refusal: Refusal,
+}
+
+/// A user's signing key as the roster holds it at a point of the fold.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum KeyState {
+    Active([u8; 32]),
+    /// Revoked (by its owner or a maintainer): the user's lines are refused until a
+    /// maintainer registers a new key.
+    Revoked,
+}
+
+impl KeyState {
+    pub fn active(&self) -> Option<&[u8; 32]> {
+        match self {
+            KeyState::Active(k) => Some(k),
+            KeyState::Revoked => None,
+        }
+    }
+}
+
+/// What the fold learnt about signatures.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Signing {
+    /// Each member's key now (after every counted `key` event).
+    pub keys: BTreeMap<String, KeyState>,
+    /// The first counted `key` event (`user#seq`): from it on, every line must be signed.
+    pub since: Option<String>,
+    /// Events counted without a signature, before signing started: nothing proves who
+    /// wrote them.
+    pub unsigned: usize,
+    /// Events counted with a verified signature.
+    pub verified: usize,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -145,6 +235,7 @@ pub struct WorkflowState {
     /// Only samples some event touched; the rest are unannotated.
     pub samples: HashMap<String, SampleFlow>,
     pub ignored: Vec<IgnoredEvent>,
+    pub signing: Signing,
     /// The greatest Lamport clock seen.
     pub max_clock: u64,
     pub events: usize,
@@ -157,6 +248,7 @@ impl WorkflowState {
             settings,
             samples: HashMap::new(),
             ignored: Vec::new(),
+            signing: Signing::default(),
             max_clock: 0,
             events: 0,
         }

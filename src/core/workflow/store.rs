@@ -1,9 +1,11 @@
 //! A project's workflow, open for one user: the folded state of every log, and the write
 //! path (mask file first, then one fsync'd event line) through the rules.
 
-use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::fs;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use ed25519_dalek::SigningKey;
 
 use crate::core::category::Category;
 use crate::core::mask::Mask;
@@ -13,12 +15,53 @@ use crate::core::project::{Project, Role, Settings};
 
 use super::error::WorkflowError;
 use super::event::{Event, EventKind, Pin, Scribble, Source, Verdict};
-use super::fold::{apply, fold, sort_events};
+use super::fold::{apply_signed, fold_signed, sort_events};
+use super::keystore::KeyStore;
+use super::sign::{self, LineSig, SigField, Signatures};
 use super::log::{
     CLOCK_SLACK, LogCursor, LogProblem, LogWriter, OpenedLog, log_path, log_user, read_from,
 };
 use super::rules::{self, Landing};
-use super::state::WorkflowState;
+use super::state::{KeyState, Refusal, WorkflowState};
+
+/// Where a counted event's line is, and its signature.
+#[derive(Clone, Debug)]
+struct LineAt {
+    file: PathBuf,
+    line: usize,
+    sig: LineSig,
+}
+
+/// The lines the fold asks about, and the signatures already checked.
+struct LineSigs<'a> {
+    project: &'a [u8; 32],
+    lines: &'a HashMap<String, HashMap<u64, LineAt>>,
+    checked: &'a mut HashSet<([u8; 32], [u8; 32], [u8; 64])>,
+}
+
+impl Signatures for LineSigs<'_> {
+    fn field(&self, user: &str, seq: u64) -> Option<&SigField> {
+        self.lines.get(user)?.get(&seq).map(|l| &l.sig.sig)
+    }
+
+    fn verify(&mut self, user: &str, seq: u64, key: &[u8; 32]) -> Result<(), String> {
+        let line = self
+            .lines
+            .get(user)
+            .and_then(|m| m.get(&seq))
+            .ok_or("the line was not read")?;
+        let SigField::Signed(sig) = &line.sig.sig else {
+            return sign::verify(self.project, &line.sig, key);
+        };
+        let memo = (line.sig.digest, *key, **sig);
+        if self.checked.contains(&memo) {
+            return Ok(());
+        }
+        sign::verify(self.project, &line.sig, key)?;
+        self.checked.insert(memo);
+        Ok(())
+    }
+}
 
 pub struct Workflow {
     events_dir: PathBuf,
@@ -41,12 +84,32 @@ pub struct Workflow {
     sizes: HashMap<String, [u32; 2]>,
     user: Option<String>,
     writer: Option<LogWriter>,
+    /// What this project's lines are signed for (`sign::project_id`).
+    project_id: [u8; 32],
+    /// Where the user's secret keys are.
+    keys: KeyStore,
+    /// The key the user signs with, once known (at the first write).
+    signer: Option<SigningKey>,
+    /// Every counted event's line, by user and seq.
+    lines: HashMap<String, HashMap<u64, LineAt>>,
+    /// Signatures already verified (line digest, key, signature).
+    checked: HashSet<([u8; 32], [u8; 32], [u8; 64])>,
 }
 
 impl Workflow {
     /// Opens the project's workflow. With a user, takes that user's log lock; if another
     /// process holds it, the workflow opens read-only ([`Workflow::read_only`] says why).
     pub fn open(project: &Project, user: Option<&str>) -> Result<Workflow, WorkflowError> {
+        Workflow::open_with_keys(project, user, KeyStore::default_location())
+    }
+
+    /// [`open`](Self::open), with the user's secret keys in `keys` (tests, several
+    /// identities on one machine) instead of the data home's.
+    pub fn open_with_keys(
+        project: &Project,
+        user: Option<&str>,
+        keys: KeyStore,
+    ) -> Result<Workflow, WorkflowError> {
         let events_dir = project.events_dir();
         let initial_roster: BTreeMap<String, BTreeSet<Role>> = project
             .file
@@ -79,6 +142,11 @@ impl Workflow {
                 .collect(),
             user: user.map(str::to_string),
             writer: None,
+            project_id: sign::project_id(&project.file.name, &project.file.created),
+            keys,
+            signer: None,
+            lines: HashMap::new(),
+            checked: HashSet::new(),
         };
         wf.refresh()?;
         // Only a roster member gets a log (and its lock); others stay readers. A name
@@ -139,10 +207,23 @@ impl Workflow {
                 self.chain_breaks.len()
             ));
         }
-        if !self.state.ignored.is_empty() {
+        let refused = |r: Refusal| self.state.ignored.iter().filter(|i| i.refusal == r).count();
+        if refused(Refusal::Signature) > 0 {
+            parts.push(format!(
+                "{} event(s) refused: signature missing, wrong or made with another user's key",
+                refused(Refusal::Signature)
+            ));
+        }
+        if refused(Refusal::OtherMask) > 0 {
+            parts.push(format!(
+                "{} vote(s) not counted: they judged another mask than the counted revision's",
+                refused(Refusal::OtherMask)
+            ));
+        }
+        if refused(Refusal::Rule) > 0 {
             parts.push(format!(
                 "{} event(s) refused by the rules",
-                self.state.ignored.len()
+                refused(Refusal::Rule)
             ));
         }
         (!parts.is_empty()).then(|| {
@@ -254,7 +335,7 @@ impl Workflow {
             }
             self.cursors.insert(path.clone(), read.cursor);
             self.chain_breaks.extend(read.chain_breaks);
-            for (e, line) in read.events.into_iter().zip(read.lines) {
+            for ((e, line), sig) in read.events.into_iter().zip(read.lines).zip(read.sigs) {
                 if e.clock > clock_limit {
                     self.problems.push(LogProblem {
                         file: path.clone(),
@@ -267,6 +348,14 @@ impl Workflow {
                     });
                     continue;
                 }
+                self.lines.entry(e.user.clone()).or_default().insert(
+                    e.seq,
+                    LineAt {
+                        file: path.clone(),
+                        line,
+                        sig,
+                    },
+                );
                 fresh.push(e);
             }
         }
@@ -280,8 +369,13 @@ impl Workflow {
             (Some(last), Some(first)) => first.order_key() > last.order_key(),
             _ => true,
         };
+        let mut sigs = LineSigs {
+            project: &self.project_id,
+            lines: &self.lines,
+            checked: &mut self.checked,
+        };
         if appends_at_end {
-            fold(&mut self.state, &is_known, &fresh);
+            fold_signed(&mut self.state, &is_known, &fresh, &mut sigs);
             self.events.extend(fresh);
         } else {
             // Someone's events belong before ours in the order: fold everything again.
@@ -289,24 +383,156 @@ impl Workflow {
             sort_events(&mut self.events);
             self.state =
                 WorkflowState::new(self.initial_roster.clone(), self.initial_settings.clone());
-            fold(&mut self.state, &is_known, &self.events);
+            fold_signed(&mut self.state, &is_known, &self.events, &mut sigs);
         }
         Ok(())
     }
 
-    /// The write path: refresh, check the rules, append, fold.
+    /// Where `user`'s counted event `seq` is: its log and line.
+    pub fn line_of(&self, user: &str, seq: u64) -> Option<(&Path, usize)> {
+        let l = self.lines.get(user)?.get(&seq)?;
+        Some((l.file.as_path(), l.line))
+    }
+
+    /// The key `user` signs with in this project: the one the roster holds for them (its
+    /// secret from the key store), or, where they have none yet, the store's current key
+    /// (made now if there is none), which a `key` event registers before their next event.
+    /// `Ok(true)`: that registration is still to be written.
+    fn ensure_signer(&mut self, user: &str) -> Result<bool, WorkflowError> {
+        match self.state.signing.keys.get(user) {
+            Some(KeyState::Revoked) => Err(WorkflowError::KeyRevoked { user: user.into() }),
+            Some(KeyState::Active(k)) => {
+                let k = *k;
+                if self.signer.as_ref().map(|s| s.verifying_key().to_bytes()) != Some(k) {
+                    self.signer = Some(self.keys.find(user, &k)?.ok_or_else(|| {
+                        let ours = self
+                            .keys
+                            .keys(user)
+                            .ok()
+                            .and_then(|ks| ks.into_iter().find(|(_, r)| !r))
+                            .map(|(s, _)| sign::key_hex(&s.verifying_key()))
+                            .unwrap_or_else(|| "(none yet)".into());
+                        WorkflowError::ForeignKey {
+                            user: user.into(),
+                            registered: sign::fingerprint(&k),
+                            ours,
+                            dir: self.keys.dir().join(user),
+                        }
+                    })?);
+                }
+                Ok(false)
+            }
+            None => {
+                self.signer = Some(self.keys.current_or_new(user)?);
+                Ok(true)
+            }
+        }
+    }
+
+    /// The public key (hex) this user signs with here, making one if there is none.
+    pub fn signing_key_hex(&mut self) -> Result<String, WorkflowError> {
+        let user = self.user.clone().ok_or(WorkflowError::NoUser)?;
+        self.ensure_signer(&user)?;
+        Ok(self
+            .signer
+            .as_ref()
+            .map(|s| sign::key_hex(&s.verifying_key()))
+            .unwrap_or_default())
+    }
+
+    /// One line for people when events were refused for their signature or for judging
+    /// another mask (what the app's status bar says on opening); `None` otherwise.
+    pub fn untrusted_hint(&self) -> Option<String> {
+        let n = self
+            .state
+            .ignored
+            .iter()
+            .filter(|i| i.refusal != Refusal::Rule)
+            .count();
+        (n > 0).then(|| {
+            format!(
+                "{n} event(s) not counted: a missing, wrong or foreign signature, or a vote on another mask; run `regseg verify` for each with its file and line"
+            )
+        })
+    }
+
+    /// One line for people about signatures: how much of the history nothing proves
+    /// (unsigned lines from before signing), or `None` when every counted line is signed.
+    pub fn signing_note(&self) -> Option<String> {
+        let s = &self.state.signing;
+        if s.unsigned == 0 {
+            return None;
+        }
+        Some(match &s.since {
+            None => format!(
+                "unsigned project: its {} event(s) carry no signature (written before regseg signed events), so nothing proves who wrote them; signing starts with the next event",
+                s.unsigned
+            ),
+            Some(since) => format!(
+                "{} unsigned event(s) from before signing started (at {since}) are unverified; {} signed event(s) verified",
+                s.unsigned, s.verified
+            ),
+        })
+    }
+
+    /// The write path: refresh, check the rules, register the user's key if the roster
+    /// has none for them, append (signed), fold.
     fn write(&mut self, kind: EventKind) -> Result<Event, WorkflowError> {
         if let Some(why) = self.read_only() {
             return Err(why);
         }
         self.refresh()?;
         let user = self.user.clone().ok_or(WorkflowError::NoUser)?;
+        if self.ensure_signer(&user)? {
+            // Ask the rules first: a refused action writes nothing, not even the key.
+            let known = &self.known;
+            let is_known = |t: &str| known.contains_key(t);
+            if rules::check(&self.state, &is_known, &user, &kind)? != Landing::Apply {
+                // Late, raced or conflicting: `write_one` says why, writing nothing.
+                return self.write_one(&user, kind);
+            }
+            let public = self
+                .signer
+                .as_ref()
+                .map(|s| sign::key_hex(&s.verifying_key()));
+            let registers_itself = matches!(&kind, EventKind::Key { member, public: p } if *member == user && *p == public);
+            if registers_itself {
+                return self.write_one(&user, kind);
+            }
+            self.write_one(
+                &user,
+                EventKind::Key {
+                    member: user.clone(),
+                    public,
+                },
+            )?;
+        }
+        self.write_one(&user, kind)
+    }
+
+    /// Appends one event signed with the current signer, after the rules.
+    fn write_one(&mut self, user: &str, kind: EventKind) -> Result<Event, WorkflowError> {
+        let user = user.to_string();
         let known = &self.known;
         let is_known = |t: &str| known.contains_key(t);
         match rules::check(&self.state, &is_known, &user, &kind)? {
             Landing::Apply => {}
             Landing::LateVote | Landing::VoteOnConflict => {
                 return Err(late_vote_error(&self.state, &kind));
+            }
+            Landing::OtherMask => {
+                // `vote_marked` names the mask it sees, so only a caller's own event can
+                // name another.
+                let EventKind::Vote {
+                    sample, revision, ..
+                } = &kind
+                else {
+                    unreachable!("only votes judge masks")
+                };
+                return Err(WorkflowError::NoSuchRevision {
+                    sample: sample.clone(),
+                    revision: *revision,
+                });
             }
             Landing::ConflictingRevision => {
                 let EventKind::Submit {
@@ -334,10 +560,24 @@ impl Workflow {
                 })?;
         let time = chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true);
         let writer = self.writer.as_mut().ok_or(WorkflowError::NoUser)?;
-        let event = writer.append(&user, clock, time, kind)?;
+        let signer = self.signer.as_ref().map(|k| (k, &self.project_id));
+        let (event, sig) = writer.append(&user, clock, time, kind, signer)?;
         self.cursors
             .insert(writer.path().to_path_buf(), writer.cursor().clone());
-        apply(&mut self.state, &is_known, &event);
+        self.lines.entry(user.clone()).or_default().insert(
+            event.seq,
+            LineAt {
+                file: writer.path().to_path_buf(),
+                line: writer.cursor().lines,
+                sig,
+            },
+        );
+        let mut sigs = LineSigs {
+            project: &self.project_id,
+            lines: &self.lines,
+            checked: &mut self.checked,
+        };
+        apply_signed(&mut self.state, &is_known, &event, &mut sigs);
         self.events.push(event.clone());
         Ok(event)
     }
@@ -435,7 +675,9 @@ impl Workflow {
     }
 
     /// Submits a conflicting revision's mask (one that lost a race) as the next revision,
-    /// by the current user, when the sample accepts a submit again.
+    /// by the current user, when the sample accepts a submit again. The conflict is named
+    /// by its mask's SHA-256 (or a unique prefix of 8 or more hex digits), or by its
+    /// submit event `user#seq` where only one conflict has it.
     pub fn adopt_conflict(
         &mut self,
         sample: &str,
@@ -444,11 +686,12 @@ impl Workflow {
         let conflict = self
             .state
             .sample(sample)
-            .and_then(|f| f.conflicts.iter().find(|c| c.event == conflict_event))
-            .cloned()
-            .ok_or_else(|| WorkflowError::NoSuchConflict {
+            .ok_or_else(|| "no conflicting revision by that name".to_string())
+            .and_then(|f| f.conflict_named(conflict_event).cloned())
+            .map_err(|why| WorkflowError::NoSuchConflict {
                 sample: sample.into(),
                 event: conflict_event.into(),
+                why,
             })?;
         self.submit_stored(
             sample,
@@ -483,15 +726,18 @@ impl Workflow {
     ) -> Result<Event, WorkflowError> {
         self.check_on_image(sample, pins.iter().chain(scribbles.iter().flatten()))?;
         // Name the submit seen, so a race with another revision cannot redirect the vote.
-        let of = self
+        let seen = self
             .state
             .sample(sample)
-            .and_then(|f| f.revisions.iter().find(|r| r.number == revision))
-            .map(|r| r.event.clone());
+            .and_then(|f| f.revisions.iter().find(|r| r.number == revision));
+        let of = seen.map(|r| r.event.clone());
+        // And the mask judged: a vote counts only for a revision with this mask.
+        let mask = seen.map(|r| r.mask.clone());
         self.write(EventKind::Vote {
             sample: sample.into(),
             revision,
             of,
+            mask,
             verdict,
             comment: comment.into(),
             pins,
@@ -532,6 +778,52 @@ impl Workflow {
 
     pub fn set_settings(&mut self, settings: Settings) -> Result<Event, WorkflowError> {
         self.write(EventKind::Settings { settings })
+    }
+
+    /// Rotates the user's signing key: a new key is made and stored, a `key` event
+    /// signed by the old key registers it, and the old key is kept as retired.
+    pub fn rotate_key(&mut self) -> Result<Event, WorkflowError> {
+        if let Some(why) = self.read_only() {
+            return Err(why);
+        }
+        self.refresh()?;
+        let user = self.user.clone().ok_or(WorkflowError::NoUser)?;
+        if self.ensure_signer(&user)? {
+            // No key registered yet: register one first, then rotate it.
+            self.write(EventKind::Key {
+                member: user.clone(),
+                public: self
+                    .signer
+                    .as_ref()
+                    .map(|s| sign::key_hex(&s.verifying_key())),
+            })?;
+        }
+        let old = self
+            .signer
+            .as_ref()
+            .map(|s| s.verifying_key().to_bytes())
+            .ok_or(WorkflowError::NoUser)?;
+        let new = sign::generate().map_err(|why| WorkflowError::io(self.keys.dir(), why))?;
+        self.keys.store(&user, &new)?;
+        let event = self.write_one(
+            &user,
+            EventKind::Key {
+                member: user.clone(),
+                public: Some(sign::key_hex(&new.verifying_key())),
+            },
+        )?;
+        self.keys.retire(&user, &old)?;
+        self.signer = Some(new);
+        Ok(event)
+    }
+
+    /// Registers (`Some(hex)`) or revokes (`None`) a member's key: the member's own
+    /// revocation, or a maintainer's act for anyone.
+    pub fn set_key(&mut self, member: &str, public: Option<&str>) -> Result<Event, WorkflowError> {
+        self.write(EventKind::Key {
+            member: member.into(),
+            public: public.map(str::to_string),
+        })
     }
 
     pub fn comment(

@@ -13,6 +13,8 @@ use crate::core::project::Project;
 
 use super::event::{EVENT_VERSION, Event, EventKind, GENESIS};
 use super::log::{CLOCK_SLACK, log_user, quarantine_path};
+use super::sign;
+use super::state::Refusal;
 use super::store::Workflow;
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -141,6 +143,10 @@ pub fn verify(project: &Project) -> VerifyReport {
             .collect();
         let mut prev_hash = GENESIS.to_string();
         let mut expected_seq = 1u64;
+        // Once a log has a signed line, every later line must be signed, with a clock
+        // above the one before.
+        let mut signed_log = false;
+        let mut last_clock = 0u64;
         let mut start = 0usize;
         let mut line_no = 0usize;
         let mut crlf = 0usize;
@@ -243,6 +249,26 @@ pub fn verify(project: &Project) -> VerifyReport {
                             "hash chain broken: prev does not match the previous line (a line was changed, removed or inserted)",
                         ));
                     }
+                    let signed = sign::split_line(line).is_signed();
+                    if signed_log && !signed {
+                        report.breaks.push(finding(
+                            path,
+                            Some(line_no),
+                            "an unsigned line after signed ones (a line added by hand or by an older regseg?): not counted",
+                        ));
+                    } else if (signed_log || signed) && ev.clock <= last_clock {
+                        report.breaks.push(finding(
+                            path,
+                            Some(line_no),
+                            format!(
+                                "clock {} does not pass the previous line's {last_clock} (a back-dated line?): not counted",
+                                ev.clock
+                            ),
+                        ));
+                    } else {
+                        signed_log |= signed;
+                        last_clock = ev.clock;
+                    }
                     if ev.seq <= line_no as u64 {
                         expected_seq = ev.seq.saturating_add(1);
                     }
@@ -308,11 +334,24 @@ pub fn verify(project: &Project) -> VerifyReport {
     }
     if let Ok(wf) = Workflow::open(project, None) {
         for ig in &wf.state().ignored {
-            report.warnings.push(finding(
-                &dir,
-                None,
+            let (file, line) = match wf.line_of(&ig.user, ig.seq) {
+                Some((f, l)) => (f.to_path_buf(), Some(l)),
+                None => (dir.clone(), None),
+            };
+            let f = finding(
+                &file,
+                line,
                 format!("event {} does not count: {}", ig.event, ig.reason),
-            ));
+            );
+            // A bad signature or a vote on a mask nobody here submitted is data that
+            // cannot be trusted; a rule refusal is a stale or raced action.
+            match ig.refusal {
+                Refusal::Signature | Refusal::OtherMask => report.breaks.push(f),
+                Refusal::Rule => report.warnings.push(f),
+            }
+        }
+        if let Some(note) = wf.signing_note() {
+            report.warnings.push(finding(&dir, None, note));
         }
     }
     report
