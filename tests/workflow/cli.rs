@@ -167,8 +167,8 @@ fn a_scripted_team_reviews_imported_masks() {
     let v = ok(&regseg(&["verify", &p]));
     assert!(v.contains("no breaks"), "{v}");
 
-    // Change r1's first vote (accept -> send_back): the next line's chain breaks; verify
-    // names the file and line, exit code 1.
+    // Change r1's first vote (line 2, after r1's key; accept -> send_back): its signature
+    // fails and the next line's chain breaks; verify names the files and lines, exit 1.
     let log = Path::new(&p).join("events/r1.jsonl");
     let text = fs::read_to_string(&log).unwrap();
     fs::write(
@@ -180,7 +180,11 @@ fn a_scripted_team_reviews_imported_masks() {
     assert_eq!(out.status.code(), Some(1));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
-        stdout.contains("r1.jsonl: line 2: hash chain broken"),
+        stdout.contains("r1.jsonl: line 3: hash chain broken"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("r1.jsonl: line 2: event r1#2 does not count: the signature does not match"),
         "{stdout}"
     );
 }

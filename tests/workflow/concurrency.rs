@@ -355,7 +355,13 @@ fn two_processes_write_at_once_and_nothing_is_lost() {
     let wf =
         Workflow::open(&project, Some("ann")).expect("ann writes again once the writer is gone");
     assert!(wf.read_only().is_none());
-    let present: HashMap<String, String> = wf.events().iter().map(describe).collect();
+    // Each writer's key registration is written with its first event, unacknowledged.
+    let present: HashMap<String, String> = wf
+        .events()
+        .iter()
+        .filter(|e| e.kind.name() != "key")
+        .map(describe)
+        .collect();
     let acked: Vec<&(String, String)> = heard_ann
         .acks
         .iter()
@@ -383,7 +389,7 @@ fn two_processes_write_at_once_and_nothing_is_lost() {
         "{}",
         report.to_text()
     );
-    assert_eq!(report.events, acked.len());
+    assert_eq!(report.events, wf.events().len(), "acknowledged events and keys");
 
     // Lamport order: each log's clocks rise with its seqs, and every event comes after
     // what its writer had seen: a vote after the submit it judges, a resubmit after the

@@ -493,14 +493,14 @@ fn a_torn_last_line_is_quarantined_and_the_log_goes_on() {
     }
     let log = log_of(&root, "ann");
     let whole = fs::read(&log).expect("read log");
-    assert_eq!(whole.iter().filter(|&&b| b == b'\n').count(), 3);
+    assert_eq!(whole.iter().filter(|&&b| b == b'\n').count(), 4, "key + 3 submits");
     let last_line = whole[..whole.len() - 1]
         .rsplit(|&b| b == b'\n')
         .next()
         .expect("a line")
         .to_vec();
     let tail =
-        br#"{"v":1,"user":"ann","seq":4,"clock":5,"time":"2026-12-13T10:00:00.000Z","prev":"#;
+        br#"{"v":1,"user":"ann","seq":5,"clock":8,"time":"2026-12-13T10:00:00.000Z","prev":"#;
     fs::OpenOptions::new()
         .append(true)
         .open(&log)
@@ -513,30 +513,30 @@ fn a_torn_last_line_is_quarantined_and_the_log_goes_on() {
     let torn = torn_warnings(&report);
     assert_eq!(torn.len(), 1, "{}", report.to_text());
     assert!(
-        torn[0].contains("ann.jsonl") && torn[0].contains("line 4"),
+        torn[0].contains("ann.jsonl") && torn[0].contains("line 5"),
         "{}",
         torn[0]
     );
     assert!(torn[0].contains("quarantined"), "{}", torn[0]);
-    assert_eq!(report.events, 5);
+    assert_eq!(report.events, 8, "5 events and 3 keys");
 
     // Someone else reading (or another user writing) counts every complete line and
     // leaves the tail alone: it may be a write in progress.
     let reader = Workflow::open(&project, None).expect("open read-only");
-    assert_eq!(reader.events().len(), 5);
+    assert_eq!(reader.events().len(), 8);
     assert_eq!(reader.state().state_of(&token(0)), SampleState::Accepted);
     assert_eq!(reader.state().state_of(&token(2)), SampleState::InReview);
     assert_eq!(reader.problems().len(), 1);
     assert!(reader.problems()[0].torn);
     drop(reader);
     let other = Workflow::open(&project, Some("rev3")).expect("open rev3");
-    assert_eq!(other.events().len(), 5);
+    assert_eq!(other.events().len(), 8);
     drop(other);
     assert!(fs::read(&log).expect("read log").ends_with(tail));
     assert!(!quarantine_path(&log).exists());
 
     // Its own user opening it: the tail goes to quarantine and is cut off at the last
-    // newline; the three complete events still count.
+    // newline; the four complete events (her key and three submits) still count.
     let mut ann = Workflow::open(&project, Some("ann")).expect("reopen ann");
     assert!(ann.read_only().is_none());
     assert_eq!(fs::read(&log).expect("read log"), whole);
@@ -546,7 +546,7 @@ fn a_torn_last_line_is_quarantined_and_the_log_goes_on() {
         fs::read(quarantine_path(&log)).expect("quarantine file"),
         quarantined
     );
-    assert_eq!(ann.events().iter().filter(|e| e.user == "ann").count(), 3);
+    assert_eq!(ann.events().iter().filter(|e| e.user == "ann").count(), 4);
     assert!(ann.problems().is_empty(), "{:?}", ann.problems());
 
     // The next write gets the next seq and chains to the last complete line.
@@ -559,7 +559,7 @@ fn a_torn_last_line_is_quarantined_and_the_log_goes_on() {
             3.0,
         )
         .expect("submit after the crash");
-    assert_eq!(e.seq, 4);
+    assert_eq!(e.seq, 5);
     assert_eq!(e.prev, sha256_hex(&last_line));
     assert!(matches!(e.kind, EventKind::Submit { revision: 1, .. }));
     drop(ann);
@@ -567,7 +567,7 @@ fn a_torn_last_line_is_quarantined_and_the_log_goes_on() {
     let report = verify(&project);
     assert!(report.breaks.is_empty(), "{}", report.to_text());
     assert!(torn_warnings(&report).is_empty(), "{}", report.to_text());
-    assert_eq!(report.events, 6);
+    assert_eq!(report.events, 9);
     assert_eq!(report.warnings.len(), 1, "{}", report.to_text());
     assert!(
         report.warnings[0]
@@ -577,7 +577,7 @@ fn a_torn_last_line_is_quarantined_and_the_log_goes_on() {
 
     // Reopening again quarantines nothing twice and changes nothing.
     let ann = Workflow::open(&project, Some("ann")).expect("open ann again");
-    assert_eq!(ann.events().len(), 6);
+    assert_eq!(ann.events().len(), 9);
     assert_eq!(ann.state().state_of(&token(3)), SampleState::InReview);
     assert_eq!(
         fs::read(quarantine_path(&log)).expect("quarantine file"),

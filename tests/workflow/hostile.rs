@@ -351,7 +351,7 @@ fn absurd_clocks_and_seqs_are_breaks_and_writers_go_on() {
         "{text}"
     );
     assert!(
-        text.contains("ann.jsonl: line 2: seq 18446744073709551615"),
+        text.contains("ann.jsonl: line 3: seq 18446744073709551615"),
         "{text}"
     );
     // Every later write is made and counted.
@@ -405,7 +405,7 @@ fn a_complete_last_line_without_its_newline_is_kept() {
                 .unwrap()
         })
         .collect();
-    assert_eq!(seqs, [1, 2]);
+    assert_eq!(seqs, [1, 2, 3], "ann's key, s0, s1");
     let v = ok(&regseg(&["verify", f.p()]));
     assert!(v.contains("no breaks"), "{v}");
 }
@@ -706,25 +706,29 @@ fn status_and_history_hint_at_breaks_and_refused_events() {
     ]));
     let st = ok(&regseg(&["status", f.p()]));
     assert!(!st.contains("regseg verify"), "clean: {st}");
-    // A hand-written vote the rules refuse (r1 voted already).
+    // A hand-written vote (r1 voted already): unsigned in a signed log, it is not counted.
     let log = f.log("ann");
     let r1 = fs::read_to_string(f.log("r1")).unwrap();
     let last = sha256_hex(r1.trim_end().as_bytes());
     let vote = r#""kind":"vote","sample":"s0","revision":1,"verdict":"accept""#;
     fs::write(
         f.log("r1"),
-        r1.clone() + &event_line("r1", 2, 9, &last, vote) + "\n",
+        r1.clone() + &event_line("r1", 3, 9, &last, vote) + "\n",
     )
     .unwrap();
     let st = ok(&regseg(&["status", f.p()]));
-    assert!(st.contains("1 event(s) refused by the rules"), "{st}");
+    assert!(
+        st.contains("r1.jsonl: line 3: an unsigned line after signed ones"),
+        "{st}"
+    );
+    assert!(st.contains("1 log line(s) or file(s) not counted"), "{st}");
     let h = ok(&regseg(&["history", f.p(), "s0"]));
-    assert!(h.contains("[not counted: r1 already voted"), "{h}");
     assert!(h.contains("regseg verify"), "{h}");
     // A changed line in the middle of a log: a chain break.
     ok(&f.submit("ann", "s1"));
     let text = fs::read_to_string(&log).unwrap();
-    let first = text.lines().next().unwrap();
+    // (Line 1 is ann's key; line 2 her submit of s0.)
+    let first = text.lines().nth(1).unwrap();
     let changed = first.replace("\"s0\"", "\"s1\"");
     fs::write(&log, text.replacen(first, &changed, 1)).unwrap();
     let st = ok(&regseg(&["status", f.p()]));

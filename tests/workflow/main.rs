@@ -12,5 +12,6 @@ mod crash;
 mod hostile;
 mod property;
 mod rules;
+mod mask_votes;
 mod signatures;
 mod sync;

@@ -24,7 +24,11 @@ use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::event::GENESIS;
 use regseg::core::workflow::fold::{fold, sort_events};
 use regseg::core::workflow::verify::verify;
-use regseg::core::workflow::{Event, Pin, Source, Verdict, Workflow, WorkflowState};
+use regseg::core::workflow::sign;
+use regseg::core::workflow::state::KeyState;
+use regseg::core::workflow::{
+    Event, KeyStore, Pin, Source, Verdict, Workflow, WorkflowState,
+};
 
 use crate::common;
 use regseg::core::rng::Rng;
@@ -316,15 +320,31 @@ fn skew(logs: &mut [(String, Vec<Event>)], rng: &mut Rng) {
     }
 }
 
-/// Writes logs as their users' machines would have (each line chained to the previous).
-fn write_logs(root: &Path, logs: &[(String, Vec<Event>)]) {
+/// Writes logs as their users' machines would have (each line chained to the previous,
+/// signed by its user's key as `keys` registers it, for `project`).
+fn write_logs(
+    project: &Project,
+    logs: &[(String, Vec<Event>)],
+    keys: &BTreeMap<String, KeyState>,
+) {
+    let root = project.root();
+    let id = sign::project_id(&project.file.name, &project.file.created);
     for (user, events) in logs {
+        let secret = keys.get(user).and_then(KeyState::active).map(|k| {
+            KeyStore::default_location()
+                .find(user, k)
+                .expect("key store")
+                .expect("the user's secret")
+        });
         let mut prev = GENESIS.to_string();
         let mut bytes = Vec::new();
         for e in events {
             let mut e = e.clone();
             e.prev = prev;
-            let line = serde_json::to_vec(&e).expect("serialise");
+            let mut line = serde_json::to_vec(&e).expect("serialise");
+            if let Some(k) = &secret {
+                line = sign::sign_line(k, &id, &line).0;
+            }
             prev = sha256_hex(&line);
             bytes.extend_from_slice(&line);
             bytes.push(b'\n');
@@ -407,7 +427,7 @@ fn run_case(script: &Script) -> Result<(), TestCaseError> {
     let root_c = dir.path().join("c");
     let project_c = Project::create(&root_c, project_file(), &samples).expect("create c");
     copy_missing(&root_a.join("masks"), &root_c.join("masks"));
-    write_logs(&root_c, &skewed);
+    write_logs(&project_c, &skewed, &state.signing.keys);
     let reopened = Workflow::open(&project_c, None).expect("open c");
     prop_assert_eq!(without_times(reopened.state()), without_times(&state));
     prop_assert_eq!(reopened.state(), &folded);

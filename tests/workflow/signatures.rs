@@ -183,10 +183,10 @@ pub fn mask(seed: u32) -> Mask {
 /// What people see of a project: samples, roster, settings, keys.
 #[derive(Debug, PartialEq)]
 pub struct Seen {
-    samples: BTreeMap<String, SampleFlow>,
-    roster: BTreeMap<String, BTreeSet<Role>>,
-    settings: Settings,
-    keys: BTreeMap<String, KeyState>,
+    pub samples: BTreeMap<String, SampleFlow>,
+    pub roster: BTreeMap<String, BTreeSet<Role>>,
+    pub settings: Settings,
+    pub keys: BTreeMap<String, KeyState>,
 }
 
 pub fn seen(wf: &Workflow) -> Seen {
@@ -444,30 +444,35 @@ fn a_replayed_line_does_not_count() {
 fn a_removed_middle_line_is_reported_where_the_log_breaks() {
     let team = Team::new();
     work(&team);
-    let before = team.reader();
     let mut lines = team.lines("ann");
     // Line 3 is ann's comment on s1 (1: key, 2: submit s1, 3: comment, 4: submit s2).
     assert!(String::from_utf8_lossy(&lines[2]).contains(r#""kind":"comment""#));
+    // What the project is with ann's log cut where the line is removed.
+    let cut = team.dir.path().join("cut");
+    copy_tree(&team.root, &cut);
+    let prefix = lines[..2].iter().fold(Vec::new(), |mut b, l| {
+        b.extend_from_slice(l);
+        b.push(b'\n');
+        b
+    });
+    fs::write(cut.join("events/ann.jsonl"), prefix).unwrap();
+    let without = seen(&Workflow::open(&Project::open(&cut).unwrap(), None).unwrap());
     lines.remove(2);
     team.write_lines("ann", &lines);
 
+    // A line's seq never passes its line number: from the gap on, ann's log does not
+    // count, so the state is one that existed (her log up to the gap), never a mix.
     let wf = team.reader();
-    // Every other event still counts, signed; only the removed one is gone.
-    assert_eq!(wf.events().len(), before.events().len() - 1);
-    assert!(wf.state().ignored.is_empty(), "{:?}", wf.state().ignored);
-    let mut expected = seen(&before);
-    expected.samples.get_mut("s1").unwrap().comments.clear();
-    let got = seen(&wf);
-    expected.samples.get_mut("s1").unwrap().history.retain(|h| h != "ann#3");
-    assert_eq!(got, expected);
-    let chain: Vec<String> = wf.chain_breaks().iter().map(|p| p.to_string()).collect();
+    assert_eq!(seen(&wf), without);
+    assert_eq!(wf.state().state_of("s2"), SampleState::Unannotated);
+    let problems: Vec<String> = wf.problems().iter().map(|p| p.to_string()).collect();
     assert!(
-        chain.iter().any(|c| c.contains("ann.jsonl: line 3")),
-        "{chain:?}"
+        problems.iter().any(|p| p.contains("ann.jsonl: line 3: seq 4")),
+        "{problems:#?}"
     );
-    assert_reported(&team, "ann.jsonl: line 3", "seq 4 where 3 was expected");
+    assert_reported(&team, "ann.jsonl: line 3", "seq 4 cannot be on line 3");
     assert_reported(&team, "ann.jsonl: line 3", "hash chain broken");
-    assert!(status_text(&team).contains("hash-chain break"));
+    assert!(status_text(&team).contains("ann.jsonl: line 3"));
 }
 
 #[test]

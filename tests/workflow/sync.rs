@@ -204,8 +204,10 @@ fn diverged_copies_merge_by_copying_files_and_show_both_sides_work() {
         .expect("open B")
         .events()
         .to_vec();
-    assert_eq!(before_a.len(), 3 + 10);
-    assert_eq!(before_b.len(), 3 + 8);
+    // Each writer's first event in a copy follows its key registration: ann, rev1 and
+    // rev3 in the base, rev2 in A, bob, rev4 and boss in B.
+    assert_eq!(before_a.len(), 3 + 10 + 4);
+    assert_eq!(before_b.len(), 3 + 8 + 6);
 
     // The merge: copy what each side lacks.
     assert!(merge_into(&root_b, &root_a) > 0);
@@ -230,7 +232,7 @@ fn diverged_copies_merge_by_copying_files_and_show_both_sides_work() {
     let all: BTreeSet<String> = ids(&before_a).union(&ids(&before_b)).cloned().collect();
     assert_eq!(ids(merged_a.events()), all);
     assert_eq!(merged_a.events().len(), all.len());
-    assert_eq!(all.len(), 3 + 10 + 8);
+    assert_eq!(all.len(), 3 + 10 + 8 + 7);
 
     // Both sides' work shows.
     let state = merged_a.state();

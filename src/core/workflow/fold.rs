@@ -5,7 +5,7 @@ use crate::core::sample_state::SampleState;
 
 use super::event::{Event, EventKind};
 use super::rules::{self, Landing};
-use super::sign::{self, SigField, Signatures, Unsigned, fingerprint};
+use super::sign::{self, SigField, Signatures, Bare, fingerprint};
 use super::state::{
     CategoryChange, CommentRecord, Decision, IgnoredEvent, KeyState, OtherMaskVote, Refusal,
     Reopening, Revision, VoteRecord, WorkflowState,
@@ -16,13 +16,14 @@ pub fn sort_events(events: &mut [Event]) {
     events.sort_by(|a, b| a.order_key().cmp(&b.order_key()));
 }
 
-/// Folds bare events (already in the total order, no lines, so none signed) onto `state`.
+/// Folds bare events (already in the total order; no lines, so their signatures are
+/// taken as checked) onto `state`.
 pub fn fold<'a>(
     state: &mut WorkflowState,
     known: &dyn Fn(&str) -> bool,
     events: impl IntoIterator<Item = &'a Event>,
 ) {
-    fold_signed(state, known, events, &mut Unsigned)
+    fold_signed(state, known, events, &mut Bare)
 }
 
 /// Folds events (already in the total order) onto `state`, asking `sigs` about the
@@ -38,23 +39,34 @@ pub fn fold_signed<'a>(
     }
 }
 
-/// Applies one bare (unsigned) event; see [`apply_signed`].
+/// Applies one bare event (signature taken as checked); see [`apply_signed`].
 pub fn apply(state: &mut WorkflowState, known: &dyn Fn(&str) -> bool, e: &Event) {
-    apply_signed(state, known, e, &mut Unsigned)
+    apply_signed(state, known, e, &mut Bare)
 }
 
 /// Whether `e`'s line was made by the key the roster holds for its user at this point
-/// (`Ok(true)`), is an unsigned line from before the project signed its events
-/// (`Ok(false)`), or must not count (`Err`, why).
+/// (`Ok(Some(true))`), is an unsigned line from before the project signed its events
+/// (`Ok(Some(false))`), or must not count (`Err`, why). `Ok(None)`: its writer is not on
+/// the roster, which the rules refuse whatever the line's signature.
 fn check_signature(
     state: &WorkflowState,
     sigs: &mut dyn Signatures,
     e: &Event,
+) -> Result<Option<bool>, String> {
+    if !state.roster.contains_key(&e.user) {
+        return Ok(None);
+    }
+    check_member_signature(state, sigs, e).map(Some)
+}
+
+fn check_member_signature(
+    state: &WorkflowState,
+    sigs: &mut dyn Signatures,
+    e: &Event,
 ) -> Result<bool, String> {
-    let signed = !matches!(
-        sigs.field(&e.user, e.seq),
-        None | Some(SigField::Unsigned)
-    );
+    let field = sigs.field(&e.user, e.seq);
+    let bare = field.is_none();
+    let signed = !matches!(field, None | Some(SigField::Unsigned));
     let keys = &state.signing.keys;
     // A member's first key event is signed by the key it registers (it proves the writer
     // holds the secret); every other line by the key the roster holds for its user.
@@ -66,6 +78,16 @@ fn check_signature(
         _ => None,
     };
     let key = registering.or_else(|| keys.get(&e.user).and_then(|k| k.active().copied()));
+    if bare {
+        // No line to check (a bare event): taken as checked, except after a revocation.
+        return match keys.get(&e.user) {
+            Some(KeyState::Revoked) if key.is_none() => Err(format!(
+                "{}'s signing key was revoked before this event",
+                e.user
+            )),
+            _ => Ok(key.is_some()),
+        };
+    }
     let Some(key) = key else {
         if keys.get(&e.user) == Some(&KeyState::Revoked) {
             return Err(format!(
@@ -137,8 +159,9 @@ pub fn apply_signed(
         refusal,
     };
     match check_signature(state, sigs, e) {
-        Ok(true) => state.signing.verified += 1,
-        Ok(false) => state.signing.unsigned += 1,
+        Ok(Some(true)) => state.signing.verified += 1,
+        Ok(Some(false)) => state.signing.unsigned += 1,
+        Ok(None) => {}
         Err(why) => {
             // A forged line moves nothing, not even the clock.
             state.ignored.push(ignored(why, Refusal::Signature));

@@ -158,16 +158,18 @@ pub fn verify(project: &[u8; 32], line: &LineSig, key: &[u8; 32]) -> Result<(), 
 /// How the fold asks about a line's signature (the store answers from the lines it read;
 /// a fold of bare events, as in tests, has none).
 pub trait Signatures {
-    /// The signature field of the line `e` was read from.
+    /// The signature field of `user`'s line `seq`; `None` for a bare event (no line: its
+    /// signature, if it needs one, is taken as already checked).
     fn field(&self, user: &str, seq: u64) -> Option<&SigField>;
     /// Checks the signature of `user`'s line `seq` against `key`.
     fn verify(&mut self, user: &str, seq: u64, key: &[u8; 32]) -> Result<(), String>;
 }
 
-/// Bare events: every line unsigned.
-pub struct Unsigned;
+/// Bare events (e.g. `Workflow::events()` folded again): no lines, signatures taken as
+/// already checked.
+pub struct Bare;
 
-impl Signatures for Unsigned {
+impl Signatures for Bare {
     fn field(&self, _: &str, _: u64) -> Option<&SigField> {
         None
     }
