@@ -229,8 +229,13 @@ fn build(root: &Path) {
     // The data is what it claims to be: the chains verify, every event counts, and every
     // sample ends accepted.
     let report = verify(&project);
+    // Written as an older regseg would (unsigned): verify notes only that.
     assert!(
-        report.breaks.is_empty() && report.warnings.is_empty(),
+        report.breaks.is_empty()
+            && report
+                .warnings
+                .iter()
+                .all(|w| w.message.starts_with("unsigned project")),
         "{}",
         report.to_text()
     );

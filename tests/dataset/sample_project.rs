@@ -43,7 +43,16 @@ fn open_clean(dir: &Path) -> (Project, Workflow) {
     assert!(wf.problems().is_empty(), "{:?}", wf.problems());
     let report = verify(&project);
     assert!(report.is_clean(), "{}", report.to_text());
-    assert!(report.warnings.is_empty(), "{}", report.to_text());
+    // The committed sample was made before events were signed: verify says so, and only
+    // that (a demo project built now is signed throughout).
+    assert!(
+        report
+            .warnings
+            .iter()
+            .all(|w| w.message.starts_with("unsigned project")),
+        "{}",
+        report.to_text()
+    );
     let states: BTreeSet<SampleState> = project
         .samples()
         .iter()

@@ -693,3 +693,91 @@ pub fn copy_tree(from: &Path, to: &Path) {
         }
     }
 }
+
+/// The cost of signatures on a 10,000-event project (run with `--ignored --nocapture`;
+/// the figures are in README, "Threat model: signed events"): signing every line, and a
+/// fresh open (read, verify, fold) signed and unsigned.
+#[test]
+#[ignore]
+fn signing_cost_on_a_10000_event_log() {
+    use std::time::Instant;
+    const EVENTS: usize = 10_000;
+    let users = ["ann", "eve", "rev1", "rev2", "rev3", "boss"];
+    let build = |signed: bool| -> (Team, f64) {
+        let team = Team::new();
+        let project = team.project();
+        let id = sign::project_id(&project.file.name, &project.file.created);
+        let keys: Vec<SigningKey> = (0..users.len())
+            .map(|i| SigningKey::from_bytes(&[i as u8 + 1; 32]))
+            .collect();
+        let mut logs: Vec<Vec<u8>> = vec![Vec::new(); users.len()];
+        let mut prev: Vec<String> = vec![regseg::core::workflow::event::GENESIS.into(); users.len()];
+        let mut seqs = vec![0u64; users.len()];
+        let mut signing = 0.0;
+        for clock in 1..=EVENTS as u64 {
+            let u = (clock as usize - 1) % users.len();
+            seqs[u] += 1;
+            let kind = if seqs[u] == 1 && signed {
+                EventKind::Key {
+                    member: users[u].into(),
+                    public: Some(sign::key_hex(&keys[u].verifying_key())),
+                }
+            } else {
+                EventKind::Comment {
+                    sample: format!("s{}", clock % 8 + 1),
+                    revision: None,
+                    text: "is the bus stop navigable here?".into(),
+                    pins: vec![],
+                }
+            };
+            let e = Event {
+                v: 1,
+                user: users[u].into(),
+                seq: seqs[u],
+                clock,
+                time: "2026-12-18T00:00:00.000Z".into(),
+                prev: prev[u].clone(),
+                kind,
+            };
+            let mut line = serde_json::to_vec(&e).unwrap();
+            if signed {
+                let t = Instant::now();
+                line = sign_line(&keys[u], &id, &line).0;
+                signing += t.elapsed().as_secs_f64();
+            }
+            prev[u] = sha256_hex(&line);
+            logs[u].extend_from_slice(&line);
+            logs[u].push(b'\n');
+        }
+        for (u, bytes) in logs.iter().enumerate() {
+            fs::write(team.log(users[u]), bytes).unwrap();
+        }
+        (team, signing)
+    };
+    let (signed, signing) = build(true);
+    let (unsigned, _) = build(false);
+    let open = |team: &Team| {
+        let t = Instant::now();
+        let wf = team.reader();
+        let secs = t.elapsed().as_secs_f64();
+        assert_eq!(wf.events().len(), EVENTS);
+        assert!(wf.state().ignored.is_empty(), "{:?}", &wf.state().ignored[..1]);
+        (secs, wf.state().signing.verified)
+    };
+    let best = |team: &Team| {
+        (0..3)
+            .map(|_| open(team))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap()
+    };
+    let (s, verified) = best(&signed);
+    let (u, _) = best(&unsigned);
+    assert_eq!(verified, EVENTS);
+    eprintln!(
+        "{EVENTS} events: signing {:.1} us/event; open signed {:.0} ms, unsigned {:.0} ms: verification {:.1} us/event",
+        signing / EVENTS as f64 * 1e6,
+        s * 1e3,
+        u * 1e3,
+        (s - u) / EVENTS as f64 * 1e6
+    );
+}
