@@ -182,6 +182,17 @@ impl HistoryView {
             for v in &rev.late_votes {
                 vote(ui, v, true);
             }
+            // Votes that judged another mask (another copy's revision): kept, not counted.
+            for v in &rev.other_mask_votes {
+                ui.colored_label(
+                    Color32::from_rgb(255, 170, 0),
+                    format!(
+                        "conflict: {} voted on mask {}…, not this one (not counted)",
+                        v.vote.user,
+                        v.mask.get(..12).unwrap_or(&v.mask)
+                    ),
+                );
+            }
         });
     }
 }

@@ -8,8 +8,8 @@ use serde::Serialize;
 use crate::core::project::Project;
 use crate::core::status::{self, StatusCounts};
 use crate::core::workflow::state::IgnoredEvent;
-use crate::core::workflow::{Refusal, Workflow};
 use crate::core::workflow::stats::{self, WorkflowStats};
+use crate::core::workflow::{Refusal, Workflow};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {

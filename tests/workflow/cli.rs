@@ -184,7 +184,8 @@ fn a_scripted_team_reviews_imported_masks() {
         "{stdout}"
     );
     assert!(
-        stdout.contains("r1.jsonl: line 2: event r1#2 does not count: the signature does not match"),
+        stdout
+            .contains("r1.jsonl: line 2: event r1#2 does not count: the signature does not match"),
         "{stdout}"
     );
 }

@@ -389,7 +389,11 @@ fn two_processes_write_at_once_and_nothing_is_lost() {
         "{}",
         report.to_text()
     );
-    assert_eq!(report.events, wf.events().len(), "acknowledged events and keys");
+    assert_eq!(
+        report.events,
+        wf.events().len(),
+        "acknowledged events and keys"
+    );
 
     // Lamport order: each log's clocks rise with its seqs, and every event comes after
     // what its writer had seen: a vote after the submit it judges, a resubmit after the

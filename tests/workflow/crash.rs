@@ -493,7 +493,11 @@ fn a_torn_last_line_is_quarantined_and_the_log_goes_on() {
     }
     let log = log_of(&root, "ann");
     let whole = fs::read(&log).expect("read log");
-    assert_eq!(whole.iter().filter(|&&b| b == b'\n').count(), 4, "key + 3 submits");
+    assert_eq!(
+        whole.iter().filter(|&&b| b == b'\n').count(),
+        4,
+        "key + 3 submits"
+    );
     let last_line = whole[..whole.len() - 1]
         .rsplit(|&b| b == b'\n')
         .next()

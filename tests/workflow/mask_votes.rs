@@ -20,8 +20,14 @@ fn votes_copied_from_another_copy_do_not_accept_a_mask_they_never_judged() {
         // Shared history: ann's key and six submits, so her next event is ann#8.
         let mut ann = team.open("ann");
         for i in 1..=6 {
-            ann.submit(&format!("s{i}"), &mask(i), Category::Turn, Source::Manual, 1.0)
-                .expect("submit");
+            ann.submit(
+                &format!("s{i}"),
+                &mask(i),
+                Category::Turn,
+                Source::Manual,
+                1.0,
+            )
+            .expect("submit");
         }
     }
     let (a, b) = (team.dir.path().join("a"), team.dir.path().join("b"));
@@ -49,12 +55,19 @@ fn votes_copied_from_another_copy_do_not_accept_a_mask_they_never_judged() {
 
     // The merge of the two reviewers' logs (and nothing else) into A.
     for r in ["rev1", "rev2"] {
-        fs::copy(b.join(format!("events/{r}.jsonl")), a.join(format!("events/{r}.jsonl")))
-            .unwrap();
+        fs::copy(
+            b.join(format!("events/{r}.jsonl")),
+            a.join(format!("events/{r}.jsonl")),
+        )
+        .unwrap();
     }
     let wf = regseg::core::workflow::Workflow::open(&project_a, None).unwrap();
     let flow = wf.state().sample("s7").unwrap();
-    assert_eq!(wf.state().state_of("s7"), SampleState::InReview, "not accepted with X");
+    assert_eq!(
+        wf.state().state_of("s7"),
+        SampleState::InReview,
+        "not accepted with X"
+    );
     let rev = &flow.revisions[0];
     assert_eq!(rev.mask, x_hash);
     assert!(rev.votes.is_empty(), "{:?}", rev.votes);
@@ -70,7 +83,10 @@ fn votes_copied_from_another_copy_do_not_accept_a_mask_they_never_judged() {
         .collect();
     assert_eq!(
         refused,
-        [("rev1#2", Refusal::OtherMask), ("rev2#2", Refusal::OtherMask)]
+        [
+            ("rev1#2", Refusal::OtherMask),
+            ("rev2#2", Refusal::OtherMask)
+        ]
     );
     assert!(wf.state().ignored[0].reason.contains(&y_hash));
     assert!(wf.state().ignored[0].reason.contains(&x_hash));
@@ -79,7 +95,12 @@ fn votes_copied_from_another_copy_do_not_accept_a_mask_they_never_judged() {
     after.samples.get_mut("s7").unwrap().revisions[0]
         .other_mask_votes
         .clear();
-    after.samples.get_mut("s7").unwrap().history.retain(|h| !h.starts_with("rev"));
+    after
+        .samples
+        .get_mut("s7")
+        .unwrap()
+        .history
+        .retain(|h| !h.starts_with("rev"));
     assert!(after.keys.contains_key("rev1") && after.keys.contains_key("rev2"));
     let mut expected = before;
     expected.keys = after.keys.clone();
@@ -89,9 +110,12 @@ fn votes_copied_from_another_copy_do_not_accept_a_mask_they_never_judged() {
     let report = verify(&project_a);
     for r in ["rev1", "rev2"] {
         assert!(
-            report.breaks.iter().any(|f| f.file.ends_with(&format!("{r}.jsonl"))
-                && f.line == Some(2)
-                && f.message.contains("judged mask")),
+            report
+                .breaks
+                .iter()
+                .any(|f| f.file.ends_with(&format!("{r}.jsonl"))
+                    && f.line == Some(2)
+                    && f.message.contains("judged mask")),
             "{}",
             report.to_text()
         );
@@ -102,7 +126,10 @@ fn votes_copied_from_another_copy_do_not_accept_a_mask_they_never_judged() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("rev1.jsonl: line 2"));
     // status and history say so too.
     let status = common::ok(&team.cli(&["status", root]));
-    assert!(status.contains("rev2.jsonl: line 2") && status.contains("judged mask"), "{status}");
+    assert!(
+        status.contains("rev2.jsonl: line 2") && status.contains("judged mask"),
+        "{status}"
+    );
     let history = common::ok(&team.cli(&["history", root, "s7"]));
     assert!(
         history.contains(&format!("rev1 voted on revision 1 with mask {y_hash}")),
@@ -122,8 +149,14 @@ fn conflicting_revisions_are_named_by_their_mask_and_adopted_by_it() {
         .unwrap();
     let mut ann = team.open_at(&a, "ann");
     for i in 3..=5 {
-        ann.submit(&format!("s{i}"), &mask(i), Category::Turn, Source::Manual, 1.0)
-            .unwrap();
+        ann.submit(
+            &format!("s{i}"),
+            &mask(i),
+            Category::Turn,
+            Source::Manual,
+            1.0,
+        )
+        .unwrap();
     }
     let lost = ann
         .submit("s1", &mask(11), Category::Turn, Source::Manual, 1.0)
@@ -155,12 +188,23 @@ fn conflicting_revisions_are_named_by_their_mask_and_adopted_by_it() {
             .unwrap();
     }
     let prefix = &conflict.mask[..12];
-    let out = team.cli(&["submit", root, "--user", "ann", "--sample", "s1", "--adopt", prefix]);
+    let out = team.cli(&[
+        "submit", root, "--user", "ann", "--sample", "s1", "--adopt", prefix,
+    ]);
     common::ok(&out);
     let wf = regseg::core::workflow::Workflow::open(&project, None).unwrap();
     let s1 = wf.state().sample("s1").unwrap();
     assert_eq!(s1.revisions[1].mask, conflict.mask);
     assert_eq!(wf.state().state_of("s1"), SampleState::InReview);
-    let unknown = team.cli(&["submit", root, "--user", "ann", "--sample", "s1", "--adopt", "deadbeefdead"]);
+    let unknown = team.cli(&[
+        "submit",
+        root,
+        "--user",
+        "ann",
+        "--sample",
+        "s1",
+        "--adopt",
+        "deadbeefdead",
+    ]);
     assert_eq!(unknown.status.code(), Some(1));
 }

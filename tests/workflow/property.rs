@@ -23,12 +23,10 @@ use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::event::GENESIS;
 use regseg::core::workflow::fold::{fold, sort_events};
-use regseg::core::workflow::verify::verify;
 use regseg::core::workflow::sign;
 use regseg::core::workflow::state::KeyState;
-use regseg::core::workflow::{
-    Event, KeyStore, Pin, Source, Verdict, Workflow, WorkflowState,
-};
+use regseg::core::workflow::verify::verify;
+use regseg::core::workflow::{Event, KeyStore, Pin, Source, Verdict, Workflow, WorkflowState};
 
 use crate::common;
 use regseg::core::rng::Rng;
@@ -322,11 +320,7 @@ fn skew(logs: &mut [(String, Vec<Event>)], rng: &mut Rng) {
 
 /// Writes logs as their users' machines would have (each line chained to the previous,
 /// signed by its user's key as `keys` registers it, for `project`).
-fn write_logs(
-    project: &Project,
-    logs: &[(String, Vec<Event>)],
-    keys: &BTreeMap<String, KeyState>,
-) {
+fn write_logs(project: &Project, logs: &[(String, Vec<Event>)], keys: &BTreeMap<String, KeyState>) {
     let root = project.root();
     let id = sign::project_id(&project.file.name, &project.file.created);
     for (user, events) in logs {

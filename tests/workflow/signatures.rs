@@ -279,7 +279,11 @@ fn a_clean_signed_project_verifies_every_line() {
     // Every line ends in its signature; the first of each log registers the key.
     for user in ["ann", "eve", "rev1", "rev2"] {
         let lines = team.lines(user);
-        assert!(lines.iter().all(|l| l.ends_with(b"\"}") && l.windows(7).any(|w| w == b"\"sig\":\"")));
+        assert!(
+            lines
+                .iter()
+                .all(|l| l.ends_with(b"\"}") && l.windows(7).any(|w| w == b"\"sig\":\""))
+        );
         let first: serde_json::Value = serde_json::from_slice(&lines[0]).unwrap();
         assert_eq!(first["kind"], "key", "{user}");
     }
@@ -325,7 +329,10 @@ fn a_line_forged_in_another_users_name_does_not_count() {
     // eve writes a vote into rev2's log in rev2's name, signed with her own key, and one
     // into rev3's (new) log with no signature at all: either would accept s2.
     let n2 = team.lines("rev2").len() + 1;
-    team.append("rev2", team.forge("rev2", "rev2", accept_s2("rev2"), Some(&eve)));
+    team.append(
+        "rev2",
+        team.forge("rev2", "rev2", accept_s2("rev2"), Some(&eve)),
+    );
     team.append("rev3", team.forge("rev3", "rev3", accept_s2("rev3"), None));
 
     let wf = team.reader();
@@ -345,14 +352,21 @@ fn a_line_forged_in_another_users_name_does_not_count() {
         ]
     );
     assert_eq!(
-        wf.line_of("rev2", n2 as u64).map(|(f, l)| (f.to_path_buf(), l)),
+        wf.line_of("rev2", n2 as u64)
+            .map(|(f, l)| (f.to_path_buf(), l)),
         Some((team.log("rev2"), n2))
     );
-    assert_reported(&team, &format!("rev2.jsonl: line {n2}"), "signed with eve's key");
+    assert_reported(
+        &team,
+        &format!("rev2.jsonl: line {n2}"),
+        "signed with eve's key",
+    );
     assert_reported(&team, "rev3.jsonl: line 1", "not signed");
     let status = status_text(&team);
     assert!(
-        status.contains(&format!("rev2.jsonl: line {n2}: rev2#{n2}: signed with eve's key")),
+        status.contains(&format!(
+            "rev2.jsonl: line {n2}: rev2#{n2}: signed with eve's key"
+        )),
         "{status}"
     );
     assert!(status.contains("signature missing, wrong or made with another user's key"));
@@ -393,7 +407,11 @@ fn an_edited_last_line_does_not_count() {
     let wf = team.reader();
     assert_eq!(seen(&wf), without, "the edited line counts neither way");
     let flow = wf.state().sample("s2").unwrap();
-    assert!(flow.revisions[0].votes.is_empty(), "{:?}", flow.revisions[0].votes);
+    assert!(
+        flow.revisions[0].votes.is_empty(),
+        "{:?}",
+        flow.revisions[0].votes
+    );
     assert_reported(
         &team,
         &format!("rev1.jsonl: line {last}"),
@@ -467,7 +485,9 @@ fn a_removed_middle_line_is_reported_where_the_log_breaks() {
     assert_eq!(wf.state().state_of("s2"), SampleState::Unannotated);
     let problems: Vec<String> = wf.problems().iter().map(|p| p.to_string()).collect();
     assert!(
-        problems.iter().any(|p| p.contains("ann.jsonl: line 3: seq 4")),
+        problems
+            .iter()
+            .any(|p| p.contains("ann.jsonl: line 3: seq 4")),
         "{problems:#?}"
     );
     assert_reported(&team, "ann.jsonl: line 3", "seq 4 cannot be on line 3");
@@ -495,7 +515,11 @@ fn rotation_keeps_old_events_valid() {
     assert_eq!(wf.state().state_of("s1"), SampleState::Accepted);
     assert_eq!(wf.state().state_of("s4"), SampleState::InReview);
     let report = verify(&team.project());
-    assert!(report.is_clean() && report.warnings.is_empty(), "{}", report.to_text());
+    assert!(
+        report.is_clean() && report.warnings.is_empty(),
+        "{}",
+        report.to_text()
+    );
     // The old key is kept, retired: a project whose roster still holds it can use it.
     let names: BTreeSet<String> = fs::read_dir(team.home().join("keys/ann"))
         .unwrap()
@@ -518,7 +542,9 @@ fn rotation_keeps_old_events_valid() {
             EventKind::Submit {
                 sample: "s5".into(),
                 revision: 1,
-                mask: team.reader().state().sample("s4").unwrap().revisions[0].mask.clone(),
+                mask: team.reader().state().sample("s4").unwrap().revisions[0]
+                    .mask
+                    .clone(),
                 category: Category::Turn,
                 source: Source::Manual,
                 time_spent: 0.0,
@@ -531,10 +557,21 @@ fn rotation_keeps_old_events_valid() {
     assert_eq!(seen(&team.reader()), before);
     assert_reported(&team, &format!("ann.jsonl: line {n}"), "ann's key");
     // The CLI rotates too.
-    let out = team.cli(&["key", team.root.to_str().unwrap(), "--user", "rev1", "--rotate"]);
+    let out = team.cli(&[
+        "key",
+        team.root.to_str().unwrap(),
+        "--user",
+        "rev1",
+        "--rotate",
+    ]);
     common::ok(&out);
     let out = common::ok(&team.cli(&["key", team.root.to_str().unwrap(), "--user", "rev1"]));
-    assert!(out.contains(&sign::fingerprint(team.secret("rev1").verifying_key().as_bytes())), "{out}");
+    assert!(
+        out.contains(&sign::fingerprint(
+            team.secret("rev1").verifying_key().as_bytes()
+        )),
+        "{out}"
+    );
 }
 
 #[test]
@@ -566,7 +603,12 @@ fn a_revoked_key_signs_nothing_more_until_a_maintainer_registers_one() {
     );
     let wf = team.reader();
     assert_eq!(seen(&wf), before);
-    assert!(wf.state().ignored.iter().any(|i| i.reason.contains("revoked")));
+    assert!(
+        wf.state()
+            .ignored
+            .iter()
+            .any(|i| i.reason.contains("revoked"))
+    );
     // ann's own re-registration is refused; a maintainer's is not.
     let fresh = sign::generate().unwrap();
     team.keys().store("ann", &fresh).unwrap();
@@ -580,17 +622,14 @@ fn a_revoked_key_signs_nothing_more_until_a_maintainer_registers_one() {
         Err(WorkflowError::KeyRevoked { .. })
     ));
     boss.refresh().unwrap();
-    boss.set_key("ann", Some(&hex_key)).expect("a maintainer registers it");
+    boss.set_key("ann", Some(&hex_key))
+        .expect("a maintainer registers it");
     ann.refresh().unwrap();
     ann.submit("s4", &mask(4), Category::Turn, Source::Manual, 1.0)
         .expect("ann signs with the new key");
     let wf = team.reader();
     assert_eq!(wf.state().state_of("s4"), SampleState::InReview);
-    assert!(
-        wf.state().ignored.is_empty(),
-        "{:?}",
-        wf.state().ignored
-    );
+    assert!(wf.state().ignored.is_empty(), "{:?}", wf.state().ignored);
 }
 
 #[test]
@@ -629,7 +668,11 @@ fn the_sample_project_opens_unsigned_then_signs_new_events() {
     assert!(note.starts_with("unsigned project"), "{note}");
     let report = verify(&project);
     assert!(report.is_clean(), "{}", report.to_text());
-    assert!(report.to_text().contains("unsigned project"), "{}", report.to_text());
+    assert!(
+        report.to_text().contains("unsigned project"),
+        "{}",
+        report.to_text()
+    );
     let status = common::ok(&team.cli(&["status", root.to_str().unwrap()]));
     assert!(status.contains("unsigned project"), "{status}");
 
@@ -648,11 +691,22 @@ fn the_sample_project_opens_unsigned_then_signs_new_events() {
         (wf.state().signing.unsigned, wf.state().signing.verified),
         (events, 2)
     );
-    assert!(wf.state().signing.since.as_deref().unwrap().starts_with("ana#"));
+    assert!(
+        wf.state()
+            .signing
+            .since
+            .as_deref()
+            .unwrap()
+            .starts_with("ana#")
+    );
     assert!(wf.state().ignored.is_empty(), "{:?}", wf.state().ignored);
     let report = verify(&project);
     assert!(report.is_clean(), "{}", report.to_text());
-    assert!(report.to_text().contains("unsigned event(s) from before signing started"));
+    assert!(
+        report
+            .to_text()
+            .contains("unsigned event(s) from before signing started")
+    );
 
     // From then on an unsigned line (an older regseg, or a hand) does not count.
     let ben = root.join("events/ben.jsonl");
@@ -676,7 +730,12 @@ fn the_sample_project_opens_unsigned_then_signs_new_events() {
     )
     .unwrap();
     let wf = Workflow::open(&project, None).unwrap();
-    let refused: Vec<_> = wf.state().ignored.iter().map(|i| (i.event.clone(), i.refusal)).collect();
+    let refused: Vec<_> = wf
+        .state()
+        .ignored
+        .iter()
+        .map(|i| (i.event.clone(), i.refusal))
+        .collect();
     assert_eq!(refused, [(late.id(), Refusal::Signature)]);
     assert!(wf.state().ignored[0].reason.contains("not signed"));
 }
@@ -711,7 +770,8 @@ fn signing_cost_on_a_10000_event_log() {
             .map(|i| SigningKey::from_bytes(&[i as u8 + 1; 32]))
             .collect();
         let mut logs: Vec<Vec<u8>> = vec![Vec::new(); users.len()];
-        let mut prev: Vec<String> = vec![regseg::core::workflow::event::GENESIS.into(); users.len()];
+        let mut prev: Vec<String> =
+            vec![regseg::core::workflow::event::GENESIS.into(); users.len()];
         let mut seqs = vec![0u64; users.len()];
         let mut signing = 0.0;
         for clock in 1..=EVENTS as u64 {
@@ -761,7 +821,11 @@ fn signing_cost_on_a_10000_event_log() {
         let wf = team.reader();
         let secs = t.elapsed().as_secs_f64();
         assert_eq!(wf.events().len(), EVENTS);
-        assert!(wf.state().ignored.is_empty(), "{:?}", &wf.state().ignored[..1]);
+        assert!(
+            wf.state().ignored.is_empty(),
+            "{:?}",
+            &wf.state().ignored[..1]
+        );
         (secs, wf.state().signing.verified)
     };
     let best = |team: &Team| {

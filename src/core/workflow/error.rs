@@ -96,7 +96,7 @@ pub enum WorkflowError {
     )]
     ClockExhausted { clock: u64, event: String },
     #[error(
-        "{user}'s signing key was revoked; only a maintainer can register a new one (`regseg key --register`)"
+        "{user}'s signing key was revoked; only a maintainer can register a new one (`regseg key PROJECT --user MAINTAINER --set {user} --public HEX`)"
     )]
     KeyRevoked { user: String },
     #[error(

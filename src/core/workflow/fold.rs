@@ -5,7 +5,7 @@ use crate::core::sample_state::SampleState;
 
 use super::event::{Event, EventKind};
 use super::rules::{self, Landing};
-use super::sign::{self, SigField, Signatures, Bare, fingerprint};
+use super::sign::{self, Bare, SigField, Signatures, fingerprint};
 use super::state::{
     CategoryChange, CommentRecord, Decision, IgnoredEvent, KeyState, OtherMaskVote, Refusal,
     Reopening, Revision, VoteRecord, WorkflowState,
@@ -490,12 +490,13 @@ mod tests {
         let state = l.fold();
         assert_eq!(
             refusals(&state),
-            [
-                (forged, Refusal::Signature),
-                (unsigned, Refusal::Signature)
-            ]
+            [(forged, Refusal::Signature), (unsigned, Refusal::Signature)]
         );
-        assert!(state.ignored[0].reason.contains("eve's key"), "{:?}", state.ignored);
+        assert!(
+            state.ignored[0].reason.contains("eve's key"),
+            "{:?}",
+            state.ignored
+        );
         assert!(state.ignored[1].reason.contains("not signed"));
         let rev = state.sample("s1").unwrap().latest().unwrap();
         assert!(rev.votes.is_empty());
@@ -531,10 +532,14 @@ mod tests {
             },
         );
         l.add("ann", Some("ann2"), submit("x"));
-        let old_key_line = l.add("ann", Some("ann"), EventKind::Reopen {
-            sample: "s1".into(),
-            reason: "r".into(),
-        });
+        let old_key_line = l.add(
+            "ann",
+            Some("ann"),
+            EventKind::Reopen {
+                sample: "s1".into(),
+                reason: "r".into(),
+            },
+        );
         // A maintainer revokes it: ann's next line is refused whatever signs it.
         l.add(
             "boss",

@@ -288,7 +288,10 @@ pub fn check(
             }
             let current = state.signing.keys.get(member);
             if member != user {
-                need(Role::Maintainer, "register, rotate or revoke another member's key")?;
+                need(
+                    Role::Maintainer,
+                    "register, rotate or revoke another member's key",
+                )?;
             } else if public.is_some() && current == Some(&KeyState::Revoked) {
                 return Err(WorkflowError::KeyRevoked {
                     user: member.clone(),

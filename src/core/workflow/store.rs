@@ -17,11 +17,11 @@ use super::error::WorkflowError;
 use super::event::{Event, EventKind, Pin, Scribble, Source, Verdict};
 use super::fold::{apply_signed, fold_signed, sort_events};
 use super::keystore::KeyStore;
-use super::sign::{self, LineSig, SigField, Signatures};
 use super::log::{
     CLOCK_SLACK, LogCursor, LogProblem, LogWriter, OpenedLog, log_path, log_user, read_from,
 };
 use super::rules::{self, Landing};
+use super::sign::{self, LineSig, SigField, Signatures};
 use super::state::{KeyState, Refusal, WorkflowState};
 
 /// Where a counted event's line is, and its signature.
