@@ -6,6 +6,7 @@ pub mod export;
 pub mod gui;
 pub mod history;
 pub mod import;
+pub mod key;
 pub mod model;
 pub mod plan;
 mod plan_source;

@@ -10,6 +10,8 @@ mod closed_pipe;
 mod concurrency;
 mod crash;
 mod hostile;
+mod mask_votes;
 mod property;
 mod rules;
+mod signatures;
 mod sync;
