@@ -22,6 +22,7 @@ pub mod import_reference;
 pub mod layers;
 pub mod level_convs;
 pub mod model_file;
+pub mod model_header;
 pub mod net;
 pub mod noc_study;
 pub mod plan_study;

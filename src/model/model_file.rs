@@ -23,60 +23,18 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use safetensors::tensor::{Dtype, SafeTensors, View};
-use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
 use super::config::{Embedding, ModelConfig};
 use super::layers::InitMode;
+pub use super::model_header::{
+    FORMAT, FORMAT_VERSION, Provenance, VOCAB_TENSOR, metadata_of, parse,
+};
+use super::model_header::{
+    Header, KEY_CONFIG, KEY_FORMAT, KEY_PROVENANCE, KEY_VERSION, KEY_VOCAB, VocabMeta, vocab_meta,
+};
 use super::net::{Net, VarSpec};
 use super::vocab::Vocabulary;
-
-pub const FORMAT: &str = "regseg-model";
-pub const FORMAT_VERSION: u32 = 1;
-pub const VOCAB_TENSOR: &str = "vocabulary.vectors";
-const KEY_FORMAT: &str = "regseg.format";
-const KEY_VERSION: &str = "regseg.format_version";
-const KEY_CONFIG: &str = "regseg.config";
-const KEY_VOCAB: &str = "regseg.vocabulary";
-const KEY_PROVENANCE: &str = "regseg.provenance";
-
-/// Where a model file came from.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Provenance {
-    /// `regseg <version>`.
-    pub created_by: String,
-    /// RFC 3339.
-    pub created_at: String,
-    /// What made it: `new`, `import-reference`, `train`, ...
-    pub source: String,
-    /// Free-form details (seed, input files, ...).
-    #[serde(default)]
-    pub details: Vec<String>,
-    /// Set by the training loop: data, schedule, epochs, best metrics.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub training: Option<serde_json::Value>,
-}
-
-impl Provenance {
-    pub fn now(source: &str, details: Vec<String>) -> Provenance {
-        Provenance {
-            created_by: format!("regseg {}", env!("CARGO_PKG_VERSION")),
-            created_at: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true),
-            source: source.to_string(),
-            details,
-            training: None,
-        }
-    }
-}
-
-#[derive(Serialize, Deserialize)]
-struct VocabMeta {
-    kind: String,
-    #[serde(default)]
-    dim: Option<usize>,
-    words: Vec<String>,
-    unknown_row: Option<usize>,
-}
 
 /// A network with its vocabulary and provenance: what a model file holds.
 pub struct Model {
@@ -325,12 +283,11 @@ pub fn vocab_from_parts(
     st: &SafeTensors,
     dim: usize,
 ) -> anyhow::Result<Vocabulary> {
-    let meta: VocabMeta = serde_json::from_str(meta_json).context("vocabulary metadata")?;
-    if let Some(d) = meta.dim
-        && d != dim
-    {
-        bail!("the vocabulary holds {d}-d vectors, {dim}-d expected");
-    }
+    vocab_from_meta(vocab_meta(meta_json, dim)?, st, dim)
+}
+
+/// The vocabulary from its parsed metadata and the file's tensors.
+fn vocab_from_meta(meta: VocabMeta, st: &SafeTensors, dim: usize) -> anyhow::Result<Vocabulary> {
     match meta.kind.as_str() {
         "learned" => {
             let v = Vocabulary::learned(meta.words.iter().skip(2).cloned(), dim);
@@ -396,18 +353,6 @@ pub fn read_file(path: &Path) -> anyhow::Result<Vec<u8>> {
     std::fs::read(path).with_context(|| format!("reading {}", path.display()))
 }
 
-pub fn parse<'a>(bytes: &'a [u8], path: &Path) -> anyhow::Result<SafeTensors<'a>> {
-    SafeTensors::deserialize(bytes)
-        .map_err(|e| anyhow::anyhow!("{}: not a safetensors file ({e:?})", path.display()))
-}
-
-/// The header metadata of a safetensors file.
-pub fn metadata_of(bytes: &[u8], path: &Path) -> anyhow::Result<HashMap<String, String>> {
-    let (_, meta) = SafeTensors::read_metadata(bytes)
-        .map_err(|e| anyhow::anyhow!("{}: not a safetensors file ({e:?})", path.display()))?;
-    Ok(meta.metadata().clone().unwrap_or_default())
-}
-
 impl Model {
     /// Builds a model after checking that the vocabulary suits the config.
     pub fn new(net: Net, vocab: Vocabulary, provenance: Provenance) -> anyhow::Result<Model> {
@@ -467,31 +412,13 @@ impl Model {
     /// Loads a model file onto `device`, checking every tensor against the config.
     pub fn load(path: &Path, device: Device) -> anyhow::Result<Model> {
         let bytes = read_file(path)?;
-        let meta = metadata_of(&bytes, path)?;
-        let get = |k: &str| {
-            meta.get(k).with_context(|| {
-                format!(
-                    "{}: not a regseg model file (no {k} in the header)",
-                    path.display()
-                )
-            })
-        };
-        if get(KEY_FORMAT)? != FORMAT {
-            bail!("{}: not a regseg model file", path.display());
-        }
-        let version: u32 = get(KEY_VERSION)?.parse().unwrap_or(u32::MAX);
-        if version > FORMAT_VERSION {
-            bail!(
-                "{}: format version {version} is newer than this regseg reads ({FORMAT_VERSION})",
-                path.display()
-            );
-        }
-        let config: ModelConfig = serde_json::from_str(get(KEY_CONFIG)?)
-            .with_context(|| format!("{}: model config", path.display()))?;
-        let provenance: Provenance = serde_json::from_str(get(KEY_PROVENANCE)?)
-            .with_context(|| format!("{}: provenance", path.display()))?;
+        let Header {
+            config,
+            provenance,
+            vocab,
+        } = Header::read(&bytes, path)?;
         let st = parse(&bytes, path)?;
-        let vocab = vocab_from_parts(get(KEY_VOCAB)?, &st, config.word_dim as usize)
+        let vocab = vocab_from_meta(vocab, &st, config.word_dim as usize)
             .with_context(|| format!("{}: vocabulary", path.display()))?;
         let net = Net::new(&config, device, InitMode::Zeros).map_err(anyhow::Error::msg)?;
         let expected = net.var_specs();
