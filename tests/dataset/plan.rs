@@ -538,7 +538,11 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
                     Some(&case.road),
                     Steering::ReedsShepp { radius: 5.0 },
                 ));
-                eprintln!("case {}: reeds-shepp {}", case.index, rs.report.status.as_str());
+                eprintln!(
+                    "case {}: reeds-shepp {}",
+                    case.index,
+                    rs.report.status.as_str()
+                );
                 let dir = std::env::temp_dir().join("regseg-plan-unsolved");
                 let _ = std::fs::create_dir_all(&dir);
                 let end = car.report.path.last();
