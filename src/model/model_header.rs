@@ -52,16 +52,16 @@ impl Provenance {
 
 /// `regseg.vocabulary`: the words (the vectors are the `vocabulary.vectors` tensor).
 #[derive(Serialize, Deserialize)]
-pub(crate) struct VocabMeta {
-    pub(crate) kind: String,
+pub struct VocabMeta {
+    pub kind: String,
     #[serde(default)]
-    pub(crate) dim: Option<usize>,
-    pub(crate) words: Vec<String>,
-    pub(crate) unknown_row: Option<usize>,
+    pub dim: Option<usize>,
+    pub words: Vec<String>,
+    pub unknown_row: Option<usize>,
 }
 
 /// Parses `regseg.vocabulary`, refusing vectors of another size than `dim`.
-pub(crate) fn vocab_meta(meta_json: &str, dim: usize) -> anyhow::Result<VocabMeta> {
+pub fn vocab_meta(meta_json: &str, dim: usize) -> anyhow::Result<VocabMeta> {
     let meta: VocabMeta = serde_json::from_str(meta_json).context("vocabulary metadata")?;
     if let Some(d) = meta.dim
         && d != dim
@@ -85,17 +85,17 @@ pub fn metadata_of(bytes: &[u8], path: &Path) -> anyhow::Result<HashMap<String, 
 
 /// A model file's metadata, read and checked: what [`super::model_file::Model::load`]
 /// builds the network and the vocabulary from.
-pub(crate) struct Header {
-    pub(crate) config: ModelConfig,
-    pub(crate) provenance: Provenance,
-    pub(crate) vocab: VocabMeta,
+pub struct Header {
+    pub config: ModelConfig,
+    pub provenance: Provenance,
+    pub vocab: VocabMeta,
 }
 
 impl Header {
     /// Reads the header of the model file `bytes` (read from `path`, named in errors):
     /// refuses other formats, newer versions and unreadable config, provenance or
     /// vocabulary.
-    pub(crate) fn read(bytes: &[u8], path: &Path) -> anyhow::Result<Header> {
+    pub fn read(bytes: &[u8], path: &Path) -> anyhow::Result<Header> {
         let meta = metadata_of(bytes, path)?;
         let get = |k: &str| {
             meta.get(k).with_context(|| {
