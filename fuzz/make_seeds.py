@@ -52,6 +52,13 @@ write("seeds/event_log/logs", b"\0".join(b"\n".join(logs[u]) for u in users))
 write("seeds/event_log/one_submit", logs["ana"][0] + b"\n")
 write("seeds/event_log/torn", b"\0" + logs["ana"][0] + b"\n" + logs["ana"][1][:40])
 
+# event_line: one log alone (ana's as it is, another user's lines in it, a torn line).
+ana = lines(os.path.join(sample, "events/ana.jsonl"), 5)
+write("seeds/event_line/ana", b"\n".join(ana) + b"\n")
+write("seeds/event_line/rev-kim", b"\n".join(lines(os.path.join(sample, "events/rev-kim.jsonl"), 6)) + b"\n")
+write("seeds/event_line/max", b"\n".join(lines(os.path.join(sample, "events/max.jsonl"), 3)) + b"\n")
+write("seeds/event_line/torn", (b"\n".join(ana[:2]))[:600])
+
 # samples.jsonl and project.json
 write("seeds/samples_jsonl/sample", b"\n".join(samples[:6]) + b"\n")
 write("seeds/samples_jsonl/one", samples[0] + b"\n")

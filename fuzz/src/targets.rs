@@ -113,6 +113,29 @@ pub fn event_log(data: &[u8]) {
     }
 }
 
+/// One log, `events/ana.jsonl`, through the log reader alone (each line parsed as an
+/// event, the owner, seq and hash-chain checks), from the start and resumed from its own
+/// cursor; every event it counts writes as a line that reads back as the same event.
+pub fn event_line(data: &[u8]) {
+    use crate::core::workflow::Event;
+    use crate::core::workflow::log::{LogCursor, read_from};
+    let dir = scratch().join("event_line");
+    let _ = fs::create_dir_all(&dir);
+    let log = dir.join("ana.jsonl");
+    fs::write(&log, data).expect("log");
+    let Ok(read) = read_from(&log, &LogCursor::default()) else {
+        return;
+    };
+    for e in &read.events {
+        let _ = (e.id(), e.order_key(), e.kind.sample(), e.kind.name());
+        let line = serde_json::to_string(e).expect("an event serialises");
+        let back: Event = serde_json::from_str(&line).expect("a written event parses");
+        assert_eq!(&back, e, "an event changed through its own line");
+    }
+    let again = read_from(&log, &read.cursor).expect("re-read");
+    assert!(again.events.is_empty(), "a resumed read found events again");
+}
+
 /// `samples/samples.jsonl` under the sample project's `project.json`.
 pub fn samples_jsonl(data: &[u8]) {
     open_project(&project_dir("samples", PROJECT_JSON, data));

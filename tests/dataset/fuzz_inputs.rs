@@ -12,7 +12,8 @@ mod targets;
 
 type Target = fn(&[u8]);
 
-const TARGETS: [(&str, Target); 10] = [
+const TARGETS: [(&str, Target); 11] = [
+    ("event_line", targets::event_line),
     ("event_log", targets::event_log),
     ("samples_jsonl", targets::samples_jsonl),
     ("project_json", targets::project_json),
