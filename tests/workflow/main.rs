@@ -13,5 +13,6 @@ mod hostile;
 mod mask_votes;
 mod property;
 mod rules;
+mod sigcache;
 mod signatures;
 mod sync;

@@ -9,6 +9,7 @@ pub mod log;
 pub mod notes;
 pub mod rules;
 pub mod sign;
+pub mod sigcache;
 pub mod state;
 pub mod stats;
 pub mod store;
