@@ -10,6 +10,8 @@ mod closed_pipe;
 mod concurrency;
 mod crash;
 mod hostile;
+mod load;
+mod load_run;
 mod mask_votes;
 mod property;
 mod rules;

@@ -140,14 +140,12 @@ impl VerifiedCache {
     }
 
     /// Writes the file if enough was verified since the last write (at least 256 entries
-    /// or an eighth of the cache, or anything on the first write of a session): a reader
-    /// that refreshes often does not rewrite it every time. Errors are ignored: the cache
-    /// only saves time.
+    /// and a quarter of the cache, or anything when the file had nothing): a reader or
+    /// writer that refreshes often rewrites it a few dozen times over a project's life,
+    /// not at every refresh. Errors are ignored: the cache only saves time.
     pub fn save_if_worth_it(&mut self) {
         let worth = self.unsaved > 0
-            && (self.unsaved >= 256
-                || self.unsaved * 8 >= self.entries.len()
-                || self.loaded == 0);
+            && (self.loaded == 0 || (self.unsaved >= 256 && self.unsaved * 4 >= self.entries.len()));
         if worth {
             let _ = self.save();
         }

@@ -15,7 +15,7 @@ use crate::core::project::{Project, Role, Settings};
 
 use super::error::WorkflowError;
 use super::event::{Event, EventKind, Pin, Scribble, Source, Verdict};
-use super::fold::{apply_signed, fold_signed, sort_events};
+use super::fold::{Journal, apply_signed, fold_journaled, sort_events};
 use super::keystore::KeyStore;
 use super::log::{
     CLOCK_SLACK, LogCursor, LogProblem, LogWriter, OpenedLog, log_path, log_user, read_from,
@@ -97,7 +97,12 @@ pub struct Workflow {
     /// Signatures already verified (line hash, key): this session's and, read from the
     /// data home, earlier sessions' (`sigcache.rs`).
     checked: VerifiedCache,
+    /// The last events folded, to take back when others' events land just before them.
+    journal: Journal,
 }
+
+/// How many of the last folded events a refresh can take back (see [`Journal`]).
+const JOURNAL: usize = 4096;
 
 impl Workflow {
     /// Opens the project's workflow. With a user, takes that user's log lock; if another
@@ -152,6 +157,7 @@ impl Workflow {
             signer: None,
             lines: HashMap::new(),
             checked,
+            journal: Journal::new(JOURNAL),
         };
         wf.refresh()?;
         // Only a roster member gets a log (and its lock); others stay readers. A name
@@ -376,12 +382,17 @@ impl Workflow {
             return Ok(());
         }
         sort_events(&mut fresh);
-        let known = &self.known;
-        let is_known = |t: &str| known.contains_key(t);
         let appends_at_end = match (self.events.last(), fresh.first()) {
             (Some(last), Some(first)) => first.order_key() > last.order_key(),
             _ => true,
         };
+        let rewind = if appends_at_end {
+            None
+        } else {
+            self.rewind_point(&fresh)
+        };
+        let known = &self.known;
+        let is_known = |t: &str| known.contains_key(t);
         if appends_at_end {
             let keys = self
                 .state
@@ -396,8 +407,41 @@ impl Workflow {
                 lines: &self.lines,
                 checked: &mut self.checked,
             };
-            fold_signed(&mut self.state, &is_known, &fresh, &mut sigs);
+            fold_journaled(
+                &mut self.state,
+                &is_known,
+                &fresh,
+                &mut sigs,
+                &mut self.journal,
+            );
             self.events.extend(fresh);
+        } else if let Some(at) = rewind {
+            // Someone's events belong a little before ours in the order: take back the
+            // events after them and fold from there.
+            let mut tail = self.events.split_off(at);
+            tail.extend(fresh);
+            sort_events(&mut tail);
+            let keys = self
+                .state
+                .signing
+                .keys
+                .iter()
+                .filter_map(|(u, k)| Some((u.clone(), *k.active()?)))
+                .collect();
+            preverify(&self.project_id, &self.lines, &mut self.checked, &tail, keys);
+            let mut sigs = LineSigs {
+                project: &self.project_id,
+                lines: &self.lines,
+                checked: &mut self.checked,
+            };
+            fold_journaled(
+                &mut self.state,
+                &is_known,
+                &tail,
+                &mut sigs,
+                &mut self.journal,
+            );
+            self.events.extend(tail);
         } else {
             // Someone's events belong before ours in the order: fold everything again.
             self.events.extend(fresh);
@@ -416,10 +460,26 @@ impl Workflow {
                 lines: &self.lines,
                 checked: &mut self.checked,
             };
-            fold_signed(&mut self.state, &is_known, &self.events, &mut sigs);
+            self.journal.clear();
+            fold_journaled(
+                &mut self.state,
+                &is_known,
+                &self.events,
+                &mut sigs,
+                &mut self.journal,
+            );
         }
         self.checked.save_if_worth_it();
         Ok(())
+    }
+
+    /// Where the events `fresh` (sorted) go among the folded ones, if the journal can take
+    /// the folded events after that point back (it then has).
+    fn rewind_point(&mut self, fresh: &[Event]) -> Option<usize> {
+        let first = fresh.first()?.order_key();
+        let at = self.events.partition_point(|e| e.order_key() < first);
+        let back = self.events.len() - at;
+        self.journal.undo(&mut self.state, back).then_some(at)
     }
 
     /// Where `user`'s counted event `seq` is: its log and line.
@@ -615,6 +675,7 @@ impl Workflow {
             lines: &self.lines,
             checked: &mut self.checked,
         };
+        self.journal.record(&self.state, &event);
         apply_signed(&mut self.state, &is_known, &event, &mut sigs);
         self.events.push(event.clone());
         Ok(event)
