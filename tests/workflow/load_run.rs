@@ -412,20 +412,28 @@ fn prefix_seen(reader: &Workflow, users: &[String], keep_state: bool) -> Seen {
     }
 }
 
+/// Copies the project folder `from` to `to`, all but its `events/`.
+fn copy_except_events(from: &Path, to: &Path) {
+    fs::create_dir_all(to).expect("mkdir");
+    for entry in fs::read_dir(from).expect("read dir") {
+        let entry = entry.expect("entry");
+        let dest = to.join(entry.file_name());
+        if entry.file_type().expect("type").is_dir() {
+            if entry.file_name() != "events" {
+                copy_except_events(&entry.path(), &dest);
+            }
+        } else {
+            fs::copy(entry.path(), dest).expect("copy");
+        }
+    }
+}
+
 /// A fresh open of a copy of the project whose logs are cut to `counts` lines.
 fn prefix_state(dir: &Path, root: &Path, counts: &BTreeMap<String, u64>) -> WorkflowState {
     let copy = dir.join("prefix");
     let _ = fs::remove_dir_all(&copy);
+    copy_except_events(root, &copy);
     fs::create_dir_all(copy.join("events")).expect("mkdir");
-    for entry in fs::read_dir(root).expect("read dir") {
-        let entry = entry.expect("entry");
-        let to = copy.join(entry.file_name());
-        if entry.file_type().expect("type").is_dir() {
-            fs::create_dir_all(to).expect("mkdir");
-        } else {
-            fs::copy(entry.path(), to).expect("copy");
-        }
-    }
     for (u, k) in counts {
         let name = format!("{u}.jsonl");
         let bytes = fs::read(root.join("events").join(&name)).unwrap_or_default();

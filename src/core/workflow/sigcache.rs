@@ -36,7 +36,7 @@ const HEADER: usize = MAGIC.len() + 32 + 8;
 pub type Entry = ([u8; 32], [u8; 32]);
 
 /// The verified (line, key) pairs of one project.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct VerifiedCache {
     /// `None`: not kept on disk (no data home given).
     dir: Option<PathBuf>,
@@ -46,6 +46,8 @@ pub struct VerifiedCache {
     unsaved: usize,
     /// How many entries the file held when read (0 if none, or if it was refused).
     loaded: usize,
+    /// How many entries the file holds now (as read, or as last written here).
+    on_disk: usize,
     /// Why the file on disk was not used, if it was there and not used.
     refused: Option<String>,
     /// Entries added in this session (signatures verified here, not found in the file).
@@ -53,22 +55,28 @@ pub struct VerifiedCache {
 }
 
 impl VerifiedCache {
+    fn empty(dir: Option<PathBuf>, project: [u8; 32]) -> VerifiedCache {
+        VerifiedCache {
+            dir,
+            project,
+            entries: HashSet::new(),
+            unsaved: 0,
+            loaded: 0,
+            on_disk: 0,
+            refused: None,
+            added: 0,
+        }
+    }
+
     /// An in-memory cache only (nothing read or written).
     pub fn in_memory(project: [u8; 32]) -> VerifiedCache {
-        VerifiedCache {
-            project,
-            ..VerifiedCache::default()
-        }
+        VerifiedCache::empty(None, project)
     }
 
     /// The cache of `project` in `dir` (`<data home>/verified`); a missing, unreadable or
     /// refused file gives an empty cache.
     pub fn load(dir: &Path, project: [u8; 32]) -> VerifiedCache {
-        let mut c = VerifiedCache {
-            dir: Some(dir.to_path_buf()),
-            project,
-            ..VerifiedCache::default()
-        };
+        let mut c = VerifiedCache::empty(Some(dir.to_path_buf()), project);
         let path = c.path().expect("a folder");
         let bytes = match crate::core::confine::regular_or_absent(&path) {
             Ok(true) => match fs::read(&path) {
@@ -91,6 +99,7 @@ impl VerifiedCache {
         match parse(&bytes, &project, &key) {
             Ok(entries) => {
                 c.loaded = entries.len();
+                c.on_disk = entries.len();
                 c.entries = entries;
             }
             Err(why) => c.refused = Some(format!("{}: {why}", path.display())),
@@ -139,13 +148,12 @@ impl VerifiedCache {
         self.refused.as_deref()
     }
 
-    /// Writes the file if enough was verified since the last write (at least 256 entries
-    /// and a quarter of the cache, or anything when the file had nothing): a reader or
-    /// writer that refreshes often rewrites it a few dozen times over a project's life,
-    /// not at every refresh. Errors are ignored: the cache only saves time.
+    /// Writes the file if what was verified since the last write is at least a quarter of
+    /// what the file holds: a reader or writer that refreshes often rewrites it a few
+    /// dozen times over a project's life, not at every refresh (the rest is written when
+    /// the cache is dropped). Errors are ignored: the cache only saves time.
     pub fn save_if_worth_it(&mut self) {
-        let worth = self.unsaved > 0
-            && (self.loaded == 0 || (self.unsaved >= 256 && self.unsaved * 4 >= self.entries.len()));
+        let worth = self.unsaved > 0 && self.unsaved * 4 >= self.on_disk;
         if worth {
             let _ = self.save();
         }
@@ -182,8 +190,15 @@ impl VerifiedCache {
         drop(f);
         fs::rename(&tmp, &path)?;
         self.unsaved = 0;
-        self.loaded = self.entries.len();
+        self.on_disk = self.entries.len();
         Ok(())
+    }
+}
+
+impl Drop for VerifiedCache {
+    /// What this session verified and did not write yet is written now (errors ignored).
+    fn drop(&mut self) {
+        let _ = self.save();
     }
 }
 
