@@ -433,7 +433,10 @@ fn bench_signed(c: &mut Criterion) {
     let mut group = c.benchmark_group("workflow_signed");
     group.sample_size(10);
     group.measurement_time(Duration::from_secs(20));
-    for (name, team) in [("60k_events_7_users", &TEAM_7), ("100k_events_16_users", &TEAM_16)] {
+    for (name, team) in [
+        ("60k_events_7_users", &TEAM_7),
+        ("100k_events_16_users", &TEAM_16),
+    ] {
         let root = dir.path().join(name);
         let events = build(&root, team, true);
         eprintln!("{name}: {events} signed events");

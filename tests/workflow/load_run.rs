@@ -307,10 +307,18 @@ pub fn run(
     )
     .expect("open");
     let final_warm_ms = t.elapsed().as_secs_f64() * 1e3;
-    assert_eq!(warm.signature_cache().added(), 0, "the warm open verified again");
+    assert_eq!(
+        warm.signature_cache().added(),
+        0,
+        "the warm open verified again"
+    );
     assert_eq!(warm.state(), fresh.state());
     assert!(fresh.problems().is_empty(), "{:?}", fresh.problems());
-    assert!(fresh.state().ignored.is_empty(), "{:?}", &fresh.state().ignored[..1]);
+    assert!(
+        fresh.state().ignored.is_empty(),
+        "{:?}",
+        &fresh.state().ignored[..1]
+    );
     let mut present: BTreeMap<(String, u64), String> = BTreeMap::new();
     for e in fresh.events() {
         let text = match &e.kind {
@@ -347,7 +355,11 @@ pub fn run(
     let mut states_checked = 0;
     for s in &seen {
         for (u, k) in &s.counts {
-            assert!(*k <= finals[u], "{u}: the reader counted {k} > {}", finals[u]);
+            assert!(
+                *k <= finals[u],
+                "{u}: the reader counted {k} > {}",
+                finals[u]
+            );
         }
         if let Some(state) = &s.state {
             assert_eq!(

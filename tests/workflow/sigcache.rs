@@ -94,7 +94,11 @@ fn an_edited_line_after_a_cached_open_does_not_count() {
     let r = refused(&wf);
     assert_eq!(r.len(), 1, "{r:?}");
     assert_eq!(r[0], (format!("rev1#{last}"), Refusal::Signature));
-    assert!(wf.state().sample("s2").unwrap().revisions[0].votes.is_empty());
+    assert!(
+        wf.state().sample("s2").unwrap().revisions[0]
+            .votes
+            .is_empty()
+    );
 }
 
 #[test]
@@ -164,7 +168,10 @@ fn a_tampered_cache_file_is_refused_and_every_line_verified_again() {
     // The cache is edited to vouch for the forged line under rev2's key, keeping the old
     // MAC (the MAC key is not someone else's to read); then a bit flipped; then a cache
     // made with another MAC key (a copy from another machine).
-    let rev2_key = honest.state().signing.keys["rev2"].active().copied().unwrap();
+    let rev2_key = honest.state().signing.keys["rev2"]
+        .active()
+        .copied()
+        .unwrap();
     let path = cache_file(&team);
     let good = fs::read(&path).unwrap();
     let (body, tag) = good.split_at(good.len() - 32);
@@ -180,8 +187,13 @@ fn a_tampered_cache_file_is_refused_and_every_line_verified_again() {
     let other_home = KeyStore::at(elsewhere.path().join("keys"));
     let other = Workflow::open_with_keys(&team.project(), None, other_home).unwrap();
     drop(other);
-    let foreign = fs::read(elsewhere.path().join("verified").join(path.file_name().unwrap()))
-        .expect("the other machine's cache");
+    let foreign = fs::read(
+        elsewhere
+            .path()
+            .join("verified")
+            .join(path.file_name().unwrap()),
+    )
+    .expect("the other machine's cache");
     for (what, bytes) in [
         ("an added entry", added),
         ("a flipped bit", flipped),

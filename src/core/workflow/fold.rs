@@ -732,15 +732,31 @@ mod tests {
         for cut in 0..=l.events.len() {
             // Fold all, take back everything after `cut`, fold the rest again.
             let mut state = WorkflowState::new(
-                roster.iter().filter(|(u, _)| *u != "zed").map(|(u, r)| (u.clone(), r.clone())).collect(),
+                roster
+                    .iter()
+                    .filter(|(u, _)| *u != "zed")
+                    .map(|(u, r)| (u.clone(), r.clone()))
+                    .collect(),
                 Settings::default(),
             );
             let mut sigs = Sigs(&l.sigs);
             let mut journal = Journal::new(100);
-            fold_journaled(&mut state, &|t| t == "s1", &l.events, &mut sigs, &mut journal);
+            fold_journaled(
+                &mut state,
+                &|t| t == "s1",
+                &l.events,
+                &mut sigs,
+                &mut journal,
+            );
             assert_eq!(state, full);
             assert!(journal.undo(&mut state, l.events.len() - cut));
-            fold_journaled(&mut state, &|t| t == "s1", &l.events[cut..], &mut sigs, &mut journal);
+            fold_journaled(
+                &mut state,
+                &|t| t == "s1",
+                &l.events[cut..],
+                &mut sigs,
+                &mut journal,
+            );
             assert_eq!(state, full, "cut at {cut}");
         }
         let mut j = Journal::new(2);

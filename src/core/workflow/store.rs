@@ -401,7 +401,13 @@ impl Workflow {
                 .iter()
                 .filter_map(|(u, k)| Some((u.clone(), *k.active()?)))
                 .collect();
-            preverify(&self.project_id, &self.lines, &mut self.checked, &fresh, keys);
+            preverify(
+                &self.project_id,
+                &self.lines,
+                &mut self.checked,
+                &fresh,
+                keys,
+            );
             let mut sigs = LineSigs {
                 project: &self.project_id,
                 lines: &self.lines,
@@ -428,7 +434,13 @@ impl Workflow {
                 .iter()
                 .filter_map(|(u, k)| Some((u.clone(), *k.active()?)))
                 .collect();
-            preverify(&self.project_id, &self.lines, &mut self.checked, &tail, keys);
+            preverify(
+                &self.project_id,
+                &self.lines,
+                &mut self.checked,
+                &tail,
+                keys,
+            );
             let mut sigs = LineSigs {
                 project: &self.project_id,
                 lines: &self.lines,
