@@ -325,7 +325,7 @@ fn build(root: &Path, team: &Team, signed: bool) -> usize {
         "{:?}",
         &state.ignored[..3.min(state.ignored.len())]
     );
-    assert_eq!(state.samples.len(), SAMPLES);
+    assert_eq!(state.samples.len(), team.samples);
     assert!(
         state
             .samples
