@@ -72,11 +72,8 @@ pub fn compute(input: &PlanInput) -> Result<PlanPicture, String> {
             height,
             threshold,
         } => {
-            let (w, h) = (*width, *height);
-            values = (0..w as usize * h as usize)
-                .map(|i| map.at_image((i % w as usize) as u32, (i / w as usize) as u32, w, h))
-                .collect();
-            (Region::Map(&values), (w, h), *threshold)
+            values = map.at_size(*width, *height);
+            (Region::Map(&values), (*width, *height), *threshold)
         }
     };
     let req = for_sample::request(&input.frame, region, threshold, size);

@@ -38,6 +38,14 @@ pub fn mask_from(map: &ProbabilityMap, threshold: f32, width: u32, height: u32) 
 }
 
 impl ProbabilityMap {
+    /// The map stretched over a `width` x `height` image (nearest neighbour), row-major.
+    pub fn at_size(&self, width: u32, height: u32) -> Vec<f32> {
+        let w = width as usize;
+        (0..w * height as usize)
+            .map(|i| self.at_image((i % w) as u32, (i / w) as u32, width, height))
+            .collect()
+    }
+
     /// The value at the pixel of a `width` x `height` image that (x, y) falls on
     /// (nearest neighbour from the square map).
     pub fn at_image(&self, x: u32, y: u32, width: u32, height: u32) -> f32 {

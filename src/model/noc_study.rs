@@ -105,6 +105,34 @@ fn summary(efforts: &[EffortJson]) -> StartSummary {
     }
 }
 
+/// One sample's ground truth (checked to be at the image's size) and the model's map
+/// for its image and command: what the scripted annotator and the planner study start from.
+pub fn truth_and_map(
+    pre: &mut Preannotator,
+    s: &DataSample,
+) -> anyhow::Result<(Mask, ProbabilityMap)> {
+    let bytes = crate::core::confine::read_regular(&s.image)
+        .with_context(|| format!("reading image {}", s.image.display()))?;
+    let image = image::load_from_memory(&bytes)
+        .with_context(|| format!("decoding image {}", s.image.display()))?
+        .to_rgb8();
+    let gt = s.mask.load()?;
+    let (w, h) = image.dimensions();
+    anyhow::ensure!(
+        (gt.width(), gt.height()) == (w, h),
+        "{}: the mask is {} x {}, the image {w} x {h}",
+        s.token,
+        gt.width(),
+        gt.height()
+    );
+    let proposal = pre.propose(&image, &image_hash(&bytes), &s.command)?;
+    let map = ProbabilityMap {
+        size: proposal.prediction.size,
+        values: proposal.prediction.probabilities,
+    };
+    Ok((gt, map))
+}
+
 /// Runs the study over `samples`; `progress(done, total)` after each.
 pub fn run(
     pre: &mut Preannotator,
@@ -115,25 +143,8 @@ pub fn run(
 ) -> anyhow::Result<NocReport> {
     let mut per_sample = Vec::with_capacity(samples.len());
     for (i, s) in samples.iter().enumerate() {
-        let bytes = crate::core::confine::read_regular(&s.image)
-            .with_context(|| format!("reading image {}", s.image.display()))?;
-        let image = image::load_from_memory(&bytes)
-            .with_context(|| format!("decoding image {}", s.image.display()))?
-            .to_rgb8();
-        let gt = s.mask.load()?;
-        let (w, h) = image.dimensions();
-        anyhow::ensure!(
-            (gt.width(), gt.height()) == (w, h),
-            "{}: the mask is {} x {}, the image {w} x {h}",
-            s.token,
-            gt.width(),
-            gt.height()
-        );
-        let proposal = pre.propose(&image, &image_hash(&bytes), &s.command)?;
-        let map = ProbabilityMap {
-            size: proposal.prediction.size,
-            values: proposal.prediction.probabilities,
-        };
+        let (gt, map) = truth_and_map(pre, s)?;
+        let (w, h) = (gt.width(), gt.height());
         let start = mask_from(&map, threshold, w, h);
         per_sample.push(NocSample {
             token: s.token.clone(),

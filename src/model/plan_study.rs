@@ -4,15 +4,14 @@
 //! sample succeeds when the path from the map is solved and its goal, seen through the
 //! camera, lies inside the ground-truth region.
 
-use anyhow::Context;
 use serde::Serialize;
 
-use super::preannotate::{Preannotator, image_hash};
+use super::noc_study::truth_and_map;
+use super::preannotate::Preannotator;
 use super::train::data::DataSample;
 use crate::core::mask::Mask;
 use crate::core::plan::report::PlanStatus;
 use crate::core::plan::{self, PlanOutcome, Region, for_sample};
-use crate::core::proposal_cache::ProbabilityMap;
 
 /// One sample's two plans.
 #[derive(Clone, Debug, Serialize)]
@@ -70,28 +69,9 @@ pub fn run(
     let started = std::time::Instant::now();
     let mut per_sample = Vec::with_capacity(samples.len());
     for (i, s) in samples.iter().enumerate() {
-        let bytes = crate::core::confine::read_regular(&s.image)
-            .with_context(|| format!("reading image {}", s.image.display()))?;
-        let image = image::load_from_memory(&bytes)
-            .with_context(|| format!("decoding image {}", s.image.display()))?
-            .to_rgb8();
-        let gt = s.mask.load()?;
-        let (w, h) = image.dimensions();
-        anyhow::ensure!(
-            (gt.width(), gt.height()) == (w, h),
-            "{}: the mask is {} x {}, the image {w} x {h}",
-            s.token,
-            gt.width(),
-            gt.height()
-        );
-        let proposal = pre.propose(&image, &image_hash(&bytes), &s.command)?;
-        let map = ProbabilityMap {
-            size: proposal.prediction.size,
-            values: proposal.prediction.probabilities,
-        };
-        let values: Vec<f32> = (0..w as usize * h as usize)
-            .map(|i| map.at_image((i % w as usize) as u32, (i / w as usize) as u32, w, h))
-            .collect();
+        let (gt, map) = truth_and_map(pre, s)?;
+        let (w, h) = (gt.width(), gt.height());
+        let values = map.at_size(w, h);
         let from_map = plan::plan(&for_sample::request(
             &s.frame,
             Region::Map(&values),

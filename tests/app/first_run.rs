@@ -10,17 +10,7 @@ use regseg::core::sample_project::{NEWCOMER, user_to_open_as};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::Workflow;
 
-use crate::common::app::{open_app, shows, step_until, two_grey_samples};
-
-/// A working copy of the repository's sample project in `dir`.
-fn sample_copy(dir: &std::path::Path) -> Project {
-    let root = regseg::core::sample_project::ensure_working_copy(
-        &regseg::core::sample_project::bundled_dir(),
-        &dir.join("sample-project"),
-    )
-    .unwrap();
-    Project::open(&root).unwrap()
-}
+use crate::common::app::{open_app, sample_copy, shows, step_until, two_grey_samples};
 
 #[test]
 fn without_a_user_or_as_root_the_sample_project_opens_as_an_annotator_who_can_submit() {

@@ -12,16 +12,7 @@ use regseg::core::project::Project;
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::Workflow;
 
-use crate::common::app::{open_app, shows, step_until};
-
-fn sample_copy(dir: &std::path::Path) -> Project {
-    let root = regseg::core::sample_project::ensure_working_copy(
-        &regseg::core::sample_project::bundled_dir(),
-        &dir.join("sample-project"),
-    )
-    .unwrap();
-    Project::open(&root).unwrap()
-}
+use crate::common::app::{open_app, sample_copy, shows, step_until};
 
 /// Steps until the shown view's plan has this status (the worker takes a moment).
 fn step_until_plan(harness: &mut Harness<'_, RegsegApp>, want: PlanStatus) {

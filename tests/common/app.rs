@@ -114,3 +114,13 @@ pub fn wait_for_superpixels(harness: &mut Harness<'_, RegsegApp>) {
     }
     panic!("the superpixels never came");
 }
+
+/// A working copy of the repository's sample project in `dir`.
+pub fn sample_copy(dir: &std::path::Path) -> regseg::core::project::Project {
+    let root = regseg::core::sample_project::ensure_working_copy(
+        &regseg::core::sample_project::bundled_dir(),
+        &dir.join("sample-project"),
+    )
+    .unwrap();
+    regseg::core::project::Project::open(&root).unwrap()
+}
