@@ -20,13 +20,7 @@ use tch::{Device, Kind, Tensor};
 const BATCH: i64 = 8;
 
 fn cat(per: &[Features]) -> Features {
-    let level =
-        |pick: fn(&Features) -> &Tensor| Tensor::cat(&per.iter().map(pick).collect::<Vec<_>>(), 0);
-    Features {
-        layer2: level(|f| &f.layer2),
-        layer3: level(|f| &f.layer3),
-        layer4: level(|f| &f.layer4),
-    }
+    Features::cat(per, Device::Cpu)
 }
 
 fn steps(c: &mut Criterion) {

@@ -35,8 +35,8 @@ pub struct Args {
     /// The run folder (checkpoints, best.model, history.jsonl).
     #[arg(long)]
     pub out: PathBuf,
-    /// Start from a preset's random weights: demo (default), demo-baseline, rnr or
-    /// rnr-baseline.
+    /// Start from a preset's random weights: demo (default), demo-baseline, demo-colour,
+    /// demo-colour-baseline, rnr or rnr-baseline.
     #[arg(long, conflicts_with = "init")]
     pub preset: Option<String>,
     /// Start from a model file (its config, vocabulary and weights).

@@ -1,7 +1,7 @@
 //! Superpixels of an RGB image by SLIC (Achanta et al., "SLIC Superpixels Compared to
 //! State-of-the-Art Superpixel Methods", TPAMI 2012): k-means in (CIELAB, x, y) with each
-//! pixel compared only to the centres of its own and the eight neighbouring grid cells,
-//! then connected components enforced. The annotate view computes them on a worker
+//! pixel compared only to the centres whose 2S x 2S window holds it (the 4 grid cells
+//! nearest it, `near_cells`), then connected components enforced. The annotate view computes them on a worker
 //! thread when a sample opens; the superpixel brush and fill work over them, so strokes
 //! snap to colour edges on real frames where the road is not one flat colour.
 //!
@@ -147,6 +147,20 @@ fn lab_distance2(a: &[f32; 3], b: &[f32; 3]) -> f32 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
 }
 
+/// The grid cells (along one axis) whose starting centres lie within one step of
+/// coordinate `v`: SLIC's 2S x 2S search window around each centre, seen from the pixel.
+/// Its own cell and the neighbour on the side of the cell's middle it lies on, so a
+/// pixel is compared with 4 centres, not the 9 of its 3 x 3 cells (2.25 times fewer
+/// distances: the assignment is most of the time).
+fn near_cells(v: usize, step: usize, cells: usize) -> std::ops::RangeInclusive<usize> {
+    let i = v / step;
+    if v % step < step / 2 {
+        i.saturating_sub(1)..=i
+    } else {
+        i..=(i + 1).min(cells - 1)
+    }
+}
+
 /// SLIC superpixels of `rgb` (`width * height * 3` bytes). `cancel` is checked between
 /// rounds.
 pub fn compute(
@@ -186,13 +200,13 @@ pub fn compute(
             return Err(SuperpixelError::Cancelled);
         }
         labels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-            let j = y / step;
+            let rows = near_cells(y, step, gy);
             for (x, out) in row.iter_mut().enumerate() {
-                let i = x / step;
+                let cols = near_cells(x, step, gx);
                 let c = &lab[y * w + x];
                 let mut best = (f32::INFINITY, 0u32);
-                for jj in j.saturating_sub(1)..(j + 2).min(gy) {
-                    for ii in i.saturating_sub(1)..(i + 2).min(gx) {
+                for jj in rows.clone() {
+                    for ii in cols.clone() {
                         let k = jj * gx + ii;
                         let m = &centres[k];
                         let d = lab_distance2(c, &[m[0], m[1], m[2]])
@@ -456,5 +470,29 @@ mod tests {
             compute(&rgb, 64, 40, SlicParams::default(), &AtomicBool::new(true)).unwrap_err(),
             SuperpixelError::Cancelled
         );
+    }
+
+    /// The cells a pixel is compared with (along one axis) are those whose starting
+    /// centre (the cell's middle, the last cell's clamped into the image) lies less than
+    /// a step from it, plus at most one exactly a step away: SLIC's window, at the
+    /// image's edges and with a short last cell too.
+    #[test]
+    fn a_pixel_meets_the_centres_whose_window_holds_it() {
+        for (len, step) in [(100usize, 20usize), (95, 20), (7, 3), (41, 2), (1, 5)] {
+            let cells = len.div_ceil(step);
+            let middle = |i: usize| (i * step + step / 2).min(len - 1);
+            for v in 0..len {
+                let got: Vec<usize> = near_cells(v, step, cells).collect();
+                assert!(got.len() <= 2, "{len} {step} {v}: {got:?}");
+                for i in 0..cells {
+                    let d = v.abs_diff(middle(i));
+                    if d < step {
+                        assert!(got.contains(&i), "{len} {step} {v}: {got:?} lacks {i}");
+                    } else if d > step {
+                        assert!(!got.contains(&i), "{len} {step} {v}: {got:?} has {i}");
+                    }
+                }
+            }
+        }
     }
 }

@@ -163,11 +163,60 @@ impl Block {
     }
 }
 
-/// Features of layer2, layer3 and layer4 (at 448: 56, 28 and 28 pixels square).
+/// Features of layer2, layer3 and layer4 (at 448: 56, 28 and 28 pixels square), and for a
+/// config with the colour stem the input image average-pooled 4 x 4 (at 448: 112 square),
+/// which the stem turns into trainable low-level features (`level_convs.rs`).
 pub struct Features {
     pub layer2: Tensor,
     pub layer3: Tensor,
     pub layer4: Tensor,
+    pub pixels: Option<Tensor>,
+}
+
+impl Features {
+    fn tensors(&self) -> impl Iterator<Item = &Tensor> {
+        [&self.layer2, &self.layer3, &self.layer4]
+            .into_iter()
+            .chain(self.pixels.as_ref())
+    }
+
+    /// Copies sharing storage (a cache hands these out).
+    pub fn shallow(&self) -> Features {
+        Features {
+            layer2: self.layer2.shallow_clone(),
+            layer3: self.layer3.shallow_clone(),
+            layer4: self.layer4.shallow_clone(),
+            pixels: self.pixels.as_ref().map(Tensor::shallow_clone),
+        }
+    }
+
+    /// The bytes its tensors take (for sizing a cache).
+    pub fn bytes(&self) -> usize {
+        self.tensors()
+            .map(|t| t.numel() * t.kind().elt_size_in_bytes())
+            .sum()
+    }
+
+    /// Per-image features stacked into one batch on `device`.
+    ///
+    /// # Panics
+    /// On an empty list.
+    pub fn cat(per: &[Features], device: tch::Device) -> Features {
+        let level = |pick: fn(&Features) -> &Tensor| {
+            let v: Vec<&Tensor> = per.iter().map(pick).collect();
+            Tensor::cat(&v, 0).to_device(device)
+        };
+        let pixels = per[0].pixels.is_some().then(|| {
+            let v: Vec<&Tensor> = per.iter().filter_map(|f| f.pixels.as_ref()).collect();
+            Tensor::cat(&v, 0).to_device(device)
+        });
+        Features {
+            layer2: level(|f| &f.layer2),
+            layer3: level(|f| &f.layer3),
+            layer4: level(|f| &f.layer4),
+            pixels,
+        }
+    }
 }
 
 /// The folded (weight, bias) pairs and what they were computed from.
@@ -313,6 +362,7 @@ impl Backbone {
             layer2: outs[1].shallow_clone(),
             layer3: outs[2].shallow_clone(),
             layer4: outs[3].shallow_clone(),
+            pixels: None,
         }
     }
 }

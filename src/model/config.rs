@@ -121,6 +121,11 @@ pub struct ModelConfig {
     pub preset: String,
     pub arch: Arch,
     pub backbone: BackboneKind,
+    /// A small trainable conv stem on the input image (pooled 4 x 4), its output joined to
+    /// layer2's before the level conv: low-level colour and edges that a frozen backbone
+    /// at random weights keeps poorly. Off in files saved before it (and in `rnr`).
+    #[serde(default)]
+    pub colour_stem: bool,
     /// C: visual and linguistic feature width.
     pub channels: i64,
     /// Width of the word vectors fed to the LSTM (300 for GloVe).
@@ -149,6 +154,7 @@ impl ModelConfig {
             preset: "rnr".into(),
             arch: Arch::Tbm,
             backbone: BackboneKind::Resnet101,
+            colour_stem: false,
             channels: 512,
             word_dim: 300,
             embedding: Embedding::Glove,
@@ -180,6 +186,7 @@ impl ModelConfig {
             preset: "demo".into(),
             arch: Arch::Tbm,
             backbone: BackboneKind::Resnet18,
+            colour_stem: false,
             channels: 128,
             word_dim: 300,
             embedding: Embedding::Glove,
@@ -207,17 +214,45 @@ impl ModelConfig {
         }
     }
 
+    /// The demo with the colour stem (`colour_stem`): the same TBM, with trainable
+    /// low-level features beside the frozen backbone's.
+    pub fn demo_colour() -> ModelConfig {
+        ModelConfig {
+            preset: "demo-colour".into(),
+            colour_stem: true,
+            ..ModelConfig::demo()
+        }
+    }
+
+    /// `demo-colour` with the baseline fusion.
+    pub fn demo_colour_baseline() -> ModelConfig {
+        ModelConfig {
+            preset: "demo-colour-baseline".into(),
+            arch: Arch::Baseline,
+            ..ModelConfig::demo_colour()
+        }
+    }
+
     pub fn preset(name: &str) -> Option<ModelConfig> {
         match name {
             "rnr" => Some(ModelConfig::rnr()),
             "rnr-baseline" => Some(ModelConfig::rnr_baseline()),
             "demo" => Some(ModelConfig::demo()),
             "demo-baseline" => Some(ModelConfig::demo_baseline()),
+            "demo-colour" => Some(ModelConfig::demo_colour()),
+            "demo-colour-baseline" => Some(ModelConfig::demo_colour_baseline()),
             _ => None,
         }
     }
 
-    pub const PRESETS: [&'static str; 4] = ["rnr", "rnr-baseline", "demo", "demo-baseline"];
+    pub const PRESETS: [&'static str; 6] = [
+        "rnr",
+        "rnr-baseline",
+        "demo",
+        "demo-baseline",
+        "demo-colour",
+        "demo-colour-baseline",
+    ];
 
     /// Side of the fused feature grid (14 at 448: output stride 32 after the level convs).
     pub fn grid(&self) -> i64 {

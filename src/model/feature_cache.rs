@@ -8,8 +8,6 @@
 
 use std::collections::HashMap;
 
-use tch::Tensor;
-
 use super::backbone::Features;
 
 /// What the features were computed from.
@@ -57,7 +55,7 @@ impl FeatureCache {
             Some(e) => {
                 e.used = self.clock;
                 self.hits += 1;
-                Some(shallow(&e.features))
+                Some(e.features.shallow())
             }
             None => {
                 self.misses += 1;
@@ -68,10 +66,7 @@ impl FeatureCache {
 
     /// Keeps `features` (batch of one) under `key`, evicting the least recently used.
     pub fn put(&mut self, key: FeatureKey, features: &Features) {
-        let bytes = [&features.layer2, &features.layer3, &features.layer4]
-            .iter()
-            .map(|t| t.numel() * t.kind().elt_size_in_bytes())
-            .sum();
+        let bytes = features.bytes();
         if bytes > self.max_bytes {
             return;
         }
@@ -79,7 +74,7 @@ impl FeatureCache {
         if let Some(old) = self.map.insert(
             key,
             Entry {
-                features: shallow(features),
+                features: features.shallow(),
                 bytes,
                 used: self.clock,
             },
@@ -120,26 +115,10 @@ impl FeatureCache {
     }
 }
 
-fn shallow(f: &Features) -> Features {
-    Features {
-        layer2: f.layer2.shallow_clone(),
-        layer3: f.layer3.shallow_clone(),
-        layer4: f.layer4.shallow_clone(),
-    }
-}
-
-/// The tensor sizes one image's features take (for sizing a cache).
-pub fn feature_bytes(f: &Features) -> usize {
-    [&f.layer2, &f.layer3, &f.layer4]
-        .iter()
-        .map(|t: &&Tensor| t.numel() * t.kind().elt_size_in_bytes())
-        .sum()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tch::{Device, Kind};
+    use tch::{Device, Kind, Tensor};
 
     fn features(v: f64) -> Features {
         let t = |c| Tensor::full([1, c, 4, 4], v, (Kind::Float, Device::Cpu));
@@ -147,6 +126,7 @@ mod tests {
             layer2: t(2),
             layer3: t(2),
             layer4: t(4),
+            pixels: None,
         }
     }
 
@@ -160,7 +140,7 @@ mod tests {
 
     #[test]
     fn keeps_the_recently_used_within_its_bytes() {
-        let one = feature_bytes(&features(0.0));
+        let one = features(0.0).bytes();
         assert_eq!(one, 8 * 16 * 4);
         let mut c = FeatureCache::new(2 * one);
         c.put(key("a"), &features(1.0));

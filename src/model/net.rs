@@ -41,8 +41,9 @@ pub struct Net {
 pub const BACKBONE_MODULES: [&str; 6] = ["conv1", "bn1", "layer1", "layer2", "layer3", "layer4"];
 
 /// Modules in the order `model info` lists them.
-pub const MODULES: [&str; 7] = [
+pub const MODULES: [&str; 8] = [
     "backbone",
+    "colour_stem",
     "text_encoder",
     "conv_3x3",
     "transformer_encoder",
@@ -103,7 +104,13 @@ impl Net {
         let ch = config.backbone.stage_channels();
         let c = config.channels;
         let grid = config.grid();
-        let level_convs = LevelConvs::new(&trainable, [ch[1], ch[2], ch[3]], c, grid);
+        let level_convs = LevelConvs::new(
+            &trainable,
+            [ch[1], ch[2], ch[3]],
+            c,
+            grid,
+            config.colour_stem,
+        );
         let vocab_size = match config.embedding {
             Embedding::Glove => None,
             Embedding::Learned { vocab_size } => Some(vocab_size),
@@ -184,9 +191,16 @@ impl Net {
 
     /// The frozen backbone's level features for images [B,3,S,S]: no gradient, eval
     /// mode, and the same for an image whatever the command, so they can be cached
-    /// (see `feature_cache.rs`).
+    /// (see `feature_cache.rs`). With the colour stem they also carry the image
+    /// average-pooled 4 x 4, the stem's input.
     pub fn backbone_features(&self, image: &Tensor) -> Features {
-        self.backbone.forward(&channels_last(image))
+        let mut f = self.backbone.forward(&channels_last(image));
+        if self.config.colour_stem {
+            f.pixels = Some(tch::no_grad(|| {
+                channels_last(&image.avg_pool2d([4, 4], [4, 4], [0, 0], false, true, None))
+            }));
+        }
+        f
     }
 
     /// Logits [B,1,S,S] from backbone features (what `forward_t` does after the backbone).
@@ -413,6 +427,54 @@ mod tests {
                 "{arch:?}: a real word changed the logits by {change} only"
             );
         }
+    }
+
+    /// The colour stem's variables train, its input travels with the cached features,
+    /// and a prediction from cached features equals one from the image.
+    #[test]
+    fn colour_stem_trains_and_rides_with_the_features() {
+        tch::manual_seed(4);
+        let mut c = tiny_config();
+        c.colour_stem = true;
+        let net = Net::new(&c, Device::Cpu, InitMode::Random).unwrap();
+        let (image, words, mask) = inputs(&c, 2, 6);
+        let f = net.backbone_features(&image);
+        let pixels = f.pixels.as_ref().expect("the pooled image");
+        assert_eq!(pixels.size(), vec![2, 3, 16, 16]);
+        let direct = net.probabilities(&image, Words::Vectors(&words), &mask);
+        let cached = net.probabilities_from_features(&f, Words::Vectors(&words), &mask);
+        assert!((&direct - &cached).abs().max().double_value(&[]) < 1e-6);
+        // A colour change that the frozen backbone sees too changes the stem's input.
+        let other = net.backbone_features(&(&image + 0.5));
+        assert!(
+            (pixels - other.pixels.unwrap())
+                .abs()
+                .max()
+                .double_value(&[])
+                > 0.4
+        );
+        let target = Tensor::ones([2, 1, 64, 64], (Kind::Float, Device::Cpu));
+        let loss = bce_with_logits_loss(
+            &net.forward_t(&image, Words::Vectors(&words), &mask, true),
+            &target,
+        );
+        loss.backward();
+        let stem: Vec<(String, Tensor)> = net
+            .var_store()
+            .variables()
+            .into_iter()
+            .filter(|(n, _)| n.starts_with("colour_stem."))
+            .collect();
+        assert_eq!(stem.len(), 3 * 6, "three conv weights and BatchNorms");
+        for (name, t) in &stem {
+            if !is_buffer_name(name) {
+                assert!(t.requires_grad(), "{name}");
+                assert!(t.grad().defined(), "{name} got no gradient");
+            }
+        }
+        let summary = net.parameter_summary();
+        assert_eq!(summary[1].module, "colour_stem");
+        assert!(summary[1].trainable > 0 && summary[1].frozen == 0);
     }
 
     #[test]

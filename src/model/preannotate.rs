@@ -160,7 +160,7 @@ impl Preannotator {
 }
 
 /// SHA-256 over the backbone's variables (names, shapes, values) in name order: what its
-/// features depend on.
+/// features depend on (and whether they carry the colour stem's pooled image).
 pub fn backbone_digest(model: &Model) -> String {
     let mut vars: Vec<(String, Tensor)> = model
         .net
@@ -180,6 +180,9 @@ pub fn backbone_digest(model: &Model) -> String {
                 h.update(x.to_le_bytes());
             }
         }
+    }
+    if model.net.config().colour_stem {
+        h.update(b"+pixels");
     }
     hex::encode(h.finalize())
 }

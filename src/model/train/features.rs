@@ -14,7 +14,7 @@ use std::sync::{Arc, RwLock};
 
 use anyhow::Context;
 use sha2::{Digest, Sha256};
-use tch::{Device, Kind, Tensor};
+use tch::Kind;
 
 use super::data::{Batch, DataSample, PlanItem, SkipImage};
 use crate::model::backbone::Features;
@@ -98,7 +98,7 @@ impl FeatureStore {
             let key = self.ids.get(it.index).map(|&id| (id, it.grayscale));
             if let Some(f) = key.and_then(|k| self.map.get(&k)) {
                 self.hits += 1;
-                per.push(shallow(f));
+                per.push(f.shallow());
                 continue;
             }
             self.misses += 1;
@@ -111,10 +111,10 @@ impl FeatureStore {
             let image = image.to_kind(Kind::Float).to_device(device).unsqueeze(0);
             let f = net.backbone_features(&image);
             if let Some(k) = key {
-                let bytes = crate::model::feature_cache::feature_bytes(&f);
+                let bytes = f.bytes();
                 if self.bytes + bytes <= self.max_bytes {
                     self.bytes += bytes;
-                    self.map.insert(k, shallow(&f));
+                    self.map.insert(k, f.shallow());
                     if let Ok(mut set) = self.cached.write() {
                         set.insert(k);
                     }
@@ -122,7 +122,7 @@ impl FeatureStore {
             }
             per.push(f);
         }
-        Ok(cat(&per, device))
+        Ok(Features::cat(&per, device))
     }
 
     /// Bytes of features held.
@@ -133,25 +133,5 @@ impl FeatureStore {
     /// (hits, misses) so far.
     pub fn stats(&self) -> (u64, u64) {
         (self.hits, self.misses)
-    }
-}
-
-fn shallow(f: &Features) -> Features {
-    Features {
-        layer2: f.layer2.shallow_clone(),
-        layer3: f.layer3.shallow_clone(),
-        layer4: f.layer4.shallow_clone(),
-    }
-}
-
-fn cat(per: &[Features], device: Device) -> Features {
-    let level = |pick: fn(&Features) -> &Tensor| {
-        let v: Vec<&Tensor> = per.iter().map(pick).collect();
-        Tensor::cat(&v, 0).to_device(device)
-    };
-    Features {
-        layer2: level(|f| &f.layer2),
-        layer3: level(|f| &f.layer3),
-        layer4: level(|f| &f.layer4),
     }
 }
