@@ -1,6 +1,11 @@
 //! Opening a project of 10,000 samples and 60,000 events, state folded (budget: 300 ms):
 //! `Project::open` + `Workflow::open(&project, None)` together, and the parts alone
-//! (reading and parsing the logs; sorting and folding parsed events).
+//! (reading and parsing the logs; sorting and folding parsed events). Then the same
+//! project signed (every line an ed25519 signature, each user's first line its `key`
+//! event): a cold open (an empty verified-signature cache in the data home: every
+//! signature checked) and a warm one (the cache from an earlier open). And the fold of
+//! 100,000 signed events from 16 users (budget: 0.5 s), cold and warm, and bare (sort and
+//! fold of parsed events, no signatures).
 //!
 //! The project is realistic: two annotators and five reviewers (eight logs with the
 //! maintainer); every sample submitted and reviewed by a panel of three, 30% sent back
@@ -15,6 +20,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use ed25519_dalek::SigningKey;
 
 mod common;
 use regseg::core::category::Category;
@@ -26,16 +32,44 @@ use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::event::{EVENT_VERSION, GENESIS};
 use regseg::core::workflow::fold::{fold, sort_events};
 use regseg::core::workflow::log::{LogCursor, read_from};
+use regseg::core::workflow::sign;
 use regseg::core::workflow::verify::verify;
-use regseg::core::workflow::{Event, EventKind, Pin, Source, Verdict, Workflow, WorkflowState};
+use regseg::core::workflow::{
+    Event, EventKind, KeyStore, Pin, Source, Verdict, Workflow, WorkflowState,
+};
 
 const SAMPLES: usize = 10_000;
 const EVENTS: usize = 60_000;
 const ANNOTATORS: [&str; 2] = ["ann1", "ann2"];
 const REVIEWERS: [&str; 5] = ["rev1", "rev2", "rev3", "rev4", "rev5"];
+/// The 16-user project: 4 annotators, 11 reviewers and the maintainer; 16,667 samples
+/// make 100,002 events.
+const ANNOTATORS_16: [&str; 4] = ["ann1", "ann2", "ann3", "ann4"];
+const REVIEWERS_16: [&str; 11] = [
+    "rev1", "rev2", "rev3", "rev4", "rev5", "rev6", "rev7", "rev8", "rev9", "rev10", "rev11",
+];
+const SAMPLES_16: usize = 16_667;
 
-fn samples() -> Vec<Sample> {
-    (0..SAMPLES)
+/// Who works on the project.
+struct Team {
+    annotators: &'static [&'static str],
+    reviewers: &'static [&'static str],
+    samples: usize,
+}
+
+const TEAM_7: Team = Team {
+    annotators: &ANNOTATORS,
+    reviewers: &REVIEWERS,
+    samples: SAMPLES,
+};
+const TEAM_16: Team = Team {
+    annotators: &ANNOTATORS_16,
+    reviewers: &REVIEWERS_16,
+    samples: SAMPLES_16,
+};
+
+fn samples(n: usize) -> Vec<Sample> {
+    (0..n)
         .map(|i| {
             let split = [Split::Train, Split::Val, Split::Test][i % 3];
             common::sample(
@@ -56,11 +90,11 @@ enum Step {
 }
 
 /// Sample `i`'s history, in its own order.
-fn script(i: usize) -> Vec<Step> {
+fn script(team: &Team, i: usize) -> Vec<Step> {
     use Step::*;
     use Verdict::{Accept as A, SendBack as S};
-    let ann = ANNOTATORS[i % ANNOTATORS.len()];
-    let r = |k: usize| REVIEWERS[(i + k) % REVIEWERS.len()];
+    let ann = team.annotators[i % team.annotators.len()];
+    let r = |k: usize| team.reviewers[(i + k) % team.reviewers.len()];
     let mut steps = match i % 10 {
         // A split vote, accepted in the first round.
         0..=4 => vec![
@@ -106,15 +140,24 @@ struct Log {
     last_hash: String,
 }
 
-fn build(root: &Path) {
-    let roster: Vec<(&str, &[Role])> = ANNOTATORS
+/// The secret key of the `i`-th user (deterministic: every run benches the same bytes).
+fn key_of(i: usize) -> SigningKey {
+    SigningKey::from_bytes(&[i as u8 + 1; 32])
+}
+
+/// Writes the project at `root`; with `signed`, each user's first line registers their
+/// key and every line is signed. Returns the number of events.
+fn build(root: &Path, team: &Team, signed: bool) -> usize {
+    let roster: Vec<(&'static str, &'static [Role])> = team
+        .annotators
         .iter()
         .map(|n| (*n, &[Role::Annotator][..]))
-        .chain(REVIEWERS.iter().map(|n| (*n, &[Role::Reviewer][..])))
+        .chain(team.reviewers.iter().map(|n| (*n, &[Role::Reviewer][..])))
         .chain([("boss", &[Role::Maintainer][..])])
         .collect();
     let file = common::project_file("bench-workflow", &roster, "images");
-    let samples = samples();
+    let project_id = sign::project_id(&file.name, &file.created);
+    let samples = samples(team.samples);
     let project = Project::create(root, file, &samples).expect("create");
     let masks: Vec<String> = (0..4u32)
         .map(|k| {
@@ -131,8 +174,56 @@ fn build(root: &Path) {
     let mut logs: HashMap<&str, Log> = HashMap::new();
     let mut clock = 0u64;
     let base_time = chrono::DateTime::parse_from_rfc3339("2026-12-13T08:00:00Z").expect("time");
-    for chunk in (0..SAMPLES).collect::<Vec<_>>().chunks(100) {
-        let scripts: Vec<(usize, Vec<Step>)> = chunk.iter().map(|&i| (i, script(i))).collect();
+    let keys: HashMap<&str, SigningKey> = roster
+        .iter()
+        .enumerate()
+        .map(|(i, (u, _))| (*u, key_of(i)))
+        .collect();
+    let append = |logs: &mut HashMap<&str, Log>, user: &'static str, clock: u64, kind| {
+        let log = logs.entry(user).or_default();
+        log.seq += 1;
+        let event = Event {
+            v: EVENT_VERSION,
+            user: user.into(),
+            seq: log.seq,
+            clock,
+            time: (base_time + chrono::Duration::seconds(clock as i64 * 7))
+                .to_utc()
+                .to_rfc3339_opts(chrono::SecondsFormat::Millis, true),
+            prev: if log.last_hash.is_empty() {
+                GENESIS.into()
+            } else {
+                log.last_hash.clone()
+            },
+            kind,
+        };
+        let mut line = serde_json::to_vec(&event).expect("serialise");
+        if signed {
+            line = sign::sign_line(&keys[user], &project_id, &line).0;
+        }
+        log.last_hash = sha256_hex(&line);
+        log.bytes.extend_from_slice(&line);
+        log.bytes.push(b'\n');
+    };
+    if signed {
+        for &(user, _) in &roster {
+            clock += 1;
+            let public = Some(sign::key_hex(&keys[user].verifying_key()));
+            append(
+                &mut logs,
+                user,
+                clock,
+                EventKind::Key {
+                    member: user.into(),
+                    public,
+                },
+            );
+        }
+    }
+    let first_clock = clock;
+    for chunk in (0..team.samples).collect::<Vec<_>>().chunks(100) {
+        let scripts: Vec<(usize, Vec<Step>)> =
+            chunk.iter().map(|&i| (i, script(team, i))).collect();
         let longest = scripts.iter().map(|(_, s)| s.len()).max().unwrap_or(0);
         for k in 0..longest {
             for (i, steps) in &scripts {
@@ -192,32 +283,14 @@ fn build(root: &Path) {
                     ),
                 };
                 clock += 1;
-                let log = logs.entry(user).or_default();
-                log.seq += 1;
-                let event = Event {
-                    v: EVENT_VERSION,
-                    user: user.into(),
-                    seq: log.seq,
-                    clock,
-                    time: (base_time + chrono::Duration::seconds(clock as i64 * 7))
-                        .to_utc()
-                        .to_rfc3339_opts(chrono::SecondsFormat::Millis, true),
-                    prev: if log.last_hash.is_empty() {
-                        GENESIS.into()
-                    } else {
-                        log.last_hash.clone()
-                    },
-                    kind,
-                };
-                let line = serde_json::to_vec(&event).expect("serialise");
-                log.last_hash = sha256_hex(&line);
-                log.bytes.extend_from_slice(&line);
-                log.bytes.push(b'\n');
+                append(&mut logs, user, clock, kind);
             }
         }
     }
-    assert_eq!(clock as usize, EVENTS);
-    assert_eq!(logs.len(), 8);
+    if team.samples == SAMPLES {
+        assert_eq!((clock - first_clock) as usize, EVENTS);
+    }
+    assert_eq!(logs.len(), roster.len());
     for (user, log) in logs {
         fs::write(
             project.events_dir().join(format!("{user}.jsonl")),
@@ -228,8 +301,9 @@ fn build(root: &Path) {
 
     // The data is what it claims to be: the chains verify, every event counts, and every
     // sample ends accepted.
+    let events = clock as usize;
     let report = verify(&project);
-    // Written as an older regseg would (unsigned): verify notes only that.
+    // Unsigned, written as an older regseg would: verify notes only that.
     assert!(
         report.breaks.is_empty()
             && report
@@ -239,28 +313,51 @@ fn build(root: &Path) {
         "{}",
         report.to_text()
     );
-    assert_eq!(report.events, EVENTS);
-    let wf = Workflow::open(&project, None).expect("open");
+    assert_eq!(report.events, events);
+    let home = tempfile::tempdir().expect("temp dir");
+    let wf = open_cold(&project, home.path());
     let state = wf.state();
-    assert_eq!(state.events, EVENTS);
+    assert_eq!(state.events, events);
+    let checked = if signed { events } else { 0 };
+    assert_eq!(state.signing.verified, checked);
     assert!(
         state.ignored.is_empty(),
         "{:?}",
         &state.ignored[..3.min(state.ignored.len())]
     );
-    assert_eq!(state.samples.len(), SAMPLES);
+    assert_eq!(state.samples.len(), team.samples);
     assert!(
         state
             .samples
             .values()
             .all(|f| f.state == SampleState::Accepted)
     );
+    events
+}
+
+/// `Workflow::open` read-only with the data home `home` (its key store and cache).
+fn open_with_home(project: &Project, home: &Path) -> Workflow {
+    Workflow::open_with_keys(project, None, KeyStore::at(home.join("keys"))).expect("open")
+}
+
+/// An open with an empty cache: every signature checked.
+fn open_cold(project: &Project, home: &Path) -> Workflow {
+    let _ = fs::remove_dir_all(home.join("verified"));
+    open_with_home(project, home)
+}
+
+fn accepted(wf: &Workflow) -> usize {
+    wf.state()
+        .samples
+        .values()
+        .filter(|f| f.state == SampleState::Accepted)
+        .count()
 }
 
 fn bench(c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("temp dir");
     let root = dir.path().join("p");
-    build(&root);
+    build(&root, &TEAM_7, false);
 
     let mut group = c.benchmark_group("workflow");
     group.sample_size(30);
@@ -269,13 +366,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let project = Project::open(&root).expect("open project");
             let wf = Workflow::open(&project, None).expect("open workflow");
-            let accepted = wf
-                .state()
-                .samples
-                .values()
-                .filter(|f| f.state == SampleState::Accepted)
-                .count();
-            std::hint::black_box(accepted)
+            std::hint::black_box(accepted(&wf))
         })
     });
 
@@ -334,5 +425,82 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// Signed projects: open cold (every signature checked) and warm (the cache from the
+/// last open), the 60,000-event project and the 100,000-event one of 16 users.
+fn bench_signed(c: &mut Criterion) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let home = dir.path().join("home");
+    let mut group = c.benchmark_group("workflow_signed");
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(20));
+    for (name, team) in [
+        ("60k_events_7_users", &TEAM_7),
+        ("100k_events_16_users", &TEAM_16),
+    ] {
+        let root = dir.path().join(name);
+        let events = build(&root, team, true);
+        eprintln!("{name}: {events} signed events");
+        group.bench_function(format!("open_cold_{name}"), |b| {
+            b.iter_batched(
+                || {
+                    let _ = fs::remove_dir_all(home.join("verified"));
+                },
+                |()| {
+                    let project = Project::open(&root).expect("open project");
+                    let wf = open_with_home(&project, &home);
+                    assert_eq!(wf.signature_cache().added(), events);
+                    std::hint::black_box(accepted(&wf))
+                },
+                BatchSize::PerIteration,
+            )
+        });
+        drop(open_cold(&Project::open(&root).expect("open"), &home));
+        group.bench_function(format!("open_warm_{name}"), |b| {
+            b.iter(|| {
+                let project = Project::open(&root).expect("open project");
+                let wf = open_with_home(&project, &home);
+                assert_eq!(wf.signature_cache().added(), 0);
+                std::hint::black_box(accepted(&wf))
+            })
+        });
+        if team.samples == SAMPLES_16 {
+            // The fold alone: sort and fold the parsed events (signatures taken as checked).
+            let project = Project::open(&root).expect("open project");
+            let wf = open_with_home(&project, &home);
+            let events = wf.events().to_vec();
+            let roster: BTreeMap<String, BTreeSet<Role>> = project
+                .file
+                .roster
+                .iter()
+                .map(|m| (m.name.clone(), m.roles.iter().copied().collect()))
+                .collect();
+            let tokens: HashMap<String, Category> = project
+                .samples()
+                .iter()
+                .map(|s| (s.token.clone(), s.suggested_category))
+                .collect();
+            let known = |t: &str| tokens.contains_key(t);
+            group.bench_function(format!("sort_and_fold_{name}"), |b| {
+                b.iter_batched(
+                    || {
+                        let mut shuffled = events.clone();
+                        shuffled.reverse();
+                        shuffled
+                    },
+                    |mut events| {
+                        sort_events(&mut events);
+                        let mut state =
+                            WorkflowState::new(roster.clone(), project.file.settings.clone());
+                        fold(&mut state, &known, &events);
+                        std::hint::black_box(state.samples.len())
+                    },
+                    BatchSize::LargeInput,
+                )
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_signed);
 criterion_main!(benches);

@@ -11,16 +11,22 @@ const SEED_ENV: &str = "REGSEG_WRITER_SEED";
 
 /// Starts test `test` (its full name) as a writer for `user` on the project at `root`.
 pub fn spawn(test: &str, root: &Path, user: &str, seed: u64, stderr: Stdio) -> Child {
-    Command::new(std::env::current_exe().expect("current exe"))
-        .args(["--exact", test, "--nocapture", "--test-threads=1"])
+    command(test, root, user, seed, stderr)
+        .spawn()
+        .expect("spawn writer")
+}
+
+/// The command [`spawn`] runs, to add to before spawning.
+pub fn command(test: &str, root: &Path, user: &str, seed: u64, stderr: Stdio) -> Command {
+    let mut cmd = Command::new(std::env::current_exe().expect("current exe"));
+    cmd.args(["--exact", test, "--nocapture", "--test-threads=1"])
         .env(ROOT_ENV, root)
         .env(USER_ENV, user)
         .env(SEED_ENV, seed.to_string())
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
-        .stderr(stderr)
-        .spawn()
-        .expect("spawn writer")
+        .stderr(stderr);
+    cmd
 }
 
 /// In a writer: (project, user, seed); `None` when the test runs as an ordinary test.

@@ -205,7 +205,7 @@ pub fn seen(wf: &Workflow) -> Seen {
 
 /// The team's everyday work: s1 accepted, s2 in review with one accept, s3 by eve in
 /// review, a comment on s1 in the middle of ann's log.
-fn work(team: &Team) {
+pub fn work(team: &Team) {
     let mut ann = team.open("ann");
     ann.submit("s1", &mask(1), Category::Turn, Source::Manual, 5.0)
         .expect("s1");

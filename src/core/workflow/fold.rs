@@ -1,6 +1,9 @@
 //! The pure fold: events in the total order -> state. Same events, same state, on every
 //! machine, whatever order the files were read in and whatever the wall clocks said.
 
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
+
+use crate::core::project::{Role, Settings};
 use crate::core::sample_state::SampleState;
 
 use super::event::{Event, EventKind};
@@ -8,7 +11,7 @@ use super::rules::{self, Landing};
 use super::sign::{self, Bare, SigField, Signatures, fingerprint};
 use super::state::{
     CategoryChange, CommentRecord, Decision, IgnoredEvent, KeyState, OtherMaskVote, Refusal,
-    Reopening, Revision, VoteRecord, WorkflowState,
+    Reopening, Revision, SampleFlow, Signing, VoteRecord, WorkflowState,
 };
 
 /// Sorts events into the total order (Lamport clock, user, seq).
@@ -35,6 +38,132 @@ pub fn fold_signed<'a>(
     sigs: &mut dyn Signatures,
 ) {
     for e in events {
+        apply_signed(state, known, e, sigs);
+    }
+}
+
+/// What one applied event may have changed, to take it back.
+#[derive(Clone, Debug)]
+struct Undo {
+    /// The sample it touched, and that sample's flow before (`None`: not there).
+    sample: Option<(String, Option<SampleFlow>)>,
+    roster: Option<BTreeMap<String, BTreeSet<Role>>>,
+    settings: Option<Settings>,
+    /// The whole signing state before a `key` event; otherwise only its counters.
+    signing: Option<Signing>,
+    verified: usize,
+    unsigned: usize,
+    max_clock: u64,
+    events: usize,
+    ignored: usize,
+}
+
+/// The last events folded, with what each changed, so a refresh that finds events
+/// belonging a little before the end of the order (another writer's, written at the same
+/// time) takes back only the events after them and folds again from there, instead of
+/// folding everything again. Taking back `n` events and folding them again gives the
+/// state a fold from scratch gives (the fold is a left fold in the total order, and each
+/// undo restores exactly what its event could change).
+#[derive(Clone, Debug, Default)]
+pub struct Journal {
+    undo: VecDeque<Undo>,
+    limit: usize,
+}
+
+impl Journal {
+    /// A journal of the last `limit` events.
+    pub fn new(limit: usize) -> Journal {
+        Journal {
+            undo: VecDeque::new(),
+            limit,
+        }
+    }
+
+    /// How many of the last events can be taken back.
+    pub fn len(&self) -> usize {
+        self.undo.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.undo.is_empty()
+    }
+
+    pub fn clear(&mut self) {
+        self.undo.clear();
+    }
+
+    /// Records what `e` may change, before it is applied to `state`.
+    pub fn record(&mut self, state: &WorkflowState, e: &Event) {
+        if self.limit == 0 {
+            return;
+        }
+        let kind = &e.kind;
+        let undo = Undo {
+            sample: kind
+                .sample()
+                .map(|s| (s.to_string(), state.samples.get(s).cloned())),
+            roster: matches!(kind, EventKind::Roster { .. }).then(|| state.roster.clone()),
+            settings: matches!(kind, EventKind::Settings { .. }).then(|| state.settings.clone()),
+            signing: matches!(kind, EventKind::Key { .. }).then(|| state.signing.clone()),
+            verified: state.signing.verified,
+            unsigned: state.signing.unsigned,
+            max_clock: state.max_clock,
+            events: state.events,
+            ignored: state.ignored.len(),
+        };
+        if self.undo.len() == self.limit {
+            self.undo.pop_front();
+        }
+        self.undo.push_back(undo);
+    }
+
+    /// Takes the last `n` applied events back off `state`; `false` (and nothing done) if
+    /// the journal does not reach that far.
+    pub fn undo(&mut self, state: &mut WorkflowState, n: usize) -> bool {
+        if n > self.undo.len() {
+            return false;
+        }
+        for _ in 0..n {
+            let u = self.undo.pop_back().expect("counted");
+            if let Some((sample, before)) = u.sample {
+                match before {
+                    Some(flow) => {
+                        state.samples.insert(sample, flow);
+                    }
+                    None => {
+                        state.samples.remove(&sample);
+                    }
+                }
+            }
+            if let Some(r) = u.roster {
+                state.roster = r;
+            }
+            if let Some(s) = u.settings {
+                state.settings = s;
+            }
+            if let Some(s) = u.signing {
+                state.signing = s;
+            }
+            state.signing.verified = u.verified;
+            state.signing.unsigned = u.unsigned;
+            state.max_clock = u.max_clock;
+            state.events = u.events;
+            state.ignored.truncate(u.ignored);
+        }
+        true
+    }
+}
+
+/// [`fold_signed`], recording each event in `journal` first.
+pub fn fold_journaled<'a>(
+    state: &mut WorkflowState,
+    known: &dyn Fn(&str) -> bool,
+    events: impl IntoIterator<Item = &'a Event>,
+    sigs: &mut dyn Signatures,
+    journal: &mut Journal,
+) {
+    for e in events {
+        journal.record(state, e);
         apply_signed(state, known, e, sigs);
     }
 }
@@ -578,6 +707,66 @@ mod tests {
         assert_eq!(rev.votes.len(), 1);
         assert_eq!(rev.other_mask_votes[0].mask, "y");
         assert_eq!(flow.state, crate::core::sample_state::SampleState::InReview);
+    }
+
+    #[test]
+    fn taking_events_back_and_folding_again_is_a_fold_from_scratch() {
+        let mut l = Lines::default();
+        for u in ["ann", "rev1", "rev2", "boss"] {
+            l.register(u);
+        }
+        l.add("ann", Some("ann"), submit("x"));
+        l.add("rev1", Some("rev1"), accept(Some("x")));
+        l.add(
+            "boss",
+            Some("boss"),
+            EventKind::Roster {
+                member: "zed".into(),
+                roles: vec![Role::Reviewer],
+            },
+        );
+        l.add("rev2", Some("eve"), accept(Some("x")));
+        l.add("rev2", Some("rev2"), accept(Some("x")));
+        let full = l.fold();
+        let roster = full.roster.clone();
+        for cut in 0..=l.events.len() {
+            // Fold all, take back everything after `cut`, fold the rest again.
+            let mut state = WorkflowState::new(
+                roster
+                    .iter()
+                    .filter(|(u, _)| *u != "zed")
+                    .map(|(u, r)| (u.clone(), r.clone()))
+                    .collect(),
+                Settings::default(),
+            );
+            let mut sigs = Sigs(&l.sigs);
+            let mut journal = Journal::new(100);
+            fold_journaled(
+                &mut state,
+                &|t| t == "s1",
+                &l.events,
+                &mut sigs,
+                &mut journal,
+            );
+            assert_eq!(state, full);
+            assert!(journal.undo(&mut state, l.events.len() - cut));
+            fold_journaled(
+                &mut state,
+                &|t| t == "s1",
+                &l.events[cut..],
+                &mut sigs,
+                &mut journal,
+            );
+            assert_eq!(state, full, "cut at {cut}");
+        }
+        let mut j = Journal::new(2);
+        let mut state = full.clone();
+        for e in &l.events[..3] {
+            j.record(&state, e);
+        }
+        assert_eq!(j.len(), 2);
+        assert!(!j.undo(&mut state, 3), "beyond the journal");
+        assert_eq!(state, full);
     }
 
     #[test]

@@ -34,6 +34,15 @@ impl KeyStore {
         &self.dir
     }
 
+    /// Where the verified-signature cache of this data home lives: `verified/` beside
+    /// `keys/` (see `sigcache.rs`).
+    pub fn verified_dir(&self) -> PathBuf {
+        match self.dir.parent() {
+            Some(home) if !home.as_os_str().is_empty() => home.join("verified"),
+            _ => self.dir.join("verified"),
+        }
+    }
+
     fn user_dir(&self, user: &str) -> Result<PathBuf, WorkflowError> {
         names::check_user(user)?;
         Ok(self.dir.join(user))

@@ -12,6 +12,7 @@ use crate::core::{confine, names};
 use super::error::WorkflowError;
 use super::event::{EVENT_VERSION, Event, EventKind, GENESIS};
 use super::sign::{self, LineSig};
+use sha2::{Digest, Sha256};
 
 /// A line that could not be used (or a whole file that was not read), with where it is.
 #[derive(Clone, Debug, PartialEq)]
@@ -64,6 +65,9 @@ pub struct LogRead {
     pub lines: Vec<usize>,
     /// The signature of each event's line.
     pub sigs: Vec<LineSig>,
+    /// SHA-256 of each event's whole line as read (what the next line's `prev` names, and
+    /// what the verified-signature cache knows a line by).
+    pub hashes: Vec<[u8; 32]>,
     /// Counted events whose `prev` or `seq` does not follow the line before (a line was
     /// changed, removed or inserted): `regseg verify` explains; status hints at them.
     pub chain_breaks: Vec<LogProblem>,
@@ -142,6 +146,7 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
         events: Vec::new(),
         lines: Vec::new(),
         sigs: Vec::new(),
+        hashes: Vec::new(),
         chain_breaks: Vec::new(),
         problems: Vec::new(),
         cursor: cursor.clone(),
@@ -182,7 +187,8 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
         out.cursor.lines += 1;
         out.cursor.offset += line.len() as u64 + complete as u64;
         out.cursor.unterminated = !complete;
-        let prev_hash = std::mem::replace(&mut out.cursor.last_hash, sha256_hex(line));
+        let line_hash: [u8; 32] = Sha256::digest(line).into();
+        let prev_hash = std::mem::replace(&mut out.cursor.last_hash, hex::encode(line_hash));
         start += line.len() + 1;
         if line.iter().all(u8::is_ascii_whitespace) {
             continue;
@@ -233,6 +239,7 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
                 out.events.push(e);
                 out.lines.push(line_no);
                 out.sigs.push(sig);
+                out.hashes.push(line_hash);
             }
             Err(err) => out.problems.push(problem(format!(
                 "not a valid event ({err}); quarantined, not counted"

@@ -8,6 +8,7 @@ pub mod keystore;
 pub mod log;
 pub mod notes;
 pub mod rules;
+pub mod sigcache;
 pub mod sign;
 pub mod state;
 pub mod stats;

@@ -1,7 +1,7 @@
 //! A project's workflow, open for one user: the folded state of every log, and the write
 //! path (mask file first, then one fsync'd event line) through the rules.
 
-use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -15,12 +15,13 @@ use crate::core::project::{Project, Role, Settings};
 
 use super::error::WorkflowError;
 use super::event::{Event, EventKind, Pin, Scribble, Source, Verdict};
-use super::fold::{apply_signed, fold_signed, sort_events};
+use super::fold::{Journal, apply_signed, fold_journaled, sort_events};
 use super::keystore::KeyStore;
 use super::log::{
     CLOCK_SLACK, LogCursor, LogProblem, LogWriter, OpenedLog, log_path, log_user, read_from,
 };
 use super::rules::{self, Landing};
+use super::sigcache::VerifiedCache;
 use super::sign::{self, LineSig, SigField, Signatures};
 use super::state::{KeyState, Refusal, WorkflowState};
 
@@ -30,13 +31,15 @@ struct LineAt {
     file: PathBuf,
     line: usize,
     sig: LineSig,
+    /// SHA-256 of the whole line (what the verified-signature cache knows it by).
+    hash: [u8; 32],
 }
 
 /// The lines the fold asks about, and the signatures already checked.
 struct LineSigs<'a> {
     project: &'a [u8; 32],
     lines: &'a HashMap<String, HashMap<u64, LineAt>>,
-    checked: &'a mut HashSet<([u8; 32], [u8; 32], [u8; 64])>,
+    checked: &'a mut VerifiedCache,
 }
 
 impl Signatures for LineSigs<'_> {
@@ -50,15 +53,14 @@ impl Signatures for LineSigs<'_> {
             .get(user)
             .and_then(|m| m.get(&seq))
             .ok_or("the line was not read")?;
-        let SigField::Signed(sig) = &line.sig.sig else {
+        if !matches!(line.sig.sig, SigField::Signed(_)) {
             return sign::verify(self.project, &line.sig, key);
-        };
-        let memo = (line.sig.digest, *key, **sig);
-        if self.checked.contains(&memo) {
+        }
+        if self.checked.contains(&line.hash, key) {
             return Ok(());
         }
         sign::verify(self.project, &line.sig, key)?;
-        self.checked.insert(memo);
+        self.checked.insert(line.hash, *key);
         Ok(())
     }
 }
@@ -92,9 +94,15 @@ pub struct Workflow {
     signer: Option<SigningKey>,
     /// Every counted event's line, by user and seq.
     lines: HashMap<String, HashMap<u64, LineAt>>,
-    /// Signatures already verified (line digest, key, signature).
-    checked: HashSet<([u8; 32], [u8; 32], [u8; 64])>,
+    /// Signatures already verified (line hash, key): this session's and, read from the
+    /// data home, earlier sessions' (`sigcache.rs`).
+    checked: VerifiedCache,
+    /// The last events folded, to take back when others' events land just before them.
+    journal: Journal,
 }
+
+/// How many of the last folded events a refresh can take back (see [`Journal`]).
+const JOURNAL: usize = 4096;
 
 impl Workflow {
     /// Opens the project's workflow. With a user, takes that user's log lock; if another
@@ -118,6 +126,8 @@ impl Workflow {
             .map(|m| (m.name.clone(), m.roles.iter().copied().collect()))
             .collect();
         let initial_settings = project.file.settings.clone();
+        let project_id = sign::project_id(&project.file.name, &project.file.created);
+        let checked = VerifiedCache::load(&keys.verified_dir(), project_id);
         let mut wf = Workflow {
             events_dir,
             masks: project.masks(),
@@ -142,11 +152,12 @@ impl Workflow {
                 .collect(),
             user: user.map(str::to_string),
             writer: None,
-            project_id: sign::project_id(&project.file.name, &project.file.created),
+            project_id,
             keys,
             signer: None,
             lines: HashMap::new(),
-            checked: HashSet::new(),
+            checked,
+            journal: Journal::new(JOURNAL),
         };
         wf.refresh()?;
         // Only a roster member gets a log (and its lock); others stay readers. A name
@@ -186,6 +197,12 @@ impl Workflow {
             .chain(self.torn.values())
             .chain(self.unread.values())
             .collect()
+    }
+
+    /// The verified-signature cache (`sigcache.rs`): what it held when read, what this
+    /// session verified, why a file that was there was not used.
+    pub fn signature_cache(&self) -> &VerifiedCache {
+        &self.checked
     }
 
     /// Counted events where a log's hash chain or seq breaks (see `regseg verify`).
@@ -335,7 +352,8 @@ impl Workflow {
             }
             self.cursors.insert(path.clone(), read.cursor);
             self.chain_breaks.extend(read.chain_breaks);
-            for ((e, line), sig) in read.events.into_iter().zip(read.lines).zip(read.sigs) {
+            let lines = read.lines.into_iter().zip(read.sigs).zip(read.hashes);
+            for (e, ((line, sig), hash)) in read.events.into_iter().zip(lines) {
                 if e.clock > clock_limit {
                     self.problems.push(LogProblem {
                         file: path.clone(),
@@ -354,6 +372,7 @@ impl Workflow {
                         file: path.clone(),
                         line,
                         sig,
+                        hash,
                     },
                 );
                 fresh.push(e);
@@ -363,29 +382,116 @@ impl Workflow {
             return Ok(());
         }
         sort_events(&mut fresh);
-        let known = &self.known;
-        let is_known = |t: &str| known.contains_key(t);
         let appends_at_end = match (self.events.last(), fresh.first()) {
             (Some(last), Some(first)) => first.order_key() > last.order_key(),
             _ => true,
         };
-        let mut sigs = LineSigs {
-            project: &self.project_id,
-            lines: &self.lines,
-            checked: &mut self.checked,
+        let rewind = if appends_at_end {
+            None
+        } else {
+            self.rewind_point(&fresh)
         };
+        let known = &self.known;
+        let is_known = |t: &str| known.contains_key(t);
         if appends_at_end {
-            fold_signed(&mut self.state, &is_known, &fresh, &mut sigs);
+            let keys = self
+                .state
+                .signing
+                .keys
+                .iter()
+                .filter_map(|(u, k)| Some((u.clone(), *k.active()?)))
+                .collect();
+            preverify(
+                &self.project_id,
+                &self.lines,
+                &mut self.checked,
+                &fresh,
+                keys,
+            );
+            let mut sigs = LineSigs {
+                project: &self.project_id,
+                lines: &self.lines,
+                checked: &mut self.checked,
+            };
+            fold_journaled(
+                &mut self.state,
+                &is_known,
+                &fresh,
+                &mut sigs,
+                &mut self.journal,
+            );
             self.events.extend(fresh);
+        } else if let Some(at) = rewind {
+            // Someone's events belong a little before ours in the order: take back the
+            // events after them and fold from there.
+            let mut tail = self.events.split_off(at);
+            tail.extend(fresh);
+            sort_events(&mut tail);
+            let keys = self
+                .state
+                .signing
+                .keys
+                .iter()
+                .filter_map(|(u, k)| Some((u.clone(), *k.active()?)))
+                .collect();
+            preverify(
+                &self.project_id,
+                &self.lines,
+                &mut self.checked,
+                &tail,
+                keys,
+            );
+            let mut sigs = LineSigs {
+                project: &self.project_id,
+                lines: &self.lines,
+                checked: &mut self.checked,
+            };
+            fold_journaled(
+                &mut self.state,
+                &is_known,
+                &tail,
+                &mut sigs,
+                &mut self.journal,
+            );
+            self.events.extend(tail);
         } else {
             // Someone's events belong before ours in the order: fold everything again.
             self.events.extend(fresh);
             sort_events(&mut self.events);
+            preverify(
+                &self.project_id,
+                &self.lines,
+                &mut self.checked,
+                &self.events,
+                HashMap::new(),
+            );
             self.state =
                 WorkflowState::new(self.initial_roster.clone(), self.initial_settings.clone());
-            fold_signed(&mut self.state, &is_known, &self.events, &mut sigs);
+            let mut sigs = LineSigs {
+                project: &self.project_id,
+                lines: &self.lines,
+                checked: &mut self.checked,
+            };
+            self.journal.clear();
+            fold_journaled(
+                &mut self.state,
+                &is_known,
+                &self.events,
+                &mut sigs,
+                &mut self.journal,
+            );
         }
+        self.checked.save_if_worth_it();
         Ok(())
+    }
+
+    /// Where the events `fresh` (sorted) go among the folded ones, if the journal can take
+    /// the folded events after that point back (it then has).
+    fn rewind_point(&mut self, fresh: &[Event]) -> Option<usize> {
+        let first = fresh.first()?.order_key();
+        let at = self.events.partition_point(|e| e.order_key() < first);
+        let back = self.events.len() - at;
+        self.journal.undo(&mut self.state, back).then_some(at)
     }
 
     /// Where `user`'s counted event `seq` is: its log and line.
@@ -564,12 +670,16 @@ impl Workflow {
         let (event, sig) = writer.append(&user, clock, time, kind, signer)?;
         self.cursors
             .insert(writer.path().to_path_buf(), writer.cursor().clone());
+        let mut hash = [0u8; 32];
+        hex::decode_to_slice(&writer.cursor().last_hash, &mut hash)
+            .expect("the writer's last hash is 64 hex digits");
         self.lines.entry(user.clone()).or_default().insert(
             event.seq,
             LineAt {
                 file: writer.path().to_path_buf(),
                 line: writer.cursor().lines,
                 sig,
+                hash,
             },
         );
         let mut sigs = LineSigs {
@@ -577,6 +687,7 @@ impl Workflow {
             lines: &self.lines,
             checked: &mut self.checked,
         };
+        self.journal.record(&self.state, &event);
         apply_signed(&mut self.state, &is_known, &event, &mut sigs);
         self.events.push(event.clone());
         Ok(event)
@@ -867,6 +978,64 @@ impl Workflow {
             }),
             None => Ok(()),
         }
+    }
+}
+
+/// Checks, in parallel, the signatures the fold of `events` (in the total order) is about
+/// to ask for, so the fold finds them in the cache: each signed line against the key its
+/// user is expected to hold at that point (`keys` at the start, then what the `key`
+/// events among `events` register or revoke). Only a guess to save time: the fold still
+/// asks for the key the roster actually holds (a key event the rules refuse is followed
+/// here, and the fold then checks the line itself); only successful checks are recorded.
+fn preverify(
+    project: &[u8; 32],
+    lines: &HashMap<String, HashMap<u64, LineAt>>,
+    cache: &mut VerifiedCache,
+    events: &[Event],
+    mut keys: HashMap<String, [u8; 32]>,
+) {
+    use rayon::prelude::*;
+    let mut jobs: Vec<(&LineAt, [u8; 32])> = Vec::new();
+    for e in events {
+        let line = lines.get(&e.user).and_then(|m| m.get(&e.seq));
+        if let Some(line) = line.filter(|l| matches!(l.sig.sig, SigField::Signed(_))) {
+            let registering = match &e.kind {
+                EventKind::Key {
+                    member,
+                    public: Some(p),
+                } if *member == e.user && !keys.contains_key(member) => sign::parse_key(p).ok(),
+                _ => None,
+            };
+            if let Some(k) = registering.or_else(|| keys.get(&e.user).copied())
+                && !cache.contains(&line.hash, &k)
+            {
+                jobs.push((line, k));
+            }
+        }
+        if let EventKind::Key { member, public } = &e.kind {
+            match public.as_deref().map(sign::parse_key) {
+                Some(Ok(k)) => {
+                    keys.insert(member.clone(), k);
+                }
+                Some(Err(_)) => {}
+                None => {
+                    keys.remove(member);
+                }
+            }
+        }
+    }
+    // A few lines: the fold checks them itself.
+    if jobs.len() < 16 {
+        return;
+    }
+    let verified: Vec<([u8; 32], [u8; 32])> = jobs
+        .par_iter()
+        .with_min_len(64)
+        .filter(|(line, key)| sign::verify(project, &line.sig, key).is_ok())
+        .map(|(line, key)| (line.hash, *key))
+        .collect();
+    for (line, key) in verified {
+        cache.insert(line, key);
     }
 }
 
