@@ -3,7 +3,8 @@
 //! every 100 ms; no acknowledged event lost, no torn state (`tests/workflow/load_run.rs`
 //! says exactly what is checked), and the figures: events per second written, the
 //! reader's folds, the final fold. `cargo bench --bench workflow_load`; smaller runs with
-//! `REGSEG_LOAD_WRITERS` and `REGSEG_LOAD_EVENTS`. The writers are this binary run again.
+//! `REGSEG_LOAD_WRITERS` and `REGSEG_LOAD_EVENTS` (the test suite's pass, without
+//! `--bench`, is a 2-writer, 100-event smoke run). The writers are this binary run again.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -35,8 +36,11 @@ fn main() {
         );
         return;
     }
-    let writers = env_or("REGSEG_LOAD_WRITERS", 16);
-    let events = env_or("REGSEG_LOAD_EVENTS", 100_000);
+    // `cargo bench` passes --bench; `cargo test --all-targets` runs this once without it,
+    // where a smoke run (2 writers, 100 events) checks it still works in seconds.
+    let full = std::env::args().any(|a| a == "--bench");
+    let writers = env_or("REGSEG_LOAD_WRITERS", if full { 16 } else { 2 });
+    let events = env_or("REGSEG_LOAD_EVENTS", if full { 100_000 } else { 100 });
     let per_writer = events / writers;
     let dir = tempfile::tempdir().expect("temp dir");
     let spawn = |root: &Path, home: &Path, user: &str| {
