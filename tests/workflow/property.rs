@@ -8,7 +8,7 @@
 //! files, as git or a shared drive would. Merges make clocks tie and revisions conflict,
 //! and make every `Workflow` fold events that belong before ones it has already folded.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fs;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -22,9 +22,8 @@ use regseg::core::project::{Project, ProjectFile, Role, Settings};
 use regseg::core::sample::{Sample, Split};
 use regseg::core::sample_state::SampleState;
 use regseg::core::workflow::event::GENESIS;
-use regseg::core::workflow::fold::{fold, sort_events};
-use regseg::core::workflow::sign;
-use regseg::core::workflow::state::KeyState;
+use regseg::core::workflow::fold::{fold_signed, sort_events};
+use regseg::core::workflow::sign::{self, Signatures};
 use regseg::core::workflow::verify::verify;
 use regseg::core::workflow::{Event, KeyStore, Pin, Source, Verdict, Workflow, WorkflowState};
 
@@ -241,8 +240,10 @@ fn sync(roots: &[&Path; 2], homes: &[usize]) {
 }
 
 /// The raw lines of every log, one vector per file, parsed.
-fn read_logs(root: &Path) -> Vec<(String, Vec<Event>)> {
+/// Every user's events as their log holds them, and what each line's signature is.
+fn read_logs(root: &Path) -> (Vec<(String, Vec<Event>)>, LineSigs) {
     let mut out = Vec::new();
+    let mut sigs = HashMap::new();
     for entry in fs::read_dir(root.join("events")).expect("events dir") {
         let path = entry.expect("dir entry").path();
         let name = path
@@ -258,17 +259,45 @@ fn read_logs(root: &Path) -> Vec<(String, Vec<Event>)> {
             bytes.is_empty() || bytes.ends_with(b"\n"),
             "{name}: no torn lines here"
         );
-        let events = bytes
+        let events: Vec<Event> = bytes
             .split(|&b| b == b'\n')
             .filter(|l| !l.is_empty())
-            .map(|l| serde_json::from_slice::<Event>(l).expect("every line is an event"))
+            .map(|l| {
+                let e = serde_json::from_slice::<Event>(l).expect("every line is an event");
+                sigs.insert((e.user.clone(), e.seq), sign::split_line(l));
+                e
+            })
             .collect();
         out.push((user.to_string(), events));
     }
-    out
+    (out, LineSigs(sigs))
 }
 
-fn fold_fresh(project: &Project, mut events: Vec<Event>) -> WorkflowState {
+/// The signatures of the lines the events were read from, so that an in-memory fold
+/// checks them as the store does (a bare fold cannot tell a signed line from an unsigned
+/// one, and refuses neither).
+struct LineSigs(HashMap<(String, u64), sign::LineSig>);
+
+struct Checked<'a> {
+    lines: &'a LineSigs,
+    project: [u8; 32],
+}
+
+impl Signatures for Checked<'_> {
+    fn field(&self, user: &str, seq: u64) -> Option<&sign::SigField> {
+        self.lines.0.get(&(user.to_string(), seq)).map(|l| &l.sig)
+    }
+    fn verify(&mut self, user: &str, seq: u64, key: &[u8; 32]) -> Result<(), String> {
+        let line = self
+            .lines
+            .0
+            .get(&(user.to_string(), seq))
+            .ok_or("no such line")?;
+        sign::verify(&self.project, line, key)
+    }
+}
+
+fn fold_fresh(project: &Project, lines: &LineSigs, mut events: Vec<Event>) -> WorkflowState {
     let roster: BTreeMap<String, BTreeSet<Role>> = project
         .file
         .roster
@@ -279,7 +308,11 @@ fn fold_fresh(project: &Project, mut events: Vec<Event>) -> WorkflowState {
     let known = |t: &str| tokens.contains(t);
     sort_events(&mut events);
     let mut state = WorkflowState::new(roster, project.file.settings.clone());
-    fold(&mut state, &known, &events);
+    let mut sigs = Checked {
+        lines,
+        project: sign::project_id(&project.file.name, &project.file.created),
+    };
+    fold_signed(&mut state, &known, &events, &mut sigs);
     state
 }
 
@@ -318,25 +351,37 @@ fn skew(logs: &mut [(String, Vec<Event>)], rng: &mut Rng) {
     }
 }
 
-/// Writes logs as their users' machines would have (each line chained to the previous,
-/// signed by its user's key as `keys` registers it, for `project`).
-fn write_logs(project: &Project, logs: &[(String, Vec<Event>)], keys: &BTreeMap<String, KeyState>) {
+/// Writes logs as their users' machines would have: each line chained to the previous,
+/// and signed for `project` when its original (in `lines`, signed for `original`) was,
+/// with the same one of its user's keys.
+fn write_logs(
+    project: &Project,
+    logs: &[(String, Vec<Event>)],
+    lines: &LineSigs,
+    original: [u8; 32],
+) {
     let root = project.root();
     let id = sign::project_id(&project.file.name, &project.file.created);
     for (user, events) in logs {
-        let secret = keys.get(user).and_then(KeyState::active).map(|k| {
-            KeyStore::default_location()
-                .find(user, k)
-                .expect("key store")
-                .expect("the user's secret")
-        });
+        let secrets: Vec<_> = KeyStore::default_location()
+            .keys(user)
+            .expect("key store")
+            .into_iter()
+            .map(|(k, _)| k)
+            .collect();
         let mut prev = GENESIS.to_string();
         let mut bytes = Vec::new();
         for e in events {
+            let signer = lines.0.get(&(e.user.clone(), e.seq)).and_then(|l| {
+                let signed = l.is_signed().then_some(l)?;
+                secrets
+                    .iter()
+                    .find(|k| sign::verify(&original, signed, k.verifying_key().as_bytes()).is_ok())
+            });
             let mut e = e.clone();
             e.prev = prev;
             let mut line = serde_json::to_vec(&e).expect("serialise");
-            if let Some(k) = &secret {
+            if let Some(k) = signer {
                 line = sign::sign_line(k, &id, &line).0;
             }
             prev = sha256_hex(&line);
@@ -390,7 +435,7 @@ fn run_case(script: &Script) -> Result<(), TestCaseError> {
         prop_assert_eq!(wf.state(), &state, "{}'s view after the merge", USERS[u].0);
         prop_assert_eq!(wf.events(), reference.events());
     }
-    let logs = read_logs(&root_a);
+    let (logs, lines) = read_logs(&root_a);
     let total: usize = logs.iter().map(|(_, e)| e.len()).sum();
     prop_assert_eq!(total, state.events);
 
@@ -401,7 +446,7 @@ fn run_case(script: &Script) -> Result<(), TestCaseError> {
         rng.shuffle(&mut files);
         let mut events: Vec<Event> = files.into_iter().flat_map(|(_, e)| e).collect();
         rng.shuffle(&mut events);
-        prop_assert_eq!(&fold_fresh(&projects[0], events), &state);
+        prop_assert_eq!(&fold_fresh(&projects[0], &lines, events), &state);
     }
 
     // (b) Wall clocks skewed by years, running backwards: the same state but for the
@@ -415,18 +460,38 @@ fn run_case(script: &Script) -> Result<(), TestCaseError> {
             &logs.iter().flat_map(|(_, e)| e.clone()).collect::<Vec<_>>()
         );
     }
-    let folded = fold_fresh(&projects[0], events);
+    let folded = fold_fresh(&projects[0], &lines, events);
     prop_assert_eq!(without_times(&folded), without_times(&state));
 
     let root_c = dir.path().join("c");
     let project_c = Project::create(&root_c, project_file(), &samples).expect("create c");
     copy_missing(&root_a.join("masks"), &root_c.join("masks"));
-    write_logs(&project_c, &skewed, &state.signing.keys);
+    let id_a = sign::project_id(&projects[0].file.name, &projects[0].file.created);
+    write_logs(&project_c, &skewed, &lines, id_a);
     let reopened = Workflow::open(&project_c, None).expect("open c");
     prop_assert_eq!(without_times(reopened.state()), without_times(&state));
     prop_assert_eq!(reopened.state(), &folded);
+    // The rewritten logs break nothing the originals did not: the same lines are
+    // reported (a refused signature is a break in both), with the same reasons.
     let report = verify(&project_c);
-    prop_assert!(report.breaks.is_empty(), "{}", report.to_text());
+    let breaks = |r: &regseg::core::workflow::verify::VerifyReport, root: &Path| {
+        r.breaks
+            .iter()
+            .map(|f| {
+                (
+                    f.file.replace(&*root.to_string_lossy(), ""),
+                    f.line,
+                    f.message.clone(),
+                )
+            })
+            .collect::<Vec<_>>()
+    };
+    prop_assert_eq!(
+        breaks(&report, &root_c),
+        breaks(&verify(&projects[0]), &root_a),
+        "{}",
+        report.to_text()
+    );
     prop_assert_eq!(report.events, total);
 
     CASES.fetch_add(1, Ordering::Relaxed);
@@ -471,4 +536,30 @@ fn same_events_in_any_order_and_with_any_clock_skew_fold_to_the_same_state() {
         conflicts > 0 && ignored > 0 && decided > cases / 4,
         "scripts too tame"
     );
+}
+
+/// CI found this script: rev3's key event lands while rev3 is off the roster, so rev3's
+/// next (signed) line has no key to check against. The store refuses that line; an
+/// in-memory refold must refuse it too, in any order, which it can only do knowing the
+/// line was signed.
+#[test]
+fn a_signed_line_whose_key_never_landed_is_refused_in_any_order() {
+    let act = |user, sample, pick| Action::Act { user, sample, pick };
+    let script = Script {
+        homes: vec![1, 1, 0, 0, 0, 1, 0],
+        actions: vec![
+            act(0, 0, 0),
+            act(3, 0, 1),
+            act(0, 2, 10),
+            act(6, 0, 30),
+            act(2, 0, 0),
+            act(5, 2, 0),
+            act(6, 0, 6),
+            act(0, 0, 0),
+            act(0, 0, 0),
+            act(0, 0, 0),
+        ],
+        seed: 0,
+    };
+    run_case(&script).unwrap_or_else(|e| panic!("{e}"));
 }
