@@ -146,7 +146,7 @@ fn preannotate_fills_the_cache_and_refuses_a_bad_model() {
     assert!(!home2.join("proposals").exists());
 }
 
-/// The shipped model's PGM on the sample project's 44 accepted samples was 65.9 % (29 of
+/// The shipped model's PGM on the sample project's 44 accepted samples was 72.7 % (32 of
 /// 44) when it was committed; this leaves room for a few maxima that move with the thread
 /// count, not for a broken or swapped model.
 const SHIPPED_MIN_PGM: f64 = 55.0;

@@ -154,16 +154,25 @@ impl Journal {
     }
 }
 
-/// [`fold_signed`], recording each event in `journal` first.
-pub fn fold_journaled<'a>(
+/// [`fold_signed`], recording each event in `journal` first. Only the last `limit`
+/// events are recorded: the journal keeps no more, so on a long fold (a project's first
+/// open) recording the others would only clone sample flows to drop them again.
+pub fn fold_journaled(
     state: &mut WorkflowState,
     known: &dyn Fn(&str) -> bool,
-    events: impl IntoIterator<Item = &'a Event>,
+    events: &[Event],
     sigs: &mut dyn Signatures,
     journal: &mut Journal,
 ) {
-    for e in events {
-        journal.record(state, e);
+    let unrecorded = events.len().saturating_sub(journal.limit);
+    if unrecorded > 0 {
+        // Every entry it holds now would be pushed out by the recorded ones.
+        journal.clear();
+    }
+    for (i, e) in events.iter().enumerate() {
+        if i >= unrecorded {
+            journal.record(state, e);
+        }
         apply_signed(state, known, e, sigs);
     }
 }
@@ -759,6 +768,44 @@ mod tests {
             );
             assert_eq!(state, full, "cut at {cut}");
         }
+        // A journal shorter than the fold records only the events it keeps, and takes
+        // back as far as it reaches, no further.
+        let n = l.events.len();
+        let mut state = WorkflowState::new(
+            roster
+                .iter()
+                .filter(|(u, _)| *u != "zed")
+                .map(|(u, r)| (u.clone(), r.clone()))
+                .collect(),
+            Settings::default(),
+        );
+        let mut sigs = Sigs(&l.sigs);
+        let mut journal = Journal::new(3);
+        fold_journaled(
+            &mut state,
+            &|t| t == "s1",
+            &l.events[..2],
+            &mut sigs,
+            &mut journal,
+        );
+        fold_journaled(
+            &mut state,
+            &|t| t == "s1",
+            &l.events[2..],
+            &mut sigs,
+            &mut journal,
+        );
+        assert_eq!((&state, journal.len()), (&full, 3));
+        assert!(!journal.undo(&mut state, 4));
+        assert!(journal.undo(&mut state, 3));
+        fold_journaled(
+            &mut state,
+            &|t| t == "s1",
+            &l.events[n - 3..],
+            &mut sigs,
+            &mut journal,
+        );
+        assert_eq!(state, full);
         let mut j = Journal::new(2);
         let mut state = full.clone();
         for e in &l.events[..3] {
