@@ -239,9 +239,9 @@ fn sync(roots: &[&Path; 2], homes: &[usize]) {
     copy_missing(&roots[1].join("masks"), &roots[0].join("masks"));
 }
 
-/// The raw lines of every log, one vector per file, parsed.
-/// Every user's events as their log holds them, and what each line's signature is.
-fn read_logs(root: &Path) -> (Vec<(String, Vec<Event>)>, LineSigs) {
+/// Every user's events as their log holds them (one vector per file, parsed), and what
+/// each line's signature is; `project` is what the lines were signed for.
+fn read_logs(root: &Path, project: [u8; 32]) -> (Vec<(String, Vec<Event>)>, LineSigs) {
     let mut out = Vec::new();
     let mut sigs = HashMap::new();
     for entry in fs::read_dir(root.join("events")).expect("events dir") {
@@ -270,29 +270,30 @@ fn read_logs(root: &Path) -> (Vec<(String, Vec<Event>)>, LineSigs) {
             .collect();
         out.push((user.to_string(), events));
     }
-    (out, LineSigs(sigs))
+    (out, LineSigs { sigs, project })
 }
 
 /// The signatures of the lines the events were read from, so that an in-memory fold
 /// checks them as the store does (a bare fold cannot tell a signed line from an unsigned
 /// one, and refuses neither).
-struct LineSigs(HashMap<(String, u64), sign::LineSig>);
-
-struct Checked<'a> {
-    lines: &'a LineSigs,
+struct LineSigs {
+    sigs: HashMap<(String, u64), sign::LineSig>,
+    /// What the lines were signed for (`sign::project_id`).
     project: [u8; 32],
 }
 
-impl Signatures for Checked<'_> {
+impl LineSigs {
+    fn get(&self, user: &str, seq: u64) -> Option<&sign::LineSig> {
+        self.sigs.get(&(user.to_string(), seq))
+    }
+}
+
+impl Signatures for &LineSigs {
     fn field(&self, user: &str, seq: u64) -> Option<&sign::SigField> {
-        self.lines.0.get(&(user.to_string(), seq)).map(|l| &l.sig)
+        self.get(user, seq).map(|l| &l.sig)
     }
     fn verify(&mut self, user: &str, seq: u64, key: &[u8; 32]) -> Result<(), String> {
-        let line = self
-            .lines
-            .0
-            .get(&(user.to_string(), seq))
-            .ok_or("no such line")?;
+        let line = self.get(user, seq).ok_or("no such line")?;
         sign::verify(&self.project, line, key)
     }
 }
@@ -308,10 +309,7 @@ fn fold_fresh(project: &Project, lines: &LineSigs, mut events: Vec<Event>) -> Wo
     let known = |t: &str| tokens.contains(t);
     sort_events(&mut events);
     let mut state = WorkflowState::new(roster, project.file.settings.clone());
-    let mut sigs = Checked {
-        lines,
-        project: sign::project_id(&project.file.name, &project.file.created),
-    };
+    let mut sigs = lines;
     fold_signed(&mut state, &known, &events, &mut sigs);
     state
 }
@@ -352,14 +350,9 @@ fn skew(logs: &mut [(String, Vec<Event>)], rng: &mut Rng) {
 }
 
 /// Writes logs as their users' machines would have: each line chained to the previous,
-/// and signed for `project` when its original (in `lines`, signed for `original`) was,
-/// with the same one of its user's keys.
-fn write_logs(
-    project: &Project,
-    logs: &[(String, Vec<Event>)],
-    lines: &LineSigs,
-    original: [u8; 32],
-) {
+/// and signed for `project` when its original (in `lines`) was, with the same one of its
+/// user's keys.
+fn write_logs(project: &Project, logs: &[(String, Vec<Event>)], lines: &LineSigs) {
     let root = project.root();
     let id = sign::project_id(&project.file.name, &project.file.created);
     for (user, events) in logs {
@@ -372,11 +365,11 @@ fn write_logs(
         let mut prev = GENESIS.to_string();
         let mut bytes = Vec::new();
         for e in events {
-            let signer = lines.0.get(&(e.user.clone(), e.seq)).and_then(|l| {
+            let signer = lines.get(&e.user, e.seq).and_then(|l| {
                 let signed = l.is_signed().then_some(l)?;
-                secrets
-                    .iter()
-                    .find(|k| sign::verify(&original, signed, k.verifying_key().as_bytes()).is_ok())
+                secrets.iter().find(|k| {
+                    sign::verify(&lines.project, signed, k.verifying_key().as_bytes()).is_ok()
+                })
             });
             let mut e = e.clone();
             e.prev = prev;
@@ -435,7 +428,8 @@ fn run_case(script: &Script) -> Result<(), TestCaseError> {
         prop_assert_eq!(wf.state(), &state, "{}'s view after the merge", USERS[u].0);
         prop_assert_eq!(wf.events(), reference.events());
     }
-    let (logs, lines) = read_logs(&root_a);
+    let id_a = sign::project_id(&projects[0].file.name, &projects[0].file.created);
+    let (logs, lines) = read_logs(&root_a, id_a);
     let total: usize = logs.iter().map(|(_, e)| e.len()).sum();
     prop_assert_eq!(total, state.events);
 
@@ -466,8 +460,7 @@ fn run_case(script: &Script) -> Result<(), TestCaseError> {
     let root_c = dir.path().join("c");
     let project_c = Project::create(&root_c, project_file(), &samples).expect("create c");
     copy_missing(&root_a.join("masks"), &root_c.join("masks"));
-    let id_a = sign::project_id(&projects[0].file.name, &projects[0].file.created);
-    write_logs(&project_c, &skewed, &lines, id_a);
+    write_logs(&project_c, &skewed, &lines);
     let reopened = Workflow::open(&project_c, None).expect("open c");
     prop_assert_eq!(without_times(reopened.state()), without_times(&state));
     prop_assert_eq!(reopened.state(), &folded);

@@ -737,17 +737,19 @@ mod tests {
         l.add("rev2", Some("eve"), accept(Some("x")));
         l.add("rev2", Some("rev2"), accept(Some("x")));
         let full = l.fold();
-        let roster = full.roster.clone();
+        // The roster before the fold (zed joins during it).
+        let start = || {
+            let roster = full
+                .roster
+                .iter()
+                .filter(|(u, _)| *u != "zed")
+                .map(|(u, r)| (u.clone(), r.clone()))
+                .collect();
+            WorkflowState::new(roster, Settings::default())
+        };
         for cut in 0..=l.events.len() {
             // Fold all, take back everything after `cut`, fold the rest again.
-            let mut state = WorkflowState::new(
-                roster
-                    .iter()
-                    .filter(|(u, _)| *u != "zed")
-                    .map(|(u, r)| (u.clone(), r.clone()))
-                    .collect(),
-                Settings::default(),
-            );
+            let mut state = start();
             let mut sigs = Sigs(&l.sigs);
             let mut journal = Journal::new(100);
             fold_journaled(
@@ -771,14 +773,7 @@ mod tests {
         // A journal shorter than the fold records only the events it keeps, and takes
         // back as far as it reaches, no further.
         let n = l.events.len();
-        let mut state = WorkflowState::new(
-            roster
-                .iter()
-                .filter(|(u, _)| *u != "zed")
-                .map(|(u, r)| (u.clone(), r.clone()))
-                .collect(),
-            Settings::default(),
-        );
+        let mut state = start();
         let mut sigs = Sigs(&l.sigs);
         let mut journal = Journal::new(3);
         fold_journaled(
