@@ -2,7 +2,8 @@
 //! median <= 100 ms), the holonomic point robot (<= 20 ms), and filling the ground grid
 //! from a 1600 x 900 mask (<= 5 ms). Cases are synthetic scenes (every object, the road)
 //! whose direct motion is blocked, so every run spends its whole iteration budget; and
-//! a 10 m lane with 10 obstacles, as the erdos-project RRT* planner reports on.
+//! a 10 m lane with 10 obstacles, as the erdos-project RRT* planner reports on. And the
+//! parking manoeuvre (Hybrid A*) on the scenes forward RRT* leaves unreached.
 
 use std::hint::black_box;
 
@@ -10,6 +11,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use regseg::core::plan::camera::PlanCamera;
 use regseg::core::plan::geometry::{OrientedRect, Pose};
 use regseg::core::plan::grid::{GridSpec, Projection};
+use regseg::core::plan::parking;
 use regseg::core::plan::rrt_star::{self, PlannerConfig};
 use regseg::core::plan::steer::Steering;
 use regseg::core::plan::world::{Robot, World};
@@ -162,6 +164,30 @@ fn planners(c: &mut Criterion) {
             })
         });
     }
+    // The parking manoeuvre, on the scenes whose goal forward RRT* leaves unreached.
+    let dubins = Steering::Dubins { radius: 5.0 };
+    let left: Vec<_> = cases(Robot::Car, dubins, 400)
+        .into_iter()
+        .filter(|(w, s, goal)| !rrt_star::plan(w, *s, *goal, &PlannerConfig::new(dubins, 0)).solved)
+        .collect();
+    let cfg = parking::ParkingConfig::new(5.0);
+    let found: Vec<_> = left
+        .into_iter()
+        .filter(|(w, s, goal)| parking::plan(w, *s, *goal, &cfg).is_some())
+        .collect();
+    eprintln!(
+        "parking: {} scenes RRT* leaves that the manoeuvre reaches",
+        found.len()
+    );
+    let mut k = 0usize;
+    g.bench_function("parking_manoeuvre_after_rrt_star", |b| {
+        b.iter(|| {
+            k = (k + 1) % found.len().max(1);
+            found
+                .get(k)
+                .map(|(w, s, goal)| black_box(parking::plan(w, *s, *goal, &cfg)))
+        })
+    });
     let scene = synth::scene_geometry(20_260_016, 0, (1600, 900));
     let cam = camera(&scene.camera);
     let region = scene

@@ -19,7 +19,7 @@ use std::fs;
 use std::path::Path;
 use std::time::Duration;
 
-use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, criterion_group};
 use ed25519_dalek::SigningKey;
 
 mod common;
@@ -503,4 +503,33 @@ fn bench_signed(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench, bench_signed);
-criterion_main!(benches);
+
+/// For a profiler: `REGSEG_FOLD_PROJECT=DIR` writes the 10,000-sample, 60,000-event
+/// project (unsigned; with `REGSEG_FOLD_SIGNED_16=1` the signed 16-user, 100,000-event
+/// one) to DIR and exits; `REGSEG_FOLD_OPEN=DIR` opens it 20 times, timing
+/// each, and exits.
+fn main() {
+    if let Some(dir) = std::env::var_os("REGSEG_FOLD_PROJECT") {
+        let signed = std::env::var_os("REGSEG_FOLD_SIGNED_16").is_some();
+        let team = if signed { &TEAM_16 } else { &TEAM_7 };
+        let n = build(Path::new(&dir), team, signed);
+        eprintln!("{n} events written to {}", Path::new(&dir).display());
+        return;
+    }
+    if let Some(dir) = std::env::var_os("REGSEG_FOLD_OPEN") {
+        let mut times = Vec::new();
+        for _ in 0..20 {
+            let t = std::time::Instant::now();
+            let project = Project::open(Path::new(&dir)).expect("open project");
+            let wf = Workflow::open(&project, None).expect("open workflow");
+            std::hint::black_box(accepted(&wf));
+            drop(wf);
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        times.sort_by(f64::total_cmp);
+        eprintln!("open: median {:.1} ms, min {:.1} ms", times[10], times[0]);
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -8,3 +8,8 @@ pub mod cli;
 pub mod core;
 pub mod model;
 pub mod synth;
+
+/// mimalloc for every Rust allocation: opening a project allocates and frees a few
+/// hundred thousand small strings, which glibc's allocator spent a quarter of the time on.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;

@@ -392,7 +392,16 @@ fn dense_collision_free(
 /// Heading changes no faster than 1/radius per metre, points at most 0.1 m apart.
 fn respects_turning_radius(report: &PlanReport, radius: f64) -> Result<(), String> {
     for w in report.path.windows(2) {
-        let ds = (w[1].x - w[0].x).hypot(w[1].z - w[0].z);
+        // Arc length, not the chord: at a change of gear the two points can be close
+        // while the car went there and back.
+        let ds = w[1].s - w[0].s;
+        let chord = (w[1].x - w[0].x).hypot(w[1].z - w[0].z);
+        if chord > ds + 1e-3 {
+            return Err(format!(
+                "points {chord:.4} m apart over {ds:.4} m of path at s = {}",
+                w[0].s
+            ));
+        }
         let dh = ((w[1].heading - w[0].heading + std::f64::consts::PI)
             .rem_euclid(std::f64::consts::TAU)
             - std::f64::consts::PI)
@@ -562,22 +571,29 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
                     let _ = std::fs::write(dir.join(format!("case_{}.png", case.index)), png);
                 }
             }
-            (car.report.status, reachable, check, ratio)
+            (car.report, reachable, check, ratio, case.index)
         })
         .collect();
     eprintln!("planned and checked in {:.1} s", t0.elapsed().as_secs_f64());
     let mut reachable = 0;
     let mut solved = 0;
     let mut failures = Vec::new();
-    for (i, (status, reach, check, _)) in results.iter().enumerate() {
+    let mut by_manoeuvre = Vec::new();
+    for (i, (report, reach, check, _, index)) in results.iter().enumerate() {
         if let Err(e) = check {
             failures.push(format!("case {i}: {e}"));
         }
         if *reach == Some(true) {
             reachable += 1;
-            solved += (*status == PlanStatus::Solved) as usize;
+            solved += (report.status == PlanStatus::Solved) as usize;
+        }
+        if report.status == PlanStatus::Solved
+            && let Some(n) = report.parking_expanded
+        {
+            by_manoeuvre.push((*index, n));
         }
     }
+    eprintln!("solved by the parking manoeuvre (case, poses): {by_manoeuvre:?}");
     let mut ratios: Vec<f64> = results.iter().filter_map(|r| r.3.map(|x| x.0)).collect();
     ratios.sort_by(f64::total_cmp);
     let median = ratios.get(ratios.len() / 2).copied().unwrap_or(f64::NAN);
@@ -596,7 +612,7 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
             .unwrap_or(f64::NAN),
         searched.last().copied().unwrap_or(f64::NAN)
     );
-    let statuses: Vec<&str> = results.iter().map(|r| r.0.as_str()).collect();
+    let statuses: Vec<&str> = results.iter().map(|r| r.0.status.as_str()).collect();
     eprintln!(
         "synthetic plans: {solved} / {reachable} A*-reachable goals solved ({:.1} %); {} holonomic ratios, median {median:.4}, max {:.4}; statuses {:?}",
         100.0 * solved as f64 / reachable as f64,
@@ -611,14 +627,11 @@ fn synthetic_scenes_are_solved_collision_free_and_near_optimal() {
     );
     assert!(failures.is_empty(), "{failures:#?}");
     assert!(reachable >= 80, "{reachable} reachable goals");
-    // Issue 16 asks for 98 %; measured 96 / 103 (93.2 %). The unsolved goals (printed
-    // above with what Reeds-Shepp makes of them, pictures in the temp folder) are gaps
-    // between cars parked at the kerb, about 5.5 m long, or a strip between a parked car
-    // and the kerb: the point robot (which has no length) gets in, a 4.8 m car with a
-    // 5 m radius does not, forward-only (10,000 iterations solve none) or reversing
-    // (Reeds-Shepp at 2,000 iterations solves none either). Held at what it does.
+    // Issue 16 asks for 98 %. The goals forward RRT* leaves (gaps between parked cars,
+    // strips along the kerb) go to the parking manoeuvre; the two it cannot reach are
+    // printed above, their pictures in the temp folder.
     assert!(
-        solved as f64 >= 0.93 * reachable as f64,
+        solved as f64 >= 0.98 * reachable as f64,
         "{solved} / {reachable}"
     );
     assert!(ratios.len() >= 50, "{} holonomic plans", ratios.len());

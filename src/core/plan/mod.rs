@@ -6,7 +6,8 @@
 //! two front cameras, chosen per record), `boxes` (3-D box corners and footprints),
 //! `grid` (the 0.1 m ground grid), `goal`, `geometry` (poses, separating axes), `edt`
 //! (distance transform), `world` (what the car may not touch), `steer` (Dubins,
-//! Reeds-Shepp, straight lines), `rrt_star`, `report` (`plan.json`), `render` (the path
+//! Reeds-Shepp, straight lines), `rrt_star`, `parking` (the Hybrid A* manoeuvre when RRT*
+//! leaves the goal unreached), `report` (`plan.json`), `render` (the path
 //! on the image and from above), `for_sample` (a project sample's frame boxes and the
 //! default request the app, `regseg plan` and `regseg eval --plan` share).
 
@@ -18,6 +19,7 @@ pub mod for_sample;
 pub mod geometry;
 pub mod goal;
 pub mod grid;
+pub mod parking;
 pub mod render;
 pub mod report;
 pub mod rrt_star;
@@ -185,6 +187,7 @@ pub fn plan(req: &PlanRequest) -> PlanOutcome {
         }
     };
     let planned = rrt_star::plan(&world, start, goal.pose, &req.planner);
+    let planned = parking::or_manoeuvre(&world, start, goal.pose, &req.planner, planned);
     report.set_plan(&goal, &planned);
     finish(report, Some(goal), Some(planned))
 }

@@ -60,6 +60,9 @@ pub struct PlanReport {
     pub seed: u64,
     pub iterations: usize,
     pub nodes: usize,
+    /// Poses the parking manoeuvre search expanded, when RRT* left the goal unreached.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub parking_expanded: Option<usize>,
     pub obstacles: usize,
     pub margin_m: f64,
     pub confined_to_road: bool,
@@ -102,6 +105,7 @@ impl PlanReport {
             seed: req.planner.seed,
             iterations: 0,
             nodes: 0,
+            parking_expanded: None,
             obstacles: req.boxes.len(),
             margin_m: req.margin,
             confined_to_road: req.road.is_some(),
@@ -124,12 +128,26 @@ impl PlanReport {
         } else {
             PlanStatus::Approximate
         };
-        if !planned.solved {
-            self.reason = Some(format!(
-                "no path reached the goal in {} iterations: the path ends {:.2} m from it",
-                planned.iterations, planned.goal_gap
-            ));
+        match (planned.solved, planned.parking_expanded) {
+            (false, Some(n)) => {
+                self.reason = Some(format!(
+                    "no path reached the goal in {} iterations, nor a parking manoeuvre in {n} poses: the path ends {:.2} m from it",
+                    planned.iterations, planned.goal_gap
+                ))
+            }
+            (false, None) => {
+                self.reason = Some(format!(
+                    "no path reached the goal in {} iterations: the path ends {:.2} m from it",
+                    planned.iterations, planned.goal_gap
+                ))
+            }
+            (true, Some(n)) => self.notes.push(format!(
+                "RRT* left the goal unreached in {} iterations; a parking manoeuvre (Hybrid A*, reversing) reached it after {n} poses",
+                planned.iterations
+            )),
+            (true, None) => {}
         }
+        self.parking_expanded = planned.parking_expanded;
         self.goal_gap_m = Some(round(planned.goal_gap, 4));
         let mut g = goal.clone();
         g.pose = rounded(g.pose);

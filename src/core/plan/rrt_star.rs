@@ -33,6 +33,9 @@ pub struct PlannerConfig {
     pub sample_margin: f64,
     /// A node this close to the goal pose has reached it.
     pub goal_tolerance: GoalTolerance,
+    /// When a car's RRT* leaves the goal unreached, the parking manoeuvre search
+    /// (`parking`, reversing allowed) may expand this many poses; 0: no manoeuvre.
+    pub parking_expansions: usize,
 }
 
 impl PlannerConfig {
@@ -46,6 +49,7 @@ impl PlannerConfig {
             shortcut_tries: 100,
             sample_margin: 10.0,
             goal_tolerance: GoalTolerance::PARKED,
+            parking_expansions: 60_000,
         }
     }
 }
@@ -62,6 +66,8 @@ pub struct Planned {
     pub nodes: usize,
     /// Metres left from the path's end to the goal (within the tolerance when solved).
     pub goal_gap: f64,
+    /// Poses the parking manoeuvre search expanded, when it ran.
+    pub parking_expanded: Option<usize>,
 }
 
 struct Node {
@@ -165,6 +171,7 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
             iterations: 0,
             nodes: 2,
             goal_gap: 0.0,
+            parking_expanded: None,
         };
     }
     let mut rng = Rng::new(cfg.seed);
@@ -308,12 +315,13 @@ pub fn plan(world: &World, start: Pose, goal: Pose, cfg: &PlannerConfig) -> Plan
         motions,
         iterations: cfg.iterations,
         nodes,
+        parking_expanded: None,
     }
 }
 
 /// The seeded shortcut pass: joins two random waypoints directly when that motion is
 /// free and shorter than the stretch it replaces.
-fn shortcut(
+pub(super) fn shortcut(
     world: &World,
     steering: &Steering,
     mut motions: Vec<Motion>,

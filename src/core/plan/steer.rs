@@ -208,7 +208,8 @@ impl Motion {
         }
     }
 
-    fn push(&mut self, k: f64, len: f64) {
+    /// Appends a segment of curvature `k` and signed length `len` (a sixth is dropped).
+    pub fn push(&mut self, k: f64, len: f64) {
         if len.abs() > 1e-12 && self.n < MAX_SEGMENTS {
             self.segs[self.n] = (k, len);
             self.n += 1;

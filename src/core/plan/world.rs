@@ -20,6 +20,11 @@ pub const START_Z: f64 = -0.3;
 const REAR_LIMIT: f64 = START_Z - CAR_LENGTH / 2.0 - 1e-9;
 /// Poses along a motion are checked at most this far apart.
 pub const CHECK_STEP: f64 = 0.1;
+/// The road's edge is kept this far from the car's outline: between two checked poses a
+/// corner moves at most CHECK_STEP (1 + 2.58 m / 5 m) = 0.152 m, so it is never more than
+/// half that from where it was checked. (Obstacles need no such slack: their margin is
+/// larger.)
+pub const ROAD_SLACK: f64 = 0.08;
 
 /// What moves: the car's rectangle, or a point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -193,7 +198,7 @@ impl World {
         let obstacles_clear = self.fast && self.discs_clear(&self.clearance, &discs, disc_radius());
         let road_clear = match &self.road_clearance {
             None => true,
-            Some(map) => self.fast && self.discs_clear(map, &discs, disc_radius()),
+            Some(map) => self.fast && self.discs_clear(map, &discs, disc_radius() + ROAD_SLACK),
         };
         let r = car.bound_radius();
         for o in self.prepared.iter().filter(|_| !obstacles_clear) {
@@ -204,7 +209,14 @@ impl World {
                 return false;
             }
         }
-        if !road_clear && !self.outline_on_road(&corners, p) {
+        let (gl, gw) = (hl + ROAD_SLACK, hw + ROAD_SLACK);
+        let grown = [
+            corner(gl, gw),
+            corner(-gl, gw),
+            corner(-gl, -gw),
+            corner(gl, -gw),
+        ];
+        if !road_clear && !self.outline_on_road(&grown, p) {
             return false;
         }
         true

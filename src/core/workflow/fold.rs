@@ -737,6 +737,9 @@ mod tests {
         l.add("rev2", Some("eve"), accept(Some("x")));
         l.add("rev2", Some("rev2"), accept(Some("x")));
         let full = l.fold();
+        let fold = |state: &mut WorkflowState, journal: &mut Journal, events: &[Event]| {
+            fold_journaled(state, &|t| t == "s1", events, &mut Sigs(&l.sigs), journal)
+        };
         // The roster before the fold (zed joins during it).
         let start = || {
             let roster = full
@@ -750,56 +753,24 @@ mod tests {
         for cut in 0..=l.events.len() {
             // Fold all, take back everything after `cut`, fold the rest again.
             let mut state = start();
-            let mut sigs = Sigs(&l.sigs);
             let mut journal = Journal::new(100);
-            fold_journaled(
-                &mut state,
-                &|t| t == "s1",
-                &l.events,
-                &mut sigs,
-                &mut journal,
-            );
+            fold(&mut state, &mut journal, &l.events);
             assert_eq!(state, full);
             assert!(journal.undo(&mut state, l.events.len() - cut));
-            fold_journaled(
-                &mut state,
-                &|t| t == "s1",
-                &l.events[cut..],
-                &mut sigs,
-                &mut journal,
-            );
+            fold(&mut state, &mut journal, &l.events[cut..]);
             assert_eq!(state, full, "cut at {cut}");
         }
         // A journal shorter than the fold records only the events it keeps, and takes
         // back as far as it reaches, no further.
         let n = l.events.len();
         let mut state = start();
-        let mut sigs = Sigs(&l.sigs);
         let mut journal = Journal::new(3);
-        fold_journaled(
-            &mut state,
-            &|t| t == "s1",
-            &l.events[..2],
-            &mut sigs,
-            &mut journal,
-        );
-        fold_journaled(
-            &mut state,
-            &|t| t == "s1",
-            &l.events[2..],
-            &mut sigs,
-            &mut journal,
-        );
+        fold(&mut state, &mut journal, &l.events[..2]);
+        fold(&mut state, &mut journal, &l.events[2..]);
         assert_eq!((&state, journal.len()), (&full, 3));
         assert!(!journal.undo(&mut state, 4));
         assert!(journal.undo(&mut state, 3));
-        fold_journaled(
-            &mut state,
-            &|t| t == "s1",
-            &l.events[n - 3..],
-            &mut sigs,
-            &mut journal,
-        );
+        fold(&mut state, &mut journal, &l.events[n - 3..]);
         assert_eq!(state, full);
         let mut j = Journal::new(2);
         let mut state = full.clone();

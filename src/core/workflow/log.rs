@@ -12,7 +12,6 @@ use crate::core::{confine, names};
 use super::error::WorkflowError;
 use super::event::{EVENT_VERSION, Event, EventKind, GENESIS};
 use super::sign::{self, LineSig};
-use sha2::{Digest, Sha256};
 
 /// A line that could not be used (or a whole file that was not read), with where it is.
 #[derive(Clone, Debug, PartialEq)]
@@ -155,6 +154,11 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
     if out.cursor.last_hash.is_empty() {
         out.cursor.last_hash = GENESIS.to_string();
     }
+    // A cursor's hash is always 64 hex digits (GENESIS or one we wrote).
+    let mut last_hex = [b'0'; 64];
+    if out.cursor.last_hash.len() == 64 {
+        last_hex.copy_from_slice(out.cursor.last_hash.as_bytes());
+    }
     let owner = log_user(path);
     let mut start = 0usize;
     if out.cursor.unterminated && bytes.first() == Some(&b'\n') {
@@ -164,7 +168,7 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
         out.cursor.unterminated = false;
     }
     while start < bytes.len() {
-        let (line, complete) = match bytes[start..].iter().position(|&b| b == b'\n') {
+        let (line, complete) = match memchr::memchr(b'\n', &bytes[start..]) {
             Some(nl) => (&bytes[start..start + nl], true),
             None => (&bytes[start..], false),
         };
@@ -187,8 +191,11 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
         out.cursor.lines += 1;
         out.cursor.offset += line.len() as u64 + complete as u64;
         out.cursor.unterminated = !complete;
-        let line_hash: [u8; 32] = Sha256::digest(line).into();
-        let prev_hash = std::mem::replace(&mut out.cursor.last_hash, hex::encode(line_hash));
+        let (line_hash, sig) = sign::hash_and_split(line);
+        // The previous line's hash as hex, on the stack: a String per line was a tenth of
+        // a first open.
+        let prev_hex = last_hex;
+        hex::encode_to_slice(line_hash, &mut last_hex).expect("64 hex digits for 32 bytes");
         start += line.len() + 1;
         if line.iter().all(u8::is_ascii_whitespace) {
             continue;
@@ -214,7 +221,6 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
                 e.seq, out.cursor.last_seq
             ))),
             Ok(e) => {
-                let sig = sign::split_line(line);
                 if out.cursor.signed && !sig.is_signed() {
                     out.problems.push(problem(
                         "an unsigned line after signed ones in this log (regseg signs every line once a log is signed): not counted".into(),
@@ -228,7 +234,7 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
                     )));
                     continue;
                 }
-                if e.prev != prev_hash || e.seq != out.cursor.last_seq + 1 {
+                if e.prev.as_bytes() != prev_hex || e.seq != out.cursor.last_seq + 1 {
                     out.chain_breaks.push(problem(
                         "hash chain or seq broken here (a line was changed, removed or inserted); run `regseg verify`".into(),
                     ));
@@ -246,6 +252,7 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
             ))),
         }
     }
+    out.cursor.last_hash = String::from_utf8_lossy(&last_hex).into_owned();
     Ok(out)
 }
 

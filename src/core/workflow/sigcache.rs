@@ -52,6 +52,8 @@ pub struct VerifiedCache {
     refused: Option<String>,
     /// Entries added in this session (signatures verified here, not found in the file).
     added: usize,
+    /// The file is read at the first question (an unsigned project never asks one).
+    deferred: bool,
 }
 
 impl VerifiedCache {
@@ -65,7 +67,26 @@ impl VerifiedCache {
             on_disk: 0,
             refused: None,
             added: 0,
+            deferred: false,
         }
+    }
+
+    /// [`load`](Self::load), put off until the cache is first asked or told something:
+    /// opening an unsigned project then reads no file.
+    pub fn deferred(dir: &Path, project: [u8; 32]) -> VerifiedCache {
+        let mut c = VerifiedCache::empty(Some(dir.to_path_buf()), project);
+        c.deferred = true;
+        c
+    }
+
+    fn ensure_loaded(&mut self) {
+        if self.deferred
+            && let Some(dir) = self.dir.clone()
+        {
+            // Nothing was inserted before: insert and contains both load first.
+            *self = VerifiedCache::load(&dir, self.project);
+        }
+        self.deferred = false;
     }
 
     /// An in-memory cache only (nothing read or written).
@@ -113,12 +134,14 @@ impl VerifiedCache {
         Some(dir.join(format!("{}.bin", hex::encode(self.project))))
     }
 
-    pub fn contains(&self, line: &[u8; 32], key: &[u8; 32]) -> bool {
+    pub fn contains(&mut self, line: &[u8; 32], key: &[u8; 32]) -> bool {
+        self.ensure_loaded();
         self.entries.contains(&(*line, *key))
     }
 
     /// Records that `line` verified under `key` (call only after a successful check).
     pub fn insert(&mut self, line: [u8; 32], key: [u8; 32]) {
+        self.ensure_loaded();
         if self.entries.insert((line, key)) {
             self.unsaved += 1;
             self.added += 1;
@@ -331,10 +354,15 @@ mod tests {
         c.insert([2; 32], [3; 32]);
         c.insert([4; 32], [3; 32]);
         c.save().unwrap();
-        let again = VerifiedCache::load(&v, [1; 32]);
+        let mut again = VerifiedCache::load(&v, [1; 32]);
         assert_eq!(again.loaded(), 2);
         assert!(again.contains(&[2; 32], &[3; 32]));
         assert!(!again.contains(&[2; 32], &[4; 32]));
+        // Deferred: no file read until the first question, then the same entries.
+        let mut later = VerifiedCache::deferred(&v, [1; 32]);
+        assert_eq!(later.loaded(), 0, "read before it was asked");
+        assert!(later.contains(&[4; 32], &[3; 32]));
+        assert_eq!(later.loaded(), 2);
         // Another project's id: its own (absent) file, not this one.
         assert!(VerifiedCache::load(&v, [9; 32]).is_empty());
         // Renamed to another project's name: made for another project.

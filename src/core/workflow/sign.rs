@@ -78,41 +78,69 @@ impl LineSig {
 /// Splits a line (without its newline) into the digest of its unsigned form and its
 /// signature. A trailing CR (a converted line ending) is not part of either.
 pub fn split_line(line: &[u8]) -> LineSig {
-    let line = line.strip_suffix(b"\r").unwrap_or(line);
-    let digest = |b: &[u8]| -> [u8; 32] { Sha256::digest(b).into() };
-    let has_sig_field = line.windows(7).any(|w| w == b"\"sig\":\"");
-    if line.len() >= SIG_TAIL + 2 && line.ends_with(b"\"}") {
-        let cut = line.len() - SIG_TAIL;
-        if &line[cut..cut + SIG_PREFIX.len()] == SIG_PREFIX {
-            let hex_sig = &line[cut + SIG_PREFIX.len()..line.len() - 2];
-            let mut sig = [0u8; 64];
-            if hex::decode_to_slice(hex_sig, &mut sig).is_ok()
-                && hex_sig.iter().all(|c| !c.is_ascii_uppercase())
-            {
-                let mut unsigned = Vec::with_capacity(cut + 1);
-                unsigned.extend_from_slice(&line[..cut]);
-                unsigned.push(b'}');
-                return LineSig {
-                    digest: digest(&unsigned),
-                    sig: SigField::Signed(Box::new(sig)),
-                };
-            }
-            return LineSig {
-                digest: digest(line),
-                sig: SigField::Malformed("its \"sig\" is not 128 lowercase hex digits".into()),
-            };
+    hash_and_split(line).1
+}
+
+/// The SHA-256 of a line's bytes (CR included) and what [`split_line`] finds in it, in
+/// one pass: a signed line has its unsigned part hashed once and the hash finished two
+/// ways (with `}` for the signature's digest, with the `sig` field for the line's hash);
+/// an unsigned line's digest is its hash.
+pub fn hash_and_split(line: &[u8]) -> ([u8; 32], LineSig) {
+    let body = line.strip_suffix(b"\r").unwrap_or(line);
+    let hash_of = |b: &[u8]| -> [u8; 32] { Sha256::digest(b).into() };
+    let (digest, sig, hash) = match sig_tail(body) {
+        Some((cut, Some(sig))) => {
+            let mut head = Sha256::new();
+            head.update(&body[..cut]);
+            let mut whole = head.clone();
+            whole.update(&line[cut..]);
+            head.update(b"}");
+            let sig = SigField::Signed(Box::new(sig));
+            (head.finalize().into(), sig, whole.finalize().into())
         }
+        tail => {
+            let hash = hash_of(line);
+            let digest = if body.len() == line.len() {
+                hash
+            } else {
+                hash_of(body)
+            };
+            let sig = match tail {
+                Some(_) => {
+                    SigField::Malformed("its \"sig\" is not 128 lowercase hex digits".into())
+                }
+                None if memchr::memmem::find(body, b"\"sig\":\"").is_some() => SigField::Malformed(
+                    "its \"sig\" field is not the line's last field, as regseg writes it".into(),
+                ),
+                None => SigField::Unsigned,
+            };
+            (digest, sig, hash)
+        }
+    };
+    (hash, LineSig { digest, sig })
+}
+
+/// Where a line's trailing `,"sig":"…"}` starts, and its value when that is 128
+/// lowercase hex digits; `None` when the line does not end in a `sig` field.
+fn sig_tail(line: &[u8]) -> Option<(usize, Option<[u8; 64]>)> {
+    if line.len() < SIG_TAIL + 2 || !line.ends_with(b"\"}") {
+        return None;
     }
-    LineSig {
-        digest: digest(line),
-        sig: if has_sig_field {
-            SigField::Malformed(
-                "its \"sig\" field is not the line's last field, as regseg writes it".into(),
-            )
-        } else {
-            SigField::Unsigned
-        },
-    }
+    let cut = line.len() - SIG_TAIL;
+    (&line[cut..cut + SIG_PREFIX.len()] == SIG_PREFIX).then(|| {
+        (
+            cut,
+            parse_sig(&line[cut + SIG_PREFIX.len()..line.len() - 2]),
+        )
+    })
+}
+
+/// A `sig` field's value: 128 lowercase hex digits.
+fn parse_sig(hex_sig: &[u8]) -> Option<[u8; 64]> {
+    let mut sig = [0u8; 64];
+    (hex::decode_to_slice(hex_sig, &mut sig).is_ok()
+        && hex_sig.iter().all(|c| !c.is_ascii_uppercase()))
+    .then_some(sig)
 }
 
 fn message(project: &[u8; 32], digest: &[u8; 32]) -> [u8; 80] {
@@ -191,6 +219,52 @@ mod tests {
 
     fn key(n: u8) -> SigningKey {
         SigningKey::from_bytes(&[n; 32])
+    }
+
+    #[test]
+    fn hashing_and_splitting_in_one_pass_gives_the_line_hash_and_the_signed_digest() {
+        let unsigned = br#"{"v":1,"user":"ann","seq":1}"#;
+        let (signed, written) = sign_line(&key(1), &[7; 32], unsigned);
+        let mut upper = signed.clone();
+        let n = upper.len();
+        upper[n - 5] = b'A';
+        let mut cr = signed.clone();
+        cr.push(b'\r');
+        let hash = |b: &[u8]| -> [u8; 32] { Sha256::digest(b).into() };
+        let unsigned_sig = LineSig {
+            digest: hash(unsigned),
+            sig: SigField::Unsigned,
+        };
+        let cases: [(&[u8], LineSig); 5] = [
+            (&signed, written.clone()),
+            (&cr, written.clone()),
+            (unsigned, unsigned_sig),
+            (
+                br#"{"sig":"00","v":1}"#,
+                LineSig {
+                    digest: hash(br#"{"sig":"00","v":1}"#),
+                    sig: SigField::Malformed(
+                        "its \"sig\" field is not the line's last field, as regseg writes it"
+                            .into(),
+                    ),
+                },
+            ),
+            (
+                &upper,
+                LineSig {
+                    digest: hash(&upper),
+                    sig: SigField::Malformed("its \"sig\" is not 128 lowercase hex digits".into()),
+                },
+            ),
+        ];
+        for (line, want) in cases {
+            let (h, sig) = hash_and_split(line);
+            assert_eq!(h, hash(line), "{}", String::from_utf8_lossy(line));
+            assert_eq!(sig, want, "{}", String::from_utf8_lossy(line));
+            assert_eq!(split_line(line), want);
+        }
+        let (_, sig) = hash_and_split(&signed);
+        assert!(verify(&[7; 32], &sig, &key(1).verifying_key().to_bytes()).is_ok());
     }
 
     #[test]

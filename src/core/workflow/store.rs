@@ -4,6 +4,7 @@
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use ed25519_dalek::SigningKey;
 
@@ -28,31 +29,58 @@ use super::state::{KeyState, Refusal, WorkflowState};
 /// Where a counted event's line is, and its signature.
 #[derive(Clone, Debug)]
 struct LineAt {
-    file: PathBuf,
+    /// Shared by every line of the log (one allocation, not one per line).
+    file: Arc<Path>,
     line: usize,
     sig: LineSig,
     /// SHA-256 of the whole line (what the verified-signature cache knows it by).
     hash: [u8; 32],
 }
 
+/// Every counted event's line, by user and seq. A log's seqs run 1, 2, 3, … (the reader
+/// refuses a seq beyond its line number), so each user's lines are a vector indexed by
+/// seq, not a map.
+#[derive(Debug, Default)]
+struct ReadLines {
+    by_user: HashMap<String, Vec<Option<LineAt>>>,
+    /// Whether any line is signed (or claims to be): until one is, there is no signature
+    /// to check ahead of the fold.
+    any_signed: bool,
+}
+
+impl ReadLines {
+    fn get(&self, user: &str, seq: u64) -> Option<&LineAt> {
+        let i = usize::try_from(seq).ok()?.checked_sub(1)?;
+        self.by_user.get(user)?.get(i)?.as_ref()
+    }
+
+    fn insert(&mut self, user: &str, seq: u64, line: LineAt) {
+        let Some(i) = usize::try_from(seq).ok().and_then(|s| s.checked_sub(1)) else {
+            return;
+        };
+        self.any_signed |= line.sig.is_signed();
+        let lines = self.by_user.entry(user.to_string()).or_default();
+        if i >= lines.len() {
+            lines.resize_with(i + 1, || None);
+        }
+        lines[i] = Some(line);
+    }
+}
+
 /// The lines the fold asks about, and the signatures already checked.
 struct LineSigs<'a> {
     project: &'a [u8; 32],
-    lines: &'a HashMap<String, HashMap<u64, LineAt>>,
+    lines: &'a ReadLines,
     checked: &'a mut VerifiedCache,
 }
 
 impl Signatures for LineSigs<'_> {
     fn field(&self, user: &str, seq: u64) -> Option<&SigField> {
-        self.lines.get(user)?.get(&seq).map(|l| &l.sig.sig)
+        self.lines.get(user, seq).map(|l| &l.sig.sig)
     }
 
     fn verify(&mut self, user: &str, seq: u64, key: &[u8; 32]) -> Result<(), String> {
-        let line = self
-            .lines
-            .get(user)
-            .and_then(|m| m.get(&seq))
-            .ok_or("the line was not read")?;
+        let line = self.lines.get(user, seq).ok_or("the line was not read")?;
         if !matches!(line.sig.sig, SigField::Signed(_)) {
             return sign::verify(self.project, &line.sig, key);
         }
@@ -93,7 +121,7 @@ pub struct Workflow {
     /// The key the user signs with, once known (at the first write).
     signer: Option<SigningKey>,
     /// Every counted event's line, by user and seq.
-    lines: HashMap<String, HashMap<u64, LineAt>>,
+    lines: ReadLines,
     /// Signatures already verified (line hash, key): this session's and, read from the
     /// data home, earlier sessions' (`sigcache.rs`).
     checked: VerifiedCache,
@@ -127,7 +155,7 @@ impl Workflow {
             .collect();
         let initial_settings = project.file.settings.clone();
         let project_id = sign::project_id(&project.file.name, &project.file.created);
-        let checked = VerifiedCache::load(&keys.verified_dir(), project_id);
+        let checked = VerifiedCache::deferred(&keys.verified_dir(), project_id);
         let mut wf = Workflow {
             events_dir,
             masks: project.masks(),
@@ -155,7 +183,7 @@ impl Workflow {
             project_id,
             keys,
             signer: None,
-            lines: HashMap::new(),
+            lines: ReadLines::default(),
             checked,
             journal: Journal::new(JOURNAL),
         };
@@ -313,10 +341,22 @@ impl Workflow {
             false
         });
         logs.sort();
+        // Logs are read and parsed in parallel (the bulk of a first open), then taken in
+        // name order as before.
+        let cursors = &self.cursors;
+        let results: Vec<_> = {
+            use rayon::prelude::*;
+            logs.into_par_iter()
+                .map(|path| {
+                    let cursor = cursors.get(&path).cloned().unwrap_or_default();
+                    let read = read_from(&path, &cursor);
+                    (path, read)
+                })
+                .collect()
+        };
         let mut reads = Vec::new();
-        for path in logs {
-            let cursor = self.cursors.get(&path).cloned().unwrap_or_default();
-            match read_from(&path, &cursor) {
+        for (path, read) in results {
+            match read {
                 Ok(read) => reads.push((path, read)),
                 Err(WorkflowError::UnsafeLog { why, .. }) => {
                     self.unread.entry(path.clone()).or_insert(LogProblem {
@@ -352,6 +392,7 @@ impl Workflow {
             }
             self.cursors.insert(path.clone(), read.cursor);
             self.chain_breaks.extend(read.chain_breaks);
+            let file: Arc<Path> = Arc::from(path.as_path());
             let lines = read.lines.into_iter().zip(read.sigs).zip(read.hashes);
             for (e, ((line, sig), hash)) in read.events.into_iter().zip(lines) {
                 if e.clock > clock_limit {
@@ -366,10 +407,11 @@ impl Workflow {
                     });
                     continue;
                 }
-                self.lines.entry(e.user.clone()).or_default().insert(
+                self.lines.insert(
+                    &e.user,
                     e.seq,
                     LineAt {
-                        file: path.clone(),
+                        file: Arc::clone(&file),
                         line,
                         sig,
                         hash,
@@ -496,8 +538,8 @@ impl Workflow {
 
     /// Where `user`'s counted event `seq` is: its log and line.
     pub fn line_of(&self, user: &str, seq: u64) -> Option<(&Path, usize)> {
-        let l = self.lines.get(user)?.get(&seq)?;
-        Some((l.file.as_path(), l.line))
+        let l = self.lines.get(user, seq)?;
+        Some((&l.file, l.line))
     }
 
     /// The key `user` signs with in this project: the one the roster holds for them (its
@@ -673,10 +715,11 @@ impl Workflow {
         let mut hash = [0u8; 32];
         hex::decode_to_slice(&writer.cursor().last_hash, &mut hash)
             .expect("the writer's last hash is 64 hex digits");
-        self.lines.entry(user.clone()).or_default().insert(
+        self.lines.insert(
+            &user,
             event.seq,
             LineAt {
-                file: writer.path().to_path_buf(),
+                file: Arc::from(writer.path()),
                 line: writer.cursor().lines,
                 sig,
                 hash,
@@ -989,15 +1032,18 @@ impl Workflow {
 /// here, and the fold then checks the line itself); only successful checks are recorded.
 fn preverify(
     project: &[u8; 32],
-    lines: &HashMap<String, HashMap<u64, LineAt>>,
+    lines: &ReadLines,
     cache: &mut VerifiedCache,
     events: &[Event],
     mut keys: HashMap<String, [u8; 32]>,
 ) {
     use rayon::prelude::*;
+    if !lines.any_signed {
+        return;
+    }
     let mut jobs: Vec<(&LineAt, [u8; 32])> = Vec::new();
     for e in events {
-        let line = lines.get(&e.user).and_then(|m| m.get(&e.seq));
+        let line = lines.get(&e.user, e.seq);
         if let Some(line) = line.filter(|l| matches!(l.sig.sig, SigField::Signed(_))) {
             let registering = match &e.kind {
                 EventKind::Key {
