@@ -73,3 +73,103 @@ fn every_fuzz_target_is_replayed() {
     let here: Vec<&str> = TARGETS.iter().map(|(n, _)| *n).collect();
     assert_eq!(listed, here);
 }
+
+/// The signed seeds (`fuzz/make_signed_seeds.sh`) are logs whose every line passes the
+/// signature, chain and key checks over the fuzz fixtures' project: were they refused
+/// (a changed fixture, say), the fuzzer would start from refusals only and rarely reach
+/// the fold of signed lines.
+#[test]
+fn the_signed_seed_counts_every_line() {
+    use regseg::core::project::Project;
+    use regseg::core::workflow::Workflow;
+    let fuzz = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    for sub in ["samples", "events", "masks", "drafts", "images"] {
+        std::fs::create_dir_all(root.join(sub)).unwrap();
+    }
+    std::fs::copy(
+        fuzz.join("fixtures/project.json"),
+        root.join("project.json"),
+    )
+    .unwrap();
+    std::fs::copy(
+        fuzz.join("fixtures/samples.jsonl"),
+        root.join("samples/samples.jsonl"),
+    )
+    .unwrap();
+    let seed = std::fs::read(fuzz.join("seeds/event_log/signed")).unwrap();
+    let users = ["max", "ana", "ben", "rev-kim", "rev-lee"];
+    let logs: Vec<&[u8]> = seed.split(|&b| b == 0).collect();
+    assert_eq!(logs.len(), users.len());
+    let lines: usize = logs
+        .iter()
+        .map(|l| l.iter().filter(|&&b| b == b'\n').count())
+        .sum();
+    for (user, log) in users.iter().zip(&logs) {
+        std::fs::write(root.join(format!("events/{user}.jsonl")), log).unwrap();
+    }
+    let project = Project::open(root).unwrap();
+    let wf = Workflow::open(&project, None).unwrap();
+    assert!(wf.problems().is_empty(), "{:?}", wf.problems());
+    assert_eq!(wf.events().len(), lines);
+    assert_eq!(wf.state().signing.unsigned, 0, "every line is signed");
+    assert_eq!(wf.state().signing.verified, lines);
+    assert_eq!(
+        std::fs::read(fuzz.join("seeds/event_line/signed")).unwrap(),
+        logs[1],
+        "event_line's signed seed is ana's log"
+    );
+}
+
+/// The fuzz crate compiles `src/core/` on its own (`fuzz/Cargo.toml`): every dependency
+/// of the main crate must be there too, but for those only the app, the model or the
+/// binary use. A core change that adds a crate and forgets the fuzz crate breaks
+/// `./dev fuzz` while every other test passes (it did: ed25519-dalek, getrandom, memchr).
+#[test]
+fn the_fuzz_crate_has_every_core_dependency() {
+    const NOT_CORE: [&str; 10] = [
+        "egui",
+        "eframe",
+        "egui_extras",
+        "egui_plot",
+        "rfd",
+        "tch",
+        "torch-sys",
+        "indicatif",
+        "tracing-subscriber",
+        "mimalloc",
+    ];
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let deps = |file: &str| -> Vec<String> {
+        let text = std::fs::read_to_string(root.join(file)).unwrap();
+        let mut out = Vec::new();
+        let mut inside = false;
+        for line in text.lines() {
+            let line = line.trim();
+            if line.starts_with('[') {
+                inside = line == "[dependencies]" || line.ends_with(".dependencies]");
+                inside &=
+                    !line.contains("dev-dependencies") && !line.contains("build-dependencies");
+                continue;
+            }
+            if inside && !line.starts_with('#') {
+                if let Some((name, _)) = line.split_once('=') {
+                    out.push(name.trim().to_string());
+                }
+            }
+        }
+        out
+    };
+    let main = deps("Cargo.toml");
+    let fuzz = deps("fuzz/Cargo.toml");
+    assert!(main.len() > 15 && fuzz.contains(&"libfuzzer-sys".to_string()));
+    let missing: Vec<&String> = main
+        .iter()
+        .filter(|d| !NOT_CORE.contains(&d.as_str()) && !fuzz.contains(d))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "fuzz/Cargo.toml lacks {missing:?}, which the main crate's core may use"
+    );
+}
