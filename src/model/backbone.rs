@@ -49,6 +49,20 @@ impl ConvBn {
         (w, b)
     }
 
+    /// Folds the BatchNorm into the conv in place: the conv's weight becomes the folded
+    /// weight, the BatchNorm the identity with the folded bias (mean 0, gamma
+    /// sqrt(var + eps), beta the folded bias). The same function, and folding it again
+    /// gives back exactly these tensors (a scale of gamma / sqrt(var + eps) = 1.0).
+    fn fold_in_place(&self) {
+        let (w, b) = self.fold();
+        let bn = &self.bn;
+        let std = (&bn.running_var + 1e-5).sqrt();
+        self.conv.weight.shallow_clone().copy_(&w);
+        bn.weight.shallow_clone().copy_(&std);
+        bn.bias.shallow_clone().copy_(&b);
+        let _ = bn.running_mean.shallow_clone().zero_();
+    }
+
     /// What the folded weights depend on: each tensor's storage and version counter.
     fn key(&self, out: &mut Vec<(usize, i64)>) {
         let bn = &self.bn;
@@ -323,6 +337,23 @@ impl Backbone {
             .collect()
     }
 
+    /// Folds every BatchNorm into its conv's weights in place, so the folded forward pass
+    /// keeps no second copy of the weights (45 MB for ResNet-18, most of what a loaded
+    /// `demo` model adds to the app's memory). The network computes the same function,
+    /// bit for bit on the folded path, and a model saved after it still loads as the same
+    /// network; only the parameters are no longer the trained ones as stored. For models
+    /// that are only run (pre-annotation, prediction), not trained on.
+    pub fn fold_batchnorm_in_place(&self) {
+        tch::no_grad(|| self.conv_bns().for_each(ConvBn::fold_in_place));
+        let mut key = Vec::new();
+        self.conv_bns().for_each(|c| c.key(&mut key));
+        let pairs = self
+            .conv_bns()
+            .map(|c| (c.conv.weight.shallow_clone(), c.bn.bias.shallow_clone()))
+            .collect();
+        *self.folded.lock().unwrap_or_else(|e| e.into_inner()) = Some(Folded { key, pairs });
+    }
+
     /// Always eval mode and no gradient (frozen).
     pub fn forward(&self, image: &Tensor) -> Features {
         tch::no_grad(|| {
@@ -407,5 +438,24 @@ mod tests {
         let b = bb.forward(&x);
         close(&b, &bb.forward_unfolded(&x));
         assert!((&a.layer4 - &b.layer4).abs().max().double_value(&[]) > 1e-3);
+
+        // Folded in place: the same features bit for bit, the BatchNorm an identity, and
+        // the folded pass runs on the conv weights themselves (no second copy).
+        bb.fold_batchnorm_in_place();
+        let c = bb.forward(&x);
+        assert!(c.layer4.equal(&b.layer4) && c.layer2.equal(&b.layer2));
+        close(&c, &bb.forward_unfolded(&x));
+        let folded = bb.folded();
+        let convs: Vec<_> = bb.conv_bns().collect();
+        assert_eq!(folded.len(), convs.len());
+        for ((w, b), cb) in folded.iter().zip(&convs) {
+            assert_eq!(w.data_ptr(), cb.conv.weight.data_ptr());
+            assert_eq!(b.data_ptr(), cb.bn.bias.data_ptr());
+        }
+        // Folding again changes nothing.
+        let before = convs[5].conv.weight.copy();
+        bb.fold_batchnorm_in_place();
+        assert!(convs[5].conv.weight.equal(&before));
+        assert!(bb.forward(&x).layer4.equal(&b.layer4));
     }
 }

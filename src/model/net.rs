@@ -189,6 +189,12 @@ impl Net {
         self.forward_from_features_t(&features, words, word_mask, train)
     }
 
+    /// Folds the frozen backbone's BatchNorms into its convs in place (see
+    /// [`Backbone::fold_batchnorm_in_place`]): for a model that is only run.
+    pub fn fold_backbone_batchnorm(&self) {
+        self.backbone.fold_batchnorm_in_place();
+    }
+
     /// The frozen backbone's level features for images [B,3,S,S]: no gradient, eval
     /// mode, and the same for an image whatever the command, so they can be cached
     /// (see `feature_cache.rs`). With the colour stem they also carry the image

@@ -65,7 +65,9 @@ impl Preannotator {
             Kind_::Script(predict::open(path, device, consent)?)
         } else {
             let model = Model::load(path, device)?;
+            // The digest names the weights as trained (feature caches), so first.
             let backbone = backbone_digest(&model);
+            model.net.fold_backbone_batchnorm();
             Kind_::Native {
                 model: Box::new(model),
                 backbone,

@@ -73,7 +73,9 @@ pub fn open(
             path, device,
         )?))
     } else {
-        Ok(Box::new(Model::load(path, device)?))
+        let model = Model::load(path, device)?;
+        model.net.fold_backbone_batchnorm();
+        Ok(Box::new(model))
     }
 }
 
