@@ -153,10 +153,11 @@ fn the_fuzz_crate_has_every_core_dependency() {
                     !line.contains("dev-dependencies") && !line.contains("build-dependencies");
                 continue;
             }
-            if inside && !line.starts_with('#') {
-                if let Some((name, _)) = line.split_once('=') {
-                    out.push(name.trim().to_string());
-                }
+            if inside
+                && !line.starts_with('#')
+                && let Some((name, _)) = line.split_once('=')
+            {
+                out.push(name.trim().to_string());
             }
         }
         out
