@@ -166,7 +166,11 @@ fn planners(c: &mut Criterion) {
     }
     // The parking manoeuvre, on the scenes whose goal forward RRT* leaves unreached.
     let dubins = Steering::Dubins { radius: 5.0 };
-    let left: Vec<_> = cases(Robot::Car, dubins, 400)
+    let blocked = cases(Robot::Car, dubins, 400);
+    if std::env::args().any(|a| a == "--bench") {
+        per_run_spread(&blocked, dubins);
+    }
+    let left: Vec<_> = blocked
         .into_iter()
         .filter(|(w, s, goal)| !rrt_star::plan(w, *s, *goal, &PlannerConfig::new(dubins, 0)).solved)
         .collect();
@@ -202,6 +206,37 @@ fn planners(c: &mut Criterion) {
         })
     });
     g.finish();
+}
+
+/// The budget also sets a p95 (<= 400 ms) for one sample's Dubins RRT*, which
+/// criterion's batch means do not give: time one plan on each blocked scene and print
+/// the spread (only under `cargo bench`, not the test run's single pass).
+fn per_run_spread(cases: &[(World, Pose, Pose)], steering: Steering) {
+    let mut ms: Vec<f64> = cases
+        .iter()
+        .enumerate()
+        .map(|(k, (w, s, goal))| {
+            let t = std::time::Instant::now();
+            black_box(rrt_star::plan(
+                w,
+                *s,
+                *goal,
+                &PlannerConfig::new(steering, k as u64),
+            ));
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    ms.sort_by(f64::total_cmp);
+    let at = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
+    if !ms.is_empty() {
+        eprintln!(
+            "dubins_rrt_star_2000, one plan on each of {} blocked scenes: median {:.1} ms, p95 {:.1} ms, max {:.1} ms",
+            ms.len(),
+            at(0.5),
+            at(0.95),
+            at(1.0)
+        );
+    }
 }
 
 criterion_group!(benches, planners);
