@@ -226,17 +226,18 @@ fn per_run_spread(cases: &[(World, Pose, Pose)], steering: Steering) {
             t.elapsed().as_secs_f64() * 1e3
         })
         .collect();
+    if ms.is_empty() {
+        return;
+    }
     ms.sort_by(f64::total_cmp);
     let at = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
-    if !ms.is_empty() {
-        eprintln!(
-            "dubins_rrt_star_2000, one plan on each of {} blocked scenes: median {:.1} ms, p95 {:.1} ms, max {:.1} ms",
-            ms.len(),
-            at(0.5),
-            at(0.95),
-            at(1.0)
-        );
-    }
+    eprintln!(
+        "dubins_rrt_star_2000, one plan on each of {} blocked scenes: median {:.1} ms, p95 {:.1} ms, max {:.1} ms",
+        ms.len(),
+        at(0.5),
+        at(0.95),
+        at(1.0)
+    );
 }
 
 criterion_group!(benches, planners);

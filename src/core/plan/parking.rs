@@ -49,12 +49,19 @@ pub struct ParkingConfig {
 }
 
 impl ParkingConfig {
+    /// What [`or_manoeuvre`] runs after RRT*'s defaults with a `radius` m turning radius.
     pub fn new(radius: f64) -> ParkingConfig {
+        ParkingConfig::after(&PlannerConfig::new(Steering::Dubins { radius }, 0), radius)
+    }
+
+    /// The manoeuvre's settings that follow RRT*'s: its budget, area margin and goal
+    /// tolerance.
+    fn after(cfg: &PlannerConfig, radius: f64) -> ParkingConfig {
         ParkingConfig {
             radius,
-            expansions: 60_000,
-            margin: 10.0,
-            tolerance: GoalTolerance::PARKED,
+            expansions: cfg.parking_expansions,
+            margin: cfg.sample_margin,
+            tolerance: cfg.goal_tolerance,
         }
     }
 }
@@ -361,12 +368,7 @@ pub fn or_manoeuvre(
     if planned.solved || cfg.parking_expansions == 0 {
         return planned;
     }
-    let pc = ParkingConfig {
-        radius,
-        expansions: cfg.parking_expansions,
-        margin: cfg.sample_margin,
-        tolerance: cfg.goal_tolerance,
-    };
+    let pc = ParkingConfig::after(cfg, radius);
     match plan(world, start, goal, &pc) {
         Some(found) => {
             let rs = Steering::ReedsShepp { radius };

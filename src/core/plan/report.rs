@@ -129,15 +129,12 @@ impl PlanReport {
             PlanStatus::Approximate
         };
         match (planned.solved, planned.parking_expanded) {
-            (false, Some(n)) => {
+            (false, manoeuvre) => {
+                let nor = manoeuvre
+                    .map(|n| format!(", nor a parking manoeuvre in {n} poses"))
+                    .unwrap_or_default();
                 self.reason = Some(format!(
-                    "no path reached the goal in {} iterations, nor a parking manoeuvre in {n} poses: the path ends {:.2} m from it",
-                    planned.iterations, planned.goal_gap
-                ))
-            }
-            (false, None) => {
-                self.reason = Some(format!(
-                    "no path reached the goal in {} iterations: the path ends {:.2} m from it",
+                    "no path reached the goal in {} iterations{nor}: the path ends {:.2} m from it",
                     planned.iterations, planned.goal_gap
                 ))
             }

@@ -209,6 +209,9 @@ impl World {
                 return false;
             }
         }
+        if road_clear {
+            return true;
+        }
         let (gl, gw) = (hl + ROAD_SLACK, hw + ROAD_SLACK);
         let grown = [
             corner(gl, gw),
@@ -216,10 +219,7 @@ impl World {
             corner(-gl, -gw),
             corner(gl, -gw),
         ];
-        if !road_clear && !self.outline_on_road(&grown, p) {
-            return false;
-        }
-        true
+        self.outline_on_road(&grown, p)
     }
 
     /// Whether the car's outline (and centre) stays on road cells: off-road ground can only
