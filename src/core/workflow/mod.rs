@@ -5,6 +5,7 @@ pub mod error;
 pub mod event;
 pub mod fold;
 pub mod keystore;
+mod lines;
 pub mod log;
 pub mod notes;
 pub mod rules;
