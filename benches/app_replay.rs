@@ -2,7 +2,7 @@
 //! next / previous sample <= 50 ms with prefetch, <= 150 ms cold; <= 500 MB resident with
 //! the project open). It drives the real app through egui_kittest, one frame at a time,
 //! pressing N the way an annotator does, and reports medians from the frames' clock. The
-//! GPU upload is not in it (no renderer here); the real-window figure is in the README.
+//! GPU upload is not in it (no renderer here); the real-window figure is in docs/performance.md.
 //!
 //! `cargo bench --bench app_replay` (`REGSEG_REPLAY_DIR=DIR` keeps the project in DIR/p).
 

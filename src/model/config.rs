@@ -205,7 +205,7 @@ impl ModelConfig {
     }
 
     /// The paper's baseline fusion at the demo's size: the shipped model's recipe with
-    /// the other fusion, for the comparison README reports.
+    /// the other fusion, for the comparison docs/model.md reports.
     pub fn demo_baseline() -> ModelConfig {
         ModelConfig {
             preset: "demo-baseline".into(),

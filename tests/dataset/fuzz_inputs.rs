@@ -2,7 +2,7 @@
 //! and every input a fuzzer ever found a panic, hang or out-of-memory with
 //! (`fuzz/regressions/<target>/`, kept when the parser was fixed) goes through the same
 //! target function the fuzzer runs (`fuzz/src/targets.rs`, included here over
-//! `regseg::core`), so a fixed parser stays fixed without the fuzzer. README, "Fuzzing".
+//! `regseg::core`), so a fixed parser stays fixed without the fuzzer. CONTRIBUTING.md, "Fuzzing".
 
 use std::path::Path;
 

@@ -2,7 +2,7 @@
 //! signed events each through the real write path while a reader folds every 100 ms; no
 //! acknowledged event is lost and every state the reader folds is the fold of a prefix
 //! of each log (`load_run.rs` says exactly what is checked). The full run (16 writers,
-//! 100,000 events) is `cargo bench --bench workflow_load`, its figures in README.
+//! 100,000 events) is `cargo bench --bench workflow_load`, its figures in docs/performance.md.
 //!
 //! The writers are this test binary run again (`load_writer` acts only when
 //! `child_writer` names a project).

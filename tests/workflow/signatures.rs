@@ -754,7 +754,7 @@ pub fn copy_tree(from: &Path, to: &Path) {
 }
 
 /// The cost of signatures on a 10,000-event project (run with `--ignored --nocapture`;
-/// the figures are in README, "Threat model: signed events"): signing every line, and a
+/// the figures are in docs/security.md, "What signing costs"): signing every line, and a
 /// fresh open (read, verify, fold) signed and unsigned.
 #[test]
 #[ignore]
