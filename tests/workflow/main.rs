@@ -4,11 +4,13 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod acknowledged;
 mod child_writer;
 mod cli;
 mod closed_pipe;
 mod concurrency;
 mod crash;
+mod disk_full;
 mod hostile;
 mod load;
 mod load_run;

@@ -96,6 +96,17 @@ pub enum WorkflowError {
     )]
     ClockExhausted { clock: u64, event: String },
     #[error(
+        "{}: line {line} carries clock {clock}, beyond what the project's {lines} log lines can reach (a hand-made line?); \
+         a line after it would have to pass that clock and would not count either, so nothing was written; \
+         take that line out of the log (`regseg verify` names it) and write again", path.display()
+    )]
+    ClockAhead {
+        path: PathBuf,
+        line: usize,
+        clock: u64,
+        lines: u64,
+    },
+    #[error(
         "{user}'s signing key was revoked; only a maintainer can register a new one (`regseg key PROJECT --user MAINTAINER --set {user} --public HEX`)"
     )]
     KeyRevoked { user: String },

@@ -129,7 +129,41 @@ pub enum EventKind {
     },
 }
 
+/// The most pins one vote or comment carries: the writer refuses more, the reader does
+/// not count a line with more.
+pub const MAX_PINS: usize = 256;
+/// The most scribbles one vote carries, and the most points all of them together have.
+pub const MAX_SCRIBBLES: usize = 256;
+pub const MAX_SCRIBBLE_POINTS: usize = 16_384;
+
 impl EventKind {
+    /// Whether the event's marks (pins, scribbles) stay within the caps; the error says
+    /// which cap they pass.
+    pub fn marks_within_caps(&self) -> Result<(), String> {
+        let (pins, scribbles): (&[Pin], &[Scribble]) = match self {
+            EventKind::Vote {
+                pins, scribbles, ..
+            } => (pins, scribbles),
+            EventKind::Comment { pins, .. } => (pins, &[]),
+            _ => return Ok(()),
+        };
+        let points: usize = scribbles.iter().map(Vec::len).sum();
+        if pins.len() > MAX_PINS {
+            Err(format!("{} pins, at most {MAX_PINS}", pins.len()))
+        } else if scribbles.len() > MAX_SCRIBBLES {
+            Err(format!(
+                "{} scribbles, at most {MAX_SCRIBBLES}",
+                scribbles.len()
+            ))
+        } else if points > MAX_SCRIBBLE_POINTS {
+            Err(format!(
+                "{points} scribble points, at most {MAX_SCRIBBLE_POINTS}"
+            ))
+        } else {
+            Ok(())
+        }
+    }
+
     /// The sample an event is about, if any.
     pub fn sample(&self) -> Option<&str> {
         match self {

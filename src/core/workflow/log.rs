@@ -1,14 +1,18 @@
 //! Per-user append-only logs: reading (tolerant of torn and broken lines) and the single
 //! writer (an OS lock per log, one write + fsync per event).
 
+use std::collections::{BTreeSet, HashSet};
 use std::fs::{self, File, OpenOptions};
-use std::io::{Read, Seek, SeekFrom, Write};
+use std::io::{BufReader, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+
+use sha2::{Digest, Sha256};
 
 use crate::core::atomic_file::sync_dir;
 use crate::core::mask_store::sha256_hex;
 use crate::core::{confine, names};
 
+use super::capped_lines::{CappedLines, MAX_LINE, Piece};
 use super::error::WorkflowError;
 use super::event::{EVENT_VERSION, Event, EventKind, GENESIS};
 use super::sign::{self, LineSig};
@@ -28,6 +32,15 @@ pub struct LogProblem {
 /// of lines in all logs (each event's clock is one more than one it saw). The slack lets
 /// a partial copy of a teammate's logs through (their clocks count lines we lack).
 pub const CLOCK_SLACK: u64 = 1_000_000;
+
+/// The largest clock a line may carry at all (2^53, the largest integer every JSON reader
+/// holds exactly): no project reaches it (a clock grows by one an event). The reader
+/// refuses a line beyond it, so such a line never becomes the clock a writer must pass.
+pub const MAX_CLOCK: u64 = 1 << 53;
+
+/// The most problems one read of one log lists line by line; the rest are counted in one
+/// more problem, so a file of junk lines cannot make the list outgrow the file.
+pub const MAX_PROBLEMS: usize = 10_000;
 
 impl std::fmt::Display for LogProblem {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -50,6 +63,8 @@ pub struct LogCursor {
     pub last_seq: u64,
     /// The clock of the last counted line (in a signed log, clocks must increase).
     pub last_clock: u64,
+    /// The line number of that line (0: none yet).
+    pub last_clock_line: usize,
     /// A counted line of this log was signed: every later one must be too.
     pub signed: bool,
     /// The last line was complete but had no newline yet (its writer adds one on open,
@@ -72,7 +87,8 @@ pub struct LogRead {
     pub chain_breaks: Vec<LogProblem>,
     pub problems: Vec<LogProblem>,
     pub cursor: LogCursor,
-    /// Bytes after the last newline (a torn line), if any.
+    /// Bytes after the last newline (a torn line), if any; empty when that line is longer
+    /// than [`MAX_LINE`] (its bytes are not held, and no copy of it is kept).
     pub torn_tail: Option<Vec<u8>>,
 }
 
@@ -131,16 +147,10 @@ fn open_log(path: &Path, write: bool) -> Result<Option<File>, WorkflowError> {
     Ok(Some(file))
 }
 
-/// Reads `path` from `cursor` on. A missing file reads as empty; a symbolic link or a
-/// special file is refused ([`WorkflowError::UnsafeLog`]) without being read.
+/// Reads `path` from `cursor` on, one line at a time (a line longer than [`MAX_LINE`] is
+/// streamed past and reported, never held). A missing file reads as empty; a symbolic
+/// link or a special file is refused ([`WorkflowError::UnsafeLog`]) without being read.
 pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowError> {
-    let mut bytes = Vec::new();
-    if let Some(mut f) = open_log(path, false)? {
-        f.seek(SeekFrom::Start(cursor.offset))
-            .map_err(|e| WorkflowError::io(path, e))?;
-        f.read_to_end(&mut bytes)
-            .map_err(|e| WorkflowError::io(path, e))?;
-    }
     let mut out = LogRead {
         events: Vec::new(),
         lines: Vec::new(),
@@ -154,23 +164,62 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
     if out.cursor.last_hash.is_empty() {
         out.cursor.last_hash = GENESIS.to_string();
     }
+    let Some(mut f) = open_log(path, false)? else {
+        return Ok(out);
+    };
+    f.seek(SeekFrom::Start(cursor.offset))
+        .map_err(|e| WorkflowError::io(path, e))?;
+    let mut reader = CappedLines::new(BufReader::with_capacity(1 << 16, f), MAX_LINE);
     // A cursor's hash is always 64 hex digits (GENESIS or one we wrote).
     let mut last_hex = [b'0'; 64];
     if out.cursor.last_hash.len() == 64 {
         last_hex.copy_from_slice(out.cursor.last_hash.as_bytes());
     }
     let owner = log_user(path);
-    let mut start = 0usize;
-    if out.cursor.unterminated && bytes.first() == Some(&b'\n') {
-        // The newline of the last line we counted, added since.
-        start = 1;
-        out.cursor.offset += 1;
-        out.cursor.unterminated = false;
-    }
-    while start < bytes.len() {
-        let (line, complete) = match memchr::memchr(b'\n', &bytes[start..]) {
-            Some(nl) => (&bytes[start..start + nl], true),
-            None => (&bytes[start..], false),
+    let mut first = true;
+    let mut unlisted = 0usize;
+    let mut report = |out: &mut LogRead, p: LogProblem| {
+        if out.problems.len() < MAX_PROBLEMS || p.torn {
+            out.problems.push(p);
+        } else {
+            unlisted += 1;
+        }
+    };
+    while let Some((piece, complete)) = reader.next_line().map_err(|e| WorkflowError::io(path, e))? {
+        if std::mem::take(&mut first)
+            && out.cursor.unterminated
+            && complete
+            && piece.is_empty()
+        {
+            // The newline of the last line we counted, added since.
+            out.cursor.offset += 1;
+            out.cursor.unterminated = false;
+            continue;
+        }
+        let line = match piece {
+            Piece::Line(line) => line,
+            Piece::TooLong { len, hash } => {
+                let problem = LogProblem {
+                    file: path.to_path_buf(),
+                    line: out.cursor.lines + 1,
+                    message: if complete {
+                        format!("a line of {len} bytes, longer than the {MAX_LINE} a log line may have: not read, not counted (and not copied to quarantine)")
+                    } else {
+                        format!("torn last line of {len} bytes without a newline, longer than the {MAX_LINE} a log line may have: not counted; its writer cuts it without a copy")
+                    },
+                    torn: !complete,
+                };
+                report(&mut out, problem);
+                if !complete {
+                    out.torn_tail = Some(Vec::new());
+                    break;
+                }
+                out.cursor.lines += 1;
+                out.cursor.offset += len + 1;
+                out.cursor.unterminated = false;
+                hex::encode_to_slice(hash, &mut last_hex).expect("64 hex digits for 32 bytes");
+                continue;
+            }
         };
         let event = serde_json::from_slice::<Event>(line);
         if !complete && event.is_err() {
@@ -189,14 +238,13 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
         // A last line without its newline that parses is whole (a JSON object ends with
         // its last byte): it counts, and its writer adds the newline on its next open.
         out.cursor.lines += 1;
-        out.cursor.offset += line.len() as u64 + complete as u64;
+        out.cursor.offset += line.len() as u64 + u64::from(complete);
         out.cursor.unterminated = !complete;
         let (line_hash, sig) = sign::hash_and_split(line);
         // The previous line's hash as hex, on the stack: a String per line was a tenth of
         // a first open.
         let prev_hex = last_hex;
         hex::encode_to_slice(line_hash, &mut last_hex).expect("64 hex digits for 32 bytes");
-        start += line.len() + 1;
         if line.iter().all(u8::is_ascii_whitespace) {
             continue;
         }
@@ -207,83 +255,209 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
             message,
             torn: false,
         };
-        match event {
-            Ok(e) if owner.as_deref().is_some_and(|o| o != e.user) => out.problems.push(problem(format!(
-                "an event by {:?} in this log; only the log's owner writes it: not counted",
-                e.user
-            ))),
-            Ok(e) if e.seq > line_no as u64 || e.seq == 0 => out.problems.push(problem(format!(
-                "seq {} on line {line_no}: a log's seq runs 1, 2, 3, … and cannot exceed its line number (a hand-made line?); not counted",
-                e.seq
-            ))),
-            Ok(e) if e.seq <= out.cursor.last_seq => out.problems.push(problem(format!(
-                "seq {} again (this log's last counted seq is {}): a replayed or duplicated line; not counted",
-                e.seq, out.cursor.last_seq
-            ))),
-            Ok(e) => {
-                if out.cursor.signed && !sig.is_signed() {
-                    out.problems.push(problem(
-                        "an unsigned line after signed ones in this log (regseg signs every line once a log is signed): not counted".into(),
-                    ));
-                    continue;
-                }
-                if (out.cursor.signed || sig.is_signed()) && e.clock <= out.cursor.last_clock {
-                    out.problems.push(problem(format!(
-                        "clock {} does not pass the clock {} of this log's previous line (a writer's clock only grows; a back-dated line?): not counted",
-                        e.clock, out.cursor.last_clock
-                    )));
-                    continue;
-                }
-                if e.prev.as_bytes() != prev_hex || e.seq != out.cursor.last_seq + 1 {
-                    out.chain_breaks.push(problem(
-                        "hash chain or seq broken here (a line was changed, removed or inserted); run `regseg verify`".into(),
-                    ));
-                }
-                out.cursor.signed |= sig.is_signed();
-                out.cursor.last_seq = e.seq;
-                out.cursor.last_clock = e.clock;
-                out.events.push(e);
-                out.lines.push(line_no);
-                out.sigs.push(sig);
-                out.hashes.push(line_hash);
+        let e = match event {
+            Ok(e) => e,
+            Err(err) => {
+                report(&mut out, problem(format!(
+                    "not a valid event ({err}); quarantined, not counted"
+                )));
+                continue;
             }
-            Err(err) => out.problems.push(problem(format!(
-                "not a valid event ({err}); quarantined, not counted"
-            ))),
+        };
+        if let Err(why) = counts_in_log(&e, line_no, sig.is_signed(), owner.as_deref(), &out.cursor) {
+            report(&mut out, problem(why));
+            continue;
         }
+        if e.prev.as_bytes() != prev_hex || e.seq != out.cursor.last_seq + 1 {
+            out.chain_breaks.push(problem(
+                "hash chain or seq broken here (a line was changed, removed or inserted); run `regseg verify`".into(),
+            ));
+        }
+        out.cursor.signed |= sig.is_signed();
+        out.cursor.last_seq = e.seq;
+        out.cursor.last_clock = e.clock;
+        out.cursor.last_clock_line = line_no;
+        out.events.push(e);
+        out.lines.push(line_no);
+        out.sigs.push(sig);
+        out.hashes.push(line_hash);
+    }
+    if unlisted > 0 {
+        out.problems.push(LogProblem {
+            file: path.to_path_buf(),
+            line: 0,
+            message: format!(
+                "{unlisted} more line(s) not counted, beyond the first {MAX_PROBLEMS} listed (and not copied to quarantine)"
+            ),
+            torn: false,
+        });
     }
     out.cursor.last_hash = String::from_utf8_lossy(&last_hex).into_owned();
     Ok(out)
 }
 
-/// Copies a bad line into the log's quarantine file unless it is already there.
-pub fn quarantine(log: &Path, line: &[u8]) -> Result<(), WorkflowError> {
-    let q = quarantine_path(log);
-    let unsafe_file = |e: confine::PathError| WorkflowError::UnsafeLog {
-        path: q.clone(),
-        why: e.why,
-    };
-    let existing = if confine::regular_or_absent(&q).map_err(unsafe_file)? {
-        fs::read(&q).map_err(|e| WorkflowError::io(&q, e))?
-    } else {
-        Vec::new()
-    };
-    if existing.split(|&b| b == b'\n').any(|l| l == line) {
+/// Whether a parsed line counts in its log, given what the log's earlier counted lines
+/// left in `cursor` (line `line_no`, `signed` if it carries a `sig` field, in the log of
+/// `owner`); the error says why not. The one rule for the reader and `regseg verify`.
+pub fn counts_in_log(
+    e: &Event,
+    line_no: usize,
+    signed: bool,
+    owner: Option<&str>,
+    cursor: &LogCursor,
+) -> Result<(), String> {
+    if let Some(o) = owner.filter(|o| *o != e.user) {
+        return Err(format!(
+            "an event by {:?} in {o}'s log; only the log's owner writes it: not counted",
+            e.user
+        ));
+    }
+    if e.seq > line_no as u64 || e.seq == 0 {
+        return Err(format!(
+            "seq {} on line {line_no}: a log's seq runs 1, 2, 3, … and cannot exceed its line number (a hand-made line?); not counted",
+            e.seq
+        ));
+    }
+    if e.seq <= cursor.last_seq {
+        return Err(format!(
+            "seq {} again (this log's last counted seq is {}): a replayed or duplicated line; not counted",
+            e.seq, cursor.last_seq
+        ));
+    }
+    if e.clock > MAX_CLOCK {
+        return Err(format!(
+            "clock {} is beyond {MAX_CLOCK}, more than any project reaches (a hand-made line?): not counted",
+            e.clock
+        ));
+    }
+    e.kind
+        .marks_within_caps()
+        .map_err(|why| format!("{why} (a hand-made line?): not counted"))?;
+    if cursor.signed && !signed {
+        return Err(
+            "an unsigned line after signed ones in this log (regseg signs every line once a log is signed): not counted".into(),
+        );
+    }
+    if (cursor.signed || signed) && e.clock <= cursor.last_clock {
+        return Err(format!(
+            "clock {} does not pass the clock {} of this log's previous line (a writer's clock only grows; a back-dated line?): not counted",
+            e.clock, cursor.last_clock
+        ));
+    }
+    Ok(())
+}
+
+/// A log's quarantine file, open for adding lines not yet in it.
+struct Quarantine {
+    path: PathBuf,
+    /// SHA-256 of each line already in the file.
+    has: HashSet<[u8; 32]>,
+    file: Option<File>,
+    /// The file's length before this copy, `None` if this copy made it.
+    was: Option<u64>,
+}
+
+impl Quarantine {
+    fn open(log: &Path) -> Result<Quarantine, WorkflowError> {
+        let path = quarantine_path(log);
+        let unsafe_file = |e: confine::PathError| WorkflowError::UnsafeLog {
+            path: path.clone(),
+            why: e.why,
+        };
+        let mut has = HashSet::new();
+        let mut was = None;
+        if confine::regular_or_absent(&path).map_err(unsafe_file)? {
+            let f = File::open(&path).map_err(|e| WorkflowError::io(&path, e))?;
+            was = Some(f.metadata().map_err(|e| WorkflowError::io(&path, e))?.len());
+            let mut lines = CappedLines::new(BufReader::new(f), MAX_LINE);
+            while let Some((piece, _)) = lines.next_line().map_err(|e| WorkflowError::io(&path, e))? {
+                if let Piece::Line(l) = piece {
+                    has.insert(Sha256::digest(l).into());
+                }
+            }
+        }
+        Ok(Quarantine {
+            path,
+            has,
+            file: None,
+            was,
+        })
+    }
+
+    /// Adds `line` unless it is there already.
+    fn add(&mut self, line: &[u8]) -> Result<(), WorkflowError> {
+        if !self.has.insert(Sha256::digest(line).into()) {
+            return Ok(());
+        }
+        if self.file.is_none() {
+            let mut opts = OpenOptions::new();
+            opts.create(true).append(true);
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::OpenOptionsExt;
+                opts.custom_flags(libc::O_NOFOLLOW);
+            }
+            self.file = Some(opts.open(&self.path).map_err(|e| WorkflowError::io(&self.path, e))?);
+        }
+        let f = self.file.as_mut().expect("opened above");
+        let mut buf = line.to_vec();
+        buf.push(b'\n');
+        f.write_all(&buf).map_err(|e| WorkflowError::io(&self.path, e))
+    }
+
+    /// Makes the copies durable; if that (or a copy) failed, takes them back: the file is
+    /// cut to its old length, or removed if this made it, so a full disk leaves no torn
+    /// or empty quarantine file.
+    fn finish(mut self, copied: Result<(), WorkflowError>) -> Result<(), WorkflowError> {
+        let Some(f) = self.file.take() else {
+            return copied;
+        };
+        let result = copied.and_then(|()| f.sync_all().map_err(|e| WorkflowError::io(&self.path, e)));
+        if result.is_err() {
+            match self.was {
+                Some(len) => {
+                    let _ = f.set_len(len);
+                }
+                None => {
+                    drop(f);
+                    let _ = fs::remove_file(&self.path);
+                }
+            }
+        }
+        result
+    }
+}
+
+/// Copies the complete lines `bad` (line numbers) of `log` and a torn tail into the
+/// log's quarantine file, each unless it is already there, in one pass over the log.
+fn quarantine(log: &Path, bad: &BTreeSet<usize>, tail: Option<&[u8]>) -> Result<(), WorkflowError> {
+    if bad.is_empty() && tail.is_none_or(<[u8]>::is_empty) {
         return Ok(());
     }
-    let mut opts = OpenOptions::new();
-    opts.create(true).append(true);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::OpenOptionsExt;
-        opts.custom_flags(libc::O_NOFOLLOW);
-    }
-    let mut f = opts.open(&q).map_err(|e| WorkflowError::io(&q, e))?;
-    let mut buf = line.to_vec();
-    buf.push(b'\n');
-    f.write_all(&buf)
-        .and_then(|_| f.sync_all())
-        .map_err(|e| WorkflowError::io(&q, e))
+    let mut q = Quarantine::open(log)?;
+    let copied = (|| {
+        if let Some(&last) = bad.last() {
+            let f = File::open(log).map_err(|e| WorkflowError::io(log, e))?;
+            let mut lines = CappedLines::new(BufReader::with_capacity(1 << 16, f), MAX_LINE);
+            let mut n = 0usize;
+            while let Some((piece, _)) = lines.next_line().map_err(|e| WorkflowError::io(log, e))? {
+                n += 1;
+                if let Piece::Line(l) = piece
+                    && bad.contains(&n)
+                {
+                    q.add(l)?;
+                }
+                if n >= last {
+                    break;
+                }
+            }
+        }
+        match tail {
+            Some(t) if !t.is_empty() => q.add(t),
+            _ => Ok(()),
+        }
+    })();
+    q.finish(copied)
 }
 
 /// The one writer of a user's log, holding its OS lock for as long as it lives.
@@ -321,16 +495,17 @@ impl LogWriter {
             sync_dir(events_dir).map_err(|e| WorkflowError::io(events_dir, e))?;
         }
         let read = read_from(&path, &LogCursor::default())?;
-        for p in read.problems.iter().filter(|p| !p.torn) {
-            // Broken complete lines stay in place (the chain goes on from their bytes);
-            // a copy goes to quarantine so the user can see what was not counted.
-            let bytes = fs::read(&path).map_err(|e| WorkflowError::io(&path, e))?;
-            if let Some(line) = bytes.split(|&b| b == b'\n').nth(p.line - 1) {
-                quarantine(&path, line)?;
-            }
-        }
-        if let Some(tail) = &read.torn_tail {
-            quarantine(&path, tail)?;
+        // Broken complete lines stay in place (the chain goes on from their bytes); a copy
+        // goes to quarantine so the user can see what was not counted. A torn tail is
+        // copied, then cut (one longer than MAX_LINE is cut without a copy).
+        let bad: BTreeSet<usize> = read
+            .problems
+            .iter()
+            .filter(|p| !p.torn && p.line > 0)
+            .map(|p| p.line)
+            .collect();
+        quarantine(&path, &bad, read.torn_tail.as_deref())?;
+        if read.torn_tail.is_some() {
             file.set_len(read.cursor.offset)
                 .map_err(|e| WorkflowError::io(&path, e))?;
             file.sync_all().map_err(|e| WorkflowError::io(&path, e))?;
@@ -372,6 +547,12 @@ impl LogWriter {
             prev: self.cursor.last_hash.clone(),
             kind,
         };
+        if let Err(why) = event.kind.marks_within_caps() {
+            return Err(WorkflowError::BadValue {
+                field: "marks",
+                why: format!("{why}; nothing was written"),
+            });
+        }
         let line = serde_json::to_vec(&event).map_err(|e| WorkflowError::io(&self.path, e))?;
         // JSON has no NaN or infinity (serde_json writes null): a line that would not parse
         // would be quarantined on the next load, so it is refused before it is written.
@@ -388,18 +569,47 @@ impl LogWriter {
                 (line, sig)
             }
         };
+        if line.len() > MAX_LINE {
+            return Err(WorkflowError::BadValue {
+                field: "event",
+                why: format!(
+                    "its line would be {} bytes, more than the {MAX_LINE} a log line may have; nothing was written",
+                    line.len()
+                ),
+            });
+        }
         let mut buf = line.clone();
         buf.push(b'\n');
         // One write of the whole line: a crash leaves at most a torn tail, never a mix.
-        self.file
+        if let Err(e) = self
+            .file
             .write_all(&buf)
             .and_then(|_| self.file.sync_data())
-            .map_err(|e| WorkflowError::io(&self.path, e))?;
+        {
+            // A full disk (or any failed write) cut the line short: take back what reached
+            // the file, so the log is as it was and the next write starts on a line of its
+            // own (no torn tail, no quarantine copy).
+            let restored = self
+                .file
+                .set_len(self.cursor.offset)
+                .and_then(|_| self.file.sync_data());
+            let what = match restored {
+                Ok(()) => "nothing was written".to_string(),
+                Err(r) => format!(
+                    "the partial line could not be taken back ({r}); it is cut when the log is next opened"
+                ),
+            };
+            return Err(WorkflowError::Io {
+                path: self.path.clone(),
+                message: format!("{e}; {what}"),
+            });
+        }
         self.cursor.offset += buf.len() as u64;
         self.cursor.lines += 1;
         self.cursor.last_hash = sha256_hex(&line);
         self.cursor.last_seq = event.seq;
         self.cursor.last_clock = event.clock;
+        self.cursor.last_clock_line = self.cursor.lines;
         self.cursor.signed |= sig.is_signed();
         Ok((event, sig))
     }

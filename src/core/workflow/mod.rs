@@ -1,6 +1,7 @@
 //! The event-sourced review workflow (docs/workflow.md): per-user append-only logs, a pure
 //! fold to per-sample state, the rules every write and every fold obeys, and `verify`.
 
+pub mod capped_lines;
 pub mod error;
 pub mod event;
 pub mod fold;

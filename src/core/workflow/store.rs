@@ -626,20 +626,7 @@ impl Workflow {
                 return Err(rules::submit_refusal(&self.state, sample, *revision));
             }
         }
-        // Counted clocks are bounded by the lines on disk (see `refresh`): no overflow.
-        let clock =
-            self.state
-                .max_clock
-                .checked_add(1)
-                .ok_or_else(|| WorkflowError::ClockExhausted {
-                    clock: self.state.max_clock,
-                    event: self
-                        .events
-                        .iter()
-                        .find(|e| e.clock == self.state.max_clock)
-                        .map(|e| e.id())
-                        .unwrap_or_default(),
-                })?;
+        let clock = self.next_clock()?;
         let time = chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true);
         let writer = self.writer.as_mut().ok_or(WorkflowError::NoUser)?;
         let signer = self.signer.as_ref().map(|k| (k, &self.project_id));
@@ -668,6 +655,43 @@ impl Workflow {
         apply_signed(&mut self.state, &is_known, &event, &mut sigs);
         self.events.push(event.clone());
         Ok(event)
+    }
+
+    /// The clock of the user's next event, such that it counts: past every clock folded
+    /// (the order then puts it last, in this session and in a fresh open), and past the
+    /// last clock the reader took from the user's own log, counted or not (the reader
+    /// refuses a signed line that does not pass it). Refused, writing nothing, where that
+    /// clock is one the refresh does not count (a hand-made line ahead of the project).
+    fn next_clock(&self) -> Result<u64, WorkflowError> {
+        let writer = self.writer.as_ref().ok_or(WorkflowError::NoUser)?;
+        let own = writer.cursor();
+        let seen = self
+            .state
+            .max_clock
+            .max(self.events.last().map_or(0, |e| e.clock))
+            .max(own.last_clock);
+        // The refresh counts clocks up to the lines on disk plus the slack; this event's
+        // line is one more, and its clock one more than the one it passes.
+        let lines: u64 = self.cursors.values().map(|c| c.lines as u64).sum();
+        if own.last_clock > lines + CLOCK_SLACK {
+            return Err(WorkflowError::ClockAhead {
+                path: writer.path().to_path_buf(),
+                line: own.last_clock_line,
+                clock: own.last_clock,
+                lines,
+            });
+        }
+        // Counted clocks are bounded by the lines on disk: no overflow.
+        seen.checked_add(1)
+            .ok_or_else(|| WorkflowError::ClockExhausted {
+                clock: seen,
+                event: self
+                    .events
+                    .iter()
+                    .find(|e| e.clock == seen)
+                    .map(|e| e.id())
+                    .unwrap_or_default(),
+            })
     }
 
     fn next_revision(&self, sample: &str) -> u32 {
@@ -891,6 +915,8 @@ impl Workflow {
             .as_ref()
             .map(|s| s.verifying_key().to_bytes())
             .ok_or(WorkflowError::NoUser)?;
+        // A rotation that could not be written makes no key either.
+        self.next_clock()?;
         let new = sign::generate().map_err(|why| WorkflowError::io(self.keys.dir(), why))?;
         self.keys.store(&user, &new)?;
         let event = self.write_one(

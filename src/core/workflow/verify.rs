@@ -3,16 +3,19 @@
 
 use std::collections::HashSet;
 use std::fs;
+use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
+use sha2::{Digest, Sha256};
 
 use crate::core::confine;
 use crate::core::mask_store::sha256_hex;
 use crate::core::project::Project;
 
+use super::capped_lines::{CappedLines, MAX_LINE, Piece};
 use super::event::{EVENT_VERSION, Event, EventKind, GENESIS};
-use super::log::{CLOCK_SLACK, log_user, quarantine_path};
+use super::log::{CLOCK_SLACK, LogCursor, counts_in_log, log_user, quarantine_path};
 use super::sign;
 use super::state::Refusal;
 use super::store::Workflow;
@@ -81,6 +84,22 @@ fn finding(file: &Path, line: Option<usize>, message: impl Into<String>) -> Find
     }
 }
 
+/// The number of lines of a log as the clock bound counts them (its newlines, plus one),
+/// in one streaming pass.
+fn count_lines(path: &Path) -> std::io::Result<u64> {
+    let mut f = fs::File::open(path)?;
+    let mut buf = vec![0u8; 1 << 16];
+    let mut n = 1u64;
+    loop {
+        match f.read(&mut buf) {
+            Ok(0) => return Ok(n),
+            Ok(k) => n += memchr::memchr_iter(b'\n', &buf[..k]).count() as u64,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+}
+
 /// Checks every log in `events/` and every mask the events name.
 pub fn verify(project: &Project) -> VerifyReport {
     let mut report = VerifyReport::default();
@@ -90,8 +109,10 @@ pub fn verify(project: &Project) -> VerifyReport {
         .unwrap_or_default();
     logs.sort();
     let mut masks: Vec<(String, PathBuf, usize)> = Vec::new();
-    // Read every log first: the clock bound needs the number of lines in all of them.
-    let mut read: Vec<(PathBuf, String, Vec<u8>)> = Vec::new();
+    // Count every log's lines first (one streaming pass each): the clock bound needs the
+    // number of lines in all of them.
+    let mut read: Vec<(PathBuf, String)> = Vec::new();
+    let mut total_lines = 0u64;
     for path in &logs {
         let Some(user) = log_user(path) else {
             if path.extension().is_some_and(|x| x == "jsonl") {
@@ -112,53 +133,91 @@ pub fn verify(project: &Project) -> VerifyReport {
             ));
             continue;
         }
-        match confine::read_regular(path) {
-            Ok(b) => read.push((path.clone(), user, b)),
+        match count_lines(path) {
+            Ok(n) => {
+                total_lines += n;
+                read.push((path.clone(), user));
+            }
             Err(e) => report
                 .breaks
                 .push(finding(path, None, format!("cannot read: {e}"))),
         }
     }
-    let total_lines: u64 = read
-        .iter()
-        .map(|(_, _, b)| b.iter().filter(|&&c| c == b'\n').count() as u64 + 1)
-        .sum();
     let clock_limit = total_lines + CLOCK_SLACK;
-    for (path, user, bytes) in &read {
+    for (path, user) in &read {
         let (path, user) = (path.as_path(), user.as_str());
         let qpath = quarantine_path(path);
-        let quarantined = match confine::regular_or_absent(&qpath) {
-            Ok(true) => fs::read(&qpath).unwrap_or_default(),
-            Ok(false) => Vec::new(),
+        // The quarantined lines by hash (a quarantine file is never held whole).
+        let mut quarantined: HashSet<[u8; 32]> = HashSet::new();
+        match confine::regular_or_absent(&qpath) {
+            Ok(true) => {
+                if let Ok(f) = fs::File::open(&qpath) {
+                    let mut lines = CappedLines::new(BufReader::new(f), MAX_LINE);
+                    while let Ok(Some((piece, _))) = lines.next_line() {
+                        if let Piece::Line(l) = piece
+                            && !l.is_empty()
+                        {
+                            quarantined.insert(Sha256::digest(l).into());
+                        }
+                    }
+                }
+            }
+            Ok(false) => {}
             Err(e) => {
                 report
                     .breaks
                     .push(finding(&qpath, None, format!("not read: {}", e.why)));
-                Vec::new()
+            }
+        }
+        let file = match fs::File::open(path) {
+            Ok(f) => f,
+            Err(e) => {
+                report
+                    .breaks
+                    .push(finding(path, None, format!("cannot read: {e}")));
+                continue;
             }
         };
-        let quarantined: HashSet<&[u8]> = quarantined
-            .split(|&b| b == b'\n')
-            .filter(|l| !l.is_empty())
-            .collect();
+        let mut lines = CappedLines::new(BufReader::with_capacity(1 << 16, file), MAX_LINE);
         let mut prev_hash = GENESIS.to_string();
-        let mut expected_seq = 1u64;
-        // Once a log has a signed line, every later line must be signed, with a clock
+        // What the log's counted lines left (the reader's rule, `log::counts_in_log`):
+        // once a log has a signed line, every later line must be signed, with a clock
         // above the one before.
-        let mut signed_log = false;
-        let mut last_clock = 0u64;
-        let mut start = 0usize;
+        let mut counted = LogCursor::default();
         let mut line_no = 0usize;
         let mut crlf = 0usize;
-        while start < bytes.len() {
+        loop {
+            let (piece, complete) = match lines.next_line() {
+                Ok(Some(next)) => next,
+                Ok(None) => break,
+                Err(e) => {
+                    report
+                        .breaks
+                        .push(finding(path, None, format!("cannot read: {e}")));
+                    break;
+                }
+            };
             line_no += 1;
-            let (line, complete) = match bytes[start..].iter().position(|&b| b == b'\n') {
-                Some(nl) => (&bytes[start..start + nl], true),
-                None => (&bytes[start..], false),
+            let line = match piece {
+                Piece::Line(l) => l,
+                Piece::TooLong { len, hash } => {
+                    let message = if complete {
+                        format!(
+                            "a line of {len} bytes, longer than the {MAX_LINE} a log line may have: not read, not counted"
+                        )
+                    } else {
+                        format!(
+                            "torn last line of {len} bytes, longer than the {MAX_LINE} a log line may have: not counted; its user's next open cuts it"
+                        )
+                    };
+                    report.breaks.push(finding(path, Some(line_no), message));
+                    prev_hash = hex::encode(hash);
+                    continue;
+                }
             };
             let parsed = serde_json::from_slice::<Event>(line);
             if !complete && parsed.is_err() {
-                let q = if quarantined.contains(line) {
+                let q = if quarantined.contains(&<[u8; 32]>::from(Sha256::digest(line))) {
                     "quarantined"
                 } else {
                     "it is quarantined when its user next opens the project"
@@ -180,7 +239,6 @@ pub fn verify(project: &Project) -> VerifyReport {
                     "the last line is complete but has no newline: counted; its user's next open adds the newline",
                 ));
             }
-            start += line.len() + 1;
             if line.ends_with(b"\r") {
                 crlf += 1;
             }
@@ -199,6 +257,7 @@ pub fn verify(project: &Project) -> VerifyReport {
                 }
                 Ok(ev) => {
                     report.events += 1;
+                    let flagged = report.breaks.len();
                     if ev.v > EVENT_VERSION {
                         report.breaks.push(finding(
                             path,
@@ -219,6 +278,7 @@ pub fn verify(project: &Project) -> VerifyReport {
                             ),
                         ));
                     }
+                    let expected_seq = counted.last_seq.saturating_add(1);
                     if ev.seq > line_no as u64 || ev.seq == 0 {
                         report.breaks.push(finding(
                             path,
@@ -250,30 +310,20 @@ pub fn verify(project: &Project) -> VerifyReport {
                         ));
                     }
                     let signed = sign::split_line(line).is_signed();
-                    if signed_log && !signed {
-                        report.breaks.push(finding(
-                            path,
-                            Some(line_no),
-                            "an unsigned line after signed ones (a line added by hand or by an older regseg?): not counted",
-                        ));
-                    } else if (signed_log || signed) && ev.clock <= last_clock {
-                        report.breaks.push(finding(
-                            path,
-                            Some(line_no),
-                            format!(
-                                "clock {} does not pass the previous line's {last_clock} (a back-dated line?): not counted",
-                                ev.clock
-                            ),
-                        ));
-                    } else {
-                        signed_log |= signed;
-                        last_clock = ev.clock;
-                    }
-                    if ev.seq <= line_no as u64 {
-                        expected_seq = ev.seq.saturating_add(1);
-                    }
-                    if let EventKind::Submit { mask, .. } = &ev.kind {
-                        masks.push((mask.clone(), path.to_path_buf(), line_no));
+                    match counts_in_log(&ev, line_no, signed, Some(user), &counted) {
+                        Ok(()) => {
+                            counted.signed |= signed;
+                            counted.last_seq = ev.seq;
+                            counted.last_clock = ev.clock;
+                            if let EventKind::Submit { mask, .. } = &ev.kind {
+                                masks.push((mask.clone(), path.to_path_buf(), line_no));
+                            }
+                        }
+                        // Said once: unless a check above already named this line.
+                        Err(why) if report.breaks.len() == flagged => {
+                            report.breaks.push(finding(path, Some(line_no), why));
+                        }
+                        Err(_) => {}
                     }
                 }
             }
