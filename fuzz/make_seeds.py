@@ -59,6 +59,14 @@ write("seeds/event_line/rev-kim", b"\n".join(lines(os.path.join(sample, "events/
 write("seeds/event_line/max", b"\n".join(lines(os.path.join(sample, "events/max.jsonl"), 3)) + b"\n")
 write("seeds/event_line/torn", (b"\n".join(ana[:2]))[:600])
 
+# log_line_caps: a first byte (the capped reader's cap, 1 to 256 bytes), then a log: ana's,
+# a torn one, and a comment with more pins than a line may carry beside a long junk line.
+write("seeds/log_line_caps/ana", b"\x3f" + b"\n".join(ana) + b"\n")
+write("seeds/log_line_caps/torn", b"\x3f" + (b"\n".join(ana[:2]))[:600])
+pinned = json.loads(ana[0])
+pinned.update(kind="comment", text="t", pins=[{"x": 1.0, "y": 1.0}] * 300)
+write("seeds/log_line_caps/pins", b"\x10" + json.dumps(pinned, separators=(",", ":")).encode() + b"\n" + b"x" * 300 + b"\nshort\n")
+
 # samples.jsonl and project.json
 write("seeds/samples_jsonl/sample", b"\n".join(samples[:6]) + b"\n")
 write("seeds/samples_jsonl/one", samples[0] + b"\n")

@@ -52,5 +52,6 @@ ev = sys.argv[1]
 logs = [open(f"{ev}/{u}.jsonl", "rb").read() for u in ["max", "ana", "ben", "rev-kim", "rev-lee"]]
 open("seeds/event_log/signed", "wb").write(b"\0".join(logs))
 open("seeds/event_line/signed", "wb").write(logs[1])
+open("seeds/log_line_caps/signed", "wb").write(b"\x3f" + logs[1])
 PY
-echo "wrote fuzz/seeds/event_log/signed and fuzz/seeds/event_line/signed"
+echo "wrote fuzz/seeds/event_log/signed, fuzz/seeds/event_line/signed and fuzz/seeds/log_line_caps/signed"

@@ -136,6 +136,57 @@ pub fn event_line(data: &[u8]) {
     assert!(again.events.is_empty(), "a resumed read found events again");
 }
 
+/// A log line by line with the caps: the input's first byte sets a small line cap (1 to
+/// 256 bytes) for the capped line reader alone, which must give back exactly the input's
+/// lines (those over the cap as their length and SHA-256); the rest is `ana`'s log through
+/// the reader with the real caps, where no counted event passes the caps on marks and
+/// no line over [`MAX_LINE`](crate::core::workflow::capped_lines::MAX_LINE) is counted.
+pub fn log_line_caps(data: &[u8]) {
+    use crate::core::workflow::capped_lines::{CappedLines, MAX_LINE, Piece};
+    use crate::core::workflow::log::{LogCursor, read_from};
+    use sha2::{Digest, Sha256};
+    let Some((&first, rest)) = data.split_first() else {
+        return;
+    };
+    let cap = usize::from(first) + 1;
+    let mut lines = CappedLines::new(std::io::BufReader::with_capacity(7, rest), cap);
+    let mut at = 0usize;
+    while let Some((piece, complete)) = lines.next_line().expect("reading a slice") {
+        let len = usize::try_from(piece.len()).expect("a slice's length");
+        let bytes = &rest[at..at + len];
+        match piece {
+            Piece::Line(l) => {
+                assert!(l.len() <= cap, "a held line passes the cap");
+                assert_eq!(l, bytes);
+            }
+            Piece::TooLong { len, hash } => {
+                assert!(len as usize > cap, "a line within the cap was skipped");
+                assert_eq!(hash, <[u8; 32]>::from(Sha256::digest(bytes)));
+            }
+        }
+        at += len;
+        assert_eq!(complete, rest.get(at) == Some(&b'\n'));
+        at += usize::from(complete);
+    }
+    assert_eq!(at, rest.len(), "every byte is in a line");
+    let dir = scratch().join("log_line_caps");
+    let _ = fs::create_dir_all(&dir);
+    let log = dir.join("ana.jsonl");
+    fs::write(&log, rest).expect("log");
+    let Ok(read) = read_from(&log, &LogCursor::default()) else {
+        return;
+    };
+    for e in &read.events {
+        assert!(e.kind.marks_within_caps().is_ok(), "{} counted past the caps", e.id());
+    }
+    let mut counted = read.lines.iter().peekable();
+    for (n, line) in rest.split(|&b| b == b'\n').enumerate() {
+        if counted.next_if(|&&l| l == n + 1).is_some() {
+            assert!(line.len() <= MAX_LINE, "line {} counted past the cap", n + 1);
+        }
+    }
+}
+
 /// `samples/samples.jsonl` under the sample project's `project.json`.
 pub fn samples_jsonl(data: &[u8]) {
     open_project(&project_dir("samples", PROJECT_JSON, data));

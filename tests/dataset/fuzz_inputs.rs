@@ -12,8 +12,9 @@ mod targets;
 
 type Target = fn(&[u8]);
 
-const TARGETS: [(&str, Target); 11] = [
+const TARGETS: [(&str, Target); 12] = [
     ("event_line", targets::event_line),
+    ("log_line_caps", targets::log_line_caps),
     ("event_log", targets::event_log),
     ("samples_jsonl", targets::samples_jsonl),
     ("project_json", targets::project_json),

@@ -22,16 +22,18 @@ use regseg::core::workflow::{Event, EventKind, Pin, Source, Verdict, Workflow, W
 use crate::signatures::{Team, mask, seen, work};
 
 /// How a hand-made line is signed.
-enum Sig<'a> {
+pub enum Sig<'a> {
     Unsigned,
     /// 128 hex digits that are no signature.
     Junk,
+    /// This `sig` field's value.
+    Hex(&'a str),
     By(&'a SigningKey),
 }
 
 /// A line in `log_user`'s log after its last line (`prev` follows on), claiming `claimed`,
 /// with the given seq and clock.
-fn hand_made(
+pub fn hand_made(
     team: &Team,
     log_user: &str,
     claimed: &str,
@@ -60,6 +62,11 @@ fn hand_made(
         Sig::Junk => {
             let mut l = unsigned[..unsigned.len() - 1].to_vec();
             l.extend_from_slice(format!(",\"sig\":\"{}\"}}", "ab".repeat(64)).as_bytes());
+            l
+        }
+        Sig::Hex(h) => {
+            let mut l = unsigned[..unsigned.len() - 1].to_vec();
+            l.extend_from_slice(format!(",\"sig\":\"{h}\"}}").as_bytes());
             l
         }
         Sig::By(k) => {

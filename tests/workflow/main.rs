@@ -5,6 +5,7 @@
 mod common;
 
 mod acknowledged;
+mod bounds;
 mod child_writer;
 mod cli;
 mod closed_pipe;
@@ -20,3 +21,4 @@ mod rules;
 mod sigcache;
 mod signatures;
 mod sync;
+mod weak_keys;

@@ -31,6 +31,12 @@ const MAGIC: &[u8; 16] = b"regseg verified1";
 const TAG: usize = 32;
 const ENTRY: usize = 64;
 const HEADER: usize = MAGIC.len() + 32 + 8;
+/// The most entries a cache file holds (one per signed line and key: 40 times a project of
+/// 100,000 events): a larger file is not read (it is ignored and rebuilt), and a larger
+/// cache is kept in memory only.
+pub const MAX_ENTRIES: usize = 1 << 22;
+/// The largest cache file read.
+const MAX_FILE: u64 = (HEADER + MAX_ENTRIES * ENTRY + TAG) as u64;
 
 /// (SHA-256 of the line, public key).
 pub type Entry = ([u8; 32], [u8; 32]);
@@ -100,8 +106,15 @@ impl VerifiedCache {
         let mut c = VerifiedCache::empty(Some(dir.to_path_buf()), project);
         let path = c.path().expect("a folder");
         let bytes = match crate::core::confine::regular_or_absent(&path) {
-            Ok(true) => match fs::read(&path) {
-                Ok(b) => b,
+            Ok(true) => match read_capped(&path) {
+                Ok(Some(b)) => b,
+                Ok(None) => {
+                    c.refused = Some(format!(
+                        "{}: larger than the {MAX_FILE} bytes a cache of at most {MAX_ENTRIES} entries has; not read (ignored, and rebuilt)",
+                        path.display()
+                    ));
+                    return c;
+                }
                 Err(e) => {
                     c.refused = Some(format!("{}: {e}", path.display()));
                     return c;
@@ -187,7 +200,8 @@ impl VerifiedCache {
         let Some(dir) = self.dir.clone() else {
             return Ok(());
         };
-        if self.unsaved == 0 {
+        if self.unsaved == 0 || self.entries.len() > MAX_ENTRIES {
+            // More than a file may hold: kept in memory only (a reader would ignore it).
             return Ok(());
         }
         create_private_dir(&dir)?;
@@ -223,6 +237,19 @@ impl Drop for VerifiedCache {
     fn drop(&mut self) {
         let _ = self.save();
     }
+}
+
+/// The file's bytes, or `None` when it is larger than [`MAX_FILE`] (its length is checked
+/// first, and no more than that is read even if it grows meanwhile).
+fn read_capped(path: &Path) -> std::io::Result<Option<Vec<u8>>> {
+    use std::io::Read;
+    let f = fs::File::open(path)?;
+    if f.metadata()?.len() > MAX_FILE {
+        return Ok(None);
+    }
+    let mut bytes = Vec::new();
+    f.take(MAX_FILE + 1).read_to_end(&mut bytes)?;
+    Ok((bytes.len() as u64 <= MAX_FILE).then_some(bytes))
 }
 
 fn parse(bytes: &[u8], project: &[u8; 32], key: &[u8; 32]) -> Result<HashSet<Entry>, String> {

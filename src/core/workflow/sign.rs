@@ -10,7 +10,7 @@
 //! signature included) is inside the signed bytes, a signature also pins the line's place
 //! in its log.
 
-use ed25519_dalek::{Signature, Signer, SigningKey, Verifier, VerifyingKey};
+use ed25519_dalek::{Signature, Signer, SigningKey, VerifyingKey};
 use sha2::{Digest, Sha256};
 
 /// The domain separator in front of every signed message.
@@ -46,7 +46,13 @@ pub fn parse_key(hex_key: &str) -> Result<[u8; 32], String> {
     let bytes: [u8; 32] = bytes
         .try_into()
         .map_err(|b: Vec<u8>| format!("{} bytes, an ed25519 public key has 32", b.len()))?;
-    VerifyingKey::from_bytes(&bytes).map_err(|_| "not a point of the curve".to_string())?;
+    let key =
+        VerifyingKey::from_bytes(&bytes).map_err(|_| "not a point of the curve".to_string())?;
+    // A small-order point (the identity and the other seven torsion points) "verifies"
+    // signatures made without any secret: never a member's key.
+    if key.is_weak() {
+        return Err("a weak key (a small-order point of the curve), which proves nothing".into());
+    }
     Ok(bytes)
 }
 
@@ -179,7 +185,11 @@ pub fn verify(project: &[u8; 32], line: &LineSig, key: &[u8; 32]) -> Result<(), 
         SigField::Signed(s) => Signature::from_bytes(s),
     };
     let key = VerifyingKey::from_bytes(key).map_err(|_| "the key is not a curve point")?;
-    key.verify(&message(project, &line.digest), &sig)
+    if key.is_weak() {
+        return Err("the key is weak (a small-order point), so it proves nothing".into());
+    }
+    // Strict: no small-order key or signature point, no non-canonical encoding.
+    key.verify_strict(&message(project, &line.digest), &sig)
         .map_err(|_| "the signature does not match the line".to_string())
 }
 

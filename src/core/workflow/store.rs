@@ -14,6 +14,7 @@ use crate::core::mask_store::MaskStore;
 use crate::core::names;
 use crate::core::project::{Project, Role, Settings};
 
+use super::capped_lines::MAX_LINE;
 use super::error::WorkflowError;
 use super::event::{Event, EventKind, Pin, Scribble, Source, Verdict};
 use super::fold::{Journal, apply_signed, fold_journaled, sort_events};
@@ -205,12 +206,21 @@ impl Workflow {
                 refused(Refusal::Rule)
             ));
         }
-        (!parts.is_empty()).then(|| {
+        let hint = (!parts.is_empty()).then(|| {
             format!(
                 "{}; run `regseg verify` for each with its file and line",
                 parts.join(", ")
             )
-        })
+        });
+        // A cache file that was there and not used (tampered, foreign, oversized): said,
+        // though nothing is lost (every signature is checked again, the file rewritten).
+        let cache = self.checked.refused().map(|why| {
+            format!("the verified-signature cache was not used ({why}); every signature was checked again")
+        });
+        match (hint, cache) {
+            (Some(h), Some(c)) => Some(format!("{h}; {c}")),
+            (h, c) => h.or(c),
+        }
     }
 
     /// Why this workflow cannot write, if it cannot.
@@ -563,6 +573,8 @@ impl Workflow {
         if let Some(why) = self.read_only() {
             return Err(why);
         }
+        // The caps first: a refused event writes nothing, not even the key before it.
+        check_caps(&kind)?;
         self.refresh()?;
         let user = self.user.clone().ok_or(WorkflowError::NoUser)?;
         if self.ensure_signer(&user)? {
@@ -982,6 +994,27 @@ impl Workflow {
             None => Ok(()),
         }
     }
+}
+
+/// The caps on one event (its marks, its line's length), checked before anything is
+/// written; `LogWriter::append` checks them again on the line itself.
+fn check_caps(kind: &EventKind) -> Result<(), WorkflowError> {
+    kind.marks_within_caps()
+        .map_err(|why| WorkflowError::BadValue {
+            field: "marks",
+            why: format!("{why}; nothing was written"),
+        })?;
+    // The envelope (user, seq, clock, time, prev) and the signature add under 512 bytes.
+    let len = serde_json::to_vec(kind).map_or(0, |b| b.len()) + 512;
+    if len > MAX_LINE {
+        return Err(WorkflowError::BadValue {
+            field: "event",
+            why: format!(
+                "its line would be about {len} bytes, more than the {MAX_LINE} a log line may have; nothing was written"
+            ),
+        });
+    }
+    Ok(())
 }
 
 fn late_vote_error(state: &WorkflowState, kind: &EventKind) -> WorkflowError {
