@@ -177,12 +177,20 @@ pub fn log_line_caps(data: &[u8]) {
         return;
     };
     for e in &read.events {
-        assert!(e.kind.marks_within_caps().is_ok(), "{} counted past the caps", e.id());
+        assert!(
+            e.kind.marks_within_caps().is_ok(),
+            "{} counted past the caps",
+            e.id()
+        );
     }
     let mut counted = read.lines.iter().peekable();
     for (n, line) in rest.split(|&b| b == b'\n').enumerate() {
         if counted.next_if(|&&l| l == n + 1).is_some() {
-            assert!(line.len() <= MAX_LINE, "line {} counted past the cap", n + 1);
+            assert!(
+                line.len() <= MAX_LINE,
+                "line {} counted past the cap",
+                n + 1
+            );
         }
     }
 }

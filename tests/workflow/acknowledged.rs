@@ -71,7 +71,12 @@ pub fn hand_made(
         }
         Sig::By(k) => {
             let p = team.project();
-            sign_line(k, &sign::project_id(&p.file.name, &p.file.created), &unsigned).0
+            sign_line(
+                k,
+                &sign::project_id(&p.file.name, &p.file.created),
+                &unsigned,
+            )
+            .0
         }
     }
 }
@@ -121,9 +126,7 @@ fn assert_counted(team: &Team, wf: &mut Workflow, event: &Event) {
             return Err(format!("{id} is not among the events read"));
         }
         if let Some(sample) = event.kind.sample() {
-            let in_history = s
-                .sample(sample)
-                .is_some_and(|f| f.history.contains(&id));
+            let in_history = s.sample(sample).is_some_and(|f| f.history.contains(&id));
             if !in_history {
                 return Err(format!("{id} is not in {sample}'s history"));
             }
@@ -182,7 +185,9 @@ fn a_write_after_a_clock_of_u64_max_in_ones_own_log_counts() {
     );
     team.append("ann", line);
     let mut ann = team.open("ann");
-    let e = ann.comment("s1", None, "after the forged line", vec![]).expect("ok");
+    let e = ann
+        .comment("s1", None, "after the forged line", vec![])
+        .expect("ok");
     assert_counted(&team, &mut ann, &e);
     let e = ann
         .submit("s4", &mask(4), Category::Turn, Source::Manual, 3.0)
@@ -225,11 +230,15 @@ fn writes_after_a_one_space_change_to_the_projects_name_count() {
     assert_ne!(text, renamed);
     fs::write(&path, renamed).expect("write project.json");
     let mut ann = team.open("ann");
-    let e = ann.comment("s1", None, "after the rename", vec![]).expect("ok");
+    let e = ann
+        .comment("s1", None, "after the rename", vec![])
+        .expect("ok");
     assert_counted(&team, &mut ann, &e);
     let e = ann.rotate_key().expect("rotated");
     assert_counted(&team, &mut ann, &e);
-    let e = ann.comment("s1", None, "with the new key", vec![]).expect("ok");
+    let e = ann
+        .comment("s1", None, "with the new key", vec![])
+        .expect("ok");
     assert_counted(&team, &mut ann, &e);
 }
 
@@ -250,7 +259,9 @@ fn a_key_rotation_after_a_poisoned_line_counts() {
     let mut ann = team.open("ann");
     let e = ann.rotate_key().expect("rotated");
     assert_counted(&team, &mut ann, &e);
-    let e = ann.comment("s1", None, "signed by the new key", vec![]).expect("ok");
+    let e = ann
+        .comment("s1", None, "signed by the new key", vec![])
+        .expect("ok");
     assert_counted(&team, &mut ann, &e);
 }
 
@@ -261,7 +272,15 @@ fn a_clock_beyond_reach_in_ones_own_log_refuses_the_write_and_writes_nothing() {
     let team = Team::new();
     work(&team);
     let n = next_seq(&team, "ann");
-    let line = hand_made(&team, "ann", "ann", n, 1 << 40, comment("forged"), Sig::Junk);
+    let line = hand_made(
+        &team,
+        "ann",
+        "ann",
+        n,
+        1 << 40,
+        comment("forged"),
+        Sig::Junk,
+    );
     team.append("ann", line);
     let mut ann = team.open("ann");
     let before = logs(&team);

@@ -165,13 +165,7 @@ fn pins_and_scribble_points_are_capped_on_write_and_on_read() {
     let log = team.log("rev3");
     let pin = Pin { x: 1.0, y: 1.0 };
     let err = rev3
-        .vote(
-            "s2",
-            1,
-            Verdict::SendBack,
-            "fix",
-            vec![pin; MAX_PINS + 1],
-        )
+        .vote("s2", 1, Verdict::SendBack, "fix", vec![pin; MAX_PINS + 1])
         .expect_err("too many pins");
     assert!(
         matches!(&err, WorkflowError::BadValue { why, .. } if why.contains("257 pins, at most 256")),

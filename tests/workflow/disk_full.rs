@@ -40,7 +40,15 @@ fn regseg_limited(team: &Team, args: &[&str], limit: u64) -> Output {
 
 fn comment_args<'a>(root: &'a str, text: &'a str) -> Vec<&'a str> {
     vec![
-        "vote", root, "--user", "rev1", "--sample", "s3", "--send-back", "--comment", text,
+        "vote",
+        root,
+        "--user",
+        "rev1",
+        "--sample",
+        "s3",
+        "--send-back",
+        "--comment",
+        text,
     ]
 }
 

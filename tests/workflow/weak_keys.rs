@@ -55,7 +55,11 @@ fn a_maintainer_cannot_set_a_small_order_key() {
         assert!(err.to_string().contains("weak"), "{err}");
     }
     drop(boss);
-    assert_eq!(fs::read(&log).unwrap_or_default(), before, "nothing written");
+    assert_eq!(
+        fs::read(&log).unwrap_or_default(),
+        before,
+        "nothing written"
+    );
     let out = team.cli(&[
         "key",
         team.root.to_str().unwrap(),

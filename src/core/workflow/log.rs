@@ -185,12 +185,10 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
             unlisted += 1;
         }
     };
-    while let Some((piece, complete)) = reader.next_line().map_err(|e| WorkflowError::io(path, e))? {
-        if std::mem::take(&mut first)
-            && out.cursor.unterminated
-            && complete
-            && piece.is_empty()
-        {
+    while let Some((piece, complete)) =
+        reader.next_line().map_err(|e| WorkflowError::io(path, e))?
+    {
+        if std::mem::take(&mut first) && out.cursor.unterminated && complete && piece.is_empty() {
             // The newline of the last line we counted, added since.
             out.cursor.offset += 1;
             out.cursor.unterminated = false;
@@ -203,9 +201,13 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
                     file: path.to_path_buf(),
                     line: out.cursor.lines + 1,
                     message: if complete {
-                        format!("a line of {len} bytes, longer than the {MAX_LINE} a log line may have: not read, not counted (and not copied to quarantine)")
+                        format!(
+                            "a line of {len} bytes, longer than the {MAX_LINE} a log line may have: not read, not counted (and not copied to quarantine)"
+                        )
                     } else {
-                        format!("torn last line of {len} bytes without a newline, longer than the {MAX_LINE} a log line may have: not counted; its writer cuts it without a copy")
+                        format!(
+                            "torn last line of {len} bytes without a newline, longer than the {MAX_LINE} a log line may have: not counted; its writer cuts it without a copy"
+                        )
                     },
                     torn: !complete,
                 };
@@ -258,13 +260,17 @@ pub fn read_from(path: &Path, cursor: &LogCursor) -> Result<LogRead, WorkflowErr
         let e = match event {
             Ok(e) => e,
             Err(err) => {
-                report(&mut out, problem(format!(
-                    "not a valid event ({err}); quarantined, not counted"
-                )));
+                report(
+                    &mut out,
+                    problem(format!(
+                        "not a valid event ({err}); quarantined, not counted"
+                    )),
+                );
                 continue;
             }
         };
-        if let Err(why) = counts_in_log(&e, line_no, sig.is_signed(), owner.as_deref(), &out.cursor) {
+        if let Err(why) = counts_in_log(&e, line_no, sig.is_signed(), owner.as_deref(), &out.cursor)
+        {
             report(&mut out, problem(why));
             continue;
         }
@@ -370,7 +376,9 @@ impl Quarantine {
             let f = File::open(&path).map_err(|e| WorkflowError::io(&path, e))?;
             was = Some(f.metadata().map_err(|e| WorkflowError::io(&path, e))?.len());
             let mut lines = CappedLines::new(BufReader::new(f), MAX_LINE);
-            while let Some((piece, _)) = lines.next_line().map_err(|e| WorkflowError::io(&path, e))? {
+            while let Some((piece, _)) =
+                lines.next_line().map_err(|e| WorkflowError::io(&path, e))?
+            {
                 if let Piece::Line(l) = piece {
                     has.insert(Sha256::digest(l).into());
                 }
@@ -397,12 +405,16 @@ impl Quarantine {
                 use std::os::unix::fs::OpenOptionsExt;
                 opts.custom_flags(libc::O_NOFOLLOW);
             }
-            self.file = Some(opts.open(&self.path).map_err(|e| WorkflowError::io(&self.path, e))?);
+            self.file = Some(
+                opts.open(&self.path)
+                    .map_err(|e| WorkflowError::io(&self.path, e))?,
+            );
         }
         let f = self.file.as_mut().expect("opened above");
         let mut buf = line.to_vec();
         buf.push(b'\n');
-        f.write_all(&buf).map_err(|e| WorkflowError::io(&self.path, e))
+        f.write_all(&buf)
+            .map_err(|e| WorkflowError::io(&self.path, e))
     }
 
     /// Makes the copies durable; if that (or a copy) failed, takes them back: the file is
@@ -412,7 +424,8 @@ impl Quarantine {
         let Some(f) = self.file.take() else {
             return copied;
         };
-        let result = copied.and_then(|()| f.sync_all().map_err(|e| WorkflowError::io(&self.path, e)));
+        let result =
+            copied.and_then(|()| f.sync_all().map_err(|e| WorkflowError::io(&self.path, e)));
         if result.is_err() {
             match self.was {
                 Some(len) => {
