@@ -4,11 +4,14 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod acknowledged;
+mod bounds;
 mod child_writer;
 mod cli;
 mod closed_pipe;
 mod concurrency;
 mod crash;
+mod disk_full;
 mod hostile;
 mod load;
 mod load_run;
@@ -18,3 +21,4 @@ mod rules;
 mod sigcache;
 mod signatures;
 mod sync;
+mod weak_keys;

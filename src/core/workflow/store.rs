@@ -14,6 +14,7 @@ use crate::core::mask_store::MaskStore;
 use crate::core::names;
 use crate::core::project::{Project, Role, Settings};
 
+use super::capped_lines::MAX_LINE;
 use super::error::WorkflowError;
 use super::event::{Event, EventKind, Pin, Scribble, Source, Verdict};
 use super::fold::{Journal, apply_signed, fold_journaled, sort_events};
@@ -205,12 +206,21 @@ impl Workflow {
                 refused(Refusal::Rule)
             ));
         }
-        (!parts.is_empty()).then(|| {
+        let hint = (!parts.is_empty()).then(|| {
             format!(
                 "{}; run `regseg verify` for each with its file and line",
                 parts.join(", ")
             )
-        })
+        });
+        // A cache file that was there and not used (tampered, foreign, oversized): said,
+        // though nothing is lost (every signature is checked again, the file rewritten).
+        let cache = self.checked.refused().map(|why| {
+            format!("the verified-signature cache was not used ({why}); every signature was checked again")
+        });
+        match (hint, cache) {
+            (Some(h), Some(c)) => Some(format!("{h}; {c}")),
+            (h, c) => h.or(c),
+        }
     }
 
     /// Why this workflow cannot write, if it cannot.
@@ -563,6 +573,8 @@ impl Workflow {
         if let Some(why) = self.read_only() {
             return Err(why);
         }
+        // The caps first: a refused event writes nothing, not even the key before it.
+        check_caps(&kind)?;
         self.refresh()?;
         let user = self.user.clone().ok_or(WorkflowError::NoUser)?;
         if self.ensure_signer(&user)? {
@@ -626,20 +638,7 @@ impl Workflow {
                 return Err(rules::submit_refusal(&self.state, sample, *revision));
             }
         }
-        // Counted clocks are bounded by the lines on disk (see `refresh`): no overflow.
-        let clock =
-            self.state
-                .max_clock
-                .checked_add(1)
-                .ok_or_else(|| WorkflowError::ClockExhausted {
-                    clock: self.state.max_clock,
-                    event: self
-                        .events
-                        .iter()
-                        .find(|e| e.clock == self.state.max_clock)
-                        .map(|e| e.id())
-                        .unwrap_or_default(),
-                })?;
+        let clock = self.next_clock()?;
         let time = chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true);
         let writer = self.writer.as_mut().ok_or(WorkflowError::NoUser)?;
         let signer = self.signer.as_ref().map(|k| (k, &self.project_id));
@@ -668,6 +667,43 @@ impl Workflow {
         apply_signed(&mut self.state, &is_known, &event, &mut sigs);
         self.events.push(event.clone());
         Ok(event)
+    }
+
+    /// The clock of the user's next event, such that it counts: past every clock folded
+    /// (the order then puts it last, in this session and in a fresh open), and past the
+    /// last clock the reader took from the user's own log, counted or not (the reader
+    /// refuses a signed line that does not pass it). Refused, writing nothing, where that
+    /// clock is one the refresh does not count (a hand-made line ahead of the project).
+    fn next_clock(&self) -> Result<u64, WorkflowError> {
+        let writer = self.writer.as_ref().ok_or(WorkflowError::NoUser)?;
+        let own = writer.cursor();
+        let seen = self
+            .state
+            .max_clock
+            .max(self.events.last().map_or(0, |e| e.clock))
+            .max(own.last_clock);
+        // The refresh counts clocks up to the lines on disk plus the slack; this event's
+        // line is one more, and its clock one more than the one it passes.
+        let lines: u64 = self.cursors.values().map(|c| c.lines as u64).sum();
+        if own.last_clock > lines + CLOCK_SLACK {
+            return Err(WorkflowError::ClockAhead {
+                path: writer.path().to_path_buf(),
+                line: own.last_clock_line,
+                clock: own.last_clock,
+                lines,
+            });
+        }
+        // Counted clocks are bounded by the lines on disk: no overflow.
+        seen.checked_add(1)
+            .ok_or_else(|| WorkflowError::ClockExhausted {
+                clock: seen,
+                event: self
+                    .events
+                    .iter()
+                    .find(|e| e.clock == seen)
+                    .map(|e| e.id())
+                    .unwrap_or_default(),
+            })
     }
 
     fn next_revision(&self, sample: &str) -> u32 {
@@ -891,6 +927,8 @@ impl Workflow {
             .as_ref()
             .map(|s| s.verifying_key().to_bytes())
             .ok_or(WorkflowError::NoUser)?;
+        // A rotation that could not be written makes no key either.
+        self.next_clock()?;
         let new = sign::generate().map_err(|why| WorkflowError::io(self.keys.dir(), why))?;
         self.keys.store(&user, &new)?;
         let event = self.write_one(
@@ -956,6 +994,27 @@ impl Workflow {
             None => Ok(()),
         }
     }
+}
+
+/// The caps on one event (its marks, its line's length), checked before anything is
+/// written; `LogWriter::append` checks them again on the line itself.
+fn check_caps(kind: &EventKind) -> Result<(), WorkflowError> {
+    kind.marks_within_caps()
+        .map_err(|why| WorkflowError::BadValue {
+            field: "marks",
+            why: format!("{why}; nothing was written"),
+        })?;
+    // The envelope (user, seq, clock, time, prev) and the signature add under 512 bytes.
+    let len = serde_json::to_vec(kind).map_or(0, |b| b.len()) + 512;
+    if len > MAX_LINE {
+        return Err(WorkflowError::BadValue {
+            field: "event",
+            why: format!(
+                "its line would be about {len} bytes, more than the {MAX_LINE} a log line may have; nothing was written"
+            ),
+        });
+    }
+    Ok(())
 }
 
 fn late_vote_error(state: &WorkflowState, kind: &EventKind) -> WorkflowError {
