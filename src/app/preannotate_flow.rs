@@ -21,6 +21,7 @@ use crate::core::project_models::{self, ModelChoice};
 use crate::core::proposal_cache::ProbabilityMap;
 use crate::core::sample_project::data_home;
 use crate::core::workflow::Source;
+use crate::model::torchscript::CodeConsent;
 
 use super::proposals::{self, Proposal, Proposals, Request};
 use super::task::waker;
@@ -53,6 +54,10 @@ pub(super) struct PreannotateFlow {
     taken: HashMap<String, Taken>,
     /// Where proposals are cached (default: the data home's `proposals/`).
     pub(super) cache_root: Option<std::path::PathBuf>,
+    /// Why the last request was not started (no data home), shown in the model bar.
+    refused: Option<String>,
+    /// The TorchScript module the user just said yes to (taken by the next start).
+    granted: Option<std::path::PathBuf>,
 }
 
 impl Default for PreannotateFlow {
@@ -65,6 +70,8 @@ impl Default for PreannotateFlow {
             heatmap: None,
             taken: HashMap::new(),
             cache_root: None,
+            refused: None,
+            granted: None,
         }
     }
 }
@@ -106,23 +113,42 @@ impl PreannotateFlow {
         then: Vec<Request>,
     ) {
         self.active = true;
-        let cache_root = self
-            .cache_root
-            .clone()
-            .unwrap_or_else(|| data_home().join("proposals"));
+        let cache_root = match &self.cache_root {
+            Some(dir) => dir.clone(),
+            None => match data_home() {
+                Ok(home) => home.join("proposals"),
+                Err(e) => {
+                    self.refused = Some(e.to_string());
+                    return;
+                }
+            },
+        };
         let choice = model_for(project_root, settings);
+        // The user's yes to a TorchScript module, for this start only.
+        let yes = self.granted.take().is_some_and(|p| p == choice.path);
         if self
             .proposals
             .as_ref()
-            .is_some_and(|p| *p.model() != choice)
+            .is_some_and(|p| *p.model() != choice || (yes && p.needs_yes.is_some()))
         {
-            // The project's model changed: its proposals are another model's.
+            // The project's model changed (its proposals are another model's), or the
+            // module waiting for a yes got it.
             self.proposals = None;
             self.heatmap = None;
         }
-        let p = self
-            .proposals
-            .get_or_insert_with(|| Proposals::start(choice, project_root, cache_root, waker(ctx)));
+        if self.proposals.is_none() {
+            let consent = match CodeConsent::in_data_home(yes) {
+                Ok(c) => c,
+                Err(e) => {
+                    self.refused = Some(e.to_string());
+                    return;
+                }
+            };
+            self.proposals = Some(Proposals::start(choice, consent, cache_root, waker(ctx)));
+        }
+        let Some(p) = self.proposals.as_mut() else {
+            return;
+        };
         p.request(Some(first), then);
     }
 
@@ -226,6 +252,28 @@ impl PreannotateFlow {
         block: Option<&str>,
     ) -> PreAction {
         let mut action = PreAction::None;
+        // A TorchScript module (the project's own included) waits for the user's yes.
+        if let Some((why, path)) = self
+            .proposals
+            .as_ref()
+            .and_then(|p| Some((p.needs_yes.clone()?, p.model_path().clone())))
+        {
+            ui.horizontal_wrapped(|ui| {
+                ui.colored_label(egui::Color32::from_rgb(255, 190, 80), format!("{why}. Load it?"));
+                if ui
+                    .button("Load and run it")
+                    .on_hover_text("only for a module you trust: it runs with your rights")
+                    .clicked()
+                {
+                    self.granted = Some(path);
+                    action = PreAction::Request;
+                }
+                if ui.button("Cancel").clicked() {
+                    action = PreAction::Cancel;
+                }
+            });
+            return action;
+        }
         ui.horizontal(|ui| {
             let state = self.proposal(token).cloned();
             let running = matches!(state, Some(Proposal::Queued | Proposal::Running { .. }));
@@ -286,6 +334,9 @@ impl PreannotateFlow {
                     );
                 }
                 _ => {}
+            }
+            if let Some(e) = &self.refused {
+                ui.colored_label(ui.visuals().error_fg_color, e);
             }
             if let Some(e) = self.proposals.as_ref().and_then(|p| p.model_error.as_ref())
                 && !matches!(state, Some(Proposal::Failed(_)))

@@ -33,8 +33,8 @@ pub struct Prefs {
 
 impl Prefs {
     /// `<data home>/app-prefs.json`.
-    pub fn path() -> PathBuf {
-        sample_project::data_home().join("app-prefs.json")
+    pub fn path() -> Result<PathBuf, sample_project::DataHomeError> {
+        Ok(sample_project::data_home()?.join("app-prefs.json"))
     }
 
     /// Reads `path`. A missing file gives the defaults and no warning; an unreadable or

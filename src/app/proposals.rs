@@ -20,7 +20,7 @@ use crate::core::project_models::ModelChoice;
 use crate::core::proposal_cache::{ProbabilityMap, ProposalCache};
 use crate::model::preannotate::{Preannotator, image_hash};
 use crate::model::preprocess::load_image;
-use crate::model::torchscript::CodeConsent;
+use crate::model::torchscript::{CodeConsent, NotConsented};
 
 use super::task::{Reporter, Task, Wake};
 
@@ -42,6 +42,9 @@ pub enum Answer {
     },
     /// The model could not be loaded (every request fails until another is chosen).
     ModelFailed(String),
+    /// The model is a TorchScript module the user has not said yes to (the message says
+    /// what loading it means); nothing was loaded.
+    NeedsYes(String),
     /// Working on `token`.
     Started {
         token: String,
@@ -95,19 +98,21 @@ pub struct Proposals {
     pub digest: Option<String>,
     pub default_threshold: Option<f64>,
     pub model_error: Option<String>,
+    /// Set when the model is a TorchScript module waiting for the user's yes.
+    pub needs_yes: Option<String>,
 }
 
 impl Proposals {
-    /// Starts the worker for `model` (a model file, or a TorchScript module inside the
-    /// project's `models/` at `project_root`: one elsewhere runs code nobody agreed to, and
-    /// is refused with the reason); proposals are cached under `cache_root/<model sha256>/`.
+    /// Starts the worker for `model` (a model file, or a TorchScript module as far as
+    /// `consent` goes: one without the user's yes runs code nobody agreed to, and is
+    /// answered [`Answer::NeedsYes`]); proposals are cached under
+    /// `cache_root/<model sha256>/`.
     pub fn start(
         model: ModelChoice,
-        project_root: &std::path::Path,
+        consent: CodeConsent,
         cache_root: PathBuf,
         wake: Wake,
     ) -> Proposals {
-        let consent = CodeConsent::project(project_root);
         let requests = Arc::new(Mutex::new(Pending::default()));
         let generation = Arc::new(AtomicU64::new(0));
         let (nudge, woken) = channel();
@@ -139,6 +144,7 @@ impl Proposals {
             digest: None,
             default_threshold: None,
             model_error: None,
+            needs_yes: None,
         }
     }
 
@@ -201,13 +207,17 @@ impl Proposals {
         let (answers, end) = self.worker.poll_updates();
         let mut ready = Vec::new();
         for a in answers {
+            let asks_yes = matches!(a, Answer::NeedsYes(_));
             match a {
                 Answer::Model { digest, threshold } => {
                     self.digest = Some(digest);
                     self.default_threshold = Some(threshold);
                     self.model_error = None;
                 }
-                Answer::ModelFailed(m) => {
+                Answer::ModelFailed(m) | Answer::NeedsYes(m) => {
+                    if asks_yes {
+                        self.needs_yes = Some(m.clone());
+                    }
                     self.model_error = Some(m.clone());
                     for p in self.by_token.values_mut() {
                         if matches!(p, Proposal::Queued | Proposal::Running { .. }) {
@@ -302,8 +312,12 @@ fn work(
         let loaded = model.get_or_insert_with(|| {
             let device = crate::model::device::choose().unwrap_or(tch::Device::Cpu);
             let model_path = &choice.path;
+            let mut asks = false;
             let m = Preannotator::open(model_path, device, consent)
-                .map_err(|e| format!("{}: {e:#}", model_path.display()))
+                .map_err(|e| {
+                    asks = e.downcast_ref::<NotConsented>().is_some();
+                    format!("{}: {e:#}", model_path.display())
+                })
                 .and_then(|p| match &choice.sha256 {
                     Some(want) if want != p.digest() => Err(format!(
                         "{}: this file is not the model {} names (SHA-256 {}, expected {want}); \
@@ -320,6 +334,9 @@ fn work(
                         digest: p.digest().to_string(),
                         threshold: p.threshold(),
                     });
+                }
+                Err(e) if asks => {
+                    r.progress(Answer::NeedsYes(e.clone()));
                 }
                 Err(e) => {
                     r.progress(Answer::ModelFailed(e.clone()));

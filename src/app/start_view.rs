@@ -199,18 +199,26 @@ impl StartView {
         self.path_row(ui, Field::Project, "Project folder", true);
         ui.horizontal_wrapped(|ui| {
             if ui.button("Sample project").clicked() {
-                let dest = sample_project::data_home().join("sample-project");
-                match sample_project::ensure_working_copy(&sample_project::bundled_dir(), &dest) {
-                    Ok(root) => self.project = root.display().to_string(),
-                    Err(e) => {
-                        self.message = Some((
-                            format!(
-                                "cannot prepare the sample project in {}: {e}",
-                                dest.display()
-                            ),
-                            true,
-                        ))
+                match sample_project::data_home() {
+                    Ok(home) => {
+                        let dest = home.join("sample-project");
+                        match sample_project::ensure_working_copy(
+                            &sample_project::bundled_dir(),
+                            &dest,
+                        ) {
+                            Ok(root) => self.project = root.display().to_string(),
+                            Err(e) => {
+                                self.message = Some((
+                                    format!(
+                                        "cannot prepare the sample project in {}: {e}",
+                                        dest.display()
+                                    ),
+                                    true,
+                                ))
+                            }
+                        }
                     }
+                    Err(e) => self.message = Some((e.to_string(), true)),
                 }
             }
             for recent in self.recent.clone() {

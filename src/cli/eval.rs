@@ -114,7 +114,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         groups
     };
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
-    let consent = consent(a);
+    let consent = consent(a)?;
     let bar = progress_bar(
         a.json,
         samples.len(),
@@ -337,6 +337,6 @@ fn plan_study(
 }
 
 /// The consent to load --model when it is a TorchScript module (said once, on stderr).
-fn consent(a: &Args) -> crate::model::torchscript::CodeConsent {
-    super::consent::for_model(&a.model, a.allow_torchscript, a.project.as_deref())
+fn consent(a: &Args) -> anyhow::Result<crate::model::torchscript::CodeConsent> {
+    super::consent::for_model(&a.model, a.allow_torchscript)
 }

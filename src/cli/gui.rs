@@ -54,7 +54,7 @@ pub fn resolve_project(args: &Args, prefs: &Prefs) -> anyhow::Result<PathBuf> {
     match args.project.clone().or(last) {
         Some(p) => Ok(p),
         None => {
-            let dest = sample_project::data_home().join("sample-project");
+            let dest = sample_project::data_home()?.join("sample-project");
             sample_project::ensure_working_copy(&sample_project::bundled_dir(), &dest).with_context(
                 || {
                     format!(
@@ -68,7 +68,7 @@ pub fn resolve_project(args: &Args, prefs: &Prefs) -> anyhow::Result<PathBuf> {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let prefs_path = Prefs::path();
+    let prefs_path = Prefs::path()?;
     let (prefs, warning) = Prefs::load(&prefs_path);
     if let Some(w) = warning {
         eprintln!("warning: {w}");

@@ -220,8 +220,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             .as_ref()
             .ok_or_else(|| anyhow!("{}: the model needs the image, which is missing", src.label))?;
         let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
-        let project = a.sample.is_some().then_some(a.source.as_path());
-        let consent = super::consent::for_model(model, a.allow_torchscript, project);
+        let consent = super::consent::for_model(model, a.allow_torchscript)?;
         let seg = crate::model::predict::open(model, device, &consent)?;
         let pred = crate::model::predict::predict(seg.as_ref(), img, &src.command)?;
         RegionData::Map(pred.probabilities_at(img.width(), img.height()))

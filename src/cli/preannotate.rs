@@ -126,7 +126,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     };
     let model_path = choice.path.clone();
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
-    let consent = super::consent::for_model(&model_path, a.allow_torchscript, Some(project.root()));
+    let consent = super::consent::for_model(&model_path, a.allow_torchscript)?;
     let mut pre = Preannotator::open(&model_path, device, &consent)
         .with_context(|| format!("loading the model {}", model_path.display()))?;
     if let Some(want) = &choice.sha256
@@ -139,7 +139,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             pre.digest()
         );
     }
-    let cache = ProposalCache::new(&data_home().join("proposals"), pre.digest());
+    let cache = ProposalCache::new(&data_home()?.join("proposals"), pre.digest());
     let started = Instant::now();
     let mut report = Report {
         model: model_path.display().to_string(),

@@ -55,7 +55,7 @@ struct PredictJson {
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
-    let consent = super::consent::for_model(&a.model, a.allow_torchscript, None);
+    let consent = super::consent::for_model(&a.model, a.allow_torchscript)?;
     let seg = predict::open(&a.model, device, &consent)?;
     let image = load_image(&a.image)?;
     let threshold = a.threshold.unwrap_or(seg.threshold());

@@ -39,4 +39,5 @@ pub mod talk2car_import;
 pub(crate) mod test_fixtures;
 pub mod text;
 pub mod train_schedule;
+pub mod trusted_code;
 pub mod workflow;

@@ -82,19 +82,53 @@ pub fn bundled_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("dataset/sample")
 }
 
+/// Why there is no data home: the variable that named it (or none) and its value.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "no data home for regseg's secret keys and caches: {why}; set REGSEG_HOME (or \
+     XDG_DATA_HOME, or HOME) to an absolute folder (nothing was written)"
+)]
+pub struct DataHomeError {
+    pub why: String,
+}
+
 /// regseg's per-user data folder: `$REGSEG_HOME`, `$XDG_DATA_HOME/regseg`, or
-/// `~/.local/share/regseg`.
-pub fn data_home() -> PathBuf {
-    if let Some(dir) = std::env::var_os("REGSEG_HOME") {
-        return PathBuf::from(dir);
+/// `~/.local/share/regseg`. It holds secret keys, so an empty or relative value (which
+/// would put them in whatever folder regseg runs from) is an error, never `.`.
+pub fn data_home() -> Result<PathBuf, DataHomeError> {
+    data_home_from(|name| std::env::var_os(name))
+}
+
+/// [`data_home`] over the variables `var` gives.
+fn data_home_from(
+    var: impl Fn(&str) -> Option<std::ffi::OsString>,
+) -> Result<PathBuf, DataHomeError> {
+    let absolute = |name: &str, value: std::ffi::OsString| {
+        let dir = PathBuf::from(&value);
+        if value.is_empty() {
+            Err(DataHomeError {
+                why: format!("{name} is set but empty"),
+            })
+        } else if !dir.is_absolute() {
+            Err(DataHomeError {
+                why: format!("{name} is the relative path {:?}", dir.display().to_string()),
+            })
+        } else {
+            Ok(dir)
+        }
+    };
+    if let Some(dir) = var("REGSEG_HOME") {
+        return absolute("REGSEG_HOME", dir);
     }
-    if let Some(dir) = std::env::var_os("XDG_DATA_HOME") {
-        return PathBuf::from(dir).join("regseg");
+    if let Some(dir) = var("XDG_DATA_HOME") {
+        return Ok(absolute("XDG_DATA_HOME", dir)?.join("regseg"));
     }
-    let home = std::env::var_os("HOME")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| ".".into());
-    home.join(".local/share/regseg")
+    match var("HOME") {
+        Some(home) => Ok(absolute("HOME", home)?.join(".local/share/regseg")),
+        None => Err(DataHomeError {
+            why: "none of REGSEG_HOME, XDG_DATA_HOME and HOME is set".into(),
+        }),
+    }
 }
 
 /// Copies the bundled sample project to `dest` unless a copy is already there (work done
@@ -160,6 +194,48 @@ mod tests {
             "a second call must not replace the copy"
         );
         assert!(!bundled.join("events.txt").exists());
+    }
+
+    #[test]
+    fn an_empty_or_relative_data_home_is_an_error_naming_what_to_set() {
+        let with = |vars: &[(&str, &str)]| {
+            let vars: Vec<(String, String)> = vars
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect();
+            data_home_from(move |name| {
+                vars.iter()
+                    .find(|(k, _)| k == name)
+                    .map(|(_, v)| v.into())
+            })
+        };
+        for vars in [
+            &[("REGSEG_HOME", ""), ("HOME", "/home/u")][..],
+            &[("REGSEG_HOME", "rel/dir")],
+            &[("XDG_DATA_HOME", ""), ("HOME", "/home/u")],
+            &[("XDG_DATA_HOME", "share")],
+            &[("HOME", "")],
+            &[("HOME", ".")],
+            &[],
+        ] {
+            let err = with(vars).unwrap_err().to_string();
+            assert!(
+                err.contains("set REGSEG_HOME") && err.contains("absolute"),
+                "{vars:?}: {err}"
+            );
+        }
+        assert_eq!(
+            with(&[("REGSEG_HOME", "/d"), ("HOME", "")]).unwrap(),
+            PathBuf::from("/d")
+        );
+        assert_eq!(
+            with(&[("XDG_DATA_HOME", "/x")]).unwrap(),
+            PathBuf::from("/x/regseg")
+        );
+        assert_eq!(
+            with(&[("HOME", "/home/u")]).unwrap(),
+            PathBuf::from("/home/u/.local/share/regseg")
+        );
     }
 
     #[test]

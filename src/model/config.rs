@@ -259,43 +259,105 @@ impl ModelConfig {
         self.preprocessing.image_size / 32
     }
 
-    /// Checks the combinations that the network cannot be built from.
+    /// Checks the config against what the network can be built from and against sane
+    /// bounds, before anything is allocated: a model file is read from a folder that may
+    /// be hostile, so every size is capped (a crafted `max_words` or `image_size` would
+    /// otherwise abort or exhaust memory). The error names the field.
     pub fn validate(&self) -> Result<(), String> {
-        let p = &self.preprocessing;
-        if p.image_size < 64 || p.image_size % 32 != 0 {
-            return Err(format!(
-                "image_size {} must be a multiple of 32, at least 64",
-                p.image_size
-            ));
+        self.preprocessing.validate()?;
+        let dims = [
+            ("channels", self.channels, MAX_WIDTH),
+            ("word_dim", self.word_dim, MAX_WORD_DIM),
+            ("ff_dim", self.ff_dim, MAX_WIDTH * 4),
+            ("aspp_channels", self.aspp_channels, MAX_WIDTH * 2),
+            ("head_widths[0]", self.head_widths[0], MAX_WIDTH),
+            ("head_widths[1]", self.head_widths[1], MAX_WIDTH),
+            ("head_widths[2]", self.head_widths[2], MAX_WIDTH),
+            ("aspp_rates[0]", self.aspp_rates[0], MAX_RATE),
+            ("aspp_rates[1]", self.aspp_rates[1], MAX_RATE),
+            ("aspp_rates[2]", self.aspp_rates[2], MAX_RATE),
+        ];
+        for (field, value, max) in dims {
+            in_range(field, value, 1, max)?;
         }
-        if p.max_words < 1 {
-            return Err("max_words must be at least 1".into());
-        }
-        if self.channels < 2 || self.channels % 2 != 0 {
+        if self.channels % 2 != 0 {
             return Err(format!("channels {} must be even", self.channels));
         }
-        if self.arch == Arch::Tbm && (self.heads < 1 || self.channels % self.heads != 0) {
-            return Err(format!(
-                "channels {} must be divisible by heads {}",
-                self.channels, self.heads
-            ));
+        if self.arch == Arch::Tbm {
+            in_range("heads", self.heads, 1, MAX_HEADS)?;
+            if self.channels % self.heads != 0 {
+                return Err(format!(
+                    "channels {} must be divisible by heads {}",
+                    self.channels, self.heads
+                ));
+            }
         }
         if !(0.0..1.0).contains(&self.dropout) {
             return Err(format!("dropout {} must be in [0, 1)", self.dropout));
         }
-        if self.word_dim < 1 || self.ff_dim < 1 || self.aspp_channels < 1 {
-            return Err("word_dim, ff_dim and aspp_channels must be positive".into());
-        }
-        if self.head_widths.iter().any(|&w| w < 1) || self.aspp_rates.iter().any(|&r| r < 1) {
-            return Err("head widths and ASPP rates must be positive".into());
-        }
-        if let Embedding::Learned { vocab_size } = self.embedding
-            && vocab_size < 2
-        {
-            return Err("a learned embedding needs at least <pad> and <unk>".into());
+        if let Embedding::Learned { vocab_size } = self.embedding {
+            if vocab_size < 2 {
+                return Err("embedding.vocab_size: a learned embedding needs at least <pad> and <unk>".into());
+            }
+            // word_dim is capped above, so this product does not overflow.
+            if vocab_size > MAX_EMBEDDING_VALUES / self.word_dim {
+                return Err(format!(
+                    "embedding.vocab_size {vocab_size} x word_dim {} is more than the \
+                     {MAX_EMBEDDING_VALUES} values a learned embedding may hold",
+                    self.word_dim
+                ));
+            }
         }
         if !(0.0..=1.0).contains(&self.threshold) {
             return Err(format!("threshold {} must be in [0, 1]", self.threshold));
+        }
+        Ok(())
+    }
+}
+
+/// The widest feature map a config may ask for (the paper's widest is 1024).
+pub const MAX_WIDTH: i64 = 4096;
+/// Word vectors at most this wide (GloVe's are 300).
+pub const MAX_WORD_DIM: i64 = 2048;
+pub const MAX_HEADS: i64 = 256;
+/// ASPP dilation rates (the paper's are 6, 12, 24).
+pub const MAX_RATE: i64 = 256;
+/// A learned embedding table's values (vocab_size x word_dim): 1 GiB of f32.
+pub const MAX_EMBEDDING_VALUES: i64 = 1 << 28;
+/// The largest square input (the paper's is 448).
+pub const MAX_IMAGE_SIZE: i64 = 2048;
+/// The most words per command (the paper's T is 40).
+pub const MAX_WORDS: i64 = 1024;
+
+fn in_range(field: &str, value: i64, min: i64, max: i64) -> Result<(), String> {
+    if (min..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(format!("{field} {value} must be between {min} and {max}"))
+    }
+}
+
+impl Preprocessing {
+    /// Checks the input size, the words per command and the normalisation: bounded sizes,
+    /// finite means and positive, finite std (a std of 0 divides every pixel by zero).
+    pub fn validate(&self) -> Result<(), String> {
+        if !(64..=MAX_IMAGE_SIZE).contains(&self.image_size) || self.image_size % 32 != 0 {
+            return Err(format!(
+                "preprocessing.image_size {} must be a multiple of 32 between 64 and {MAX_IMAGE_SIZE}",
+                self.image_size
+            ));
+        }
+        in_range("preprocessing.max_words", self.max_words, 1, MAX_WORDS)?;
+        for c in 0..3 {
+            let (mean, std) = (self.mean[c], self.std[c]);
+            if !mean.is_finite() {
+                return Err(format!("preprocessing.mean[{c}] {mean} must be a finite number"));
+            }
+            if !(std.is_finite() && std >= 1e-6) {
+                return Err(format!(
+                    "preprocessing.std[{c}] {std} must be a positive number (at least 1e-6)"
+                ));
+            }
         }
         Ok(())
     }
@@ -329,5 +391,37 @@ mod tests {
         let mut c = ModelConfig::demo();
         c.preprocessing.image_size = 100;
         assert!(c.validate().is_err());
+    }
+
+    /// The crafted values a hostile model file held (issue 22): each refused, naming its
+    /// field, before any tensor is made.
+    #[test]
+    fn crafted_sizes_and_a_zero_std_are_refused_naming_the_field() {
+        type Edit = fn(&mut ModelConfig);
+        let cases: [(&str, Edit); 9] = [
+            ("preprocessing.max_words", |c| c.preprocessing.max_words = 1_000_000_000),
+            ("preprocessing.image_size", |c| c.preprocessing.image_size = 100_000),
+            ("preprocessing.std[1]", |c| c.preprocessing.std[1] = 0.0),
+            ("preprocessing.std[0]", |c| c.preprocessing.std[0] = f32::NAN),
+            ("preprocessing.mean[2]", |c| c.preprocessing.mean[2] = f32::INFINITY),
+            ("channels", |c| c.channels = 1 << 40),
+            ("word_dim", |c| c.word_dim = i64::MAX),
+            ("heads", |c| c.heads = 0),
+            ("embedding.vocab_size", |c| {
+                c.embedding = Embedding::Learned {
+                    vocab_size: i64::MAX,
+                }
+            }),
+        ];
+        for (field, edit) in cases {
+            let mut c = ModelConfig::demo();
+            edit(&mut c);
+            let err = c.validate().expect_err(field);
+            assert!(err.starts_with(field), "{field}: {err}");
+        }
+        let mut c = ModelConfig::demo();
+        c.preprocessing.image_size = MAX_IMAGE_SIZE;
+        c.preprocessing.max_words = MAX_WORDS;
+        c.validate().unwrap();
     }
 }

@@ -52,12 +52,12 @@ pub fn load_word_vectors(
     dim: usize,
     keep: Option<&HashSet<String>>,
 ) -> anyhow::Result<Vocabulary> {
-    load_word_vectors_cached_in(&glove_cache_dir(), path, dim, keep)
+    load_word_vectors_cached_in(&glove_cache_dir()?, path, dim, keep)
 }
 
 /// The GloVe subset cache: `<data home>/glove-cache/`.
-pub fn glove_cache_dir() -> PathBuf {
-    crate::core::sample_project::data_home().join("glove-cache")
+pub fn glove_cache_dir() -> anyhow::Result<PathBuf> {
+    Ok(crate::core::sample_project::data_home()?.join("glove-cache"))
 }
 
 /// [`load_word_vectors`] with the subset cached in `cache_dir`.

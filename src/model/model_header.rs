@@ -93,8 +93,8 @@ pub struct Header {
 
 impl Header {
     /// Reads the header of the model file `bytes` (read from `path`, named in errors):
-    /// refuses other formats, newer versions and unreadable config, provenance or
-    /// vocabulary.
+    /// refuses other formats, newer versions, a config out of bounds
+    /// ([`ModelConfig::validate`]) and unreadable config, provenance or vocabulary.
     pub fn read(bytes: &[u8], path: &Path) -> anyhow::Result<Header> {
         let meta = metadata_of(bytes, path)?;
         let get = |k: &str| {
@@ -117,6 +117,10 @@ impl Header {
         }
         let config: ModelConfig = serde_json::from_str(get(KEY_CONFIG)?)
             .with_context(|| format!("{}: model config", path.display()))?;
+        // Before anything is sized from it: the file may be crafted.
+        config
+            .validate()
+            .map_err(|why| anyhow::anyhow!("{}: model config: {why}", path.display()))?;
         let provenance: Provenance = serde_json::from_str(get(KEY_PROVENANCE)?)
             .with_context(|| format!("{}: provenance", path.display()))?;
         let vocab = get(KEY_VOCAB).and_then(|v| vocab_meta(v, config.word_dim as usize));

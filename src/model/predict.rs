@@ -68,9 +68,8 @@ pub fn open(
     consent: &super::torchscript::CodeConsent,
 ) -> anyhow::Result<Box<dyn Segmenter>> {
     if super::torchscript::is_torchscript(path) {
-        consent.check(path)?;
-        Ok(Box::new(super::torchscript::TorchScriptModel::load(
-            path, device,
+        Ok(Box::new(super::torchscript::TorchScriptModel::load_consented(
+            path, device, consent,
         )?))
     } else {
         let model = Model::load(path, device)?;

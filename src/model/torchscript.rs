@@ -18,7 +18,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use tch::{CModule, Device, Kind, Tensor};
+
+use crate::core::sample_project::DataHomeError;
+use crate::core::trusted_code::TrustedCode;
 
 use super::config::Preprocessing;
 use super::import_reference::load_word_vectors;
@@ -63,6 +67,25 @@ pub struct Sidecar {
     pub vocabulary: Option<String>,
 }
 
+impl Sidecar {
+    /// The same bounds as a model file's config (`ModelConfig::validate`): the sidecar
+    /// sizes the inputs, and may be crafted.
+    pub fn validate(&self) -> Result<(), String> {
+        self.preprocessing.validate()?;
+        if !(1..=super::config::MAX_WORD_DIM as usize).contains(&self.word_dim) {
+            return Err(format!(
+                "word_dim {} must be between 1 and {}",
+                self.word_dim,
+                super::config::MAX_WORD_DIM
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.threshold) {
+            return Err(format!("threshold {} must be in [0, 1]", self.threshold));
+        }
+        Ok(())
+    }
+}
+
 /// `model.pt` -> `model.json`.
 pub fn sidecar_path(module: &Path) -> PathBuf {
     module.with_extension("json")
@@ -72,52 +95,82 @@ pub fn sidecar_path(module: &Path) -> PathBuf {
 pub const RUNS_CODE: &str = "is a TorchScript module: loading it runs the code it contains \
 (TorchScript is a program, not only weights)";
 
-/// Whether a TorchScript module may be loaded. Loading one runs the code it holds, so a
-/// module is loaded only with the user's yes (`--allow-torchscript`, a confirmation in
-/// the app) or from a folder the user's project keeps its own models in; a native
-/// `.model` file (safetensors: weights and JSON) needs neither.
+/// Whether a TorchScript module may be loaded. Loading one runs the code it holds, and
+/// the folder it comes from may be shared and hostile (a project's own `models/` too: a
+/// settings event is enough to name a file there), so a module is loaded only with the
+/// user's yes (`--allow-torchscript`, a confirmation in the app), asked once per content:
+/// with `trusted`, a yes is remembered there by the module's SHA-256 and the same bytes
+/// load again without asking. A native `.model` file (safetensors: weights and JSON)
+/// needs neither.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum CodeConsent {
+pub struct CodeConsent {
     /// The user said yes to this load.
-    Granted,
-    /// Only modules inside these folders.
-    Within(Vec<PathBuf>),
+    pub granted: bool,
+    /// The yeses remembered by content (the data home's); `None`: none is read or kept.
+    pub trusted: Option<TrustedCode>,
+}
+
+/// A TorchScript module refused for want of the user's yes (the app asks on it).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{} {RUNS_CODE}; you have not said yes to this content (SHA-256 {sha256}) on this \
+     machine, so it is loaded only when you say so: pass --allow-torchscript (in the app: \
+     confirm the load); the yes is remembered for this content",
+    path.display()
+)]
+pub struct NotConsented {
+    pub path: PathBuf,
+    pub sha256: String,
 }
 
 impl CodeConsent {
-    /// Modules of the project at `root` (its `models/`), nothing else.
-    pub fn project(root: &Path) -> CodeConsent {
-        CodeConsent::Within(vec![root.join("models")])
+    /// Yes to this load, nothing remembered (a caller that asked itself).
+    pub const GRANTED: CodeConsent = CodeConsent {
+        granted: true,
+        trusted: None,
+    };
+    /// No module at all.
+    pub const REFUSED: CodeConsent = CodeConsent {
+        granted: false,
+        trusted: None,
+    };
+
+    /// The user's yes to this load when `granted`, else the yeses remembered in the data
+    /// home; a yes given now is remembered there.
+    pub fn in_data_home(granted: bool) -> Result<CodeConsent, DataHomeError> {
+        Ok(CodeConsent {
+            granted,
+            trusted: Some(TrustedCode::in_data_home()?),
+        })
     }
 
-    /// The user's yes when `allowed`, else the project's own models (if any project).
-    pub fn from_flag(allowed: bool, project: Option<&Path>) -> CodeConsent {
-        match (allowed, project) {
-            (true, _) => CodeConsent::Granted,
-            (false, Some(root)) => CodeConsent::project(root),
-            (false, None) => CodeConsent::Within(Vec::new()),
+    /// Whether the module with content `sha256` loads without asking.
+    pub fn covers(&self, sha256: &str) -> bool {
+        self.granted || self.trusted.as_ref().is_some_and(|t| t.contains(sha256))
+    }
+
+    /// Refuses the TorchScript module `bytes` (read from `path`) unless this consent covers
+    /// its content (with what to do); remembers a yes given now.
+    pub fn check(&self, path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+        let sha256 = hex::encode(Sha256::digest(bytes));
+        if !self.covers(&sha256) {
+            return Err(NotConsented {
+                path: path.to_path_buf(),
+                sha256,
+            }
+            .into());
         }
-    }
-
-    /// Refuses a TorchScript `path` this consent does not cover (with what to do).
-    pub fn check(&self, path: &Path) -> anyhow::Result<()> {
-        let dirs = match self {
-            CodeConsent::Granted => return Ok(()),
-            CodeConsent::Within(dirs) => dirs,
-        };
-        // Links resolved, so a link in models/ to a module elsewhere is elsewhere.
-        let real = path.canonicalize().ok();
-        let inside = real.as_ref().is_some_and(|p| {
-            dirs.iter()
-                .filter_map(|d| d.canonicalize().ok())
-                .any(|d| p.starts_with(d))
-        });
-        anyhow::ensure!(
-            inside,
-            "{} {RUNS_CODE}; it is not one of the project's own models, so it is loaded \
-             only when you say so: pass --allow-torchscript (in the app: confirm the load)",
-            path.display()
-        );
+        if self.granted
+            && let Some(trusted) = &self.trusted
+        {
+            trusted.remember(&sha256, path).with_context(|| {
+                format!(
+                    "{}: remembering your yes to this module in {}",
+                    path.display(),
+                    trusted.dir().display()
+                )
+            })?;
+        }
         Ok(())
     }
 }
@@ -141,7 +194,22 @@ pub struct TorchScriptModel {
 }
 
 impl TorchScriptModel {
+    /// Loads the module at `path`, with no consent asked: for a module this program made
+    /// (tests, `export`); one from a user goes through [`TorchScriptModel::load_consented`].
     pub fn load(path: &Path, device: Device) -> anyhow::Result<TorchScriptModel> {
+        TorchScriptModel::load_consented(path, device, &CodeConsent::GRANTED)
+    }
+
+    /// Loads the module at `path` if `consent` covers its content: the bytes checked are
+    /// the bytes loaded, so a file swapped after the check is never run.
+    pub fn load_consented(
+        path: &Path,
+        device: Device,
+        consent: &CodeConsent,
+    ) -> anyhow::Result<TorchScriptModel> {
+        let bytes = std::fs::read(path)
+            .with_context(|| format!("{}: cannot read the module", path.display()))?;
+        consent.check(path, &bytes)?;
         let side = sidecar_path(path);
         let text = std::fs::read_to_string(&side).with_context(|| {
             format!(
@@ -159,6 +227,7 @@ impl TorchScriptModel {
                 sidecar.format
             );
         }
+        sidecar.validate().map_err(|why| anyhow::anyhow!("{}: {why}", side.display()))?;
         let vocab = match &sidecar.vocabulary {
             Some(rel) => {
                 let p = side.parent().unwrap_or(Path::new(".")).join(rel);
@@ -166,7 +235,7 @@ impl TorchScriptModel {
             }
             None => Vocabulary::empty(sidecar.word_dim),
         };
-        let mut module = CModule::load_on_device(path, device)
+        let mut module = CModule::load_data_on_device(&mut std::io::Cursor::new(bytes), device)
             .with_context(|| format!("loading TorchScript {}", path.display()))?;
         module.set_eval();
         Ok(TorchScriptModel {

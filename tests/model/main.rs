@@ -5,6 +5,7 @@
 mod common;
 
 mod glove_cache;
+mod hostile_models;
 mod model_files;
 mod preannotate;
 mod reference_torch;

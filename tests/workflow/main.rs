@@ -9,6 +9,7 @@ mod cli;
 mod closed_pipe;
 mod concurrency;
 mod crash;
+mod data_home;
 mod hostile;
 mod load;
 mod load_run;

@@ -15,7 +15,7 @@ use egui_plot::{Bar, BarChart, Legend, Line, Plot, PlotPoints};
 
 use crate::core::metrics::{GroupScores, PaperReference, PaperSplit, paper::paper_reference};
 use crate::core::sample::Split;
-use crate::model::torchscript::{CodeConsent, RUNS_CODE, is_torchscript};
+use crate::model::torchscript::{CodeConsent, NotConsented, RUNS_CODE, is_torchscript};
 use crate::model::train::{EpochRecord, TrainOutcome};
 
 use super::super::task::Task;
@@ -125,7 +125,11 @@ impl ModelTab {
                         slot.result = Some(e);
                         slot.error = None;
                     }
-                    Ok(Err(e)) => slot.error = Some(format!("{e:#}")),
+                    Ok(Err(e)) => match e.downcast_ref::<NotConsented>() {
+                        // A TorchScript module waits for the user's yes, on a row of its own.
+                        Some(refused) => slot.confirm = Some(refused.path.clone()),
+                        None => slot.error = Some(format!("{e:#}")),
+                    },
                     Err(e) => slot.error = Some(e.to_string()),
                 }
             }
@@ -259,7 +263,7 @@ impl ModelTab {
         let slot = &mut self.slots[i];
         let name = ["Model A", "Model B"][i];
         let mut start = None;
-        // A module from elsewhere waits for the user's yes, on a row of its own.
+        // A TorchScript module not said yes to waits for the yes, on a row of its own.
         if let Some(model) = slot.confirm.clone() {
             ui.horizontal_wrapped(|ui| {
                 ui.colored_label(
@@ -275,7 +279,10 @@ impl ModelTab {
                     .clicked()
                 {
                     slot.confirm = None;
-                    start = Some((model, CodeConsent::Granted));
+                    match CodeConsent::in_data_home(true) {
+                        Ok(yes) => start = Some((model, yes)),
+                        Err(e) => slot.error = Some(e.to_string()),
+                    }
                 }
                 if ui.button("Cancel").clicked() {
                     slot.confirm = None;
@@ -298,11 +305,15 @@ impl ModelTab {
             {
                 // A relative path is the project's.
                 let model = info.root.join(slot.path.trim());
-                let own = CodeConsent::project(info.root);
-                if is_torchscript(&model) && own.check(&model).is_err() {
-                    slot.confirm = Some(model);
+                // A module not said yes to comes back as `NotConsented` and asks (poll).
+                let consent = if is_torchscript(&model) {
+                    CodeConsent::in_data_home(false)
                 } else {
-                    start = Some((model, own));
+                    Ok(CodeConsent::REFUSED)
+                };
+                match consent {
+                    Ok(c) => start = Some((model, c)),
+                    Err(e) => slot.error = Some(e.to_string()),
                 }
             }
             if let Some((model, consent)) = start
@@ -518,10 +529,10 @@ impl ModelTab {
         actions: &mut Vec<DashboardAction>,
     ) {
         ui.strong("Train on the accepted samples");
-        let runs_root = self
-            .runs_root
-            .clone()
-            .unwrap_or_else(|| crate::core::sample_project::data_home().join("runs"));
+        let runs_root = match &self.runs_root {
+            Some(dir) => Ok(dir.clone()),
+            None => crate::core::sample_project::data_home().map(|home| home.join("runs")),
+        };
         let t = &mut self.trainer;
         let running = t.task.is_some();
         ui.horizontal(|ui| {
@@ -540,11 +551,16 @@ impl ModelTab {
                 .add_enabled(!running, egui::Button::new("Start training"))
                 .clicked()
             {
-                let run_dir = model_jobs::new_run_dir(&runs_root, info.name);
-                let start = Some((t.start, info.preannotation_model.clone()));
-                t.history.clear();
-                t.losses.clear();
-                spawn_training(ui.ctx(), t, info.root.to_path_buf(), run_dir, start);
+                match &runs_root {
+                    Ok(root) => {
+                        let run_dir = model_jobs::new_run_dir(root, info.name);
+                        let start = Some((t.start, info.preannotation_model.clone()));
+                        t.history.clear();
+                        t.losses.clear();
+                        spawn_training(ui.ctx(), t, info.root.to_path_buf(), run_dir, start);
+                    }
+                    Err(e) => t.outcome = Some(Err(e.to_string())),
+                }
             }
             let resumable = !running
                 && t.run_dir.is_some()

@@ -85,6 +85,8 @@ pub enum WorkflowError {
     Io { path: PathBuf, message: String },
     #[error(transparent)]
     BadName(#[from] crate::core::names::NameError),
+    #[error(transparent)]
+    NoDataHome(#[from] crate::core::sample_project::DataHomeError),
     #[error("{field}: {why}")]
     BadValue { field: &'static str, why: String },
     #[error(

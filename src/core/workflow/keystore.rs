@@ -21,9 +21,12 @@ pub struct KeyStore {
 }
 
 impl KeyStore {
-    /// `<data home>/keys` (see `core::sample_project::data_home`).
-    pub fn default_location() -> KeyStore {
-        KeyStore::at(crate::core::sample_project::data_home().join("keys"))
+    /// `<data home>/keys` (see `core::sample_project::data_home`; an error when there is
+    /// no usable data home, so no key is ever written into the current folder).
+    pub fn default_location() -> Result<KeyStore, WorkflowError> {
+        Ok(KeyStore::at(
+            crate::core::sample_project::data_home()?.join("keys"),
+        ))
     }
 
     pub fn at(dir: impl Into<PathBuf>) -> KeyStore {

@@ -70,7 +70,7 @@ impl Workflow {
     /// Opens the project's workflow. With a user, takes that user's log lock; if another
     /// process holds it, the workflow opens read-only ([`Workflow::read_only`] says why).
     pub fn open(project: &Project, user: Option<&str>) -> Result<Workflow, WorkflowError> {
-        Workflow::open_with_keys(project, user, KeyStore::default_location())
+        Workflow::open_with_keys(project, user, KeyStore::default_location()?)
     }
 
     /// [`open`](Self::open), with the user's secret keys in `keys` (tests, several
