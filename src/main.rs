@@ -131,6 +131,11 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => std::process::ExitCode::SUCCESS,
+        // Stdout failed (a full disk): exit 2, the message says what was written before.
+        Err(e) if e.downcast_ref::<cli::output::OutputError>().is_some() => {
+            eprintln!("regseg: error: {e:#}");
+            std::process::ExitCode::from(2)
+        }
         Err(e) => {
             eprintln!("regseg: error: {e:#}");
             std::process::ExitCode::FAILURE

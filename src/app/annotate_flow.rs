@@ -61,6 +61,10 @@ impl AnnotateFlow {
         self.pre.cache_root = Some(dir);
     }
 
+    pub(super) fn set_trusted_code(&mut self, trusted: crate::core::trusted_code::TrustedCode) {
+        self.pre.trusted = Some(trusted);
+    }
+
     /// The proposal request for queue entry `index`.
     fn proposal_request(ws: &Workspace, index: usize) -> Option<Request> {
         let s = ws.project.samples().get(index)?;

@@ -376,6 +376,13 @@ impl RegsegApp {
         self.annotate.set_proposal_cache(dir);
     }
 
+    /// Keeps the yeses to TorchScript modules in `trusted` instead of the data home's
+    /// (tests).
+    pub fn set_trusted_code(&mut self, trusted: crate::core::trusted_code::TrustedCode) {
+        self.annotate.set_trusted_code(trusted.clone());
+        self.dashboard.model_tab_mut().set_trusted_code(trusted);
+    }
+
     pub fn tools(&self) -> &Tools {
         &self.annotate.view.tools
     }

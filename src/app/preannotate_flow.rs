@@ -20,6 +20,7 @@ use crate::core::project::Settings;
 use crate::core::project_models::{self, ModelChoice};
 use crate::core::proposal_cache::ProbabilityMap;
 use crate::core::sample_project::data_home;
+use crate::core::trusted_code::TrustedCode;
 use crate::core::workflow::Source;
 use crate::model::torchscript::CodeConsent;
 
@@ -58,6 +59,8 @@ pub(super) struct PreannotateFlow {
     refused: Option<String>,
     /// The TorchScript module the user just said yes to (taken by the next start).
     granted: Option<std::path::PathBuf>,
+    /// Where yeses to TorchScript modules are kept (default: the data home's).
+    pub(super) trusted: Option<TrustedCode>,
 }
 
 impl Default for PreannotateFlow {
@@ -72,6 +75,7 @@ impl Default for PreannotateFlow {
             cache_root: None,
             refused: None,
             granted: None,
+            trusted: None,
         }
     }
 }
@@ -137,7 +141,7 @@ impl PreannotateFlow {
             self.heatmap = None;
         }
         if self.proposals.is_none() {
-            let consent = match CodeConsent::in_data_home(yes) {
+            let consent = match CodeConsent::remembered_in(yes, self.trusted.as_ref()) {
                 Ok(c) => c,
                 Err(e) => {
                     self.refused = Some(e.to_string());
@@ -160,6 +164,10 @@ impl PreannotateFlow {
     pub(super) fn cancel(&mut self) {
         if let Some(p) = &mut self.proposals {
             p.cancel();
+        }
+        // A module waiting for a yes got a no: the next request asks again.
+        if self.proposals.as_ref().is_some_and(|p| p.needs_yes.is_some()) {
+            self.proposals = None;
         }
         self.active = false;
     }

@@ -231,15 +231,15 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         }
     }
     if a.json {
-        println!("{json}");
+        outln!("{json}")?;
     } else {
-        print!("{markdown}");
+        out!("{markdown}")?;
         if let Some(dir) = &a.out {
-            println!(
+            outln!(
                 "Wrote {} and {}.",
                 dir.join("eval.json").display(),
                 dir.join("eval.md").display()
-            );
+            )?;
         }
     }
     Ok(())

@@ -157,10 +157,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     });
     let report = result.with_context(|| format!("exporting to {}", out.display()))?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?)?;
     } else {
-        print!("{}", report.to_text());
-        println!("Done in {:.1} s.", started.elapsed().as_secs_f64());
+        out!("{}", report.to_text())?;
+        outln!("Done in {:.1} s.", started.elapsed().as_secs_f64())?;
     }
     Ok(())
 }
@@ -191,9 +191,9 @@ fn draw_progress(progress: &Progress, finished: &AtomicBool) {
 fn run_verify(dir: &std::path::Path, json: bool) -> anyhow::Result<()> {
     let report = export::verify::verify(dir);
     if json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?)?;
     } else {
-        print!("{}", report.to_text());
+        out!("{}", report.to_text())?;
     }
     if !report.is_complete() {
         bail!("{}: {}", dir.display(), report.message);

@@ -28,11 +28,11 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         .filter(|e| e.kind.sample() == Some(a.sample.as_str()))
         .collect();
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&events)?);
+        outln!("{}", serde_json::to_string_pretty(&events)?)?;
         return Ok(());
     }
     let state = wf.state().state_of(&a.sample);
-    println!("{}: {} — {}", sample.token, state.id(), sample.command);
+    outln!("{}: {} — {}", sample.token, state.id(), sample.command)?;
     for e in events {
         let what = match &e.kind {
             EventKind::Submit {
@@ -85,22 +85,22 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             .find(|i| i.event == e.id())
             .map(|i| format!("  [not counted: {}]", i.reason))
             .unwrap_or_default();
-        println!("  {}  {:<12} {what}{refused}", e.time, e.user);
+        outln!("  {}  {:<12} {what}{refused}", e.time, e.user)?;
     }
     if let Some(flow) = wf.state().sample(&a.sample) {
         for c in &flow.conflicts {
             // Named by its mask: two copies of a log can both have an `ann#8`.
-            println!(
+            outln!(
                 "  conflict: revision {} by {} (mask {}, event {}) lost the race and is kept (adopt it: regseg submit --adopt {})",
                 c.number, c.author, c.mask, c.event, c.mask
-            );
+            )?;
         }
         for rev in &flow.revisions {
             for v in &rev.late_votes {
-                println!(
+                outln!(
                     "  late vote on revision {} by {} (not counted)",
                     rev.number, v.user
-                );
+                )?;
             }
             for v in &rev.other_mask_votes {
                 let at = v
@@ -110,18 +110,18 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     .and_then(|(u, s)| wf.line_of(u, s.parse().ok()?))
                     .map(|(f, l)| format!(" at {}: line {l}", f.display()))
                     .unwrap_or_default();
-                println!(
+                outln!(
                     "  conflict: {} voted on revision {} with mask {}, but the counted revision {} is mask {} (not counted{at})",
                     v.vote.user, rev.number, v.mask, rev.number, rev.mask
-                );
+                )?;
             }
         }
     }
     if let Some(hint) = wf.integrity_hint() {
-        println!("warning: {hint}");
+        outln!("warning: {hint}")?;
     }
     if let Some(note) = wf.signing_note() {
-        println!("note: {note}");
+        outln!("note: {note}")?;
     }
     Ok(())
 }

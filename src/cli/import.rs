@@ -91,9 +91,9 @@ pub fn request(a: &Talk2carArgs) -> ImportRequest {
 fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
     let print = |report: &ImportReport| -> anyhow::Result<()> {
         if a.json {
-            println!("{}", serde_json::to_string_pretty(report)?);
+            outln!("{}", serde_json::to_string_pretty(report)?)?;
         } else {
-            print!("{}", report.to_text(20));
+            out!("{}", report.to_text(20))?;
         }
         Ok(())
     };
@@ -108,12 +108,12 @@ fn run_talk2car(a: &Talk2carArgs) -> anyhow::Result<()> {
     };
     print(&imported.report)?;
     if !a.json {
-        println!(
+        outln!(
             "Project written to {} ({} samples; full report in {}).",
             imported.project.root().display(),
             imported.project.samples().len(),
             imported.report_path.display()
-        );
+        )?;
     }
     Ok(())
 }

@@ -67,20 +67,20 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             .iter()
             .map(|(u, k)| (u.as_str(), k.active().map(hex::encode)))
             .collect();
-        println!("{}", serde_json::to_string_pretty(&map)?);
+        outln!("{}", serde_json::to_string_pretty(&map)?)?;
         return Ok(());
     }
     if shown.is_empty() {
-        println!("no signing keys registered");
+        outln!("no signing keys registered")?;
     }
     for (u, k) in shown {
         match k {
-            KeyState::Active(k) => println!("{u:<16} {} ({})", hex::encode(k), fingerprint(k)),
-            KeyState::Revoked => println!("{u:<16} revoked"),
+            KeyState::Active(k) => outln!("{u:<16} {} ({})", hex::encode(k), fingerprint(k))?,
+            KeyState::Revoked => outln!("{u:<16} revoked")?,
         }
     }
     if let Some(note) = wf.signing_note() {
-        println!("note: {note}");
+        outln!("note: {note}")?;
     }
     Ok(())
 }

@@ -1,5 +1,8 @@
 //! One file per subcommand; each exposes an `Args` struct (clap) and `run`.
 
+// First: its macros are used by every file after it.
+#[macro_use]
+pub mod output;
 mod consent;
 pub mod eval;
 pub mod export;

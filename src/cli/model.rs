@@ -143,13 +143,13 @@ fn half(a: &HalfArgs) -> anyhow::Result<()> {
     let model = Model::load(&a.model, tch::Device::Cpu)?;
     model.save_half(&a.out)?;
     let size = |p: &std::path::Path| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
-    println!(
+    outln!(
         "wrote {} ({:.1} MB; {} was {:.1} MB)",
         a.out.display(),
         size(&a.out) as f64 / 1e6,
         a.model.display(),
         size(&a.model) as f64 / 1e6
-    );
+    )?;
     Ok(())
 }
 
@@ -235,11 +235,11 @@ fn info(a: &InfoArgs) -> anyhow::Result<()> {
             vocabulary: vocab_info,
             provenance,
         };
-        println!("{}", serde_json::to_string_pretty(&j)?);
+        outln!("{}", serde_json::to_string_pretty(&j)?)?;
         return Ok(());
     }
     let c = net.config();
-    println!(
+    outln!(
         "{} preset: {:?} fusion, {:?} backbone (frozen), C = {}, {} x {} input, T = {}",
         c.preset,
         c.arch,
@@ -248,39 +248,39 @@ fn info(a: &InfoArgs) -> anyhow::Result<()> {
         c.preprocessing.image_size,
         c.preprocessing.image_size,
         c.preprocessing.max_words
-    );
-    println!(
+    )?;
+    outln!(
         "{:<22} {:>14} {:>14} {:>10}",
         "module", "trainable", "frozen", "buffers"
-    );
+    )?;
     for m in &modules {
-        println!(
+        outln!(
             "{:<22} {:>14} {:>14} {:>10}",
             m.module,
             thousands(m.trainable),
             thousands(m.frozen),
             thousands(m.buffers)
-        );
+        )?;
     }
-    println!(
+    outln!(
         "{:<22} {:>14} {:>14} {:>10}",
         "total",
         thousands(trainable),
         thousands(frozen),
         thousands(buffers)
-    );
-    println!("trainable parameters: {}", thousands(trainable));
-    println!("frozen parameters: {}", thousands(frozen));
+    )?;
+    outln!("trainable parameters: {}", thousands(trainable))?;
+    outln!("frozen parameters: {}", thousands(frozen))?;
     if let Some(v) = vocab_info {
-        println!("vocabulary: {} {} words ({}-d)", v.words, v.kind, v.dim);
+        outln!("vocabulary: {} {} words ({}-d)", v.words, v.kind, v.dim)?;
     }
     if let Some(p) = provenance {
-        println!(
+        outln!(
             "provenance: {} by {} at {}",
             p.source, p.created_by, p.created_at
-        );
+        )?;
         for d in &p.details {
-            println!("  {d}");
+            outln!("  {d}")?;
         }
     }
     Ok(())
@@ -340,7 +340,7 @@ fn new(a: &NewArgs) -> anyhow::Result<()> {
     let model = Model::new(net, vocab, Provenance::now("new", details))?;
     model.save(&a.out)?;
     let (t, f) = model.net.parameter_totals();
-    println!(
+    outln!(
         "wrote {} ({} preset, {:?}, {} trainable + {} frozen parameters, {} words)",
         a.out.display(),
         c.preset,
@@ -348,7 +348,7 @@ fn new(a: &NewArgs) -> anyhow::Result<()> {
         thousands(t),
         thousands(f),
         model.vocab.len()
-    );
+    )?;
     Ok(())
 }
 
@@ -383,7 +383,7 @@ fn import(a: &ImportArgs) -> anyhow::Result<()> {
     for n in &report.ignored {
         eprintln!("regseg: ignored unexpected tensor {n}");
     }
-    println!(
+    outln!(
         "wrote {}: {} backbone + {} head tensors, {} words; nothing missing or unexpected{}",
         a.out.display(),
         report.backbone_tensors,
@@ -394,17 +394,17 @@ fn import(a: &ImportArgs) -> anyhow::Result<()> {
         } else {
             format!(" ({} ignored)", report.ignored.len())
         }
-    );
+    )?;
     Ok(())
 }
 
 fn export(a: &ExportArgs) -> anyhow::Result<()> {
     let mut model = Model::load(&a.model, device()?)?;
     torchscript::export(&mut model, &a.out, a.output)?;
-    println!(
+    outln!(
         "wrote {} and {}",
         a.out.display(),
         torchscript::sidecar_path(&a.out).display()
-    );
+    )?;
     Ok(())
 }

@@ -61,7 +61,9 @@ pub struct Args {
     /// Turning radius, metres.
     #[arg(long, default_value_t = 5.0)]
     pub radius: f64,
-    #[arg(long, default_value_t = 2000)]
+    /// RRT* iterations (1 to 50,000).
+    #[arg(long, default_value_t = 2000, value_parser = clap::builder::RangedU64ValueParser::<usize>::new()
+        .range(1..=crate::core::plan::rrt_star::MAX_ITERATIONS as u64))]
     pub iterations: usize,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -345,21 +347,21 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         }
     }
     if a.json {
-        println!("{json}");
+        outln!("{json}")?;
         return Ok(());
     }
     let r = &outcome.report;
-    println!("{}: {}", src.label, src.command);
-    println!(
+    outln!("{}: {}", src.label, src.command)?;
+    outln!(
         "camera {}{}",
         r.camera.camera.name,
         r.camera
             .residual_px
             .map(|v| format!(" (box residual {v:.1} px)"))
             .unwrap_or_default()
-    );
+    )?;
     match (&r.goal, r.length_m) {
-        (Some(g), Some(len)) => println!(
+        (Some(g), Some(len)) => outln!(
             "{}: goal ({:.1}, {:.1}) m heading {:.0} deg ({:?}), path {len:.1} m, {} iterations, {} nodes",
             r.status.as_str(),
             g.pose.x,
@@ -368,21 +370,21 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             g.source,
             r.iterations,
             r.nodes
-        ),
-        _ => println!(
+        )?,
+        _ => outln!(
             "{}: {}",
             r.status.as_str(),
             r.reason.as_deref().unwrap_or("")
-        ),
+        )?,
     }
     if let Some(reason) = r.reason.as_deref().filter(|_| r.goal.is_some()) {
-        println!("  {reason}");
+        outln!("  {reason}")?;
     }
     for w in &r.notes {
-        println!("note: {w}");
+        outln!("note: {w}")?;
     }
     if let Some(dir) = &a.out {
-        println!("wrote {}", dir.display());
+        outln!("wrote {}", dir.display())?;
     }
     Ok(())
 }

@@ -148,7 +148,7 @@ fn folder_camera(dir: &Path) -> anyhow::Result<Option<PlanCamera>> {
                 )
             })
     };
-    Ok(Some(PlanCamera {
+    let camera = PlanCamera {
         name: "synth".to_string(),
         width: u("width")?,
         height: u("height")?,
@@ -159,7 +159,11 @@ fn folder_camera(dir: &Path) -> anyhow::Result<Option<PlanCamera>> {
         height_m: f("camera_height_m")?,
         pitch_deg: 0.0,
         roll_deg: 0.0,
-    }))
+    };
+    camera
+        .check()
+        .map_err(|why| anyhow!("{}: {why}", path.display()))?;
+    Ok(Some(camera))
 }
 
 /// Record `index` of an RNR or synthetic split folder.

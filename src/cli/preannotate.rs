@@ -205,9 +205,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     }
     report.seconds = started.elapsed().as_secs_f64();
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?)?;
     } else {
-        println!(
+        outln!(
             "{} samples: {} computed ({} on cached image features), {} already cached, {} failed, in {:.1} s\nproposals in {}",
             report.samples,
             report.computed,
@@ -216,9 +216,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             report.failed.len(),
             report.seconds,
             report.cache.display()
-        );
+        )?;
         for f in &report.failed {
-            println!("failed: {f}");
+            outln!("failed: {f}")?;
         }
     }
     Ok(())

@@ -93,10 +93,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         seconds,
     };
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&j)?);
+        outln!("{}", serde_json::to_string_pretty(&j)?)?;
     } else {
-        println!("model: {}", j.model);
-        println!(
+        outln!("model: {}", j.model)?;
+        outln!(
             "{} words ({} unknown{})",
             j.tokens.len(),
             j.unknown_words.len(),
@@ -105,14 +105,14 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             } else {
                 String::new()
             }
-        );
-        println!(
+        )?;
+        outln!(
             "max probability {:.4} at row {row}, column {col} of {s}x{s}; mask (p > {threshold}) \
              covers {:.2}% of the image; {seconds:.2} s",
             max,
             100.0 * fraction,
             s = pred.size
-        );
+        )?;
     }
     Ok(())
 }

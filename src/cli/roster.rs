@@ -57,7 +57,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let wf = Workflow::open(&project, None)?;
     let roster = &wf.state().roster;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(roster)?);
+        outln!("{}", serde_json::to_string_pretty(roster)?)?;
     } else {
         for (name, roles) in roster {
             let roles: Vec<&str> = roles
@@ -68,10 +68,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     Role::Maintainer => "maintainer",
                 })
                 .collect();
-            println!("{name:<20} {}", roles.join(", "));
+            outln!("{name:<20} {}", roles.join(", "))?;
         }
         let s = &wf.state().settings;
-        println!("panel size {}, quorum {}", s.panel_size, s.quorum);
+        outln!("panel size {}, quorum {}", s.panel_size, s.quorum)?;
     }
     Ok(())
 }

@@ -59,17 +59,17 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             verified_events: wf.state().signing.verified,
             signing: wf.signing_note(),
         };
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?)?;
         return Ok(());
     }
-    println!(
+    outln!(
         "Project {} ({})",
         project.file.name,
         project.root().display()
-    );
-    print!("{}", counts.to_text());
+    )?;
+    out!("{}", counts.to_text())?;
     for p in &problems {
-        println!("warning: {p}");
+        outln!("warning: {p}")?;
     }
     // Forged, edited or foreign lines, and votes on another mask, are named one by one.
     for i in wf
@@ -78,16 +78,16 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .iter()
         .filter(|i| i.refusal != Refusal::Rule)
     {
-        println!("warning: {}", refused(&wf, i));
+        outln!("warning: {}", refused(&wf, i))?;
     }
     if let Some(hint) = wf.integrity_hint() {
-        println!("warning: {hint}");
+        outln!("warning: {hint}")?;
     }
     if let Some(note) = wf.signing_note() {
-        println!("note: {note}");
+        outln!("note: {note}")?;
     }
     if let Some(s) = stats {
-        print!("{}", stats_text(&s));
+        out!("{}", stats_text(&s))?;
     }
     Ok(())
 }

@@ -6,6 +6,8 @@ use std::time::Instant;
 
 use anyhow::Context;
 
+use super::output::OutputError;
+
 use crate::synth::demo_project::{self, DemoConfig};
 use crate::synth::{self, ImageLayout, Split, SynthConfig, SynthSummary};
 
@@ -18,8 +20,10 @@ pub struct Args {
         conflicts_with_all = ["standard", "demo_project"]
     )]
     pub out: Option<PathBuf>,
-    /// Number of scenes; each gets 2 to 5 commands. Default 100, or 40 with --demo-project.
-    #[arg(long)]
+    /// Number of scenes (1 to 100,000); each gets 2 to 5 commands. Default 100, or 40 with
+    /// --demo-project.
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new()
+        .range(1..=crate::synth::MAX_SCENES as u64))]
     pub scenes: Option<usize>,
     /// Seed: the same seed always writes byte-identical files (and makes the same demo
     /// team choices). Default 0, or 20261213 (the committed sample) with --demo-project.
@@ -69,20 +73,23 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("expected WIDTHxHEIGHT, got {s:?}"))?;
     let n = |v: &str| v.trim().parse::<u32>().map_err(|e| format!("{v:?}: {e}"));
-    Ok((n(w)?, n(h)?))
+    let (w, h) = (n(w)?, n(h)?);
+    crate::synth::check_size(w, h)?;
+    Ok((w, h))
 }
 
-fn print_summary(name: &str, s: &SynthSummary, secs: f64) {
-    println!(
+fn print_summary(name: &str, s: &SynthSummary, secs: f64) -> Result<(), OutputError> {
+    outln!(
         "{name}: {} scenes ({} at night), {} commands in {secs:.1} s ({:.1} scenes/s)",
         s.scenes,
         s.night_scenes,
         s.commands,
         s.scenes as f64 / secs.max(1e-9)
-    );
+    )?;
     for (c, n) in &s.per_category {
-        println!("  {:<16} {n}", c.id());
+        outln!("  {:<16} {n}", c.id())?;
     }
+    Ok(())
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
@@ -95,10 +102,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             synth::texture::Roughness::default(),
         );
         if args.json {
-            println!("{}", serde_json::to_string_pretty(&study)?);
+            outln!("{}", serde_json::to_string_pretty(&study)?)?;
             return Ok(());
         }
-        println!(
+        outln!(
             "{} commands on {} roughened scenes ({} x {}, blotches ±{}, grain ±{}), {:.1} s",
             study.commands,
             study.scenes,
@@ -107,21 +114,21 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             study.blotch,
             study.grain,
             start.elapsed().as_secs_f64()
-        );
+        )?;
         for (target, rows) in [
             ("each command's navigable region", &study.rows),
             ("each scene's road surface", &study.road_rows),
         ] {
-            println!("actions to IoU 0.9 with {target}:");
-            println!(
+            outln!("actions to IoU 0.9 with {target}:")?;
+            outln!(
                 "{:<18} {:>8} {:>8} {:>10} {:>10}",
                 "tool", "median", "mean", "reached %", "<= 3 %"
-            );
+            )?;
             for r in rows {
-                println!(
+                outln!(
                     "{:<18} {:>8.1} {:>8.2} {:>10.1} {:>10.1}",
                     r.tool, r.median_actions, r.mean_actions, r.reached_pct, r.within_three_pct
-                );
+                )?;
             }
         }
         return Ok(());
@@ -129,12 +136,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     if let Some(root) = &args.standard {
         for (split, summary) in synth::generate_standard(root)? {
             let dir = root.join(split.dir);
-            println!("{} (seed {})", dir.display(), split.seed);
+            outln!("{} (seed {})", dir.display(), split.seed)?;
             print_summary(
                 split.split.as_str(),
                 &summary,
                 start.elapsed().as_secs_f64(),
-            );
+            )?;
         }
         return Ok(());
     }
@@ -157,8 +164,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ImageLayout::PerCommand
     };
     let summary = synth::generate_with_layout(&config, layout, out)?;
-    println!("{}", out.display());
-    print_summary(args.split.as_str(), &summary, start.elapsed().as_secs_f64());
+    outln!("{}", out.display())?;
+    print_summary(args.split.as_str(), &summary, start.elapsed().as_secs_f64())?;
     Ok(())
 }
 
@@ -171,15 +178,15 @@ fn run_demo(args: &Args, dir: &std::path::Path, start: Instant) -> anyhow::Resul
         height: args.size.1,
     };
     let summary = demo_project::build(&config, dir)?;
-    println!("{} (seed {})", dir.display(), config.seed);
-    print_summary("val", &summary.synth, start.elapsed().as_secs_f64());
+    outln!("{} (seed {})", dir.display(), config.seed)?;
+    print_summary("val", &summary.synth, start.elapsed().as_secs_f64())?;
     let team = &summary.team;
-    println!(
+    outln!(
         "demo team: {} events, {} category overrides, {} reopened",
         team.events, team.category_overrides, team.reopened
-    );
+    )?;
     for (state, n) in &team.states {
-        println!("  {:<16} {n}", state.id());
+        outln!("  {:<16} {n}", state.id())?;
     }
     Ok(())
 }

@@ -22,6 +22,7 @@ use crate::model::train::{
     TrainOutcome,
 };
 use crate::model::vocab::Vocabulary;
+use super::output::OutputError;
 
 #[derive(clap::Args, Debug, Default)]
 pub struct Args {
@@ -248,7 +249,7 @@ struct TrainJson {
     history: Vec<EpochRecord>,
 }
 
-fn print_epoch(r: &EpochRecord, epochs: u64) {
+fn print_epoch(r: &EpochRecord, epochs: u64) -> Result<(), OutputError> {
     let val = match (r.val_loss, r.val_pgm) {
         (Some(l), Some(p)) => format!(
             ", val loss {l:.4}, val PGM {p:.2}%{}",
@@ -258,7 +259,7 @@ fn print_epoch(r: &EpochRecord, epochs: u64) {
         ),
         _ => String::new(),
     };
-    println!(
+    outln!(
         "epoch {}/{epochs}: train loss {:.4}{val}, lr {:.3e}, {:.1} s ({:.2} samples/s){}{}",
         r.epoch,
         r.train_loss,
@@ -267,7 +268,7 @@ fn print_epoch(r: &EpochRecord, epochs: u64) {
         r.samples_per_second,
         if r.best { " [best]" } else { "" },
         if r.stop { " [early stop]" } else { "" },
-    );
+    )
 }
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
@@ -351,10 +352,13 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let mut loss_n = 0u64;
     let json = a.json;
     let epochs = options.epochs;
+    // The first output error stops the printing; the run goes on and it is returned after.
+    let mut out_err: Option<OutputError> = None;
     let mut on_event = |e: &TrainEvent<'_>| {
-        if json {
+        if json || out_err.is_some() {
             return;
         }
+        let mut print = || -> Result<(), OutputError> {
         match e {
             TrainEvent::Started {
                 epoch,
@@ -366,13 +370,13 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 trainable,
             } => {
                 if *epoch > *epochs {
-                    println!(
+                    outln!(
                         "{} has finished its {epochs} epoch(s); give a larger --epochs to go on",
                         a.out.display()
-                    );
-                    return;
+                    )?;
+                    return Ok(());
                 }
-                println!(
+                outln!(
                     "training {} ({train} training, {val} validation samples; {batches} batches \
                      of {} an epoch; {trainable} trainable parameters) on {device:?}; epoch \
                      {epoch}/{epochs}{}",
@@ -383,7 +387,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     } else {
                         String::new()
                     }
-                );
+                )?;
             }
             TrainEvent::EpochStarted {
                 epoch,
@@ -427,17 +431,17 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 if let Some(b) = bar.take() {
                     b.finish_and_clear();
                 }
-                print_epoch(r, epochs);
+                print_epoch(r, epochs)?;
             }
             TrainEvent::Features {
                 hits,
                 misses,
                 bytes,
             } => {
-                println!(
+                outln!(
                     "  backbone: {misses} image(s) computed, {hits} from the feature cache ({:.0} MiB held)",
                     *bytes as f64 / (1 << 20) as f64
-                );
+                )?;
             }
             TrainEvent::Interrupted {
                 epoch,
@@ -447,16 +451,24 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 if let Some(b) = bar.take() {
                     b.finish_and_clear();
                 }
-                println!(
+                outln!(
                     "interrupted at epoch {epoch}, batch {batch}: checkpoint {}; continue with \
                      `regseg train --out {} --resume`",
                     checkpoint.display(),
                     a.out.display()
-                );
+                )?;
             }
+        }
+        Ok(())
+        };
+        if let Err(err) = print() {
+            out_err = Some(err);
         }
     };
     let outcome = train::train(&a.out, start, &data, &options, cancel, &mut on_event)?;
+    if let Some(err) = out_err {
+        return Err(err.into());
+    }
     if let Some(b) = bar.take() {
         b.finish_and_clear();
     }
@@ -466,11 +478,11 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             outcome,
             history: train::history(&a.out)?,
         };
-        println!("{}", serde_json::to_string_pretty(&j)?);
+        outln!("{}", serde_json::to_string_pretty(&j)?)?;
         return Ok(());
     }
     if !outcome.interrupted {
-        println!(
+        outln!(
             "{} after {} epoch(s){}; best.model: {}",
             if outcome.early_stopped {
                 "stopped early"
@@ -487,7 +499,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 })
                 .unwrap_or_default(),
             a.out.join(train::BEST_MODEL).display()
-        );
+        )?;
     }
     if outcome.interrupted {
         // The conventional exit status of a process stopped by SIGINT.

@@ -18,9 +18,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let project = Project::open(&a.project)?;
     let report = verify(&project);
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?)?;
     } else {
-        print!("{}", report.to_text());
+        out!("{}", report.to_text())?;
     }
     if !report.is_clean() {
         bail!(

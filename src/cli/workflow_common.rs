@@ -18,12 +18,21 @@ pub fn open_for_writing(project: &Path, user: &str) -> anyhow::Result<(Project, 
     Ok((project, wf))
 }
 
-/// Prints an event as one JSON line (for scripts) or a short confirmation.
+/// Prints an event as one JSON line (for scripts) or a short confirmation; when stdout
+/// fails, the error says the event was written all the same.
 pub fn print_event(e: &crate::core::workflow::Event, json: bool) -> anyhow::Result<()> {
-    if json {
-        println!("{}", serde_json::to_string(e)?);
+    let printed = if json {
+        outln!("{}", serde_json::to_string(e)?)
     } else {
-        println!("ok: {} {} (clock {})", e.id(), e.kind.name(), e.clock);
-    }
+        outln!("ok: {} {} (clock {})", e.id(), e.kind.name(), e.clock)
+    };
+    printed.map_err(|err| {
+        err.after(format!(
+            "{} {} was written and counts (clock {})",
+            e.id(),
+            e.kind.name(),
+            e.clock
+        ))
+    })?;
     Ok(())
 }

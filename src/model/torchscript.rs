@@ -144,6 +144,21 @@ impl CodeConsent {
         })
     }
 
+    /// [`CodeConsent::in_data_home`], with the yeses kept in `trusted` when given (tests,
+    /// another data home).
+    pub fn remembered_in(
+        granted: bool,
+        trusted: Option<&TrustedCode>,
+    ) -> Result<CodeConsent, DataHomeError> {
+        match trusted {
+            Some(t) => Ok(CodeConsent {
+                granted,
+                trusted: Some(t.clone()),
+            }),
+            None => CodeConsent::in_data_home(granted),
+        }
+    }
+
     /// Whether the module with content `sha256` loads without asking.
     pub fn covers(&self, sha256: &str) -> bool {
         self.granted || self.trusted.as_ref().is_some_and(|t| t.contains(sha256))

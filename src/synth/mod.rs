@@ -20,6 +20,7 @@ mod road;
 pub mod texture;
 pub mod tool_study;
 mod writer;
+pub use writer::{MAX_SCENES, check_size};
 
 use std::fmt;
 use std::path::Path;

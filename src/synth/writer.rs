@@ -37,6 +37,20 @@ const JPEG_QUALITY: u8 = 92;
 const CHUNK: usize = 32;
 pub const MIN_SIZE: (u32, u32) = (64, 36);
 pub const MAX_SIZE: (u32, u32) = (8192, 8192);
+/// The most scenes one split is rendered with (the standard train split has 1,000): each
+/// scene's commands are held until the command file is written.
+pub const MAX_SCENES: usize = 100_000;
+
+/// Refuses an image size the renderer does not take (the CLI's `--size`, a config).
+pub fn check_size(w: u32, h: u32) -> Result<(), String> {
+    if w < MIN_SIZE.0 || h < MIN_SIZE.1 || w > MAX_SIZE.0 || h > MAX_SIZE.1 {
+        return Err(format!(
+            "image size {w}x{h} out of range ({}x{} to {}x{})",
+            MIN_SIZE.0, MIN_SIZE.1, MAX_SIZE.0, MAX_SIZE.1
+        ));
+    }
+    Ok(())
+}
 
 /// One command record in the official Talk2Car layout (field order as the real files).
 #[derive(Serialize)]
@@ -211,15 +225,12 @@ pub fn write_dataset(
     out: &Path,
 ) -> anyhow::Result<SynthSummary> {
     let (w, h) = (config.width, config.height);
-    if w < MIN_SIZE.0 || h < MIN_SIZE.1 || w > MAX_SIZE.0 || h > MAX_SIZE.1 {
-        anyhow::bail!(
-            "image size {w}x{h} out of range ({}x{} to {}x{})",
-            MIN_SIZE.0,
-            MIN_SIZE.1,
-            MAX_SIZE.0,
-            MAX_SIZE.1
-        );
-    }
+    check_size(w, h).map_err(anyhow::Error::msg)?;
+    anyhow::ensure!(
+        (1..=MAX_SCENES).contains(&config.scenes),
+        "{} scenes: a split has 1 to {MAX_SCENES}",
+        config.scenes
+    );
     let split = config.split.as_str();
     for dir in ["imgs", "masks", "road"]
         .into_iter()

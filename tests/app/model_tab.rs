@@ -9,6 +9,7 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use regseg::app::{RegsegApp, View};
 use regseg::core::project::Project;
+use regseg::core::trusted_code::TrustedCode;
 use regseg::core::workflow::Workflow;
 use regseg::synth::{self, SynthConfig};
 
@@ -212,16 +213,27 @@ fn a_missing_model_is_named_in_the_tab() {
     assert!(!log.contains("preannotation_model"));
 }
 
-/// TorchScript is code: a module from outside the project's models/ is loaded only after
-/// the user says yes; Cancel loads nothing.
+/// TorchScript is code: a module is loaded only after the user says yes (asked once per
+/// content, the yes remembered); Cancel loads nothing.
 #[test]
-fn a_torchscript_module_from_elsewhere_asks_before_it_runs() {
+fn a_torchscript_module_asks_once_before_it_runs() {
     let dir = tempfile::tempdir().unwrap();
     let (root, _) = project(dir.path());
-    // A zip archive is what TorchScript modules are; this one is never loaded.
+    // A zip archive is what TorchScript modules are; this one is never a real module.
     let module = dir.path().join("downloaded.pt");
     std::fs::write(&module, b"PK\x03\x04 not a real module").unwrap();
-    let mut harness = open_app(Project::open(&root).unwrap(), "max");
+    let trusted = dir.path().join("trusted-code");
+    let project = Project::open(&root).unwrap();
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1200.0, 800.0))
+        .build_eframe({
+            let trusted = trusted.clone();
+            move |cc| {
+                let mut app = RegsegApp::new(&cc.egui_ctx, project, "max".into());
+                app.set_trusted_code(TrustedCode::at(trusted));
+                app
+            }
+        });
     harness.state_mut().set_view(View::Dashboard);
     harness.run_steps(2);
     harness.get_by_label("Model").click();
@@ -233,11 +245,7 @@ fn a_torchscript_module_from_elsewhere_asks_before_it_runs() {
         .type_text(module.to_str().unwrap());
     harness.run_steps(2);
     harness.get_all_by_label("Evaluate").nth(1).unwrap().click();
-    harness.run_steps(2);
-    assert!(
-        crate::common::app::shows(&harness, "loading it runs the code it contains"),
-        "the tab says what loading it means"
-    );
+    crate::common::app::step_until(&mut harness, "loading it runs the code it contains");
     assert!(harness.query_by_label("Load and run it").is_some());
     assert!(
         !harness.state().dashboard().model_tab().busy(),
@@ -247,21 +255,24 @@ fn a_torchscript_module_from_elsewhere_asks_before_it_runs() {
     harness.run_steps(2);
     assert!(harness.query_by_label("Load and run it").is_none());
     assert!(!harness.state().dashboard().model_tab().busy());
+    assert!(!trusted.exists(), "Cancel remembers nothing");
     // Yes loads it (this file is not a module: the tab says so, naming it).
     harness.get_all_by_label("Evaluate").nth(1).unwrap().click();
-    harness.run_steps(2);
+    crate::common::app::step_until(&mut harness, "Load and run it");
     harness.get_by_label("Load and run it").click();
-    for _ in 0..3000 {
-        harness.step();
-        if crate::common::app::shows(&harness, "Model B: ") {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
+    crate::common::app::step_until(&mut harness, "Model B: ");
     assert!(
         crate::common::app::shows(&harness, "downloaded"),
         "the error names the file"
     );
+    assert_eq!(std::fs::read_dir(&trusted).unwrap().count(), 1);
+    // The yes is remembered for these bytes: the next Evaluate does not ask.
+    harness.get_all_by_label("Evaluate").nth(1).unwrap().click();
+    for _ in 0..200 {
+        harness.step();
+        assert!(harness.query_by_label("Load and run it").is_none());
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
 }
 
 /// Training from the tab on the project's accepted samples: progress comes while it runs,

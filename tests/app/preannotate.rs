@@ -12,6 +12,7 @@ use regseg::app::RegsegApp;
 use regseg::app::proposals::mask_from;
 use regseg::core::project::{Project, Role};
 use regseg::core::proposal_cache::ProposalCache;
+use regseg::core::trusted_code::TrustedCode;
 use regseg::model::preannotate::image_hash;
 
 use crate::common::app::{shows, step_until, two_grey_samples};
@@ -177,4 +178,55 @@ fn a_model_of_another_vocabulary_says_so() {
         err.contains("preannotate.model") && err.contains("vocabulary"),
         "{err}"
     );
+}
+
+/// The project's own `models/` is shared and may be hostile: a TorchScript module there
+/// (named by the setting or found as `models/preannotate.model`) runs only after the
+/// user's yes, asked once per content; Cancel loads nothing.
+#[test]
+fn a_torchscript_module_in_the_project_asks_once_before_it_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = project(dir.path());
+    let root = project.root().to_path_buf();
+    std::fs::create_dir_all(root.join("models")).unwrap();
+    // A zip archive, as TorchScript modules are; never a real module.
+    std::fs::write(
+        root.join("models/preannotate.model"),
+        b"PK\x03\x04 not a real module",
+    )
+    .unwrap();
+    let trusted = dir.path().join("trusted-code");
+    let open = |project: Project| {
+        let (cache, trusted) = (dir.path().join("proposals"), trusted.clone());
+        Harness::builder()
+            .with_size(egui::vec2(1200.0, 800.0))
+            .build_eframe(move |cc| {
+                let mut app = RegsegApp::new(&cc.egui_ctx, project, "ann".into());
+                app.set_proposal_cache(cache);
+                app.set_trusted_code(TrustedCode::at(trusted));
+                app
+            })
+    };
+    let mut harness = open(project);
+    step_until(&mut harness, "image 160 x 90");
+    harness.key_press(Key::M);
+    step_until(&mut harness, "loading it runs the code it contains");
+    assert!(shows(&harness, "preannotate.model"));
+    harness.get_by_label("Cancel").click();
+    harness.run_steps(2);
+    assert!(harness.query_by_label("Load and run it").is_none());
+    assert!(!trusted.exists(), "Cancel remembers nothing");
+    harness.key_press(Key::M);
+    step_until(&mut harness, "Load and run it");
+    harness.get_by_label("Load and run it").click();
+    step_until(&mut harness, "pre-annotation failed");
+    assert!(shows(&harness, "loading TorchScript"), "it was loaded");
+    assert_eq!(std::fs::read_dir(&trusted).unwrap().count(), 1);
+    drop(harness);
+    // Remembered: another window loads the same bytes without asking.
+    let mut harness = open(Project::open(&root).unwrap());
+    step_until(&mut harness, "image 160 x 90");
+    harness.key_press(Key::M);
+    step_until(&mut harness, "pre-annotation failed");
+    assert!(harness.query_by_label("Load and run it").is_none());
 }

@@ -80,6 +80,17 @@ pub fn regseg(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// Runs the `regseg` binary with its data home (keys, caches, the yeses to TorchScript
+/// modules) in `home`.
+pub fn regseg_in(home: &std::path::Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_regseg"))
+        .args(args)
+        .env("REGSEG_DEVICE", "cpu")
+        .env("REGSEG_HOME", home)
+        .output()
+        .unwrap()
+}
+
 /// The stdout of a run that must have succeeded (both streams shown if not).
 pub fn ok(out: &std::process::Output) -> String {
     assert!(

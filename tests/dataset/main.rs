@@ -14,6 +14,7 @@ mod rle_interop;
 mod sample_project;
 mod synth;
 mod tokenizer_spacy;
+mod unchecked_numbers;
 
 // The fuzz targets (`fuzz/src/targets.rs`, included by `fuzz_inputs`) name the core and
 // the model's header as `crate::core` and `crate::model`, as the fuzz crate has them.

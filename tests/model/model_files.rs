@@ -15,7 +15,7 @@ use regseg::model::torchscript::{self, CodeConsent, Output as TsOutput, TorchScr
 use regseg::model::vocab::Vocabulary;
 use tch::{Device, Kind, Tensor};
 
-use crate::common::{ok, regseg};
+use crate::common::{ok, regseg, regseg_in};
 use crate::reference_torch;
 
 fn fails(out: &Output) -> String {
@@ -488,12 +488,12 @@ fn torchscript_traced_with_tch_loads_and_predicts() {
         pred.probabilities[100]
     );
     // predict::open tells TorchScript from a model file.
-    let opened = predict::open(&pt, Device::Cpu, &CodeConsent::Granted).unwrap();
+    let opened = predict::open(&pt, Device::Cpu, &CodeConsent::GRANTED).unwrap();
     assert!(opened.describe().starts_with("TorchScript"));
 
-    // TorchScript is code: without the user's yes a module from outside a project's
-    // models/ is not loaded, and the CLI says why and what to pass.
-    let refused = predict::open(&pt, Device::Cpu, &CodeConsent::Within(vec![]))
+    // TorchScript is code: without the user's yes a module is not loaded, and the CLI says
+    // why and what to pass.
+    let refused = predict::open(&pt, Device::Cpu, &CodeConsent::REFUSED)
         .err()
         .expect("refused without consent");
     let why = format!("{refused:#}");
@@ -503,18 +503,25 @@ fn torchscript_traced_with_tch_loads_and_predicts() {
     );
     let image = dir.path().join("grey.png");
     img.save(&image).unwrap();
-    let args = [
-        "predict",
-        "--model",
-        pt.to_str().unwrap(),
-        "--image",
-        image.to_str().unwrap(),
-        "--command",
-        "go car",
-    ];
-    let err = fails(&regseg(&args));
+    let home = dir.path().join("home");
+    let predict_with = |module: &Path, yes: bool| {
+        let mut args = vec![
+            "predict",
+            "--model",
+            module.to_str().unwrap(),
+            "--image",
+            image.to_str().unwrap(),
+            "--command",
+            "go car",
+        ];
+        if yes {
+            args.push("--allow-torchscript");
+        }
+        regseg_in(&home, &args)
+    };
+    let err = fails(&predict_with(&pt, false));
     assert!(err.contains("runs the code it contains"), "{err}");
-    let out = regseg(&[&args[..], &["--allow-torchscript"]].concat());
+    let out = predict_with(&pt, true);
     assert!(
         out.status.success(),
         "{}",
@@ -524,31 +531,40 @@ fn torchscript_traced_with_tch_loads_and_predicts() {
         String::from_utf8_lossy(&out.stderr).contains("is a TorchScript module: loading it runs"),
         "the CLI says so when it loads one"
     );
-    // A project's own models/ needs no flag; a link there to a module elsewhere does.
+    // A project's own models/ is shared and may be hostile: its modules ask too, once per
+    // content. The yes given above is remembered for these bytes, wherever they lie.
     let project = dir.path().join("project");
     std::fs::create_dir_all(project.join("models")).unwrap();
     let own = project.join("models/toy.pt");
-    std::fs::copy(&pt, &own).unwrap();
+    let other = tch::CModule::create_by_tracing("Other", "forward", &inputs, &mut |x| {
+        vec![x[0].mean_dim([1i64].as_slice(), true, Kind::Float).sigmoid()]
+    })
+    .unwrap();
+    other.save(&own).unwrap();
     std::fs::copy(
         torchscript::sidecar_path(&pt),
         torchscript::sidecar_path(&own),
     )
     .unwrap();
     std::fs::copy(&vocab_path, project.join("models/toy.vocab.safetensors")).unwrap();
-    let consent = CodeConsent::project(&project);
-    assert!(predict::open(&own, Device::Cpu, &consent).is_ok());
-    #[cfg(unix)]
-    {
-        let link = project.join("models/elsewhere.pt");
-        std::os::unix::fs::symlink(&pt, &link).unwrap();
-        let e = predict::open(&link, Device::Cpu, &consent)
-            .err()
-            .expect("refused");
-        assert!(
-            format!("{e:#}").contains("runs the code it contains"),
-            "{e:#}"
-        );
-    }
+    let err = fails(&predict_with(&own, false));
+    assert!(
+        err.contains("models/toy.pt") && err.contains("you have not said yes to this content"),
+        "{err}"
+    );
+    ok(&predict_with(&own, true));
+    ok(&predict_with(&own, false));
+    assert_eq!(
+        std::fs::read_dir(home.join("trusted-code")).unwrap().count(),
+        2,
+        "one yes per content"
+    );
+    // New bytes under the same name ask again; known bytes under a new name do not.
+    std::fs::copy(&pt, &own).unwrap();
+    ok(&predict_with(&own, false));
+    std::fs::write(&own, b"PK\x03\x04 other bytes").unwrap();
+    let err = fails(&predict_with(&own, false));
+    assert!(err.contains("you have not said yes"), "{err}");
 }
 
 #[test]

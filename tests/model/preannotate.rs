@@ -34,7 +34,7 @@ fn cached_features_give_the_cold_proposal_and_serve_a_second_command() {
     let path = dir.path().join("tiny.model");
     tiny_model(&path);
     let img = scene(160, 90);
-    let mut pre = Preannotator::open(&path, Device::Cpu, &CodeConsent::Granted).unwrap();
+    let mut pre = Preannotator::open(&path, Device::Cpu, &CodeConsent::GRANTED).unwrap();
     assert_eq!(pre.digest().len(), 64);
     let model = Model::load(&path, Device::Cpu).unwrap();
     for (command, cached) in [

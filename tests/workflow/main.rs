@@ -10,6 +10,7 @@ mod closed_pipe;
 mod concurrency;
 mod crash;
 mod data_home;
+mod full_stdout;
 mod hostile;
 mod load;
 mod load_run;

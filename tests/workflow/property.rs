@@ -357,6 +357,7 @@ fn write_logs(project: &Project, logs: &[(String, Vec<Event>)], lines: &LineSigs
     let id = sign::project_id(&project.file.name, &project.file.created);
     for (user, events) in logs {
         let secrets: Vec<_> = KeyStore::default_location()
+            .expect("a data home")
             .keys(user)
             .expect("key store")
             .into_iter()

@@ -15,6 +15,7 @@ use egui_plot::{Bar, BarChart, Legend, Line, Plot, PlotPoints};
 
 use crate::core::metrics::{GroupScores, PaperReference, PaperSplit, paper::paper_reference};
 use crate::core::sample::Split;
+use crate::core::trusted_code::TrustedCode;
 use crate::model::torchscript::{CodeConsent, NotConsented, RUNS_CODE, is_torchscript};
 use crate::model::train::{EpochRecord, TrainOutcome};
 
@@ -78,6 +79,8 @@ pub struct ModelTab {
     trainer: Trainer,
     /// Where training runs go (default: the data home's `runs/`).
     runs_root: Option<PathBuf>,
+    /// Where yeses to TorchScript modules are kept (default: the data home's).
+    trusted: Option<TrustedCode>,
 }
 
 impl Default for ModelTab {
@@ -90,6 +93,7 @@ impl Default for ModelTab {
             worst_of: 0,
             trainer: Trainer::default(),
             runs_root: None,
+            trusted: None,
         }
     }
 }
@@ -168,6 +172,11 @@ impl ModelTab {
     /// Puts training runs under `dir` instead of the data home's `runs/` (for tests).
     pub fn set_runs_root(&mut self, dir: PathBuf) {
         self.runs_root = Some(dir);
+    }
+
+    /// Keeps the yeses to TorchScript modules in `trusted` instead of the data home's.
+    pub fn set_trusted_code(&mut self, trusted: TrustedCode) {
+        self.trusted = Some(trusted);
     }
 
     /// How the last training run ended (for tests).
@@ -260,6 +269,7 @@ impl ModelTab {
     ) {
         let data = self.eval_data(info);
         let split = self.split;
+        let trusted = self.trusted.clone();
         let slot = &mut self.slots[i];
         let name = ["Model A", "Model B"][i];
         let mut start = None;
@@ -279,7 +289,7 @@ impl ModelTab {
                     .clicked()
                 {
                     slot.confirm = None;
-                    match CodeConsent::in_data_home(true) {
+                    match CodeConsent::remembered_in(true, trusted.as_ref()) {
                         Ok(yes) => start = Some((model, yes)),
                         Err(e) => slot.error = Some(e.to_string()),
                     }
@@ -307,7 +317,7 @@ impl ModelTab {
                 let model = info.root.join(slot.path.trim());
                 // A module not said yes to comes back as `NotConsented` and asks (poll).
                 let consent = if is_torchscript(&model) {
-                    CodeConsent::in_data_home(false)
+                    CodeConsent::remembered_in(false, trusted.as_ref())
                 } else {
                     Ok(CodeConsent::REFUSED)
                 };

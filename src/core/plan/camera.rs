@@ -44,6 +44,39 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 impl PlanCamera {
+    /// Refuses a camera no image was taken with, naming the field: a focal length that is
+    /// not positive (every pixel would map to one ground point), a mounting height at or
+    /// under the road, a tilt of 90 degrees or more, a principal point that is not a
+    /// number. A camera read from a file (`camera.json`) is checked before it is used.
+    pub fn check(&self) -> Result<(), String> {
+        let positive = [("fx", self.fx), ("fy", self.fy)];
+        for (field, v) in positive {
+            if !(v.is_finite() && v >= 1.0) {
+                return Err(format!("{field} {v} must be a focal length of at least 1 pixel"));
+            }
+        }
+        for (field, v) in [("cx", self.cx), ("cy", self.cy)] {
+            if !v.is_finite() {
+                return Err(format!("{field} {v} must be a number"));
+            }
+        }
+        if !(self.height_m.is_finite() && self.height_m > 0.0 && self.height_m <= 100.0) {
+            return Err(format!(
+                "camera_height_m {} must be above the road: more than 0 and at most 100 metres",
+                self.height_m
+            ));
+        }
+        for (field, v) in [("pitch_deg", self.pitch_deg), ("roll_deg", self.roll_deg)] {
+            if !(v.is_finite() && v.abs() < 90.0) {
+                return Err(format!("{field} {v} must be between -90 and 90 degrees"));
+            }
+        }
+        if self.width == 0 || self.height == 0 {
+            return Err(format!("image size {}x{} is empty", self.width, self.height));
+        }
+        Ok(())
+    }
+
     fn axes(&self) -> Axes {
         let (sp, cp) = self.pitch_deg.to_radians().sin_cos();
         let (sr, cr) = self.roll_deg.to_radians().sin_cos();

@@ -38,6 +38,10 @@ pub struct PlannerConfig {
     pub parking_expansions: usize,
 }
 
+/// The most RRT* iterations a plan may ask for (25 times the default): each one scans
+/// the tree, so the time grows with the square of this.
+pub const MAX_ITERATIONS: usize = 50_000;
+
 impl PlannerConfig {
     pub fn new(steering: Steering, seed: u64) -> PlannerConfig {
         PlannerConfig {
