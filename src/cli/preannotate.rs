@@ -221,5 +221,12 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             outln!("failed: {f}")?;
         }
     }
+    if report.samples > 0 && report.failed.len() == report.samples {
+        bail!(
+            "all {} samples failed; the first: {}",
+            report.samples,
+            report.failed[0]
+        );
+    }
     Ok(())
 }

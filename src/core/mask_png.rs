@@ -19,8 +19,9 @@ use super::mask::Mask;
 /// Refuse images above this many pixels (8192 x 8192; Talk2Car's are 1600 x 900): a
 /// corrupt or hostile header must not make us reserve gigabytes before the data runs out.
 const MAX_PIXELS: u64 = 1 << 26;
-/// And above this many bytes of decoded rows (an 8192 x 8192 RGBA8 image).
-const MAX_RAW_BYTES: usize = 1 << 28;
+/// And above this many bytes of decoded rows: an image of `MAX_PIXELS` in the widest
+/// format (RGBA at 16 bits, 8 bytes a pixel), so every image within the pixel bound reads.
+const MAX_RAW_BYTES: usize = 8 << 26;
 
 /// A mask PNG could not be read or written. Displays as `<file>: <problem>`, or
 /// `PNG data: <problem>` for bytes that did not come from a file.
@@ -556,6 +557,29 @@ mod tests {
             matches!(err.kind, MaskPngErrorKind::TooLarge { .. }),
             "{err}"
         );
+    }
+
+    /// The bound is inclusive, in every format: an 8192 x 8192 RGB image at 16 bits (6
+    /// bytes a pixel) has exactly `MAX_PIXELS` pixels and reads.
+    #[test]
+    fn an_image_of_exactly_the_most_pixels_reads_in_a_wide_format() {
+        let side = 8192u32;
+        assert_eq!(side as u64 * side as u64, MAX_PIXELS);
+        let mut bytes = Vec::new();
+        let mut enc = Encoder::new(&mut bytes, side, side);
+        enc.set_color(ColorType::Rgb);
+        enc.set_depth(BitDepth::Sixteen);
+        enc.set_compression(Compression::Fast);
+        let mut w = enc.write_header().unwrap().into_stream_writer().unwrap();
+        let mut row = vec![0u8; side as usize * 6];
+        row[..6].copy_from_slice(&[0, 0, 0, 0, 1, 0]);
+        for _ in 0..side {
+            std::io::Write::write_all(&mut w, &row).unwrap();
+        }
+        w.finish().unwrap();
+        let m = decode_png(&bytes).unwrap();
+        assert_eq!((m.width(), m.height()), (side, side));
+        assert_eq!(m.count_foreground(), side as u64);
     }
 
     fn crc32(data: &[u8]) -> u32 {

@@ -93,8 +93,9 @@ impl ProposalCache {
         decode(&bytes)
     }
 
+    /// Whether a readable map is cached (a corrupt file is not: it is computed again).
     pub fn contains(&self, image_hash: &str, command: &str) -> bool {
-        self.path(image_hash, command).is_file()
+        self.get(image_hash, command).is_some()
     }
 
     /// Stores a map (atomically: a reader never sees half a file).

@@ -947,3 +947,54 @@ fn a_write_error_leaves_nothing_and_names_the_file() {
         names(&fx.dir)
     );
 }
+
+/// An export killed just after its swap leaves the export it replaced (with its manifest)
+/// in a folder beside the target: `--verify` and the next export name it.
+#[test]
+fn the_old_export_left_by_a_kill_after_the_swap_is_reported() {
+    let fx = fixture();
+    let target = fx.dir.join("out");
+    let export = || {
+        let r = ok(&regseg(&[
+            "export",
+            s(&fx.root),
+            "--out",
+            s(&target),
+            "--format",
+            "rnr",
+            "--images",
+            "none",
+            "--json",
+        ]));
+        serde_json::from_str::<Value>(&r).unwrap()
+    };
+    export();
+    // The state a kill between the swap and the removal leaves: the old export, whole.
+    let aside = fx.dir.join(".out.export-4242-0-0");
+    fs::create_dir_all(&aside).unwrap();
+    for e in fs::read_dir(&target).unwrap().map(Result::unwrap) {
+        if e.file_type().unwrap().is_file() {
+            fs::copy(e.path(), aside.join(e.file_name())).unwrap();
+        }
+    }
+    assert!(aside.join(MANIFEST_FILE).is_file());
+    let v = regseg(&["export", "--verify", s(&target)]);
+    let text = String::from_utf8_lossy(&v.stdout);
+    assert!(
+        text.contains(".out.export-4242-0-0") && text.contains("copy of the export it replaced"),
+        "{text}"
+    );
+    let v = regseg(&["export", "--verify", s(&target), "--json"]);
+    let j: Value = serde_json::from_slice(&v.stdout).unwrap();
+    assert_eq!(j["interrupted"][0], s(&aside), "{j}");
+    let r = export();
+    assert!(
+        r["notes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|n| n.as_str().unwrap().contains(".out.export-4242-0-0")),
+        "{r}"
+    );
+    assert!(aside.exists(), "reported, not deleted");
+}

@@ -132,6 +132,18 @@ fn preannotate_fills_the_cache_and_refuses_a_bad_model() {
         let map = cache.get(&image_hash(&bytes), &s.command).expect("cached");
         assert_eq!(map.size, 64);
     }
+    // A corrupt cache file is not a proposal: computed again, not counted as cached.
+    let s0 = &proj.samples()[0];
+    let bytes = std::fs::read(proj.image_path(s0)).unwrap();
+    std::fs::write(cache.path(&image_hash(&bytes), &s0.command), b"not a PNG").unwrap();
+    let third: serde_json::Value = serde_json::from_str(&ok(&run(
+        &home,
+        &["preannotate", p, "--model", m, "--state", "all", "--json"],
+    )))
+    .unwrap();
+    assert_eq!(third["already_cached"].as_u64(), Some(n - 1), "{third}");
+    assert_eq!(third["computed"].as_u64(), Some(1), "{third}");
+    assert!(cache.get(&image_hash(&bytes), &s0.command).is_some());
     // A corrupt model: named, nothing written.
     let bad = dir.path().join("bad.model");
     std::fs::write(&bad, b"not a model").unwrap();
@@ -144,6 +156,15 @@ fn preannotate_fills_the_cache_and_refuses_a_bad_model() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.model"), "{err}");
     assert!(!home2.join("proposals").exists());
+    // Every sample failed (the images are gone): not a success.
+    std::fs::remove_dir_all(data.join("imgs")).unwrap();
+    let out = run(
+        &home,
+        &["preannotate", p, "--model", m, "--state", "all", "--force"],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains(&format!("all {n} samples failed")), "{err}");
 }
 
 /// The shipped model's PGM on the sample project's 44 accepted samples was 72.7 % (32 of

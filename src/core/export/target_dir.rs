@@ -131,8 +131,10 @@ pub fn export_running(target: &Path) -> bool {
     matches!(file.try_lock_shared(), Err(fs::TryLockError::WouldBlock))
 }
 
-/// Leftover staging folders of earlier, interrupted exports to `target` (no manifest).
-/// None while an export into `target` is running: its staging folder is live.
+/// Leftover folders of earlier, interrupted exports to `target`: staging folders (no
+/// manifest: incomplete) and, from an export killed just after its swap, the previous
+/// export set aside (a manifest: a complete copy of the old export). None while an export
+/// into `target` is running: its staging folder is live.
 pub fn interrupted_exports(target: &Path) -> Vec<PathBuf> {
     let (Some(prefix), Some(parent)) = (staging_prefix(target), parent_of(target)) else {
         return Vec::new();
@@ -151,10 +153,19 @@ fn interrupted_listing(prefix: &str, parent: &Path) -> Vec<PathBuf> {
         .filter_map(Result::ok)
         .filter(|e| e.file_name().to_string_lossy().starts_with(prefix))
         .map(|e| e.path())
-        .filter(|p| p.is_dir() && !p.join(MANIFEST_FILE).exists())
+        .filter(|p| p.is_dir())
         .collect();
     found.sort();
     found
+}
+
+/// What a folder [`interrupted_exports`] found holds, for people.
+pub fn leftover_kind(dir: &Path) -> &'static str {
+    if dir.join(MANIFEST_FILE).exists() {
+        "a copy of the export it replaced, set aside and not removed; it can be removed"
+    } else {
+        "no manifest: incomplete; it can be removed"
+    }
 }
 
 fn parent_of(target: &Path) -> Option<PathBuf> {
@@ -210,8 +221,9 @@ impl Staging {
             .into_iter()
             .map(|p| {
                 format!(
-                    "{} was left by an interrupted export (no manifest: incomplete); it can be removed",
-                    p.display()
+                    "{} was left by an interrupted export ({})",
+                    p.display(),
+                    leftover_kind(&p)
                 )
             })
             .collect();

@@ -13,7 +13,7 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use super::manifest::{FileEntry, MANIFEST_FILE, Manifest, ProjectId};
-use super::target_dir::interrupted_exports;
+use super::target_dir::{interrupted_exports, leftover_kind};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -97,8 +97,9 @@ impl VerifyReport {
         }
         for p in &self.interrupted {
             t += &format!(
-                "  an interrupted export left {} (no manifest: incomplete)\n",
-                p.display()
+                "  an interrupted export left {} ({})\n",
+                p.display(),
+                leftover_kind(p)
             );
         }
         t

@@ -51,7 +51,9 @@ impl KeyStore {
         Ok(self.dir.join(user))
     }
 
-    /// Every key of `user` this machine holds: (secret, retired), current ones first.
+    /// Every key of `user` this machine holds: (secret, retired), current ones first. A
+    /// file that is not a readable private key is passed over, so it cannot hide the
+    /// user's good keys; when no key reads, the first such file's problem is the error.
     pub fn keys(&self, user: &str) -> Result<Vec<(SigningKey, bool)>, WorkflowError> {
         let dir = self.user_dir(user)?;
         let mut names: Vec<PathBuf> = match fs::read_dir(&dir) {
@@ -61,13 +63,22 @@ impl KeyStore {
         };
         names.sort();
         let mut out = Vec::new();
+        let mut unreadable = None;
         for path in names {
             let retired = match path.extension().and_then(|x| x.to_str()) {
                 Some("key") => false,
                 Some("retired") => true,
                 _ => continue,
             };
-            out.push((read_key(&path)?, retired));
+            match read_key(&path) {
+                Ok(key) => out.push((key, retired)),
+                Err(e) => {
+                    unreadable.get_or_insert(e);
+                }
+            }
+        }
+        if let Some(e) = unreadable.filter(|_| out.is_empty()) {
+            return Err(e);
         }
         out.sort_by_key(|(_, retired)| *retired);
         Ok(out)
@@ -214,5 +225,40 @@ mod tests {
         let fresh = store.current_or_new("ann").unwrap();
         assert_ne!(fresh.to_bytes(), k.to_bytes());
         assert!(store.keys("../x").is_err(), "names are checked");
+    }
+
+    /// A stray or broken file beside a user's key does not hide the key.
+    #[test]
+    fn a_bad_file_beside_a_key_does_not_hide_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = KeyStore::at(dir.path().join("keys"));
+        let k = store.current_or_new("ann").unwrap();
+        let public = k.verifying_key().to_bytes();
+        // Sorted first, before the real key's fingerprint; then one readable by others.
+        let junk = dir.path().join("keys/ann/0000-junk.key");
+        fs::write(&junk, "not hex").unwrap();
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            fs::set_permissions(&junk, fs::Permissions::from_mode(0o600)).unwrap();
+            let open = dir.path().join("keys/ann/0001-open.retired");
+            fs::write(&open, hex::encode([7u8; 32])).unwrap();
+            fs::set_permissions(&open, fs::Permissions::from_mode(0o644)).unwrap();
+        }
+        assert_eq!(store.keys("ann").unwrap().len(), 1);
+        assert!(store.find("ann", &public).unwrap().is_some());
+        assert_eq!(
+            store.current_or_new("ann").unwrap().to_bytes(),
+            k.to_bytes(),
+            "the good key is found, no second one made"
+        );
+        // With no good key left, the broken file is the error, named.
+        fs::remove_file(
+            dir.path()
+                .join(format!("keys/ann/{}.key", fingerprint(&public))),
+        )
+        .unwrap();
+        let err = store.keys("ann").unwrap_err().to_string();
+        assert!(err.contains("0000-junk.key") && err.contains("64 hex"), "{err}");
     }
 }

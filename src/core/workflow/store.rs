@@ -704,6 +704,11 @@ impl Workflow {
         if let Some(why) = self.read_only() {
             return Err(why);
         }
+        // A user who cannot sign here (a revoked key, a secret this machine lacks) is
+        // refused before the mask is stored: no unused mask is left behind.
+        self.refresh()?;
+        let user = self.user.clone().ok_or(WorkflowError::NoUser)?;
+        self.ensure_signer(&user)?;
         let hash = self
             .masks
             .put(mask)
