@@ -1,11 +1,12 @@
 //! `regseg history`: every event about one sample, in the total order.
 
+use std::collections::HashMap;
 use std::path::PathBuf;
 
 use anyhow::anyhow;
 
 use crate::core::project::Project;
-use crate::core::workflow::{EventKind, Verdict, Workflow};
+use crate::core::workflow::{EventKind, Revision, Verdict, Workflow};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -33,6 +34,18 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     }
     let state = wf.state().state_of(&a.sample);
     outln!("{}: {} — {}", sample.token, state.id(), sample.command)?;
+    // Votes cast on a revision that lost a race (merged copies): vote event -> that
+    // revision, so they read as votes on it, not on the counted revision of that number.
+    let on_conflict: HashMap<&str, &Revision> = wf
+        .state()
+        .sample(&a.sample)
+        .map(|flow| {
+            flow.conflicts
+                .iter()
+                .flat_map(|c| c.late_votes.iter().map(move |v| (v.event.as_str(), c)))
+                .collect()
+        })
+        .unwrap_or_default();
     for e in events {
         let what = match &e.kind {
             EventKind::Submit {
@@ -57,18 +70,29 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 pins,
                 scribbles,
                 ..
-            } => match verdict {
-                Verdict::Accept => format!("accepted revision {revision}"),
-                Verdict::SendBack if scribbles.is_empty() => format!(
-                    "sent back revision {revision}: {comment} ({})",
-                    counted(pins.len(), "pin")
-                ),
-                Verdict::SendBack => format!(
-                    "sent back revision {revision}: {comment} ({}, {})",
-                    counted(pins.len(), "pin"),
-                    counted(scribbles.len(), "scribble")
-                ),
-            },
+            } => {
+                let judged = match on_conflict.get(e.id().as_str()) {
+                    Some(c) => format!(
+                        "the other revision {revision} ({}'s, mask {}, which lost the race; \
+                         not counted for the revision in review)",
+                        c.author,
+                        c.mask.get(..12).unwrap_or(&c.mask)
+                    ),
+                    None => format!("revision {revision}"),
+                };
+                match verdict {
+                    Verdict::Accept => format!("accepted {judged}"),
+                    Verdict::SendBack if scribbles.is_empty() => format!(
+                        "sent back {judged}: {comment} ({})",
+                        counted(pins.len(), "pin")
+                    ),
+                    Verdict::SendBack => format!(
+                        "sent back {judged}: {comment} ({}, {})",
+                        counted(pins.len(), "pin"),
+                        counted(scribbles.len(), "scribble")
+                    ),
+                }
+            }
             EventKind::Category {
                 category, previous, ..
             } => format!("category {previous} -> {category}"),

@@ -565,8 +565,9 @@ mod tests {
     fn an_image_of_exactly_the_most_pixels_reads_in_a_wide_format() {
         let side = 8192u32;
         assert_eq!(side as u64 * side as u64, MAX_PIXELS);
-        let mut bytes = Vec::new();
-        let mut enc = Encoder::new(&mut bytes, side, side);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("wide.png");
+        let mut enc = Encoder::new(std::fs::File::create(&path).unwrap(), side, side);
         enc.set_color(ColorType::Rgb);
         enc.set_depth(BitDepth::Sixteen);
         enc.set_compression(Compression::Fast);
@@ -577,7 +578,7 @@ mod tests {
             std::io::Write::write_all(&mut w, &row).unwrap();
         }
         w.finish().unwrap();
-        let m = decode_png(&bytes).unwrap();
+        let m = read_png_file(&path).unwrap();
         assert_eq!((m.width(), m.height()), (side, side));
         assert_eq!(m.count_foreground(), side as u64);
     }

@@ -354,6 +354,19 @@ fn votes_on_a_revision_that_loses_a_race_do_not_count_for_the_winner() {
         s3.revisions[0].votes
     );
     assert_eq!(wf.state().state_of("s3"), SampleState::InReview);
+    // History says which revision those votes were on: ann's, not the counted bob's.
+    let out = common::ok(&common::regseg(&["history", root_a.to_str().unwrap(), "s3"]));
+    for r in ["rev1", "rev2"] {
+        let line = out
+            .lines()
+            .find(|l| l.contains(&format!(" {r} ")))
+            .unwrap_or_else(|| panic!("no vote of {r}:\n{out}"));
+        assert!(
+            line.contains("accepted the other revision 1 (ann's, mask")
+                && line.contains("lost the race"),
+            "{line}"
+        );
+    }
 }
 
 /// A resubmit made in one copy while the other copy accepted the previous revision: after
