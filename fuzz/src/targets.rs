@@ -315,6 +315,52 @@ pub fn model_header(data: &[u8]) {
     }
 }
 
+/// A model config alone (the JSON a model file's header holds as `regseg.config`, or
+/// hand-written): whatever `ModelConfig::validate` accepts is within the bounds every
+/// size of the network and its inputs is taken from, so building them cannot overflow or
+/// exhaust memory; and it reads back from its own JSON unchanged.
+pub fn model_config(data: &[u8]) {
+    use crate::model::config::{self, Embedding, ModelConfig};
+    let Ok(c) = serde_json::from_slice::<ModelConfig>(data) else {
+        return;
+    };
+    if c.validate().is_err() {
+        return;
+    }
+    let p = &c.preprocessing;
+    assert!((64..=config::MAX_IMAGE_SIZE).contains(&p.image_size) && p.image_size % 32 == 0);
+    assert!((1..=config::MAX_WORDS).contains(&p.max_words));
+    assert!(p.mean.iter().all(|m| m.is_finite()));
+    assert!(p.std.iter().all(|s| s.is_finite() && *s > 0.0));
+    assert!(c.grid() >= 2);
+    assert!(c.threshold.is_finite() && c.dropout.is_finite());
+    // The largest tensors it sizes (the image, the words, a learned table, the widest
+    // convolutions' weights): each product exists and stays under 2^31 elements.
+    let mul = |dims: &[i64]| {
+        dims.iter()
+            .try_fold(1i64, |acc, &d| acc.checked_mul(d))
+            .filter(|&n| (1..1 << 31).contains(&n))
+    };
+    let table = match c.embedding {
+        Embedding::Learned { vocab_size } => mul(&[vocab_size, c.word_dim]),
+        Embedding::Glove => Some(1),
+    };
+    for (what, n) in [
+        ("image", mul(&[3, p.image_size, p.image_size])),
+        ("words", mul(&[p.max_words, c.word_dim])),
+        ("learned table", table),
+        ("feed-forward", mul(&[c.channels, c.ff_dim])),
+        ("ASPP", mul(&[c.aspp_channels, c.channels, 9])),
+        ("head", mul(&[c.head_widths[0], c.aspp_channels, 9])),
+    ] {
+        assert!(n.is_some(), "{what}: a validated config sizes an unbounded tensor");
+    }
+    let json = serde_json::to_string(&c).expect("a config serialises");
+    let back: ModelConfig = serde_json::from_str(&json).expect("its JSON reads back");
+    assert_eq!(back, c);
+    assert!(back.validate().is_ok());
+}
+
 /// GloVe: the first byte picks the form. Even: GloVe text lines, vectors of 1 to 4
 /// dimensions (the byte), kept for a few words, then the subset through its
 /// safetensors cache and back. Odd: the cache file itself.

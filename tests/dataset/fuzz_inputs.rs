@@ -12,7 +12,7 @@ mod targets;
 
 type Target = fn(&[u8]);
 
-const TARGETS: [(&str, Target); 11] = [
+const TARGETS: [(&str, Target); 12] = [
     ("event_line", targets::event_line),
     ("event_log", targets::event_log),
     ("samples_jsonl", targets::samples_jsonl),
@@ -23,6 +23,7 @@ const TARGETS: [(&str, Target); 11] = [
     ("rle", targets::rle),
     ("manifest", targets::manifest),
     ("model_header", targets::model_header),
+    ("model_config", targets::model_config),
     ("glove", targets::glove),
 ];
 
