@@ -114,7 +114,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         groups
     };
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
-    let consent = consent(a);
+    let consent = consent(a)?;
     let bar = progress_bar(
         a.json,
         samples.len(),
@@ -231,15 +231,15 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         }
     }
     if a.json {
-        println!("{json}");
+        outln!("{json}")?;
     } else {
-        print!("{markdown}");
+        out!("{markdown}")?;
         if let Some(dir) = &a.out {
-            println!(
+            outln!(
                 "Wrote {} and {}.",
                 dir.join("eval.json").display(),
                 dir.join("eval.md").display()
-            );
+            )?;
         }
     }
     Ok(())
@@ -337,6 +337,6 @@ fn plan_study(
 }
 
 /// The consent to load --model when it is a TorchScript module (said once, on stderr).
-fn consent(a: &Args) -> crate::model::torchscript::CodeConsent {
-    super::consent::for_model(&a.model, a.allow_torchscript, a.project.as_deref())
+fn consent(a: &Args) -> anyhow::Result<crate::model::torchscript::CodeConsent> {
+    super::consent::for_model(&a.model, a.allow_torchscript)
 }

@@ -1,11 +1,12 @@
 //! `regseg history`: every event about one sample, in the total order.
 
+use std::collections::HashMap;
 use std::path::PathBuf;
 
 use anyhow::anyhow;
 
 use crate::core::project::Project;
-use crate::core::workflow::{EventKind, Verdict, Workflow};
+use crate::core::workflow::{EventKind, Revision, Verdict, Workflow};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -28,11 +29,23 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         .filter(|e| e.kind.sample() == Some(a.sample.as_str()))
         .collect();
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&events)?);
+        outln!("{}", serde_json::to_string_pretty(&events)?)?;
         return Ok(());
     }
     let state = wf.state().state_of(&a.sample);
-    println!("{}: {} — {}", sample.token, state.id(), sample.command);
+    outln!("{}: {} — {}", sample.token, state.id(), sample.command)?;
+    // Votes cast on a revision that lost a race (merged copies): vote event -> that
+    // revision, so they read as votes on it, not on the counted revision of that number.
+    let on_conflict: HashMap<&str, &Revision> = wf
+        .state()
+        .sample(&a.sample)
+        .map(|flow| {
+            flow.conflicts
+                .iter()
+                .flat_map(|c| c.late_votes.iter().map(move |v| (v.event.as_str(), c)))
+                .collect()
+        })
+        .unwrap_or_default();
     for e in events {
         let what = match &e.kind {
             EventKind::Submit {
@@ -57,18 +70,29 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 pins,
                 scribbles,
                 ..
-            } => match verdict {
-                Verdict::Accept => format!("accepted revision {revision}"),
-                Verdict::SendBack if scribbles.is_empty() => format!(
-                    "sent back revision {revision}: {comment} ({})",
-                    counted(pins.len(), "pin")
-                ),
-                Verdict::SendBack => format!(
-                    "sent back revision {revision}: {comment} ({}, {})",
-                    counted(pins.len(), "pin"),
-                    counted(scribbles.len(), "scribble")
-                ),
-            },
+            } => {
+                let judged = match on_conflict.get(e.id().as_str()) {
+                    Some(c) => format!(
+                        "the other revision {revision} ({}'s, mask {}, which lost the race; \
+                         not counted for the revision in review)",
+                        c.author,
+                        c.mask.get(..12).unwrap_or(&c.mask)
+                    ),
+                    None => format!("revision {revision}"),
+                };
+                match verdict {
+                    Verdict::Accept => format!("accepted {judged}"),
+                    Verdict::SendBack if scribbles.is_empty() => format!(
+                        "sent back {judged}: {comment} ({})",
+                        counted(pins.len(), "pin")
+                    ),
+                    Verdict::SendBack => format!(
+                        "sent back {judged}: {comment} ({}, {})",
+                        counted(pins.len(), "pin"),
+                        counted(scribbles.len(), "scribble")
+                    ),
+                }
+            }
             EventKind::Category {
                 category, previous, ..
             } => format!("category {previous} -> {category}"),
@@ -85,22 +109,22 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             .find(|i| i.event == e.id())
             .map(|i| format!("  [not counted: {}]", i.reason))
             .unwrap_or_default();
-        println!("  {}  {:<12} {what}{refused}", e.time, e.user);
+        outln!("  {}  {:<12} {what}{refused}", e.time, e.user)?;
     }
     if let Some(flow) = wf.state().sample(&a.sample) {
         for c in &flow.conflicts {
             // Named by its mask: two copies of a log can both have an `ann#8`.
-            println!(
+            outln!(
                 "  conflict: revision {} by {} (mask {}, event {}) lost the race and is kept (adopt it: regseg submit --adopt {})",
                 c.number, c.author, c.mask, c.event, c.mask
-            );
+            )?;
         }
         for rev in &flow.revisions {
             for v in &rev.late_votes {
-                println!(
+                outln!(
                     "  late vote on revision {} by {} (not counted)",
                     rev.number, v.user
-                );
+                )?;
             }
             for v in &rev.other_mask_votes {
                 let at = v
@@ -110,18 +134,18 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     .and_then(|(u, s)| wf.line_of(u, s.parse().ok()?))
                     .map(|(f, l)| format!(" at {}: line {l}", f.display()))
                     .unwrap_or_default();
-                println!(
+                outln!(
                     "  conflict: {} voted on revision {} with mask {}, but the counted revision {} is mask {} (not counted{at})",
                     v.vote.user, rev.number, v.mask, rev.number, rev.mask
-                );
+                )?;
             }
         }
     }
     if let Some(hint) = wf.integrity_hint() {
-        println!("warning: {hint}");
+        outln!("warning: {hint}")?;
     }
     if let Some(note) = wf.signing_note() {
-        println!("note: {note}");
+        outln!("note: {note}")?;
     }
     Ok(())
 }

@@ -126,7 +126,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     };
     let model_path = choice.path.clone();
     let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
-    let consent = super::consent::for_model(&model_path, a.allow_torchscript, Some(project.root()));
+    let consent = super::consent::for_model(&model_path, a.allow_torchscript)?;
     let mut pre = Preannotator::open(&model_path, device, &consent)
         .with_context(|| format!("loading the model {}", model_path.display()))?;
     if let Some(want) = &choice.sha256
@@ -139,7 +139,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             pre.digest()
         );
     }
-    let cache = ProposalCache::new(&data_home().join("proposals"), pre.digest());
+    let cache = ProposalCache::new(&data_home()?.join("proposals"), pre.digest());
     let started = Instant::now();
     let mut report = Report {
         model: model_path.display().to_string(),
@@ -205,9 +205,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     }
     report.seconds = started.elapsed().as_secs_f64();
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?)?;
     } else {
-        println!(
+        outln!(
             "{} samples: {} computed ({} on cached image features), {} already cached, {} failed, in {:.1} s\nproposals in {}",
             report.samples,
             report.computed,
@@ -216,10 +216,17 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             report.failed.len(),
             report.seconds,
             report.cache.display()
-        );
+        )?;
         for f in &report.failed {
-            println!("failed: {f}");
+            outln!("failed: {f}")?;
         }
+    }
+    if report.samples > 0 && report.failed.len() == report.samples {
+        bail!(
+            "all {} samples failed; the first: {}",
+            report.samples,
+            report.failed[0]
+        );
     }
     Ok(())
 }

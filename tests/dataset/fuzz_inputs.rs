@@ -24,6 +24,7 @@ const TARGETS: [(&str, Target); 12] = [
     ("rle", targets::rle),
     ("manifest", targets::manifest),
     ("model_header", targets::model_header),
+    ("model_config", targets::model_config),
     ("glove", targets::glove),
 ];
 

@@ -71,7 +71,7 @@ impl Workflow {
     /// Opens the project's workflow. With a user, takes that user's log lock; if another
     /// process holds it, the workflow opens read-only ([`Workflow::read_only`] says why).
     pub fn open(project: &Project, user: Option<&str>) -> Result<Workflow, WorkflowError> {
-        Workflow::open_with_keys(project, user, KeyStore::default_location())
+        Workflow::open_with_keys(project, user, KeyStore::default_location()?)
     }
 
     /// [`open`](Self::open), with the user's secret keys in `keys` (tests, several
@@ -740,6 +740,11 @@ impl Workflow {
         if let Some(why) = self.read_only() {
             return Err(why);
         }
+        // A user who cannot sign here (a revoked key, a secret this machine lacks) is
+        // refused before the mask is stored: no unused mask is left behind.
+        self.refresh()?;
+        let user = self.user.clone().ok_or(WorkflowError::NoUser)?;
+        self.ensure_signer(&user)?;
         let hash = self
             .masks
             .put(mask)
