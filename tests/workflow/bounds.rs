@@ -214,3 +214,23 @@ fn pins_and_scribble_points_are_capped_on_write_and_on_read() {
     );
     assert_eq!(reader.state().sample("s2").expect("s2").comments.len(), 0);
 }
+
+#[test]
+fn a_terabyte_quarantine_file_is_neither_read_nor_grown() {
+    let team = Team::new();
+    work(&team);
+    let log = team.log("ann");
+    let q = quarantine_path(&log);
+    fs::File::create(&q)
+        .expect("quarantine")
+        .set_len(1 << 40)
+        .expect("a terabyte hole");
+    let mut f = OpenOptions::new().append(true).open(&log).expect("log");
+    f.write_all(b"{not an event}\n").expect("bad line");
+    drop(f);
+    ok(&submit(&team, "s5"));
+    assert_eq!(len(&q), 1 << 40, "nothing added");
+    let v = regseg_bounded(&team, &["verify", team.root.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&v.stdout);
+    assert!(text.contains("not read, and nothing more is copied"), "{text}");
+}

@@ -109,7 +109,11 @@ impl<R: BufRead> CappedLines<R> {
 mod tests {
     use super::*;
 
-    fn all(bytes: &[u8], cap: usize) -> Vec<(Result<Vec<u8>, (u64, [u8; 32])>, bool)> {
+    /// A held line's bytes, or an over-long line's length and hash; and whether it ended
+    /// in a newline.
+    type Read = (Result<Vec<u8>, (u64, [u8; 32])>, bool);
+
+    fn all(bytes: &[u8], cap: usize) -> Vec<Read> {
         let mut r = CappedLines::new(io::BufReader::with_capacity(4, bytes), cap);
         let mut out = Vec::new();
         while let Some((p, complete)) = r.next_line().unwrap() {

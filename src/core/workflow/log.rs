@@ -38,6 +38,10 @@ pub const CLOCK_SLACK: u64 = 1_000_000;
 /// refuses a line beyond it, so such a line never becomes the clock a writer must pass.
 pub const MAX_CLOCK: u64 = 1 << 53;
 
+/// The largest quarantine file regseg reads or adds to (64 MiB): copies of bad lines are
+/// for people to look at, and past this there is nothing more to learn from them.
+pub const MAX_QUARANTINE: u64 = 64 << 20;
+
 /// The most problems one read of one log lists line by line; the rest are counted in one
 /// more problem, so a file of junk lines cannot make the list outgrow the file.
 pub const MAX_PROBLEMS: usize = 10_000;
@@ -361,6 +365,8 @@ struct Quarantine {
     file: Option<File>,
     /// The file's length before this copy, `None` if this copy made it.
     was: Option<u64>,
+    /// Past [`MAX_QUARANTINE`]: not read, nothing added.
+    full: bool,
 }
 
 impl Quarantine {
@@ -372,9 +378,13 @@ impl Quarantine {
         };
         let mut has = HashSet::new();
         let mut was = None;
+        let mut full = false;
         if confine::regular_or_absent(&path).map_err(unsafe_file)? {
             let f = File::open(&path).map_err(|e| WorkflowError::io(&path, e))?;
-            was = Some(f.metadata().map_err(|e| WorkflowError::io(&path, e))?.len());
+            let len = f.metadata().map_err(|e| WorkflowError::io(&path, e))?.len();
+            was = Some(len);
+            full = len > MAX_QUARANTINE;
+            let f = std::io::Read::take(f, if full { 0 } else { MAX_QUARANTINE });
             let mut lines = CappedLines::new(BufReader::new(f), MAX_LINE);
             while let Some((piece, _)) =
                 lines.next_line().map_err(|e| WorkflowError::io(&path, e))?
@@ -389,12 +399,13 @@ impl Quarantine {
             has,
             file: None,
             was,
+            full,
         })
     }
 
-    /// Adds `line` unless it is there already.
+    /// Adds `line` unless it is there already (or the file is past [`MAX_QUARANTINE`]).
     fn add(&mut self, line: &[u8]) -> Result<(), WorkflowError> {
-        if !self.has.insert(Sha256::digest(line).into()) {
+        if self.full || !self.has.insert(Sha256::digest(line).into()) {
             return Ok(());
         }
         if self.file.is_none() {

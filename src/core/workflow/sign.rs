@@ -326,11 +326,41 @@ mod tests {
     }
 
     #[test]
+    fn a_signature_with_a_non_canonical_scalar_is_refused() {
+        // The group order L, little-endian: S + L is the same scalar, another encoding.
+        const L: [u8; 32] = [
+            0xed, 0xd3, 0xf5, 0x5c, 0x1a, 0x63, 0x12, 0x58, 0xd6, 0x9c, 0xf7, 0xa2, 0xde, 0xf9,
+            0xde, 0x14, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x10,
+        ];
+        let project = [9; 32];
+        let (_, sig) = sign_line(&key(4), &project, br#"{"v":1}"#);
+        let public = key(4).verifying_key().to_bytes();
+        verify(&project, &sig, &public).unwrap();
+        let SigField::Signed(bytes) = &sig.sig else {
+            panic!("signed")
+        };
+        let mut wide = **bytes;
+        let mut carry = 0u16;
+        for (b, l) in wide[32..].iter_mut().zip(L) {
+            let t = u16::from(*b) + u16::from(l) + carry;
+            *b = t as u8;
+            carry = t >> 8;
+        }
+        let other = LineSig {
+            digest: sig.digest,
+            sig: SigField::Signed(Box::new(wide)),
+        };
+        assert!(verify(&project, &other, &public).is_err());
+    }
+
+    #[test]
     fn keys_parse_from_hex_and_bad_ones_are_named() {
         let k = key(3).verifying_key();
         assert_eq!(parse_key(&key_hex(&k)).unwrap(), k.to_bytes());
         assert!(parse_key("zz").unwrap_err().contains("not hex"));
         assert!(parse_key("abcd").unwrap_err().contains("2 bytes"));
+        let identity = format!("01{}", "0".repeat(62));
+        assert!(parse_key(&identity).unwrap_err().contains("weak"));
         assert_eq!(fingerprint(&k.to_bytes()).len(), 16);
     }
 }

@@ -15,7 +15,9 @@ use crate::core::project::Project;
 
 use super::capped_lines::{CappedLines, MAX_LINE, Piece};
 use super::event::{EVENT_VERSION, Event, EventKind, GENESIS};
-use super::log::{CLOCK_SLACK, LogCursor, counts_in_log, log_user, quarantine_path};
+use super::log::{
+    CLOCK_SLACK, LogCursor, MAX_QUARANTINE, counts_in_log, log_user, quarantine_path,
+};
 use super::sign;
 use super::state::Refusal;
 use super::store::Workflow;
@@ -150,8 +152,16 @@ pub fn verify(project: &Project) -> VerifyReport {
         // The quarantined lines by hash (a quarantine file is never held whole).
         let mut quarantined: HashSet<[u8; 32]> = HashSet::new();
         match confine::regular_or_absent(&qpath) {
+            Ok(true) if fs::metadata(&qpath).is_ok_and(|m| m.len() > MAX_QUARANTINE) => {
+                report.warnings.push(finding(
+                    &qpath,
+                    None,
+                    format!("larger than {MAX_QUARANTINE} bytes: not read, and nothing more is copied into it"),
+                ));
+            }
             Ok(true) => {
                 if let Ok(f) = fs::File::open(&qpath) {
+                    let f = f.take(MAX_QUARANTINE);
                     let mut lines = CappedLines::new(BufReader::new(f), MAX_LINE);
                     while let Ok(Some((piece, _))) = lines.next_line() {
                         if let Piece::Line(l) = piece
