@@ -353,7 +353,10 @@ pub fn model_config(data: &[u8]) {
         ("ASPP", mul(&[c.aspp_channels, c.channels, 9])),
         ("head", mul(&[c.head_widths[0], c.aspp_channels, 9])),
     ] {
-        assert!(n.is_some(), "{what}: a validated config sizes an unbounded tensor");
+        assert!(
+            n.is_some(),
+            "{what}: a validated config sizes an unbounded tensor"
+        );
     }
     let json = serde_json::to_string(&c).expect("a config serialises");
     let back: ModelConfig = serde_json::from_str(&json).expect("its JSON reads back");

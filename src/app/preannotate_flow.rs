@@ -166,7 +166,11 @@ impl PreannotateFlow {
             p.cancel();
         }
         // A module waiting for a yes got a no: the next request asks again.
-        if self.proposals.as_ref().is_some_and(|p| p.needs_yes.is_some()) {
+        if self
+            .proposals
+            .as_ref()
+            .is_some_and(|p| p.needs_yes.is_some())
+        {
             self.proposals = None;
         }
         self.active = false;
@@ -267,7 +271,10 @@ impl PreannotateFlow {
             .and_then(|p| Some((p.needs_yes.clone()?, p.model_path().clone())))
         {
             ui.horizontal_wrapped(|ui| {
-                ui.colored_label(egui::Color32::from_rgb(255, 190, 80), format!("{why}. Load it?"));
+                ui.colored_label(
+                    egui::Color32::from_rgb(255, 190, 80),
+                    format!("{why}. Load it?"),
+                );
                 if ui
                     .button("Load and run it")
                     .on_hover_text("only for a module you trust: it runs with your rights")

@@ -116,14 +116,19 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             // Named by its mask: two copies of a log can both have an `ann#8`.
             outln!(
                 "  conflict: revision {} by {} (mask {}, event {}) lost the race and is kept (adopt it: regseg submit --adopt {})",
-                c.number, c.author, c.mask, c.event, c.mask
+                c.number,
+                c.author,
+                c.mask,
+                c.event,
+                c.mask
             )?;
         }
         for rev in &flow.revisions {
             for v in &rev.late_votes {
                 outln!(
                     "  late vote on revision {} by {} (not counted)",
-                    rev.number, v.user
+                    rev.number,
+                    v.user
                 )?;
             }
             for v in &rev.other_mask_votes {
@@ -136,7 +141,11 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     .unwrap_or_default();
                 outln!(
                     "  conflict: {} voted on revision {} with mask {}, but the counted revision {} is mask {} (not counted{at})",
-                    v.vote.user, rev.number, v.mask, rev.number, rev.mask
+                    v.vote.user,
+                    rev.number,
+                    v.mask,
+                    rev.number,
+                    rev.mask
                 )?;
             }
         }

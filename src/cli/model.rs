@@ -251,7 +251,10 @@ fn info(a: &InfoArgs) -> anyhow::Result<()> {
     )?;
     outln!(
         "{:<22} {:>14} {:>14} {:>10}",
-        "module", "trainable", "frozen", "buffers"
+        "module",
+        "trainable",
+        "frozen",
+        "buffers"
     )?;
     for m in &modules {
         outln!(
@@ -277,7 +280,9 @@ fn info(a: &InfoArgs) -> anyhow::Result<()> {
     if let Some(p) = provenance {
         outln!(
             "provenance: {} by {} at {}",
-            p.source, p.created_by, p.created_at
+            p.source,
+            p.created_by,
+            p.created_at
         )?;
         for d in &p.details {
             outln!("  {d}")?;

@@ -122,12 +122,20 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             outln!("actions to IoU 0.9 with {target}:")?;
             outln!(
                 "{:<18} {:>8} {:>8} {:>10} {:>10}",
-                "tool", "median", "mean", "reached %", "<= 3 %"
+                "tool",
+                "median",
+                "mean",
+                "reached %",
+                "<= 3 %"
             )?;
             for r in rows {
                 outln!(
                     "{:<18} {:>8.1} {:>8.2} {:>10.1} {:>10.1}",
-                    r.tool, r.median_actions, r.mean_actions, r.reached_pct, r.within_three_pct
+                    r.tool,
+                    r.median_actions,
+                    r.mean_actions,
+                    r.reached_pct,
+                    r.within_three_pct
                 )?;
             }
         }
@@ -183,7 +191,9 @@ fn run_demo(args: &Args, dir: &std::path::Path, start: Instant) -> anyhow::Resul
     let team = &summary.team;
     outln!(
         "demo team: {} events, {} category overrides, {} reopened",
-        team.events, team.category_overrides, team.reopened
+        team.events,
+        team.category_overrides,
+        team.reopened
     )?;
     for (state, n) in &team.states {
         outln!("  {:<16} {n}", state.id())?;

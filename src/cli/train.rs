@@ -10,6 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, bail};
 use serde::Serialize;
 
+use super::output::OutputError;
 use crate::core::sample::Split;
 use crate::model::config::{Embedding, ModelConfig};
 use crate::model::import_reference;
@@ -22,7 +23,6 @@ use crate::model::train::{
     TrainOutcome,
 };
 use crate::model::vocab::Vocabulary;
-use super::output::OutputError;
 
 #[derive(clap::Args, Debug, Default)]
 pub struct Args {
@@ -359,107 +359,107 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             return;
         }
         let mut print = || -> Result<(), OutputError> {
-        match e {
-            TrainEvent::Started {
-                epoch,
-                batch,
-                epochs,
-                batches,
-                train,
-                val,
-                trainable,
-            } => {
-                if *epoch > *epochs {
+            match e {
+                TrainEvent::Started {
+                    epoch,
+                    batch,
+                    epochs,
+                    batches,
+                    train,
+                    val,
+                    trainable,
+                } => {
+                    if *epoch > *epochs {
+                        outln!(
+                            "{} has finished its {epochs} epoch(s); give a larger --epochs to go on",
+                            a.out.display()
+                        )?;
+                        return Ok(());
+                    }
                     outln!(
-                        "{} has finished its {epochs} epoch(s); give a larger --epochs to go on",
-                        a.out.display()
-                    )?;
-                    return Ok(());
-                }
-                outln!(
-                    "training {} ({train} training, {val} validation samples; {batches} batches \
+                        "training {} ({train} training, {val} validation samples; {batches} batches \
                      of {} an epoch; {trainable} trainable parameters) on {device:?}; epoch \
                      {epoch}/{epochs}{}",
-                    a.out.display(),
-                    options.batch,
-                    if *batch > 0 {
-                        format!(", from batch {}", batch + 1)
-                    } else {
-                        String::new()
-                    }
-                )?;
-            }
-            TrainEvent::EpochStarted {
-                epoch,
-                batches,
-                first_batch,
-            } => {
-                let b = indicatif::ProgressBar::new(*batches as u64);
-                b.set_style(
+                        a.out.display(),
+                        options.batch,
+                        if *batch > 0 {
+                            format!(", from batch {}", batch + 1)
+                        } else {
+                            String::new()
+                        }
+                    )?;
+                }
+                TrainEvent::EpochStarted {
+                    epoch,
+                    batches,
+                    first_batch,
+                } => {
+                    let b = indicatif::ProgressBar::new(*batches as u64);
+                    b.set_style(
                     indicatif::ProgressStyle::with_template(
                         "{prefix} [{bar:30}] {pos}/{len} batches · {msg} · {elapsed} · ETA {eta}",
                     )
                     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
                     .progress_chars("=> "),
                 );
-                b.set_prefix(format!("epoch {epoch}/{epochs}"));
-                b.set_position(*first_batch as u64);
-                b.reset_eta();
-                loss_sum = 0.0;
-                loss_n = 0;
-                bar = Some(b);
-            }
-            TrainEvent::Batch {
-                batch, loss, lr, ..
-            } => {
-                loss_sum += loss;
-                loss_n += 1;
-                if let Some(b) = &bar {
-                    b.set_position(*batch as u64);
-                    b.set_message(format!(
-                        "loss {loss:.4} (mean {:.4}) · lr {lr:.2e}",
-                        loss_sum / loss_n as f64
-                    ));
+                    b.set_prefix(format!("epoch {epoch}/{epochs}"));
+                    b.set_position(*first_batch as u64);
+                    b.reset_eta();
+                    loss_sum = 0.0;
+                    loss_n = 0;
+                    bar = Some(b);
                 }
-            }
-            TrainEvent::Validating { samples, .. } => {
-                if let Some(b) = &bar {
-                    b.set_message(format!("validating on {samples} samples"));
+                TrainEvent::Batch {
+                    batch, loss, lr, ..
+                } => {
+                    loss_sum += loss;
+                    loss_n += 1;
+                    if let Some(b) = &bar {
+                        b.set_position(*batch as u64);
+                        b.set_message(format!(
+                            "loss {loss:.4} (mean {:.4}) · lr {lr:.2e}",
+                            loss_sum / loss_n as f64
+                        ));
+                    }
                 }
-            }
-            TrainEvent::Epoch(r) => {
-                if let Some(b) = bar.take() {
-                    b.finish_and_clear();
+                TrainEvent::Validating { samples, .. } => {
+                    if let Some(b) = &bar {
+                        b.set_message(format!("validating on {samples} samples"));
+                    }
                 }
-                print_epoch(r, epochs)?;
-            }
-            TrainEvent::Features {
-                hits,
-                misses,
-                bytes,
-            } => {
-                outln!(
-                    "  backbone: {misses} image(s) computed, {hits} from the feature cache ({:.0} MiB held)",
-                    *bytes as f64 / (1 << 20) as f64
-                )?;
-            }
-            TrainEvent::Interrupted {
-                epoch,
-                batch,
-                checkpoint,
-            } => {
-                if let Some(b) = bar.take() {
-                    b.finish_and_clear();
+                TrainEvent::Epoch(r) => {
+                    if let Some(b) = bar.take() {
+                        b.finish_and_clear();
+                    }
+                    print_epoch(r, epochs)?;
                 }
-                outln!(
-                    "interrupted at epoch {epoch}, batch {batch}: checkpoint {}; continue with \
+                TrainEvent::Features {
+                    hits,
+                    misses,
+                    bytes,
+                } => {
+                    outln!(
+                        "  backbone: {misses} image(s) computed, {hits} from the feature cache ({:.0} MiB held)",
+                        *bytes as f64 / (1 << 20) as f64
+                    )?;
+                }
+                TrainEvent::Interrupted {
+                    epoch,
+                    batch,
+                    checkpoint,
+                } => {
+                    if let Some(b) = bar.take() {
+                        b.finish_and_clear();
+                    }
+                    outln!(
+                        "interrupted at epoch {epoch}, batch {batch}: checkpoint {}; continue with \
                      `regseg train --out {} --resume`",
-                    checkpoint.display(),
-                    a.out.display()
-                )?;
+                        checkpoint.display(),
+                        a.out.display()
+                    )?;
+                }
             }
-        }
-        Ok(())
+            Ok(())
         };
         if let Err(err) = print() {
             out_err = Some(err);

@@ -111,7 +111,10 @@ fn data_home_from(
             })
         } else if !dir.is_absolute() {
             Err(DataHomeError {
-                why: format!("{name} is the relative path {:?}", dir.display().to_string()),
+                why: format!(
+                    "{name} is the relative path {:?}",
+                    dir.display().to_string()
+                ),
             })
         } else {
             Ok(dir)
@@ -203,11 +206,7 @@ mod tests {
                 .iter()
                 .map(|(k, v)| (k.to_string(), v.to_string()))
                 .collect();
-            data_home_from(move |name| {
-                vars.iter()
-                    .find(|(k, _)| k == name)
-                    .map(|(_, v)| v.into())
-            })
+            data_home_from(move |name| vars.iter().find(|(k, _)| k == name).map(|(_, v)| v.into()))
         };
         for vars in [
             &[("REGSEG_HOME", ""), ("HOME", "/home/u")][..],

@@ -47,9 +47,9 @@ impl TrustedCode {
 
     /// Remembers the user's yes to the module with this content, first seen at `path`.
     pub fn remember(&self, sha256: &str, path: &Path) -> io::Result<()> {
-        let record = self.record(sha256).ok_or_else(|| {
-            io::Error::new(io::ErrorKind::InvalidInput, "not a SHA-256 in hex")
-        })?;
+        let record = self
+            .record(sha256)
+            .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "not a SHA-256 in hex"))?;
         std::fs::create_dir_all(&self.dir)?;
         write_atomic(&record, format!("{}\n", path.display()).as_bytes())
     }

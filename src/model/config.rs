@@ -297,7 +297,10 @@ impl ModelConfig {
         }
         if let Embedding::Learned { vocab_size } = self.embedding {
             if vocab_size < 2 {
-                return Err("embedding.vocab_size: a learned embedding needs at least <pad> and <unk>".into());
+                return Err(
+                    "embedding.vocab_size: a learned embedding needs at least <pad> and <unk>"
+                        .into(),
+                );
             }
             // word_dim is capped above, so this product does not overflow.
             if vocab_size > MAX_EMBEDDING_VALUES / self.word_dim {
@@ -351,7 +354,9 @@ impl Preprocessing {
         for c in 0..3 {
             let (mean, std) = (self.mean[c], self.std[c]);
             if !mean.is_finite() {
-                return Err(format!("preprocessing.mean[{c}] {mean} must be a finite number"));
+                return Err(format!(
+                    "preprocessing.mean[{c}] {mean} must be a finite number"
+                ));
             }
             if !(std.is_finite() && std >= 1e-6) {
                 return Err(format!(
@@ -399,11 +404,19 @@ mod tests {
     fn crafted_sizes_and_a_zero_std_are_refused_naming_the_field() {
         type Edit = fn(&mut ModelConfig);
         let cases: [(&str, Edit); 9] = [
-            ("preprocessing.max_words", |c| c.preprocessing.max_words = 1_000_000_000),
-            ("preprocessing.image_size", |c| c.preprocessing.image_size = 100_000),
+            ("preprocessing.max_words", |c| {
+                c.preprocessing.max_words = 1_000_000_000
+            }),
+            ("preprocessing.image_size", |c| {
+                c.preprocessing.image_size = 100_000
+            }),
             ("preprocessing.std[1]", |c| c.preprocessing.std[1] = 0.0),
-            ("preprocessing.std[0]", |c| c.preprocessing.std[0] = f32::NAN),
-            ("preprocessing.mean[2]", |c| c.preprocessing.mean[2] = f32::INFINITY),
+            ("preprocessing.std[0]", |c| {
+                c.preprocessing.std[0] = f32::NAN
+            }),
+            ("preprocessing.mean[2]", |c| {
+                c.preprocessing.mean[2] = f32::INFINITY
+            }),
             ("channels", |c| c.channels = 1 << 40),
             ("word_dim", |c| c.word_dim = i64::MAX),
             ("heads", |c| c.heads = 0),

@@ -68,9 +68,9 @@ pub fn open(
     consent: &super::torchscript::CodeConsent,
 ) -> anyhow::Result<Box<dyn Segmenter>> {
     if super::torchscript::is_torchscript(path) {
-        Ok(Box::new(super::torchscript::TorchScriptModel::load_consented(
-            path, device, consent,
-        )?))
+        Ok(Box::new(
+            super::torchscript::TorchScriptModel::load_consented(path, device, consent)?,
+        ))
     } else {
         let model = Model::load(path, device)?;
         model.net.fold_backbone_batchnorm();

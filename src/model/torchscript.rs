@@ -242,7 +242,9 @@ impl TorchScriptModel {
                 sidecar.format
             );
         }
-        sidecar.validate().map_err(|why| anyhow::anyhow!("{}: {why}", side.display()))?;
+        sidecar
+            .validate()
+            .map_err(|why| anyhow::anyhow!("{}: {why}", side.display()))?;
         let vocab = match &sidecar.vocabulary {
             Some(rel) => {
                 let p = side.parent().unwrap_or(Path::new(".")).join(rel);

@@ -220,7 +220,11 @@ fn a_torchscript_module_in_the_project_asks_once_before_it_runs() {
     step_until(&mut harness, "Load and run it");
     harness.get_by_label("Load and run it").click();
     step_until(&mut harness, "pre-annotation failed");
-    assert!(shows(&harness, "loading TorchScript"), "it was loaded");
+    // Past the consent: what fails now is the load itself (this module has no sidecar).
+    assert!(
+        shows(&harness, "the JSON beside a TorchScript module"),
+        "it was loaded"
+    );
     assert_eq!(std::fs::read_dir(&trusted).unwrap().count(), 1);
     drop(harness);
     // Remembered: another window loads the same bytes without asking.

@@ -43,7 +43,13 @@ fn huge_scene_counts_and_iterations_are_refused_at_once() {
     let t = Instant::now();
     let err = refused(
         t,
-        &regseg(&["synth", "--out", out.to_str().unwrap(), "--size", "100000x100000"]),
+        &regseg(&[
+            "synth",
+            "--out",
+            out.to_str().unwrap(),
+            "--size",
+            "100000x100000",
+        ]),
     );
     assert!(err.contains("out of range"), "{err}");
 
@@ -67,7 +73,10 @@ fn huge_scene_counts_and_iterations_are_refused_at_once() {
         t,
         &regseg(&["plan", d, "--index", "0", "--iterations", "1000000000000"]),
     );
-    assert!(err.contains("--iterations") && err.contains("50000"), "{err}");
+    assert!(
+        err.contains("--iterations") && err.contains("50000"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -537,7 +537,10 @@ fn torchscript_traced_with_tch_loads_and_predicts() {
     std::fs::create_dir_all(project.join("models")).unwrap();
     let own = project.join("models/toy.pt");
     let other = tch::CModule::create_by_tracing("Other", "forward", &inputs, &mut |x| {
-        vec![x[0].mean_dim([1i64].as_slice(), true, Kind::Float).sigmoid()]
+        vec![
+            x[0].mean_dim([1i64].as_slice(), true, Kind::Float)
+                .sigmoid(),
+        ]
     })
     .unwrap();
     other.save(&own).unwrap();
@@ -555,7 +558,9 @@ fn torchscript_traced_with_tch_loads_and_predicts() {
     ok(&predict_with(&own, true));
     ok(&predict_with(&own, false));
     assert_eq!(
-        std::fs::read_dir(home.join("trusted-code")).unwrap().count(),
+        std::fs::read_dir(home.join("trusted-code"))
+            .unwrap()
+            .count(),
         2,
         "one yes per content"
     );

@@ -165,6 +165,21 @@ fn preannotate_fills_the_cache_and_refuses_a_bad_model() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains(&format!("all {n} samples failed")), "{err}");
+    // A TorchScript module in the project's own models/ (the folder may be hostile) is
+    // not run without a yes to its content.
+    std::fs::create_dir_all(project.join("models")).unwrap();
+    std::fs::write(
+        project.join("models/preannotate.model"),
+        b"PK\x03\x04 a module nobody said yes to",
+    )
+    .unwrap();
+    let out = run(&home, &["preannotate", p]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("preannotate.model") && err.contains("you have not said yes to this content"),
+        "{err}"
+    );
 }
 
 /// The shipped model's PGM on the sample project's 44 accepted samples was 72.7 % (32 of

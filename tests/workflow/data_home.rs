@@ -67,12 +67,17 @@ fn no_usable_data_home_is_an_error_and_nothing_lands_in_the_current_folder() {
             );
             assert!(!err.contains("panicked"), "{err}");
             let left: Vec<_> = std::fs::read_dir(&cwd).unwrap().collect();
-            assert!(left.is_empty(), "{env:?} {args:?} wrote {left:?} into the current folder");
+            assert!(
+                left.is_empty(),
+                "{env:?} {args:?} wrote {left:?} into the current folder"
+            );
         }
     }
     assert!(
         !root.join("events/ann.jsonl").exists()
-            || std::fs::read(root.join("events/ann.jsonl")).unwrap().is_empty(),
+            || std::fs::read(root.join("events/ann.jsonl"))
+                .unwrap()
+                .is_empty(),
         "nothing was submitted"
     );
 }

@@ -46,7 +46,10 @@ fn a_full_stdout_is_exit_2_and_says_whether_the_event_was_written() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
-        assert!(err.contains("could not be written to stdout"), "{args:?}: {err}");
+        assert!(
+            err.contains("could not be written to stdout"),
+            "{args:?}: {err}"
+        );
     }
     let out = into_full_disk(
         &home,

@@ -355,7 +355,11 @@ fn votes_on_a_revision_that_loses_a_race_do_not_count_for_the_winner() {
     );
     assert_eq!(wf.state().state_of("s3"), SampleState::InReview);
     // History says which revision those votes were on: ann's, not the counted bob's.
-    let out = common::ok(&common::regseg(&["history", root_a.to_str().unwrap(), "s3"]));
+    let out = common::ok(&common::regseg(&[
+        "history",
+        root_a.to_str().unwrap(),
+        "s3",
+    ]));
     for r in ["rev1", "rev2"] {
         let line = out
             .lines()

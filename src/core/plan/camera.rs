@@ -52,7 +52,9 @@ impl PlanCamera {
         let positive = [("fx", self.fx), ("fy", self.fy)];
         for (field, v) in positive {
             if !(v.is_finite() && v >= 1.0) {
-                return Err(format!("{field} {v} must be a focal length of at least 1 pixel"));
+                return Err(format!(
+                    "{field} {v} must be a focal length of at least 1 pixel"
+                ));
             }
         }
         for (field, v) in [("cx", self.cx), ("cy", self.cy)] {
@@ -72,7 +74,10 @@ impl PlanCamera {
             }
         }
         if self.width == 0 || self.height == 0 {
-            return Err(format!("image size {}x{} is empty", self.width, self.height));
+            return Err(format!(
+                "image size {}x{} is empty",
+                self.width, self.height
+            ));
         }
         Ok(())
     }

@@ -259,6 +259,9 @@ mod tests {
         )
         .unwrap();
         let err = store.keys("ann").unwrap_err().to_string();
-        assert!(err.contains("0000-junk.key") && err.contains("64 hex"), "{err}");
+        assert!(
+            err.contains("0000-junk.key") && err.contains("64 hex"),
+            "{err}"
+        );
     }
 }
