@@ -56,7 +56,7 @@ fn demo(c: &mut Criterion) {
         .unwrap()
         .save(&path)
         .unwrap();
-    let mut pre = Preannotator::open(&path, Device::Cpu, &CodeConsent::Granted).unwrap();
+    let mut pre = Preannotator::open(&path, Device::Cpu, &CodeConsent::GRANTED).unwrap();
     let img = scene();
     group.bench_function("demo_224_cold", |b| {
         b.iter(|| {

@@ -17,7 +17,7 @@ fn edit_config(path: &Path, edit: impl Fn(&mut serde_json::Value)) {
     *meta = config.to_string().into();
     let mut json = serde_json::to_vec(&header).unwrap();
     // safetensors pads the header to 8 bytes with spaces.
-    while json.len() % 8 != 0 {
+    while !json.len().is_multiple_of(8) {
         json.push(b' ');
     }
     let mut out = (json.len() as u64).to_le_bytes().to_vec();
