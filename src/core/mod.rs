@@ -4,6 +4,7 @@
 
 pub mod atomic_file;
 pub mod category;
+pub mod click_region;
 pub mod confine;
 pub mod drafts;
 pub mod export;
@@ -31,6 +32,7 @@ pub mod sample;
 pub mod sample_project;
 pub mod sample_state;
 pub mod scripted_annotator;
+pub mod scripted_clicker;
 pub mod stats_report;
 pub mod status;
 pub mod superpixels;

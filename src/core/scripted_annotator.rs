@@ -238,7 +238,7 @@ const NOTHING: PixelRect = PixelRect {
 };
 
 /// The region's pixel farthest from its edge: where a person clicks a fill.
-fn innermost(r: &Region) -> (u32, u32) {
+pub(crate) fn innermost(r: &Region) -> (u32, u32) {
     let d = distances(r);
     let w = r.rect.width() as usize;
     let i = d
@@ -261,7 +261,7 @@ fn grow(rect: PixelRect, by: f32, m: &Mask) -> PixelRect {
 }
 
 /// IoU counted inside `rect` (1 when both are empty there).
-fn iou_in(a: &Mask, b: &Mask, rect: PixelRect) -> f64 {
+pub(crate) fn iou_in(a: &Mask, b: &Mask, rect: PixelRect) -> f64 {
     let (mut inter, mut union) = (0u64, 0u64);
     for y in rect.y0..rect.y1 {
         let (ra, rb) = (a.row(y), b.row(y));
@@ -280,16 +280,16 @@ fn iou_in(a: &Mask, b: &Mask, rect: PixelRect) -> f64 {
 
 /// One region of disagreement: its pixels (inside `rect`, row-major, 1 = in the region)
 /// and whether the ground truth has it (a miss to paint) or not (to erase).
-struct Region {
-    rect: PixelRect,
-    pixels: Vec<u8>,
-    paint: bool,
-    size: usize,
+pub(crate) struct Region {
+    pub(crate) rect: PixelRect,
+    pub(crate) pixels: Vec<u8>,
+    pub(crate) paint: bool,
+    pub(crate) size: usize,
 }
 
 /// The largest 4-connected region where `mask` and `gt` differ, within the box around
 /// both (only there can they differ).
-fn largest_error(mask: &Mask, gt: &Mask, rect: PixelRect) -> Option<Region> {
+pub(crate) fn largest_error(mask: &Mask, gt: &Mask, rect: PixelRect) -> Option<Region> {
     let w = mask.width() as usize;
     if rect.is_empty() {
         return None;
@@ -359,7 +359,7 @@ fn largest_error(mask: &Mask, gt: &Mask, rect: PixelRect) -> Option<Region> {
 }
 
 /// The box around a mask's foreground (empty for an empty mask).
-fn bounds(m: &Mask) -> PixelRect {
+pub(crate) fn bounds(m: &Mask) -> PixelRect {
     let (w, h) = (m.width(), m.height());
     let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
     for y in 0..h {
