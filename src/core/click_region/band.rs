@@ -162,5 +162,6 @@ fn pixel(t: &Terms<'_>, p: usize, buf: &mut Vec<f32>) -> f32 {
             f32::NAN
         }
     });
-    t.click_and_start(buf, s) + t.colour(ctx.lab[p]) + t.prior_term(prior) + t.box_term(x, y)
+    let (u, pull) = t.click_and_start(buf, s);
+    u + t.colour(ctx.lab[p], pull) + t.prior_term(prior) + t.box_term(x, y)
 }

@@ -109,14 +109,11 @@ pub(super) struct Terms<'a> {
     pub bbox: Option<PixelRect>,
     pub fg: Gmm,
     pub bg: Gmm,
-    /// Per edge, its geodesic length.
-    pub lengths: Vec<f32>,
 }
 
 /// One click as the terms see it.
 pub(super) struct Seed {
     pub click: Click,
-    pub node: u32,
     pub reach: f32,
     /// Geodesic distance from the click to each node's centroid, and the stretch of the
     /// path there (`geodesic::from_click`).
@@ -184,7 +181,6 @@ impl<'a> Terms<'a> {
                 let reach = (w.reach_factor * own).clamp(w.reach_min * h, w.reach_max * h);
                 Seed {
                     click: c,
-                    node: l,
                     reach: reach.max(1.0),
                     dist,
                     stretch,
@@ -207,13 +203,13 @@ impl<'a> Terms<'a> {
             bbox,
             fg: Gmm::default(),
             bg: Gmm::default(),
-            lengths,
         }
     }
 
     /// The clicks' and the start's log-odds where the clicks are `dist[k]` away (geodesic,
-    /// `seeds` order) and the start share is `s` (1: in the start mask).
-    pub fn click_and_start(&self, dist: &[f32], s: f32) -> f32 {
+    /// `seeds` order) and the start share is `s` (1: in the start mask); and the positive
+    /// clicks' pull there (0..1).
+    pub fn click_and_start(&self, dist: &[f32], s: f32) -> (f32, f32) {
         let w = &self.w;
         let (mut d_pos, mut d_neg) = (f32::INFINITY, f32::INFINITY);
         let (mut e_pos, mut e_neg) = (0f32, 0f32);
@@ -234,11 +230,15 @@ impl<'a> Terms<'a> {
         } else {
             w.click * (e_pos - e_neg)
         };
-        clicks + self.start_weight * (2.0 * s - 1.0) * (1.0 - near) - w.bias
+        (
+            clicks + self.start_weight * (2.0 * s - 1.0) * (1.0 - near) - w.bias,
+            e_pos,
+        )
     }
 
-    /// Colour's log-odds for a CIELAB colour (0 before the models exist).
-    pub fn colour(&self, lab: [f32; 3]) -> f32 {
+    /// Colour's log-odds for a CIELAB colour (0 before the models exist), where the
+    /// positive clicks pull by `pull`: colour only helps the region grow where they reach.
+    pub fn colour(&self, lab: [f32; 3], pull: f32) -> f32 {
         if self.fg.is_empty() || self.bg.is_empty() {
             return 0.0;
         }
@@ -251,7 +251,7 @@ impl<'a> Terms<'a> {
             // Where clicks of both kinds are, their distances place the cut on the surface.
             0.0
         } else {
-            self.w.colour_for * llr
+            self.w.colour_for * llr * pull
         }
     }
 
@@ -279,8 +279,8 @@ impl<'a> Terms<'a> {
         let c = self.ctx.centroid[i];
         buf.clear();
         buf.extend(self.seeds.iter().map(|s| s.dist[i]));
-        self.click_and_start(buf, self.start_share[i])
-            + self.colour(self.ctx.sp.mean_lab(i as u32))
+        let (u, pull) = self.click_and_start(buf, self.start_share[i]);
+        u + self.colour(self.ctx.sp.mean_lab(i as u32), pull)
             + self.prior_term(self.prior_mean[i])
             + self.box_term(c[0], c[1])
     }

@@ -213,3 +213,4 @@ fn random_clicks_keep_the_guarantees() {
     }
 }
 
+
