@@ -48,6 +48,9 @@ enum Command {
     Eval(cli::eval::Args),
     /// Plan a path for the car to a sample's region (plan.json, image and bird's-eye PNGs).
     Plan(cli::plan::Args),
+    /// The scripted clicker with the click tool on RNR samples, as JSON (for studies).
+    #[command(hide = true)]
+    Clicks(cli::clicks::Args),
 }
 
 fn long_version() -> String {
@@ -111,6 +114,7 @@ fn main() -> std::process::ExitCode {
         None => cli::gui::run(&cli::gui::Args::default()),
         Some(Command::Gui(a)) => cli::gui::run(a),
         Some(Command::Import(a)) => cli::import::run(a),
+        Some(Command::Clicks(a)) => cli::clicks::run(a),
         Some(Command::Status(a)) => cli::status::run(a),
         Some(Command::Synth(a)) => cli::synth::run(a),
         Some(Command::Submit(a)) => cli::submit::run(a),

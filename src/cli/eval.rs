@@ -54,7 +54,9 @@ pub struct Args {
     #[arg(long)]
     pub swap_commands: bool,
     /// Also run the scripted annotator (NoC@90): brush and eraser strokes on the largest
-    /// error until IoU >= 90 %, from an empty mask and from the model's proposal.
+    /// error until IoU >= 90 %, from an empty mask and from the model's proposal; and
+    /// each region tool the same way (brush, superpixel fill, the click tool with the
+    /// scripted clicker): `noc.tools` and NoC@90 per category.
     #[arg(long, conflicts_with = "swap_commands")]
     pub noc: bool,
     /// Also plan a path to each predicted map (Dubins RRT*, `regseg plan`'s defaults):

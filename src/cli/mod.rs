@@ -1,5 +1,6 @@
 //! One file per subcommand; each exposes an `Args` struct (clap) and `run`.
 
+pub mod clicks;
 mod consent;
 pub mod eval;
 pub mod export;

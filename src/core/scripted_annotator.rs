@@ -24,6 +24,8 @@ pub struct Script {
     pub max_strokes: u32,
     /// The largest brush, in pixels.
     pub max_radius: f32,
+    /// A lower IoU whose stroke count is noted on the way (0.85 for NoC@85).
+    pub milestone_iou: f64,
 }
 
 impl Default for Script {
@@ -32,6 +34,7 @@ impl Default for Script {
             target_iou: 0.9,
             max_strokes: 20,
             max_radius: 48.0,
+            milestone_iou: 0.85,
         }
     }
 }
@@ -45,6 +48,8 @@ pub struct Effort {
     /// The IoU reached (1 when mask and ground truth are both empty).
     pub iou: f64,
     pub reached: bool,
+    /// Strokes when the IoU first reached `Script::milestone_iou` (None: never).
+    pub at_milestone: Option<u32>,
 }
 
 /// IoU of two masks of one size (1 when both are empty).
@@ -99,9 +104,13 @@ pub fn correct_with(start: &Mask, gt: &Mask, script: &Script, primary: Primary<'
         painted: 0,
         iou: 1.0,
         reached: false,
+        at_milestone: None,
     };
     loop {
         effort.iou = iou_in(&mask, gt, rect);
+        if effort.iou >= script.milestone_iou && effort.at_milestone.is_none() {
+            effort.at_milestone = Some(effort.strokes);
+        }
         if effort.iou >= script.target_iou {
             effort.reached = true;
             return effort;

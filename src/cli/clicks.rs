@@ -1,0 +1,166 @@
+//! `regseg clicks` (hidden, for studies): the scripted clicker with the click tool on RNR
+//! samples from an empty mask, a fixed number of clicks each (not stopping at a target),
+//! printed as JSON: per sample the image and mask paths, every click, the IoU after each
+//! and the milliseconds each took. `benches/click_region_grabcut_bench.py` drives OpenCV's
+//! GrabCut with the same protocol on the same samples from this output.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::core::click_region::{self, ClickContext, Prompt, Weights};
+use crate::core::mask::Mask;
+use crate::core::sample::Split;
+use crate::core::scripted_annotator::iou;
+use crate::core::scripted_clicker::next_click;
+use crate::core::superpixels::{self, SlicParams};
+use crate::model::train::data::{DataSource, MaskSource};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// RNR-layout folders.
+    #[arg(long, num_args = 1.., required = true)]
+    pub rnr: Vec<PathBuf>,
+    /// val, test, regseg_test or train.
+    #[arg(long, default_value = "regseg_test")]
+    pub split: String,
+    /// At most N samples (the first N of the split, or every --every-th).
+    #[arg(long)]
+    pub max_samples: Option<usize>,
+    /// Take every K-th sample of the split.
+    #[arg(long, default_value_t = 1)]
+    pub every: usize,
+    /// Clicks per sample.
+    #[arg(long, default_value_t = 10)]
+    pub clicks: u32,
+    /// Samples at once (1: timings without contention).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// The engine's weights as JSON (fields of `click_region::Weights`; missing ones
+    /// keep their defaults).
+    #[arg(long)]
+    pub weights: Option<String>,
+}
+
+#[derive(Serialize)]
+struct ClickJson {
+    x: f32,
+    y: f32,
+    positive: bool,
+}
+
+#[derive(Serialize)]
+struct SampleJson {
+    token: String,
+    category: &'static str,
+    image: PathBuf,
+    mask: Option<PathBuf>,
+    width: u32,
+    height: u32,
+    /// Superpixels and the click context, once per image.
+    prepare_ms: f64,
+    clicks: Vec<ClickJson>,
+    /// IoU after 0, 1, ... clicks.
+    ious: Vec<f64>,
+    ms: Vec<f64>,
+}
+
+pub fn run(a: &Args) -> anyhow::Result<()> {
+    let split = Split::parse(&a.split).with_context(|| format!("--split {:?}", a.split))?;
+    anyhow::ensure!(a.every >= 1, "--every must be at least 1");
+    let weights: Weights = match &a.weights {
+        Some(j) => serde_json::from_str(j).with_context(|| format!("--weights {j}"))?,
+        None => Weights::default(),
+    };
+    let source = DataSource::Rnr { dirs: a.rnr.clone() };
+    let data = super::train::load_data(&source, true)?;
+    let samples: Vec<_> = data
+        .split(split, None)
+        .into_iter()
+        .step_by(a.every)
+        .take(a.max_samples.unwrap_or(usize::MAX))
+        .collect();
+    if samples.is_empty() {
+        bail!("{} has no {split} samples with a mask", source.describe());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads.max(1))
+        .build()
+        .context("starting the worker threads")?;
+    let out: Vec<SampleJson> = pool.install(|| {
+        samples
+            .par_iter()
+            .map(|s| -> anyhow::Result<SampleJson> {
+                let bytes = crate::core::confine::read_regular(&s.image)
+                    .with_context(|| format!("reading image {}", s.image.display()))?;
+                let img = image::load_from_memory(&bytes)
+                    .with_context(|| format!("decoding image {}", s.image.display()))?
+                    .to_rgb8();
+                let (w, h) = img.dimensions();
+                let gt = s.mask.load()?;
+                anyhow::ensure!(
+                    (gt.width(), gt.height()) == (w, h),
+                    "{}: the mask is {} x {}, the image {w} x {h}",
+                    s.token,
+                    gt.width(),
+                    gt.height()
+                );
+                let t0 = Instant::now();
+                let sp = superpixels::compute(img.as_raw(), w, h, SlicParams::default(), &AtomicBool::new(false))?;
+                let ctx = ClickContext::new(img.as_raw(), Arc::new(sp));
+                let prepare_ms = 1000.0 * t0.elapsed().as_secs_f64();
+                let start = Mask::new(w, h);
+                let mut mask = start.clone();
+                let mut prompt = Prompt::default();
+                let mut ious = vec![iou(&mask, &gt)];
+                let mut ms = Vec::new();
+                for _ in 0..a.clicks {
+                    let Some(c) = next_click(&mask, &gt) else {
+                        break;
+                    };
+                    prompt.clicks.push(c);
+                    let t = Instant::now();
+                    mask = click_region::segment_with(&ctx, &prompt, &start, None, &weights);
+                    ms.push(1000.0 * t.elapsed().as_secs_f64());
+                    ious.push(iou(&mask, &gt));
+                }
+                Ok(SampleJson {
+                    token: s.token.clone(),
+                    category: s.category.id(),
+                    image: s.image.clone(),
+                    mask: match &s.mask {
+                        MaskSource::File { path } => Some(path.clone()),
+                        _ => None,
+                    },
+                    width: w,
+                    height: h,
+                    prepare_ms,
+                    clicks: prompt
+                        .clicks
+                        .iter()
+                        .map(|c| ClickJson {
+                            x: c.x,
+                            y: c.y,
+                            positive: c.positive,
+                        })
+                        .collect(),
+                    ious,
+                    ms,
+                })
+            })
+            .collect::<anyhow::Result<Vec<_>>>()
+    })?;
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&serde_json::json!({
+            "weights": weights,
+            "samples": out,
+        }))?
+    );
+    Ok(())
+}
