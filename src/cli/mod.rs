@@ -3,6 +3,7 @@
 // First: its macros are used by every file after it.
 #[macro_use]
 pub mod output;
+pub mod clicks;
 mod consent;
 pub mod eval;
 pub mod export;

@@ -24,6 +24,8 @@ pub struct Script {
     pub max_strokes: u32,
     /// The largest brush, in pixels.
     pub max_radius: f32,
+    /// A lower IoU whose stroke count is noted on the way (0.85 for NoC@85).
+    pub milestone_iou: f64,
 }
 
 impl Default for Script {
@@ -32,6 +34,7 @@ impl Default for Script {
             target_iou: 0.9,
             max_strokes: 20,
             max_radius: 48.0,
+            milestone_iou: 0.85,
         }
     }
 }
@@ -45,6 +48,8 @@ pub struct Effort {
     /// The IoU reached (1 when mask and ground truth are both empty).
     pub iou: f64,
     pub reached: bool,
+    /// Strokes when the IoU first reached `Script::milestone_iou` (None: never).
+    pub at_milestone: Option<u32>,
 }
 
 /// IoU of two masks of one size (1 when both are empty).
@@ -99,9 +104,13 @@ pub fn correct_with(start: &Mask, gt: &Mask, script: &Script, primary: Primary<'
         painted: 0,
         iou: 1.0,
         reached: false,
+        at_milestone: None,
     };
     loop {
         effort.iou = iou_in(&mask, gt, rect);
+        if effort.iou >= script.milestone_iou && effort.at_milestone.is_none() {
+            effort.at_milestone = Some(effort.strokes);
+        }
         if effort.iou >= script.target_iou {
             effort.reached = true;
             return effort;
@@ -238,7 +247,7 @@ const NOTHING: PixelRect = PixelRect {
 };
 
 /// The region's pixel farthest from its edge: where a person clicks a fill.
-fn innermost(r: &Region) -> (u32, u32) {
+pub(crate) fn innermost(r: &Region) -> (u32, u32) {
     let d = distances(r);
     let w = r.rect.width() as usize;
     let i = d
@@ -261,7 +270,7 @@ fn grow(rect: PixelRect, by: f32, m: &Mask) -> PixelRect {
 }
 
 /// IoU counted inside `rect` (1 when both are empty there).
-fn iou_in(a: &Mask, b: &Mask, rect: PixelRect) -> f64 {
+pub(crate) fn iou_in(a: &Mask, b: &Mask, rect: PixelRect) -> f64 {
     let (mut inter, mut union) = (0u64, 0u64);
     for y in rect.y0..rect.y1 {
         let (ra, rb) = (a.row(y), b.row(y));
@@ -280,16 +289,16 @@ fn iou_in(a: &Mask, b: &Mask, rect: PixelRect) -> f64 {
 
 /// One region of disagreement: its pixels (inside `rect`, row-major, 1 = in the region)
 /// and whether the ground truth has it (a miss to paint) or not (to erase).
-struct Region {
-    rect: PixelRect,
-    pixels: Vec<u8>,
-    paint: bool,
-    size: usize,
+pub(crate) struct Region {
+    pub(crate) rect: PixelRect,
+    pub(crate) pixels: Vec<u8>,
+    pub(crate) paint: bool,
+    pub(crate) size: usize,
 }
 
 /// The largest 4-connected region where `mask` and `gt` differ, within the box around
 /// both (only there can they differ).
-fn largest_error(mask: &Mask, gt: &Mask, rect: PixelRect) -> Option<Region> {
+pub(crate) fn largest_error(mask: &Mask, gt: &Mask, rect: PixelRect) -> Option<Region> {
     let w = mask.width() as usize;
     if rect.is_empty() {
         return None;
@@ -359,7 +368,7 @@ fn largest_error(mask: &Mask, gt: &Mask, rect: PixelRect) -> Option<Region> {
 }
 
 /// The box around a mask's foreground (empty for an empty mask).
-fn bounds(m: &Mask) -> PixelRect {
+pub(crate) fn bounds(m: &Mask) -> PixelRect {
     let (w, h) = (m.width(), m.height());
     let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
     for y in 0..h {
