@@ -124,7 +124,7 @@ impl AnnotateFlow {
         };
         let mask = e.session.mask();
         let map = (mask.count_foreground() == 0)
-            .then(|| self.pre.ready_map(&sample.token))
+            .then(|| self.pre.ready_map(&sample.token).map(|m| &**m))
             .flatten();
         // The key changes with every edit, and with the threshold while a map is planned.
         let key = match map {
@@ -484,6 +484,7 @@ impl AnnotateFlow {
             };
             pre_action = self.pre.toolbar(ui, &sample.token, block.as_deref());
             self.view.heatmap = self.pre.heatmap_for(ui.ctx(), &sample.token);
+            self.view.prior = self.pre.ready_map(&sample.token).cloned();
             let category = ws
                 .workflow
                 .as_ref()

@@ -153,6 +153,9 @@ commands! {
     ColourFill = (Annotate, "colour fill: similar colour under a click", [press(Key::G)]),
     SuperpixelBrush = (Annotate, "superpixel brush: paint whole superpixels", [press(Key::S)]),
     SuperpixelFill = (Annotate, "superpixel fill: similar superpixels up to strong edges", [press(Key::W)]),
+    ClickRegion = (Annotate, "click tool: click the region, or drag a box", [press(Key::C)]),
+    NegativeClick = (Annotate, "click tool: not region (a click on a point removes it)", [Trigger::HoldModifier(Modifiers::SHIFT, "click"), Trigger::Gesture("Right-click")]),
+    EditPolygon = (Annotate, "lasso's last polygon: move, add, delete vertices", [Trigger::Gesture("Drag, click, right-click")]),
     ToggleSuperpixels = (Annotate, "show or hide the superpixel outlines", [press(Key::V)]),
     SmallerBrush = (Annotate, "brush size smaller", [press(Key::OpenBracket)]),
     LargerBrush = (Annotate, "brush size larger", [press(Key::CloseBracket)]),
@@ -336,6 +339,10 @@ mod tests {
         assert_eq!(Command::Pan.keys_text(false), "Middle drag / Space + drag");
         assert_eq!(Command::ZoomFit.keys_text(false), "0");
         assert_eq!(Command::EraseModifier.keys_text(false), "Alt + click");
+        assert_eq!(
+            Command::NegativeClick.keys_text(false),
+            "Shift + click / Right-click"
+        );
     }
 
     #[test]

@@ -357,6 +357,25 @@ impl RegsegApp {
         self.annotate.view.editing.as_ref()?.superpixels()
     }
 
+    /// The click tool's prompt on screen (the latest click, even while it is computed).
+    pub fn click_prompt(&self) -> Option<&crate::core::click_region::Prompt> {
+        let e = self.annotate.view.editing.as_ref()?;
+        e.click.shown(&e.session).map(|c| &c.prompt)
+    }
+
+    /// Whether the click tool can be used (its context is built) and has no click in flight.
+    pub fn click_idle(&self) -> bool {
+        self.annotate.view.editing.as_ref().is_some_and(|e| {
+            e.click.unavailable().is_none() && !e.click.status(&e.session).computing
+        })
+    }
+
+    /// The lasso's last polygon while it can be edited (image pixels).
+    pub fn editable_polygon(&self) -> Option<&[(f32, f32)]> {
+        let e = self.annotate.view.editing.as_ref()?;
+        e.session.editable_polygon().map(|p| p.points.as_slice())
+    }
+
     /// The sample whose mask is being edited (None while its image loads or failed).
     pub fn editing_token(&self) -> Option<&str> {
         self.annotate

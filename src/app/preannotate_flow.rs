@@ -143,7 +143,7 @@ impl PreannotateFlow {
     }
 
     /// The shown sample's ready map, if any.
-    pub(super) fn ready_map(&self, token: &str) -> Option<&ProbabilityMap> {
+    pub(super) fn ready_map(&self, token: &str) -> Option<&std::sync::Arc<ProbabilityMap>> {
         match self.proposal(token)? {
             Proposal::Ready { map, .. } => Some(map),
             _ => None,

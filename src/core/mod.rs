@@ -4,6 +4,7 @@
 
 pub mod atomic_file;
 pub mod category;
+pub mod click_region;
 pub mod confine;
 pub mod drafts;
 pub mod export;

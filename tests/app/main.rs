@@ -7,6 +7,7 @@ mod common;
 
 mod accessibility;
 mod annotate;
+mod click;
 mod drafts;
 mod first_run;
 mod model_tab;

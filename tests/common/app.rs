@@ -101,12 +101,13 @@ pub fn two_grey_samples(
     )
 }
 
-/// Steps until the shown sample's superpixels are computed (a worker thread), so what is
-/// drawn (the superpixel tools enabled) does not depend on how fast it was.
+/// Steps until the shown sample's superpixels are computed and the click tool's context
+/// built from them (worker threads), so what is drawn (the superpixel and click tools
+/// enabled) does not depend on how fast they were.
 pub fn wait_for_superpixels(harness: &mut Harness<'_, RegsegApp>) {
     for _ in 0..1000 {
         harness.step();
-        if harness.state().superpixels().is_some() {
+        if harness.state().superpixels().is_some() && harness.state().click_idle() {
             harness.step();
             return;
         }

@@ -14,8 +14,10 @@ use crate::core::sample::Sample;
 use crate::core::superpixels::Superpixels;
 use crate::core::workflow::{Pin, Scribble};
 
+use super::click_tool::{ClickTool, PriorInput};
 use super::coords::ImageTransform;
 use super::overlay_texture::{OverlayStyle, OverlayTexture};
+use super::polygon_edit::{self, EDGE_REACH, VERTEX_REACH};
 use super::session::EditSession;
 use super::tools::{Tool, Tools};
 use super::viewport::Viewport;
@@ -25,6 +27,12 @@ const BOX_COLOUR: Color32 = Color32::from_rgb(0, 220, 255);
 const OUTLINE_COLOUR: Color32 = Color32::from_rgb(255, 210, 0);
 const PIN_COLOUR: Color32 = Color32::from_rgb(255, 60, 60);
 const LASSO_COLOUR: Color32 = Color32::from_rgb(255, 255, 255);
+const POSITIVE_COLOUR: Color32 = Color32::from_rgb(40, 200, 70);
+const NEGATIVE_COLOUR: Color32 = Color32::from_rgb(230, 50, 50);
+const CLICK_BOX_COLOUR: Color32 = Color32::from_rgb(255, 170, 0);
+/// A click point's radius on screen, and how close a click must be to remove it.
+const POINT_RADIUS: f32 = 5.0;
+const POINT_REACH: f32 = 8.0;
 /// A click this close (screen points) to the first vertex closes the polygon.
 const CLOSE_DISTANCE: f32 = 8.0;
 
@@ -36,6 +44,10 @@ pub struct CanvasView {
     lasso: Vec<(f32, f32)>,
     /// Whether the lasso is a freehand drag (closed on release) rather than clicks.
     lasso_dragging: bool,
+    /// The editable polygon's vertex being dragged, and where it is now (image pixels).
+    vertex_drag: Option<(usize, (f32, f32))>,
+    /// Where a click tool's box drag began (image pixels).
+    box_from: Option<(f32, f32)>,
 }
 
 impl CanvasView {
@@ -67,6 +79,9 @@ pub struct Layers<'a> {
     pub superpixel_outline: Option<TextureId>,
     /// The Plan toggle's path, drawn when it is on.
     pub plan: &'a PlanOverlay,
+    /// The click tool's work for this sample, and the model's map to weigh in.
+    pub click: &'a mut ClickTool,
+    pub prior: Option<PriorInput>,
 }
 
 /// What the canvas tells the rest of the view after a frame.
@@ -114,7 +129,21 @@ pub fn show(
             Tool::Brush | Tool::Eraser => {
                 brush_input(ui, &response, rect, session, tools, &to_image)
             }
-            Tool::Lasso => lasso_input(ui, view, &response, session, &transform, !alt),
+            Tool::Lasso => {
+                if !edit_polygon_input(view, &response, session, &transform, pointer) {
+                    lasso_input(ui, view, &response, session, &transform, !alt);
+                }
+            }
+            Tool::Click => click_input(
+                ui,
+                view,
+                &response,
+                session,
+                layers.click,
+                layers.prior.clone(),
+                &transform,
+                pointer,
+            ),
             Tool::FillHole | Tool::ColourFill => {
                 if response.clicked_by(PointerButton::Primary)
                     && let Some(p) = response.interact_pointer_pos()
@@ -175,6 +204,12 @@ pub fn show(
     draw_scribbles(&painter, &transform, layers.scribbles);
     draw_pins(&painter, &transform, layers.pins);
     draw_lasso(&painter, &transform, view, pointer);
+    if tools.tool == Tool::Lasso && view.lasso.is_empty() {
+        draw_editable_polygon(&painter, &transform, view, session);
+    }
+    if tools.tool == Tool::Click {
+        draw_click_prompt(&painter, &transform, view, layers.click, session, pointer);
+    }
 
     let hover = response.hover_pos().or_else(|| {
         response
@@ -402,8 +437,150 @@ fn lasso_input(
     if close {
         let points = std::mem::take(&mut view.lasso);
         view.lasso_dragging = false;
-        session.fill_polygon(&points, value);
+        session.fill_polygon_editable(&points, value);
     }
+}
+
+/// Edits the lasso's last polygon while no new outline is being drawn: a press on a
+/// vertex drags it, a right-click on one deletes it, a click on an edge inserts one. Each
+/// edit fills the polygon again (one undo step). Returns whether the pointer was taken,
+/// so the lasso does not also start a new outline.
+fn edit_polygon_input(
+    view: &mut CanvasView,
+    response: &Response,
+    session: &mut EditSession,
+    t: &ImageTransform,
+    pointer: Option<Pos2>,
+) -> bool {
+    if !view.lasso.is_empty() {
+        return false;
+    }
+    let Some(polygon) = session.editable_polygon().cloned() else {
+        view.vertex_drag = None;
+        return false;
+    };
+    let screen: Vec<(f32, f32)> = polygon
+        .points
+        .iter()
+        .map(|&(x, y)| {
+            let p = t.to_screen(pos2(x, y));
+            (p.x, p.y)
+        })
+        .collect();
+    let image_point = |p: Pos2| {
+        let q = t.to_image(p);
+        (q.x, q.y)
+    };
+    if response.drag_started_by(PointerButton::Primary)
+        && let Some(origin) = press_origin(response)
+        && let Some(i) = polygon_edit::vertex_at(&screen, (origin.x, origin.y), VERTEX_REACH)
+    {
+        view.vertex_drag = Some((i, polygon.points[i]));
+    }
+    if let Some((i, at)) = &mut view.vertex_drag {
+        if let Some(p) = response.interact_pointer_pos().or(pointer) {
+            *at = image_point(p);
+        }
+        if response.drag_stopped() || !response.dragged() {
+            let (i, at) = (*i, *at);
+            view.vertex_drag = None;
+            session.reshape_polygon(polygon.moved(i, at));
+        }
+        return true;
+    }
+    let hit = |p: Pos2| polygon_edit::vertex_at(&screen, (p.x, p.y), VERTEX_REACH);
+    if response.clicked_by(PointerButton::Secondary)
+        && let Some(p) = response.interact_pointer_pos()
+    {
+        if let Some(smaller) = hit(p).and_then(|i| polygon.removed(i)) {
+            session.reshape_polygon(smaller);
+        }
+        return true;
+    }
+    if response.clicked_by(PointerButton::Primary)
+        && let Some(p) = response.interact_pointer_pos()
+    {
+        if hit(p).is_some() {
+            return true;
+        }
+        if let Some((i, q)) = polygon_edit::edge_at(&screen, (p.x, p.y), EDGE_REACH) {
+            session.reshape_polygon(polygon.inserted(i, image_point(pos2(q.0, q.1))));
+            return true;
+        }
+    }
+    // A press on a vertex that has not yet moved far enough to be a drag is not the start
+    // of a new outline either.
+    response.is_pointer_button_down_on() && press_origin(response).is_some_and(|o| hit(o).is_some())
+}
+
+/// The click tool: a click is "region", a right-click or Shift+click "not region", a
+/// click on a point removes it, and a drag is a box. Each is answered on a worker.
+#[allow(clippy::too_many_arguments)]
+fn click_input(
+    ui: &Ui,
+    view: &mut CanvasView,
+    response: &Response,
+    session: &EditSession,
+    click: &mut ClickTool,
+    prior: Option<PriorInput>,
+    t: &ImageTransform,
+    pointer: Option<Pos2>,
+) {
+    let ctx = ui.ctx();
+    let clamp = |p: Pos2| {
+        let q = t.to_image(p);
+        (
+            q.x.clamp(0.0, t.size[0] as f32),
+            q.y.clamp(0.0, t.size[1] as f32),
+        )
+    };
+    if response.drag_started_by(PointerButton::Primary) {
+        view.box_from = press_origin(response)
+            .or(response.interact_pointer_pos())
+            .map(clamp);
+    }
+    if view.box_from.is_some() && (response.drag_stopped() || !response.dragged()) {
+        let from = view.box_from.take();
+        if let (Some(from), Some(p)) = (from, response.interact_pointer_pos().or(pointer))
+            && let Some(bbox) = pixel_box(from, clamp(p), t.size)
+        {
+            click.drag_box(ctx, session, bbox, prior);
+        }
+        return;
+    }
+    let negative = ui.input(|i| Command::NegativeClick.held(i));
+    let positive = if response.clicked_by(PointerButton::Primary) {
+        Some(!negative)
+    } else if response.clicked_by(PointerButton::Secondary) {
+        Some(false)
+    } else {
+        None
+    };
+    if let Some(positive) = positive
+        && let Some(p) = response.interact_pointer_pos()
+        && t.pixel_at(p).is_some()
+    {
+        let q = t.to_image(p);
+        click.click(
+            ctx,
+            session,
+            (q.x, q.y),
+            positive,
+            POINT_REACH / t.scale,
+            prior,
+        );
+    }
+}
+
+/// The pixels between two corners (image pixels), if the box is at least 2 x 2.
+fn pixel_box(a: (f32, f32), b: (f32, f32), size: [u32; 2]) -> Option<crate::core::mask::PixelRect> {
+    let rect = crate::core::mask::PixelRect {
+        x0: a.0.min(b.0).floor().max(0.0) as u32,
+        y0: a.1.min(b.1).floor().max(0.0) as u32,
+        x1: (a.0.max(b.0).ceil() as u32).min(size[0]),
+        y1: (a.1.max(b.1).ceil() as u32).min(size[1]),
+    };
+    (rect.width() >= 2 && rect.height() >= 2).then_some(rect)
 }
 
 fn press_origin(response: &Response) -> Option<Pos2> {
@@ -520,4 +697,87 @@ fn draw_lasso(
         CLOSE_DISTANCE,
         Stroke::new(1.0, LASSO_COLOUR),
     );
+}
+
+/// The editable polygon: its outline and a handle on every vertex (the one being dragged
+/// where the pointer is).
+fn draw_editable_polygon(
+    painter: &egui::Painter,
+    t: &ImageTransform,
+    view: &CanvasView,
+    session: &EditSession,
+) {
+    let Some(polygon) = session.editable_polygon() else {
+        return;
+    };
+    let mut points = polygon.points.clone();
+    if let Some((i, at)) = view.vertex_drag
+        && let Some(v) = points.get_mut(i)
+    {
+        *v = at;
+    }
+    let screen: Vec<Pos2> = points
+        .iter()
+        .map(|&(x, y)| t.to_screen(pos2(x, y)))
+        .collect();
+    painter.add(egui::Shape::closed_line(
+        screen.clone(),
+        Stroke::new(1.5, LASSO_COLOUR),
+    ));
+    for p in screen {
+        painter.rect_filled(Rect::from_center_size(p, vec2(6.0, 6.0)), 1.0, LASSO_COLOUR);
+        painter.rect_stroke(
+            Rect::from_center_size(p, vec2(6.0, 6.0)),
+            1.0,
+            Stroke::new(1.0, Color32::BLACK),
+            StrokeKind::Outside,
+        );
+    }
+}
+
+/// The click tool's prompt: green points (region), red points (not region), the box, and
+/// the box being dragged.
+fn draw_click_prompt(
+    painter: &egui::Painter,
+    t: &ImageTransform,
+    view: &CanvasView,
+    click: &ClickTool,
+    session: &EditSession,
+    pointer: Option<Pos2>,
+) {
+    let corners = |a: (f32, f32), b: (f32, f32)| {
+        Rect::from_two_pos(t.to_screen(pos2(a.0, a.1)), t.to_screen(pos2(b.0, b.1)))
+    };
+    if let Some(shown) = click.shown(session) {
+        if let Some(b) = shown.prompt.bbox {
+            painter.rect_stroke(
+                corners((b.x0 as f32, b.y0 as f32), (b.x1 as f32, b.y1 as f32)),
+                0.0,
+                Stroke::new(2.0, CLICK_BOX_COLOUR),
+                StrokeKind::Outside,
+            );
+        }
+        for c in &shown.prompt.clicks {
+            let colour = if c.positive {
+                POSITIVE_COLOUR
+            } else {
+                NEGATIVE_COLOUR
+            };
+            painter.circle(
+                t.to_screen(pos2(c.x, c.y)),
+                POINT_RADIUS,
+                colour,
+                Stroke::new(1.5, Color32::WHITE),
+            );
+        }
+    }
+    if let (Some(from), Some(p)) = (view.box_from, pointer) {
+        let q = t.to_image(p);
+        painter.rect_stroke(
+            corners(from, (q.x, q.y)),
+            0.0,
+            Stroke::new(1.5, CLICK_BOX_COLOUR),
+            StrokeKind::Outside,
+        );
+    }
 }

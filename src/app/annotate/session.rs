@@ -1,4 +1,6 @@
-//! The mask being edited for one sample: the strokes in progress and their undo history.
+//! The mask being edited for one sample: the strokes in progress and their undo history,
+//! and what a step left beside the mask (the click tool's prompt, the lasso's editable
+//! polygon), kept in step with that history so an undo takes a click's point back too.
 //!
 //! No egui here: the canvas turns pointer events into image coordinates and calls these.
 
@@ -8,9 +10,12 @@ use std::time::Instant;
 use crate::core::horizon::horizon_row;
 use crate::core::mask::{Mask, PixelRect};
 use crate::core::paint::fill::{self, FillError};
-use crate::core::paint::undo::{History, StrokeRecorder};
+use crate::core::paint::undo::{History, Patch, StrokeRecorder};
 use crate::core::paint::{brush, lasso, superpixel};
 use crate::core::superpixels::Superpixels;
+
+use super::click_tool::ClickSession;
+use super::polygon_edit::EditablePolygon;
 
 /// Undo memory per sample: deep enough for hundreds of brush strokes on a 1600 x 900 mask.
 const HISTORY_BYTES: usize = 128 << 20;
@@ -24,10 +29,25 @@ struct ActiveStroke {
     superpixels: Option<Arc<Superpixels>>,
 }
 
+/// What a step left beside the mask; the state in force is the latest step's.
+#[derive(Clone)]
+pub enum StepState {
+    /// The click tool's prompt and start mask after this click (or box, or removal).
+    Click(Arc<ClickSession>),
+    /// The lasso's polygon after this fill or vertex edit.
+    Polygon(Arc<EditablePolygon>),
+}
+
 pub struct EditSession {
     token: String,
     mask: Mask,
     history: History,
+    /// One entry per undo step of `history` (None: a step that left nothing beside the
+    /// mask), and one per redo step.
+    states: Vec<Option<StepState>>,
+    redo_states: Vec<Option<StepState>>,
+    /// Set when another tool is chosen: the last polygon is no longer editable.
+    polygon_sealed: bool,
     stroke: Option<ActiveStroke>,
     /// The revision the mask started from (None: started empty).
     base_revision: Option<u32>,
@@ -46,6 +66,9 @@ impl EditSession {
             token,
             mask,
             history: History::new(HISTORY_BYTES),
+            states: Vec::new(),
+            redo_states: Vec::new(),
+            polygon_sealed: false,
             stroke: None,
             base_revision,
             started: Instant::now(),
@@ -159,22 +182,128 @@ impl EditSession {
     /// Closes the stroke in progress as one undo step.
     pub fn end_stroke(&mut self) {
         if let Some(s) = self.stroke.take() {
-            self.history.push(s.recorder.finish(&self.mask));
+            let patch = s.recorder.finish(&self.mask);
+            self.push(patch, None);
             self.edits += 1;
         }
     }
 
+    /// Records a step: a plain edit only when it changed pixels; a step with a state
+    /// (a click, a polygon edit) even when it did not, since its point or vertex changed.
+    /// Returns whether a step was recorded.
+    fn push(&mut self, patch: Patch, state: Option<StepState>) -> bool {
+        match &state {
+            None if patch.is_empty() => return false,
+            None => self.history.push(patch),
+            Some(_) => self.history.push_kept(patch),
+        }
+        self.states.push(state);
+        self.redo_states.clear();
+        // The history drops its oldest steps past its memory bound; so do the states.
+        let dropped = self.states.len().saturating_sub(self.history.len());
+        self.states.drain(..dropped);
+        true
+    }
+
     /// Runs one whole-shape edit (fill, lasso, clear) as one undo step.
     fn edit<T>(&mut self, f: impl FnOnce(&mut Mask, &mut StrokeRecorder) -> T) -> T {
+        self.edit_with(None, f)
+    }
+
+    fn edit_with<T>(
+        &mut self,
+        state: Option<StepState>,
+        f: impl FnOnce(&mut Mask, &mut StrokeRecorder) -> T,
+    ) -> T {
         self.end_stroke();
         let mut recorder = StrokeRecorder::default();
         let out = f(&mut self.mask, &mut recorder);
         let patch = recorder.finish(&self.mask);
-        if !patch.is_empty() {
-            self.history.push(patch);
+        if self.push(patch, state) {
             self.edits += 1;
         }
         out
+    }
+
+    /// The state the latest step left (None after a plain edit, or with no steps).
+    pub fn state(&self) -> Option<&StepState> {
+        self.states.last()?.as_ref()
+    }
+
+    /// The click tool's session in force: the latest step was a click.
+    pub fn click_session(&self) -> Option<&Arc<ClickSession>> {
+        match self.state()? {
+            StepState::Click(c) => Some(c),
+            StepState::Polygon(_) => None,
+        }
+    }
+
+    /// The click tool's answer for `click`: the mask becomes `result`, one undo step even
+    /// when no pixel changed (the point itself is undone). False when the size differs.
+    pub fn apply_click(&mut self, result: &Mask, click: ClickSession) -> bool {
+        self.replace_step(result, StepState::Click(Arc::new(click)))
+    }
+
+    /// Fills (or clears) the polygon through `points` (image pixels) and keeps it
+    /// editable until another tool is chosen.
+    pub fn fill_polygon_editable(
+        &mut self,
+        points: &[(f32, f32)],
+        value: bool,
+    ) -> Option<PixelRect> {
+        self.end_stroke();
+        let base = Arc::new(self.mask.clone());
+        let mut recorder = StrokeRecorder::default();
+        let rect = lasso::fill_polygon(&mut self.mask, &mut recorder, points, value)?;
+        let polygon = EditablePolygon {
+            points: points.to_vec(),
+            value,
+            base,
+        };
+        let patch = recorder.finish(&self.mask);
+        self.push(patch, Some(StepState::Polygon(Arc::new(polygon))));
+        self.edits += 1;
+        self.polygon_sealed = false;
+        Some(rect)
+    }
+
+    /// The lasso's last polygon while it can be edited.
+    pub fn editable_polygon(&self) -> Option<&Arc<EditablePolygon>> {
+        match self.state()? {
+            StepState::Polygon(p) if !self.polygon_sealed => Some(p),
+            _ => None,
+        }
+    }
+
+    /// Another tool was chosen: the last polygon stays as filled, no longer editable.
+    pub fn seal_polygon(&mut self) {
+        self.polygon_sealed = true;
+    }
+
+    /// The editable polygon changed shape: it is filled again over the mask it was first
+    /// filled over, as one undo step. False when nothing is editable or the new shape is
+    /// degenerate.
+    pub fn reshape_polygon(&mut self, polygon: EditablePolygon) -> bool {
+        if self.editable_polygon().is_none() {
+            return false;
+        }
+        let mut target = (*polygon.base).clone();
+        let mut scratch = StrokeRecorder::default();
+        if lasso::fill_polygon(&mut target, &mut scratch, &polygon.points, polygon.value).is_none()
+        {
+            return false;
+        }
+        self.replace_step(&target, StepState::Polygon(Arc::new(polygon)))
+    }
+
+    /// The mask becomes `with` as one step carrying `state`; only the changed rectangle
+    /// is recorded and uploaded.
+    fn replace_step(&mut self, with: &Mask, state: StepState) -> bool {
+        if (with.width(), with.height()) != (self.mask.width(), self.mask.height()) {
+            return false;
+        }
+        self.edit_with(Some(state), |m, r| copy_changed(m, r, with));
+        true
     }
 
     /// Fills (or clears) the polygon through `points` (image pixels).
@@ -228,14 +357,7 @@ impl EditSession {
         {
             return false;
         }
-        self.edit(|m, r| {
-            let all = m.full_rect();
-            r.touch(m, all);
-            for y in 0..m.height() {
-                m.row_mut(y).copy_from_slice(with.row(y));
-            }
-            m.mark_dirty(all);
-        });
+        self.edit(|m, r| copy_changed(m, r, with));
         true
     }
 
@@ -258,6 +380,10 @@ impl EditSession {
     pub fn undo(&mut self) -> bool {
         self.end_stroke();
         let undone = self.history.undo(&mut self.mask);
+        if undone {
+            let state = self.states.pop().flatten();
+            self.redo_states.push(state);
+        }
         self.edits += undone as u64;
         undone
     }
@@ -265,6 +391,10 @@ impl EditSession {
     pub fn redo(&mut self) -> bool {
         self.end_stroke();
         let redone = self.history.redo(&mut self.mask);
+        if redone {
+            let state = self.redo_states.pop().flatten();
+            self.states.push(state);
+        }
         self.edits += redone as u64;
         redone
     }
@@ -275,6 +405,43 @@ impl EditSession {
         self.started = Instant::now();
         self.prior_secs = 0.0;
     }
+}
+
+/// Copies `with` into `m` over the rectangle where they differ (recorded for undo first).
+fn copy_changed(m: &mut Mask, r: &mut StrokeRecorder, with: &Mask) {
+    let Some(rect) = changed_rect(m, with) else {
+        return;
+    };
+    r.touch(m, rect);
+    for y in rect.y0..rect.y1 {
+        let (x0, x1) = (rect.x0 as usize, rect.x1 as usize);
+        m.row_mut(y)[x0..x1].copy_from_slice(&with.row(y)[x0..x1]);
+    }
+    m.mark_dirty(rect);
+}
+
+/// The smallest rectangle holding every pixel where two masks of one size differ.
+fn changed_rect(a: &Mask, b: &Mask) -> Option<PixelRect> {
+    let mut out: Option<PixelRect> = None;
+    for y in 0..a.height() {
+        let (ra, rb) = (a.row(y), b.row(y));
+        let Some(first) = ra.iter().zip(rb).position(|(p, q)| p != q) else {
+            continue;
+        };
+        let last = ra
+            .iter()
+            .zip(rb)
+            .rposition(|(p, q)| p != q)
+            .unwrap_or(first);
+        let row = PixelRect {
+            x0: first as u32,
+            y0: y,
+            x1: last as u32 + 1,
+            y1: y + 1,
+        };
+        out = Some(out.map_or(row, |o| o.union(&row)));
+    }
+    out
 }
 
 #[cfg(test)]
@@ -346,6 +513,73 @@ mod tests {
         assert!(!s.mask().get(15, 15));
         assert!(s.undo());
         assert!(s.mask().get(5, 5) && s.mask().get(15, 15));
+    }
+
+    fn clicked(start: &Mask, n: usize) -> ClickSession {
+        use crate::core::click_region::{Click, Prompt};
+        ClickSession {
+            prompt: Prompt {
+                clicks: (0..n)
+                    .map(|i| Click {
+                        x: i as f32,
+                        y: 1.0,
+                        positive: true,
+                    })
+                    .collect(),
+                bbox: None,
+            },
+            start: Arc::new(start.clone()),
+        }
+    }
+
+    #[test]
+    fn a_click_is_one_step_even_when_no_pixel_changes_and_undo_takes_its_point_back() {
+        let empty = Mask::new(20, 10);
+        let mut s = EditSession::new("t".into(), empty.clone(), None);
+        let mut one = empty.clone();
+        one.set(3, 3, true);
+        assert!(s.apply_click(&one, clicked(&empty, 1)));
+        // A second click that changes nothing (a "not region" point outside it).
+        assert!(s.apply_click(&one, clicked(&empty, 2)));
+        assert_eq!(s.history().len(), 2);
+        assert_eq!(s.click_session().unwrap().prompt.clicks.len(), 2);
+        assert!(s.undo());
+        assert_eq!(s.click_session().unwrap().prompt.clicks.len(), 1);
+        assert!(s.mask().get(3, 3));
+        assert!(s.undo());
+        assert!(s.click_session().is_none());
+        assert_eq!(s.mask().count_foreground(), 0);
+        assert!(s.redo());
+        assert_eq!(s.click_session().unwrap().prompt.clicks.len(), 1);
+        // Another tool's edit ends the click session.
+        s.begin_stroke((15.0, 5.0), 1.0, true);
+        s.end_stroke();
+        assert!(s.click_session().is_none());
+        assert!(s.undo());
+        assert_eq!(s.click_session().unwrap().prompt.clicks.len(), 1);
+    }
+
+    #[test]
+    fn a_polygon_edit_fills_over_the_mask_it_was_first_filled_over() {
+        let mut s = EditSession::new("t".into(), Mask::new(40, 30), None);
+        s.begin_stroke((35.0, 25.0), 2.0, true);
+        s.end_stroke();
+        let painted = s.mask().count_foreground();
+        let square = [(5.0, 5.0), (15.0, 5.0), (15.0, 15.0), (5.0, 15.0)];
+        s.fill_polygon_editable(&square, true).unwrap();
+        assert_eq!(s.mask().count_foreground(), painted + 100);
+        let moved = s.editable_polygon().unwrap().moved(2, (25.0, 15.0));
+        assert!(s.reshape_polygon(moved.clone()));
+        // The old square's pixels outside the new shape are gone; the stroke stays.
+        assert!(s.mask().get(20, 12) && s.mask().get(35, 25));
+        assert_eq!(s.editable_polygon().unwrap().points[2], (25.0, 15.0));
+        assert!(s.undo());
+        assert_eq!(s.editable_polygon().unwrap().points[2], (15.0, 15.0));
+        assert_eq!(s.mask().count_foreground(), painted + 100);
+        // Once another tool is chosen, the polygon is only pixels.
+        s.seal_polygon();
+        assert!(s.editable_polygon().is_none());
+        assert!(!s.reshape_polygon(moved));
     }
 
     #[test]

@@ -1,10 +1,13 @@
 //! The paint tools and their keyboard shortcuts: brush (B), eraser (E), lasso (L), hole
-//! fill (F), colour fill (G), superpixel brush (S) and superpixel fill (W), size ([ and
-//! ]); Alt makes the lasso, the fills and the superpixel brush erase.
+//! fill (F), colour fill (G), superpixel brush (S), superpixel fill (W) and the click tool
+//! (C), size ([ and ]); Alt makes the lasso, the fills and the superpixel brush erase.
 
 use egui::Ui;
 
 use crate::app::commands::Command;
+use crate::core::click_region::DEFAULT_PRIOR_WEIGHT;
+
+use super::click_tool::ClickStatus;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tool {
@@ -22,10 +25,13 @@ pub enum Tool {
     /// Click: the clicked superpixel and its neighbours of similar colour, up to strong
     /// edges and the horizon.
     SuperpixelFill,
+    /// Click "region" (right or Shift: "not region"), or drag a box: the region is cut
+    /// from the image and the clicks; click a point to remove it.
+    Click,
 }
 
 impl Tool {
-    pub const ALL: [Tool; 7] = [
+    pub const ALL: [Tool; 8] = [
         Tool::Brush,
         Tool::Eraser,
         Tool::Lasso,
@@ -33,6 +39,7 @@ impl Tool {
         Tool::ColourFill,
         Tool::SuperpixelBrush,
         Tool::SuperpixelFill,
+        Tool::Click,
     ];
 
     pub fn label(&self) -> &'static str {
@@ -44,6 +51,7 @@ impl Tool {
             Tool::ColourFill => "Colour fill",
             Tool::SuperpixelBrush => "Superpixel brush",
             Tool::SuperpixelFill => "Superpixel fill",
+            Tool::Click => "Click",
         }
     }
 
@@ -57,12 +65,8 @@ impl Tool {
             Tool::ColourFill => Command::ColourFill,
             Tool::SuperpixelBrush => Command::SuperpixelBrush,
             Tool::SuperpixelFill => Command::SuperpixelFill,
+            Tool::Click => Command::ClickRegion,
         }
-    }
-
-    /// Whether the tool works over the sample's superpixels (usable once computed).
-    pub fn needs_superpixels(&self) -> bool {
-        matches!(self, Tool::SuperpixelBrush | Tool::SuperpixelFill)
     }
 
     /// Whether the tool draws a round footprint that follows the pointer.
@@ -81,6 +85,33 @@ pub struct Tools {
     pub tolerance: u8,
     /// Superpixel fill: the largest ΔE between a neighbour's mean colour and the region's.
     pub superpixel_tolerance: f32,
+    /// Click tool: how much the model's proposal counts, where the sample has one.
+    pub prior_weight: f32,
+}
+
+/// Why tools cannot be used yet, for their disabled buttons (None: usable).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Unavailable<'a> {
+    pub superpixels: Option<&'a str>,
+    pub click: Option<&'a str>,
+}
+
+impl Unavailable<'_> {
+    pub fn of(&self, tool: Tool) -> Option<&str> {
+        match tool {
+            Tool::SuperpixelBrush | Tool::SuperpixelFill => self.superpixels,
+            Tool::Click => self.click,
+            _ => None,
+        }
+    }
+}
+
+/// What the click tool's bar shows beside the tool's state: whether the sample has a
+/// model proposal to weigh in.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ClickBar {
+    pub status: ClickStatus,
+    pub has_prior: bool,
 }
 
 pub const MIN_RADIUS: f32 = 1.0;
@@ -95,6 +126,7 @@ impl Default for Tools {
             radius: DEFAULT_RADIUS,
             tolerance: DEFAULT_TOLERANCE,
             superpixel_tolerance: crate::core::paint::superpixel::DEFAULT_TOLERANCE,
+            prior_weight: DEFAULT_PRIOR_WEIGHT,
         }
     }
 }
@@ -137,15 +169,14 @@ impl Tools {
     }
 
     /// The tool bar: tool choice and the settings of the tool in hand, each with an
-    /// accessible label.
-    /// `no_superpixels`: why the superpixel tools cannot be used yet, if they cannot.
-    pub fn show(&mut self, ui: &mut Ui, no_superpixels: Option<&str>) {
+    /// accessible label; a tool that cannot be used yet is greyed out and says why.
+    pub fn show(&mut self, ui: &mut Ui, unavailable: Unavailable<'_>, click: ClickBar) {
         for tool in Tool::ALL {
-            let usable = !tool.needs_superpixels() || no_superpixels.is_none();
-            ui.add_enabled_ui(usable, |ui| {
+            let why_not = unavailable.of(tool);
+            ui.add_enabled_ui(why_not.is_none(), |ui| {
                 ui.selectable_value(&mut self.tool, tool, tool.label())
                     .on_hover_text(tool.command().hint(ui.ctx()))
-                    .on_disabled_hover_text(no_superpixels.unwrap_or_default());
+                    .on_disabled_hover_text(why_not.unwrap_or_default());
             });
         }
         ui.separator();
@@ -190,6 +221,36 @@ impl Tools {
                      stops at strong edges and the horizon; Alt+click erases",
                 );
             }
+            Tool::Click => self.click_bar(ui, click, unavailable.click),
+        }
+    }
+
+    /// The click tool's settings: the model prior's weight (greyed out, saying why, when
+    /// the sample has no proposal), the prompt so far and how long the last answer took.
+    fn click_bar(&mut self, ui: &mut Ui, bar: ClickBar, why_not: Option<&str>) {
+        if let Some(why) = why_not {
+            ui.label(why);
+            return;
+        }
+        ui.label("click: region · right-click or Shift+click: not region · drag: box")
+            .on_hover_text("click a point again to remove it; Ctrl+Z undoes one click");
+        ui.add_enabled(
+            bar.has_prior,
+            egui::Slider::new(&mut self.prior_weight, 0.0..=4.0).text("Model prior weight"),
+        )
+        .on_hover_text("how much the model's proposal counts where no click says otherwise")
+        .on_disabled_hover_text("no model proposal for this sample (M pre-annotates)");
+        let s = bar.status;
+        let mut prompt = crate::app::counted::counted(s.points, "point");
+        if s.has_box {
+            prompt += " and a box";
+        }
+        ui.label(prompt);
+        if s.computing {
+            ui.spinner().on_hover_text("computing the region…");
+        } else if let Some(ms) = s.last_ms {
+            ui.weak(format!("{ms:.0} ms"))
+                .on_hover_text("how long the last click took to answer");
         }
     }
 }

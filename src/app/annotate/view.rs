@@ -17,11 +17,13 @@ use crate::core::workflow::notes::ReviewNote;
 use crate::core::workflow::{Pin, Scribble, Verdict};
 
 use super::canvas::{self, CanvasView, Layers};
+use super::click_tool::{ClickTool, PriorInput};
 use super::coords::ImageTransform;
 use super::outline::outline_pixels;
 use super::overlay_texture::{OverlayStyle, OverlayTexture};
 use super::session::EditSession;
-use super::tools::Tools;
+use super::tools::{ClickBar, Tool, Tools, Unavailable};
+use crate::core::proposal_cache::ProbabilityMap;
 
 /// What the canvas shows for the current sample.
 pub enum ImageSlot {
@@ -105,6 +107,8 @@ pub struct Editing {
     /// The annotator's answer to the notes, sent with the next submit.
     pub reply: String,
     pub superpixels: SuperpixelSlot,
+    /// The click tool's engine context and the clicks being computed.
+    pub click: ClickTool,
 }
 
 impl Editing {
@@ -123,11 +127,17 @@ impl Editing {
                     outline,
                     TextureOptions::NEAREST,
                 );
-                SuperpixelSlot::Ready(Arc::new(sp), texture)
+                let sp = Arc::new(sp);
+                self.click
+                    .build_context(ctx, self.rgb.clone(), Arc::clone(&sp));
+                SuperpixelSlot::Ready(sp, texture)
             }
             Ok(Err(why)) => SuperpixelSlot::Failed(why),
             Err(e) => SuperpixelSlot::Failed(e.to_string()),
         };
+        if let SuperpixelSlot::Failed(why) = &self.superpixels {
+            self.click.superpixels_failed(why);
+        }
     }
 
     /// The superpixels, once computed.
@@ -167,6 +177,11 @@ pub struct AnnotateView {
     pub show_superpixels: bool,
     /// The Plan toggle (T): the path to the mask on screen, and the bird's-eye panel.
     pub plan: PlanOverlay,
+    /// The model's map for the shown sample, when a proposal exists (set by the shell):
+    /// the click tool weighs it in.
+    pub prior: Option<Arc<ProbabilityMap>>,
+    /// The tool in hand last frame: choosing another ends the lasso polygon's editing.
+    last_tool: Option<Tool>,
 }
 
 impl AnnotateView {
@@ -239,6 +254,7 @@ impl AnnotateView {
             from_draft: start.from_draft,
             reply: String::new(),
             superpixels,
+            click: ClickTool::default(),
         });
         self.image = Some(ImageSlot::Ready(texture, size));
     }
@@ -269,6 +285,19 @@ impl AnnotateView {
             self.actual_size(ctx.input(|i| i.pointer.latest_pos()));
         }
         self.tools.handle_keys(ctx);
+        self.tool_changed();
+    }
+
+    /// Another tool was chosen (by key or button): the lasso's polygon is no longer
+    /// editable.
+    fn tool_changed(&mut self) {
+        let tool = self.tools.tool;
+        if self.last_tool.is_some_and(|t| t != tool)
+            && let Some(e) = &mut self.editing
+        {
+            e.session.seal_polygon();
+        }
+        self.last_tool = Some(tool);
     }
 
     fn actual_size(&mut self, anchor: Option<egui::Pos2>) {
@@ -294,6 +323,9 @@ impl AnnotateView {
         let mut actions = Vec::new();
         if let Some(e) = &mut self.editing {
             e.poll_superpixels(ui.ctx(), &sample.token);
+            if let Some(text) = e.click.poll(&mut e.session) {
+                actions.push(Action::Message { text, error: true });
+            }
         }
         ui.label(RichText::new(&sample.command).size(24.0).strong());
         ui.horizontal(|ui| {
@@ -339,10 +371,22 @@ impl AnnotateView {
             Some(SuperpixelSlot::Failed(why)) => Err(format!("no superpixels: {why}")),
             _ => Err("superpixels are being computed…".to_string()),
         };
+        let click_unavailable = self.editing.as_ref().and_then(|e| e.click.unavailable());
+        let click_bar = ClickBar {
+            status: self
+                .editing
+                .as_ref()
+                .map(|e| e.click.status(&e.session))
+                .unwrap_or_default(),
+            has_prior: self.prior.is_some(),
+        };
         ui.add_enabled_ui(editable, |ui| {
             ui.horizontal_wrapped(|ui| {
-                self.tools
-                    .show(ui, superpixels.as_ref().err().map(String::as_str));
+                let unavailable = Unavailable {
+                    superpixels: superpixels.as_ref().err().map(String::as_str),
+                    click: click_unavailable.as_deref(),
+                };
+                self.tools.show(ui, unavailable, click_bar);
                 ui.separator();
                 ui.add_enabled(
                     superpixels.is_ok(),
@@ -352,6 +396,7 @@ impl AnnotateView {
                 .on_disabled_hover_text(superpixels.as_ref().err().cloned().unwrap_or_default());
             });
         });
+        self.tool_changed();
         ui.horizontal_wrapped(|ui| {
             self.display_bar(ui);
             ui.separator();
@@ -435,6 +480,11 @@ impl AnnotateView {
                             _ => None,
                         },
                         plan: &self.plan,
+                        click: &mut editing.click,
+                        prior: self.prior.clone().map(|map| PriorInput {
+                            map,
+                            weight: self.tools.prior_weight,
+                        }),
                     },
                     &mut editing.session,
                     &self.tools,

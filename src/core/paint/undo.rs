@@ -133,6 +133,12 @@ impl History {
         if patch.is_empty() {
             return;
         }
+        self.push_kept(patch);
+    }
+
+    /// Pushes `patch` even when it changed no pixel: a step that changed something beside
+    /// the mask (a click tool's point, a polygon's vertex) is still one step to undo.
+    pub fn push_kept(&mut self, patch: Patch) {
         self.redo.clear();
         self.undo.push(patch);
         while self.undo.len() > 1 && self.bytes() > self.max_bytes {
