@@ -5,6 +5,7 @@
 
 use egui::{Event, Key, Modifiers, PointerButton, Pos2, pos2};
 use egui_kittest::Harness;
+use egui_kittest::kittest::{NodeT, Queryable};
 use regseg::app::RegsegApp;
 use regseg::app::annotate::tools::Tool;
 use regseg::core::horizon::horizon_row;
@@ -13,7 +14,8 @@ use regseg::core::paint::lasso;
 use regseg::core::paint::undo::StrokeRecorder;
 use regseg::core::project::{Project, Role};
 
-use crate::common::app::{make_project, open_app, sample, step_until};
+use crate::common::app::{make_project, open_app, sample, shows, step_until};
+use crate::common::write_tiny_model;
 
 const W: u32 = 160;
 const H: u32 = 90;
@@ -77,7 +79,19 @@ fn screen(harness: &Harness<'_, RegsegApp>, x: f32, y: f32) -> Pos2 {
 
 /// A click with `button` on image point (x, y), past the double-click window after it.
 fn click(harness: &mut Harness<'_, RegsegApp>, x: f32, y: f32, button: PointerButton) {
+    click_with(harness, x, y, button, Modifiers::NONE);
+}
+
+/// A click with `modifiers` held over the frames around it.
+fn click_with(
+    harness: &mut Harness<'_, RegsegApp>,
+    x: f32,
+    y: f32,
+    button: PointerButton,
+    modifiers: Modifiers,
+) {
     let at = screen(harness, x, y);
+    harness.event(Event::ModifiersChanged(modifiers));
     harness.hover_at(at);
     harness.step();
     for pressed in [true, false] {
@@ -85,10 +99,11 @@ fn click(harness: &mut Harness<'_, RegsegApp>, x: f32, y: f32, button: PointerBu
             pos: at,
             button,
             pressed,
-            modifiers: Modifiers::NONE,
+            modifiers,
         });
         harness.step();
     }
+    harness.event(Event::ModifiersChanged(Modifiers::NONE));
     std::thread::sleep(std::time::Duration::from_millis(320));
     harness.step();
 }
@@ -128,6 +143,13 @@ fn a_click_gives_a_region_ctrl_z_takes_one_click_back_and_clicking_a_point_remov
     let dir = tempfile::tempdir().unwrap();
     let mut harness = app_with(dir.path(), Key::C, Tool::Click);
     settle(&mut harness);
+    // No model proposal for this sample: its weight cannot be set, and says why.
+    assert!(
+        harness
+            .get_by_role_and_label(egui::accesskit::Role::Slider, "Model prior weight")
+            .accesskit_node()
+            .is_disabled()
+    );
 
     click(&mut harness, 80.0, 70.0, PointerButton::Primary);
     settle(&mut harness);
@@ -204,10 +226,105 @@ fn a_dragged_box_gives_a_region_inside_the_box_only() {
             }
         }
     }
-    // One undo step takes the box back.
+    // Shift+click says "not region" inside the box: that pixel leaves the region.
+    let (nx, ny) = (80.0, 80.0);
+    click_with(
+        &mut harness,
+        nx,
+        ny,
+        PointerButton::Primary,
+        Modifiers::SHIFT,
+    );
+    settle(&mut harness);
+    let prompt = harness.state().click_prompt().unwrap().clone();
+    assert_eq!(prompt.clicks.len(), 1);
+    assert!(!prompt.clicks[0].positive, "Shift+click is not region");
+    assert_eq!(prompt.bbox, Some(bbox), "the box stays");
+    assert!(!mask(&harness).get(nx as u32, ny as u32));
+
+    // One undo step each takes the point, then the box, back.
+    undo(&mut harness);
+    assert_eq!(mask(&harness).as_bytes(), m.as_bytes());
     undo(&mut harness);
     assert!(harness.state().click_prompt().is_none());
     assert_eq!(mask(&harness).count_foreground(), 0);
+}
+
+#[test]
+fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
+    use regseg::core::click_region::{
+        self, Click, ClickContext, DEFAULT_PRIOR_WEIGHT, Prior, Prompt,
+    };
+    use regseg::core::proposal_cache::{ProbabilityMap, ProposalCache};
+    use regseg::core::superpixels::{self, SlicParams};
+
+    let dir = tempfile::tempdir().unwrap();
+    let project = project(dir.path());
+    let root = project.root().to_path_buf();
+    let words = ["park", "on", "the", "road", "ahead"];
+    let digest = write_tiny_model(&root.join("models/preannotate.model"), &words, 5);
+    // The proposal is in the cache already: the model says "the right pavement".
+    let cache_dir = dir.path().join("proposals");
+    let bytes = std::fs::read(dir.path().join("images/img_val_0.png")).unwrap();
+    let size = 64;
+    let map = ProbabilityMap {
+        size,
+        values: (0..size * size)
+            .map(|i| if i % size >= size * 3 / 4 { 0.95 } else { 0.05 })
+            .collect(),
+    };
+    let cache = ProposalCache::new(&cache_dir, &digest);
+    let hash = regseg::model::preannotate::image_hash(&bytes);
+    cache.put(&hash, "park on the road ahead", &map).unwrap();
+    let stored = cache.get(&hash, "park on the road ahead").unwrap();
+
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1200.0, 800.0))
+        .build_eframe(move |cc| {
+            let mut app = RegsegApp::new(&cc.egui_ctx, project, "ann".into());
+            app.set_proposal_cache(cache_dir);
+            app
+        });
+    step_until(&mut harness, "image 160 x 90");
+    harness.key_press(Key::M);
+    step_until(&mut harness, "proposal ready");
+    harness.key_press(Key::C);
+    harness.step();
+    settle(&mut harness);
+    assert!(
+        !harness
+            .get_by_role_and_label(egui::accesskit::Role::Slider, "Model prior weight")
+            .accesskit_node()
+            .is_disabled(),
+        "the weight can be set once there is a proposal"
+    );
+    assert_eq!(harness.state().tools().prior_weight, DEFAULT_PRIOR_WEIGHT);
+    assert!(shows(&harness, "Model prior weight"));
+
+    click(&mut harness, 80.0, 70.0, PointerButton::Primary);
+    settle(&mut harness);
+    // The same cut, computed here with the map as the prior at the weight shown.
+    let rgb = road_scene().into_raw();
+    let sp = superpixels::compute(&rgb, W, H, SlicParams::default(), &Default::default()).unwrap();
+    let ctx = ClickContext::new(&rgb, std::sync::Arc::new(sp));
+    let at = harness.state().click_prompt().unwrap().clicks[0];
+    let prompt = Prompt {
+        clicks: vec![Click {
+            positive: true,
+            ..at
+        }],
+        bbox: None,
+    };
+    let want = click_region::segment(
+        &ctx,
+        &prompt,
+        &Mask::new(W, H),
+        Some(Prior {
+            map: &stored,
+            weight: DEFAULT_PRIOR_WEIGHT,
+        }),
+    );
+    assert_eq!(mask(&harness).as_bytes(), want.as_bytes());
 }
 
 /// What the core lasso fills for `points`.
