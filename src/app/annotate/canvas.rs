@@ -435,7 +435,12 @@ fn lasso_input(
         }
     }
     if close {
-        let points = std::mem::take(&mut view.lasso);
+        let mut points = std::mem::take(&mut view.lasso);
+        if view.lasso_dragging {
+            // A drag leaves a vertex per screen point: fewer handles for editing, the
+            // outline within half a screen point of what was drawn.
+            points = polygon_edit::simplified(&points, 0.5 / t.scale);
+        }
         view.lasso_dragging = false;
         session.fill_polygon_editable(&points, value);
     }

@@ -82,6 +82,44 @@ pub fn edge_at(screen: &[(f32, f32)], at: (f32, f32), reach: f32) -> Option<(usi
         .map(|(i, q, _)| (i, q))
 }
 
+/// A freehand outline with the vertices that bend it by less than `tolerance` dropped
+/// (Ramer-Douglas-Peucker), so its handles can be taken one by one; the first and last
+/// vertices stay.
+pub fn simplified(points: &[(f32, f32)], tolerance: f32) -> Vec<(f32, f32)> {
+    if points.len() < 3 {
+        return points.to_vec();
+    }
+    let mut keep = vec![false; points.len()];
+    keep[0] = true;
+    keep[points.len() - 1] = true;
+    let mut spans = vec![(0, points.len() - 1)];
+    while let Some((a, b)) = spans.pop() {
+        let farthest = (a + 1..b)
+            .map(|i| {
+                (
+                    i,
+                    dist(
+                        closest_on_segment(points[a], points[b], points[i]),
+                        points[i],
+                    ),
+                )
+            })
+            .max_by(|x, y| x.1.total_cmp(&y.1));
+        if let Some((i, d)) = farthest
+            && d > tolerance
+        {
+            keep[i] = true;
+            spans.push((a, i));
+            spans.push((i, b));
+        }
+    }
+    points
+        .iter()
+        .zip(keep)
+        .filter_map(|(&p, k)| k.then_some(p))
+        .collect()
+}
+
 fn dist(a: (f32, f32), b: (f32, f32)) -> f32 {
     ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()
 }
@@ -122,6 +160,21 @@ mod tests {
         // The edge from the last vertex back to the first.
         assert_eq!(edge_at(&p.points, (-1.0, 4.0), 2.0), Some((3, (0.0, 4.0))));
         assert_eq!(edge_at(&p.points, (5.0, 5.0), 2.0), None);
+    }
+
+    #[test]
+    fn a_freehand_outline_keeps_its_corners_and_drops_the_points_on_its_sides() {
+        let mut outline = Vec::new();
+        for i in 0..=10 {
+            outline.push((i as f32, 0.02 * (i % 2) as f32));
+        }
+        for i in 1..=10 {
+            outline.push((10.0, i as f32));
+        }
+        outline.push((0.0, 10.0));
+        let s = simplified(&outline, 0.5);
+        assert_eq!(s, vec![(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]);
+        assert_eq!(simplified(&outline[..2], 0.5), outline[..2].to_vec());
     }
 
     #[test]
