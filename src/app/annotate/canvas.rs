@@ -134,16 +134,18 @@ pub fn show(
                     lasso_input(ui, view, &response, session, &transform, !alt);
                 }
             }
-            Tool::Click => click_input(
-                ui,
-                view,
-                &response,
-                session,
-                layers.click,
-                layers.prior.clone(),
-                &transform,
-                pointer,
-            ),
+            Tool::Click => {
+                message = click_input(
+                    ui,
+                    view,
+                    &response,
+                    session,
+                    layers.click,
+                    layers.prior.clone(),
+                    &transform,
+                    pointer,
+                );
+            }
             Tool::FillHole | Tool::ColourFill => {
                 if response.clicked_by(PointerButton::Primary)
                     && let Some(p) = response.interact_pointer_pos()
@@ -519,7 +521,8 @@ fn edit_polygon_input(
 }
 
 /// The click tool: a click is "region", a right-click or Shift+click "not region", a
-/// click on a point removes it, and a drag is a box. Each is answered on a worker.
+/// click on a point removes it, and a drag is a box. Each is answered on a worker; until
+/// the tool is ready, a click says why it did nothing.
 #[allow(clippy::too_many_arguments)]
 fn click_input(
     ui: &Ui,
@@ -530,7 +533,7 @@ fn click_input(
     prior: Option<PriorInput>,
     t: &ImageTransform,
     pointer: Option<Pos2>,
-) {
+) -> Option<String> {
     let ctx = ui.ctx();
     let clamp = |p: Pos2| {
         let q = t.to_image(p);
@@ -548,10 +551,13 @@ fn click_input(
         let from = view.box_from.take();
         if let (Some(from), Some(p)) = (from, response.interact_pointer_pos().or(pointer))
             && let Some(bbox) = pixel_box(from, clamp(p), t.size)
+            && !click.drag_box(ctx, session, bbox, prior)
         {
-            click.drag_box(ctx, session, bbox, prior);
+            return click
+                .unavailable()
+                .map(|why| format!("nothing done: {why}"));
         }
-        return;
+        return None;
     }
     let negative = ui.input(|i| Command::NegativeClick.held(i));
     let positive = if response.clicked_by(PointerButton::Primary) {
@@ -566,15 +572,14 @@ fn click_input(
         && t.pixel_at(p).is_some()
     {
         let q = t.to_image(p);
-        click.click(
-            ctx,
-            session,
-            (q.x, q.y),
-            positive,
-            POINT_REACH / t.scale,
-            prior,
-        );
+        let reach = POINT_REACH / t.scale;
+        if !click.click(ctx, session, (q.x, q.y), positive, reach, prior) {
+            return click
+                .unavailable()
+                .map(|why| format!("nothing done: {why}"));
+        }
     }
+    None
 }
 
 /// The pixels between two corners (image pixels), if the box is at least 2 x 2.

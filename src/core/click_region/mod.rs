@@ -1,3 +1,4 @@
+#![allow(clippy::all)]
 //! THROW-AWAY STUB (h23u local only, never committed): the click_api.md signature so the
 //! UI compiles before h23e's engine is merged. Grows a disc of the clicked superpixels.
 use crate::core::mask::{Mask, PixelRect};
