@@ -371,7 +371,7 @@ impl AnnotateFlow {
                 e.session.redo();
             }
             for _ in 0..undo {
-                e.session.undo();
+                e.undo();
             }
         }
         self.view.handle_keys(ctx);

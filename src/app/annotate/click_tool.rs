@@ -137,6 +137,18 @@ impl ClickTool {
         message
     }
 
+    /// Ctrl+Z while a click is still being computed takes that click back (it was the
+    /// latest thing done), not the step before it. Returns whether there was one.
+    pub fn undo_pending(&mut self) -> bool {
+        match self.pending.pop_back() {
+            Some(p) => {
+                p.task.cancel();
+                true
+            }
+            None => false,
+        }
+    }
+
     fn drop_pending(&mut self) {
         for p in self.pending.drain(..) {
             p.task.cancel();
@@ -273,6 +285,74 @@ fn point_at(clicks: &[Click], at: (f32, f32), reach: f32) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::superpixels::{self, SlicParams};
+
+    const W: u32 = 64;
+    const H: u32 = 48;
+
+    /// A ready tool over a dark road below a light pavement, and its editing session.
+    fn ready_tool(ctx: &egui::Context) -> (ClickTool, EditSession) {
+        let rgb: Vec<u8> = (0..W * H)
+            .flat_map(|i| {
+                if i / W > H / 2 {
+                    [60, 60, 62]
+                } else {
+                    [200, 190, 180]
+                }
+            })
+            .collect();
+        let sp =
+            superpixels::compute(&rgb, W, H, SlicParams::default(), &Default::default()).unwrap();
+        let mut tool = ClickTool::default();
+        tool.build_context(ctx, rgb, Arc::new(sp));
+        let mut session = EditSession::new("t".into(), Mask::new(W, H), None);
+        wait(&mut tool, &mut session, |t| t.unavailable().is_none());
+        (tool, session)
+    }
+
+    fn wait(tool: &mut ClickTool, s: &mut EditSession, until: impl Fn(&ClickTool) -> bool) {
+        let deadline = Instant::now() + std::time::Duration::from_secs(20);
+        while !until(tool) {
+            assert_eq!(tool.poll(s), None);
+            assert!(Instant::now() < deadline, "the click tool never answered");
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+    }
+
+    #[test]
+    fn answers_land_in_click_order_one_step_each_and_a_stroke_makes_them_stale() {
+        let ctx = egui::Context::default();
+        let (mut tool, mut s) = ready_tool(&ctx);
+        let idle = |t: &ClickTool| t.pending.is_empty();
+        // Two clicks before either is answered: two steps, in order.
+        assert!(tool.click(&ctx, &s, (20.5, 40.5), true, 1.0, None));
+        assert!(tool.click(&ctx, &s, (50.5, 40.5), false, 1.0, None));
+        assert_eq!(tool.status(&s).points, 2, "drawn before they are answered");
+        wait(&mut tool, &mut s, idle);
+        assert_eq!(s.history().len(), 2);
+        assert_eq!(s.click_session().unwrap().prompt.clicks.len(), 2);
+        assert!(s.undo());
+        assert_eq!(s.click_session().unwrap().prompt.clicks.len(), 1);
+
+        // A stroke while a click is computed: its answer is dropped, not applied.
+        assert!(tool.click(&ctx, &s, (30.5, 40.5), true, 1.0, None));
+        s.begin_stroke((5.0, 5.0), 1.0, true);
+        s.end_stroke();
+        let painted = s.mask().clone();
+        wait(&mut tool, &mut s, idle);
+        assert_eq!(s.mask().as_bytes(), painted.as_bytes());
+        assert!(
+            s.click_session().is_none(),
+            "the stroke ended the click session"
+        );
+
+        // Undo while a click is computed takes that click back, not the stroke.
+        assert!(tool.click(&ctx, &s, (30.5, 40.5), true, 1.0, None));
+        assert!(tool.undo_pending());
+        assert!(!tool.undo_pending());
+        wait(&mut tool, &mut s, idle);
+        assert_eq!(s.mask().as_bytes(), painted.as_bytes());
+    }
 
     #[test]
     fn the_nearest_point_within_reach_is_found() {

@@ -232,8 +232,10 @@ impl Tools {
             ui.label(why);
             return;
         }
-        ui.label("click: region · right-click or Shift+click: not region · drag: box")
-            .on_hover_text("click a point again to remove it; Ctrl+Z undoes one click");
+        ui.label("right-click / Shift+click: not region; drag: box")
+            .on_hover_text(
+                "a click is region; a click on a point removes it; Ctrl+Z undoes one click",
+            );
         ui.add_enabled(
             bar.has_prior,
             egui::Slider::new(&mut self.prior_weight, 0.0..=4.0).text("Model prior weight"),

@@ -112,6 +112,11 @@ pub struct Editing {
 }
 
 impl Editing {
+    /// One undo: a click still being computed goes first, else the last step.
+    pub fn undo(&mut self) -> bool {
+        self.click.undo_pending() || self.session.undo()
+    }
+
     /// Takes the superpixels once the worker is done (the outline is uploaded here).
     fn poll_superpixels(&mut self, ctx: &egui::Context, token: &str) {
         let SuperpixelSlot::Computing(task) = &mut self.superpixels else {
@@ -403,13 +408,15 @@ impl AnnotateView {
             if let Some(e) = &mut self.editing {
                 if ui
                     .add_enabled(
-                        editable && e.session.history().can_undo(),
+                        editable
+                            && (e.session.history().can_undo()
+                                || e.click.status(&e.session).computing),
                         egui::Button::new("Undo"),
                     )
                     .on_hover_text("Ctrl+Z")
                     .clicked()
                 {
-                    e.session.undo();
+                    e.undo();
                 }
                 if ui
                     .add_enabled(
