@@ -203,7 +203,8 @@ fn a_dragged_box_gives_a_region_inside_the_box_only() {
     let dir = tempfile::tempdir().unwrap();
     let mut harness = app_with(dir.path(), Key::C, Tool::Click);
     settle(&mut harness);
-    let (x0, y0, x1, y1) = (50.0, 55.0, 110.0, 88.0);
+    // Around the road, as one draws a box around what one wants.
+    let (x0, y0, x1, y1) = (36.0, 46.0, 124.0, 89.0);
     drag(&mut harness, (x0, y0), (x1, y1));
     settle(&mut harness);
     let prompt = harness

@@ -232,10 +232,6 @@ impl Tools {
             ui.label(why);
             return;
         }
-        ui.label("right-click / Shift+click: not region; drag: box")
-            .on_hover_text(
-                "a click is region; a click on a point removes it; Ctrl+Z undoes one click",
-            );
         ui.add_enabled(
             bar.has_prior,
             egui::Slider::new(&mut self.prior_weight, 0.0..=4.0).text("Model prior weight"),
@@ -254,6 +250,10 @@ impl Tools {
             ui.weak(format!("{ms:.0} ms"))
                 .on_hover_text("how long the last click took to answer");
         }
+        ui.label("right-click / Shift+click: not region; drag: box")
+            .on_hover_text(
+                "a click is region; a click on a point removes it; Ctrl+Z undoes one click",
+            );
     }
 }
 
