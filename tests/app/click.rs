@@ -326,6 +326,10 @@ fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
         }),
     );
     assert_eq!(mask(&harness).as_bytes(), want.as_bytes());
+    // And the map does change the region here (it pulls in the right pavement): the
+    // equality above is the prior at work, not a cut that ignores it.
+    let without = click_region::segment(&ctx, &prompt, &Mask::new(W, H), None);
+    assert!(want.count_foreground() > without.count_foreground());
 }
 
 /// What the core lasso fills for `points`.

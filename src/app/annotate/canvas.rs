@@ -31,7 +31,7 @@ const POSITIVE_COLOUR: Color32 = Color32::from_rgb(40, 200, 70);
 const NEGATIVE_COLOUR: Color32 = Color32::from_rgb(230, 50, 50);
 const CLICK_BOX_COLOUR: Color32 = Color32::from_rgb(255, 170, 0);
 /// A click point's radius on screen, and how close a click must be to remove it.
-const POINT_RADIUS: f32 = 5.0;
+const POINT_RADIUS: f32 = 6.0;
 const POINT_REACH: f32 = 8.0;
 /// A click this close (screen points) to the first vertex closes the polygon.
 const CLOSE_DISTANCE: f32 = 8.0;
@@ -773,12 +773,17 @@ fn draw_click_prompt(
             } else {
                 NEGATIVE_COLOUR
             };
-            painter.circle(
-                t.to_screen(pos2(c.x, c.y)),
-                POINT_RADIUS,
-                colour,
-                Stroke::new(1.5, Color32::WHITE),
-            );
+            // A dark ring outside the white one, and a + or − inside, so a point reads on
+            // the mask's colour as well as on the image.
+            let at = t.to_screen(pos2(c.x, c.y));
+            painter.circle_stroke(at, POINT_RADIUS + 1.5, Stroke::new(1.5, Color32::BLACK));
+            painter.circle(at, POINT_RADIUS, colour, Stroke::new(1.5, Color32::WHITE));
+            let arm = POINT_RADIUS * 0.55;
+            let sign = Stroke::new(1.5, Color32::WHITE);
+            painter.line_segment([at - vec2(arm, 0.0), at + vec2(arm, 0.0)], sign);
+            if c.positive {
+                painter.line_segment([at - vec2(0.0, arm), at + vec2(0.0, arm)], sign);
+            }
         }
     }
     if let (Some(from), Some(p)) = (view.box_from, pointer) {
