@@ -141,6 +141,7 @@ commands! {
     ViewAnnotate = (Everywhere, "Annotate view", [press(Key::F2)]),
     ViewReview = (Everywhere, "Review view", [press(Key::F3)]),
     ViewDashboard = (Everywhere, "Dashboard view", [press(Key::F4)]),
+    Quit = (Everywhere, "close the window (drafts and preferences are kept)", [ctrl(Key::Q)]),
     NextSample = (Everywhere, "next sample in the queue", [press(Key::N)]),
     PreviousSample = (Everywhere, "previous sample in the queue", [press(Key::P)]),
     ZoomWheel = (Everywhere, "zoom about the cursor", [Trigger::Gesture("Wheel")]),

@@ -102,7 +102,8 @@ impl Workspace {
             } else {
                 Color32::from_rgb(120, 220, 120)
             };
-            ui.colored_label(colour, &notice.text);
+            let text = egui::RichText::new(&notice.text).color(colour);
+            ui.add(egui::Label::new(text).truncate());
         }
     }
 }
@@ -215,14 +216,34 @@ impl RegsegApp {
         self.save_prefs();
     }
 
+    /// The overlay colour and brush size as the prefs file holds them.
+    fn remembered_look(&self) -> (Option<[u8; 4]>, Option<f32>) {
+        let style = &self.annotate.view.style;
+        let [r, g, b, _] = style.colour.to_srgba_unmultiplied();
+        let rgba = [r, g, b, (style.opacity * 255.0) as u8];
+        (Some(rgba), Some(self.annotate.view.tools.radius))
+    }
+
+    /// Saves the prefs once the brush size or the overlay changed and no button is held
+    /// (a slider being dragged is saved when it is let go), so a crash keeps them too.
+    fn save_prefs_if_changed(&mut self, ctx: &egui::Context) {
+        let look = self.remembered_look();
+        let Some((_, prefs)) = &self.prefs else {
+            return;
+        };
+        let changed = (prefs.overlay_rgba, prefs.brush_radius) != look;
+        if changed && !ctx.input(|i| i.pointer.any_down()) {
+            self.save_prefs();
+        }
+    }
+
     fn save_prefs(&mut self) {
+        let (overlay_rgba, brush_radius) = self.remembered_look();
         let Some((path, prefs)) = &mut self.prefs else {
             return;
         };
-        let style = &self.annotate.view.style;
-        let [r, g, b, _] = style.colour.to_srgba_unmultiplied();
-        prefs.overlay_rgba = Some([r, g, b, (style.opacity * 255.0) as u8]);
-        prefs.brush_radius = Some(self.annotate.view.tools.radius);
+        prefs.overlay_rgba = overlay_rgba;
+        prefs.brush_radius = brush_radius;
         if let Err(e) = prefs.save(path) {
             self.ws.say(format!("preferences not saved: {e}"), true);
         }
@@ -401,8 +422,13 @@ impl RegsegApp {
         }
     }
 
-    /// Keys every view answers: ? / F1 for the shortcuts, F2 / F3 / F4 for the views.
+    /// Keys every view answers: ? / F1 for the shortcuts, F2 / F3 / F4 for the views,
+    /// Ctrl+Q to close.
     fn global_keys(&mut self, ctx: &egui::Context) {
+        // Through the window's own close request, so it is kept as any close is.
+        if Command::Quit.consume(ctx) {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
         if Command::ToggleShortcuts.consume(ctx) {
             self.shortcuts_open = !self.shortcuts_open;
         }
@@ -477,8 +503,10 @@ impl RegsegApp {
         });
     }
 
+    /// One line, whatever it holds: a bar that wrapped would move the canvas under the
+    /// pointer mid-stroke. The message takes the room left and is elided, in full on hover.
     fn status_bar(&self, ui: &mut egui::Ui) {
-        ui.horizontal_wrapped(|ui| {
+        ui.horizontal(|ui| {
             match self.view {
                 View::Annotate => self.annotate.status(ui, &self.ws, &self.drafts),
                 View::Review => self.review.status(ui),
@@ -487,10 +515,56 @@ impl RegsegApp {
             self.ws.notice_label(ui);
         });
     }
+
+    /// The status bar's fixed height: one line of widgets, the panel's margins and line.
+    fn status_bar_height(ui: &egui::Ui) -> f32 {
+        let line = ui
+            .spacing()
+            .interact_size
+            .y
+            .max(ui.text_style_height(&egui::TextStyle::Body));
+        line + 8.0
+    }
 }
 
 impl eframe::App for RegsegApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.frame(ui);
+        // The window's close button, Alt+F4 or the window manager: keep everything now,
+        // in the frame that saw the request, not only in `on_exit` (the process may be
+        // gone before it runs, and a kill never reaches it).
+        if ui.ctx().input(|i| i.viewport().close_requested()) {
+            self.keep_state();
+        }
+    }
+
+    fn on_exit(&mut self) {
+        self.keep_state();
+    }
+}
+
+/// A panic that unwinds through the window (winit panics when the X window is destroyed
+/// under it, as `xdotool windowclose` does) never reaches `on_exit`: keep the state while
+/// the app is dropped on the way out.
+impl Drop for RegsegApp {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.keep_state();
+        }
+    }
+}
+
+impl RegsegApp {
+    /// Saves what must outlive the window: the preferences (brush size, overlay colour),
+    /// the current sample's edits as its draft, and every draft queued, written.
+    fn keep_state(&mut self) {
+        self.save_prefs();
+        self.autosave(true);
+        self.drafts.flush();
+    }
+
+    /// One frame of the window.
+    fn frame(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         if let Some(start) = &mut self.start {
             let mut action = None;
@@ -531,7 +605,9 @@ impl eframe::App for RegsegApp {
 
         egui::Panel::top("top_bar").show(ui, |ui| self.top_bar(ui));
         let become_user = self.not_a_member_bar(ui);
-        egui::Panel::bottom("status_bar").show(ui, |ui| self.status_bar(ui));
+        egui::Panel::bottom("status_bar")
+            .exact_size(Self::status_bar_height(ui))
+            .show(ui, |ui| self.status_bar(ui));
         match self.view {
             View::Annotate => {
                 self.annotate
@@ -551,20 +627,12 @@ impl eframe::App for RegsegApp {
             return;
         }
         self.autosave(false);
+        self.save_prefs_if_changed(&ctx);
         if self.drafts.unsaved(self.annotate.view.editing.as_ref()) {
             // Come back for the autosave even if the user stops moving.
             ctx.request_repaint_after(self.drafts.autosave_every);
         }
     }
-
-    fn on_exit(&mut self) {
-        self.save_prefs();
-        self.autosave(true);
-        self.drafts.flush();
-    }
-}
-
-impl RegsegApp {
     /// For a user who is not on the roster, a bar under the top bar: why nothing can be
     /// written, and the roster's members as buttons, one click from working as one of
     /// them. Answers the member clicked.

@@ -22,7 +22,7 @@ fn project(dir: &Path) -> Project {
 /// The app with a 50 ms autosave interval.
 fn app(root: &Path) -> Harness<'static, RegsegApp> {
     let project = Project::open(root).unwrap();
-    Harness::builder()
+    crate::common::app::builder()
         .with_size(egui::vec2(1200.0, 800.0))
         .build_eframe(|cc| {
             let mut app = RegsegApp::new(&cc.egui_ctx, project, "ann".into());

@@ -17,3 +17,4 @@ mod shell;
 mod snapshots;
 mod start;
 mod tools;
+mod window;

@@ -74,7 +74,7 @@ fn the_model_tab_equals_regseg_eval_and_sets_the_preannotation_model() {
     let (root, model) = project(dir.path());
     // Tall enough that the whole tab, the worst samples included, is on screen.
     let project = Project::open(&root).unwrap();
-    let mut harness = Harness::builder()
+    let mut harness = crate::common::app::builder()
         .with_size(egui::vec2(1400.0, 2400.0))
         .build_eframe(move |cc| RegsegApp::new(&cc.egui_ctx, project, "max".into()));
     harness.state_mut().set_view(View::Dashboard);
@@ -308,7 +308,7 @@ fn train_from_the_tab_cancel_resume_and_use_it() {
     let runs = dir.path().join("runs");
     let project = Project::open(&root).unwrap();
     let runs_root = runs.clone();
-    let mut harness = Harness::builder()
+    let mut harness = crate::common::app::builder()
         .with_size(egui::vec2(1400.0, 2400.0))
         .build_eframe(move |cc| {
             let mut app = RegsegApp::new(&cc.egui_ctx, project, "max".into());

@@ -27,7 +27,7 @@ fn write_model(project_root: &Path) -> String {
 
 fn app(project: Project, cache: &Path) -> Harness<'static, RegsegApp> {
     let cache = cache.to_path_buf();
-    Harness::builder()
+    crate::common::app::builder()
         .with_size(egui::vec2(1200.0, 800.0))
         .build_eframe(move |cc| {
             let mut app = RegsegApp::new(&cc.egui_ctx, project, "ann".into());

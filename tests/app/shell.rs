@@ -36,7 +36,7 @@ fn assert_shows(harness: &Harness<'_, RegsegApp>, text: &str) {
 fn shows_command_and_image_then_a_clear_message_for_a_missing_image() {
     let dir = tempfile::tempdir().unwrap();
     let project = project(dir.path());
-    let mut harness = Harness::builder()
+    let mut harness = crate::common::app::builder()
         .with_size(egui::vec2(1200.0, 800.0))
         .build_eframe(|cc| RegsegApp::new(&cc.egui_ctx, project, "ann".into()));
 

@@ -32,7 +32,7 @@ fn sample_app(
             .expect("the sample project has every state")
     };
     let user = user.to_string();
-    let mut harness = Harness::builder()
+    let mut harness = crate::common::app::builder()
         .with_size(egui::vec2(1440.0, 900.0))
         .wgpu()
         .build_eframe(move |cc| {
@@ -50,7 +50,7 @@ fn open(dir: &std::path::Path, user: &str, view: regseg::app::View) -> Harness<'
     let root = sample_project::ensure_working_copy(&sample_project::bundled_dir(), dir).unwrap();
     let project = Project::open(&root).unwrap();
     let user = user.to_string();
-    Harness::builder()
+    crate::common::app::builder()
         .with_size(egui::vec2(1440.0, 900.0))
         .wgpu()
         .build_eframe(move |cc| {
@@ -137,7 +137,7 @@ fn preannotation_heatmap_and_the_model_tab() {
     let (root, _) = crate::model_tab::project(dir.path());
     let project = Project::open(&root).unwrap();
     let cache = dir.path().join("proposals");
-    let mut harness = Harness::builder()
+    let mut harness = crate::common::app::builder()
         .with_size(egui::vec2(1440.0, 900.0))
         .wgpu()
         .build_eframe(move |cc| {

@@ -1,11 +1,34 @@
 //! Fixtures for the app tests: a sample with a box, and waiting for text to show.
+//! Every app test runs with `REGSEG_HOME` in a temporary folder of its own binary (keys,
+//! proposals, prefs, the sample project's copy): nothing is written to the user's data
+//! home.
 
+use std::sync::OnceLock;
 use std::time::Duration;
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::{By, Queryable};
 use regseg::app::RegsegApp;
 use regseg::core::sample::{Box2d, Sample, Split};
+
+/// Points `REGSEG_HOME` at a temporary folder, once per test binary, before the first
+/// project or window of a test is made (every fixture below calls it).
+pub fn isolated_home() {
+    static HOME: OnceLock<tempfile::TempDir> = OnceLock::new();
+    HOME.get_or_init(|| {
+        let home = tempfile::tempdir().expect("a temporary data home");
+        // SAFETY: set once, under the OnceLock, before any test of this binary builds a
+        // project or a window (the only readers of the variable).
+        unsafe { std::env::set_var("REGSEG_HOME", home.path()) };
+        home
+    });
+}
+
+/// A harness builder for the app (the data home isolated first).
+pub fn builder() -> egui_kittest::HarnessBuilder<RegsegApp> {
+    isolated_home();
+    Harness::builder()
+}
 
 /// A validation sample with a box around a car.
 pub fn sample(token: &str, image: &str, command: &str) -> Sample {
@@ -51,6 +74,7 @@ pub fn make_project(
     samples: Vec<(Sample, image::RgbImage)>,
 ) -> regseg::core::project::Project {
     use regseg::core::project::{Project, ProjectFile};
+    isolated_home();
     let images = dir.join("images");
     std::fs::create_dir_all(&images).unwrap();
     for (s, img) in &samples {
@@ -73,7 +97,7 @@ pub fn open_app(
     user: &str,
 ) -> Harness<'static, RegsegApp> {
     let user = user.to_string();
-    Harness::builder()
+    builder()
         .with_size(egui::vec2(1200.0, 800.0))
         .build_eframe(move |cc| RegsegApp::new(&cc.egui_ctx, project, user))
 }
@@ -117,6 +141,7 @@ pub fn wait_for_superpixels(harness: &mut Harness<'_, RegsegApp>) {
 
 /// A working copy of the repository's sample project in `dir`.
 pub fn sample_copy(dir: &std::path::Path) -> regseg::core::project::Project {
+    isolated_home();
     let root = regseg::core::sample_project::ensure_working_copy(
         &regseg::core::sample_project::bundled_dir(),
         &dir.join("sample-project"),

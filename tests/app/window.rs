@@ -1,0 +1,98 @@
+//! The window itself: the status bar keeps one line whatever it says (the canvas never
+//! moves under the pointer), and a close request keeps the brush size and the stroke
+//! just painted without waiting for `on_exit`.
+
+use std::path::Path;
+
+use egui::{Pos2, pos2};
+use egui_kittest::Harness;
+use regseg::app::RegsegApp;
+use regseg::app::prefs::Prefs;
+use regseg::core::drafts::DraftStore;
+use regseg::core::project::{Project, Role};
+
+use crate::common::app::{open_app, step_until, two_grey_samples};
+
+fn project(dir: &Path) -> Project {
+    two_grey_samples(dir, &[("ann", &[Role::Annotator])])
+}
+
+fn wait_for_canvas(harness: &mut Harness<'_, RegsegApp>) {
+    step_until(harness, "image 160 x 90");
+    harness.step();
+}
+
+/// A long message (here an unknown sample's token, as `--sample` would give) and the
+/// cursor's coordinates once made the status bar wrap to two lines, and the canvas moved
+/// by the second line's height between a stroke's press and its release.
+#[test]
+fn a_long_message_does_not_move_the_canvas() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(project(dir.path()), "ann");
+    wait_for_canvas(&mut harness);
+    let before = harness.state().canvas_transform().unwrap();
+    let token = "a-very-long-token-".repeat(30);
+    harness.state_mut().open_sample(&token);
+    // The pointer over the image adds the coordinates to the bar.
+    harness.hover_at(before.to_screen(pos2(80.0, 45.0)));
+    harness.step();
+    harness.step();
+    assert!(
+        crate::common::app::shows(&harness, "a-very-long-token-a-very"),
+        "the message is shown (elided)"
+    );
+    let after = harness.state().canvas_transform().unwrap();
+    assert_eq!(
+        (after.origin, after.scale),
+        (before.origin, before.scale),
+        "the canvas stayed where it was"
+    );
+}
+
+fn paint(harness: &mut Harness<'_, RegsegApp>, from: (f32, f32), to: (f32, f32)) {
+    let t = harness.state().canvas_transform().unwrap();
+    let [a, b]: [Pos2; 2] = [from, to].map(|(x, y)| t.to_screen(pos2(x, y)));
+    harness.hover_at(a);
+    harness.drag_at(a);
+    harness.hover_at(b);
+    harness.drop_at(b);
+    harness.step();
+}
+
+/// Closing the window (its close button, Alt+F4, Ctrl+Q through the window manager) right
+/// after painting and changing the brush: the frame that sees the request saves the prefs
+/// and writes the draft, even if `on_exit` never runs.
+#[test]
+fn a_close_request_keeps_the_brush_size_and_the_stroke() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = project(dir.path());
+    let root = project.root().to_path_buf();
+    let prefs_path = dir.path().join("app-prefs.json");
+    let mut harness = open_app(project, "ann");
+    harness.state_mut().remember_in(prefs_path.clone());
+    wait_for_canvas(&mut harness);
+    harness.key_press(egui::Key::CloseBracket);
+    harness.step();
+    let radius = harness.state().tools().radius;
+    paint(&mut harness, (30.0, 40.0), (120.0, 40.0));
+    let painted = harness.state().current_mask().unwrap().clone();
+    assert!(painted.count_foreground() > 0);
+
+    harness
+        .input_mut()
+        .viewports
+        .entry(egui::ViewportId::ROOT)
+        .or_default()
+        .events
+        .push(egui::ViewportEvent::Close);
+    harness.step();
+
+    let (prefs, warning) = Prefs::load(&prefs_path);
+    assert_eq!(warning, None);
+    assert_eq!(prefs.brush_radius, Some(radius), "the brush size was saved");
+    let draft = DraftStore::at(root.join("drafts/ann"))
+        .load("s0")
+        .unwrap()
+        .expect("the stroke was written as the draft of s0");
+    assert!(draft.mask == painted, "the draft holds the stroke");
+}
