@@ -22,7 +22,7 @@ use super::image_loader::DecodedImage;
 use super::plan_overlay::{PlanInput, RegionInput};
 use super::preannotate_flow::{PreAction, PreannotateFlow};
 use super::proposals::Request;
-use super::{HistoryPanel, Workspace, queue_view, short_time};
+use super::{HistoryPanel, Lasts, Workspace, queue_view, short_time};
 
 #[derive(Default)]
 pub(super) struct AnnotateFlow {
@@ -39,6 +39,8 @@ pub(super) struct AnnotateFlow {
     pre: PreannotateFlow,
     /// The selection changed since proposals were last asked for.
     moved_to_sample: bool,
+    /// The queue list's scroll, following the selection.
+    follow: queue_view::Follow,
 }
 
 impl AnnotateFlow {
@@ -163,12 +165,13 @@ impl AnnotateFlow {
             Some(mask) => {
                 let n = mask.count_foreground();
                 e.session.replace_with(&mask);
-                ws.say(
+                ws.say_for(
                     format!(
                         "took the model's proposal at threshold {:.2} ({n} pixels); Ctrl+Z undoes it",
                         self.pre.threshold
                     ),
                     false,
+                    Lasts::Edits(e.session.edits()),
                 );
             }
             None => ws.say("no proposal for this sample yet: press M first", true),
@@ -211,6 +214,8 @@ impl AnnotateFlow {
         }
         match result {
             Ok(img) => {
+                // The last sample's textures were freed frames ago: give that memory back.
+                super::memory::release_freed();
                 let size = [img.width, img.height];
                 let start = start_for(ws, drafts, key, size);
                 self.view.image_ready(ctx, key, size, &img.rgba, start);
@@ -461,6 +466,7 @@ impl AnnotateFlow {
                     &mut self.filter,
                     &state_of,
                     self.selected,
+                    &mut self.follow,
                 );
             });
         if let Some(i) = clicked {
@@ -483,7 +489,13 @@ impl AnnotateFlow {
                 return;
             };
             pre_action = self.pre.toolbar(ui, &sample.token, block.as_deref());
-            self.view.heatmap = self.pre.heatmap_for(ui.ctx(), &sample.token);
+            let size = self.view.editing.as_ref().map(|e| {
+                let m = e.session.mask();
+                [m.width(), m.height()]
+            });
+            let proposal = self.pre.heatmap_for(ui.ctx(), &sample.token, size);
+            self.view.heatmap = proposal.map(|p| p.0);
+            self.view.proposal_outline = proposal.map(|p| p.1);
             let category = ws
                 .workflow
                 .as_ref()

@@ -25,8 +25,10 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 
 use super::task::{Task, Wake};
 
-/// About eleven 1600 x 900 RGBA images: the current one, a few ahead and a few behind.
-pub const DEFAULT_CACHE_BYTES: usize = 64 << 20;
+/// Four 1600 x 900 RGBA images: the current one, the two ahead and the one behind that
+/// are prefetched (each held once more by the view while shown, as its RGB copy and
+/// texture).
+pub const DEFAULT_CACHE_BYTES: usize = 24 << 20;
 
 /// Two workers: a request starts at once even while the other decodes a prefetch.
 const WORKERS: usize = 2;

@@ -17,6 +17,7 @@ mod draft_flow;
 mod draft_writer;
 mod history_view;
 pub mod image_loader;
+pub mod memory;
 pub mod plan_overlay;
 mod preannotate_flow;
 pub mod prefs;
@@ -62,6 +63,20 @@ pub const AUTOSAVE_EVERY: Duration = Duration::from_secs(3);
 struct Notice {
     text: String,
     error: bool,
+    /// How long it holds.
+    lasts: Lasts,
+}
+
+/// How long a notice is true.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Lasts {
+    /// Until another replaces it or the view changes (what an action in this view said).
+    View,
+    /// As long as the mask being edited has this edit count: "Ctrl+Z undoes it" is
+    /// stale after that Ctrl+Z, or after the next stroke.
+    Edits(u64),
+    /// Until another replaces it (forged lines in the log: true for the whole window).
+    Window,
 }
 
 /// What every view works on: the open project, as whom, the workflow opened as them, the
@@ -77,10 +92,28 @@ struct Workspace {
 
 impl Workspace {
     fn say(&mut self, text: impl Into<String>, error: bool) {
+        self.say_for(text, error, Lasts::View);
+    }
+
+    fn say_for(&mut self, text: impl Into<String>, error: bool, lasts: Lasts) {
         self.notice = Some(Notice {
             text: text.into(),
             error,
+            lasts,
         });
+    }
+
+    /// Drops the notice once what it says is no longer so: `edits` is the edit count of
+    /// the mask on screen, `view_changed` whether the view just changed.
+    fn expire_notice(&mut self, edits: Option<u64>, view_changed: bool) {
+        let stale = match self.notice.as_ref().map(|n| n.lasts) {
+            Some(Lasts::Edits(at)) => view_changed || edits != Some(at),
+            Some(Lasts::View) => view_changed,
+            Some(Lasts::Window) | None => false,
+        };
+        if stale {
+            self.notice = None;
+        }
     }
 
     /// The result of an action as the status bar's message.
@@ -181,7 +214,11 @@ impl RegsegApp {
                 user,
                 loader,
                 // Forged or foreign lines say so at once, not only in `regseg verify`.
-                notice: untrusted.map(|text| Notice { text, error: true }),
+                notice: untrusted.map(|text| Notice {
+                    text,
+                    error: true,
+                    lasts: Lasts::Window,
+                }),
             },
             view: View::Annotate,
             annotate,
@@ -328,6 +365,8 @@ impl RegsegApp {
             // Edits on the sample being annotated are kept as its draft.
             self.autosave(true);
             self.view = view;
+            // What the last view said (a refusal, a result) is not about this one.
+            self.ws.expire_notice(None, true);
             // The list is of the view it was opened over.
             self.shortcuts_open = false;
         }
@@ -620,6 +659,15 @@ impl RegsegApp {
                     self.set_view(View::Annotate);
                 }
             }
+        }
+        if self.view == View::Annotate {
+            let edits = self
+                .annotate
+                .view
+                .editing
+                .as_ref()
+                .map(|e| e.session.edits());
+            self.ws.expire_notice(edits, false);
         }
         commands::window(&ctx, &mut self.shortcuts_open);
         if let Some(user) = become_user {

@@ -15,6 +15,8 @@ use std::path::Path;
 
 use egui::{TextureHandle, TextureOptions};
 
+use super::annotate::outline::outline_pixels;
+
 use crate::core::mask::Mask;
 use crate::core::project::Settings;
 use crate::core::project_models::{self, ModelChoice};
@@ -30,6 +32,16 @@ struct Taken {
     digest: String,
     threshold: f32,
     mask: Mask,
+}
+
+/// The shown proposal's textures, for one sample at one threshold.
+struct Heatmap {
+    token: String,
+    threshold: f32,
+    size: [u32; 2],
+    heat: TextureHandle,
+    /// The edge of p > threshold at the image's size.
+    edge: TextureHandle,
 }
 
 /// What the toolbar asks for this frame.
@@ -49,7 +61,7 @@ pub(super) struct PreannotateFlow {
     pub(super) threshold: f32,
     pub(super) show_heatmap: bool,
     /// The heatmap texture of the shown sample, and the threshold it was drawn for.
-    heatmap: Option<(String, f32, TextureHandle)>,
+    heatmap: Option<Heatmap>,
     taken: HashMap<String, Taken>,
     /// Where proposals are cached (default: the data home's `proposals/`).
     pub(super) cache_root: Option<std::path::PathBuf>,
@@ -150,25 +162,42 @@ impl PreannotateFlow {
         }
     }
 
-    /// The heatmap texture to draw over `token`'s image (remade when the threshold moves).
+    /// The heatmap texture to draw over `token`'s image and the outline of what U takes
+    /// (p above the threshold, at the image's `size`): at a low threshold the heat is too
+    /// faint to see, the outline never is. Both are remade when the threshold moves.
     pub(super) fn heatmap_for(
         &mut self,
         ctx: &egui::Context,
         token: &str,
-    ) -> Option<egui::TextureId> {
+        size: Option<[u32; 2]>,
+    ) -> Option<(egui::TextureId, egui::TextureId)> {
         if !self.show_heatmap {
             return None;
         }
-        let map = self.ready_map(token)?.clone();
-        let stale =
-            !matches!(&self.heatmap, Some((t, th, _)) if t == token && *th == self.threshold);
+        // Not cloned each frame: the map is looked at only when the textures are remade.
+        let map = self.ready_map(token)?;
+        let [w, h] = size.unwrap_or([map.size as u32; 2]);
+        let stale = !matches!(&self.heatmap,
+            Some(m) if m.token == token && m.threshold == self.threshold && m.size == [w, h]);
         if stale {
-            let rgba = proposals::heatmap_rgba(&map, self.threshold);
+            let rgba = proposals::heatmap_rgba(map, self.threshold);
             let image = egui::ColorImage::from_rgba_unmultiplied([map.size, map.size], &rgba);
-            let tex = ctx.load_texture(format!("heatmap:{token}"), image, TextureOptions::LINEAR);
-            self.heatmap = Some((token.to_string(), self.threshold, tex));
+            let taken = proposals::mask_from(map, self.threshold, w, h);
+            let heat = ctx.load_texture(format!("heatmap:{token}"), image, TextureOptions::LINEAR);
+            let edge = ctx.load_texture(
+                format!("proposal-edge:{token}"),
+                outline_pixels(&taken),
+                TextureOptions::NEAREST,
+            );
+            self.heatmap = Some(Heatmap {
+                token: token.to_string(),
+                threshold: self.threshold,
+                size: [w, h],
+                heat,
+                edge,
+            });
         }
-        self.heatmap.as_ref().map(|(_, _, t)| t.id())
+        self.heatmap.as_ref().map(|h| (h.heat.id(), h.edge.id()))
     }
 
     /// The proposal as a mask of `size`, remembered for the submit.

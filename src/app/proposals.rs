@@ -77,6 +77,13 @@ pub enum Proposal {
 }
 
 /// The queue the worker takes from: the front is next.
+/// The backbone features the window keeps: the samples around the shown one (a `demo`
+/// image's take 1.3 MB, an `rnr` one's 13 MB); `regseg preannotate` keeps more.
+const FEATURE_CACHE_BYTES: usize = 32 << 20;
+
+/// Finished proposals kept in memory (a `demo` map is 200 kB, an `rnr` one 800 kB).
+const KEPT_ANSWERS: usize = 16;
+
 #[derive(Default)]
 struct Pending {
     queue: VecDeque<Request>,
@@ -153,6 +160,7 @@ impl Proposals {
     /// Asks for proposals: `first` before everything queued, `then` (the neighbours)
     /// after it. Samples already proposed or on their way are not asked again.
     pub fn request(&mut self, first: Option<Request>, then: Vec<Request>) {
+        let asked: Vec<String> = first.iter().chain(&then).map(|r| r.token.clone()).collect();
         let mut p = self.requests.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(r) = first {
             let known = matches!(
@@ -173,7 +181,18 @@ impl Proposals {
             p.queue.push_back(r);
         }
         drop(p);
+        self.forget_old_answers(&asked);
         let _ = self.nudge.send(());
+    }
+
+    /// Keeps at most `KEPT_ANSWERS` finished proposals in memory: past that, only those of
+    /// the samples just asked for (the rest are on disk, a step back reads them again).
+    fn forget_old_answers(&mut self, asked: &[String]) {
+        let finished = |p: &Proposal| matches!(p, Proposal::Ready { .. } | Proposal::Failed(_));
+        if self.by_token.values().filter(|p| finished(p)).count() > KEPT_ANSWERS {
+            self.by_token
+                .retain(|token, p| !finished(p) || asked.contains(token));
+        }
     }
 
     /// Drops everything queued and the answer in flight; the samples go back to "not
@@ -325,7 +344,8 @@ fn work(
                     r.progress(Answer::ModelFailed(e.clone()));
                 }
             }
-            m.map(|p| {
+            m.map(|mut p| {
+                p.set_cache_bytes(FEATURE_CACHE_BYTES);
                 let cache = ProposalCache::new(cache_root, p.digest());
                 (p, cache)
             })

@@ -7,8 +7,24 @@ use crate::core::queue::{QueueFilter, StateFilter};
 use crate::core::sample::{Sample, Split};
 use crate::core::sample_state::SampleState;
 
+/// Where the list is scrolled, kept between frames: which sample it last showed
+/// selected, and the rows drawn (those in view).
+#[derive(Default)]
+pub struct Follow {
+    shown: Option<usize>,
+    rows: std::ops::Range<usize>,
+}
+
+impl Follow {
+    /// Whether queue row `row` was drawn whole in the last frame (not cut at an edge).
+    fn in_view(&self, row: usize) -> bool {
+        row > self.rows.start && row + 1 < self.rows.end
+    }
+}
+
 /// `queue` holds the indices that pass `filter`; `state_of` gives each sample's workflow
-/// state as shown (e.g. `in_review`).
+/// state as shown (e.g. `in_review`). A selection made elsewhere (N, P, a link from the
+/// dashboard) scrolls its row into the middle of the list unless it is already in view.
 pub fn show(
     ui: &mut Ui,
     samples: &[Sample],
@@ -16,6 +32,7 @@ pub fn show(
     filter: &mut QueueFilter,
     state_of: &dyn Fn(&str) -> &'static str,
     selected: usize,
+    follow: &mut Follow,
 ) -> Option<usize> {
     ui.heading("Queue");
     filters(ui, filter);
@@ -26,24 +43,39 @@ pub fn show(
     ));
     ui.separator();
     let mut clicked = None;
-    let row_height = ui.text_style_height(&egui::TextStyle::Body) + 4.0;
-    egui::ScrollArea::vertical()
-        .auto_shrink([false, false])
-        .show_rows(ui, row_height, queue.len(), |ui, rows| {
-            for &i in &queue[rows] {
-                let s = &samples[i];
-                let text = format!(
-                    "{} · {} · {} · {}",
-                    state_of(&s.token),
-                    s.split,
-                    s.suggested_category.label(),
-                    s.command
-                );
-                if ui.selectable_label(i == selected, text).clicked() {
-                    clicked = Some(i);
-                }
+    // One line a row (elided, in full on hover): the list's arithmetic of rows to pixels
+    // holds, so a row can be scrolled to.
+    let text_height = ui.text_style_height(&egui::TextStyle::Button);
+    let row_height =
+        (text_height + 2.0 * ui.spacing().button_padding.y).max(ui.spacing().interact_size.y);
+    let mut area = egui::ScrollArea::vertical().auto_shrink([false, false]);
+    if follow.shown != Some(selected) {
+        if let Some(row) = queue.iter().position(|&i| i == selected)
+            && !follow.in_view(row)
+        {
+            let step = row_height + ui.spacing().item_spacing.y;
+            let half = follow.rows.len().max(2) as f32 / 2.0;
+            area = area.vertical_scroll_offset(((row as f32 - half + 1.0) * step).max(0.0));
+        }
+        follow.shown = Some(selected);
+    }
+    area.show_rows(ui, row_height, queue.len(), |ui, rows| {
+        follow.rows = rows.clone();
+        for &i in &queue[rows] {
+            let s = &samples[i];
+            let text = format!(
+                "{} · {} · {} · {}",
+                state_of(&s.token),
+                s.split,
+                s.suggested_category.label(),
+                s.command
+            );
+            let row = egui::Button::selectable(i == selected, text.as_str()).truncate();
+            if ui.add(row).on_hover_text(&text).clicked() {
+                clicked = Some(i);
             }
-        });
+        }
+    });
     clicked
 }
 

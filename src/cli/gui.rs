@@ -85,10 +85,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let sample = args.sample.clone();
     let view = args.view;
     let title = format!("regseg — {}", project.file.name);
+    crate::app::memory::tune_c_allocator();
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1440.0, 900.0])
             .with_title(title.clone()),
+        wgpu_options: crate::app::memory::wgpu_options(),
         ..Default::default()
     };
     eframe::run_native(

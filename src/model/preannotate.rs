@@ -104,6 +104,11 @@ impl Preannotator {
         &self.features
     }
 
+    /// Bounds the features cache at `max_bytes` (the app keeps less than a batch run).
+    pub fn set_cache_bytes(&mut self, max_bytes: usize) {
+        self.features = FeatureCache::new(max_bytes);
+    }
+
     /// Forgets every cached feature (a cold start, for benchmarks).
     pub fn clear_cache(&mut self) {
         self.features = FeatureCache::new(DEFAULT_CACHE_BYTES);

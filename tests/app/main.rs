@@ -12,6 +12,7 @@ mod first_run;
 mod model_tab;
 mod plan;
 mod preannotate;
+mod queue;
 mod review;
 mod shell;
 mod snapshots;

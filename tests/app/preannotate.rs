@@ -178,3 +178,80 @@ fn a_model_of_another_vocabulary_says_so() {
         "{err}"
     );
 }
+
+/// What U would take is outlined whenever the proposal is shown: at a low threshold the
+/// heat (its alpha follows the probability) is too faint to see, the outline is not. The
+/// window is rendered and the outline's pixels read back.
+#[test]
+fn the_region_u_takes_is_outlined_over_the_heat() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = project(dir.path());
+    let root = project.root().to_path_buf();
+    let digest = write_model(&root);
+    let cache_dir = dir.path().join("proposals");
+    // A proposal already on disk: a square of p = 0.6 (columns and rows 4..12 of 16).
+    let s0 = project.sample("s0").unwrap().clone();
+    let bytes = std::fs::read(project.image_path(&s0)).unwrap();
+    let mut values = vec![0.02f32; 16 * 16];
+    for y in 4..12 {
+        for x in 4..12 {
+            values[y * 16 + x] = 0.6;
+        }
+    }
+    let map = regseg::core::proposal_cache::ProbabilityMap { size: 16, values };
+    ProposalCache::new(&cache_dir, &digest)
+        .put(&image_hash(&bytes), &s0.command, &map)
+        .unwrap();
+    let mut harness = app(project, &cache_dir);
+    step_until(&mut harness, "image 160 x 90");
+    harness.key_press(Key::M);
+    step_until(&mut harness, "proposal ready (cached)");
+    harness.step();
+    let t = harness.state().canvas_transform().unwrap();
+    let shot = harness.render().expect("the window renders");
+    let ppp = harness.ctx.pixels_per_point();
+    let pixel = |x: f32, y: f32| {
+        let p = t.to_screen(egui::pos2(x, y));
+        let px = shot.get_pixel((p.x * ppp) as u32, (p.y * ppp) as u32).0;
+        [px[0], px[1], px[2]]
+    };
+    let white = |c: [u8; 3]| c.iter().all(|&v| v > 225);
+    // The square covers image columns 40..120 and rows 23..68: its edge is outlined.
+    let edge = pixel(40.5, 45.5);
+    assert!(white(edge), "the left edge is outlined: {edge:?}");
+    let top = pixel(80.5, 22.5);
+    assert!(white(top), "the top edge is outlined: {top:?}");
+    let inside = pixel(80.5, 45.5);
+    assert!(!white(inside), "inside shows the heat: {inside:?}");
+    let outside = pixel(10.5, 10.5);
+    assert!(!white(outside), "outside is the image: {outside:?}");
+}
+
+/// "took the model's proposal …; Ctrl+Z undoes it" is true until that Ctrl+Z: it goes
+/// with it (and with the next stroke when there is none).
+#[test]
+fn the_proposal_message_goes_with_its_undo() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = project(dir.path());
+    write_model(project.root());
+    let cache_dir = dir.path().join("proposals");
+    let mut harness = app(project, &cache_dir);
+    step_until(&mut harness, "image 160 x 90");
+    harness.key_press(Key::M);
+    step_until(&mut harness, "proposal ready");
+    harness.key_press(Key::U);
+    step_until(&mut harness, "took the model's proposal");
+    harness.step();
+    assert!(shows(&harness, "Ctrl+Z undoes it"), "said while it holds");
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, Key::Z);
+    harness.step();
+    harness.step();
+    assert!(
+        !shows(&harness, "Ctrl+Z undoes it"),
+        "gone once undone: the mask is empty again"
+    );
+    assert_eq!(
+        harness.state().current_mask().unwrap().count_foreground(),
+        0
+    );
+}

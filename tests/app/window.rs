@@ -96,3 +96,26 @@ fn a_close_request_keeps_the_brush_size_and_the_stroke() {
         .expect("the stroke was written as the draft of s0");
     assert!(draft.mask == painted, "the draft holds the stroke");
 }
+
+/// A refusal said in one view is not about the next: it goes when the view changes.
+#[test]
+fn a_refusal_goes_when_the_view_changes() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(project(dir.path()), "ann");
+    wait_for_canvas(&mut harness);
+    harness.key_press(egui::Key::U);
+    step_until(&mut harness, "no proposal for this sample yet");
+    harness.key_press(egui::Key::F3);
+    harness.step();
+    harness.step();
+    assert!(!crate::common::app::shows(
+        &harness,
+        "no proposal for this sample yet"
+    ));
+    harness.key_press(egui::Key::F2);
+    harness.step();
+    assert!(!crate::common::app::shows(
+        &harness,
+        "no proposal for this sample yet"
+    ));
+}

@@ -23,6 +23,8 @@ use crate::app::plan_overlay::PlanOverlay;
 
 const BOX_COLOUR: Color32 = Color32::from_rgb(0, 220, 255);
 const OUTLINE_COLOUR: Color32 = Color32::from_rgb(255, 210, 0);
+/// What U would take: white, seen over the faintest heat and apart from the yellow outline.
+pub const PROPOSAL_EDGE_COLOUR: Color32 = Color32::from_rgb(245, 245, 255);
 const PIN_COLOUR: Color32 = Color32::from_rgb(255, 60, 60);
 const LASSO_COLOUR: Color32 = Color32::from_rgb(255, 255, 255);
 /// A click this close (screen points) to the first vertex closes the polygon.
@@ -57,6 +59,8 @@ pub struct Layers<'a> {
     pub outline: Option<TextureId>,
     /// The model's proposal as a heatmap (S x S, stretched over the image).
     pub heatmap: Option<TextureId>,
+    /// The edge of the proposal above the threshold, at the image's size (what U takes).
+    pub proposal_outline: Option<TextureId>,
     pub style: OverlayStyle,
     /// The image as RGB, for the colour fill.
     pub rgb: &'a [u8],
@@ -156,6 +160,9 @@ pub fn show(
     painter.image(layers.image, image_rect, uv, Color32::WHITE);
     if let Some(heatmap) = layers.heatmap {
         painter.image(heatmap, image_rect, uv, Color32::WHITE);
+    }
+    if let Some(edge) = layers.proposal_outline {
+        painter.image(edge, image_rect, uv, PROPOSAL_EDGE_COLOUR);
     }
     if layers.style.visible {
         painter.image(layers.overlay.id(), image_rect, uv, layers.style.tint());

@@ -163,6 +163,8 @@ pub struct AnnotateView {
     pub hover: Option<[u32; 2]>,
     /// The model's proposal to draw over the image this frame (set by the shell).
     pub heatmap: Option<egui::TextureId>,
+    /// The edge of what U would take (p above the threshold), drawn with the heatmap.
+    pub proposal_outline: Option<egui::TextureId>,
     /// Whether the superpixel outlines are drawn (V).
     pub show_superpixels: bool,
     /// The Plan toggle (T): the path to the mask on screen, and the bird's-eye panel.
@@ -425,6 +427,7 @@ impl AnnotateView {
                         overlay: &mut editing.overlay,
                         outline: editing.outline.as_ref().map(|t| t.id()),
                         heatmap: self.heatmap,
+                        proposal_outline: self.proposal_outline,
                         style: self.style,
                         rgb: &editing.rgb,
                         pins: &editing.pins,
