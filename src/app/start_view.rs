@@ -276,15 +276,27 @@ impl StartView {
         self.path_row(ui, Field::Commands, "Commands JSON", false);
         self.path_row(ui, Field::Images, "Images folder", true);
         self.path_row(ui, Field::Out, "New project folder", true);
-        let ready = [&self.commands, &self.images, &self.out]
-            .iter()
-            .all(|s| !s.trim().is_empty());
+        let missing: Vec<&str> = [
+            (&self.commands, "the commands JSON"),
+            (&self.images, "the images folder"),
+            (&self.out, "the new project folder"),
+        ]
+        .into_iter()
+        .filter(|(s, _)| s.trim().is_empty())
+        .map(|(_, what)| what)
+        .collect();
+        let why_not = if self.importing.is_some() {
+            "an import is running".to_string()
+        } else {
+            format!("choose {}", missing.join(", "))
+        };
         ui.horizontal(|ui| {
             if ui
                 .add_enabled(
-                    ready && self.importing.is_none(),
+                    missing.is_empty() && self.importing.is_none(),
                     egui::Button::new("Import"),
                 )
+                .on_disabled_hover_text(why_not)
                 .clicked()
             {
                 self.start_import(ui.ctx());

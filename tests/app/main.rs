@@ -13,6 +13,7 @@ mod model_tab;
 mod plan;
 mod preannotate;
 mod queue;
+mod reasons;
 mod review;
 mod shell;
 mod snapshots;

@@ -343,8 +343,10 @@ impl AnnotateView {
         };
         ui.add_enabled_ui(editable, |ui| {
             ui.horizontal_wrapped(|ui| {
-                self.tools
-                    .show(ui, superpixels.as_ref().err().map(String::as_str));
+                // A window or sample that cannot be edited greys out every tool: that is
+                // also why the superpixel tools cannot be used, and what each says.
+                let why_not = block.or(superpixels.as_ref().err().map(String::as_str));
+                self.tools.show(ui, why_not);
                 ui.separator();
                 ui.add_enabled(
                     superpixels.is_ok(),
@@ -364,6 +366,7 @@ impl AnnotateView {
                         egui::Button::new("Undo"),
                     )
                     .on_hover_text("Ctrl+Z")
+                    .on_disabled_hover_text(block.unwrap_or("nothing to undo"))
                     .clicked()
                 {
                     e.session.undo();
@@ -374,6 +377,7 @@ impl AnnotateView {
                         egui::Button::new("Redo"),
                     )
                     .on_hover_text("Ctrl+Shift+Z")
+                    .on_disabled_hover_text(block.unwrap_or("nothing to redo"))
                     .clicked()
                 {
                     e.session.redo();
@@ -381,6 +385,7 @@ impl AnnotateView {
                 if ui
                     .add_enabled(editable, egui::Button::new("Clear"))
                     .on_hover_text("clears the whole mask (undoable)")
+                    .on_disabled_hover_text(block.unwrap_or_default())
                     .clicked()
                 {
                     e.session.clear();

@@ -156,8 +156,16 @@ impl ExportDialog {
                 "skip samples whose image is missing",
             );
         });
-        let ready =
-            !self.out.trim().is_empty() && !self.formats.is_empty() && !self.splits.is_empty();
+        // What is still to choose, named in Start's tooltip while it is greyed out.
+        let missing: Vec<&str> = [
+            (self.out.trim().is_empty(), "a folder"),
+            (self.formats.is_empty(), "a format"),
+            (self.splits.is_empty(), "a split"),
+        ]
+        .into_iter()
+        .filter_map(|(missing, what)| missing.then_some(what))
+        .collect();
+        let ready = missing.is_empty();
         if let Some(r) = &self.running {
             let (done, total) = (r.progress.done(), r.progress.total());
             let stage = match r.progress.stage() {
@@ -193,7 +201,7 @@ impl ExportDialog {
             ));
             if ui
                 .add_enabled(ready, egui::Button::new("Start export"))
-                .on_disabled_hover_text("choose a folder, a format and a split")
+                .on_disabled_hover_text(format!("choose {}", and_list(&missing)))
                 .clicked()
             {
                 self.start(ui.ctx(), project_root.to_path_buf());
@@ -241,5 +249,14 @@ impl ExportDialog {
         });
         self.running = Some(Running { progress, task });
         self.result = None;
+    }
+}
+
+/// "a", "a and b", "a, b and c".
+fn and_list(items: &[&str]) -> String {
+    match items {
+        [] => String::new(),
+        [one] => one.to_string(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
     }
 }
