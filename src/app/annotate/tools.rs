@@ -92,17 +92,19 @@ pub struct Tools {
 /// Why tools cannot be used yet, for their disabled buttons (None: usable).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Unavailable<'a> {
+    /// Why nothing can be edited now (a read-only window or sample): every tool says it.
+    pub block: Option<&'a str>,
     pub superpixels: Option<&'a str>,
     pub click: Option<&'a str>,
 }
 
 impl Unavailable<'_> {
     pub fn of(&self, tool: Tool) -> Option<&str> {
-        match tool {
+        self.block.or(match tool {
             Tool::SuperpixelBrush | Tool::SuperpixelFill => self.superpixels,
             Tool::Click => self.click,
             _ => None,
-        }
+        })
     }
 }
 

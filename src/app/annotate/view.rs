@@ -178,6 +178,8 @@ pub struct AnnotateView {
     pub hover: Option<[u32; 2]>,
     /// The model's proposal to draw over the image this frame (set by the shell).
     pub heatmap: Option<egui::TextureId>,
+    /// The edge of what U would take (p above the threshold), drawn with the heatmap.
+    pub proposal_outline: Option<egui::TextureId>,
     /// Whether the superpixel outlines are drawn (V).
     pub show_superpixels: bool,
     /// The Plan toggle (T): the path to the mask on screen, and the bird's-eye panel.
@@ -387,7 +389,10 @@ impl AnnotateView {
         };
         ui.add_enabled_ui(editable, |ui| {
             ui.horizontal_wrapped(|ui| {
+                // A window or sample that cannot be edited greys out every tool, and each
+                // says why.
                 let unavailable = Unavailable {
+                    block,
                     superpixels: superpixels.as_ref().err().map(String::as_str),
                     click: click_unavailable.as_deref(),
                 };
@@ -414,6 +419,7 @@ impl AnnotateView {
                         egui::Button::new("Undo"),
                     )
                     .on_hover_text("Ctrl+Z")
+                    .on_disabled_hover_text(block.unwrap_or("nothing to undo"))
                     .clicked()
                 {
                     e.undo();
@@ -424,6 +430,7 @@ impl AnnotateView {
                         egui::Button::new("Redo"),
                     )
                     .on_hover_text("Ctrl+Shift+Z")
+                    .on_disabled_hover_text(block.unwrap_or("nothing to redo"))
                     .clicked()
                 {
                     e.session.redo();
@@ -431,6 +438,7 @@ impl AnnotateView {
                 if ui
                     .add_enabled(editable, egui::Button::new("Clear"))
                     .on_hover_text("clears the whole mask (undoable)")
+                    .on_disabled_hover_text(block.unwrap_or_default())
                     .clicked()
                 {
                     e.session.clear();
@@ -477,6 +485,7 @@ impl AnnotateView {
                         overlay: &mut editing.overlay,
                         outline: editing.outline.as_ref().map(|t| t.id()),
                         heatmap: self.heatmap,
+                        proposal_outline: self.proposal_outline,
                         style: self.style,
                         rgb: &editing.rgb,
                         pins: &editing.pins,
