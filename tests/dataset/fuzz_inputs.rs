@@ -12,7 +12,7 @@ mod targets;
 
 type Target = fn(&[u8]);
 
-const TARGETS: [(&str, Target); 12] = [
+const TARGETS: [(&str, Target); 13] = [
     ("event_line", targets::event_line),
     ("log_line_caps", targets::log_line_caps),
     ("event_log", targets::event_log),
