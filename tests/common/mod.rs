@@ -71,13 +71,18 @@ pub fn python() -> std::path::PathBuf {
     path
 }
 
-/// Runs the `regseg` binary (on the CPU, whatever the machine has).
+/// Runs the `regseg` binary (on the CPU, whatever the machine has), with a data home of
+/// this test binary's own (never the real one): tests that need one to themselves use
+/// `regseg_in`.
 pub fn regseg(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_regseg"))
-        .args(args)
-        .env("REGSEG_DEVICE", "cpu")
-        .output()
-        .unwrap()
+    regseg_in(shared_home(), args)
+}
+
+/// One temporary data home per test binary, made on first use.
+fn shared_home() -> &'static std::path::Path {
+    static HOME: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    HOME.get_or_init(|| tempfile::tempdir().expect("a temporary data home"))
+        .path()
 }
 
 /// Runs the `regseg` binary with its data home (keys, caches, the yeses to TorchScript
