@@ -260,10 +260,19 @@ fn a_torchscript_module_asks_once_before_it_runs() {
     harness.get_all_by_label("Evaluate").nth(1).unwrap().click();
     crate::common::app::step_until(&mut harness, "Load and run it");
     harness.get_by_label("Load and run it").click();
-    crate::common::app::step_until(&mut harness, "Model B: ");
+    for _ in 0..3000 {
+        harness.step();
+        if trusted.exists() && !harness.state().dashboard().model_tab().busy() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    harness.run_steps(2);
+    // Past the consent: the load itself fails (no sidecar), naming the file.
     assert!(
-        crate::common::app::shows(&harness, "downloaded"),
-        "the error names the file"
+        crate::common::app::shows(&harness, "Model B: reading")
+            && crate::common::app::shows(&harness, "downloaded.json"),
+        "the load was tried, and its error names the file"
     );
     assert_eq!(std::fs::read_dir(&trusted).unwrap().count(), 1);
     // The yes is remembered for these bytes: the next Evaluate does not ask.
