@@ -150,6 +150,7 @@ impl PreannotateFlow {
             };
             self.proposals = Some(Proposals::start(choice, consent, cache_root, waker(ctx)));
         }
+        self.refused = None;
         let Some(p) = self.proposals.as_mut() else {
             return;
         };
