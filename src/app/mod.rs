@@ -501,11 +501,13 @@ impl RegsegApp {
             self.set_view(view);
             ui.separator();
             let ws = &self.ws;
+            // The name alone: "project project" read oddly for a project named "project".
             ui.label(format!(
-                "project {} · {} samples",
+                "{} · {}",
                 ws.project.file.name,
-                ws.project.samples().len()
-            ));
+                counted::counted(ws.project.samples().len(), "sample")
+            ))
+            .on_hover_text(format!("project folder {}", ws.project.root().display()));
             ui.label(format!("user {}", ws.user));
             match &ws.workflow {
                 Ok(wf) => {

@@ -65,6 +65,8 @@ pub(super) struct PreannotateFlow {
     taken: HashMap<String, Taken>,
     /// Where proposals are cached (default: the data home's `proposals/`).
     pub(super) cache_root: Option<std::path::PathBuf>,
+    /// When the shown sample's proposal was last asked for (the wait is shown).
+    asked_at: Option<std::time::Instant>,
 }
 
 impl Default for PreannotateFlow {
@@ -77,6 +79,7 @@ impl Default for PreannotateFlow {
             heatmap: None,
             taken: HashMap::new(),
             cache_root: None,
+            asked_at: None,
         }
     }
 }
@@ -118,6 +121,7 @@ impl PreannotateFlow {
         then: Vec<Request>,
     ) {
         self.active = true;
+        self.asked_at = Some(std::time::Instant::now());
         let cache_root = self
             .cache_root
             .clone()
@@ -267,7 +271,14 @@ impl PreannotateFlow {
                             since.elapsed().as_secs_f32()
                         )
                     }
-                    _ => "waiting for the model…".to_string(),
+                    // The first proposal waits for the model to load: say for how long.
+                    _ => match self.asked_at {
+                        Some(at) => format!(
+                            "waiting for the model… ({:.1} s)",
+                            at.elapsed().as_secs_f32()
+                        ),
+                        None => "waiting for the model…".to_string(),
+                    },
                 };
                 ui.label(what);
                 if ui

@@ -119,3 +119,14 @@ fn a_refusal_goes_when_the_view_changes() {
         "no proposal for this sample yet"
     ));
 }
+
+/// The top bar names the project once ("app-test · 2 samples"), with its folder on hover,
+/// not "project app-test" (which read "project project" for a project of that name).
+#[test]
+fn the_top_bar_names_the_project_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(project(dir.path()), "ann");
+    wait_for_canvas(&mut harness);
+    assert!(crate::common::app::shows(&harness, "app-test · 2 samples"));
+    assert!(!crate::common::app::shows(&harness, "project app-test"));
+}

@@ -76,9 +76,9 @@ impl ExportDialog {
             let answer = answer.map_err(|e| e.to_string()).and_then(|r| r);
             self.result = Some(answer.map(|rep| {
                 format!(
-                    "exported {} samples ({} files, {:.1} MB) to {}{}",
-                    rep.counts.samples,
-                    rep.files,
+                    "exported {} ({}, {:.1} MB) to {}{}",
+                    counted(rep.counts.samples, "sample"),
+                    counted(rep.files, "file"),
                     rep.bytes as f64 / 1e6,
                     rep.out.display(),
                     if rep.skipped.is_empty() {

@@ -8,6 +8,7 @@ pub mod export_dialog;
 pub mod model_jobs;
 pub mod model_tab;
 
+use crate::app::counted::counted;
 use std::path::{Path, PathBuf};
 
 use egui::{Color32, RichText, Ui};
@@ -214,7 +215,7 @@ impl DashboardView {
         let Some((_, c)) = &self.counts else {
             return;
         };
-        ui.label(RichText::new(format!("{} samples", c.samples)).size(18.0));
+        ui.label(RichText::new(counted(c.samples, "sample")).size(18.0));
         charts::counts(ui, "state", "By state", &charts::from_map(&c.by_state));
         charts::counts(ui, "split", "By split", &charts::from_map(&c.by_split));
         charts::counts(
@@ -313,14 +314,14 @@ impl DashboardView {
             ui.add_space(6.0);
         }
         ui.label(format!(
-            "Fleiss' kappa of the panel: {} over {} revisions",
+            "Fleiss' kappa of the panel: {} over {}",
             num(s.fleiss_kappa, 3),
-            s.kappa_revisions
+            counted(s.kappa_revisions, "revision")
         ));
         ui.label(format!(
-            "IoU between consecutive revisions: {} over {} pairs",
+            "IoU between consecutive revisions: {} over {}",
             num(s.mean_iou_consecutive, 3),
-            s.iou_pairs
+            counted(s.iou_pairs, "pair")
         ));
         ui.label(format!(
             "conflicting revisions: {} · late votes: {}",
