@@ -14,6 +14,12 @@ use crate::core::workflow::Workflow;
 
 use super::task::Task;
 
+/// What a file dialog that answered nothing means: cancelled, or (without a desktop
+/// portal or zenity, as under a bare X server) no dialog could open at all; rfd cannot
+/// tell the two apart, so the window says both, and where the path can go instead.
+pub const NO_PATH_CHOSEN: &str = "no path chosen: if no dialog opened, this desktop has no \
+     file chooser (xdg-desktop-portal or zenity); type or paste the path in the field";
+
 /// A project's member names, or why they cannot be read.
 type Roster = Result<Vec<String>, String>;
 
@@ -135,7 +141,7 @@ impl StartView {
             self.picking = None;
             match answer {
                 Ok(Some(path)) => *self.field_mut(field) = path.display().to_string(),
-                Ok(None) => {}
+                Ok(None) => self.message = Some((NO_PATH_CHOSEN.to_string(), false)),
                 Err(e) => self.message = Some((e.to_string(), true)),
             }
         }

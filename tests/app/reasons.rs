@@ -50,3 +50,25 @@ fn import_names_what_is_still_to_choose() {
         "choose the commands JSON, the images folder, the new project folder"
     ));
 }
+
+/// Browse… on a desktop without a file chooser (no session bus, so no portal: a bare X
+/// server, CI) says so in the window and where the path goes instead, not only on stderr.
+#[test]
+fn browse_without_a_file_chooser_says_so_in_the_window() {
+    if std::env::var_os("DBUS_SESSION_BUS_ADDRESS").is_some() {
+        // A desktop session: a real dialog would open and wait for a person.
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let project = two_grey_samples(dir.path(), &[("ann", &[Role::Annotator])]);
+    let mut harness = open_app(project, "ann");
+    step_until(&mut harness, "image 160 x 90");
+    harness.get_by_label("Projects…").click();
+    step_until(&mut harness, "New project from a Talk2Car import");
+    harness
+        .get_all_by_label("Browse…")
+        .next()
+        .expect("a Browse… button")
+        .click();
+    step_until(&mut harness, "this desktop has no file chooser");
+}

@@ -65,7 +65,9 @@ impl ExportDialog {
             self.picking = None;
             match answer {
                 Ok(Some(p)) => self.out = p.display().to_string(),
-                Ok(None) => {}
+                Ok(None) => {
+                    self.result = Some(Err(crate::app::start_view::NO_PATH_CHOSEN.to_string()))
+                }
                 Err(e) => self.result = Some(Err(e.to_string())),
             }
         }
