@@ -110,8 +110,8 @@ pub fn compute(input: &PlanInput) -> Result<PlanPicture, String> {
             r.reason.as_deref().unwrap_or("no path")
         ),
     };
-    let mut notes: Vec<String> = r.camera.note.iter().cloned().collect();
-    notes.extend(r.notes.iter().cloned());
+    // The report's notes open with the camera's (`PlanReport::new`): once, not twice.
+    let notes = r.notes.clone();
     let (w, h, rgba) = render::birds_eye_rgba(&outcome).map_err(|e| format!("{e:#}"))?;
     Ok(PlanPicture {
         status: r.status,

@@ -84,6 +84,13 @@ fn t_plans_the_accepted_park_mask_a_new_sample_at_once_and_an_edit_once_it_settl
     step_until_plan(&mut harness, PlanStatus::Solved);
     let p = harness.state().plan_picture().unwrap();
     assert!(p.path.len() > 20, "a path of {} points", p.path.len());
+    // The panel prints each note once (the camera's choice opens the report's notes).
+    let mut seen = std::collections::HashSet::new();
+    assert!(
+        p.notes.iter().all(|n| seen.insert(n)),
+        "a note twice: {:?}",
+        p.notes
+    );
     let goal = p.goal.unwrap();
     let mask = harness.state().current_mask().unwrap();
     assert!(
