@@ -130,3 +130,66 @@ fn the_top_bar_names_the_project_once() {
     assert!(crate::common::app::shows(&harness, "app-test · 2 samples"));
     assert!(!crate::common::app::shows(&harness, "project app-test"));
 }
+
+/// Space + drag pans one to one: the image point under the pointer when the button went
+/// down is under it when the button comes up, however the moves arrive.
+#[test]
+fn space_drag_pans_one_to_one_with_the_pointer() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(project(dir.path()), "ann");
+    wait_for_canvas(&mut harness);
+    let before = harness.state().canvas_transform().unwrap();
+    let a = before.to_screen(pos2(80.0, 45.0));
+    let b = a + egui::vec2(200.0, 120.0);
+    harness.key_down(egui::Key::Space);
+    harness.step();
+    harness.hover_at(a);
+    harness.drag_at(a);
+    for k in 1..=4 {
+        harness.hover_at(a + (b - a) * (k as f32 / 4.0));
+    }
+    harness.drop_at(b);
+    harness.step();
+    harness.key_up(egui::Key::Space);
+    harness.step();
+    let after = harness.state().canvas_transform().unwrap();
+    let moved = after.origin - before.origin;
+    assert!(
+        (moved - (b - a)).length() < 0.5,
+        "the image moved {moved:?}, the pointer {:?}",
+        b - a
+    );
+    assert!(
+        harness.state().current_mask().unwrap().count_foreground() == 0,
+        "a pan paints nothing"
+    );
+}
+
+/// The dashboard's count tables have headings: the Rounds table says which column is the
+/// number of rounds and which the samples that took that many.
+#[test]
+fn the_rounds_table_has_headings() {
+    use egui_kittest::kittest::Queryable;
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(crate::common::app::sample_copy(dir.path()), "ana");
+    step_until(&mut harness, "image 1600 x 900");
+    harness.key_press(egui::Key::F4);
+    step_until(&mut harness, "Review statistics");
+    harness.get_by_label("Review statistics").click();
+    for _ in 0..1000 {
+        harness.step();
+        if crate::common::app::shows(&harness, "Rounds per sample") {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    harness.step();
+    assert!(
+        harness.query_by_label("rounds").is_some(),
+        "the rounds column"
+    );
+    assert!(
+        harness.query_by_label("samples").is_some(),
+        "the count column"
+    );
+}

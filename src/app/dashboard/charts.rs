@@ -6,14 +6,18 @@ use egui::Ui;
 use egui_plot::{Bar, BarChart, Plot};
 
 /// A labelled bar chart of `counts`, with the labels under the bars and the numbers in a
-/// table beside it (a chart to see, a table to read).
-pub fn counts(ui: &mut Ui, id: &str, title: &str, counts: &[(String, f64)]) {
+/// table beside it (a chart to see, a table to read), its columns headed `columns`.
+pub fn counts(ui: &mut Ui, id: &str, title: &str, columns: [&str; 2], counts: &[(String, f64)]) {
     ui.strong(title);
     ui.horizontal(|ui| {
         egui::Grid::new(format!("{id}_table"))
             .striped(true)
             .num_columns(2)
             .show(ui, |ui| {
+                for heading in columns {
+                    ui.strong(heading);
+                }
+                ui.end_row();
                 for (k, v) in counts {
                     ui.label(k);
                     ui.label(format_count(*v));

@@ -216,12 +216,16 @@ impl DashboardView {
             return;
         };
         ui.label(RichText::new(counted(c.samples, "sample")).size(18.0));
-        charts::counts(ui, "state", "By state", &charts::from_map(&c.by_state));
-        charts::counts(ui, "split", "By split", &charts::from_map(&c.by_split));
+        let by = |what| [what, "samples"];
+        let state = &charts::from_map(&c.by_state);
+        charts::counts(ui, "state", "By state", by("state"), state);
+        let split = &charts::from_map(&c.by_split);
+        charts::counts(ui, "split", "By split", by("split"), split);
         charts::counts(
             ui,
             "category",
             "By category",
+            by("category"),
             &charts::from_map(&c.by_category),
         );
         match &self.stats {
@@ -230,12 +234,14 @@ impl DashboardView {
                     ui,
                     "annotators",
                     "Revisions per annotator",
+                    ["annotator", "revisions"],
                     &charts::from_map(&s.revisions_per_annotator),
                 );
                 charts::counts(
                     ui,
                     "reviewers",
                     "Votes per reviewer",
+                    ["reviewer", "votes"],
                     &charts::from_map(&s.votes_per_reviewer),
                 );
             }
@@ -279,6 +285,7 @@ impl DashboardView {
             ui,
             "rounds",
             "Rounds per sample",
+            ["rounds", "samples"],
             &charts::from_map(&s.rounds_histogram),
         );
         ui.label(format!("mean rounds per sample: {}", num(s.mean_rounds, 2)));
