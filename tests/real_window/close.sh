@@ -4,7 +4,7 @@
 # sample's draft) and the brush size must be there. Needs Xvfb, xdotool, python3 (the
 # WM close goes through wm_close.py and libX11) and ImageMagick's `import` for shots.
 #
-#   tests/real_window/close.sh [ctrl-q|wm-close|destroy|all]   (default all)
+#   tests/real_window/close.sh [ctrl-q|wm-close|destroy|all]   (default all: ctrl-q, wm-close)
 #
 # REGSEG_BIN picks the binary (default target/debug/regseg; build it with
 # `cargo build --bin regseg` or `cargo build --profile app --bin regseg`). SHOTS names a
@@ -123,7 +123,10 @@ check() {
 }
 
 case "$mode" in
-  all) check ctrl-q; check wm-close; check destroy ;;
+  # `destroy` is not in `all`: winit panics when the window is destroyed under it, and
+  # input X had not delivered by then is gone (the prefs are kept; a stroke released in
+  # the same instant may not be).
+  all) check ctrl-q; check wm-close ;;
   ctrl-q|wm-close|destroy) check "$mode" ;;
   *) echo "usage: close.sh [ctrl-q|wm-close|destroy|all]" >&2; exit 2 ;;
 esac
