@@ -12,7 +12,7 @@ use crate::core::plan::for_sample;
 use crate::core::queue::{self, QueueFilter, SampleFacts};
 use crate::core::sample::Sample;
 use crate::core::sample_state::SampleState;
-use crate::core::workflow::notes::last_round_notes;
+use crate::core::workflow::notes::{decided_rounds, last_round_notes};
 use crate::core::workflow::{EventKind, rules};
 
 use super::annotate::view::{Action, AnnotateView, ImageSlot, Start};
@@ -536,12 +536,14 @@ fn start_for(ws: &mut Workspace, drafts: &mut Drafts, token: &str, size: [u32; 2
             base_revision: None,
             previous: None,
             notes: None,
+            rounds: Vec::new(),
             time_spent: 0.0,
             from_draft: false,
         };
     };
     let flow = wf.state().sample(token);
     let notes = flow.and_then(last_round_notes);
+    let rounds = flow.map(decided_rounds).unwrap_or_default();
     let latest = flow.and_then(|f| f.latest());
     let mut problem = None;
     let previous = latest.and_then(|r| match wf.masks().get(&r.mask) {
@@ -576,6 +578,7 @@ fn start_for(ws: &mut Workspace, drafts: &mut Drafts, token: &str, size: [u32; 2
             base_revision: draft.base_revision,
             previous,
             notes,
+            rounds,
             time_spent: draft.time_spent,
             from_draft: true,
         };
@@ -585,6 +588,7 @@ fn start_for(ws: &mut Workspace, drafts: &mut Drafts, token: &str, size: [u32; 2
         base_revision,
         previous,
         notes,
+        rounds,
         time_spent: 0.0,
         from_draft: false,
     }

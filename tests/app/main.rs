@@ -15,6 +15,7 @@ mod preannotate;
 mod queue;
 mod reasons;
 mod review;
+mod rounds;
 mod shell;
 mod snapshots;
 mod start;

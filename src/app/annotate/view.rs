@@ -13,7 +13,8 @@ use crate::core::category::Category;
 use crate::core::mask::Mask;
 use crate::core::sample::Sample;
 use crate::core::superpixels::{self, SlicParams, Superpixels};
-use crate::core::workflow::notes::ReviewNote;
+use crate::core::workflow::notes::{ReviewNote, Round};
+use crate::core::workflow::state::Decision;
 use crate::core::workflow::{Pin, Scribble, Verdict};
 
 use super::canvas::{self, CanvasView, Layers};
@@ -37,6 +38,8 @@ pub struct Start {
     pub base_revision: Option<u32>,
     pub previous: Option<Mask>,
     pub notes: Option<(u32, Vec<ReviewNote>)>,
+    /// Every decided round, the latest first (shown as rounds, older ones folded).
+    pub rounds: Vec<Round>,
     /// Seconds already spent on a restored draft.
     pub time_spent: f64,
     /// Whether the mask is a restored draft (it can then be discarded).
@@ -99,6 +102,7 @@ pub struct Editing {
     /// The image as RGB, for the colour fill.
     rgb: Vec<u8>,
     notes: Option<(u32, Vec<ReviewNote>)>,
+    rounds: Vec<Round>,
     pins: Vec<Pin>,
     scribbles: Vec<Scribble>,
     from_draft: bool,
@@ -236,6 +240,7 @@ impl AnnotateView {
             outline,
             rgb,
             notes: start.notes,
+            rounds: start.rounds,
             pins,
             scribbles,
             from_draft: start.from_draft,
@@ -487,44 +492,72 @@ impl AnnotateView {
     }
 }
 
-/// The last decided round: who said what, each pin numbered as on the canvas.
+/// The decided rounds, the latest first and open: who said what, each pin numbered as on
+/// the canvas; the rounds before it folded, so old notes do not read as current.
 fn notes_list(ui: &mut Ui, editing: &Editing) {
-    let Some((round, notes)) = &editing.notes else {
+    let Some((latest, older)) = editing.rounds.split_first() else {
         return;
     };
-    if notes.is_empty() {
-        return;
-    }
     egui::Frame::group(ui.style()).show(ui, |ui| {
-        ui.label(RichText::new(format!("Reviewers on revision {round}")).strong());
-        let mut pin = 0;
-        for note in notes {
-            let (tag, colour) = match note.verdict {
-                Some(Verdict::Accept) => ("accepted", Color32::from_rgb(120, 220, 120)),
-                Some(Verdict::SendBack) => ("sent back", Color32::from_rgb(255, 150, 90)),
-                None => ("comment", Color32::GRAY),
-            };
-            let pins: Vec<String> = note
-                .pins
-                .iter()
-                .map(|_| {
-                    pin += 1;
-                    format!("#{pin}")
-                })
-                .collect();
-            ui.horizontal_wrapped(|ui| {
-                ui.colored_label(colour, format!("{} {tag}:", note.user));
-                ui.label(&note.text);
-                if !pins.is_empty() {
-                    ui.weak(format!("pins {}", pins.join(" ")));
-                }
-                if !note.scribbles.is_empty() {
-                    ui.weak(crate::app::counted::counted(
-                        note.scribbles.len(),
-                        "scribble",
-                    ));
-                }
-            });
+        ui.label(RichText::new(round_title(latest)).strong());
+        if latest.notes.is_empty() {
+            ui.weak("no comments");
+        }
+        note_lines(ui, &latest.notes, true);
+        for round in older {
+            egui::CollapsingHeader::new(round_title(round))
+                .id_salt(("round", round.revision))
+                .default_open(false)
+                .show(ui, |ui| {
+                    if round.notes.is_empty() {
+                        ui.weak("no comments");
+                    }
+                    note_lines(ui, &round.notes, false);
+                });
         }
     });
+}
+
+/// "Reviewers on revision 3: accepted".
+fn round_title(round: &Round) -> String {
+    let how = match round.decision {
+        Decision::Accepted => "accepted",
+        Decision::SentBack => "sent back",
+    };
+    format!("Reviewers on revision {}: {how}", round.revision)
+}
+
+/// One line a note; `numbered`: the pins carry the numbers the canvas shows.
+fn note_lines(ui: &mut Ui, notes: &[ReviewNote], numbered: bool) {
+    let mut pin = 0;
+    for note in notes {
+        let (tag, colour) = match note.verdict {
+            Some(Verdict::Accept) => ("accepted", Color32::from_rgb(120, 220, 120)),
+            Some(Verdict::SendBack) => ("sent back", Color32::from_rgb(255, 150, 90)),
+            None => ("comment", Color32::GRAY),
+        };
+        let pins: Vec<String> = note
+            .pins
+            .iter()
+            .map(|_| {
+                pin += 1;
+                format!("#{pin}")
+            })
+            .collect();
+        ui.horizontal_wrapped(|ui| {
+            ui.colored_label(colour, format!("{} {tag}:", note.user));
+            ui.label(&note.text);
+            if numbered && !pins.is_empty() {
+                ui.weak(format!("pins {}", pins.join(" ")));
+            } else if !pins.is_empty() {
+                ui.weak(crate::app::counted::counted(pins.len(), "pin"));
+            }
+            if !note.scribbles.is_empty() {
+                ui.weak(crate::app::counted::counted(
+                    note.scribbles.len(),
+                    "scribble",
+                ));
+            }
+        });
+    }
 }

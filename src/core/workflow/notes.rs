@@ -2,7 +2,7 @@
 //! scribbles an annotator works from when the sample comes back to them.
 
 use super::event::{Pin, Scribble, Verdict};
-use super::state::SampleFlow;
+use super::state::{Decision, Revision, SampleFlow};
 
 /// One reviewer's vote or a free comment on the round.
 #[derive(Clone, Debug, PartialEq)]
@@ -21,6 +21,35 @@ pub struct ReviewNote {
 /// comes with them; empty when nothing was decided yet.
 pub fn last_round_notes(flow: &SampleFlow) -> Option<(u32, Vec<ReviewNote>)> {
     let rev = flow.revisions.iter().rev().find(|r| r.decision.is_some())?;
+    Some((rev.number, notes_on(flow, rev)))
+}
+
+/// One decided review round: the revision judged, how it ended, what was said.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Round {
+    pub revision: u32,
+    pub decision: Decision,
+    pub notes: Vec<ReviewNote>,
+}
+
+/// Every decided round of `flow`, the latest first: an accepted sample shows its accept
+/// as the current round, and the send-backs before it as history.
+pub fn decided_rounds(flow: &SampleFlow) -> Vec<Round> {
+    flow.revisions
+        .iter()
+        .rev()
+        .filter_map(|r| {
+            Some(Round {
+                revision: r.number,
+                decision: r.decision?,
+                notes: notes_on(flow, r),
+            })
+        })
+        .collect()
+}
+
+/// The votes with something said on `rev` and the comments about it, in time order.
+fn notes_on(flow: &SampleFlow, rev: &Revision) -> Vec<ReviewNote> {
     let mut notes: Vec<ReviewNote> = rev
         .votes
         .iter()
@@ -49,7 +78,7 @@ pub fn last_round_notes(flow: &SampleFlow) -> Option<(u32, Vec<ReviewNote>)> {
     );
     // RFC 3339 UTC times sort as text.
     notes.sort_by(|a, b| a.time.cmp(&b.time));
-    Some((rev.number, notes))
+    notes
 }
 
 /// What `user` said about the revisions of `flow` before `revision` (their votes and
