@@ -73,6 +73,8 @@ pub(super) struct PreannotateFlow {
     granted: Option<std::path::PathBuf>,
     /// Where yeses to TorchScript modules are kept (default: the data home's).
     pub(super) trusted: Option<TrustedCode>,
+    /// When the shown sample's proposal was last asked for (the wait is shown).
+    asked_at: Option<std::time::Instant>,
 }
 
 impl Default for PreannotateFlow {
@@ -88,6 +90,7 @@ impl Default for PreannotateFlow {
             refused: None,
             granted: None,
             trusted: None,
+            asked_at: None,
         }
     }
 }
@@ -129,6 +132,7 @@ impl PreannotateFlow {
         then: Vec<Request>,
     ) {
         self.active = true;
+        self.asked_at = Some(std::time::Instant::now());
         let cache_root = match &self.cache_root {
             Some(dir) => dir.clone(),
             None => match data_home() {
@@ -331,7 +335,14 @@ impl PreannotateFlow {
                             since.elapsed().as_secs_f32()
                         )
                     }
-                    _ => "waiting for the model…".to_string(),
+                    // The first proposal waits for the model to load: say for how long.
+                    _ => match self.asked_at {
+                        Some(at) => format!(
+                            "waiting for the model… ({:.1} s)",
+                            at.elapsed().as_secs_f32()
+                        ),
+                        None => "waiting for the model…".to_string(),
+                    },
                 };
                 ui.label(what);
                 if ui

@@ -16,6 +16,7 @@ mod preannotate;
 mod queue;
 mod reasons;
 mod review;
+mod rounds;
 mod shell;
 mod snapshots;
 mod start;

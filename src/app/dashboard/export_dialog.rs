@@ -65,7 +65,9 @@ impl ExportDialog {
             self.picking = None;
             match answer {
                 Ok(Some(p)) => self.out = p.display().to_string(),
-                Ok(None) => {}
+                Ok(None) => {
+                    self.result = Some(Err(crate::app::start_view::NO_PATH_CHOSEN.to_string()))
+                }
                 Err(e) => self.result = Some(Err(e.to_string())),
             }
         }
@@ -76,9 +78,9 @@ impl ExportDialog {
             let answer = answer.map_err(|e| e.to_string()).and_then(|r| r);
             self.result = Some(answer.map(|rep| {
                 format!(
-                    "exported {} samples ({} files, {:.1} MB) to {}{}",
-                    rep.counts.samples,
-                    rep.files,
+                    "exported {} ({}, {:.1} MB) to {}{}",
+                    counted(rep.counts.samples, "sample"),
+                    counted(rep.files, "file"),
                     rep.bytes as f64 / 1e6,
                     rep.out.display(),
                     if rep.skipped.is_empty() {

@@ -8,6 +8,7 @@ pub mod export_dialog;
 pub mod model_jobs;
 pub mod model_tab;
 
+use crate::app::counted::counted;
 use std::path::{Path, PathBuf};
 
 use egui::{Color32, RichText, Ui};
@@ -214,13 +215,17 @@ impl DashboardView {
         let Some((_, c)) = &self.counts else {
             return;
         };
-        ui.label(RichText::new(format!("{} samples", c.samples)).size(18.0));
-        charts::counts(ui, "state", "By state", &charts::from_map(&c.by_state));
-        charts::counts(ui, "split", "By split", &charts::from_map(&c.by_split));
+        ui.label(RichText::new(counted(c.samples, "sample")).size(18.0));
+        let by = |what| [what, "samples"];
+        let state = &charts::from_map(&c.by_state);
+        charts::counts(ui, "state", "By state", by("state"), state);
+        let split = &charts::from_map(&c.by_split);
+        charts::counts(ui, "split", "By split", by("split"), split);
         charts::counts(
             ui,
             "category",
             "By category",
+            by("category"),
             &charts::from_map(&c.by_category),
         );
         match &self.stats {
@@ -229,12 +234,14 @@ impl DashboardView {
                     ui,
                     "annotators",
                     "Revisions per annotator",
+                    ["annotator", "revisions"],
                     &charts::from_map(&s.revisions_per_annotator),
                 );
                 charts::counts(
                     ui,
                     "reviewers",
                     "Votes per reviewer",
+                    ["reviewer", "votes"],
                     &charts::from_map(&s.votes_per_reviewer),
                 );
             }
@@ -278,6 +285,7 @@ impl DashboardView {
             ui,
             "rounds",
             "Rounds per sample",
+            ["rounds", "samples"],
             &charts::from_map(&s.rounds_histogram),
         );
         ui.label(format!("mean rounds per sample: {}", num(s.mean_rounds, 2)));
@@ -313,14 +321,14 @@ impl DashboardView {
             ui.add_space(6.0);
         }
         ui.label(format!(
-            "Fleiss' kappa of the panel: {} over {} revisions",
+            "Fleiss' kappa of the panel: {} over {}",
             num(s.fleiss_kappa, 3),
-            s.kappa_revisions
+            counted(s.kappa_revisions, "revision")
         ));
         ui.label(format!(
-            "IoU between consecutive revisions: {} over {} pairs",
+            "IoU between consecutive revisions: {} over {}",
             num(s.mean_iou_consecutive, 3),
-            s.iou_pairs
+            counted(s.iou_pairs, "pair")
         ));
         ui.label(format!(
             "conflicting revisions: {} · late votes: {}",
