@@ -41,6 +41,9 @@ pub struct Args {
     /// Samples at once (1: timings without contention).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Write each sample's final mask as `<token>.png` into this folder.
+    #[arg(long)]
+    pub masks: Option<PathBuf>,
     /// The engine's weights as JSON (fields of `click_region::Weights`; missing ones
     /// keep their defaults).
     #[arg(long)]
@@ -128,6 +131,12 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     mask = click_region::segment_with(&ctx, &prompt, &start, None, &weights);
                     ms.push(1000.0 * t.elapsed().as_secs_f64());
                     ious.push(iou(&mask, &gt));
+                }
+                if let Some(dir) = &a.masks {
+                    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+                    let p = dir.join(format!("{}.png", s.token));
+                    crate::core::mask_png::write_png_file(&p, &mask)
+                        .with_context(|| format!("writing {}", p.display()))?;
                 }
                 Ok(SampleJson {
                     token: s.token.clone(),

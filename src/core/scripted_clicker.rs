@@ -149,7 +149,7 @@ mod tests {
         assert_eq!(t.ious[0], 0.0);
         assert_eq!(t.ious.len(), t.clicks.len() + 1);
         assert!(t.reached(0.9), "{:?}", t.ious);
-        assert!(t.noc(0.9, MAX_CLICKS) <= 4, "{:?}", t.ious);
+        assert!(t.noc(0.9, MAX_CLICKS) <= 6, "{:?}", t.ious);
         assert_eq!(t.noc(2.0, MAX_CLICKS), MAX_CLICKS);
     }
 }

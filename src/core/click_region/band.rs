@@ -4,7 +4,7 @@
 //! Pixels outside the band keep the coarse answer and hold the band's edges in place; a
 //! clicked superpixel, the rows above the horizon and the outside of the box are fixed.
 
-use super::context::lab_d2;
+use super::context::{ground_distance, lab_d2};
 use super::maxflow::MaxFlow;
 use super::terms::Terms;
 use crate::core::mask::Mask;
@@ -148,7 +148,8 @@ fn pixel(t: &Terms<'_>, p: usize, buf: &mut Vec<f32>) -> f32 {
     let i = ctx.sp.labels()[p];
     buf.clear();
     buf.extend(t.seeds.iter().map(|seed| {
-        ((x - seed.click.x).powi(2) + (y - seed.click.y).powi(2)).sqrt() * seed.stretch[i as usize]
+        ground_distance(ctx.width, ctx.height, (x, y), (seed.click.x, seed.click.y))
+            * seed.stretch[i as usize]
     }));
     let s = if t.start.width() == ctx.width && t.start.height() == ctx.height {
         f32::from(t.start.as_bytes()[p] != 0)

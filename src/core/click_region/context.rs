@@ -16,7 +16,7 @@ pub(super) struct Edge {
     pub strength: f32,
     /// Pixel pairs across the boundary: how long it is.
     pub length: f32,
-    /// Distance between the two centroids, pixels.
+    /// Distance between the two centroids on the ground plane (`ClickContext::ground`).
     pub span: f32,
 }
 
@@ -87,7 +87,7 @@ impl ClickContext {
                 }
                 let length = lengths.get(&(a, b)).copied().unwrap_or(1) as f32;
                 let (ca, cb) = (centroid[a as usize], centroid[b as usize]);
-                let span = ((ca[0] - cb[0]).powi(2) + (ca[1] - cb[1]).powi(2)).sqrt();
+                let span = ground_distance(sp.width(), sp.height(), (ca[0], ca[1]), (cb[0], cb[1]));
                 let e = edges.len() as u32;
                 edges.push(Edge {
                     a,
@@ -135,6 +135,24 @@ impl ClickContext {
         let e = &self.edges[e as usize];
         if e.a == i { e.b } else { e.a }
     }
+}
+
+/// Where pixel (x, y) lies on the ground plane of a level front camera, in camera
+/// heights: (lateral, forward). A step of one pixel near the horizon covers far more road
+/// than one at the bottom of the image, so distances between clicks are measured here:
+/// a click on a distant region reaches few pixels, one in front of the car many. Rows at
+/// or above the horizon are held a few rows below it (they hold no road anyway).
+pub(super) fn ground(width: u32, height: u32, (x, y): (f32, f32)) -> (f32, f32) {
+    let horizon = horizon_row(height) as f32;
+    let below = (y - horizon).max(4.0 * height as f32 / 900.0);
+    // Talk2Car's focal length is 0.79 of the image width.
+    let f = 0.79 * width as f32;
+    ((x - width as f32 / 2.0) / below, f / below)
+}
+
+pub(super) fn ground_distance(width: u32, height: u32, a: (f32, f32), b: (f32, f32)) -> f32 {
+    let (ga, gb) = (ground(width, height, a), ground(width, height, b));
+    ((ga.0 - gb.0).powi(2) + (ga.1 - gb.1).powi(2)).sqrt()
 }
 
 pub(super) fn lab_d2(a: &[f32; 3], b: &[f32; 3]) -> f32 {

@@ -1,5 +1,7 @@
 //! Geodesic distance from clicks over the superpixel graph (Dijkstra): each step costs
-//! the distance between the two centroids, stretched by the colour step between them, so
+//! the distance between the two centroids on the ground plane (`context::ground`, so a
+//! click far up the road reaches as far in metres as one in front of the car), stretched
+//! by the colour step between them, so
 //! on a uniform surface the distance is the plain distance (two clicks of opposite kind
 //! split it along their bisector, straight across the road) and across a kerb, a lane
 //! line or a car's outline it is many times longer (the region stops there).
@@ -7,7 +9,7 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use super::context::{ClickContext, lab_d2};
+use super::context::{ClickContext, ground_distance, lab_d2};
 
 /// A colour step of this many CIELAB units between two superpixels' means doubles the
 /// cost of crossing between them; the stretch grows with the square of the step.
@@ -80,7 +82,7 @@ pub(super) fn from_click(
     let dist = (0..n)
         .map(|i| {
             let c = ctx.centroid[i];
-            ((x - c[0]).powi(2) + (y - c[1]).powi(2)).sqrt() * stretch[i]
+            ground_distance(ctx.width, ctx.height, (x, y), (c[0], c[1])) * stretch[i]
         })
         .collect();
     (dist, stretch)

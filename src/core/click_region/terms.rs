@@ -31,8 +31,8 @@ use crate::core::mask::{Mask, PixelRect};
 #[serde(default, deny_unknown_fields)]
 pub struct Weights {
     /// A click's reach (the decay length): `reach_factor` times its distance to the
-    /// start's part of its own kind, within [`reach_min`, `reach_max`] (shares of the
-    /// image height).
+    /// start's part of its own kind, within [`reach_min`, `reach_max`] (on the ground
+    /// plane, in camera heights: about 1.6 m).
     pub reach_factor: f32,
     pub reach_min: f32,
     pub reach_max: f32,
@@ -64,8 +64,8 @@ impl Default for Weights {
     fn default() -> Self {
         Weights {
             reach_factor: 2.0,
-            reach_min: 0.05,
-            reach_max: 1.0,
+            reach_min: 0.5,
+            reach_max: 3.0,
             click: 3.0,
             ratio: 1.5,
             start: 1.0,
@@ -75,8 +75,8 @@ impl Default for Weights {
             pairwise: 1.5,
             length: 0.1,
             bias: 0.02,
-            rounds: 3,
-            band: 10,
+            rounds: 2,
+            band: 5,
         }
     }
 }
@@ -84,8 +84,8 @@ impl Default for Weights {
 /// Clamp for the log-likelihood ratios and log-odds.
 const LLR_CLAMP: f32 = 8.0;
 const RATIO_CLAMP: f32 = 3.0;
-/// Distances below this (pixels) count as this, so the ratio stays finite at a click.
-const NEAR: f32 = 4.0;
+/// Distances below this (camera heights) count as this, so the ratio stays finite at a click.
+const NEAR: f32 = 0.02;
 
 /// Everything the terms need for one prompt, built once per `segment` call.
 pub(super) struct Terms<'a> {
@@ -162,7 +162,6 @@ impl<'a> Terms<'a> {
         }
         let lengths = geodesic::edge_lengths(ctx);
         let (start_share, prior_mean) = node_shares(ctx, start, prior.as_ref());
-        let h = ctx.height as f32;
         let start_weight = if start_share.iter().any(|&v| v > 0.0) {
             w.start
         } else {
@@ -178,10 +177,10 @@ impl<'a> Terms<'a> {
                     .filter(|&i| (start_share[i] >= 0.5) == c.positive)
                     .map(|i| dist[i])
                     .fold(f32::INFINITY, f32::min);
-                let reach = (w.reach_factor * own).clamp(w.reach_min * h, w.reach_max * h);
+                let reach = (w.reach_factor * own).clamp(w.reach_min, w.reach_max.max(w.reach_min));
                 Seed {
                     click: c,
-                    reach: reach.max(1.0),
+                    reach: reach.max(1e-3),
                     dist,
                     stretch,
                 }

@@ -82,7 +82,9 @@ fn iou(a: &Mask, b: &Mask) -> f64 {
 }
 
 /// On a flat road, one click of each kind one above the other: the region holds the
-/// positive click's side and ends between them, in a cut straight across the road (the
+/// positive click's side and ends between them, where the two are equally far on the
+/// ground (row 186: the rows 170 and 250 lie 26 and 106 rows below the horizon at 144,
+/// and the ground's depth goes as one over that), in a cut straight across the road (the
 /// boundary row barely changes from column to column).
 #[test]
 fn a_negative_click_cuts_a_flat_road_straight_across_between_the_clicks() {
@@ -100,8 +102,8 @@ fn a_negative_click_cuts_a_flat_road_straight_across_between_the_clicks() {
     }
     let lo = *tops.iter().min().unwrap();
     let hi = *tops.iter().max().unwrap();
-    assert!(lo > 190 && hi < 230, "the cut lies between the clicks: rows {lo}..{hi}");
-    assert!(hi - lo <= 16, "the cut is straight across: rows {lo}..{hi} ({tops:?})");
+    assert!(lo >= 178 && hi <= 194, "the cut lies between the clicks: rows {lo}..{hi}");
+    assert!(hi - lo <= 8, "the cut is straight across: rows {lo}..{hi} ({tops:?})");
 }
 
 /// A lane line bounds the region: a positive click left of it takes tarmac up to the
