@@ -41,20 +41,37 @@ fn click_bench(c: &mut Criterion) {
     let (w, h) = (1600, 900);
     let scene = render_scene(20210003, 0, (w, h));
     let never = AtomicBool::new(false);
-    let sp = Arc::new(superpixels::compute(&scene.rgb, w, h, SlicParams::default(), &never).unwrap());
+    let sp =
+        Arc::new(superpixels::compute(&scene.rgb, w, h, SlicParams::default(), &never).unwrap());
     let ctx = ClickContext::new(&scene.rgb, sp);
     let gt = &scene.commands[0].region;
     let trace = scripted_clicker::run(&ctx, &Mask::new(w, h), gt, None, 2.0, 3);
     bench_image(c, "synth_1600x900", &scene.rgb, w, h, &trace.clicks);
 
     // The real frame, scaled to the Talk2Car size; clicks on its road, near to far.
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/talk2car/example_frame.png");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/talk2car/example_frame.png"
+    );
     if let Ok(img) = image::open(path) {
-        let img = image::imageops::resize(&img.to_rgb8(), w, h, image::imageops::FilterType::Triangle);
+        let img =
+            image::imageops::resize(&img.to_rgb8(), w, h, image::imageops::FilterType::Triangle);
         let clicks = [
-            Click { x: 800.0, y: 820.0, positive: true },
-            Click { x: 800.0, y: 600.0, positive: false },
-            Click { x: 1100.0, y: 760.0, positive: true },
+            Click {
+                x: 800.0,
+                y: 820.0,
+                positive: true,
+            },
+            Click {
+                x: 800.0,
+                y: 600.0,
+                positive: false,
+            },
+            Click {
+                x: 1100.0,
+                y: 760.0,
+                positive: true,
+            },
         ];
         bench_image(c, "talk2car_1600x900", img.as_raw(), w, h, &clicks);
     }

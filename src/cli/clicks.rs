@@ -80,7 +80,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         Some(j) => serde_json::from_str(j).with_context(|| format!("--weights {j}"))?,
         None => Weights::default(),
     };
-    let source = DataSource::Rnr { dirs: a.rnr.clone() };
+    let source = DataSource::Rnr {
+        dirs: a.rnr.clone(),
+    };
     let data = super::train::load_data(&source, true)?;
     let samples: Vec<_> = data
         .split(split, None)
@@ -114,7 +116,13 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     gt.height()
                 );
                 let t0 = Instant::now();
-                let sp = superpixels::compute(img.as_raw(), w, h, SlicParams::default(), &AtomicBool::new(false))?;
+                let sp = superpixels::compute(
+                    img.as_raw(),
+                    w,
+                    h,
+                    SlicParams::default(),
+                    &AtomicBool::new(false),
+                )?;
                 let ctx = ClickContext::new(img.as_raw(), Arc::new(sp));
                 let prepare_ms = 1000.0 * t0.elapsed().as_secs_f64();
                 let start = Mask::new(w, h);
@@ -133,7 +141,8 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     ious.push(iou(&mask, &gt));
                 }
                 if let Some(dir) = &a.masks {
-                    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+                    std::fs::create_dir_all(dir)
+                        .with_context(|| format!("creating {}", dir.display()))?;
                     let p = dir.join(format!("{}.png", s.token));
                     crate::core::mask_png::write_png_file(&p, &mask)
                         .with_context(|| format!("writing {}", p.display()))?;

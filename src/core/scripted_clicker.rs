@@ -74,7 +74,9 @@ pub fn run(
         ious: vec![iou_in(&mask, gt, full)],
         seconds: Vec::new(),
     };
-    while trace.ious.last().is_some_and(|&v| v < stop_at) && (trace.clicks.len() as u32) < max_clicks {
+    while trace.ious.last().is_some_and(|&v| v < stop_at)
+        && (trace.clicks.len() as u32) < max_clicks
+    {
         let Some(c) = next_click(&mask, gt) else {
             break;
         };
@@ -106,7 +108,10 @@ mod tests {
         let c = next_click(&Mask::new(100, 60), &gt).unwrap();
         assert!(c.positive);
         // On the square's middle row (the ridge of the distance transform), inside it.
-        assert!(c.x > 38.0 && c.x < 62.0 && (c.y - 30.0).abs() <= 1.0, "{c:?}");
+        assert!(
+            c.x > 38.0 && c.x < 62.0 && (c.y - 30.0).abs() <= 1.0,
+            "{c:?}"
+        );
         let mut too_big = gt.clone();
         for y in 20..40 {
             too_big.fill_span(y, 70, 100, true);
@@ -128,7 +133,11 @@ mod tests {
         for y in 0..h {
             for _ in 0..w {
                 let g = (rng.below(11) as i32 - 5) as u8;
-                let v: [u8; 3] = if y < horizon { [140, 170, 220] } else { [100, 100, 104] };
+                let v: [u8; 3] = if y < horizon {
+                    [140, 170, 220]
+                } else {
+                    [100, 100, 104]
+                };
                 rgb.extend(v.map(|c| c.wrapping_add(g)));
             }
         }

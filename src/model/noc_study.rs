@@ -14,12 +14,12 @@ use serde::Serialize;
 
 use super::preannotate::{Preannotator, image_hash};
 use super::train::data::DataSample;
-use crate::core::mask::Mask;
-use crate::core::proposal_cache::{ProbabilityMap, mask_from};
 use crate::core::category::Category;
 use crate::core::click_region::{ClickContext, DEFAULT_PRIOR_WEIGHT, Prior};
 use crate::core::horizon::horizon_row;
+use crate::core::mask::Mask;
 use crate::core::paint::superpixel;
+use crate::core::proposal_cache::{ProbabilityMap, mask_from};
 use crate::core::scripted_annotator::{Effort, Primary, Script, correct, correct_with};
 use crate::core::scripted_clicker;
 use crate::core::superpixels::{self, SlicParams};
@@ -276,7 +276,11 @@ fn tools(
     let mut out = Vec::new();
     for tool in TOOLS {
         for start_name in STARTS {
-            let start = if start_name == "empty" { &empty } else { model_start };
+            let start = if start_name == "empty" {
+                &empty
+            } else {
+                model_start
+            };
             let outcome = match tool {
                 "click" => {
                     let prior = (start_name == "model").then_some(Prior {
@@ -311,7 +315,11 @@ fn tools(
                         tool,
                         start: start_name,
                         noc85: e.at_milestone.map_or(limit, |k| k.min(limit)),
-                        noc90: if e.reached { e.strokes.min(limit) } else { limit },
+                        noc90: if e.reached {
+                            e.strokes.min(limit)
+                        } else {
+                            limit
+                        },
                         reached90: e.reached,
                         actions: e.strokes,
                         seconds,
@@ -364,7 +372,11 @@ fn by_category(per_sample: &[NocSample]) -> Vec<CategoryNoc> {
             let cols = TOOLS.len() * STARTS.len();
             let noc90 = (0..cols)
                 .map(|k| {
-                    let v: Vec<f64> = of.iter().filter_map(|s| s.tools.get(k)).map(|o| o.noc90 as f64).collect();
+                    let v: Vec<f64> = of
+                        .iter()
+                        .filter_map(|s| s.tools.get(k))
+                        .map(|o| o.noc90 as f64)
+                        .collect();
                     v.iter().sum::<f64>() / v.len().max(1) as f64
                 })
                 .collect();

@@ -17,7 +17,10 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
     let (w, h) = (ctx.width as usize, ctx.height as usize);
     let labels = ctx.sp.labels();
     let horizon = ctx.horizon as usize;
-    let mut out: Vec<u8> = labels.iter().map(|&l| u8::from(region[l as usize])).collect();
+    let mut out: Vec<u8> = labels
+        .iter()
+        .map(|&l| u8::from(region[l as usize]))
+        .collect();
     let fixed = |p: usize| -> bool {
         let (x, y) = (p % w, p / w);
         y < horizon
@@ -127,13 +130,18 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
     if let Some(r) = t.bbox {
         for y in 0..h {
             for x in 0..w {
-                if (x as u32) < r.x0 || (x as u32) >= r.x1 || (y as u32) < r.y0 || (y as u32) >= r.y1 {
+                if (x as u32) < r.x0
+                    || (x as u32) >= r.x1
+                    || (y as u32) < r.y0
+                    || (y as u32) >= r.y1
+                {
                     out[y * w + x] = 0;
                 }
             }
         }
     }
-    let mut m = Mask::from_vec(ctx.width, ctx.height, out).unwrap_or_else(|| Mask::new(ctx.width, ctx.height));
+    let mut m = Mask::from_vec(ctx.width, ctx.height, out)
+        .unwrap_or_else(|| Mask::new(ctx.width, ctx.height));
     m.mark_dirty(m.full_rect());
     m
 }
@@ -158,7 +166,12 @@ fn pixel(t: &Terms<'_>, p: usize, buf: &mut Vec<f32>) -> f32 {
     };
     let prior = t.prior.as_ref().map_or(f32::NAN, |pr| {
         if pr.map.size > 0 && pr.map.values.len() == pr.map.size * pr.map.size {
-            pr.map.at_image(p as u32 % ctx.width, p as u32 / ctx.width, ctx.width, ctx.height)
+            pr.map.at_image(
+                p as u32 % ctx.width,
+                p as u32 / ctx.width,
+                ctx.width,
+                ctx.height,
+            )
         } else {
             f32::NAN
         }

@@ -18,12 +18,9 @@ pub(super) const COLOUR_STEP: f32 = 4.0;
 /// How much crossing edge `e` stretches a path: 1 on a flat surface.
 pub(super) fn stretch(ctx: &ClickContext, e: usize) -> f32 {
     let edge = &ctx.edges[e];
-    let step = lab_d2(
-        &ctx.sp.mean_lab(edge.a),
-        &ctx.sp.mean_lab(edge.b),
-    )
-    .sqrt()
-    .max(0.5 * edge.strength);
+    let step = lab_d2(&ctx.sp.mean_lab(edge.a), &ctx.sp.mean_lab(edge.b))
+        .sqrt()
+        .max(0.5 * edge.strength);
     1.0 + (step / COLOUR_STEP).powi(2)
 }
 

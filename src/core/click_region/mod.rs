@@ -57,7 +57,12 @@ pub const DEFAULT_PRIOR_WEIGHT: f32 = 0.5;
 /// is always in the region and a negative one's never (below the horizon and inside the
 /// box; on one superpixel the later click wins). Returns a mask of the image's size with
 /// its dirty rectangle marked (all of it).
-pub fn segment(ctx: &ClickContext, prompt: &Prompt, start: &Mask, prior: Option<Prior<'_>>) -> Mask {
+pub fn segment(
+    ctx: &ClickContext,
+    prompt: &Prompt,
+    start: &Mask,
+    prior: Option<Prior<'_>>,
+) -> Mask {
     segment_with(ctx, prompt, start, prior, &Weights::default())
 }
 

@@ -266,7 +266,9 @@ impl<'a> Terms<'a> {
     /// The box's pull: inside it, towards region.
     pub fn box_term(&self, x: f32, y: f32) -> f32 {
         match self.bbox {
-            Some(r) if x >= r.x0 as f32 && x < r.x1 as f32 && y >= r.y0 as f32 && y < r.y1 as f32 => {
+            Some(r)
+                if x >= r.x0 as f32 && x < r.x1 as f32 && y >= r.y0 as f32 && y < r.y1 as f32 =>
+            {
                 self.w.bbox
             }
             _ => 0.0,
@@ -305,7 +307,11 @@ impl<'a> Terms<'a> {
 }
 
 /// Per node, the share of its pixels in `start` and the prior's mean over it.
-fn node_shares(ctx: &ClickContext, start: &Mask, prior: Option<&Prior<'_>>) -> (Vec<f32>, Vec<f32>) {
+fn node_shares(
+    ctx: &ClickContext,
+    start: &Mask,
+    prior: Option<&Prior<'_>>,
+) -> (Vec<f32>, Vec<f32>) {
     let sp = &ctx.sp;
     let n = sp.count();
     let (w, h) = (ctx.width as usize, ctx.height as usize);

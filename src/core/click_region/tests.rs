@@ -54,7 +54,10 @@ fn assert_guarantees(ctx: &ClickContext, p: &Prompt, m: &Mask) {
     let sp = ctx.superpixels();
     let horizon = horizon_row(ctx.height());
     for y in 0..horizon {
-        assert!(m.row(y).iter().all(|&v| v == 0), "row {y} above the horizon is painted");
+        assert!(
+            m.row(y).iter().all(|&v| v == 0),
+            "row {y} above the horizon is painted"
+        );
     }
     let mut last: std::collections::HashMap<u32, bool> = std::collections::HashMap::new();
     for c in p.clicks.iter().filter(|c| c.x >= 0.0 && c.y >= 0.0) {
@@ -70,7 +73,11 @@ fn assert_guarantees(ctx: &ClickContext, p: &Prompt, m: &Mask) {
         for y in b[1].max(horizon)..b[3] {
             for x in b[0]..b[2] {
                 if sp.label_at(x, y) == Some(l) {
-                    assert_eq!(m.get(x, y), positive, "superpixel {l} at ({x}, {y}), clicked {positive}");
+                    assert_eq!(
+                        m.get(x, y),
+                        positive,
+                        "superpixel {l} at ({x}, {y}), clicked {positive}"
+                    );
                 }
             }
         }
@@ -102,8 +109,14 @@ fn a_negative_click_cuts_a_flat_road_straight_across_between_the_clicks() {
     }
     let lo = *tops.iter().min().unwrap();
     let hi = *tops.iter().max().unwrap();
-    assert!(lo >= 178 && hi <= 194, "the cut lies between the clicks: rows {lo}..{hi}");
-    assert!(hi - lo <= 8, "the cut is straight across: rows {lo}..{hi} ({tops:?})");
+    assert!(
+        lo >= 178 && hi <= 194,
+        "the cut lies between the clicks: rows {lo}..{hi}"
+    );
+    assert!(
+        hi - lo <= 8,
+        "the cut is straight across: rows {lo}..{hi} ({tops:?})"
+    );
 }
 
 /// A lane line bounds the region: a positive click left of it takes tarmac up to the
@@ -116,11 +129,18 @@ fn a_lane_line_and_a_colour_edge_bound_the_region() {
     let p = prompt(&[click(200.0, 220.0, true)]);
     let m = segment(&ctx, &p, &Mask::new(w, h), None);
     assert_guarantees(&ctx, &p, &m);
-    let right_of_line = (150..h).map(|y| (310..w).filter(|&x| m.get(x, y)).count()).sum::<usize>();
-    let verge = (150..h).map(|y| (0..w / 10 - 2).filter(|&x| m.get(x, y)).count()).sum::<usize>();
+    let right_of_line = (150..h)
+        .map(|y| (310..w).filter(|&x| m.get(x, y)).count())
+        .sum::<usize>();
+    let verge = (150..h)
+        .map(|y| (0..w / 10 - 2).filter(|&x| m.get(x, y)).count())
+        .sum::<usize>();
     let taken = (200..260).filter(|&x| m.get(x, 220)).count();
     assert_eq!(taken, 60, "the tarmac around the click is region");
-    assert!(right_of_line < 200, "{right_of_line} pixels beyond the lane line");
+    assert!(
+        right_of_line < 200,
+        "{right_of_line} pixels beyond the lane line"
+    );
     assert!(verge < 100, "{verge} pixels of the verge");
 }
 
@@ -164,7 +184,10 @@ fn a_box_bounds_the_region() {
     for y in 0..h {
         for x in 0..w {
             if m.get(x, y) {
-                assert!(x >= 100 && x < 300 && y >= 160 && y < 260, "({x}, {y}) outside the box");
+                assert!(
+                    x >= 100 && x < 300 && y >= 160 && y < 260,
+                    "({x}, {y}) outside the box"
+                );
             }
         }
     }
@@ -179,7 +202,12 @@ fn random_clicks_keep_the_guarantees() {
     let (w, h) = (256, 144);
     let mut rng = Rng::new(7);
     for round in 0..12u64 {
-        let rgb = road(w, h, (round % 2 == 0).then_some(60 + 13 * round as u32), round);
+        let rgb = road(
+            w,
+            h,
+            (round % 2 == 0).then_some(60 + 13 * round as u32),
+            round,
+        );
         let ctx = context(&rgb, w, h);
         let mut start = Mask::new(w, h);
         if round % 3 == 1 {
@@ -214,5 +242,3 @@ fn random_clicks_keep_the_guarantees() {
         assert_guarantees(&ctx, &p, &odd);
     }
 }
-
-
