@@ -61,15 +61,15 @@ impl Gmm {
         let mut m = vec![[0f64; 3]; k];
         for (p, &a) in pts.iter().zip(assign) {
             w[a] += p.1;
-            for d in 0..3 {
-                m[a][d] += p.1 * p.0[d];
+            for (md, pd) in m[a].iter_mut().zip(&p.0) {
+                *md += p.1 * pd;
             }
         }
         let mut cov = vec![[[0f64; 3]; 3]; k];
-        for c in 0..k {
-            if w[c] > 0.0 {
-                for d in 0..3 {
-                    m[c][d] /= w[c];
+        for (mc, &wc) in m.iter_mut().zip(&w) {
+            if wc > 0.0 {
+                for v in mc.iter_mut() {
+                    *v /= wc;
                 }
             }
         }

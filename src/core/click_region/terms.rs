@@ -320,7 +320,10 @@ fn node_shares(
     let labels = sp.labels();
     let same_size = start.width() == ctx.width && start.height() == ctx.height;
     let bytes = start.as_bytes();
-    let cols: Vec<usize> = prior.map_or(Vec::new(), |p| {
+    // A map of the wrong length is no prior (never a panic).
+    let valid =
+        prior.is_some_and(|p| p.map.size > 0 && p.map.values.len() == p.map.size * p.map.size);
+    let cols: Vec<usize> = prior.filter(|_| valid).map_or(Vec::new(), |p| {
         (0..w)
             .map(|x| ((x * p.map.size) / w.max(1)).min(p.map.size.saturating_sub(1)))
             .collect()
@@ -333,13 +336,11 @@ fn node_shares(
                 inside[*l as usize] += u32::from(*s != 0);
             }
         }
-        if let Some(p) = prior {
-            if p.map.size > 0 && p.map.values.len() == p.map.size * p.map.size {
-                let my = ((y * p.map.size) / h.max(1)).min(p.map.size - 1);
-                let prow = &p.map.values[my * p.map.size..(my + 1) * p.map.size];
-                for (x, l) in row.iter().enumerate() {
-                    psum[*l as usize] += prow[cols[x]];
-                }
+        if let Some(p) = prior.filter(|_| valid) {
+            let my = ((y * p.map.size) / h.max(1)).min(p.map.size - 1);
+            let prow = &p.map.values[my * p.map.size..(my + 1) * p.map.size];
+            for (x, l) in row.iter().enumerate() {
+                psum[*l as usize] += prow[cols[x]];
             }
         }
     }
@@ -347,9 +348,12 @@ fn node_shares(
         .map(|i| inside[i] as f32 / sp.size(i as u32).max(1) as f32)
         .collect();
     let mean = (0..n)
-        .map(|i| match prior {
-            Some(_) => psum[i] / sp.size(i as u32).max(1) as f32,
-            None => f32::NAN,
+        .map(|i| {
+            if valid {
+                psum[i] / sp.size(i as u32).max(1) as f32
+            } else {
+                f32::NAN
+            }
         })
         .collect();
     (share, mean)

@@ -185,7 +185,7 @@ fn a_box_bounds_the_region() {
         for x in 0..w {
             if m.get(x, y) {
                 assert!(
-                    x >= 100 && x < 300 && y >= 160 && y < 260,
+                    (100..300).contains(&x) && (160..260).contains(&y),
                     "({x}, {y}) outside the box"
                 );
             }
