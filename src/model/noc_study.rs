@@ -455,3 +455,96 @@ impl NocReport {
         md
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn outcome(k: usize, noc90: u32, reached90: bool) -> ToolOutcome {
+        ToolOutcome {
+            tool: TOOLS[k / STARTS.len()],
+            start: STARTS[k % STARTS.len()],
+            noc85: noc90.saturating_sub(1),
+            noc90,
+            reached90,
+            actions: noc90,
+            seconds: 0.01 * noc90 as f64,
+        }
+    }
+
+    fn sample(category: &'static str, nocs: [(u32, bool); 6]) -> NocSample {
+        let e = EffortJson {
+            strokes: 1,
+            painted: 10,
+            iou: 0.95,
+            reached: true,
+        };
+        NocSample {
+            token: "t".into(),
+            category,
+            from_empty: e,
+            from_model: e,
+            tools: nocs
+                .iter()
+                .enumerate()
+                .map(|(k, &(n, r))| outcome(k, n, r))
+                .collect(),
+        }
+    }
+
+    /// The tools' rows: means and medians over the samples with a sample that never got
+    /// there counting the limit, the share reaching 0.9, the time per action; and one row
+    /// per category that has samples, in the tools' order.
+    #[test]
+    fn tool_rows_count_a_miss_as_the_limit_and_categories_split_them() {
+        let samples = [
+            sample(
+                "stop_park",
+                [
+                    (2, true),
+                    (1, true),
+                    (4, true),
+                    (3, true),
+                    (20, false),
+                    (5, true),
+                ],
+            ),
+            sample(
+                "stop_park",
+                [
+                    (4, true),
+                    (1, true),
+                    (6, true),
+                    (3, true),
+                    (20, false),
+                    (1, true),
+                ],
+            ),
+            sample(
+                "follow",
+                [
+                    (6, true),
+                    (1, true),
+                    (8, true),
+                    (3, true),
+                    (2, true),
+                    (3, true),
+                ],
+            ),
+        ];
+        let rows = tool_summaries(&samples, 20);
+        assert_eq!(rows.len(), 6);
+        let click_empty = &rows[4];
+        assert_eq!((click_empty.tool, click_empty.start), ("click", "empty"));
+        assert!((click_empty.noc90 - 14.0).abs() < 1e-9, "{click_empty:?}");
+        assert_eq!(click_empty.median90, 20.0);
+        assert!((click_empty.reached90 - 1.0 / 3.0).abs() < 1e-9);
+        assert!((click_empty.ms_per_action - 10.0).abs() < 1e-6);
+        assert_eq!((rows[0].noc90, rows[0].median90), (4.0, 4.0));
+        let cats = by_category(&samples);
+        assert_eq!(cats.len(), 2);
+        assert_eq!((cats[0].category, cats[0].samples), ("stop_park", 2));
+        assert_eq!(cats[0].noc90[4], 20.0);
+        assert_eq!(cats[1].noc90[0], 6.0);
+    }
+}
