@@ -41,6 +41,9 @@ pub struct Args {
     /// Samples at once (1: timings without contention).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Write each sample's final mask as `<token>.png` into this folder.
+    #[arg(long)]
+    pub masks: Option<PathBuf>,
     /// The engine's weights as JSON (fields of `click_region::Weights`; missing ones
     /// keep their defaults).
     #[arg(long)]
@@ -77,7 +80,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         Some(j) => serde_json::from_str(j).with_context(|| format!("--weights {j}"))?,
         None => Weights::default(),
     };
-    let source = DataSource::Rnr { dirs: a.rnr.clone() };
+    let source = DataSource::Rnr {
+        dirs: a.rnr.clone(),
+    };
     let data = super::train::load_data(&source, true)?;
     let samples: Vec<_> = data
         .split(split, None)
@@ -111,7 +116,13 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     gt.height()
                 );
                 let t0 = Instant::now();
-                let sp = superpixels::compute(img.as_raw(), w, h, SlicParams::default(), &AtomicBool::new(false))?;
+                let sp = superpixels::compute(
+                    img.as_raw(),
+                    w,
+                    h,
+                    SlicParams::default(),
+                    &AtomicBool::new(false),
+                )?;
                 let ctx = ClickContext::new(img.as_raw(), Arc::new(sp));
                 let prepare_ms = 1000.0 * t0.elapsed().as_secs_f64();
                 let start = Mask::new(w, h);
@@ -128,6 +139,13 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     mask = click_region::segment_with(&ctx, &prompt, &start, None, &weights);
                     ms.push(1000.0 * t.elapsed().as_secs_f64());
                     ious.push(iou(&mask, &gt));
+                }
+                if let Some(dir) = &a.masks {
+                    std::fs::create_dir_all(dir)
+                        .with_context(|| format!("creating {}", dir.display()))?;
+                    let p = dir.join(format!("{}.png", s.token));
+                    crate::core::mask_png::write_png_file(&p, &mask)
+                        .with_context(|| format!("writing {}", p.display()))?;
                 }
                 Ok(SampleJson {
                     token: s.token.clone(),

@@ -1,5 +1,7 @@
 //! Geodesic distance from clicks over the superpixel graph (Dijkstra): each step costs
-//! the distance between the two centroids, stretched by the colour step between them, so
+//! the distance between the two centroids on the ground plane (`context::ground`, so a
+//! click far up the road reaches as far in metres as one in front of the car), stretched
+//! by the colour step between them, so
 //! on a uniform surface the distance is the plain distance (two clicks of opposite kind
 //! split it along their bisector, straight across the road) and across a kerb, a lane
 //! line or a car's outline it is many times longer (the region stops there).
@@ -7,7 +9,7 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use super::context::{ClickContext, lab_d2};
+use super::context::{ClickContext, ground_distance, lab_d2};
 
 /// A colour step of this many CIELAB units between two superpixels' means doubles the
 /// cost of crossing between them; the stretch grows with the square of the step.
@@ -16,12 +18,9 @@ pub(super) const COLOUR_STEP: f32 = 4.0;
 /// How much crossing edge `e` stretches a path: 1 on a flat surface.
 pub(super) fn stretch(ctx: &ClickContext, e: usize) -> f32 {
     let edge = &ctx.edges[e];
-    let step = lab_d2(
-        &ctx.sp.mean_lab(edge.a),
-        &ctx.sp.mean_lab(edge.b),
-    )
-    .sqrt()
-    .max(0.5 * edge.strength);
+    let step = lab_d2(&ctx.sp.mean_lab(edge.a), &ctx.sp.mean_lab(edge.b))
+        .sqrt()
+        .max(0.5 * edge.strength);
     1.0 + (step / COLOUR_STEP).powi(2)
 }
 
@@ -80,7 +79,7 @@ pub(super) fn from_click(
     let dist = (0..n)
         .map(|i| {
             let c = ctx.centroid[i];
-            ((x - c[0]).powi(2) + (y - c[1]).powi(2)).sqrt() * stretch[i]
+            ground_distance(ctx.width, ctx.height, (x, y), (c[0], c[1])) * stretch[i]
         })
         .collect();
     (dist, stretch)

@@ -31,8 +31,8 @@ use crate::core::mask::{Mask, PixelRect};
 #[serde(default, deny_unknown_fields)]
 pub struct Weights {
     /// A click's reach (the decay length): `reach_factor` times its distance to the
-    /// start's part of its own kind, within [`reach_min`, `reach_max`] (shares of the
-    /// image height).
+    /// start's part of its own kind, within [`reach_min`, `reach_max`] (on the ground
+    /// plane, in camera heights: about 1.6 m).
     pub reach_factor: f32,
     pub reach_min: f32,
     pub reach_max: f32,
@@ -64,8 +64,8 @@ impl Default for Weights {
     fn default() -> Self {
         Weights {
             reach_factor: 2.0,
-            reach_min: 0.05,
-            reach_max: 1.0,
+            reach_min: 0.5,
+            reach_max: 3.0,
             click: 3.0,
             ratio: 1.5,
             start: 1.0,
@@ -75,8 +75,8 @@ impl Default for Weights {
             pairwise: 1.5,
             length: 0.1,
             bias: 0.02,
-            rounds: 3,
-            band: 10,
+            rounds: 2,
+            band: 5,
         }
     }
 }
@@ -84,8 +84,8 @@ impl Default for Weights {
 /// Clamp for the log-likelihood ratios and log-odds.
 const LLR_CLAMP: f32 = 8.0;
 const RATIO_CLAMP: f32 = 3.0;
-/// Distances below this (pixels) count as this, so the ratio stays finite at a click.
-const NEAR: f32 = 4.0;
+/// Distances below this (camera heights) count as this, so the ratio stays finite at a click.
+const NEAR: f32 = 0.02;
 
 /// Everything the terms need for one prompt, built once per `segment` call.
 pub(super) struct Terms<'a> {
@@ -162,7 +162,6 @@ impl<'a> Terms<'a> {
         }
         let lengths = geodesic::edge_lengths(ctx);
         let (start_share, prior_mean) = node_shares(ctx, start, prior.as_ref());
-        let h = ctx.height as f32;
         let start_weight = if start_share.iter().any(|&v| v > 0.0) {
             w.start
         } else {
@@ -178,10 +177,10 @@ impl<'a> Terms<'a> {
                     .filter(|&i| (start_share[i] >= 0.5) == c.positive)
                     .map(|i| dist[i])
                     .fold(f32::INFINITY, f32::min);
-                let reach = (w.reach_factor * own).clamp(w.reach_min * h, w.reach_max * h);
+                let reach = (w.reach_factor * own).clamp(w.reach_min, w.reach_max.max(w.reach_min));
                 Seed {
                     click: c,
-                    reach: reach.max(1.0),
+                    reach: reach.max(1e-3),
                     dist,
                     stretch,
                 }
@@ -267,7 +266,9 @@ impl<'a> Terms<'a> {
     /// The box's pull: inside it, towards region.
     pub fn box_term(&self, x: f32, y: f32) -> f32 {
         match self.bbox {
-            Some(r) if x >= r.x0 as f32 && x < r.x1 as f32 && y >= r.y0 as f32 && y < r.y1 as f32 => {
+            Some(r)
+                if x >= r.x0 as f32 && x < r.x1 as f32 && y >= r.y0 as f32 && y < r.y1 as f32 =>
+            {
                 self.w.bbox
             }
             _ => 0.0,
@@ -306,7 +307,11 @@ impl<'a> Terms<'a> {
 }
 
 /// Per node, the share of its pixels in `start` and the prior's mean over it.
-fn node_shares(ctx: &ClickContext, start: &Mask, prior: Option<&Prior<'_>>) -> (Vec<f32>, Vec<f32>) {
+fn node_shares(
+    ctx: &ClickContext,
+    start: &Mask,
+    prior: Option<&Prior<'_>>,
+) -> (Vec<f32>, Vec<f32>) {
     let sp = &ctx.sp;
     let n = sp.count();
     let (w, h) = (ctx.width as usize, ctx.height as usize);
@@ -315,7 +320,10 @@ fn node_shares(ctx: &ClickContext, start: &Mask, prior: Option<&Prior<'_>>) -> (
     let labels = sp.labels();
     let same_size = start.width() == ctx.width && start.height() == ctx.height;
     let bytes = start.as_bytes();
-    let cols: Vec<usize> = prior.map_or(Vec::new(), |p| {
+    // A map of the wrong length is no prior (never a panic).
+    let valid =
+        prior.is_some_and(|p| p.map.size > 0 && p.map.values.len() == p.map.size * p.map.size);
+    let cols: Vec<usize> = prior.filter(|_| valid).map_or(Vec::new(), |p| {
         (0..w)
             .map(|x| ((x * p.map.size) / w.max(1)).min(p.map.size.saturating_sub(1)))
             .collect()
@@ -328,13 +336,11 @@ fn node_shares(ctx: &ClickContext, start: &Mask, prior: Option<&Prior<'_>>) -> (
                 inside[*l as usize] += u32::from(*s != 0);
             }
         }
-        if let Some(p) = prior {
-            if p.map.size > 0 && p.map.values.len() == p.map.size * p.map.size {
-                let my = ((y * p.map.size) / h.max(1)).min(p.map.size - 1);
-                let prow = &p.map.values[my * p.map.size..(my + 1) * p.map.size];
-                for (x, l) in row.iter().enumerate() {
-                    psum[*l as usize] += prow[cols[x]];
-                }
+        if let Some(p) = prior.filter(|_| valid) {
+            let my = ((y * p.map.size) / h.max(1)).min(p.map.size - 1);
+            let prow = &p.map.values[my * p.map.size..(my + 1) * p.map.size];
+            for (x, l) in row.iter().enumerate() {
+                psum[*l as usize] += prow[cols[x]];
             }
         }
     }
@@ -342,9 +348,12 @@ fn node_shares(ctx: &ClickContext, start: &Mask, prior: Option<&Prior<'_>>) -> (
         .map(|i| inside[i] as f32 / sp.size(i as u32).max(1) as f32)
         .collect();
     let mean = (0..n)
-        .map(|i| match prior {
-            Some(_) => psum[i] / sp.size(i as u32).max(1) as f32,
-            None => f32::NAN,
+        .map(|i| {
+            if valid {
+                psum[i] / sp.size(i as u32).max(1) as f32
+            } else {
+                f32::NAN
+            }
         })
         .collect();
     (share, mean)
