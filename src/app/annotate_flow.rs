@@ -478,7 +478,11 @@ impl AnnotateFlow {
             self.sync_image_request(ws, drafts);
         }
         let token = ws.token_of(self.selected);
-        history.show(ui, ws, token.as_deref());
+        let backdrop = match &self.view.image {
+            Some(ImageSlot::Ready(t, _)) => Some(t.id()),
+            _ => None,
+        };
+        history.show(ui, ws, token.as_deref(), backdrop);
         let ctx = ui.ctx().clone();
         self.pre.poll(&ctx);
         if std::mem::take(&mut self.moved_to_sample) && self.pre.active() {

@@ -22,22 +22,42 @@ pub struct HistoryView {
 }
 
 /// The mask shrunk to `THUMB_WIDTH`: a thumbnail pixel is set when any pixel it covers is.
+/// Unset pixels are transparent, so the thumbnail lies over the sample's image.
 pub fn thumbnail(mask: &Mask) -> ColorImage {
     let (w, h) = (mask.width().max(1), mask.height().max(1));
     let tw = THUMB_WIDTH.min(w);
     let th = (h * tw / w).max(1);
-    let mut pixels = vec![Color32::from_gray(30); (tw * th) as usize];
+    let mut pixels = vec![Color32::TRANSPARENT; (tw * th) as usize];
     for y in 0..h {
         let ty = (y * th / h) as usize;
         let row = mask.row(y);
         for (x, &v) in row.iter().enumerate() {
             if v != 0 {
                 let tx = x * tw as usize / w as usize;
-                pixels[ty * tw as usize + tx] = Color32::from_rgb(0, 200, 0);
+                pixels[ty * tw as usize + tx] = THUMB_FILL;
             }
         }
     }
     ColorImage::new([tw as usize, th as usize], pixels)
+}
+
+/// The region in a thumbnail: green, see-through enough to show the road under it.
+const THUMB_FILL: Color32 = Color32::from_rgba_premultiplied(0, 170, 0, 170);
+
+/// The sample's image dimmed, then the mask over it; a dark ground without an image.
+fn draw_thumbnail(ui: &mut Ui, mask: &TextureHandle, backdrop: Option<egui::TextureId>) {
+    let (rect, _) = ui.allocate_exact_size(mask.size_vec2(), egui::Sense::hover());
+    let uv = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
+    let painter = ui.painter_at(rect);
+    match backdrop {
+        Some(image) => {
+            painter.image(image, rect, uv, Color32::from_gray(150));
+        }
+        None => {
+            painter.rect_filled(rect, 0.0, Color32::from_gray(30));
+        }
+    }
+    painter.image(mask.id(), rect, uv, Color32::WHITE);
 }
 
 impl HistoryView {
@@ -68,6 +88,7 @@ impl HistoryView {
         state: &WorkflowState,
         masks: &MaskStore,
         viewer: &str,
+        backdrop: Option<egui::TextureId>,
     ) {
         ui.heading("History");
         ui.weak(token);
@@ -93,11 +114,11 @@ impl HistoryView {
                     } else {
                         "hidden until the round is decided"
                     };
-                    self.revision(ui, masks, rev, hide.then_some(until), false);
+                    self.revision(ui, masks, rev, hide.then_some(until), false, backdrop);
                     comments(ui, flow, rev.number);
                 }
                 for c in &flow.conflicts {
-                    self.revision(ui, masks, c, None, true);
+                    self.revision(ui, masks, c, None, true, backdrop);
                 }
                 for ch in &flow.category_changes {
                     ui.label(format!(
@@ -131,12 +152,13 @@ impl HistoryView {
         // Why the votes are hidden, when they are.
         hide_votes: Option<&str>,
         conflict: bool,
+        backdrop: Option<egui::TextureId>,
     ) {
         let ctx = ui.ctx().clone();
         egui::Frame::group(ui.style()).show(ui, |ui| {
             ui.horizontal(|ui| {
                 if let Some(t) = self.thumb(&ctx, masks, &rev.mask) {
-                    ui.image((t.id(), t.size_vec2()));
+                    draw_thumbnail(ui, t, backdrop);
                 } else {
                     ui.colored_label(Color32::from_rgb(255, 110, 110), "mask unreadable");
                 }
@@ -254,8 +276,21 @@ mod tests {
         let set = t
             .pixels
             .iter()
-            .filter(|&&p| p == Color32::from_rgb(0, 200, 0))
+            .filter(|&&p| p == THUMB_FILL)
             .count();
         assert_eq!(set, 1, "a one-pixel dot still shows");
+    }
+
+    /// The thumbnail lies over the sample's image: what is not region lets it through,
+    /// and the region itself does not hide the road under it.
+    #[test]
+    fn thumbnails_let_the_image_show_through() {
+        let mut m = Mask::new(1600, 900);
+        m.fill_span(450, 0, 800, true);
+        let t = thumbnail(&m);
+        assert_eq!(t.pixels[0], Color32::TRANSPARENT, "outside the region");
+        let inside = t.pixels[45 * 160 + 10];
+        assert_eq!(inside, THUMB_FILL);
+        assert!(inside.a() < 255, "the region is see-through");
     }
 }

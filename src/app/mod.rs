@@ -149,7 +149,14 @@ struct HistoryPanel {
 }
 
 impl HistoryPanel {
-    fn show(&mut self, ui: &mut egui::Ui, ws: &Workspace, token: Option<&str>) {
+    /// `backdrop`: the shown sample's image, drawn under the revisions' thumbnails.
+    fn show(
+        &mut self,
+        ui: &mut egui::Ui,
+        ws: &Workspace,
+        token: Option<&str>,
+        backdrop: Option<egui::TextureId>,
+    ) {
         if !self.open {
             return;
         }
@@ -157,7 +164,8 @@ impl HistoryPanel {
             .default_size(340.0)
             .show(ui, |ui| match (token, &ws.workflow) {
                 (Some(token), Ok(wf)) => {
-                    self.view.show(ui, token, wf.state(), wf.masks(), &ws.user);
+                    self.view
+                        .show(ui, token, wf.state(), wf.masks(), &ws.user, backdrop);
                 }
                 // An open panel says why it is empty rather than showing nothing.
                 (None, _) => {

@@ -202,7 +202,11 @@ impl ReviewFlow {
             self.sync_request(ws);
         }
         let token = self.selected.and_then(|i| ws.token_of(i));
-        history.show(ui, ws, token.as_deref());
+        let backdrop = match &self.view.image {
+            Some(ImageSlot::Ready(t, _)) => Some(t.id()),
+            _ => None,
+        };
+        history.show(ui, ws, token.as_deref(), backdrop);
         let mut actions = Vec::new();
         egui::CentralPanel::default_margins().show(ui, |ui| {
             let selected = self.selected;
