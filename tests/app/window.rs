@@ -165,6 +165,43 @@ fn space_drag_pans_one_to_one_with_the_pointer() {
     );
 }
 
+/// The pan follows the pointer from the press, not from where egui first calls it a drag:
+/// the first few points of travel (under the drag threshold, or in a slow frame of the
+/// software renderer) move the image too.
+#[test]
+fn space_drag_pans_from_the_press_not_from_the_drag_threshold() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(project(dir.path()), "ann");
+    wait_for_canvas(&mut harness);
+    let before = harness.state().canvas_transform().unwrap();
+    let a = before.to_screen(pos2(80.0, 45.0));
+    let b = a + egui::vec2(60.0, 30.0);
+    harness.key_down(egui::Key::Space);
+    harness.step();
+    harness.hover_at(a);
+    harness.step();
+    harness.drag_at(a);
+    harness.step();
+    // Small steps, each its own frame: under egui's drag threshold at first.
+    for k in 1..=3 {
+        harness.hover_at(a + egui::vec2(k as f32, 0.5 * k as f32));
+        harness.step();
+    }
+    harness.hover_at(b);
+    harness.step();
+    harness.drop_at(b);
+    harness.step();
+    harness.key_up(egui::Key::Space);
+    harness.step();
+    let after = harness.state().canvas_transform().unwrap();
+    let moved = after.origin - before.origin;
+    assert!(
+        (moved - (b - a)).length() < 0.5,
+        "the image moved {moved:?}, the pointer {:?}",
+        b - a
+    );
+}
+
 /// The dashboard's count tables have headings: the Rounds table says which column is the
 /// number of rounds and which the samples that took that many.
 #[test]

@@ -280,8 +280,24 @@ pub(crate) fn navigate(
     let space_pan = space || latched;
     let panning = response.dragged_by(PointerButton::Middle)
         || (space_pan && response.dragged_by(PointerButton::Primary));
+    // Pan by where the pointer is against where it was last applied (from the press on),
+    // not by the frame's drag delta: egui starts a drag only past a threshold, and a slow
+    // frame coalesces motion, so summed deltas fall short of the pointer's travel.
+    let from_id = response.id.with("pan-from");
     if panning {
-        viewport.pan(rect, size, response.drag_delta());
+        let now = ui.input(|i| i.pointer.latest_pos());
+        let from = ui
+            .data(|d| d.get_temp::<Pos2>(from_id))
+            .or_else(|| ui.input(|i| i.pointer.press_origin()));
+        match (now, from) {
+            (Some(now), Some(from)) => {
+                viewport.pan(rect, size, now - from);
+                ui.data_mut(|d| d.insert_temp(from_id, now));
+            }
+            _ => viewport.pan(rect, size, response.drag_delta()),
+        }
+    } else {
+        ui.data_mut(|d| d.remove::<Pos2>(from_id));
     }
     // The latch lasts while the button is held (a release this frame still pans).
     ui.data_mut(|d| d.insert_temp(latch, latched && down));
