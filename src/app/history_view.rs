@@ -273,11 +273,7 @@ mod tests {
         m.fill_span(450, 800, 801, true);
         let t = thumbnail(&m);
         assert_eq!(t.size, [160, 90]);
-        let set = t
-            .pixels
-            .iter()
-            .filter(|&&p| p == THUMB_FILL)
-            .count();
+        let set = t.pixels.iter().filter(|&&p| p == THUMB_FILL).count();
         assert_eq!(set, 1, "a one-pixel dot still shows");
     }
 

@@ -232,5 +232,8 @@ fn a_terabyte_quarantine_file_is_neither_read_nor_grown() {
     assert_eq!(len(&q), 1 << 40, "nothing added");
     let v = regseg_bounded(&team, &["verify", team.root.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&v.stdout);
-    assert!(text.contains("not read, and nothing more is copied"), "{text}");
+    assert!(
+        text.contains("not read, and nothing more is copied"),
+        "{text}"
+    );
 }
