@@ -230,3 +230,24 @@ fn the_rounds_table_has_headings() {
         "the count column"
     );
 }
+
+/// Choosing a tool does not move the canvas: the click tool's bar once wrapped the tool
+/// row to a second line, and the image moved under the pointer between choosing the tool
+/// and the first click.
+#[test]
+fn choosing_the_click_tool_does_not_move_the_canvas() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut harness = open_app(project(dir.path()), "ann");
+    wait_for_canvas(&mut harness);
+    crate::common::app::wait_for_superpixels(&mut harness);
+    let before = harness.state().canvas_transform().unwrap();
+    harness.key_press(egui::Key::C);
+    harness.step();
+    harness.step();
+    let after = harness.state().canvas_transform().unwrap();
+    assert_eq!(
+        (after.origin, after.scale),
+        (before.origin, before.scale),
+        "the canvas moved when the click tool was chosen"
+    );
+}

@@ -252,10 +252,11 @@ impl Tools {
             ui.weak(format!("{ms:.0} ms"))
                 .on_hover_text("how long the last click took to answer");
         }
-        ui.label("right-click / Shift+click: not region; drag: box")
-            .on_hover_text(
-                "a click is region; a click on a point removes it; Ctrl+Z undoes one click",
-            );
+        // Short, so the tool row never wraps and moves the canvas under the pointer.
+        ui.label("right: not region").on_hover_text(
+            "a click is region; right-click or Shift+click: not region; drag: a box; \
+             a click on a point removes it; Ctrl+Z undoes one click",
+        );
     }
 }
 

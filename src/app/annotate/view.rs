@@ -393,6 +393,10 @@ impl AnnotateView {
             has_prior: self.prior.is_some(),
         };
         ui.add_enabled_ui(editable, |ui| {
+            // Two rows are kept for the tools and their settings whether or not they wrap,
+            // so choosing a tool with a longer bar never moves the canvas under the pointer.
+            let row = ui.spacing().interact_size.y + ui.spacing().item_spacing.y;
+            ui.set_min_height(2.0 * row);
             ui.horizontal_wrapped(|ui| {
                 // A window or sample that cannot be edited greys out every tool, and each
                 // says why.
