@@ -131,33 +131,39 @@ fn the_top_bar_names_the_project_once() {
     assert!(!crate::common::app::shows(&harness, "project app-test"));
 }
 
-/// Space + drag pans one to one: the image point under the pointer when the button went
-/// down is under it when the button comes up, however the moves arrive.
-#[test]
-fn space_drag_pans_one_to_one_with_the_pointer() {
+/// Space + drag from the image point (80, 45) through `path` (offsets from the press, in
+/// points; each a frame of its own when `frames`), released at the last one; asserts that
+/// the image moved as far as the pointer, and nothing was painted.
+fn space_drag_moves_the_image_with_the_pointer(path: &[egui::Vec2], frames: bool) {
     let dir = tempfile::tempdir().unwrap();
     let mut harness = open_app(project(dir.path()), "ann");
     wait_for_canvas(&mut harness);
     let before = harness.state().canvas_transform().unwrap();
     let a = before.to_screen(pos2(80.0, 45.0));
-    let b = a + egui::vec2(200.0, 120.0);
+    let end = a + *path.last().unwrap();
     harness.key_down(egui::Key::Space);
     harness.step();
     harness.hover_at(a);
-    harness.drag_at(a);
-    for k in 1..=4 {
-        harness.hover_at(a + (b - a) * (k as f32 / 4.0));
+    if frames {
+        harness.step();
     }
-    harness.drop_at(b);
+    harness.drag_at(a);
+    for &d in path {
+        if frames {
+            harness.step();
+        }
+        harness.hover_at(a + d);
+    }
+    harness.drop_at(end);
     harness.step();
     harness.key_up(egui::Key::Space);
     harness.step();
     let after = harness.state().canvas_transform().unwrap();
     let moved = after.origin - before.origin;
     assert!(
-        (moved - (b - a)).length() < 0.5,
+        (moved - (end - a)).length() < 0.5,
         "the image moved {moved:?}, the pointer {:?}",
-        b - a
+        end - a
     );
     assert!(
         harness.state().current_mask().unwrap().count_foreground() == 0,
@@ -165,41 +171,26 @@ fn space_drag_pans_one_to_one_with_the_pointer() {
     );
 }
 
+/// Space + drag pans one to one: the image point under the pointer when the button went
+/// down is under it when the button comes up, however the moves arrive.
+#[test]
+fn space_drag_pans_one_to_one_with_the_pointer() {
+    let path: Vec<_> = (1..=4)
+        .map(|k| egui::vec2(200.0, 120.0) * (k as f32 / 4.0))
+        .collect();
+    space_drag_moves_the_image_with_the_pointer(&path, false);
+}
+
 /// The pan follows the pointer from the press, not from where egui first calls it a drag:
 /// the first few points of travel (under the drag threshold, or in a slow frame of the
-/// software renderer) move the image too.
+/// software renderer) move the image too. Small steps first, each its own frame.
 #[test]
 fn space_drag_pans_from_the_press_not_from_the_drag_threshold() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut harness = open_app(project(dir.path()), "ann");
-    wait_for_canvas(&mut harness);
-    let before = harness.state().canvas_transform().unwrap();
-    let a = before.to_screen(pos2(80.0, 45.0));
-    let b = a + egui::vec2(60.0, 30.0);
-    harness.key_down(egui::Key::Space);
-    harness.step();
-    harness.hover_at(a);
-    harness.step();
-    harness.drag_at(a);
-    harness.step();
-    // Small steps, each its own frame: under egui's drag threshold at first.
-    for k in 1..=3 {
-        harness.hover_at(a + egui::vec2(k as f32, 0.5 * k as f32));
-        harness.step();
-    }
-    harness.hover_at(b);
-    harness.step();
-    harness.drop_at(b);
-    harness.step();
-    harness.key_up(egui::Key::Space);
-    harness.step();
-    let after = harness.state().canvas_transform().unwrap();
-    let moved = after.origin - before.origin;
-    assert!(
-        (moved - (b - a)).length() < 0.5,
-        "the image moved {moved:?}, the pointer {:?}",
-        b - a
-    );
+    let mut path: Vec<_> = (1..=3)
+        .map(|k| egui::vec2(k as f32, 0.5 * k as f32))
+        .collect();
+    path.push(egui::vec2(60.0, 30.0));
+    space_drag_moves_the_image_with_the_pointer(&path, true);
 }
 
 /// The dashboard's count tables have headings: the Rounds table says which column is the
