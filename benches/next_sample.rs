@@ -95,15 +95,23 @@ fn next_sample(c: &mut Criterion) {
     });
     drop(cold);
 
+    // As many decoded images as the app's cache holds (the shown one and those around it).
+    let fit = (DEFAULT_CACHE_BYTES / (W as usize * H as usize * 4)).clamp(1, IMAGES);
     let mut warm = ImageLoader::spawn(|| {}, DEFAULT_CACHE_BYTES);
-    warm.prefetch(items.clone());
-    while warm.cached_len() < IMAGES {
+    warm.prefetch(items[..fit].to_vec());
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    while warm.cached_len() < fit {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the prefetch cached {} of {fit} images in 60 s",
+            warm.cached_len()
+        );
         warm.poll();
         thread::sleep(Duration::from_millis(1));
     }
     g.bench_function("prefetched_request_to_answer", |b| {
         b.iter(|| {
-            i = (i + 1) % IMAGES;
+            i = (i + 1) % fit;
             let (key, path) = &items[i];
             warm.request(key.clone(), path.clone());
             black_box(wait_answer(&mut warm))
