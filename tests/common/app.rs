@@ -55,16 +55,18 @@ pub fn shows(harness: &Harness<'_, RegsegApp>, text: &str) -> bool {
         .is_some()
 }
 
-/// Steps the UI until `text` shows, waiting for worker threads.
+/// Steps the UI until `text` shows, waiting for worker threads: up to 30 s, since a
+/// loaded CI machine runs the workers of several tests at once on two cores.
 pub fn step_until(harness: &mut Harness<'_, RegsegApp>, text: &str) {
-    for _ in 0..300 {
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    while std::time::Instant::now() < deadline {
         harness.step();
         if shows(harness, text) {
             return;
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    panic!("{text:?} never appeared");
+    panic!("{text:?} never appeared in 30 s");
 }
 
 /// A project in `dir/p` whose images (under `dir/images`) are given with the samples.
