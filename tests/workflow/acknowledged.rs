@@ -170,21 +170,27 @@ fn assert_counted(team: &Team, wf: &mut Workflow, event: &Event) {
     assert_eq!(seen(wf), seen(&fresh), "the session and a fresh open agree");
 }
 
-#[test]
-fn a_write_after_a_clock_of_u64_max_in_ones_own_log_counts() {
-    let team = Team::new();
-    work(&team);
+/// Appends to ann's log a hand-made comment with a junk signature at `clock` (the line
+/// the reader refuses), then opens the project as ann.
+fn forged_comment_then_open(team: &Team, clock: u64) -> Workflow {
     let line = hand_made(
-        &team,
+        team,
         "ann",
         "ann",
-        next_seq(&team, "ann"),
-        u64::MAX,
+        next_seq(team, "ann"),
+        clock,
         comment("forged"),
         Sig::Junk,
     );
     team.append("ann", line);
-    let mut ann = team.open("ann");
+    team.open("ann")
+}
+
+#[test]
+fn a_write_after_a_clock_of_u64_max_in_ones_own_log_counts() {
+    let team = Team::new();
+    work(&team);
+    let mut ann = forged_comment_then_open(&team, u64::MAX);
     let e = ann
         .comment("s1", None, "after the forged line", vec![])
         .expect("ok");
@@ -199,17 +205,7 @@ fn a_write_after_a_clock_of_u64_max_in_ones_own_log_counts() {
 fn a_write_after_a_junk_signed_line_with_a_high_clock_counts() {
     let team = Team::new();
     work(&team);
-    let line = hand_made(
-        &team,
-        "ann",
-        "ann",
-        next_seq(&team, "ann"),
-        5000,
-        comment("forged"),
-        Sig::Junk,
-    );
-    team.append("ann", line);
-    let mut ann = team.open("ann");
+    let mut ann = forged_comment_then_open(&team, 5000);
     let e = ann
         .submit("s4", &mask(4), Category::Turn, Source::Manual, 3.0)
         .expect("ok");
@@ -246,17 +242,7 @@ fn writes_after_a_one_space_change_to_the_projects_name_count() {
 fn a_key_rotation_after_a_poisoned_line_counts() {
     let team = Team::new();
     work(&team);
-    let line = hand_made(
-        &team,
-        "ann",
-        "ann",
-        next_seq(&team, "ann"),
-        u64::MAX,
-        comment("forged"),
-        Sig::Junk,
-    );
-    team.append("ann", line);
-    let mut ann = team.open("ann");
+    let mut ann = forged_comment_then_open(&team, u64::MAX);
     let e = ann.rotate_key().expect("rotated");
     assert_counted(&team, &mut ann, &e);
     let e = ann
@@ -272,17 +258,7 @@ fn a_clock_beyond_reach_in_ones_own_log_refuses_the_write_and_writes_nothing() {
     let team = Team::new();
     work(&team);
     let n = next_seq(&team, "ann");
-    let line = hand_made(
-        &team,
-        "ann",
-        "ann",
-        n,
-        1 << 40,
-        comment("forged"),
-        Sig::Junk,
-    );
-    team.append("ann", line);
-    let mut ann = team.open("ann");
+    let mut ann = forged_comment_then_open(&team, 1 << 40);
     let before = logs(&team);
     let err = ann
         .comment("s1", None, "after the forged line", vec![])
