@@ -23,25 +23,9 @@ for tool in Xvfb xdotool python3; do
 done
 [ -x "$bin" ] || { echo "close.sh: no binary at $bin (build it first)" >&2; exit 1; }
 
-work="$(mktemp -d)"
-xvfb_pid=""
-app_pid=""
-cleanup() {
-  [ -n "$app_pid" ] && kill "$app_pid" 2>/dev/null || true
-  [ -n "$xvfb_pid" ] && kill "$xvfb_pid" 2>/dev/null || true
-  rm -rf "$work"
-}
-trap cleanup EXIT
-
-# A display of our own: Xvfb picks a free number and writes it to the pipe.
-exec 3<> <(:)
-Xvfb -displayfd 3 -screen 0 1600x1000x24 -nolisten tcp >"$work/xvfb.log" 2>&1 &
-xvfb_pid=$!
-read -r -t 10 display <&3 || { echo "close.sh: Xvfb did not start" >&2; exit 1; }
-export DISPLAY=":$display"
-export REGSEG_HOME="$work/home"
-mkdir -p "$REGSEG_HOME"
-unset USER # the sample project opens as `ana`
+name=close.sh
+# shellcheck source=display.sh
+source "$here/display.sh"
 
 start_app() {
   "$bin" >>"$work/app.log" 2>&1 &

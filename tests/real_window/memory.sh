@@ -17,22 +17,9 @@ bin="${REGSEG_BIN:-$root/target/app/regseg}"
 for tool in Xvfb xdotool; do
   command -v "$tool" >/dev/null || { echo "memory.sh: skipped, $tool is not installed"; exit 0; }
 done
-work="$(mktemp -d)"
-xvfb_pid=""
-app_pid=""
-cleanup() {
-  [ -n "$app_pid" ] && kill "$app_pid" 2>/dev/null || true
-  [ -n "$xvfb_pid" ] && kill "$xvfb_pid" 2>/dev/null || true
-  rm -rf "$work"
-}
-trap cleanup EXIT
-exec 3<> <(:)
-Xvfb -displayfd 3 -screen 0 1600x1000x24 -nolisten tcp >"$work/xvfb.log" 2>&1 &
-xvfb_pid=$!
-read -r -t 10 display <&3 || { echo "memory.sh: Xvfb did not start" >&2; exit 1; }
-export DISPLAY=":$display" REGSEG_HOME="$work/home"
-mkdir -p "$REGSEG_HOME"
-unset USER
+name=memory.sh
+# shellcheck source=display.sh
+source "$here/display.sh"
 
 rss() { awk '/^VmRSS/ {print int($2 / 1024)}' "/proc/$app_pid/status"; }
 # Resident kB of the driver's mappings: its libraries and device-memory maps.
