@@ -44,6 +44,15 @@ pub struct Args {
     /// Write each sample's final mask as `<token>.png` into this folder.
     #[arg(long)]
     pub masks: Option<PathBuf>,
+    /// SLIC grid step for the click tool's superpixels.
+    #[arg(long, default_value_t = SlicParams::default().step)]
+    pub slic_step: u32,
+    /// Each click's start is the previous click's answer (not the mask before the first).
+    #[arg(long)]
+    pub sequential: bool,
+    /// With --masks: also the mask after every click, as `<token>_<k>.png`.
+    #[arg(long)]
+    pub every_click: bool,
     /// The engine's weights as JSON (fields of `click_region::Weights`; missing ones
     /// keep their defaults).
     #[arg(long)]
@@ -120,7 +129,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     img.as_raw(),
                     w,
                     h,
-                    SlicParams::default(),
+                    SlicParams {
+                        step: a.slic_step,
+                        ..SlicParams::default()
+                    },
                     &AtomicBool::new(false),
                 )?;
                 let ctx = ClickContext::new(img.as_raw(), Arc::new(sp));
@@ -136,9 +148,21 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     };
                     prompt.clicks.push(c);
                     let t = Instant::now();
-                    mask = click_region::segment_with(&ctx, &prompt, &start, None, &weights);
+                    let base = if a.sequential {
+                        mask.clone()
+                    } else {
+                        start.clone()
+                    };
+                    mask = click_region::segment_with(&ctx, &prompt, &base, None, &weights);
                     ms.push(1000.0 * t.elapsed().as_secs_f64());
                     ious.push(iou(&mask, &gt));
+                    if let (Some(dir), true) = (&a.masks, a.every_click) {
+                        std::fs::create_dir_all(dir)
+                            .with_context(|| format!("creating {}", dir.display()))?;
+                        let p = dir.join(format!("{}_{}.png", s.token, ious.len() - 1));
+                        crate::core::mask_png::write_png_file(&p, &mask)
+                            .with_context(|| format!("writing {}", p.display()))?;
+                    }
                 }
                 if let Some(dir) = &a.masks {
                     std::fs::create_dir_all(dir)

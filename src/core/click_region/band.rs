@@ -6,6 +6,7 @@
 
 use super::context::{ground_distance, lab_d2};
 use super::maxflow::MaxFlow;
+use super::superpixel_cut::HARD;
 use super::terms::Terms;
 use crate::core::mask::Mask;
 
@@ -40,6 +41,16 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
             }
         }
     }
+    // A superpixel clicked both ways is cut whole at pixel level.
+    if t.split.iter().any(|&s| s) {
+        for (p, &l) in labels.iter().enumerate() {
+            if t.split[l as usize] && p / w >= horizon {
+                frontier.push(p);
+            }
+        }
+    }
+    frontier.sort_unstable();
+    frontier.dedup();
     let band = t.w.band as usize;
     if !frontier.is_empty() && band > 0 {
         // The band: within `band` steps (8-connected) of the outline, inside a box.
@@ -92,8 +103,14 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
         let mut g = MaxFlow::new(members.len(), members.len() * 2);
         let mut buf = Vec::new();
         for (k, &p) in members.iter().enumerate() {
-            let u = pixel(t, p, &mut buf) as f64;
-            g.add_terminal(k, u.max(0.0), (-u).max(0.0));
+            match click_at(t, p) {
+                Some(true) => g.add_terminal(k, HARD, 0.0),
+                Some(false) => g.add_terminal(k, 0.0, HARD),
+                None => {
+                    let u = pixel(t, p, &mut buf) as f64;
+                    g.add_terminal(k, u.max(0.0), (-u).max(0.0));
+                }
+            }
             let (x, y) = (p % w, p / w);
             let around = [
                 (x > 0).then(|| p - 1),
@@ -123,6 +140,7 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
             out[p] = u8::from(g.is_source_side(k));
         }
     }
+    super::inset::inset_from_edges(t, &mut out);
     // The guarantees, whatever the cut said: nothing above the horizon or outside the box.
     for v in out.iter_mut().take(horizon.min(h) * w) {
         *v = 0;
@@ -146,6 +164,30 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
     m
 }
 
+/// Within this many pixels of a click on a superpixel clicked both ways, the click's answer.
+const CLICK_RADIUS: f32 = 2.5;
+
+/// The answer a click on a split superpixel fixes at pixel `p` (the nearest such click).
+pub(super) fn click_at(t: &Terms<'_>, p: usize) -> Option<bool> {
+    let ctx = t.ctx;
+    if !t.split[ctx.sp.labels()[p] as usize] {
+        return None;
+    }
+    let w = ctx.width as usize;
+    let (x, y) = ((p % w) as f32 + 0.5, (p / w) as f32 + 0.5);
+    t.seeds
+        .iter()
+        .map(|s| {
+            (
+                (s.click.x - x).powi(2) + (s.click.y - y).powi(2),
+                s.click.positive,
+            )
+        })
+        .filter(|(d2, _)| *d2 <= CLICK_RADIUS * CLICK_RADIUS)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, kind)| kind)
+}
+
 /// One pixel's log-odds: the node terms with this pixel's own colour, start and prior
 /// value, and its distance from each click (the straight line, stretched as the path to
 /// its superpixel is).
@@ -156,8 +198,13 @@ fn pixel(t: &Terms<'_>, p: usize, buf: &mut Vec<f32>) -> f32 {
     let i = ctx.sp.labels()[p];
     buf.clear();
     buf.extend(t.seeds.iter().map(|seed| {
-        ground_distance(ctx.width, ctx.height, (x, y), (seed.click.x, seed.click.y))
-            * seed.stretch[i as usize]
+        ground_distance(
+            ctx.width,
+            ctx.height,
+            (x, y),
+            (seed.click.x, seed.click.y),
+            t.w.lateral,
+        ) * seed.stretch[i as usize]
     }));
     let s = if t.start.width() == ctx.width && t.start.height() == ctx.height {
         f32::from(t.start.as_bytes()[p] != 0)

@@ -16,8 +16,9 @@ pub(super) struct Edge {
     pub strength: f32,
     /// Pixel pairs across the boundary: how long it is.
     pub length: f32,
-    /// Distance between the two centroids on the ground plane (`ClickContext::ground`).
-    pub span: f32,
+    /// The step between the two centroids on the ground plane (`ground`): lateral and
+    /// forward, in camera heights (`span` weighs them).
+    pub step: (f32, f32),
 }
 
 /// Per-image precomputation for [`super::segment`]; build it on a worker, share it.
@@ -87,14 +88,18 @@ impl ClickContext {
                 }
                 let length = lengths.get(&(a, b)).copied().unwrap_or(1) as f32;
                 let (ca, cb) = (centroid[a as usize], centroid[b as usize]);
-                let span = ground_distance(sp.width(), sp.height(), (ca[0], ca[1]), (cb[0], cb[1]));
+                let (ga, gb) = (
+                    ground(sp.width(), sp.height(), (ca[0], ca[1])),
+                    ground(sp.width(), sp.height(), (cb[0], cb[1])),
+                );
+                let step = ((ga.0 - gb.0).abs(), (ga.1 - gb.1).abs());
                 let e = edges.len() as u32;
                 edges.push(Edge {
                     a,
                     b,
                     strength,
                     length,
-                    span,
+                    step,
                 });
                 incident[a as usize].push(e);
                 incident[b as usize].push(e);
@@ -137,22 +142,44 @@ impl ClickContext {
     }
 }
 
+/// Height of Talk2Car's front camera over the road, metres.
+pub(super) const MOUNT_HEIGHT: f32 = 1.51;
+
+/// The row of the camera's principal point (the level horizon) at this image height:
+/// Talk2Car's 491.5 at 900 rows.
+pub(super) fn principal_row(height: u32) -> f32 {
+    491.507 * height as f32 / 900.0
+}
+
 /// Where pixel (x, y) lies on the ground plane of a level front camera, in camera
 /// heights: (lateral, forward). A step of one pixel near the horizon covers far more road
 /// than one at the bottom of the image, so distances between clicks are measured here:
 /// a click on a distant region reaches few pixels, one in front of the car many. Rows at
 /// or above the horizon are held a few rows below it (they hold no road anyway).
 pub(super) fn ground(width: u32, height: u32, (x, y): (f32, f32)) -> (f32, f32) {
-    let horizon = horizon_row(height) as f32;
-    let below = (y - horizon).max(4.0 * height as f32 / 900.0);
+    let below = (y - principal_row(height)).max(4.0 * height as f32 / 900.0);
     // Talk2Car's focal length is 0.79 of the image width.
     let f = 0.79 * width as f32;
     ((x - width as f32 / 2.0) / below, f / below)
 }
 
-pub(super) fn ground_distance(width: u32, height: u32, a: (f32, f32), b: (f32, f32)) -> f32 {
+/// The ground-plane distance between two pixels, the lateral part weighed `lateral`
+/// times the forward one (`Weights::lateral`).
+pub(super) fn ground_distance(
+    width: u32,
+    height: u32,
+    a: (f32, f32),
+    b: (f32, f32),
+    lateral: f32,
+) -> f32 {
     let (ga, gb) = (ground(width, height, a), ground(width, height, b));
-    ((ga.0 - gb.0).powi(2) + (ga.1 - gb.1).powi(2)).sqrt()
+    span((ga.0 - gb.0, ga.1 - gb.1), lateral)
+}
+
+/// The length of a ground-plane step (lateral, forward), the lateral part weighed
+/// `lateral` times.
+pub(super) fn span((dl, df): (f32, f32), lateral: f32) -> f32 {
+    ((dl * lateral).powi(2) + df.powi(2)).sqrt()
 }
 
 pub(super) fn lab_d2(a: &[f32; 3], b: &[f32; 3]) -> f32 {

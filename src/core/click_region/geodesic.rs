@@ -9,7 +9,7 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use super::context::{ClickContext, ground_distance, lab_d2};
+use super::context::{ClickContext, ground_distance, lab_d2, span};
 
 /// A colour step of this many CIELAB units between two superpixels' means doubles the
 /// cost of crossing between them; the stretch grows with the square of the step.
@@ -24,10 +24,11 @@ pub(super) fn stretch(ctx: &ClickContext, e: usize) -> f32 {
     1.0 + (step / COLOUR_STEP).powi(2)
 }
 
-/// Per edge, its geodesic length (span x stretch).
-pub(super) fn edge_lengths(ctx: &ClickContext) -> Vec<f32> {
+/// Per edge, its geodesic length (span x stretch), the lateral part of a span weighed
+/// `lateral` times.
+pub(super) fn edge_lengths(ctx: &ClickContext, lateral: f32) -> Vec<f32> {
     (0..ctx.edges.len())
-        .map(|e| ctx.edges[e].span * stretch(ctx, e))
+        .map(|e| span(ctx.edges[e].step, lateral) * stretch(ctx, e))
         .collect()
 }
 
@@ -42,6 +43,7 @@ pub(super) fn from_click(
     lengths: &[f32],
     seed: u32,
     (x, y): (f32, f32),
+    lateral: f32,
 ) -> (Vec<f32>, Vec<f32>) {
     let n = ctx.centroid.len();
     let mut d = vec![f32::INFINITY; n];
@@ -60,7 +62,7 @@ pub(super) fn from_click(
             let nd = di + lengths[e as usize];
             if nd < d[j as usize] {
                 d[j as usize] = nd;
-                plain[j as usize] = plain[i as usize] + ctx.edges[e as usize].span;
+                plain[j as usize] = plain[i as usize] + span(ctx.edges[e as usize].step, lateral);
                 heap.push(Reverse((Ordered(nd), j)));
             }
         }
@@ -79,7 +81,7 @@ pub(super) fn from_click(
     let dist = (0..n)
         .map(|i| {
             let c = ctx.centroid[i];
-            ground_distance(ctx.width, ctx.height, (x, y), (c[0], c[1])) * stretch[i]
+            ground_distance(ctx.width, ctx.height, (x, y), (c[0], c[1]), lateral) * stretch[i]
         })
         .collect();
     (dist, stretch)

@@ -58,6 +58,14 @@ pub struct Weights {
     pub rounds: u32,
     /// Half-width of the pixel band along the superpixel cut, pixels.
     pub band: u32,
+    /// How much a lateral step on the ground weighs against a forward one in the clicks'
+    /// distances: a region runs along the road more than across it (lanes are ~3.5 m
+    /// wide, regions 5 to 15 m long), so one click reaches along its lane.
+    pub lateral: f32,
+    /// Where the region ends on an image edge of at least `edge_step` CIELAB units, it
+    /// keeps this many metres inside it (`inset`; 0: none).
+    pub margin: f32,
+    pub edge_step: f32,
 }
 
 impl Default for Weights {
@@ -77,6 +85,9 @@ impl Default for Weights {
             bias: 0.02,
             rounds: 2,
             band: 5,
+            lateral: 6.0,
+            margin: 0.15,
+            edge_step: 10.0,
         }
     }
 }
@@ -93,6 +104,8 @@ pub(super) struct Terms<'a> {
     pub w: Weights,
     /// Per node: forced to region (Some(true)) or not (Some(false)).
     pub hard: Vec<Option<bool>>,
+    /// Per node: clicked both ways, so cut at pixel level around the clicks.
+    pub split: Vec<bool>,
     /// Per click that counts (its superpixel forced its way): its kind, its reach and its
     /// geodesic distance to every node.
     pub seeds: Vec<Seed>,
@@ -153,14 +166,27 @@ impl<'a> Terms<'a> {
             .filter(|c| c.x.is_finite() && c.y.is_finite() && c.x >= 0.0 && c.y >= 0.0)
             .filter_map(|c| sp.label_at(c.x as u32, c.y as u32).map(|l| (*c, l)))
             .collect();
-        // Later clicks win on the same superpixel; the horizon and the box win over all.
+        // A clicked superpixel takes the click's answer; one clicked both ways is split at
+        // pixel level (`split`: the band cuts it with the clicks' pixels fixed), so a
+        // region narrower than a superpixel can still be had. The horizon and the box win
+        // over all.
         let forced_off: Vec<bool> = hard.iter().map(|h| *h == Some(false)).collect();
+        let mut split = vec![false; n];
         for (c, l) in &clicks {
-            if !forced_off[*l as usize] {
-                hard[*l as usize] = Some(c.positive);
+            let l = *l as usize;
+            if forced_off[l] {
+                continue;
+            }
+            match hard[l] {
+                Some(kind) if kind != c.positive => {
+                    split[l] = true;
+                    hard[l] = None;
+                }
+                None if split[l] => {}
+                _ => hard[l] = Some(c.positive),
             }
         }
-        let lengths = geodesic::edge_lengths(ctx);
+        let lengths = geodesic::edge_lengths(ctx, w.lateral);
         let (start_share, prior_mean) = node_shares(ctx, start, prior.as_ref());
         let start_weight = if start_share.iter().any(|&v| v > 0.0) {
             w.start
@@ -169,9 +195,9 @@ impl<'a> Terms<'a> {
         };
         let seeds: Vec<Seed> = clicks
             .iter()
-            .filter(|(c, l)| hard[*l as usize] == Some(c.positive))
+            .filter(|(c, l)| hard[*l as usize] == Some(c.positive) || split[*l as usize])
             .map(|&(c, l)| {
-                let (dist, stretch) = geodesic::from_click(ctx, &lengths, l, (c.x, c.y));
+                let (dist, stretch) = geodesic::from_click(ctx, &lengths, l, (c.x, c.y), w.lateral);
                 // The nearest node the start already gives the click's answer.
                 let own = (0..n)
                     .filter(|&i| (start_share[i] >= 0.5) == c.positive)
@@ -190,6 +216,7 @@ impl<'a> Terms<'a> {
             ctx,
             w,
             hard,
+            split,
             has_pos: seeds.iter().any(|s| s.click.positive),
             has_neg: seeds.iter().any(|s| !s.click.positive),
             seeds,

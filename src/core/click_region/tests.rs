@@ -47,9 +47,9 @@ fn prompt(clicks: &[Click]) -> Prompt {
     }
 }
 
-/// The guarantees for one answer: nothing above the horizon, each positive click's
-/// superpixel wholly in (below the horizon), each negative one's wholly out; a later click
-/// on the same superpixel wins.
+/// The guarantees for one answer: nothing above the horizon, each superpixel clicked one
+/// way wholly that way (below the horizon), and on a superpixel clicked both ways each
+/// click's own pixel its click's answer (the superpixel is cut at pixel level).
 fn assert_guarantees(ctx: &ClickContext, p: &Prompt, m: &Mask) {
     let sp = ctx.superpixels();
     let horizon = horizon_row(ctx.height());
@@ -59,15 +59,37 @@ fn assert_guarantees(ctx: &ClickContext, p: &Prompt, m: &Mask) {
             "row {y} above the horizon is painted"
         );
     }
-    let mut last: std::collections::HashMap<u32, bool> = std::collections::HashMap::new();
-    for c in p.clicks.iter().filter(|c| c.x >= 0.0 && c.y >= 0.0) {
+    let mut kinds: std::collections::HashMap<u32, (bool, bool)> = std::collections::HashMap::new();
+    let valid = |c: &&Click| c.x >= 0.0 && c.y >= 0.0;
+    for c in p.clicks.iter().filter(valid) {
         if let Some(l) = sp.label_at(c.x as u32, c.y as u32) {
-            last.insert(l, c.positive);
+            let k = kinds.entry(l).or_default();
+            if c.positive {
+                k.0 = true;
+            } else {
+                k.1 = true;
+            }
         }
     }
-    for (&l, &positive) in &last {
+    for (&l, &(pos, neg)) in &kinds {
         let b = sp.bounds(l);
         if b[3] <= horizon {
+            continue;
+        }
+        if pos && neg {
+            for c in p.clicks.iter().filter(valid) {
+                let (x, y) = (c.x as u32, c.y as u32);
+                // The click's own pixel, unless another click of the other kind is as near.
+                let (cx, cy) = (x as f32 + 0.5, y as f32 + 0.5);
+                let d2 = |k: &Click| (k.x - cx).powi(2) + (k.y - cy).powi(2);
+                let rival = p
+                    .clicks
+                    .iter()
+                    .any(|o| o.positive != c.positive && d2(o) <= d2(c));
+                if sp.label_at(x, y) == Some(l) && y >= horizon && !rival {
+                    assert_eq!(m.get(x, y), c.positive, "split superpixel {l}: click {c:?}");
+                }
+            }
             continue;
         }
         for y in b[1].max(horizon)..b[3] {
@@ -75,8 +97,8 @@ fn assert_guarantees(ctx: &ClickContext, p: &Prompt, m: &Mask) {
                 if sp.label_at(x, y) == Some(l) {
                     assert_eq!(
                         m.get(x, y),
-                        positive,
-                        "superpixel {l} at ({x}, {y}), clicked {positive}"
+                        pos,
+                        "superpixel {l} at ({x}, {y}), clicked {pos}"
                     );
                 }
             }
@@ -90,9 +112,9 @@ fn iou(a: &Mask, b: &Mask) -> f64 {
 
 /// On a flat road, one click of each kind one above the other: the region holds the
 /// positive click's side and ends between them, where the two are equally far on the
-/// ground (row 186: the rows 170 and 250 lie 26 and 106 rows below the horizon at 144,
-/// and the ground's depth goes as one over that), in a cut straight across the road (the
-/// boundary row barely changes from column to column).
+/// ground (row 184: the rows 170 and 250 lie 22.5 and 102.5 rows below the principal
+/// point at 147.5, and the ground's depth goes as one over that), in a cut straight
+/// across the lane (the boundary row barely changes from column to column).
 #[test]
 fn a_negative_click_cuts_a_flat_road_straight_across_between_the_clicks() {
     let (w, h) = (480, 270);
@@ -101,9 +123,10 @@ fn a_negative_click_cuts_a_flat_road_straight_across_between_the_clicks() {
     let p = prompt(&[click(240.0, 250.0, true), click(240.0, 170.0, false)]);
     let m = segment(&ctx, &p, &Mask::new(w, h), None);
     assert_guarantees(&ctx, &p, &m);
-    // The top of the region in each tarmac column away from the verge and the sides.
+    // The top of the region in each column of the click's lane (one click reaches along
+    // the road more than across it: `Weights::lateral`).
     let mut tops = Vec::new();
-    for x in (80..400).step_by(10) {
+    for x in (200..290).step_by(10) {
         let top = (0..h).find(|&y| m.get(x, y)).unwrap_or(h);
         tops.push(top);
     }
@@ -240,5 +263,73 @@ fn random_clicks_keep_the_guarantees() {
         // A start of the wrong size counts as empty, never a panic.
         let odd = segment(&ctx, &p, &Mask::new(3, 3), None);
         assert_guarantees(&ctx, &p, &odd);
+    }
+}
+
+/// Where the region stops at a lane line it keeps the margin inside it: at row 240 (93
+/// rows below the principal point at 147.5) 0.15 m is 9 px, so the 9 columns left of the
+/// line at 300 are not region and the tarmac a little further left is.
+#[test]
+fn the_region_keeps_a_margin_inside_a_lane_line() {
+    let (w, h) = (480, 270);
+    let rgb = road(w, h, Some(300), 2);
+    let ctx = context(&rgb, w, h);
+    let p = prompt(&[click(250.0, 240.0, true)]);
+    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    let at = |x| m.get(x, 240);
+    assert!(
+        (292..300).all(|x| !at(x)),
+        "the margin left of the line is region"
+    );
+    assert!(
+        (270..285).all(at),
+        "the tarmac left of the margin is not region"
+    );
+    let flush = segment_with(
+        &ctx,
+        &p,
+        &Mask::new(w, h),
+        None,
+        &Weights {
+            margin: 0.0,
+            ..Weights::default()
+        },
+    );
+    assert!(
+        flush.get(297, 240),
+        "without a margin the region reaches the line"
+    );
+}
+
+/// A region narrower than a superpixel: clicks of both kinds on one superpixel each keep
+/// their own pixel (the superpixel is cut at pixel level), and so do both again when
+/// the order is swapped.
+#[test]
+fn clicks_of_both_kinds_on_one_superpixel_split_it() {
+    let (w, h) = (480, 270);
+    let rgb = road(w, h, None, 6);
+    let ctx = context(&rgb, w, h);
+    let sp = ctx.superpixels();
+    let (x, y) = (240u32, 200u32);
+    let l = sp.label_at(x, y).unwrap();
+    // Another pixel of the same superpixel, a few pixels away.
+    let (ox, oy) = (0..6u32)
+        .flat_map(|dy| (0..6u32).map(move |dx| (x + dx, y + dy)))
+        .filter(|&(a, b)| (a, b) != (x, y) && sp.label_at(a, b) == Some(l))
+        .max_by_key(|&(a, b)| (a - x) + (b - y))
+        .unwrap();
+    for swap in [false, true] {
+        let mut clicks = vec![
+            click(x as f32 + 0.5, y as f32 + 0.5, true),
+            click(ox as f32 + 0.5, oy as f32 + 0.5, false),
+        ];
+        if swap {
+            clicks.reverse();
+        }
+        let p = prompt(&clicks);
+        let m = segment(&ctx, &p, &Mask::new(w, h), None);
+        assert!(m.get(x, y), "the positive click's pixel (swap {swap})");
+        assert!(!m.get(ox, oy), "the negative click's pixel (swap {swap})");
+        assert_guarantees(&ctx, &p, &m);
     }
 }
