@@ -9,7 +9,7 @@
 #   SHOTS=DIR tests/real_window/click_photo.sh [x,y,+|- ...]
 #
 # Default clicks: "region" behind the silver car, then "not region" on the road nearer
-# us, in the left lane and beyond the car. REGSEG_BIN picks the binary (default
+# us (the screenshot in README.md and docs/click_region.md). REGSEG_BIN picks the binary (default
 # target/debug/regseg). The window is 1440 x 900 at the screen's corner and the canvas
 # shows the image at 70 %: image (x, y) is at screen (311 + 0.7 x, 206 + 0.7 y).
 set -euo pipefail
@@ -24,7 +24,7 @@ done
 shots="${SHOTS:?set SHOTS to a folder for the screenshots}"
 mkdir -p "$shots"
 clicks=("$@")
-[ ${#clicks[@]} -gt 0 ] || clicks=(1010,565,+ 1000,660,- 760,560,- 1010,505,-)
+[ ${#clicks[@]} -gt 0 ] || clicks=(1010,565,+ 1000,660,-)
 
 name=click_photo.sh
 # shellcheck source=display.sh
