@@ -9,9 +9,9 @@
 use std::time::{Duration, Instant};
 
 use egui_kittest::Harness;
-use regseg::app::RegsegApp;
-use regseg::core::project::{Project, Role};
-use regseg::core::sample::{Sample, Split};
+use regseg_app::RegsegApp;
+use regseg_core::project::{Project, Role};
+use regseg_core::sample::{Sample, Split};
 
 mod common;
 

@@ -9,11 +9,11 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use regseg::core::click_region::{Click, ClickContext, Prompt, segment};
-use regseg::core::mask::Mask;
-use regseg::core::scripted_clicker;
-use regseg::core::superpixels::{self, SlicParams};
-use regseg::synth::render_scene;
+use regseg_core::click_region::{Click, ClickContext, Prompt, segment};
+use regseg_core::mask::Mask;
+use regseg_core::scripted_clicker;
+use regseg_core::superpixels::{self, SlicParams};
+use regseg_synth::render_scene;
 
 fn bench_image(c: &mut Criterion, name: &str, rgb: &[u8], w: u32, h: u32, clicks: &[Click]) {
     let never = AtomicBool::new(false);

@@ -11,8 +11,8 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use regseg::core::mask::Mask;
-use regseg::core::{mask_png, rle};
+use regseg_core::mask::Mask;
+use regseg_core::{mask_png, rle};
 
 const W: u32 = 1600;
 const H: u32 = 900;

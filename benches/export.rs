@@ -19,16 +19,16 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use rayon::prelude::*;
-use regseg::core::category::Category;
-use regseg::core::export::{self, ExportOptions, Format, ImageMode, Progress};
-use regseg::core::mask::Mask;
-use regseg::core::mask_png::encode_png;
-use regseg::core::mask_store::sha256_hex;
-use regseg::core::project::{Member, Project, ProjectFile, Role};
-use regseg::core::sample::{Box2d, Proposal, Sample, Split};
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::event::{EVENT_VERSION, GENESIS};
-use regseg::core::workflow::{Event, EventKind, Source, Workflow};
+use regseg_core::category::Category;
+use regseg_core::mask::Mask;
+use regseg_core::mask_png::encode_png;
+use regseg_core::mask_store::sha256_hex;
+use regseg_core::project::{Member, Project, ProjectFile, Role};
+use regseg_core::sample::{Box2d, Proposal, Sample, Split};
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::event::{EVENT_VERSION, GENESIS};
+use regseg_workflow::export::{self, ExportOptions, Format, ImageMode, Progress};
+use regseg_workflow::{Event, EventKind, Source, Workflow};
 
 const SAMPLES: usize = 10_000;
 /// Under `cargo test --all-targets` (no `--bench`) criterion runs each bench once, in a

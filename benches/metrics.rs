@@ -23,8 +23,8 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rayon::prelude::*;
-use regseg::core::category::Category;
-use regseg::core::metrics::{
+use regseg_core::category::Category;
+use regseg_core::metrics::{
     DEFAULT_KS, EvalReport, Evaluator, IouCounts, SampleInput, SampleMetrics, recall,
 };
 

@@ -10,10 +10,10 @@
 use std::time::Duration;
 
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
-use regseg::model::config::ModelConfig;
-use regseg::model::layers::InitMode;
-use regseg::model::net::Net;
-use regseg::model::text_encoder::Words;
+use regseg_model::layers::InitMode;
+use regseg_model::net::Net;
+use regseg_model::text_encoder::Words;
+use regseg_text::config::ModelConfig;
 use tch::{Device, Kind, Tensor};
 
 fn forward(c: &mut Criterion) {

@@ -14,7 +14,7 @@ use std::thread;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use regseg::app::image_loader::{DEFAULT_CACHE_BYTES, ImageLoader, Loaded};
+use regseg_app::image_loader::{DEFAULT_CACHE_BYTES, ImageLoader, Loaded};
 
 const W: u32 = 1600;
 const H: u32 = 900;

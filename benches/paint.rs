@@ -3,11 +3,11 @@
 //! <= 5 ms; a 200-vertex lasso <= 2 ms.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use regseg::core::mask::Mask;
-use regseg::core::paint::brush::{dab, segment};
-use regseg::core::paint::fill::{fill_hole, fill_similar_colour};
-use regseg::core::paint::lasso::fill_polygon;
-use regseg::core::paint::undo::StrokeRecorder;
+use regseg_core::mask::Mask;
+use regseg_core::paint::brush::{dab, segment};
+use regseg_core::paint::fill::{fill_hole, fill_similar_colour};
+use regseg_core::paint::lasso::fill_polygon;
+use regseg_core::paint::undo::StrokeRecorder;
 use std::hint::black_box;
 
 const W: u32 = 1600;

@@ -5,9 +5,9 @@
 //! upload when a sample opens (whole mask), for comparison.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use regseg::app::annotate::overlay_texture::OverlayTexture;
-use regseg::app::annotate::session::EditSession;
-use regseg::core::mask::Mask;
+use regseg_app::annotate::overlay_texture::OverlayTexture;
+use regseg_app::annotate::session::EditSession;
+use regseg_core::mask::Mask;
 use std::hint::black_box;
 
 const W: u32 = 1600;

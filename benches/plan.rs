@@ -8,15 +8,16 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use regseg::core::plan::camera::PlanCamera;
-use regseg::core::plan::geometry::{OrientedRect, Pose};
-use regseg::core::plan::grid::{GridSpec, Projection};
-use regseg::core::plan::parking;
-use regseg::core::plan::rrt_star::{self, PlannerConfig};
-use regseg::core::plan::steer::Steering;
-use regseg::core::plan::world::{Robot, World};
-use regseg::core::plan::{self, boxes, goal};
-use regseg::synth;
+use regseg_plan as plan;
+use regseg_plan::camera::PlanCamera;
+use regseg_plan::geometry::{OrientedRect, Pose};
+use regseg_plan::grid::{GridSpec, Projection};
+use regseg_plan::parking;
+use regseg_plan::rrt_star::{self, PlannerConfig};
+use regseg_plan::steer::Steering;
+use regseg_plan::world::{Robot, World};
+use regseg_plan::{boxes, goal};
+use regseg_synth as synth;
 
 fn camera(c: &synth::Camera) -> PlanCamera {
     PlanCamera {
@@ -55,7 +56,7 @@ fn cases(robot: Robot, steering: Steering, n: usize) -> Vec<(World, Pose, Pose)>
             .objects
             .iter()
             .filter_map(|o| {
-                let b = regseg::core::sample::Box3d {
+                let b = regseg_core::sample::Box3d {
                     translation: o.translation,
                     size: o.size,
                     rotation: o.rotation,

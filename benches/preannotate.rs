@@ -14,14 +14,14 @@ use std::time::Duration;
 
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use image::RgbImage;
-use regseg::model::config::{Embedding, ModelConfig};
-use regseg::model::layers::InitMode;
-use regseg::model::model_file::{Model, Provenance};
-use regseg::model::net::Net;
-use regseg::model::preannotate::Preannotator;
-use regseg::model::text_encoder::Words;
-use regseg::model::torchscript::CodeConsent;
-use regseg::model::vocab::Vocabulary;
+use regseg_model::layers::InitMode;
+use regseg_model::model_file::{Model, Provenance};
+use regseg_model::net::Net;
+use regseg_model::preannotate::Preannotator;
+use regseg_model::text_encoder::Words;
+use regseg_model::torchscript::CodeConsent;
+use regseg_text::config::{Embedding, ModelConfig};
+use regseg_text::vocab::Vocabulary;
 use tch::{Device, Kind, Tensor};
 
 fn scene() -> RgbImage {

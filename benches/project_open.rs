@@ -1,9 +1,9 @@
 //! Opening a project of 10,000 samples (the spec's size), state folded.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use regseg::core::category::Category;
-use regseg::core::project::{Project, Role};
-use regseg::core::sample::{Box3d, Sample, Split};
+use regseg_core::category::Category;
+use regseg_core::project::{Project, Role};
+use regseg_core::sample::{Box3d, Sample, Split};
 
 mod common;
 use common::COMMANDS;

@@ -6,13 +6,13 @@ use std::hint::black_box;
 use std::sync::atomic::AtomicBool;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use regseg::core::horizon::horizon_row;
-use regseg::core::mask::Mask;
-use regseg::core::paint::superpixel;
-use regseg::core::paint::undo::StrokeRecorder;
-use regseg::core::superpixels::{self, SlicParams};
-use regseg::synth::render_scene;
-use regseg::synth::texture::{Roughness, roughen};
+use regseg_core::horizon::horizon_row;
+use regseg_core::mask::Mask;
+use regseg_core::paint::superpixel;
+use regseg_core::paint::undo::StrokeRecorder;
+use regseg_core::superpixels::{self, SlicParams};
+use regseg_synth::render_scene;
+use regseg_synth::texture::{Roughness, roughen};
 
 fn superpixel_bench(c: &mut Criterion) {
     let (w, h) = (1600, 900);

@@ -5,7 +5,8 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use regseg::synth::{self, SynthConfig, render_scene};
+use regseg_synth as synth;
+use regseg_synth::{SynthConfig, render_scene};
 
 fn synth_scenes(c: &mut Criterion) {
     let mut g = c.benchmark_group("synth_1600x900");

@@ -10,11 +10,11 @@
 use std::time::Duration;
 
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
-use regseg::model::backbone::Features;
-use regseg::model::config::ModelConfig;
-use regseg::model::layers::InitMode;
-use regseg::model::net::{Net, bce_with_logits_loss};
-use regseg::model::text_encoder::Words;
+use regseg_model::backbone::Features;
+use regseg_model::layers::InitMode;
+use regseg_model::net::{Net, bce_with_logits_loss};
+use regseg_model::text_encoder::Words;
+use regseg_text::config::ModelConfig;
 use tch::{Device, Kind, Tensor};
 
 const BATCH: i64 = 8;

@@ -23,20 +23,18 @@ use criterion::{BatchSize, Criterion, criterion_group};
 use ed25519_dalek::SigningKey;
 
 mod common;
-use regseg::core::category::Category;
-use regseg::core::mask::Mask;
-use regseg::core::mask_store::sha256_hex;
-use regseg::core::project::{Project, Role};
-use regseg::core::sample::{Sample, Split};
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::event::{EVENT_VERSION, GENESIS};
-use regseg::core::workflow::fold::{fold, sort_events};
-use regseg::core::workflow::log::{LogCursor, read_from};
-use regseg::core::workflow::sign;
-use regseg::core::workflow::verify::verify;
-use regseg::core::workflow::{
-    Event, EventKind, KeyStore, Pin, Source, Verdict, Workflow, WorkflowState,
-};
+use regseg_core::category::Category;
+use regseg_core::mask::Mask;
+use regseg_core::mask_store::sha256_hex;
+use regseg_core::project::{Project, Role};
+use regseg_core::sample::{Sample, Split};
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::event::{EVENT_VERSION, GENESIS};
+use regseg_workflow::fold::{fold, sort_events};
+use regseg_workflow::log::{LogCursor, read_from};
+use regseg_workflow::sign;
+use regseg_workflow::verify::verify;
+use regseg_workflow::{Event, EventKind, KeyStore, Pin, Source, Verdict, Workflow, WorkflowState};
 
 const SAMPLES: usize = 10_000;
 const EVENTS: usize = 60_000;

@@ -1,6 +1,6 @@
 //! The full load run (issue 17): 16 writer processes of distinct users append 100,000
 //! signed events in all through the real write path (6,250 each) while a reader folds
-//! every 100 ms; no acknowledged event lost, no torn state (`tests/workflow/load_run.rs`
+//! every 100 ms; no acknowledged event lost, no torn state (`crates/workflow/tests/workflow/load_run.rs`
 //! says exactly what is checked), and the figures: events per second written, the
 //! reader's folds, the final fold. `cargo bench --bench workflow_load`; smaller runs with
 //! `REGSEG_LOAD_WRITERS` and `REGSEG_LOAD_EVENTS` (the test suite's pass, without
@@ -9,7 +9,7 @@
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-#[path = "../tests/workflow/load_run.rs"]
+#[path = "../crates/workflow/tests/workflow/load_run.rs"]
 mod load_run;
 
 const WRITER_ENV: &str = "REGSEG_LOAD_WRITER";

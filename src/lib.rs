@@ -1,13 +1,7 @@
-//! regseg: build, review and evaluate Referring Navigable Region datasets.
-//!
-//! `core` is pure (no egui, no tch); `model` wraps tch; `app` is the egui views over core
-//! state; `cli` holds one file per subcommand; `synth` renders synthetic driving scenes.
+//! regseg: build, review and evaluate Referring Navigable Region datasets: the CLI (one
+//! file per subcommand in `cli`) over the crates under `crates/` (ARCHITECTURE.md).
 
-pub mod app;
 pub mod cli;
-pub mod core;
-pub mod model;
-pub mod synth;
 
 /// mimalloc for every Rust allocation: opening a project allocates and frees a few
 /// hundred thousand small strings, which glibc's allocator spent a quarter of the time on.

@@ -30,7 +30,7 @@ enum Command {
     Roster(cli::roster::Args),
     /// Show, register, rotate or revoke signing keys.
     Key(cli::key::Args),
-    /// Check hash chains, signatures and referenced masks; exit code 1 on any break.
+    /// Check hash chains, signatures and referenced masks; exit code 1 on any break, 2 on an error.
     Verify(cli::verify::Args),
     /// Every event about one sample.
     History(cli::history::Args),
@@ -57,7 +57,7 @@ fn long_version() -> String {
     format!(
         "{}\n{}",
         env!("CARGO_PKG_VERSION"),
-        regseg::model::device::describe()
+        regseg_model::device::describe()
     )
 }
 
@@ -140,9 +140,17 @@ fn main() -> std::process::ExitCode {
             eprintln!("regseg: error: {e:#}");
             std::process::ExitCode::from(2)
         }
-        Err(e) => {
-            eprintln!("regseg: error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
+        Err(e) => match e.downcast_ref::<cli::Ending>() {
+            Some(cli::Ending::Interrupted) => std::process::ExitCode::from(130),
+            Some(cli::Ending::Found(_)) => {
+                eprintln!("regseg: error: {e:#}");
+                std::process::ExitCode::from(1)
+            }
+            // Any other error: exit 2 (clap's usage errors are 2 as well).
+            None => {
+                eprintln!("regseg: error: {e:#}");
+                std::process::ExitCode::from(2)
+            }
+        },
     }
 }

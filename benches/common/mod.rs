@@ -3,8 +3,8 @@
 
 use std::collections::BTreeMap;
 
-use regseg::core::project::{Member, ProjectFile, Role};
-use regseg::core::sample::{Box2d, NuscenesIds, Sample, Split};
+use regseg_core::project::{Member, ProjectFile, Role};
+use regseg_core::sample::{Box2d, NuscenesIds, Sample, Split};
 
 pub const COMMANDS: [&str; 6] = [
     "park behind the red van on the right",
@@ -59,7 +59,7 @@ pub fn project_file(name: &str, roster: &[(&str, &[Role])], images: &str) -> Pro
 
 /// The project's seeded generator, so every run benches the same data (and the Python
 /// peers read the same files).
-pub use regseg::core::rng::Rng;
+pub use regseg_core::rng::Rng;
 
 /// Uniform in [lo, hi), as f32 (the benches' image coordinates).
 pub fn uniform(rng: &mut Rng, lo: f32, hi: f32) -> f32 {

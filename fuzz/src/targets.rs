@@ -1,14 +1,13 @@
-//! The fuzz targets, one function each, over `crate::core` and `crate::model` (the fuzz
-//! crate's `#[path]` modules, or the main crate's modules where its tests include this
-//! file).
+//! The fuzz targets, one function each, over regseg-core, regseg-workflow and regseg-text
+//! (the fuzz crate's dependencies; the main package's tests include this file too).
 
 use std::cell::RefCell;
 use std::collections::HashSet;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use crate::core::mask_store::sha256_hex;
-use crate::core::project::Project;
+use regseg_core::mask_store::sha256_hex;
+use regseg_core::project::Project;
 
 /// The fixed parts of the project the file targets read: its project file and a few
 /// samples (those the event seeds name), from the sample project.
@@ -71,8 +70,8 @@ fn open_project(root: &Path) {
         let _ = project.image_file(s);
         let _ = s.box_in_image();
     }
-    if let Ok(wf) = crate::core::workflow::Workflow::open(&project, None) {
-        let _ = crate::core::status::of_workflow(project.samples(), &wf);
+    if let Ok(wf) = regseg_workflow::Workflow::open(&project, None) {
+        let _ = regseg_workflow::status::of_workflow(project.samples(), &wf);
     }
 }
 
@@ -95,20 +94,23 @@ pub fn event_log(data: &[u8]) {
     PROJECT.with(|p| {
         let mut p = p.borrow_mut();
         let project = p.get_or_insert_with(|| Project::open(&root).expect("fixture project"));
-        if let Ok(wf) = crate::core::workflow::Workflow::open(project, None) {
-            let _ = crate::core::status::of_workflow(project.samples(), &wf);
+        if let Ok(wf) = regseg_workflow::Workflow::open(project, None) {
+            let _ = regseg_workflow::status::of_workflow(project.samples(), &wf);
             let _ = wf.integrity_hint();
-            let _ =
-                crate::core::review_queue::awaiting_vote(project.samples(), wf.state(), "rev-kim");
+            let _ = regseg_workflow::review_queue::awaiting_vote(
+                project.samples(),
+                wf.state(),
+                "rev-kim",
+            );
         }
-        let report = crate::core::workflow::verify::verify(project);
+        let report = regseg_workflow::verify::verify(project);
         let _ = report.to_text();
     });
     // The reader alone, from the start and resumed from its own cursor.
     let log = events.join("ana.jsonl");
-    let cursor = crate::core::workflow::log::LogCursor::default();
-    if let Ok(read) = crate::core::workflow::log::read_from(&log, &cursor) {
-        let again = crate::core::workflow::log::read_from(&log, &read.cursor).expect("re-read");
+    let cursor = regseg_workflow::log::LogCursor::default();
+    if let Ok(read) = regseg_workflow::log::read_from(&log, &cursor) {
+        let again = regseg_workflow::log::read_from(&log, &read.cursor).expect("re-read");
         assert!(again.events.is_empty(), "a resumed read found events again");
     }
 }
@@ -117,8 +119,8 @@ pub fn event_log(data: &[u8]) {
 /// event, the owner, seq and hash-chain checks), from the start and resumed from its own
 /// cursor; every event it counts writes as a line that reads back as the same event.
 pub fn event_line(data: &[u8]) {
-    use crate::core::workflow::Event;
-    use crate::core::workflow::log::{LogCursor, read_from};
+    use regseg_workflow::Event;
+    use regseg_workflow::log::{LogCursor, read_from};
     let dir = scratch().join("event_line");
     let _ = fs::create_dir_all(&dir);
     let log = dir.join("ana.jsonl");
@@ -140,10 +142,10 @@ pub fn event_line(data: &[u8]) {
 /// 256 bytes) for the capped line reader alone, which must give back exactly the input's
 /// lines (those over the cap as their length and SHA-256); the rest is `ana`'s log through
 /// the reader with the real caps, where no counted event passes the caps on marks and
-/// no line over [`MAX_LINE`](crate::core::workflow::capped_lines::MAX_LINE) is counted.
+/// no line over [`MAX_LINE`](regseg_workflow::capped_lines::MAX_LINE) is counted.
 pub fn log_line_caps(data: &[u8]) {
-    use crate::core::workflow::capped_lines::{CappedLines, MAX_LINE, Piece};
-    use crate::core::workflow::log::{LogCursor, read_from};
+    use regseg_workflow::capped_lines::{CappedLines, MAX_LINE, Piece};
+    use regseg_workflow::log::{LogCursor, read_from};
     use sha2::{Digest, Sha256};
     let Some((&first, rest)) = data.split_first() else {
         return;
@@ -220,7 +222,7 @@ pub fn draft(data: &[u8]) {
     fs::create_dir_all(&dir).expect("drafts folder");
     fs::write(dir.join(format!("{TOKEN}.json")), &json).expect("record");
     fs::write(dir.join(format!("{TOKEN}.png")), png).expect("png");
-    let store = crate::core::drafts::DraftStore::at(dir);
+    let store = regseg_core::drafts::DraftStore::at(dir);
     if let Ok(Some(d)) = store.load(TOKEN) {
         assert_eq!(d.token, TOKEN);
     }
@@ -245,7 +247,7 @@ fn replace(hay: &[u8], from: &[u8], to: &[u8]) -> Vec<u8> {
 /// A Talk2Car command file or an RNR release file (the input's first part), imported
 /// with an image folder that holds one image, `img_val_0.jpg` (the second part).
 pub fn talk2car(data: &[u8]) {
-    use crate::core::talk2car_import::{ImageFolders, import_files};
+    use regseg_workflow::talk2car_import::{ImageFolders, import_files};
     let mut it = parts(data);
     let json = it.next().unwrap_or_default();
     let image = it.next();
@@ -265,14 +267,14 @@ pub fn talk2car(data: &[u8]) {
     let _ = outcome.report.to_text(20);
     let _ = serde_json::to_string(&outcome.report);
     for s in &outcome.samples {
-        crate::core::project::check_sample(s)
+        regseg_core::project::check_sample(s)
             .expect("an imported sample passes the project's check");
     }
 }
 
 /// Mask PNG bytes: whatever decodes encodes and decodes back to the same mask.
 pub fn mask_png(data: &[u8]) {
-    use crate::core::mask_png::{decode_png, decode_png_expecting, encode_png};
+    use regseg_core::mask_png::{decode_png, decode_png_expecting, encode_png};
     let Ok(mask) = decode_png(data) else {
         return;
     };
@@ -286,7 +288,7 @@ pub fn mask_png(data: &[u8]) {
 /// An RLE: `<height> <width>\n<compressed counts>`, or a COCO JSON object (`{"size":
 /// [h, w], "counts": ...}`). Whatever decodes re-encodes to an RLE of the same mask.
 pub fn rle(data: &[u8]) {
-    use crate::core::rle::{Rle, decode, encode};
+    use regseg_core::rle::{Rle, decode, encode};
     let parsed = if data.first() == Some(&b'{') {
         let Ok(v) = serde_json::from_slice::<serde_json::Value>(data) else {
             return;
@@ -319,7 +321,7 @@ pub fn rle(data: &[u8]) {
 
 /// An export's `manifest.json`: the self-hash check and the parser.
 pub fn manifest(data: &[u8]) {
-    use crate::core::export::manifest::Manifest;
+    use regseg_workflow::export::manifest::Manifest;
     let _ = Manifest::self_check(data);
     if let Ok(m) = Manifest::parse(data) {
         let bytes = m.to_bytes();
@@ -332,8 +334,8 @@ pub fn manifest(data: &[u8]) {
 /// before any tensor reaches libtorch, the tensors' table, and the vocabulary built from
 /// the words (and, for an f32 `vocabulary.vectors`, the vectors).
 pub fn model_header(data: &[u8]) {
-    use crate::model::model_header::{Header, VOCAB_TENSOR, metadata_of, parse};
-    use crate::model::vocab::Vocabulary;
+    use regseg_text::model_header::{Header, VOCAB_TENSOR, metadata_of, parse};
+    use regseg_text::vocab::Vocabulary;
     let path = Path::new("fuzz.model");
     let _ = metadata_of(data, path);
     let st = parse(data, path);
@@ -379,7 +381,7 @@ pub fn model_header(data: &[u8]) {
 /// size of the network and its inputs is taken from, so building them cannot overflow or
 /// exhaust memory; and it reads back from its own JSON unchanged.
 pub fn model_config(data: &[u8]) {
-    use crate::model::config::{self, Embedding, ModelConfig};
+    use regseg_text::config::{self, Embedding, ModelConfig};
     let Ok(c) = serde_json::from_slice::<ModelConfig>(data) else {
         return;
     };
@@ -427,7 +429,7 @@ pub fn model_config(data: &[u8]) {
 /// dimensions (the byte), kept for a few words, then the subset through its
 /// safetensors cache and back. Odd: the cache file itself.
 pub fn glove(data: &[u8]) {
-    use crate::core::glove::{GloveSubset, read_glove_subset};
+    use regseg_text::glove::{GloveSubset, read_glove_subset};
     let Some((&mode, rest)) = data.split_first() else {
         return;
     };

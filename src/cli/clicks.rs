@@ -13,13 +13,13 @@ use anyhow::{Context, bail};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::core::click_region::{self, ClickContext, Prompt, Weights};
-use crate::core::mask::Mask;
-use crate::core::sample::Split;
-use crate::core::scripted_annotator::iou;
-use crate::core::scripted_clicker::next_click;
-use crate::core::superpixels::{self, SlicParams};
-use crate::model::train::data::{DataSource, MaskSource};
+use regseg_core::click_region::{self, ClickContext, Prompt, Weights};
+use regseg_core::mask::Mask;
+use regseg_core::sample::Split;
+use regseg_core::scripted_annotator::iou;
+use regseg_core::scripted_clicker::next_click;
+use regseg_core::superpixels::{self, SlicParams};
+use regseg_model::train::data::{DataSource, MaskSource};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -83,7 +83,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let source = DataSource::Rnr {
         dirs: a.rnr.clone(),
     };
-    let data = super::train::load_data(&source, true)?;
+    let data = super::data_common::load_data(&source, true)?;
     let samples: Vec<_> = data
         .split(split, None)
         .into_iter()
@@ -101,7 +101,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         samples
             .par_iter()
             .map(|s| -> anyhow::Result<SampleJson> {
-                let bytes = crate::core::confine::read_regular(&s.image)
+                let bytes = regseg_core::confine::read_regular(&s.image)
                     .with_context(|| format!("reading image {}", s.image.display()))?;
                 let img = image::load_from_memory(&bytes)
                     .with_context(|| format!("decoding image {}", s.image.display()))?
@@ -144,7 +144,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     std::fs::create_dir_all(dir)
                         .with_context(|| format!("creating {}", dir.display()))?;
                     let p = dir.join(format!("{}.png", s.token));
-                    crate::core::mask_png::write_png_file(&p, &mask)
+                    regseg_core::mask_png::write_png_file(&p, &mask)
                         .with_context(|| format!("writing {}", p.display()))?;
                 }
                 Ok(SampleJson {

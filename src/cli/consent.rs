@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use crate::model::torchscript::{CodeConsent, RUNS_CODE, is_torchscript};
+use regseg_model::torchscript::{CodeConsent, RUNS_CODE, is_torchscript};
 
 /// The help text of the flag, the same on every command that loads a model.
 pub const FLAG_HELP: &str = "Load a TorchScript module you have not said yes to on this \

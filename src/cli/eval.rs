@@ -8,12 +8,12 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 
-use crate::core::metrics::{PaperSplit, ReportOptions};
-use crate::core::sample::Split;
-use crate::model::eval::{self, EvalOptions, EvalResult};
-use crate::model::eval_language;
-use crate::model::model_file::Model;
-use crate::model::train::data::DataSource;
+use regseg_core::metrics::{PaperSplit, ReportOptions};
+use regseg_core::sample::Split;
+use regseg_model::eval::{self, EvalOptions, EvalResult};
+use regseg_model::eval_language;
+use regseg_model::model_file::Model;
+use regseg_model::train::data::DataSource;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -67,7 +67,7 @@ pub struct Args {
 }
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
-    super::train::set_threads(a.threads);
+    regseg_model::device::set_threads(a.threads);
     if let Some(t) = a.threshold {
         anyhow::ensure!((0.0..=1.0).contains(&t), "--threshold {t} is not in [0, 1]");
     }
@@ -85,7 +85,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         },
         (None, true) => bail!("give --project DIR or --rnr DIR"),
     };
-    let data = super::train::load_data(&source, a.json)?;
+    let data = super::data_common::load_data(&source, a.json)?;
     let samples = data.split(split, a.max_samples);
     if samples.is_empty() {
         bail!(
@@ -115,7 +115,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     } else {
         groups
     };
-    let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
+    let device = regseg_model::device::choose().map_err(anyhow::Error::msg)?;
     let consent = consent(a)?;
     let bar = progress_bar(
         a.json,
@@ -124,8 +124,8 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     );
     let mut progress = |done: usize, _: usize| bar.set_position(done as u64);
     let (result, name): (EvalResult, String) =
-        if crate::model::torchscript::is_torchscript(&a.model) {
-            let seg = crate::model::predict::open(&a.model, device, &consent)?;
+        if regseg_model::torchscript::is_torchscript(&a.model) {
+            let seg = regseg_model::predict::open(&a.model, device, &consent)?;
             let threshold = a.threshold.unwrap_or(seg.threshold() as f32);
             let opts = EvalOptions {
                 batch: a.batch,
@@ -228,7 +228,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         for (name, text) in [("eval.json", &json), ("eval.md", &markdown)] {
             let p = dir.join(name);
-            crate::core::atomic_file::write_atomic(&p, text.as_bytes())
+            regseg_core::atomic_file::write_atomic(&p, text.as_bytes())
                 .with_context(|| format!("writing {}", p.display()))?;
         }
     }
@@ -279,22 +279,22 @@ fn report_json(
 /// it goes.
 fn noc_study(
     a: &Args,
-    samples: &[crate::model::train::data::DataSample],
+    samples: &[regseg_model::train::data::DataSample],
     device: tch::Device,
-    consent: &crate::model::torchscript::CodeConsent,
-) -> anyhow::Result<crate::model::noc_study::NocReport> {
-    let mut pre = crate::model::preannotate::Preannotator::open(&a.model, device, consent)?;
+    consent: &regseg_model::torchscript::CodeConsent,
+) -> anyhow::Result<regseg_model::noc_study::NocReport> {
+    let mut pre = regseg_model::preannotate::Preannotator::open(&a.model, device, consent)?;
     let threshold = a.threshold.unwrap_or(pre.threshold() as f32);
     let bar = progress_bar(
         a.json,
         samples.len(),
         "scripted annotator [{bar:30}] {pos}/{len} samples · ETA {eta}",
     );
-    let report = crate::model::noc_study::run(
+    let report = regseg_model::noc_study::run(
         &mut pre,
         samples,
         threshold,
-        &crate::core::scripted_annotator::Script::default(),
+        &regseg_core::scripted_annotator::Script::default(),
         &mut |done, _| bar.set_position(done as u64),
     )?;
     bar.finish_and_clear();
@@ -320,18 +320,18 @@ fn progress_bar(json: bool, len: usize, template: &str) -> indicatif::ProgressBa
 /// it goes.
 fn plan_study(
     a: &Args,
-    samples: &[crate::model::train::data::DataSample],
+    samples: &[regseg_model::train::data::DataSample],
     device: tch::Device,
-    consent: &crate::model::torchscript::CodeConsent,
-) -> anyhow::Result<crate::model::plan_study::PlanStudy> {
-    let mut pre = crate::model::preannotate::Preannotator::open(&a.model, device, consent)?;
+    consent: &regseg_model::torchscript::CodeConsent,
+) -> anyhow::Result<regseg_model::plan_study::PlanStudy> {
+    let mut pre = regseg_model::preannotate::Preannotator::open(&a.model, device, consent)?;
     let threshold = a.threshold.unwrap_or(pre.threshold() as f32);
     let bar = progress_bar(
         a.json,
         samples.len(),
         "planning [{bar:30}] {pos}/{len} samples · ETA {eta}",
     );
-    let study = crate::model::plan_study::run(&mut pre, samples, threshold, &mut |done, _| {
+    let study = regseg_model::plan_study::run(&mut pre, samples, threshold, &mut |done, _| {
         bar.set_position(done as u64)
     })?;
     bar.finish_and_clear();
@@ -339,6 +339,6 @@ fn plan_study(
 }
 
 /// The consent to load --model when it is a TorchScript module (said once, on stderr).
-fn consent(a: &Args) -> anyhow::Result<crate::model::torchscript::CodeConsent> {
+fn consent(a: &Args) -> anyhow::Result<regseg_model::torchscript::CodeConsent> {
     super::consent::for_model(&a.model, a.allow_torchscript)
 }

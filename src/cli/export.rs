@@ -1,6 +1,6 @@
 //! `regseg export`: what the team accepted, as the RNR release layout, RefCOCO-style COCO
 //! JSON, or PNGs with a CSV index (`core::export`); `--verify DIR` checks an export
-//! against its manifest (exit code 1 unless complete).
+//! against its manifest (exit code 1 unless complete, 2 on an error).
 
 use std::collections::BTreeSet;
 use std::io::IsTerminal;
@@ -10,10 +10,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 
-use crate::core::export::{
+use regseg_core::sample::Split;
+use regseg_workflow::export::{
     self, ExportOptions, Format, ImageMode, Include, IndexMode, OnMissingImage, Progress, Stage,
 };
-use crate::core::sample::Split;
 
 #[derive(clap::Args, Debug)]
 #[command(group(clap::ArgGroup::new("mode").required(true).args(["project", "verify"])))]
@@ -189,14 +189,19 @@ fn draw_progress(progress: &Progress, finished: &AtomicBool) {
 }
 
 fn run_verify(dir: &std::path::Path, json: bool) -> anyhow::Result<()> {
+    use export::verify::VerifyStatus;
     let report = export::verify::verify(dir);
     if json {
         outln!("{}", serde_json::to_string_pretty(&report)?)?;
     } else {
         out!("{}", report.to_text())?;
     }
-    if !report.is_complete() {
-        bail!("{}: {}", dir.display(), report.message);
+    let why = format!("{}: {}", dir.display(), report.message);
+    match report.status {
+        VerifyStatus::Complete => Ok(()),
+        // What `--verify` checks for: files missing, changed or added, or no manifest.
+        VerifyStatus::Damaged | VerifyStatus::Incomplete => Err(super::Ending::Found(why).into()),
+        // No export to check.
+        VerifyStatus::Missing | VerifyStatus::NotAnExport => bail!(why),
     }
-    Ok(())
 }

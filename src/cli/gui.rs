@@ -4,10 +4,10 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use crate::app::RegsegApp;
-use crate::app::prefs::Prefs;
-use crate::core::project::Project;
-use crate::core::sample_project;
+use regseg_app::RegsegApp;
+use regseg_app::prefs::Prefs;
+use regseg_core::project::Project;
+use regseg_workflow::sample_project;
 
 #[derive(clap::Args, Debug, Default)]
 pub struct Args {
@@ -34,12 +34,12 @@ pub enum View {
     Dashboard,
 }
 
-impl From<View> for crate::app::View {
+impl From<View> for regseg_app::View {
     fn from(v: View) -> Self {
         match v {
-            View::Annotate => crate::app::View::Annotate,
-            View::Review => crate::app::View::Review,
-            View::Dashboard => crate::app::View::Dashboard,
+            View::Annotate => regseg_app::View::Annotate,
+            View::Review => regseg_app::View::Review,
+            View::Dashboard => regseg_app::View::Dashboard,
         }
     }
 }
@@ -54,7 +54,7 @@ pub fn resolve_project(args: &Args, prefs: &Prefs) -> anyhow::Result<PathBuf> {
     match args.project.clone().or(last) {
         Some(p) => Ok(p),
         None => {
-            let dest = sample_project::data_home()?.join("sample-project");
+            let dest = regseg_core::data_home::data_home()?.join("sample-project");
             sample_project::ensure_working_copy(&sample_project::bundled_dir(), &dest).with_context(
                 || {
                     format!(
@@ -85,12 +85,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let sample = args.sample.clone();
     let view = args.view;
     let title = format!("regseg — {}", project.file.name);
-    crate::app::memory::tune_c_allocator();
+    regseg_app::memory::tune_c_allocator();
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1440.0, 900.0])
             .with_title(title.clone()),
-        wgpu_options: crate::app::memory::wgpu_options(),
+        wgpu_options: regseg_app::memory::wgpu_options(),
         ..Default::default()
     };
     eframe::run_native(

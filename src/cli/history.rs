@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 
-use crate::core::project::Project;
-use crate::core::workflow::{EventKind, Revision, Verdict, Workflow};
+use regseg_core::project::Project;
+use regseg_workflow::{EventKind, Revision, Verdict, Workflow};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {

@@ -2,9 +2,9 @@
 
 use std::path::PathBuf;
 
-use crate::core::import_report::ImportReport;
-use crate::core::new_project::{ImportRequest, MaskLanding as Landing, import_project};
-use crate::core::talk2car_import::ImageFolders;
+use regseg_workflow::import_report::ImportReport;
+use regseg_workflow::new_project::{ImportRequest, MaskLanding as Landing, import_project};
+use regseg_workflow::talk2car_import::ImageFolders;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {

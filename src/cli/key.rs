@@ -5,10 +5,10 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 
-use crate::core::project::Project;
-use crate::core::workflow::Workflow;
-use crate::core::workflow::sign::fingerprint;
-use crate::core::workflow::state::KeyState;
+use regseg_core::project::Project;
+use regseg_workflow::Workflow;
+use regseg_workflow::sign::fingerprint;
+use regseg_workflow::state::KeyState;
 
 use super::workflow_common::{open_for_writing, print_event};
 

@@ -13,13 +13,13 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 use serde::Serialize;
 
-use crate::model::config::{Arch, BackboneKind, Embedding, ModelConfig};
-use crate::model::import_reference::{self, ImportOptions};
-use crate::model::layers::InitMode;
-use crate::model::model_file::{Model, Provenance};
-use crate::model::net::{ModuleCount, Net};
-use crate::model::torchscript::{self, Output};
-use crate::model::vocab::Vocabulary;
+use regseg_model::import_reference::{self, ImportOptions};
+use regseg_model::layers::InitMode;
+use regseg_model::model_file::{Model, Provenance};
+use regseg_model::net::{ModuleCount, Net};
+use regseg_model::torchscript::{self, Output};
+use regseg_text::config::{Arch, BackboneKind, Embedding, ModelConfig};
+use regseg_text::vocab::Vocabulary;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -163,7 +163,7 @@ fn preset(name: &str) -> anyhow::Result<ModelConfig> {
 }
 
 fn device() -> anyhow::Result<tch::Device> {
-    crate::model::device::choose().map_err(anyhow::Error::msg)
+    regseg_model::device::choose().map_err(anyhow::Error::msg)
 }
 
 #[derive(Serialize)]

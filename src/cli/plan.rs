@@ -9,12 +9,13 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, anyhow, bail};
 
 use super::plan_source::{self, DefaultRegion, Source};
-use crate::core::mask::Mask;
-use crate::core::plan::calibration::{self, CalibrationChoice, ChosenCamera};
-use crate::core::plan::goal::GoalMode;
-use crate::core::plan::rrt_star::PlannerConfig;
-use crate::core::plan::steer::Steering;
-use crate::core::plan::{self, PlanRequest, Region, render};
+use regseg_core::mask::Mask;
+use regseg_plan as plan;
+use regseg_plan::calibration::{self, CalibrationChoice, ChosenCamera};
+use regseg_plan::goal::GoalMode;
+use regseg_plan::rrt_star::PlannerConfig;
+use regseg_plan::steer::Steering;
+use regseg_plan::{PlanRequest, Region, render};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum SteeringArg {
@@ -63,7 +64,7 @@ pub struct Args {
     pub radius: f64,
     /// RRT* iterations (1 to 50,000).
     #[arg(long, default_value_t = 2000, value_parser = clap::builder::RangedU64ValueParser::<usize>::new()
-        .range(1..=crate::core::plan::rrt_star::MAX_ITERATIONS as u64))]
+        .range(1..=regseg_plan::rrt_star::MAX_ITERATIONS as u64))]
     pub iterations: usize,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -181,7 +182,7 @@ fn read_image(src: &Source) -> anyhow::Result<Option<image::RgbImage>> {
 }
 
 fn read_mask(path: &Path) -> anyhow::Result<Mask> {
-    crate::core::mask_png::read_png_file(path)
+    regseg_core::mask_png::read_png_file(path)
         .with_context(|| format!("reading mask {}", path.display()))
 }
 
@@ -221,10 +222,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         let img = image
             .as_ref()
             .ok_or_else(|| anyhow!("{}: the model needs the image, which is missing", src.label))?;
-        let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
+        let device = regseg_model::device::choose().map_err(anyhow::Error::msg)?;
         let consent = super::consent::for_model(model, a.allow_torchscript)?;
-        let seg = crate::model::predict::open(model, device, &consent)?;
-        let pred = crate::model::predict::predict(seg.as_ref(), img, &src.command)?;
+        let seg = regseg_model::predict::open(model, device, &consent)?;
+        let pred = regseg_model::predict::predict(seg.as_ref(), img, &src.command)?;
         RegionData::Map(pred.probabilities_at(img.width(), img.height()))
     } else if let Some(p) = &a.map {
         let (w, h) = image
@@ -330,7 +331,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let write = |name: &str, bytes: &[u8]| {
             let p = dir.join(name);
-            crate::core::atomic_file::write_atomic(&p, bytes)
+            regseg_core::atomic_file::write_atomic(&p, bytes)
                 .with_context(|| format!("writing {}", p.display()))
         };
         write("plan.json", json.as_bytes())?;

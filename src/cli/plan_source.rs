@@ -8,12 +8,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, anyhow, bail};
 use serde_json::Value;
 
-use crate::core::mask::Mask;
-use crate::core::plan::camera::PlanCamera;
-use crate::core::plan::{for_sample, scene_file};
-use crate::core::project::Project;
-use crate::core::sample::{Box2d, Box3d};
-use crate::core::workflow::Workflow;
+use regseg_core::mask::Mask;
+use regseg_core::project::Project;
+use regseg_core::sample::{Box2d, Box3d};
+use regseg_plan::camera::PlanCamera;
+use regseg_plan::{for_sample, scene_file};
+use regseg_workflow::Workflow;
 
 /// One sample, gathered.
 #[derive(Debug, Default)]
@@ -185,7 +185,7 @@ pub fn from_folder(dir: &Path, split: Option<&str>, index: usize) -> anyhow::Res
         )
     })?;
     let img = r["t2c_img"].as_str().unwrap_or_default();
-    let image = crate::core::confine::regular_file_in(&dir.join("imgs"), img).ok();
+    let image = regseg_core::confine::regular_file_in(&dir.join("imgs"), img).ok();
     let box2d = nums::<4>(&r["2d_box"]).map(|b| Box2d {
         x: b[0],
         y: b[1],

@@ -8,16 +8,16 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use serde::Serialize;
 
-use crate::core::category::Category;
-use crate::core::project::Project;
-use crate::core::proposal_cache::{ProbabilityMap, ProposalCache};
-use crate::core::queue::{self, QueueFilter, SampleFacts, StateFilter};
-use crate::core::sample::Split;
-use crate::core::sample_project::data_home;
-use crate::core::sample_state::SampleState;
-use crate::core::workflow::Workflow;
-use crate::model::preannotate::{Preannotator, image_hash};
-use crate::model::preprocess::load_image;
+use regseg_core::category::Category;
+use regseg_core::data_home::data_home;
+use regseg_core::project::Project;
+use regseg_core::proposal_cache::{ProbabilityMap, ProposalCache};
+use regseg_core::queue::{self, QueueFilter, SampleFacts, StateFilter};
+use regseg_core::sample::Split;
+use regseg_core::sample_state::SampleState;
+use regseg_model::preannotate::{Preannotator, image_hash};
+use regseg_model::preprocess::load_image;
+use regseg_workflow::Workflow;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -112,20 +112,20 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     // --model, else the project's (its setting, else models/preannotate.model), else
     // the shipped demo model: what the app would use.
     let choice = match &a.model {
-        Some(path) => crate::core::project_models::ModelChoice {
+        Some(path) => regseg_core::project_models::ModelChoice {
             path: path.clone(),
             sha256: None,
             origin: "--model",
         },
-        None => crate::core::project_models::choose(project.root(), &wf.state().settings)
-            .unwrap_or(crate::core::project_models::ModelChoice {
-                path: crate::model::preannotate::shipped_demo_model(),
+        None => regseg_core::project_models::choose(project.root(), &wf.state().settings)
+            .unwrap_or(regseg_core::project_models::ModelChoice {
+                path: regseg_model::preannotate::shipped_demo_model(),
                 sha256: None,
                 origin: "the shipped demo model",
             }),
     };
     let model_path = choice.path.clone();
-    let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
+    let device = regseg_model::device::choose().map_err(anyhow::Error::msg)?;
     let consent = super::consent::for_model(&model_path, a.allow_torchscript)?;
     let mut pre = Preannotator::open(&model_path, device, &consent)
         .with_context(|| format!("loading the model {}", model_path.display()))?;

@@ -8,8 +8,8 @@ use std::time::Instant;
 use anyhow::Context;
 use serde::Serialize;
 
-use crate::model::predict;
-use crate::model::preprocess::load_image;
+use regseg_model::predict;
+use regseg_model::preprocess::load_image;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -54,7 +54,7 @@ struct PredictJson {
 }
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
-    let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
+    let device = regseg_model::device::choose().map_err(anyhow::Error::msg)?;
     let consent = super::consent::for_model(&a.model, a.allow_torchscript)?;
     let seg = predict::open(&a.model, device, &consent)?;
     let image = load_image(&a.image)?;
@@ -71,7 +71,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     }
     let mask = pred.mask_at(threshold, image.width(), image.height());
     if let Some(p) = &a.out_mask {
-        crate::core::mask_png::write_png_file(p, &mask)
+        regseg_core::mask_png::write_png_file(p, &mask)
             .with_context(|| format!("writing {}", p.display()))?;
     }
     if let Some(p) = &a.out_overlay {

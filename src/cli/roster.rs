@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 
-use crate::core::project::{Project, Role};
-use crate::core::workflow::Workflow;
+use regseg_core::project::{Project, Role};
+use regseg_workflow::Workflow;
 
 use super::workflow_common::{open_for_writing, print_event};
 

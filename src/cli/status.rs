@@ -5,11 +5,11 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use crate::core::project::Project;
-use crate::core::status::{self, StatusCounts};
-use crate::core::workflow::state::IgnoredEvent;
-use crate::core::workflow::stats::{self, WorkflowStats};
-use crate::core::workflow::{Refusal, Workflow};
+use regseg_core::project::Project;
+use regseg_workflow::state::IgnoredEvent;
+use regseg_workflow::stats::{self, WorkflowStats};
+use regseg_workflow::status::{self, StatusCounts};
+use regseg_workflow::{Refusal, Workflow};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {

@@ -4,9 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, anyhow};
 
-use crate::core::category::Category;
-use crate::core::mask_png;
-use crate::core::workflow::Source;
+use regseg_core::category::Category;
+use regseg_core::mask_png;
+use regseg_workflow::Source;
 
 use super::workflow_common::{open_for_writing, print_event};
 

@@ -8,8 +8,9 @@ use anyhow::Context;
 
 use super::output::OutputError;
 
-use crate::synth::demo_project::{self, DemoConfig};
-use crate::synth::{self, ImageLayout, Split, SynthConfig, SynthSummary};
+use regseg_synth as synth;
+use regseg_synth::demo_project::{self, DemoConfig};
+use regseg_synth::{ImageLayout, Split, SynthConfig, SynthSummary};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
@@ -23,7 +24,7 @@ pub struct Args {
     /// Number of scenes (1 to 100,000); each gets 2 to 5 commands. Default 100, or 40 with
     /// --demo-project.
     #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new()
-        .range(1..=crate::synth::MAX_SCENES as u64))]
+        .range(1..=regseg_synth::MAX_SCENES as u64))]
     pub scenes: Option<usize>,
     /// Seed: the same seed always writes byte-identical files (and makes the same demo
     /// team choices). Default 0, or 20261213 (the committed sample) with --demo-project.
@@ -74,7 +75,7 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
         .ok_or_else(|| format!("expected WIDTHxHEIGHT, got {s:?}"))?;
     let n = |v: &str| v.trim().parse::<u32>().map_err(|e| format!("{v:?}: {e}"));
     let (w, h) = (n(w)?, n(h)?);
-    crate::synth::check_size(w, h)?;
+    regseg_synth::check_size(w, h)?;
     Ok((w, h))
 }
 

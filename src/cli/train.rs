@@ -3,7 +3,6 @@
 //! Ctrl+C writes a checkpoint and stops (a second Ctrl+C quits at once); `--resume`
 //! continues exactly where the run stopped.
 
-use std::collections::HashSet;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -11,18 +10,13 @@ use anyhow::{Context, bail};
 use serde::Serialize;
 
 use super::output::OutputError;
-use crate::core::sample::Split;
-use crate::model::config::{Embedding, ModelConfig};
-use crate::model::import_reference;
-use crate::model::layers::InitMode;
-use crate::model::model_file::{Model, Provenance};
-use crate::model::net::Net;
-use crate::model::train::data::{DataSample, DataSource, Dataset};
-use crate::model::train::{
+use regseg_core::sample::Split;
+use regseg_model::model_file::Model;
+use regseg_model::train::data::DataSource;
+use regseg_model::train::{
     self, EpochRecord, RunFile, ScheduleKind, Start, TrainData, TrainEvent, TrainOptions,
     TrainOutcome,
 };
-use crate::model::vocab::Vocabulary;
 
 #[derive(clap::Args, Debug, Default)]
 pub struct Args {
@@ -129,16 +123,6 @@ pub fn install_interrupt_handler() -> &'static AtomicBool {
     &INTERRUPTED
 }
 
-/// Sets libtorch's and rayon's thread counts.
-pub fn set_threads(threads: Option<usize>) {
-    if let Some(n) = threads.filter(|&n| n > 0) {
-        tch::set_num_threads(n as i32);
-        let _ = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global();
-    }
-}
-
 fn source_of(a: &Args) -> Option<DataSource> {
     match (&a.project, a.rnr.is_empty()) {
         (Some(dir), _) => Some(DataSource::Project { dir: dir.clone() }),
@@ -147,24 +131,6 @@ fn source_of(a: &Args) -> Option<DataSource> {
         }),
         (None, true) => None,
     }
-}
-
-/// Loads the data source and reports what was left out.
-pub fn load_data(source: &DataSource, quiet: bool) -> anyhow::Result<Dataset> {
-    let data = Dataset::load(source)?;
-    if !quiet && data.skipped > 0 {
-        eprintln!(
-            "regseg: {} sample(s) of {} left out:",
-            data.skipped,
-            source.describe()
-        );
-    }
-    if !quiet {
-        for n in &data.notes {
-            eprintln!("  {n}");
-        }
-    }
-    Ok(data)
 }
 
 fn options_from_args(a: &Args) -> TrainOptions {
@@ -189,57 +155,6 @@ fn options_from_args(a: &Args) -> TrainOptions {
         prefetch: reference.prefetch,
         feature_cache_mib: a.feature_cache.unwrap_or(reference.feature_cache_mib),
     }
-}
-
-fn initial_model(
-    a: &Args,
-    options: &TrainOptions,
-    train: &[DataSample],
-    val: &[DataSample],
-    device: tch::Device,
-) -> anyhow::Result<Model> {
-    if let Some(path) = &a.init {
-        return Model::load(path, device);
-    }
-    let name = a.preset.as_deref().unwrap_or("demo");
-    let mut config = ModelConfig::preset(name).with_context(|| {
-        format!(
-            "unknown preset {name:?}; one of {}",
-            ModelConfig::PRESETS.join(", ")
-        )
-    })?;
-    let dim = config.word_dim as usize;
-    let mut details = vec![format!("preset {name}, seed {}", options.seed)];
-    let vocab = match &a.glove {
-        Some(g) => {
-            let mut all = train.to_vec();
-            all.extend_from_slice(val);
-            let keep: HashSet<String> = crate::model::train::words_of(&all, &config)
-                .into_iter()
-                .collect();
-            config.embedding = Embedding::Glove;
-            details.push(format!("word vectors: {}", g.display()));
-            import_reference::load_word_vectors(g, dim, Some(&keep))?
-        }
-        None => {
-            let v = Vocabulary::learned(crate::model::train::words_of(train, &config), dim);
-            config.embedding = Embedding::Learned {
-                vocab_size: v.len() as i64,
-            };
-            details.push(format!(
-                "learned embedding over the {} training words",
-                v.len() - 2
-            ));
-            v
-        }
-    };
-    tch::manual_seed(options.seed as i64);
-    let net = Net::new(&config, device, InitMode::Random).map_err(anyhow::Error::msg)?;
-    if let Some(w) = &a.backbone_weights {
-        let n = import_reference::load_backbone_weights(&net, w)?;
-        details.push(format!("backbone weights: {} ({n} tensors)", w.display()));
-    }
-    Model::new(net, vocab, Provenance::now("new", details))
 }
 
 #[derive(Serialize)]
@@ -272,8 +187,8 @@ fn print_epoch(r: &EpochRecord, epochs: u64) -> Result<(), OutputError> {
 }
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
-    set_threads(a.threads);
-    let device = crate::model::device::choose().map_err(anyhow::Error::msg)?;
+    regseg_model::device::set_threads(a.threads);
+    let device = regseg_model::device::choose().map_err(anyhow::Error::msg)?;
     let (options, source, max_samples) = if a.resume {
         let run = RunFile::read(&a.out)?;
         for (given, what) in [
@@ -319,7 +234,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         (options_from_args(a), source, a.max_samples)
     };
     options.validate()?;
-    let data = load_data(&source, a.json)?;
+    let data = super::data_common::load_data(&source, a.json)?;
     let train_set = data.split(Split::Train, max_samples);
     let val_set = data.split(Split::Val, max_samples);
     if train_set.is_empty() {
@@ -335,9 +250,21 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let start = if a.resume {
         Start::Resume
     } else {
-        Start::Fresh(Box::new(initial_model(
-            a, &options, &train_set, &val_set, device,
-        )?))
+        let model = match &a.init {
+            Some(path) => Model::load(path, device)?,
+            None => train::new_model(
+                &train::NewModel {
+                    preset: a.preset.as_deref().unwrap_or("demo"),
+                    glove: a.glove.as_deref(),
+                    backbone_weights: a.backbone_weights.as_deref(),
+                },
+                options.seed,
+                &train_set,
+                &val_set,
+                device,
+            )?,
+        };
+        Start::Fresh(Box::new(model))
     };
     let data = TrainData {
         source: &source,
@@ -502,8 +429,8 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         )?;
     }
     if outcome.interrupted {
-        // The conventional exit status of a process stopped by SIGINT.
-        std::process::exit(130);
+        // `main` exits 130, the conventional status of a process stopped by SIGINT.
+        return Err(super::Ending::Interrupted.into());
     }
     Ok(())
 }

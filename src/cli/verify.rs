@@ -1,11 +1,10 @@
-//! `regseg verify`: hash chains, sequences, referenced masks. Exit code 1 on any break.
+//! `regseg verify`: hash chains, sequences, referenced masks. Exit code 1 on any break (2
+//! when the project cannot be read).
 
 use std::path::PathBuf;
 
-use anyhow::bail;
-
-use crate::core::project::Project;
-use crate::core::workflow::verify::verify;
+use regseg_core::project::Project;
+use regseg_workflow::verify::verify;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -23,11 +22,12 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         out!("{}", report.to_text())?;
     }
     if !report.is_clean() {
-        bail!(
+        return Err(super::Ending::Found(format!(
             "{} break(s) found in {}",
             report.breaks.len(),
             project.root().display()
-        );
+        ))
+        .into());
     }
     Ok(())
 }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 
-use crate::core::workflow::{Pin, Scribble, Verdict};
+use regseg_workflow::{Pin, Scribble, Verdict};
 
 use super::workflow_common::{open_for_writing, print_event};
 

@@ -4,8 +4,8 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 
-use crate::core::project::Project;
-use crate::core::workflow::Workflow;
+use regseg_core::project::Project;
+use regseg_workflow::Workflow;
 
 /// Opens a project and its workflow for writing as `user`; refuses read-only.
 pub fn open_for_writing(project: &Path, user: &str) -> anyhow::Result<(Project, Workflow)> {
@@ -20,7 +20,7 @@ pub fn open_for_writing(project: &Path, user: &str) -> anyhow::Result<(Project, 
 
 /// Prints an event as one JSON line (for scripts) or a short confirmation; when stdout
 /// fails, the error says the event was written all the same.
-pub fn print_event(e: &crate::core::workflow::Event, json: bool) -> anyhow::Result<()> {
+pub fn print_event(e: &regseg_workflow::Event, json: bool) -> anyhow::Result<()> {
     let printed = if json {
         outln!("{}", serde_json::to_string(e)?)
     } else {

@@ -4,9 +4,9 @@
 use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{By, Queryable};
-use regseg::app::{RegsegApp, View};
-use regseg::core::project::Project;
-use regseg::core::sample_project;
+use regseg_app::{RegsegApp, View};
+use regseg_core::project::Project;
+use regseg_workflow::sample_project;
 
 use crate::common;
 use crate::common::app::open_app;

@@ -7,12 +7,12 @@ use std::path::Path;
 use egui::{Key, Modifiers, Pos2, pos2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
-use regseg::app::RegsegApp;
-use regseg::core::mask::Mask;
-use regseg::core::paint::brush;
-use regseg::core::paint::undo::StrokeRecorder;
-use regseg::core::project::{Project, Role};
-use regseg::core::workflow::Workflow;
+use regseg_app::RegsegApp;
+use regseg_core::mask::Mask;
+use regseg_core::paint::brush;
+use regseg_core::paint::undo::StrokeRecorder;
+use regseg_core::project::{Project, Role};
+use regseg_workflow::Workflow;
 
 use crate::common::app::{open_app, shows, step_until, two_grey_samples};
 
@@ -255,7 +255,7 @@ fn queue_filters_narrow_the_queue_and_a_submitted_sample_leaves_the_to_do_queue(
     harness.run_steps(2);
     assert_eq!(
         harness.state().tools().tool,
-        regseg::app::annotate::tools::Tool::Brush,
+        regseg_app::annotate::tools::Tool::Brush,
         "typing E is text, not the eraser"
     );
     step_until(&mut harness, "showing 1 of 2 samples");

@@ -6,13 +6,13 @@
 use egui::{Event, Key, Modifiers, PointerButton, Pos2, pos2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
-use regseg::app::RegsegApp;
-use regseg::app::annotate::tools::Tool;
-use regseg::core::horizon::horizon_row;
-use regseg::core::mask::Mask;
-use regseg::core::paint::lasso;
-use regseg::core::paint::undo::StrokeRecorder;
-use regseg::core::project::{Project, Role};
+use regseg_app::RegsegApp;
+use regseg_app::annotate::tools::Tool;
+use regseg_core::horizon::horizon_row;
+use regseg_core::mask::Mask;
+use regseg_core::paint::lasso;
+use regseg_core::paint::undo::StrokeRecorder;
+use regseg_core::project::{Project, Role};
 
 use crate::common::app::{make_project, open_app, sample, shows, step_until};
 use crate::common::write_tiny_model;
@@ -253,11 +253,11 @@ fn a_dragged_box_gives_a_region_inside_the_box_only() {
 
 #[test]
 fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
-    use regseg::core::click_region::{
+    use regseg_core::click_region::{
         self, Click, ClickContext, DEFAULT_PRIOR_WEIGHT, Prior, Prompt,
     };
-    use regseg::core::proposal_cache::{ProbabilityMap, ProposalCache};
-    use regseg::core::superpixels::{self, SlicParams};
+    use regseg_core::proposal_cache::{ProbabilityMap, ProposalCache};
+    use regseg_core::superpixels::{self, SlicParams};
 
     let dir = tempfile::tempdir().unwrap();
     let project = project(dir.path());
@@ -275,7 +275,7 @@ fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
             .collect(),
     };
     let cache = ProposalCache::new(&cache_dir, &digest);
-    let hash = regseg::model::preannotate::image_hash(&bytes);
+    let hash = regseg_model::preannotate::image_hash(&bytes);
     cache.put(&hash, "park on the road ahead", &map).unwrap();
     let stored = cache.get(&hash, "park on the road ahead").unwrap();
 

@@ -8,10 +8,10 @@ use std::time::Duration;
 use egui::{Pos2, pos2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use regseg::app::RegsegApp;
-use regseg::core::drafts::DraftStore;
-use regseg::core::mask::Mask;
-use regseg::core::project::{Project, Role};
+use regseg_app::RegsegApp;
+use regseg_core::drafts::DraftStore;
+use regseg_core::mask::Mask;
+use regseg_core::project::{Project, Role};
 
 use crate::common::app::{shows, step_until, two_grey_samples};
 

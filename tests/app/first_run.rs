@@ -5,10 +5,10 @@
 
 use egui::pos2;
 use egui_kittest::kittest::{NodeT, Queryable};
-use regseg::core::project::{Project, Role};
-use regseg::core::sample_project::{NEWCOMER, user_to_open_as};
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::Workflow;
+use regseg_core::project::{Project, Role};
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::Workflow;
+use regseg_workflow::sample_project::{NEWCOMER, user_to_open_as};
 
 use crate::common::app::{open_app, sample_copy, shows, step_until, two_grey_samples};
 

@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use regseg::app::{RegsegApp, View};
-use regseg::core::project::Project;
-use regseg::core::trusted_code::TrustedCode;
-use regseg::core::workflow::Workflow;
-use regseg::synth::{self, SynthConfig};
+use regseg_app::{RegsegApp, View};
+use regseg_core::project::Project;
+use regseg_synth as synth;
+use regseg_synth::SynthConfig;
+use regseg_workflow::Workflow;
+use regseg_workflow::trusted_code::TrustedCode;
 
 use crate::common::app::open_app;
 use crate::common::{ok, regseg, write_tiny_model};

@@ -6,11 +6,11 @@
 use egui::{Event, Key, Modifiers, PointerButton, pos2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use regseg::app::{RegsegApp, View};
-use regseg::core::plan::report::PlanStatus;
-use regseg::core::project::Project;
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::Workflow;
+use regseg_app::{RegsegApp, View};
+use regseg_core::project::Project;
+use regseg_core::sample_state::SampleState;
+use regseg_plan::report::PlanStatus;
+use regseg_workflow::Workflow;
 
 use crate::common::app::{open_app, sample_copy, shows, step_until};
 

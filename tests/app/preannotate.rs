@@ -8,12 +8,12 @@ use std::path::Path;
 use egui::Key;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use regseg::app::RegsegApp;
-use regseg::app::proposals::mask_from;
-use regseg::core::project::{Project, Role};
-use regseg::core::proposal_cache::ProposalCache;
-use regseg::core::trusted_code::TrustedCode;
-use regseg::model::preannotate::image_hash;
+use regseg_app::RegsegApp;
+use regseg_app::proposals::mask_from;
+use regseg_core::project::{Project, Role};
+use regseg_core::proposal_cache::ProposalCache;
+use regseg_model::preannotate::image_hash;
+use regseg_workflow::trusted_code::TrustedCode;
 
 use crate::common::app::{shows, step_until, two_grey_samples};
 use crate::common::write_tiny_model;
@@ -254,7 +254,7 @@ fn the_region_u_takes_is_outlined_over_the_heat() {
             values[y * 16 + x] = 0.6;
         }
     }
-    let map = regseg::core::proposal_cache::ProbabilityMap { size: 16, values };
+    let map = regseg_core::proposal_cache::ProbabilityMap { size: 16, values };
     ProposalCache::new(&cache_dir, &digest)
         .put(&image_hash(&bytes), &s0.command, &map)
         .unwrap();

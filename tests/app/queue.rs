@@ -3,13 +3,13 @@
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use regseg::app::RegsegApp;
-use regseg::core::project::Role;
+use regseg_app::RegsegApp;
+use regseg_core::project::Role;
 
 use crate::common::app::{make_project, open_app, sample, step_until};
 
 /// Sixty samples on small grey images, sample `k` saying "go to marker k".
-fn sixty(dir: &std::path::Path) -> regseg::core::project::Project {
+fn sixty(dir: &std::path::Path) -> regseg_core::project::Project {
     let grey = || image::RgbImage::from_pixel(32, 18, image::Rgb([90, 90, 90]));
     let samples = (0..60)
         .map(|k| {

@@ -3,8 +3,8 @@
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use regseg::app::RegsegApp;
-use regseg::core::project::Role;
+use regseg_app::RegsegApp;
+use regseg_core::project::Role;
 
 use crate::common::app::{open_app, shows, step_until, two_grey_samples};
 
@@ -30,7 +30,7 @@ fn the_tools_and_undo_say_why_they_are_greyed_out() {
     assert!(shows(&harness, "rev is not an annotator"), "Undo says why");
     drop(harness);
 
-    let mut harness = open_app(regseg::core::project::Project::open(&root).unwrap(), "ann");
+    let mut harness = open_app(regseg_core::project::Project::open(&root).unwrap(), "ann");
     step_until(&mut harness, "image 160 x 90");
     hover(&mut harness, "Undo");
     assert!(shows(&harness, "nothing to undo"));

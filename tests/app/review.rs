@@ -11,12 +11,12 @@ use egui::accesskit::Role as A11y;
 use egui::{Event, Key, Modifiers, PointerButton, pos2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use regseg::app::{RegsegApp, View};
-use regseg::core::category::Category;
-use regseg::core::mask::Mask;
-use regseg::core::project::{Project, Role};
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::{Source, Verdict, Workflow};
+use regseg_app::{RegsegApp, View};
+use regseg_core::category::Category;
+use regseg_core::mask::Mask;
+use regseg_core::project::{Project, Role};
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::{Source, Verdict, Workflow};
 
 use crate::common::app::{open_app, shows, step_until, two_grey_samples};
 
@@ -87,7 +87,7 @@ fn send_back(harness: &mut Harness<'_, RegsegApp>, comment: &str, pin: (f32, f32
     harness.step();
     let canvas = harness.get_by_label("Review canvas").rect();
     // The image is fitted in the canvas: map through the canvas transform the view used.
-    let t = regseg::app::annotate::viewport::Viewport::Fit.transform(canvas, [W, H]);
+    let t = regseg_app::annotate::viewport::Viewport::Fit.transform(canvas, [W, H]);
     let at = t.to_screen(pos2(pin.0, pin.1));
     harness.hover_at(at);
     harness.step();
@@ -239,7 +239,7 @@ fn a_drag_scribbles_a_line_that_reaches_the_annotator() {
     wait_for_revision(&mut r1);
     r1.step();
     let canvas = r1.get_by_label("Review canvas").rect();
-    let t = regseg::app::annotate::viewport::Viewport::Fit.transform(canvas, [W, H]);
+    let t = regseg_app::annotate::viewport::Viewport::Fit.transform(canvas, [W, H]);
     let (from, to) = (pos2(20.0, 70.0), pos2(140.0, 60.0));
     let screen = |p| t.to_screen(p);
     r1.hover_at(screen(from));
@@ -279,7 +279,7 @@ fn a_drag_scribbles_a_line_that_reaches_the_annotator() {
     assert_eq!(vote.scribbles.len(), 1);
     let line = &vote.scribbles[0];
     assert!(line.len() >= 3, "{line:?}");
-    let near = |p: &regseg::core::workflow::Pin, q: egui::Pos2| {
+    let near = |p: &regseg_workflow::Pin, q: egui::Pos2| {
         (p.x - q.x).abs() < 1.0 && (p.y - q.y).abs() < 1.0
     };
     assert!(
@@ -443,8 +443,8 @@ fn assert_same(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
 #[test]
 fn the_dashboard_shows_what_regseg_status_stats_says() {
     let dir = tempfile::tempdir().unwrap();
-    let root = regseg::core::sample_project::ensure_working_copy(
-        &regseg::core::sample_project::bundled_dir(),
+    let root = regseg_workflow::sample_project::ensure_working_copy(
+        &regseg_workflow::sample_project::bundled_dir(),
         &dir.path().join("p"),
     )
     .unwrap();
@@ -510,8 +510,8 @@ fn the_dashboard_shows_what_regseg_status_stats_says() {
 #[test]
 fn the_dashboard_export_dialog_exports_on_a_worker_thread_and_the_export_verifies() {
     let dir = tempfile::tempdir().unwrap();
-    let root = regseg::core::sample_project::ensure_working_copy(
-        &regseg::core::sample_project::bundled_dir(),
+    let root = regseg_workflow::sample_project::ensure_working_copy(
+        &regseg_workflow::sample_project::bundled_dir(),
         &dir.path().join("p"),
     )
     .unwrap();
@@ -553,10 +553,10 @@ fn the_dashboard_export_dialog_exports_on_a_worker_thread_and_the_export_verifie
         shows(&app, &format!("exported {accepted} samples")),
         "the dialog reports the accepted samples"
     );
-    let report = regseg::core::export::verify::verify(&out);
+    let report = regseg_workflow::export::verify::verify(&out);
     assert_eq!(
         report.status,
-        regseg::core::export::verify::VerifyStatus::Complete,
+        regseg_workflow::export::verify::VerifyStatus::Complete,
         "{}",
         report.message
     );

@@ -2,11 +2,11 @@
 //! accept included), the send-backs before it folded, so old notes do not read as current.
 
 use egui_kittest::kittest::Queryable;
-use regseg::core::category::Category;
-use regseg::core::mask::Mask;
-use regseg::core::project::{Project, Role};
-use regseg::core::workflow::Workflow;
-use regseg::core::workflow::event::{Source, Verdict};
+use regseg_core::category::Category;
+use regseg_core::mask::Mask;
+use regseg_core::project::{Project, Role};
+use regseg_workflow::Workflow;
+use regseg_workflow::event::{Source, Verdict};
 
 use crate::common::app::{open_app, shows, step_until, two_grey_samples};
 

@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use regseg::app::RegsegApp;
-use regseg::core::project::{Project, ProjectFile, Role};
+use regseg_app::RegsegApp;
+use regseg_core::project::{Project, ProjectFile, Role};
 
 use crate::common::app::{sample, shows, step_until};
 use crate::common::project_file;

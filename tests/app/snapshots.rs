@@ -5,11 +5,11 @@
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::{By, Queryable};
-use regseg::app::RegsegApp;
-use regseg::core::project::Project;
-use regseg::core::sample_project;
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::Workflow;
+use regseg_app::RegsegApp;
+use regseg_core::project::Project;
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::Workflow;
+use regseg_workflow::sample_project;
 
 use crate::common::app::{shows, step_until, wait_for_superpixels};
 
@@ -46,7 +46,7 @@ fn sample_app(
     harness
 }
 
-fn open(dir: &std::path::Path, user: &str, view: regseg::app::View) -> Harness<'static, RegsegApp> {
+fn open(dir: &std::path::Path, user: &str, view: regseg_app::View) -> Harness<'static, RegsegApp> {
     let root = sample_project::ensure_working_copy(&sample_project::bundled_dir(), dir).unwrap();
     let project = Project::open(&root).unwrap();
     let user = user.to_string();
@@ -63,7 +63,7 @@ fn open(dir: &std::path::Path, user: &str, view: regseg::app::View) -> Harness<'
 #[test]
 fn reviewer_view_with_the_diff_against_the_previous_revision() {
     let dir = tempfile::tempdir().unwrap();
-    let mut harness = open(&dir.path().join("p"), "rev-kim", regseg::app::View::Review);
+    let mut harness = open(&dir.path().join("p"), "rev-kim", regseg_app::View::Review);
     for _ in 0..300 {
         harness.step();
         if harness.state().review_shown().is_some() {
@@ -96,7 +96,7 @@ fn reviewer_view_with_the_diff_against_the_previous_revision() {
 #[test]
 fn dashboard_progress_and_review_statistics() {
     let dir = tempfile::tempdir().unwrap();
-    let mut harness = open(&dir.path().join("p"), "max", regseg::app::View::Dashboard);
+    let mut harness = open(&dir.path().join("p"), "max", regseg_app::View::Dashboard);
     for _ in 0..500 {
         harness.step();
         if harness.state().dashboard_stats().is_some() {
@@ -162,7 +162,7 @@ fn preannotation_heatmap_and_the_model_tab() {
         "annotate_preannotation_heatmap",
         &egui_kittest::SnapshotOptions::new().max_failed_pixels(800),
     );
-    harness.state_mut().set_view(regseg::app::View::Dashboard);
+    harness.state_mut().set_view(regseg_app::View::Dashboard);
     harness.run_steps(2);
     harness.get_by_label("Model").click();
     harness.run_steps(2);

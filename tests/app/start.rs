@@ -3,7 +3,7 @@
 
 use egui::accesskit::Role as A11y;
 use egui_kittest::kittest::{NodeT, Queryable};
-use regseg::core::project::Role;
+use regseg_core::project::Role;
 
 use crate::common::app::{make_project, open_app, sample, shows, step_until};
 
@@ -21,7 +21,7 @@ fn one_sample_project(dir: &std::path::Path, name: &str, member: &str) -> std::p
 }
 
 fn type_into(
-    harness: &mut egui_kittest::Harness<'_, regseg::app::RegsegApp>,
+    harness: &mut egui_kittest::Harness<'_, regseg_app::RegsegApp>,
     label: &str,
     text: &str,
 ) {
@@ -52,15 +52,15 @@ fn the_start_screen_offers_the_roster_as_the_logs_leave_it() {
     .root()
     .to_path_buf();
     {
-        let project = regseg::core::project::Project::open(&root).unwrap();
-        let mut wf = regseg::core::workflow::Workflow::open(&project, Some("max")).unwrap();
+        let project = regseg_core::project::Project::open(&root).unwrap();
+        let mut wf = regseg_workflow::Workflow::open(&project, Some("max")).unwrap();
         wf.set_roster("max", vec![Role::Annotator, Role::Maintainer])
             .unwrap();
         wf.set_roster("bo", vec![Role::Annotator]).unwrap();
         wf.set_roster("cy", vec![Role::Reviewer]).unwrap();
         wf.set_roster("cy", vec![]).unwrap();
     }
-    let mut harness = open_app(regseg::core::project::Project::open(&root).unwrap(), "max");
+    let mut harness = open_app(regseg_core::project::Project::open(&root).unwrap(), "max");
     step_until(&mut harness, "sample team-0");
     harness.get_by_label("Projects…").click();
     step_until(&mut harness, "Roster member");
@@ -87,7 +87,7 @@ fn the_start_screen_opens_another_project_as_a_roster_member() {
     let dir = tempfile::tempdir().unwrap();
     let first = one_sample_project(dir.path(), "first", "ann");
     let second = one_sample_project(dir.path(), "second", "bo");
-    let mut harness = open_app(regseg::core::project::Project::open(&first).unwrap(), "ann");
+    let mut harness = open_app(regseg_core::project::Project::open(&first).unwrap(), "ann");
     let prefs_path = dir.path().join("prefs.json");
     harness.state_mut().remember_in(prefs_path.clone());
     step_until(&mut harness, "sample first-0");
@@ -115,7 +115,7 @@ fn the_start_screen_opens_another_project_as_a_roster_member() {
     step_until(&mut harness, "sample second-0");
     assert!(shows(&harness, "user bo"));
     // Remembered: the second project is now the last one, with its user.
-    let (prefs, warning) = regseg::app::prefs::Prefs::load(&prefs_path);
+    let (prefs, warning) = regseg_app::prefs::Prefs::load(&prefs_path);
     assert!(warning.is_none());
     let second = second.canonicalize().unwrap();
     assert_eq!(prefs.last_project.as_deref(), Some(second.as_path()));
@@ -127,7 +127,7 @@ fn the_start_screen_opens_another_project_as_a_roster_member() {
 fn the_start_screen_imports_talk2car_commands_into_a_new_project() {
     let dir = tempfile::tempdir().unwrap();
     let first = one_sample_project(dir.path(), "first", "ann");
-    let mut harness = open_app(regseg::core::project::Project::open(&first).unwrap(), "ann");
+    let mut harness = open_app(regseg_core::project::Project::open(&first).unwrap(), "ann");
     step_until(&mut harness, "sample first-0");
     harness.get_by_label("Projects…").click();
     step_until(&mut harness, "New project from a Talk2Car import");
@@ -152,7 +152,7 @@ fn the_start_screen_imports_talk2car_commands_into_a_new_project() {
     );
     harness.get_by_label("Import").click();
     step_until(&mut harness, "imported into");
-    let project = regseg::core::project::Project::open(&out).unwrap();
+    let project = regseg_core::project::Project::open(&out).unwrap();
     assert_eq!(project.samples().len(), 2447);
     // The importer is the new project's first roster member; open it as them.
     step_until(&mut harness, "Roster member");
@@ -172,7 +172,7 @@ fn the_start_screen_imports_talk2car_commands_into_a_new_project() {
 fn an_import_worker_that_panics_shows_an_error_instead_of_spinning() {
     let dir = tempfile::tempdir().unwrap();
     let first = one_sample_project(dir.path(), "first", "ann");
-    let mut harness = open_app(regseg::core::project::Project::open(&first).unwrap(), "ann");
+    let mut harness = open_app(regseg_core::project::Project::open(&first).unwrap(), "ann");
     step_until(&mut harness, "sample first-0");
     harness.get_by_label("Projects…").click();
     step_until(&mut harness, "New project from a Talk2Car import");
@@ -213,7 +213,7 @@ fn the_brush_size_is_remembered_between_runs() {
     let dir = tempfile::tempdir().unwrap();
     let root = one_sample_project(dir.path(), "first", "ann");
     let prefs_path = dir.path().join("prefs.json");
-    let mut harness = open_app(regseg::core::project::Project::open(&root).unwrap(), "ann");
+    let mut harness = open_app(regseg_core::project::Project::open(&root).unwrap(), "ann");
     harness.state_mut().remember_in(prefs_path.clone());
     step_until(&mut harness, "sample first-0");
     for _ in 0..3 {
@@ -224,10 +224,10 @@ fn the_brush_size_is_remembered_between_runs() {
     assert_eq!(radius, 16.0, "8 -> 10 -> 13 -> 16");
     eframe::App::on_exit(harness.state_mut());
     drop(harness);
-    let (prefs, _) = regseg::app::prefs::Prefs::load(&prefs_path);
+    let (prefs, _) = regseg_app::prefs::Prefs::load(&prefs_path);
     assert_eq!(prefs.brush_radius, Some(radius));
 
-    let mut harness = open_app(regseg::core::project::Project::open(&root).unwrap(), "ann");
+    let mut harness = open_app(regseg_core::project::Project::open(&root).unwrap(), "ann");
     assert_eq!(harness.state().tools().radius, 8.0, "no prefs: the default");
     harness.state_mut().remember_in(prefs_path);
     assert_eq!(harness.state().tools().radius, radius);

@@ -6,14 +6,14 @@
 use egui::{Event, Key, Modifiers, PointerButton, Pos2, pos2, vec2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use regseg::app::RegsegApp;
-use regseg::app::annotate::tools::Tool;
-use regseg::core::category::Category;
-use regseg::core::mask::Mask;
-use regseg::core::paint::lasso;
-use regseg::core::paint::undo::StrokeRecorder;
-use regseg::core::project::{Project, Role};
-use regseg::core::workflow::{Pin, Source, Verdict, Workflow};
+use regseg_app::RegsegApp;
+use regseg_app::annotate::tools::Tool;
+use regseg_core::category::Category;
+use regseg_core::mask::Mask;
+use regseg_core::paint::lasso;
+use regseg_core::paint::undo::StrokeRecorder;
+use regseg_core::project::{Project, Role};
+use regseg_workflow::{Pin, Source, Verdict, Workflow};
 
 use crate::common::app::{make_project, open_app, sample, shows, step_until, wait_for_superpixels};
 
@@ -177,7 +177,7 @@ fn colour_fill_takes_the_region_of_similar_colour_and_alt_takes_it_back() {
     click_image(&mut harness, 10.5, 60.5, Modifiers::NONE);
     let m = mask(&harness);
     // The dark half at and below the horizon: nothing above it, where no road can be.
-    let horizon = regseg::core::horizon::horizon_row(H);
+    let horizon = regseg_core::horizon::horizon_row(H);
     assert_eq!(
         m.count_foreground(),
         (W / 2 * (H - horizon)) as u64,
@@ -338,8 +338,8 @@ fn the_shortcuts_overlay_lists_every_command_of_the_table() {
     harness.key_press(Key::F1);
     harness.run_steps(3);
     assert!(shows(&harness, "Keyboard shortcuts"));
-    let rows = regseg::app::commands::overlay_rows(false);
-    assert_eq!(rows.len(), regseg::app::commands::Command::ALL.len());
+    let rows = regseg_app::commands::overlay_rows(false);
+    assert_eq!(rows.len(), regseg_app::commands::Command::ALL.len());
     for (scope, keys, label) in rows {
         assert!(shows(&harness, scope.title()), "{:?} has no heading", scope);
         assert!(shows(&harness, &keys), "{keys:?} ({label}) is not listed");
@@ -455,7 +455,7 @@ fn the_superpixel_fill_takes_the_road_below_the_horizon_in_one_click() {
     wait_for_superpixels(&mut harness);
     tool(&mut harness, Key::W, Tool::SuperpixelFill);
     click_image(&mut harness, 40.5, 70.5, Modifiers::NONE);
-    let horizon = regseg::core::horizon::horizon_row(H);
+    let horizon = regseg_core::horizon::horizon_row(H);
     let mut want = Mask::new(W, H);
     for y in horizon..H {
         want.fill_span(y, 0, W / 2, true);
@@ -488,7 +488,7 @@ fn the_superpixel_brush_paints_whole_superpixels() {
     }
     press(&mut harness, b, false, Modifiers::NONE);
     let sp = harness.state().superpixels().unwrap().clone();
-    let horizon = regseg::core::horizon::horizon_row(H);
+    let horizon = regseg_core::horizon::horizon_row(H);
     let painted = mask(&harness);
     // Whole superpixels: each one below the horizon is all painted or not at all.
     let mut seen: std::collections::BTreeMap<u32, bool> = Default::default();

@@ -6,10 +6,10 @@ use std::path::Path;
 
 use egui::{Pos2, pos2};
 use egui_kittest::Harness;
-use regseg::app::RegsegApp;
-use regseg::app::prefs::Prefs;
-use regseg::core::drafts::DraftStore;
-use regseg::core::project::{Project, Role};
+use regseg_app::RegsegApp;
+use regseg_app::prefs::Prefs;
+use regseg_core::drafts::DraftStore;
+use regseg_core::project::{Project, Role};
 
 use crate::common::app::{open_app, step_until, two_grey_samples};
 

@@ -8,8 +8,8 @@ use std::time::Duration;
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::{By, Queryable};
-use regseg::app::RegsegApp;
-use regseg::core::sample::{Box2d, Sample, Split};
+use regseg_app::RegsegApp;
+use regseg_core::sample::{Box2d, Sample, Split};
 
 /// Points `REGSEG_HOME` at a temporary folder, once per test binary, before the first
 /// project or window of a test is made (every fixture below calls it).
@@ -72,10 +72,10 @@ pub fn step_until(harness: &mut Harness<'_, RegsegApp>, text: &str) {
 /// A project in `dir/p` whose images (under `dir/images`) are given with the samples.
 pub fn make_project(
     dir: &std::path::Path,
-    roster: &[(&str, &[regseg::core::project::Role])],
+    roster: &[(&str, &[regseg_core::project::Role])],
     samples: Vec<(Sample, image::RgbImage)>,
-) -> regseg::core::project::Project {
-    use regseg::core::project::{Project, ProjectFile};
+) -> regseg_core::project::Project {
+    use regseg_core::project::{Project, ProjectFile};
     isolated_home();
     let images = dir.join("images");
     std::fs::create_dir_all(&images).unwrap();
@@ -94,10 +94,7 @@ pub fn make_project(
 }
 
 /// The app on `project` as `user`, in a window of 1200 x 800 points.
-pub fn open_app(
-    project: regseg::core::project::Project,
-    user: &str,
-) -> Harness<'static, RegsegApp> {
+pub fn open_app(project: regseg_core::project::Project, user: &str) -> Harness<'static, RegsegApp> {
     let user = user.to_string();
     builder()
         .with_size(egui::vec2(1200.0, 800.0))
@@ -108,8 +105,8 @@ pub fn open_app(
 /// "follow the white car"), with `roster`.
 pub fn two_grey_samples(
     dir: &std::path::Path,
-    roster: &[(&str, &[regseg::core::project::Role])],
-) -> regseg::core::project::Project {
+    roster: &[(&str, &[regseg_core::project::Role])],
+) -> regseg_core::project::Project {
     let grey = || image::RgbImage::from_pixel(160, 90, image::Rgb([90, 90, 90]));
     make_project(
         dir,
@@ -143,12 +140,12 @@ pub fn wait_for_superpixels(harness: &mut Harness<'_, RegsegApp>) {
 }
 
 /// A working copy of the repository's sample project in `dir`.
-pub fn sample_copy(dir: &std::path::Path) -> regseg::core::project::Project {
+pub fn sample_copy(dir: &std::path::Path) -> regseg_core::project::Project {
     isolated_home();
-    let root = regseg::core::sample_project::ensure_working_copy(
-        &regseg::core::sample_project::bundled_dir(),
+    let root = regseg_workflow::sample_project::ensure_working_copy(
+        &regseg_workflow::sample_project::bundled_dir(),
         &dir.join("sample-project"),
     )
     .unwrap();
-    regseg::core::project::Project::open(&root).unwrap()
+    regseg_core::project::Project::open(&root).unwrap()
 }

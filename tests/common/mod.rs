@@ -4,53 +4,10 @@
 
 pub mod app;
 
-use regseg::core::project::{Member, ProjectFile, Role};
-use regseg::core::sample::{Box2d, Sample, Split};
-
-/// The creation time of every test project, so two runs write the same bytes.
-pub const CREATED: &str = "2026-12-13T00:00:00Z";
-
-/// A `project.json` named `name` with `roster` (name, roles), the default settings and
-/// images in the project's `images/` folder. Change the rest with struct update syntax:
-/// `ProjectFile { settings, ..project_file("p", &[]) }`.
-pub fn project_file(name: &str, roster: &[(&str, &[Role])]) -> ProjectFile {
-    ProjectFile {
-        created: CREATED.into(),
-        ..ProjectFile::new(
-            name,
-            roster
-                .iter()
-                .map(|(name, roles)| Member::new(*name, roles))
-                .collect(),
-        )
-    }
-}
-
-/// A sample with only the required fields (category suggested from `command`); add the
-/// rest with struct update syntax: `Sample { image_size: …, ..sample_of(…) }`.
-pub fn sample_of(token: &str, split: Split, image: &str, command: &str) -> Sample {
-    Sample::new(token, split, image, command)
-}
-
-/// Sample number `i` of a test project: one of three commands, a small image size, a box.
-pub fn sample(token: String, split: Split, i: usize, size: [u32; 2]) -> Sample {
-    let command = [
-        "park behind the red van",
-        "follow the white car",
-        "turn left after the bus",
-    ][i % 3];
-    Sample {
-        image_size: Some(size),
-        box2d: Some(Box2d {
-            x: 4.0,
-            y: 4.0,
-            w: 8.0,
-            h: 6.0,
-        }),
-        object_class: Some("vehicle.car".into()),
-        ..Sample::new(token, split, format!("img_{split}_{i}.jpg"), command)
-    }
-}
+// The builders for samples and project files live in regseg-core (its `testing`
+// feature), shared with the crates' own integration tests.
+#[allow(unused_imports)] // each test crate uses its own subset
+pub use regseg_core::test_fixtures::integration::{CREATED, project_file, sample, sample_of};
 
 /// The Python with pycocotools, numpy and Pillow that the interop tests run: `$REGSEG_PYTHON`, or
 /// the project's `.venv` (made by `./dev setup`).
@@ -110,11 +67,11 @@ pub fn ok(out: &std::process::Output) -> String {
 /// A small TBM (C = 16, 64 x 64 input, T = 8) with a learned embedding over `words`,
 /// seeded: a real model file fast enough for tests. Returns the file's SHA-256.
 pub fn write_tiny_model(path: &std::path::Path, words: &[&str], seed: i64) -> String {
-    use regseg::model::config::{Embedding, ModelConfig};
-    use regseg::model::layers::InitMode;
-    use regseg::model::model_file::{Model, Provenance};
-    use regseg::model::net::Net;
-    use regseg::model::vocab::Vocabulary;
+    use regseg_model::layers::InitMode;
+    use regseg_model::model_file::{Model, Provenance};
+    use regseg_model::net::Net;
+    use regseg_text::config::{Embedding, ModelConfig};
+    use regseg_text::vocab::Vocabulary;
     use sha2::Digest;
     let mut c = ModelConfig::demo();
     c.channels = 16;

@@ -2,9 +2,9 @@
 //! RLE encoder against a pixel-by-pixel reference, and no panics on damaged input.
 
 use proptest::prelude::*;
-use regseg::core::mask::Mask;
-use regseg::core::mask_png::{decode_png, encode_png};
-use regseg::core::rle::{self, Rle};
+use regseg_core::mask::Mask;
+use regseg_core::mask_png::{decode_png, encode_png};
+use regseg_core::rle::{self, Rle};
 
 /// Masks up to 64 x 64 (`min` may be 0 for RLE, which allows empty sizes): uniform noise
 /// of any density, or alternating runs laid along rows or along columns, which is what

@@ -12,16 +12,16 @@ use std::process::{Command, Output};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use regseg::core::category::Category;
-use regseg::core::export::manifest::MANIFEST_FILE;
-use regseg::core::export::verify::{VerifyStatus, verify};
-use regseg::core::export::{
+use regseg_core::category::Category;
+use regseg_core::mask::Mask;
+use regseg_core::project::{Project, ProjectFile, Role};
+use regseg_core::sample::{Box2d, Proposal, Sample, Split};
+use regseg_workflow::export::manifest::MANIFEST_FILE;
+use regseg_workflow::export::verify::{VerifyStatus, verify};
+use regseg_workflow::export::{
     self, ExportError, ExportOptions, Format, ImageMode, Include, IndexMode, Progress,
 };
-use regseg::core::mask::Mask;
-use regseg::core::project::{Project, ProjectFile, Role};
-use regseg::core::sample::{Box2d, Proposal, Sample, Split};
-use regseg::core::workflow::{Source, Verdict, Workflow};
+use regseg_workflow::{Source, Verdict, Workflow};
 use serde_json::Value;
 
 use crate::common::{self, python};
@@ -76,7 +76,7 @@ fn mask_digest(m: &Mask) -> String {
             packed[i / 8] |= 0x80 >> (i % 8);
         }
     }
-    regseg::core::mask_store::sha256_hex(&packed)
+    regseg_core::mask_store::sha256_hex(&packed)
 }
 
 /// A road-like region that differs per sample, plus one pixel so no two masks are equal.
@@ -426,10 +426,7 @@ fn rnr_round_trip_through_import_keeps_masks_commands_boxes_and_splits() {
             "{t}"
         );
         let flow = wf.state().sample(t).expect("imported revision");
-        assert_eq!(
-            flow.state,
-            regseg::core::sample_state::SampleState::Accepted
-        );
+        assert_eq!(flow.state, regseg_core::sample_state::SampleState::Accepted);
         let mask = again.masks().get(&flow.latest().unwrap().mask).unwrap();
         assert_eq!(&mask, &fx.accepted[*t], "{t}");
         // The image travelled too.
@@ -501,7 +498,7 @@ fn pycocotools_loads_instances_and_decodes_every_mask_as_ours() {
     );
     for (t, m) in &fx.accepted {
         let png =
-            regseg::core::mask_png::read_png_file(&out.join(format!("masks/{t}.png"))).unwrap();
+            regseg_core::mask_png::read_png_file(&out.join(format!("masks/{t}.png"))).unwrap();
         assert_eq!(&png, m, "{t}");
     }
 }

@@ -2,7 +2,7 @@
 //! and every input a fuzzer ever found a panic, hang or out-of-memory with
 //! (`fuzz/regressions/<target>/`, kept when the parser was fixed) goes through the same
 //! target function the fuzzer runs (`fuzz/src/targets.rs`, included here over
-//! `regseg::core`), so a fixed parser stays fixed without the fuzzer. CONTRIBUTING.md, "Fuzzing".
+//! `regseg_core`), so a fixed parser stays fixed without the fuzzer. CONTRIBUTING.md, "Fuzzing".
 
 use std::path::Path;
 
@@ -82,8 +82,8 @@ fn every_fuzz_target_is_replayed() {
 /// the fold of signed lines.
 #[test]
 fn the_signed_seed_counts_every_line() {
-    use regseg::core::project::Project;
-    use regseg::core::workflow::Workflow;
+    use regseg_core::project::Project;
+    use regseg_workflow::Workflow;
     let fuzz = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path();
@@ -121,58 +121,5 @@ fn the_signed_seed_counts_every_line() {
         std::fs::read(fuzz.join("seeds/event_line/signed")).unwrap(),
         logs[1],
         "event_line's signed seed is ana's log"
-    );
-}
-
-/// The fuzz crate compiles `src/core/` on its own (`fuzz/Cargo.toml`): every dependency
-/// of the main crate must be there too, but for those only the app, the model or the
-/// binary use. A core change that adds a crate and forgets the fuzz crate breaks
-/// `./dev fuzz` while every other test passes (it did: ed25519-dalek, getrandom, memchr).
-#[test]
-fn the_fuzz_crate_has_every_core_dependency() {
-    const NOT_CORE: [&str; 10] = [
-        "egui",
-        "eframe",
-        "egui_extras",
-        "egui_plot",
-        "rfd",
-        "tch",
-        "torch-sys",
-        "indicatif",
-        "tracing-subscriber",
-        "mimalloc",
-    ];
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let deps = |file: &str| -> Vec<String> {
-        let text = std::fs::read_to_string(root.join(file)).unwrap();
-        let mut out = Vec::new();
-        let mut inside = false;
-        for line in text.lines() {
-            let line = line.trim();
-            if line.starts_with('[') {
-                inside = line == "[dependencies]" || line.ends_with(".dependencies]");
-                inside &=
-                    !line.contains("dev-dependencies") && !line.contains("build-dependencies");
-                continue;
-            }
-            if inside
-                && !line.starts_with('#')
-                && let Some((name, _)) = line.split_once('=')
-            {
-                out.push(name.trim().to_string());
-            }
-        }
-        out
-    };
-    let main = deps("Cargo.toml");
-    let fuzz = deps("fuzz/Cargo.toml");
-    assert!(main.len() > 15 && fuzz.contains(&"libfuzzer-sys".to_string()));
-    let missing: Vec<&String> = main
-        .iter()
-        .filter(|d| !NOT_CORE.contains(&d.as_str()) && !fuzz.contains(d))
-        .collect();
-    assert!(
-        missing.is_empty(),
-        "fuzz/Cargo.toml lacks {missing:?}, which the main crate's core may use"
     );
 }

@@ -4,12 +4,12 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use regseg::core::category::Category;
-use regseg::core::mask::Mask;
-use regseg::core::mask_png;
-use regseg::core::project::Project;
-use regseg::core::sample::Split;
-use regseg::core::talk2car_import::{ImageFolders, import_files};
+use regseg_core::category::Category;
+use regseg_core::mask::Mask;
+use regseg_core::mask_png;
+use regseg_core::project::Project;
+use regseg_core::sample::Split;
+use regseg_workflow::talk2car_import::{ImageFolders, import_files};
 
 fn talk2car_file(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

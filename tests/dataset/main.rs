@@ -15,12 +15,3 @@ mod sample_project;
 mod synth;
 mod tokenizer_spacy;
 mod unchecked_numbers;
-
-// The fuzz targets (`fuzz/src/targets.rs`, included by `fuzz_inputs`) name the core and
-// the model's header as `crate::core` and `crate::model`, as the fuzz crate has them.
-mod core {
-    pub use regseg::core::*;
-}
-mod model {
-    pub use regseg::model::*;
-}

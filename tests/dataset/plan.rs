@@ -8,19 +8,20 @@ use std::collections::HashMap;
 use std::f64::consts::FRAC_PI_2;
 
 use rayon::prelude::*;
-use regseg::core::mask::Mask;
-use regseg::core::plan::calibration::{self, CalibrationChoice, ChosenCamera};
-use regseg::core::plan::camera::PlanCamera;
-use regseg::core::plan::geometry::{OrientedRect, Pose};
-use regseg::core::plan::goal::GoalMode;
-use regseg::core::plan::grid::{GridSpec, Projection};
-use regseg::core::plan::report::{PlanReport, PlanStatus};
-use regseg::core::plan::rrt_star::PlannerConfig;
-use regseg::core::plan::steer::Steering;
-use regseg::core::plan::world::{CAR_LENGTH, CAR_WIDTH, Robot, START_Z, World};
-use regseg::core::plan::{self, PlanRequest, Region, boxes};
-use regseg::core::sample::{Box2d, Box3d};
-use regseg::synth;
+use regseg_core::mask::Mask;
+use regseg_core::sample::{Box2d, Box3d};
+use regseg_plan as plan;
+use regseg_plan::calibration::{self, CalibrationChoice, ChosenCamera};
+use regseg_plan::camera::PlanCamera;
+use regseg_plan::geometry::{OrientedRect, Pose};
+use regseg_plan::goal::GoalMode;
+use regseg_plan::grid::{GridSpec, Projection};
+use regseg_plan::report::{PlanReport, PlanStatus};
+use regseg_plan::rrt_star::PlannerConfig;
+use regseg_plan::steer::Steering;
+use regseg_plan::world::{CAR_LENGTH, CAR_WIDTH, Robot, START_Z, World};
+use regseg_plan::{PlanRequest, Region, boxes};
+use regseg_synth as synth;
 use serde_json::Value;
 
 fn synth_camera(c: &synth::Camera) -> PlanCamera {
@@ -810,7 +811,7 @@ fn regseg_plan_writes_the_plan_and_both_pictures() {
     assert!(!past.status.success());
     assert!(String::from_utf8_lossy(&past.stderr).contains("no index 999"));
     let blank = dir.path().join("blank.png");
-    regseg::core::mask_png::write_png_file(&blank, &Mask::new(640, 360)).unwrap();
+    regseg_core::mask_png::write_png_file(&blank, &Mask::new(640, 360)).unwrap();
     let o = crate::common::regseg(&[
         "plan",
         data.to_str().unwrap(),

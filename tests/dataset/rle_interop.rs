@@ -7,9 +7,9 @@
 use std::path::Path;
 use std::process::Command;
 
-use regseg::core::mask::Mask;
-use regseg::core::rle::{self, Rle};
-use regseg::core::rng::Rng;
+use regseg_core::mask::Mask;
+use regseg_core::rle::{self, Rle};
+use regseg_core::rng::Rng;
 use serde_json::{Value, json};
 
 use crate::common::python;

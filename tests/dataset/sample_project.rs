@@ -5,13 +5,13 @@ use std::collections::BTreeSet;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use regseg::core::project::Project;
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::verify::verify;
-use regseg::core::workflow::{Decision, Verdict, Workflow};
-use regseg::synth::demo_project::{self, DemoConfig};
-use regseg::synth::demo_team::{ANNOTATORS, MAINTAINER, REVIEWERS};
-use regseg::synth::{ImageLayout, Split, SynthConfig, generate, generate_with_layout};
+use regseg_core::project::Project;
+use regseg_core::sample_state::SampleState;
+use regseg_synth::demo_project::{self, DemoConfig};
+use regseg_synth::demo_team::{ANNOTATORS, MAINTAINER, REVIEWERS};
+use regseg_synth::{ImageLayout, Split, SynthConfig, generate, generate_with_layout};
+use regseg_workflow::verify::verify;
+use regseg_workflow::{Decision, Verdict, Workflow};
 use serde_json::Value;
 
 const MAX_BYTES: u64 = 15 * 1024 * 1024;

@@ -5,7 +5,8 @@ use std::collections::BTreeSet;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use regseg::synth::{self, STANDARD, Split, SynthConfig, render_scene};
+use regseg_synth as synth;
+use regseg_synth::{STANDARD, Split, SynthConfig, render_scene};
 use serde_json::Value;
 
 const W: u32 = 480;

@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use regseg::core::text;
+use regseg_text::text;
 use serde_json::{Value, json};
 
 use crate::common::python;

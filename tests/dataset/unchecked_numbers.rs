@@ -5,7 +5,7 @@
 use std::process::Output;
 use std::time::{Duration, Instant};
 
-use regseg::synth;
+use regseg_synth as synth;
 use serde_json::Value;
 
 use crate::common::regseg;

@@ -3,7 +3,7 @@
 
 use std::collections::HashSet;
 
-use regseg::model::import_reference::{glove_cache_path, load_word_vectors_cached_in};
+use regseg_model::import_reference::{glove_cache_path, load_word_vectors_cached_in};
 
 #[test]
 fn the_subset_is_cached_per_file_and_vocabulary() {

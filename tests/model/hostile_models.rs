@@ -63,7 +63,7 @@ fn crafted_model_configs_are_refused_naming_the_file_and_field() {
             "go car",
         ]);
         let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
         assert!(
             err.contains(&format!("{name}.model: model config: {field}")),
             "{name}: {err}"

@@ -6,13 +6,13 @@
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use regseg::model::config::{Embedding, ModelConfig, Tokenizer};
-use regseg::model::layers::InitMode;
-use regseg::model::model_file::{Model, Provenance};
-use regseg::model::net::Net;
-use regseg::model::predict::{self, Segmenter};
-use regseg::model::torchscript::{self, CodeConsent, Output as TsOutput, TorchScriptModel};
-use regseg::model::vocab::Vocabulary;
+use regseg_model::layers::InitMode;
+use regseg_model::model_file::{Model, Provenance};
+use regseg_model::net::Net;
+use regseg_model::predict::{self, Segmenter};
+use regseg_model::torchscript::{self, CodeConsent, Output as TsOutput, TorchScriptModel};
+use regseg_text::config::{Embedding, ModelConfig, Tokenizer};
+use regseg_text::vocab::Vocabulary;
 use tch::{Device, Kind, Tensor};
 
 use crate::common::{ok, regseg, regseg_in};
@@ -235,7 +235,7 @@ fn import_and_predict(dir: &Path, backbone: &Path, head: &Path) {
     assert!(p.is_finite() && (0.0..=1.0).contains(&p), "{p}");
     let npy_len = std::fs::metadata(&npy).unwrap().len();
     assert_eq!(npy_len, 128 + 448 * 448 * 4);
-    let m = regseg::core::mask_png::read_png_file(&mask).unwrap();
+    let m = regseg_core::mask_png::read_png_file(&mask).unwrap();
     assert_eq!((m.width(), m.height()), (320, 180));
     let o = image::open(&overlay).unwrap();
     assert_eq!((o.width(), o.height()), (320, 180));
@@ -381,7 +381,7 @@ fn model_file_round_trip_gives_the_same_output() {
         let (_, meta) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
         let meta = meta.metadata().clone().unwrap();
         let broken = dir.path().join("broken.safetensors");
-        regseg::model::model_file::write_tensors(&broken, vars, meta).unwrap();
+        regseg_model::model_file::write_tensors(&broken, vars, meta).unwrap();
         let err = Model::load(&broken, Device::Cpu).err().unwrap().to_string();
         assert!(err.contains("1 missing: conv_3x3.layer3.0.bias"), "{err}");
     }
@@ -429,7 +429,7 @@ fn model_files_keep_their_tokenizer() {
         let p = &back.net.config().preprocessing;
         assert_eq!(p.tokenizer, tokenizer);
         // T = 8 in the tiny config: spaCy's nine tokens are truncated to eight.
-        let e = regseg::model::preprocess::encode_command(command, &back.vocab, p);
+        let e = regseg_model::preprocess::encode_command(command, &back.vocab, p);
         assert_eq!(e.tokens, tokens, "{name}");
     }
 }
@@ -454,7 +454,7 @@ fn torchscript_traced_with_tch_loads_and_predicts() {
     let pt = dir.path().join("toy.pt");
     module.save(&pt).unwrap();
     let vocab_path = dir.path().join("toy.vocab.safetensors");
-    regseg::model::model_file::save_vocabulary(&vocab_path, &tiny_glove()).unwrap();
+    regseg_model::model_file::save_vocabulary(&vocab_path, &tiny_glove()).unwrap();
     let mut p = tiny_config().preprocessing;
     p.image_size = 64;
     let sidecar = torchscript::Sidecar {
@@ -660,7 +660,7 @@ fn new_demo_model_through_the_cli_and_predict() {
         mask.to_str().unwrap(),
     ]));
     assert!(out.contains("6 words (2 unknown)"), "{out}");
-    let mk = regseg::core::mask_png::read_png_file(&mask).unwrap();
+    let mk = regseg_core::mask_png::read_png_file(&mask).unwrap();
     assert_eq!((mk.width(), mk.height()), (200, 120));
 }
 
@@ -681,7 +681,7 @@ fn reference_pytorch_agrees() {
     let mut cases = vec![("tiny-tbm", tiny_model(Embedding::Glove, 11))];
     let mut baseline = tiny_model(Embedding::Learned { vocab_size: 0 }, 12);
     let mut c = baseline.net.config().clone();
-    c.arch = regseg::model::config::Arch::Baseline;
+    c.arch = regseg_text::config::Arch::Baseline;
     tch::manual_seed(12);
     baseline.net = Net::new(&c, Device::Cpu, InitMode::Random).unwrap();
     cases.push(("tiny-baseline-learned", baseline));
@@ -730,7 +730,7 @@ fn reference_pytorch_agrees() {
             tch::no_grad(|| {
                 model.net.forward_t(
                     &t["image"],
-                    regseg::model::text_encoder::Words::Vectors(&t[w]),
+                    regseg_model::text_encoder::Words::Vectors(&t[w]),
                     &t[m],
                     false,
                 )

@@ -4,11 +4,11 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-use regseg::core::proposal_cache::ProposalCache;
-use regseg::model::model_file::Model;
-use regseg::model::preannotate::{Preannotator, image_hash};
-use regseg::model::predict;
-use regseg::model::torchscript::CodeConsent;
+use regseg_core::proposal_cache::ProposalCache;
+use regseg_model::model_file::Model;
+use regseg_model::preannotate::{Preannotator, image_hash};
+use regseg_model::predict;
+use regseg_model::torchscript::CodeConsent;
 use tch::Device;
 
 use crate::common::{ok, write_tiny_model};
@@ -126,7 +126,7 @@ fn preannotate_fills_the_cache_and_refuses_a_bad_model() {
     // The app's reader finds every proposal.
     let digest = first["model_sha256"].as_str().unwrap();
     let cache = ProposalCache::new(&home.join("proposals"), digest);
-    let proj = regseg::core::project::Project::open(&project).unwrap();
+    let proj = regseg_core::project::Project::open(&project).unwrap();
     for s in proj.samples() {
         let bytes = std::fs::read(proj.image_path(s)).unwrap();
         let map = cache.get(&image_hash(&bytes), &s.command).expect("cached");
@@ -163,7 +163,7 @@ fn preannotate_fills_the_cache_and_refuses_a_bad_model() {
         &["preannotate", p, "--model", m, "--state", "all", "--force"],
     );
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains(&format!("all {n} samples failed")), "{err}");
     // A TorchScript module in the project's own models/ (the folder may be hostile) is
     // not run without a yes to its content.
@@ -193,17 +193,17 @@ const SHIPPED_MIN_PGM: f64 = 55.0;
 /// than the centre baseline does.
 #[test]
 fn the_shipped_demo_model_fits_its_budget_and_finds_regions_on_the_sample_project() {
-    use regseg::core::sample::Split;
-    use regseg::model::eval::{self, EvalOptions};
-    use regseg::model::train::data::Dataset;
-    let path = regseg::model::preannotate::shipped_demo_model();
+    use regseg_core::sample::Split;
+    use regseg_model::eval::{self, EvalOptions};
+    use regseg_model::train::data::Dataset;
+    let path = regseg_model::preannotate::shipped_demo_model();
     let bytes = std::fs::metadata(&path)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
         .len();
     assert!(bytes <= 40_000_000, "{bytes} bytes");
     let model = Model::load(&path, Device::Cpu).unwrap();
     assert_eq!(model.net.config().preset, "demo");
-    let sample = regseg::core::sample_project::bundled_dir();
+    let sample = regseg_workflow::sample_project::bundled_dir();
     let samples = Dataset::from_project(&sample)
         .unwrap()
         .split(Split::Val, None);

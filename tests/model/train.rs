@@ -11,22 +11,23 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, MutexGuard};
 
-use regseg::core::metrics::{DEFAULT_KS, Evaluator};
-use regseg::core::sample::Split;
-use regseg::core::train_schedule::PolyDecayConfig;
-use regseg::model::config::{Embedding, ModelConfig};
-use regseg::model::eval::{self, BatchOutput, EvalOptions};
-use regseg::model::layers::InitMode;
-use regseg::model::model_file::{Model, Provenance};
-use regseg::model::net::Net;
-use regseg::model::predict::Segmenter;
-use regseg::model::train::data::{DataSample, DataSource, Dataset};
-use regseg::model::train::{
+use regseg_core::metrics::{DEFAULT_KS, Evaluator};
+use regseg_core::sample::Split;
+use regseg_model::eval::{self, BatchOutput, EvalOptions};
+use regseg_model::layers::InitMode;
+use regseg_model::model_file::{Model, Provenance};
+use regseg_model::net::Net;
+use regseg_model::predict::Segmenter;
+use regseg_model::train::data::{DataSample, DataSource, Dataset};
+use regseg_model::train::{
     self, ScheduleKind, Start, TrainData, TrainEvent, TrainOptions, TrainOutcome,
 };
-use regseg::model::train::{features, seeds};
-use regseg::model::vocab::{Vocabulary, tokenize};
-use regseg::synth::{self, SynthConfig};
+use regseg_model::train::{features, seeds};
+use regseg_synth as synth;
+use regseg_synth::SynthConfig;
+use regseg_text::config::{Embedding, ModelConfig};
+use regseg_text::train_schedule::PolyDecayConfig;
+use regseg_text::vocab::{Vocabulary, tokenize};
 use safetensors::SafeTensors;
 use tch::Device;
 
@@ -239,7 +240,7 @@ fn resume_and_cancel_equal_an_uninterrupted_run() {
         total_steps: 6,
         power: 0.5,
         min_lr: 0.0,
-        unit: regseg::core::train_schedule::StepUnit::Batch,
+        unit: regseg_text::train_schedule::StepUnit::Batch,
     };
     assert_eq!(lrs.len(), 6);
     for (step, (_, _, lr)) in lrs.iter().enumerate() {
@@ -500,14 +501,14 @@ fn eval_reports_equal_the_evaluator_and_an_oracle_scores_100() {
     // The same predictions through our own Evaluator, with the ground truth loaded apart.
     let mut evaluator = Evaluator::new(&DEFAULT_KS, 0.5);
     let mut seen = 0;
-    let mut forward = |batch: &regseg::model::train::data::Batch,
-                       cmds: &[regseg::model::preprocess::EncodedCommand]|
+    let mut forward = |batch: &regseg_model::train::data::Batch,
+                       cmds: &[regseg_model::preprocess::EncodedCommand]|
      -> anyhow::Result<BatchOutput> {
         let p = model.probabilities(&batch.image_tensor()?, cmds)?;
         let flat = Vec::<f32>::try_from(p.flatten(0, -1)).unwrap();
         for (j, it) in batch.items.iter().enumerate() {
             let d = &samples[it.index];
-            let gt = regseg::model::train::data::load_sample(d, &prep, false)
+            let gt = regseg_model::train::data::load_sample(d, &prep, false)
                 .unwrap()
                 .mask;
             evaluator
@@ -556,8 +557,8 @@ fn eval_reports_equal_the_evaluator_and_an_oracle_scores_100() {
     assert_eq!((by_cat, by_len), (r.samples, r.samples));
 
     // The oracle.
-    let mut oracle = |batch: &regseg::model::train::data::Batch,
-                      _: &[regseg::model::preprocess::EncodedCommand]|
+    let mut oracle = |batch: &regseg_model::train::data::Batch,
+                      _: &[regseg_model::preprocess::EncodedCommand]|
      -> anyhow::Result<BatchOutput> {
         Ok(BatchOutput {
             probabilities: batch.mask_tensor(side as i64),

@@ -11,13 +11,13 @@ use std::path::PathBuf;
 use ed25519_dalek::SigningKey;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
-use regseg::core::category::Category;
-use regseg::core::mask_store::sha256_hex;
-use regseg::core::project::{Project, Role};
-use regseg::core::workflow::event::GENESIS;
-use regseg::core::workflow::sign::{self, sign_line};
-use regseg::core::workflow::verify::verify;
-use regseg::core::workflow::{Event, EventKind, Pin, Source, Verdict, Workflow, WorkflowError};
+use regseg_core::category::Category;
+use regseg_core::mask_store::sha256_hex;
+use regseg_core::project::{Project, Role};
+use regseg_workflow::event::GENESIS;
+use regseg_workflow::sign::{self, sign_line};
+use regseg_workflow::verify::verify;
+use regseg_workflow::{Event, EventKind, Pin, Source, Verdict, Workflow, WorkflowError};
 
 use crate::signatures::{Team, mask, seen, work};
 

@@ -13,11 +13,11 @@ use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use regseg::core::workflow::capped_lines::MAX_LINE;
-use regseg::core::workflow::event::{MAX_PINS, MAX_SCRIBBLE_POINTS};
-use regseg::core::workflow::log::quarantine_path;
-use regseg::core::workflow::sign;
-use regseg::core::workflow::{EventKind, Pin, Verdict, WorkflowError};
+use regseg_workflow::capped_lines::MAX_LINE;
+use regseg_workflow::event::{MAX_PINS, MAX_SCRIBBLE_POINTS};
+use regseg_workflow::log::quarantine_path;
+use regseg_workflow::sign;
+use regseg_workflow::{EventKind, Pin, Verdict, WorkflowError};
 
 use crate::common::ok;
 use crate::signatures::{Team, work};
@@ -61,7 +61,7 @@ fn len(p: &Path) -> u64 {
 
 fn submit(team: &Team, token: &str) -> Output {
     let mask = team.dir.path().join("m.png");
-    regseg::core::mask_png::write_png_file(&mask, &crate::signatures::mask(7)).expect("mask");
+    regseg_core::mask_png::write_png_file(&mask, &crate::signatures::mask(7)).expect("mask");
     regseg_bounded(
         team,
         &[

@@ -11,7 +11,7 @@ use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use regseg::core::workflow::log::quarantine_path;
+use regseg_workflow::log::quarantine_path;
 
 use crate::signatures::{Team, work};
 

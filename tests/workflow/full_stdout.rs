@@ -4,10 +4,10 @@
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
-use regseg::core::mask::Mask;
-use regseg::core::mask_png;
-use regseg::core::project::{Project, Role};
-use regseg::core::sample::Split;
+use regseg_core::mask::Mask;
+use regseg_core::mask_png;
+use regseg_core::project::{Project, Role};
+use regseg_core::sample::Split;
 
 use crate::common::{ok, project_file, sample};
 

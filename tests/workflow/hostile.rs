@@ -7,11 +7,11 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use regseg::core::mask::Mask;
-use regseg::core::mask_png;
-use regseg::core::mask_store::sha256_hex;
-use regseg::core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
-use regseg::core::sample::Split;
+use regseg_core::mask::Mask;
+use regseg_core::mask_png;
+use regseg_core::mask_store::sha256_hex;
+use regseg_core::project::{Member, Project, ProjectFile, Role, SCHEMA_VERSION, Settings};
+use regseg_core::sample::Split;
 
 use crate::common::{ok, regseg, sample};
 
@@ -837,7 +837,7 @@ fn an_event_in_someone_elses_log_does_not_count() {
 #[cfg(unix)]
 #[test]
 fn drafts_are_not_written_through_a_linked_folder() {
-    use regseg::core::drafts::DraftStore;
+    use regseg_core::drafts::DraftStore;
     let f = Fixture::new();
     let drafts = f.project.join("drafts");
     std::os::unix::fs::symlink(&f.outside, drafts.join("ann")).unwrap();

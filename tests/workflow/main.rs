@@ -1,25 +1,20 @@
-//! The workflow engine: every rule and refusal, the CLI as a scripted team uses it, the
-//! fold against a model, killed and concurrent writers, and diverged copies merged.
+//! The workflow through the `regseg` binary: the CLI as a scripted team uses it, signed
+//! logs and hostile files, the data home, full disks and closed pipes, and diverged copies
+//! merged. The library-only tests (every rule and refusal, the fold against a model,
+//! killed and concurrent writers) are regseg-workflow's (`crates/workflow/tests/`).
 
 #[path = "../common/mod.rs"]
 mod common;
 
 mod acknowledged;
 mod bounds;
-mod child_writer;
 mod cli;
 mod closed_pipe;
-mod concurrency;
-mod crash;
 mod data_home;
 mod disk_full;
 mod full_stdout;
 mod hostile;
-mod load;
-mod load_run;
 mod mask_votes;
-mod property;
-mod rules;
 mod sigcache;
 mod signatures;
 mod sync;

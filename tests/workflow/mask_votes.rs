@@ -5,10 +5,10 @@
 
 use std::fs;
 
-use regseg::core::category::Category;
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::verify::verify;
-use regseg::core::workflow::{Refusal, Source, Verdict};
+use regseg_core::category::Category;
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::verify::verify;
+use regseg_workflow::{Refusal, Source, Verdict};
 
 use crate::common;
 use crate::signatures::{Team, copy_tree, mask, seen};
@@ -48,8 +48,8 @@ fn votes_copied_from_another_copy_do_not_accept_a_mask_they_never_judged() {
             .vote("s7", 1, Verdict::Accept, "", vec![])
             .expect("accept Y on B");
     }
-    let project_a = regseg::core::project::Project::open(&a).unwrap();
-    let wf = regseg::core::workflow::Workflow::open(&project_a, None).unwrap();
+    let project_a = regseg_core::project::Project::open(&a).unwrap();
+    let wf = regseg_workflow::Workflow::open(&project_a, None).unwrap();
     let before = seen(&wf);
     let x_hash = wf.state().sample("s7").unwrap().revisions[0].mask.clone();
 
@@ -61,7 +61,7 @@ fn votes_copied_from_another_copy_do_not_accept_a_mask_they_never_judged() {
         )
         .unwrap();
     }
-    let wf = regseg::core::workflow::Workflow::open(&project_a, None).unwrap();
+    let wf = regseg_workflow::Workflow::open(&project_a, None).unwrap();
     let flow = wf.state().sample("s7").unwrap();
     assert_eq!(
         wf.state().state_of("s7"),
@@ -169,8 +169,8 @@ fn conflicting_revisions_are_named_by_their_mask_and_adopted_by_it() {
         let _ = fs::copy(m.path(), a.join("masks").join(m.file_name()));
     }
     let root = a.to_str().unwrap();
-    let project = regseg::core::project::Project::open(&a).unwrap();
-    let wf = regseg::core::workflow::Workflow::open(&project, None).unwrap();
+    let project = regseg_core::project::Project::open(&a).unwrap();
+    let wf = regseg_workflow::Workflow::open(&project, None).unwrap();
     let s1 = wf.state().sample("s1").unwrap();
     assert_eq!(s1.revisions[0].author, "eve");
     let conflict = &s1.conflicts[0];
@@ -192,7 +192,7 @@ fn conflicting_revisions_are_named_by_their_mask_and_adopted_by_it() {
         "submit", root, "--user", "ann", "--sample", "s1", "--adopt", prefix,
     ]);
     common::ok(&out);
-    let wf = regseg::core::workflow::Workflow::open(&project, None).unwrap();
+    let wf = regseg_workflow::Workflow::open(&project, None).unwrap();
     let s1 = wf.state().sample("s1").unwrap();
     assert_eq!(s1.revisions[1].mask, conflict.mask);
     assert_eq!(wf.state().state_of("s1"), SampleState::InReview);
@@ -206,5 +206,5 @@ fn conflicting_revisions_are_named_by_their_mask_and_adopted_by_it() {
         "--adopt",
         "deadbeefdead",
     ]);
-    assert_eq!(unknown.status.code(), Some(1));
+    assert_eq!(unknown.status.code(), Some(2));
 }

@@ -1,4 +1,4 @@
-//! The verified-signature cache in the data home (`core/workflow/sigcache.rs`): a warm
+//! The verified-signature cache in the data home (`crates/workflow/src/sigcache.rs`): a warm
 //! open checks no signature it has seen verify, and the cache never makes a line count
 //! that a cold open (an empty data home) would refuse: an edited line after a cached open,
 //! a log changed in place to the same length, a tampered or foreign cache file, a rotated
@@ -7,10 +7,10 @@
 use std::fs;
 use std::path::PathBuf;
 
-use regseg::core::project::Project;
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::sign;
-use regseg::core::workflow::{EventKind, KeyStore, Refusal, Verdict, Workflow};
+use regseg_core::project::Project;
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::sign;
+use regseg_workflow::{EventKind, KeyStore, Refusal, Verdict, Workflow};
 use sha2::{Digest, Sha256};
 
 use crate::signatures::{Team, seen, work};

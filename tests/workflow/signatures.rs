@@ -11,16 +11,16 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 use ed25519_dalek::SigningKey;
-use regseg::core::category::Category;
-use regseg::core::mask::Mask;
-use regseg::core::mask_store::sha256_hex;
-use regseg::core::project::{Project, Role, Settings};
-use regseg::core::sample::{Sample, Split};
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::sign::{self, sign_line};
-use regseg::core::workflow::state::{KeyState, SampleFlow};
-use regseg::core::workflow::verify::verify;
-use regseg::core::workflow::{
+use regseg_core::category::Category;
+use regseg_core::mask::Mask;
+use regseg_core::mask_store::sha256_hex;
+use regseg_core::project::{Project, Role, Settings};
+use regseg_core::sample::{Sample, Split};
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::sign::{self, sign_line};
+use regseg_workflow::state::{KeyState, SampleFlow};
+use regseg_workflow::verify::verify;
+use regseg_workflow::{
     Event, EventKind, KeyStore, Refusal, Source, Verdict, Workflow, WorkflowError,
 };
 
@@ -147,7 +147,7 @@ impl Team {
             prev: lines
                 .last()
                 .map(|l| sha256_hex(l))
-                .unwrap_or_else(|| regseg::core::workflow::event::GENESIS.into()),
+                .unwrap_or_else(|| regseg_workflow::event::GENESIS.into()),
             kind,
         };
         let unsigned = serde_json::to_vec(&e).expect("json");
@@ -652,8 +652,8 @@ fn another_machines_key_is_refused_before_anything_is_written() {
 fn the_sample_project_opens_unsigned_then_signs_new_events() {
     let team = Team::new();
     let root = team.dir.path().join("sample");
-    regseg::core::sample_project::ensure_working_copy(
-        &regseg::core::sample_project::bundled_dir(),
+    regseg_workflow::sample_project::ensure_working_copy(
+        &regseg_workflow::sample_project::bundled_dir(),
         &root,
     )
     .unwrap();
@@ -770,8 +770,7 @@ fn signing_cost_on_a_10000_event_log() {
             .map(|i| SigningKey::from_bytes(&[i as u8 + 1; 32]))
             .collect();
         let mut logs: Vec<Vec<u8>> = vec![Vec::new(); users.len()];
-        let mut prev: Vec<String> =
-            vec![regseg::core::workflow::event::GENESIS.into(); users.len()];
+        let mut prev: Vec<String> = vec![regseg_workflow::event::GENESIS.into(); users.len()];
         let mut seqs = vec![0u64; users.len()];
         let mut signing = 0.0;
         for clock in 1..=EVENTS as u64 {

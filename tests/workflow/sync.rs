@@ -8,13 +8,13 @@ use std::collections::BTreeSet;
 use std::fs;
 use std::path::Path;
 
-use regseg::core::category::Category;
-use regseg::core::mask::Mask;
-use regseg::core::project::{Project, Role};
-use regseg::core::sample::{Sample, Split};
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::verify::verify;
-use regseg::core::workflow::{Event, EventKind, Source, Verdict, Workflow};
+use regseg_core::category::Category;
+use regseg_core::mask::Mask;
+use regseg_core::project::{Project, Role};
+use regseg_core::sample::{Sample, Split};
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::verify::verify;
+use regseg_workflow::{Event, EventKind, Source, Verdict, Workflow};
 
 use crate::common;
 
@@ -413,7 +413,7 @@ fn a_resubmit_racing_an_acceptance_is_kept_as_a_conflict() {
     let s1 = wf.state().sample("s1").expect("s1");
     assert_eq!(
         s1.revisions[0].decision,
-        Some(regseg::core::workflow::Decision::Accepted)
+        Some(regseg_workflow::Decision::Accepted)
     );
     // ann's revision 2 must still be visible and adoptable.
     assert!(

@@ -7,9 +7,9 @@
 use std::fs;
 
 use ed25519_dalek::VerifyingKey;
-use regseg::core::workflow::sign;
-use regseg::core::workflow::verify::verify;
-use regseg::core::workflow::{EventKind, Refusal, Verdict};
+use regseg_workflow::sign;
+use regseg_workflow::verify::verify;
+use regseg_workflow::{EventKind, Refusal, Verdict};
 
 use crate::acknowledged::{Sig, hand_made};
 use crate::signatures::{Team, work};

@@ -1,0 +1,181 @@
+//! The fine stage: the superpixel cut's outline is re-cut at pixel level in a narrow band
+//! around it, with the same terms per pixel, so the edge follows the image (a kerb, a lane
+//! line) rather than the superpixels' outline, and a cut across a flat road is straight.
+//! Pixels outside the band keep the coarse answer and hold the band's edges in place; a
+//! clicked superpixel, the rows above the horizon and the outside of the box are fixed.
+
+use super::context::{ground_distance, lab_d2};
+use super::maxflow::MaxFlow;
+use super::terms::Terms;
+use crate::mask::Mask;
+
+const NONE: u32 = u32::MAX;
+
+/// The mask for a superpixel labelling `region`, refined along its outline.
+pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
+    let ctx = t.ctx;
+    let (w, h) = (ctx.width as usize, ctx.height as usize);
+    let labels = ctx.sp.labels();
+    let horizon = ctx.horizon as usize;
+    let mut out: Vec<u8> = labels
+        .iter()
+        .map(|&l| u8::from(region[l as usize]))
+        .collect();
+    let fixed = |p: usize| -> bool {
+        let (x, y) = (p % w, p / w);
+        y < horizon
+            || t.hard[labels[p] as usize].is_some()
+            || t.bbox.is_some_and(|r| {
+                (x as u32) < r.x0 || (x as u32) >= r.x1 || (y as u32) < r.y0 || (y as u32) >= r.y1
+            })
+    };
+    // Pixels on the coarse outline: a 4-neighbour with the other answer.
+    let mut frontier: Vec<usize> = Vec::new();
+    for y in horizon.saturating_sub(1)..h {
+        for x in 0..w {
+            let p = y * w + x;
+            let v = out[p];
+            if (x + 1 < w && out[p + 1] != v) || (y + 1 < h && out[p + w] != v) {
+                frontier.push(p);
+            }
+        }
+    }
+    let band = t.w.band as usize;
+    if !frontier.is_empty() && band > 0 {
+        // The band: within `band` steps (8-connected) of the outline, inside a box.
+        let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+        for &p in &frontier {
+            x0 = x0.min(p % w);
+            x1 = x1.max(p % w);
+            y0 = y0.min(p / w);
+            y1 = y1.max(p / w);
+        }
+        let (x0, y0) = (x0.saturating_sub(band + 1), y0.saturating_sub(band + 1));
+        let (x1, y1) = ((x1 + band + 2).min(w), (y1 + band + 2).min(h));
+        let bw = x1 - x0;
+        let local = |p: usize| (p / w - y0) * bw + (p % w - x0);
+        let mut dist = vec![u8::MAX; bw * (y1 - y0)];
+        let mut queue = std::collections::VecDeque::new();
+        for &p in &frontier {
+            dist[local(p)] = 0;
+            queue.push_back(p);
+        }
+        let mut members: Vec<usize> = Vec::new();
+        while let Some(p) = queue.pop_front() {
+            let d = dist[local(p)];
+            if !fixed(p) {
+                members.push(p);
+            }
+            if d as usize >= band {
+                continue;
+            }
+            let (x, y) = (p % w, p / w);
+            for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                    if nx < x0 as i64 || ny < y0 as i64 || nx >= x1 as i64 || ny >= y1 as i64 {
+                        continue;
+                    }
+                    let q = ny as usize * w + nx as usize;
+                    let lq = local(q);
+                    if dist[lq] == u8::MAX {
+                        dist[lq] = d + 1;
+                        queue.push_back(q);
+                    }
+                }
+            }
+        }
+        let mut index = vec![NONE; dist.len()];
+        for (k, &p) in members.iter().enumerate() {
+            index[local(p)] = k as u32;
+        }
+        let mut g = MaxFlow::new(members.len(), members.len() * 2);
+        let mut buf = Vec::new();
+        for (k, &p) in members.iter().enumerate() {
+            let u = pixel(t, p, &mut buf) as f64;
+            g.add_terminal(k, u.max(0.0), (-u).max(0.0));
+            let (x, y) = (p % w, p / w);
+            let around = [
+                (x > 0).then(|| p - 1),
+                (x + 1 < w).then(|| p + 1),
+                (y > 0).then(|| p - w),
+                (y + 1 < h).then(|| p + w),
+            ];
+            for q in around.into_iter().flatten() {
+                let c = t.pair(lab_d2(&ctx.lab[p], &ctx.lab[q])) as f64;
+                let inside = (q % w) >= x0 && (q % w) < x1 && (q / w) >= y0 && (q / w) < y1;
+                let j = if inside { index[local(q)] } else { NONE };
+                if j == NONE {
+                    // A neighbour outside the band holds its answer (fixed pixels hard
+                    // enough through the pair term already, since they never move).
+                    if out[q] != 0 {
+                        g.add_terminal(k, c, 0.0);
+                    } else {
+                        g.add_terminal(k, 0.0, c);
+                    }
+                } else if (j as usize) > k {
+                    g.add_edge(k, j as usize, c, c);
+                }
+            }
+        }
+        g.solve();
+        for (k, &p) in members.iter().enumerate() {
+            out[p] = u8::from(g.is_source_side(k));
+        }
+    }
+    // The guarantees, whatever the cut said: nothing above the horizon or outside the box.
+    for v in out.iter_mut().take(horizon.min(h) * w) {
+        *v = 0;
+    }
+    if let Some(r) = t.bbox {
+        for y in 0..h {
+            for x in 0..w {
+                if (x as u32) < r.x0
+                    || (x as u32) >= r.x1
+                    || (y as u32) < r.y0
+                    || (y as u32) >= r.y1
+                {
+                    out[y * w + x] = 0;
+                }
+            }
+        }
+    }
+    let mut m = Mask::from_vec(ctx.width, ctx.height, out)
+        .unwrap_or_else(|| Mask::new(ctx.width, ctx.height));
+    m.mark_dirty(m.full_rect());
+    m
+}
+
+/// One pixel's log-odds: the node terms with this pixel's own colour, start and prior
+/// value, and its distance from each click (the straight line, stretched as the path to
+/// its superpixel is).
+fn pixel(t: &Terms<'_>, p: usize, buf: &mut Vec<f32>) -> f32 {
+    let ctx = t.ctx;
+    let w = ctx.width as usize;
+    let (x, y) = ((p % w) as f32 + 0.5, (p / w) as f32 + 0.5);
+    let i = ctx.sp.labels()[p];
+    buf.clear();
+    buf.extend(t.seeds.iter().map(|seed| {
+        ground_distance(ctx.width, ctx.height, (x, y), (seed.click.x, seed.click.y))
+            * seed.stretch[i as usize]
+    }));
+    let s = if t.start.width() == ctx.width && t.start.height() == ctx.height {
+        f32::from(t.start.as_bytes()[p] != 0)
+    } else {
+        0.0
+    };
+    let prior = t.prior.as_ref().map_or(f32::NAN, |pr| {
+        if pr.map.size > 0 && pr.map.values.len() == pr.map.size * pr.map.size {
+            pr.map.at_image(
+                p as u32 % ctx.width,
+                p as u32 / ctx.width,
+                ctx.width,
+                ctx.height,
+            )
+        } else {
+            f32::NAN
+        }
+    });
+    let (u, pull) = t.click_and_start(buf, s);
+    u + t.colour(ctx.lab[p], pull) + t.prior_term(prior) + t.box_term(x, y)
+}

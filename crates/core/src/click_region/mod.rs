@@ -1,0 +1,83 @@
+//! Click to region: interactive segmentation of a navigable region from the annotator's
+//! clicks ("this is region" / "this is not"), an optional box, the mask they started
+//! from and, where one exists, the model's probability map.
+//!
+//! A navigable region is part of a uniform road surface, bounded in places by kerbs, lane
+//! lines and cars and elsewhere by a cut across the tarmac that no image edge marks, so the
+//! clicks' geodesic distance weighs at least as much as colour (`terms`). Two stages: a
+//! min-cut over the SLIC superpixel graph (`superpixel_cut`, GrabCut's rounds), then a
+//! pixel-level cut in a band along its outline (`band`). Pure: no egui, no tch.
+//! How it works, the weights and the figures: docs/click_region.md.
+
+mod band;
+mod context;
+mod geodesic;
+mod gmm;
+pub mod maxflow;
+mod superpixel_cut;
+mod terms;
+
+pub use context::ClickContext;
+pub use terms::Weights;
+
+use crate::mask::{Mask, PixelRect};
+use crate::proposal_cache::ProbabilityMap;
+
+/// One click, in image pixel coordinates: region (`positive`) or not.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Click {
+    pub x: f32,
+    pub y: f32,
+    pub positive: bool,
+}
+
+/// What the annotator said about one image so far.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Prompt {
+    pub clicks: Vec<Click>,
+    /// A dragged box (image pixels): everything outside is "not region", inside decided by the cut.
+    pub bbox: Option<PixelRect>,
+}
+
+/// The model's probability map as a prior, only where a proposal exists.
+#[derive(Clone, Copy, Debug)]
+pub struct Prior<'a> {
+    pub map: &'a ProbabilityMap,
+    pub weight: f32,
+}
+
+/// The prior's weight per unit of the map's log-odds, against a click's 3 at distance 0
+/// and the start mask's 1 (see `Weights`).
+pub const DEFAULT_PRIOR_WEIGHT: f32 = 0.5;
+
+/// The region for these clicks. `start`: the mask before the first click of this click
+/// session (empty, the model's proposal, or what was painted): where no click says
+/// otherwise the result stays close to it (a `start` of another size counts as empty).
+/// Nothing above the horizon (`core::horizon::horizon_row`); a positive click's superpixel
+/// is always in the region and a negative one's never (below the horizon and inside the
+/// box; on one superpixel the later click wins). Returns a mask of the image's size with
+/// its dirty rectangle marked (all of it).
+pub fn segment(
+    ctx: &ClickContext,
+    prompt: &Prompt,
+    start: &Mask,
+    prior: Option<Prior<'_>>,
+) -> Mask {
+    segment_with(ctx, prompt, start, prior, &Weights::default())
+}
+
+/// [`segment`] with other weights (for studies of the weights).
+pub fn segment_with(
+    ctx: &ClickContext,
+    prompt: &Prompt,
+    start: &Mask,
+    prior: Option<Prior<'_>>,
+    weights: &Weights,
+) -> Mask {
+    let mut t = terms::Terms::new(ctx, prompt, start, prior, *weights);
+    let region = superpixel_cut::solve(&mut t);
+    band::refine(&t, &region)
+}
+
+#[cfg(test)]
+mod tests;

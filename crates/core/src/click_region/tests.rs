@@ -1,0 +1,244 @@
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use super::*;
+use crate::horizon::horizon_row;
+use crate::rng::Rng;
+use crate::superpixels::{self, SlicParams};
+
+/// A road scene: sky above the horizon, grey tarmac with grain below, a white lane line
+/// down the image at `line_x` (None: no line), a green verge on the left.
+fn road(w: u32, h: u32, line_x: Option<u32>, seed: u64) -> Vec<u8> {
+    let mut rng = Rng::new(seed);
+    let horizon = horizon_row(h);
+    let mut rgb = Vec::with_capacity((w * h * 3) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let grain = (rng.below(13) as i32 - 6) as u8;
+            let px = if y < horizon {
+                [150, 180, 230]
+            } else if x < w / 10 {
+                [60, 140, 50]
+            } else if line_x.is_some_and(|l| x >= l && x < l + 5) {
+                [240, 240, 235]
+            } else {
+                [110, 110, 112]
+            };
+            rgb.extend(px.map(|v: u8| v.wrapping_add(grain)));
+        }
+    }
+    rgb
+}
+
+fn context(rgb: &[u8], w: u32, h: u32) -> ClickContext {
+    let sp = superpixels::compute(rgb, w, h, SlicParams::default(), &AtomicBool::new(false))
+        .expect("the test image has its size");
+    ClickContext::new(rgb, Arc::new(sp))
+}
+
+fn click(x: f32, y: f32, positive: bool) -> Click {
+    Click { x, y, positive }
+}
+
+fn prompt(clicks: &[Click]) -> Prompt {
+    Prompt {
+        clicks: clicks.to_vec(),
+        bbox: None,
+    }
+}
+
+/// The guarantees for one answer: nothing above the horizon, each positive click's
+/// superpixel wholly in (below the horizon), each negative one's wholly out; a later click
+/// on the same superpixel wins.
+fn assert_guarantees(ctx: &ClickContext, p: &Prompt, m: &Mask) {
+    let sp = ctx.superpixels();
+    let horizon = horizon_row(ctx.height());
+    for y in 0..horizon {
+        assert!(
+            m.row(y).iter().all(|&v| v == 0),
+            "row {y} above the horizon is painted"
+        );
+    }
+    let mut last: std::collections::HashMap<u32, bool> = std::collections::HashMap::new();
+    for c in p.clicks.iter().filter(|c| c.x >= 0.0 && c.y >= 0.0) {
+        if let Some(l) = sp.label_at(c.x as u32, c.y as u32) {
+            last.insert(l, c.positive);
+        }
+    }
+    for (&l, &positive) in &last {
+        let b = sp.bounds(l);
+        if b[3] <= horizon {
+            continue;
+        }
+        for y in b[1].max(horizon)..b[3] {
+            for x in b[0]..b[2] {
+                if sp.label_at(x, y) == Some(l) {
+                    assert_eq!(
+                        m.get(x, y),
+                        positive,
+                        "superpixel {l} at ({x}, {y}), clicked {positive}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+fn iou(a: &Mask, b: &Mask) -> f64 {
+    crate::scripted_annotator::iou(a, b)
+}
+
+/// On a flat road, one click of each kind one above the other: the region holds the
+/// positive click's side and ends between them, where the two are equally far on the
+/// ground (row 186: the rows 170 and 250 lie 26 and 106 rows below the horizon at 144,
+/// and the ground's depth goes as one over that), in a cut straight across the road (the
+/// boundary row barely changes from column to column).
+#[test]
+fn a_negative_click_cuts_a_flat_road_straight_across_between_the_clicks() {
+    let (w, h) = (480, 270);
+    let rgb = road(w, h, None, 1);
+    let ctx = context(&rgb, w, h);
+    let p = prompt(&[click(240.0, 250.0, true), click(240.0, 170.0, false)]);
+    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    assert_guarantees(&ctx, &p, &m);
+    // The top of the region in each tarmac column away from the verge and the sides.
+    let mut tops = Vec::new();
+    for x in (80..400).step_by(10) {
+        let top = (0..h).find(|&y| m.get(x, y)).unwrap_or(h);
+        tops.push(top);
+    }
+    let lo = *tops.iter().min().unwrap();
+    let hi = *tops.iter().max().unwrap();
+    assert!(
+        lo >= 178 && hi <= 194,
+        "the cut lies between the clicks: rows {lo}..{hi}"
+    );
+    assert!(
+        hi - lo <= 8,
+        "the cut is straight across: rows {lo}..{hi} ({tops:?})"
+    );
+}
+
+/// A lane line bounds the region: a positive click left of it takes tarmac up to the
+/// line, not beyond it, and not the green verge.
+#[test]
+fn a_lane_line_and_a_colour_edge_bound_the_region() {
+    let (w, h) = (480, 270);
+    let rgb = road(w, h, Some(300), 2);
+    let ctx = context(&rgb, w, h);
+    let p = prompt(&[click(200.0, 220.0, true)]);
+    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    assert_guarantees(&ctx, &p, &m);
+    let right_of_line = (150..h)
+        .map(|y| (310..w).filter(|&x| m.get(x, y)).count())
+        .sum::<usize>();
+    let verge = (150..h)
+        .map(|y| (0..w / 10 - 2).filter(|&x| m.get(x, y)).count())
+        .sum::<usize>();
+    let taken = (200..260).filter(|&x| m.get(x, 220)).count();
+    assert_eq!(taken, 60, "the tarmac around the click is region");
+    assert!(
+        right_of_line < 200,
+        "{right_of_line} pixels beyond the lane line"
+    );
+    assert!(verge < 100, "{verge} pixels of the verge");
+}
+
+/// With no click, the start mask comes back; a click far from it changes only its own
+/// neighbourhood.
+#[test]
+fn the_start_mask_holds_where_no_click_is_near() {
+    let (w, h) = (480, 270);
+    let rgb = road(w, h, Some(300), 3);
+    let ctx = context(&rgb, w, h);
+    let mut start = Mask::new(w, h);
+    for y in 180..260 {
+        start.fill_span(y, 120, 280, true);
+    }
+    let none = segment(&ctx, &Prompt::default(), &start, None);
+    assert!(iou(&none, &start) > 0.95, "{}", iou(&none, &start));
+    let p = prompt(&[click(200.0, 200.0, false)]);
+    let m = segment(&ctx, &p, &start, None);
+    assert_guarantees(&ctx, &p, &m);
+    assert!(!m.get(200, 200));
+    assert!(m.count_foreground() < start.count_foreground());
+}
+
+/// The box: nothing outside it, a region inside it even without a click.
+#[test]
+fn a_box_bounds_the_region() {
+    let (w, h) = (480, 270);
+    let rgb = road(w, h, None, 4);
+    let ctx = context(&rgb, w, h);
+    let bbox = PixelRect {
+        x0: 100,
+        y0: 160,
+        x1: 300,
+        y1: 260,
+    };
+    let p = Prompt {
+        clicks: vec![],
+        bbox: Some(bbox),
+    };
+    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    for y in 0..h {
+        for x in 0..w {
+            if m.get(x, y) {
+                assert!(
+                    (100..300).contains(&x) && (160..260).contains(&y),
+                    "({x}, {y}) outside the box"
+                );
+            }
+        }
+    }
+    assert!(m.count_foreground() > 10_000, "{:?}", m);
+}
+
+/// Random clicks (some above the horizon, some on one superpixel twice, some outside the
+/// image) on random scenes, with and without a start and a prior: the guarantees hold,
+/// nothing panics, and the mask has the image's size.
+#[test]
+fn random_clicks_keep_the_guarantees() {
+    let (w, h) = (256, 144);
+    let mut rng = Rng::new(7);
+    for round in 0..12u64 {
+        let rgb = road(
+            w,
+            h,
+            (round % 2 == 0).then_some(60 + 13 * round as u32),
+            round,
+        );
+        let ctx = context(&rgb, w, h);
+        let mut start = Mask::new(w, h);
+        if round % 3 == 1 {
+            for y in 100..140 {
+                start.fill_span(y, 50, 200, true);
+            }
+        }
+        let map = ProbabilityMap {
+            size: 32,
+            values: (0..32 * 32).map(|_| rng.f64() as f32).collect(),
+        };
+        let prior = (round % 4 == 3).then_some(Prior {
+            map: &map,
+            weight: DEFAULT_PRIOR_WEIGHT,
+        });
+        let clicks: Vec<Click> = (0..1 + rng.below(8))
+            .map(|_| {
+                click(
+                    rng.range(-5.0, w as f64 + 5.0) as f32,
+                    rng.range(0.0, h as f64 + 5.0) as f32,
+                    rng.chance(0.6),
+                )
+            })
+            .collect();
+        let p = prompt(&clicks);
+        let m = segment(&ctx, &p, &start, prior);
+        assert_eq!((m.width(), m.height()), (w, h));
+        assert!(m.dirty().is_some());
+        assert_guarantees(&ctx, &p, &m);
+        // A start of the wrong size counts as empty, never a panic.
+        let odd = segment(&ctx, &p, &Mask::new(3, 3), None);
+        assert_guarantees(&ctx, &p, &odd);
+    }
+}
