@@ -362,7 +362,7 @@ mod tests {
         assert_eq!(listed.len(), Command::ALL.len());
     }
 
-    /// Every key the app reacts to comes from this table: no other file of `src/app`
+    /// Every key the app reacts to comes from this table: no other file of the app crate
     /// names a key or asks egui about keys or modifiers itself, so the dispatcher
     /// (`consume`, `held`) is the only way in, and the overlay lists what it matches.
     #[test]

@@ -47,6 +47,16 @@ pub fn describe() -> String {
     )
 }
 
+/// Sets libtorch's and rayon's thread counts.
+pub fn set_threads(threads: Option<usize>) {
+    if let Some(n) = threads.filter(|&n| n > 0) {
+        tch::set_num_threads(n as i32);
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -55,15 +65,5 @@ mod tests {
         let sum = (&t * 2.0).sum(tch::Kind::Float).double_value(&[]);
         assert_eq!(sum, 12.0);
         assert!(super::describe().starts_with("libtorch"));
-    }
-}
-
-/// Sets libtorch's and rayon's thread counts.
-pub fn set_threads(threads: Option<usize>) {
-    if let Some(n) = threads.filter(|&n| n > 0) {
-        tch::set_num_threads(n as i32);
-        let _ = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global();
     }
 }

@@ -97,12 +97,11 @@ pub(super) fn preverify(
     let mut jobs: Vec<(&LineAt, [u8; 32])> = Vec::new();
     for e in events {
         let line = lines.get(&e.user, e.seq);
-        if let Some(line) = line.filter(|l| matches!(l.sig.sig, SigField::Signed(_))) {
-            if let Some(k) = e.signing_key(keys.contains_key(&e.user), keys.get(&e.user).copied())
-                && !cache.contains(&line.hash, &k)
-            {
-                jobs.push((line, k));
-            }
+        if let Some(line) = line.filter(|l| matches!(l.sig.sig, SigField::Signed(_)))
+            && let Some(k) = e.signing_key(keys.contains_key(&e.user), keys.get(&e.user).copied())
+            && !cache.contains(&line.hash, &k)
+        {
+            jobs.push((line, k));
         }
         if let EventKind::Key { member, public } = &e.kind {
             match public.as_deref().map(sign::parse_key) {

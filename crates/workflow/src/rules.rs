@@ -206,7 +206,7 @@ impl By<'_> {
         let flow = self.state.sample(sample);
         let no_such = || WorkflowError::NoSuchRevision {
             sample: sample.to_string(),
-            revision: revision,
+            revision,
         };
         let rev = flow
             .and_then(|f| f.revisions.iter().find(|r| r.number == revision))
@@ -241,7 +241,7 @@ impl By<'_> {
             return Err(WorkflowError::OwnRevision {
                 user: self.user.into(),
                 sample: sample.to_string(),
-                revision: revision,
+                revision,
             });
         }
         if rev
@@ -253,7 +253,7 @@ impl By<'_> {
             return Err(WorkflowError::AlreadyVoted {
                 user: self.user.into(),
                 sample: sample.to_string(),
-                revision: revision,
+                revision,
             });
         }
         if verdict == Verdict::SendBack && comment.trim().is_empty() {
