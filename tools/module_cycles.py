@@ -90,17 +90,10 @@ KNOWN = {
     ('app:annotate::click_tool', 'app:annotate::session'),
 }
 
-def test_spans(masked):
-    """(start, end) of `#[cfg(test)] mod name { ... }` blocks"""
-    out = []
-    for m in re.finditer(r'#\[cfg\(test\)\]\s*(?:pub(?:\([^)]*\))?\s+)?mod\s+\w+\s*\{', masked):
-        d = 0
-        for j in range(m.end() - 1, len(masked)):
-            if masked[j] == '{': d += 1
-            elif masked[j] == '}':
-                d -= 1
-                if d == 0: out.append((m.start(), j)); break
-    return out
+def test_spans(masked, inl):
+    """(start, end) of the inline modules `inl` under `#[cfg(test)]`"""
+    before = re.compile(r'#\[cfg\(test\)\]\s*(?:pub(?:\([^)]*\))?\s+)?$')
+    return [(a, b) for a, b, _ in inl if before.search(masked[max(0, a - 80):a])]
 
 def file_mod(rel):
     parts = rel[:-3].split('/')
@@ -124,7 +117,7 @@ def crate_edges(src):
         text = open(p).read()
         masked = strip_mask(text)
         inl = inline_mods(masked)
-        tests = test_spans(masked)
+        tests = test_spans(masked, inl)
         def resolve(segs, pos):
             if any(a <= pos < b for a, b in tests): return
             cur = mod_at(pos, list(mod), inl)
