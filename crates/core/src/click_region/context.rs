@@ -5,8 +5,8 @@
 use std::sync::Arc;
 
 use crate::horizon::horizon_row;
-use crate::talk2car_camera;
 use crate::superpixels::{Superpixels, to_lab};
+use crate::talk2car_camera;
 
 /// One edge of the superpixel graph.
 #[derive(Clone, Copy, Debug)]
