@@ -103,7 +103,7 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
         let mut g = MaxFlow::new(members.len(), members.len() * 2);
         let mut buf = Vec::new();
         for (k, &p) in members.iter().enumerate() {
-            match click_at(t, p) {
+            match t.click_at(p) {
                 Some(true) => g.add_terminal(k, HARD, 0.0),
                 Some(false) => g.add_terminal(k, 0.0, HARD),
                 None => {
@@ -162,30 +162,6 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
         .unwrap_or_else(|| Mask::new(ctx.width, ctx.height));
     m.mark_dirty(m.full_rect());
     m
-}
-
-/// Within this many pixels of a click on a superpixel clicked both ways, the click's answer.
-const CLICK_RADIUS: f32 = 2.5;
-
-/// The answer a click on a split superpixel fixes at pixel `p` (the nearest such click).
-pub(super) fn click_at(t: &Terms<'_>, p: usize) -> Option<bool> {
-    let ctx = t.ctx;
-    if !t.split[ctx.sp.labels()[p] as usize] {
-        return None;
-    }
-    let w = ctx.width as usize;
-    let (x, y) = ((p % w) as f32 + 0.5, (p / w) as f32 + 0.5);
-    t.seeds
-        .iter()
-        .map(|s| {
-            (
-                (s.click.x - x).powi(2) + (s.click.y - y).powi(2),
-                s.click.positive,
-            )
-        })
-        .filter(|(d2, _)| *d2 <= CLICK_RADIUS * CLICK_RADIUS)
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, kind)| kind)
 }
 
 /// One pixel's log-odds: the node terms with this pixel's own colour, start and prior

@@ -22,9 +22,7 @@ pub(super) fn inset_from_edges(t: &Terms<'_>, out: &mut [u8]) {
     let labels = ctx.sp.labels();
     let step2 = t.w.edge_step * t.w.edge_step;
     let principal = super::context::principal_row(ctx.height);
-    let held = |p: usize| {
-        t.hard[labels[p] as usize] == Some(true) || super::band::click_at(t, p) == Some(true)
-    };
+    let held = |p: usize| t.hard[labels[p] as usize] == Some(true) || t.click_at(p) == Some(true);
     for y in (ctx.horizon as usize).min(h)..h {
         // Lateral metres to pixels at this row: a metre at depth z spans f / z pixels,
         // and z = f * mount / (y - principal row).

@@ -92,6 +92,9 @@ impl Default for Weights {
     }
 }
 
+/// Within this many pixels of a click on a superpixel clicked both ways, the click's answer.
+const CLICK_RADIUS: f32 = 2.5;
+
 /// Clamp for the log-likelihood ratios and log-odds.
 const LLR_CLAMP: f32 = 8.0;
 const RATIO_CLAMP: f32 = 3.0;
@@ -279,6 +282,28 @@ impl<'a> Terms<'a> {
         } else {
             self.w.colour_for * llr * pull
         }
+    }
+
+    /// The answer a click on a split superpixel fixes at pixel `p` (the nearest such
+    /// click within `CLICK_RADIUS`).
+    pub fn click_at(&self, p: usize) -> Option<bool> {
+        let ctx = self.ctx;
+        if !self.split[ctx.sp.labels()[p] as usize] {
+            return None;
+        }
+        let w = ctx.width as usize;
+        let (x, y) = ((p % w) as f32 + 0.5, (p / w) as f32 + 0.5);
+        self.seeds
+            .iter()
+            .map(|s| {
+                (
+                    (s.click.x - x).powi(2) + (s.click.y - y).powi(2),
+                    s.click.positive,
+                )
+            })
+            .filter(|(d2, _)| *d2 <= CLICK_RADIUS * CLICK_RADIUS)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, kind)| kind)
     }
 
     /// The prior's log-odds for probability `p`.
