@@ -51,20 +51,17 @@ pub(super) fn inset_from_edges(t: &Terms<'_>, out: &mut [u8]) {
             let cut_left = a > 0 && on_edge(a);
             let cut_right = b < w && on_edge(b);
             if cut_left {
-                for p in row + a..row + (a + dx).min(b) {
-                    if held(p) {
-                        break;
-                    }
-                    out[p] = 0;
-                }
+                let end = row + (a + dx).min(b);
+                let stop = (row + a..end).find(|&p| held(p)).unwrap_or(end);
+                out[row + a..stop].fill(0);
             }
             if cut_right {
-                for p in (row + b.saturating_sub(dx).max(a)..row + b).rev() {
-                    if held(p) {
-                        break;
-                    }
-                    out[p] = 0;
-                }
+                let start = row + b.saturating_sub(dx).max(a);
+                let stop = (start..row + b)
+                    .rev()
+                    .find(|&p| held(p))
+                    .map_or(start, |p| p + 1);
+                out[stop..row + b].fill(0);
             }
         }
     }
