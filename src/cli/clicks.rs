@@ -160,7 +160,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                         std::fs::create_dir_all(dir)
                             .with_context(|| format!("creating {}", dir.display()))?;
                         let p = dir.join(format!("{}_{}.png", s.token, ious.len() - 1));
-                        crate::core::mask_png::write_png_file(&p, &mask)
+                        regseg_core::mask_png::write_png_file(&p, &mask)
                             .with_context(|| format!("writing {}", p.display()))?;
                     }
                 }
