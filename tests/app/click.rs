@@ -326,10 +326,11 @@ fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
         }),
     );
     assert_eq!(mask(&harness).as_bytes(), want.as_bytes());
-    // And the map does change the region here (it pulls in the right pavement): the
-    // equality above is the prior at work, not a cut that ignores it.
+    // And the map does change the region here (it says "not region" over the road
+    // away from the pavement): the equality above is the prior at work, not a cut that
+    // ignores it.
     let without = click_region::segment(&ctx, &prompt, &Mask::new(W, H), None);
-    assert!(want.count_foreground() > without.count_foreground());
+    assert_ne!(want.as_bytes(), without.as_bytes());
 }
 
 /// What the core lasso fills for `points`.
