@@ -26,6 +26,10 @@ enum Command {
     Vote(cli::vote::Args),
     /// Reopen an accepted sample (maintainers).
     Reopen(cli::reopen::Args),
+    /// Mark gold samples and make review traps (maintainers).
+    Gold(cli::gold::Args),
+    /// Give samples to annotators or reviewers, by filter or round-robin (maintainers).
+    Assign(cli::assign::Args),
     /// List the roster, or change it (maintainers).
     Roster(cli::roster::Args),
     /// Show, register, rotate or revoke signing keys.
@@ -120,6 +124,8 @@ fn main() -> std::process::ExitCode {
         Some(Command::Submit(a)) => cli::submit::run(a),
         Some(Command::Vote(a)) => cli::vote::run(a),
         Some(Command::Reopen(a)) => cli::reopen::run(a),
+        Some(Command::Gold(a)) => cli::gold::run(a),
+        Some(Command::Assign(a)) => cli::assign::run(a),
         Some(Command::Roster(a)) => cli::roster::run(a),
         Some(Command::Key(a)) => cli::key::run(a),
         Some(Command::Verify(a)) => cli::verify::run(a),

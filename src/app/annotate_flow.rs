@@ -345,6 +345,10 @@ impl AnnotateFlow {
             },
             &self.filter,
         );
+        if let Some(wf) = wf {
+            let queue = std::mem::take(&mut self.queue);
+            self.queue = crate::core::team_queue::annotate(ws.project.samples(), wf, user, queue);
+        }
         self.queue_for = Some(key);
     }
 

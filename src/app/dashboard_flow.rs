@@ -47,6 +47,29 @@ pub(super) fn panel(
                 }
                 Err(e) => (false, format!("not reopened: {e}")),
             },
+            (D::Gold { token, on }, Ok(wf)) => {
+                let r = if on {
+                    wf.mark_gold(&token)
+                } else {
+                    wf.unmark_gold(&token)
+                };
+                match r {
+                    Ok(_) if on => (true, format!("{token} is a gold sample")),
+                    Ok(_) => (true, format!("{token} is no longer a gold sample")),
+                    Err(e) => (false, format!("gold not changed: {e}")),
+                }
+            }
+            (D::Trap { token, kinds }, Ok(wf)) => {
+                let made = kinds
+                    .iter()
+                    .map(|k| crate::core::degrade::Degrade::parse(k))
+                    .collect::<Result<Vec<_>, _>>()
+                    .and_then(|ks| wf.make_trap(&token, None, &ks).map_err(|e| e.to_string()));
+                match made {
+                    Ok(_) => (true, format!("trap made from {token}")),
+                    Err(e) => (false, format!("no trap made: {e}")),
+                }
+            }
             (D::UseModel { path }, Ok(wf)) => match use_model(ws.project.root(), wf, &path) {
                 Ok(rel) => (true, format!("pre-annotation now uses {rel}")),
                 Err(e) => (false, format!("pre-annotation model not changed: {e}")),

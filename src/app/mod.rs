@@ -27,13 +27,14 @@ pub mod review;
 mod review_flow;
 pub mod start_view;
 pub mod task;
+mod user_menu;
 
 use egui::Color32;
 
 use std::time::Duration;
 
 use crate::core::mask::Mask;
-use crate::core::project::Project;
+use crate::core::project::{Project, Role};
 use crate::core::workflow::{Workflow, WorkflowError};
 
 use annotate::coords::ImageTransform;
@@ -46,6 +47,7 @@ use image_loader::{ImageLoader, Loaded};
 use prefs::Prefs;
 use review_flow::ReviewFlow;
 use start_view::{StartAction, StartView};
+use user_menu::user_menu;
 
 /// The app's views, one at a time (tabs in the top bar).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -210,6 +212,11 @@ impl RegsegApp {
         let writable = workflow.as_ref().is_ok_and(|wf| wf.read_only().is_none());
         let untrusted = workflow.as_ref().ok().and_then(Workflow::untrusted_hint);
         let drafts = Drafts::new(ctx, &project, &user, writable);
+        // A reviewer who does not annotate lands where their work is.
+        let reviews_only = workflow.as_ref().is_ok_and(|wf| {
+            let st = wf.state();
+            st.has_role(&user, Role::Reviewer) && !st.has_role(&user, Role::Annotator)
+        });
         let mut annotate = AnnotateFlow::default();
         // After a crash or kill, open on the sample whose draft was saved last.
         if let Some(i) = drafts.newest().and_then(|t| project.sample_index(&t)) {
@@ -228,7 +235,11 @@ impl RegsegApp {
                     lasts: Lasts::Window,
                 }),
             },
-            view: View::Annotate,
+            view: if reviews_only {
+                View::Review
+            } else {
+                View::Annotate
+            },
             annotate,
             drafts,
             review: ReviewFlow::default(),
@@ -542,7 +553,7 @@ impl RegsegApp {
                 counted::counted(ws.project.samples().len(), "sample")
             ))
             .on_hover_text(format!("project folder {}", ws.project.root().display()));
-            ui.label(format!("user {}", ws.user));
+            let switch_to = user_menu(ui, ws);
             match &ws.workflow {
                 Ok(wf) => {
                     if let Some(why) = wf.read_only() {
@@ -575,6 +586,10 @@ impl RegsegApp {
                     self.show_start_screen();
                 }
             });
+            if let Some(user) = switch_to {
+                let ctx = ui.ctx().clone();
+                self.become_user(&ctx, user);
+            }
         });
     }
 

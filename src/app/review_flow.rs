@@ -58,9 +58,12 @@ impl ReviewFlow {
             return;
         }
         self.items = match self.scope {
-            ReviewScope::AwaitingMe => {
-                review_queue::awaiting_vote(ws.project.samples(), wf.state(), &ws.user)
-            }
+            ReviewScope::AwaitingMe => crate::core::team_queue::review(
+                ws.project.samples(),
+                wf,
+                &ws.user,
+                review_queue::awaiting_vote(ws.project.samples(), wf.state(), &ws.user),
+            ),
             ReviewScope::AllInReview => {
                 review_queue::in_review(ws.project.samples(), wf.state(), None)
             }

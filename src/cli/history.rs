@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 
-use crate::core::project::Project;
+use crate::core::project::{Project, Role};
 use crate::core::workflow::{EventKind, Revision, Verdict, Workflow};
 
 #[derive(clap::Args, Debug)]
@@ -13,6 +13,10 @@ pub struct Args {
     pub project: PathBuf,
     /// The sample's token.
     pub sample: String,
+    /// Who looks: a maintainer sees every event (gold marks, traps, attempts and trap
+    /// votes included); anyone else, or nobody named, sees none of those.
+    #[arg(long)]
+    pub user: Option<String>,
     #[arg(long)]
     pub json: bool,
 }
@@ -23,21 +27,28 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         .sample(&a.sample)
         .ok_or_else(|| anyhow!("no sample {:?} in {}", a.sample, project.root().display()))?;
     let wf = Workflow::open(&project, None)?;
-    let events: Vec<_> = wf
-        .events()
-        .iter()
+    let sees_all = a
+        .user
+        .as_deref()
+        .is_some_and(|u| wf.true_state().has_role(u, Role::Maintainer));
+    let (all, state_seen) = if sees_all {
+        (wf.events().iter().collect(), wf.true_state())
+    } else {
+        (wf.visible_events(), wf.state())
+    };
+    let events: Vec<_> = all
+        .into_iter()
         .filter(|e| e.kind.sample() == Some(a.sample.as_str()))
         .collect();
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&events)?)?;
         return Ok(());
     }
-    let state = wf.state().state_of(&a.sample);
+    let state = state_seen.state_of(&a.sample);
     outln!("{}: {} — {}", sample.token, state.id(), sample.command)?;
     // Votes cast on a revision that lost a race (merged copies): vote event -> that
     // revision, so they read as votes on it, not on the counted revision of that number.
-    let on_conflict: HashMap<&str, &Revision> = wf
-        .state()
+    let on_conflict: HashMap<&str, &Revision> = state_seen
         .sample(&a.sample)
         .map(|flow| {
             flow.conflicts
@@ -98,12 +109,21 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             } => format!("category {previous} -> {category}"),
             EventKind::Reopen { reason, .. } => format!("reopened: {reason}"),
             EventKind::Comment { text, .. } => format!("commented: {text}"),
-            EventKind::Roster { .. } | EventKind::Settings { .. } | EventKind::Key { .. } => {
+            EventKind::Gold { mask: Some(m), .. } => {
+                format!("marked gold (mask {})", m.get(..12).unwrap_or(m))
+            }
+            EventKind::Gold { mask: None, .. } => "unmarked as gold".into(),
+            EventKind::Trap { name, kinds, .. } => {
+                format!("made trap {name} ({})", kinds.join(", "))
+            }
+            EventKind::Roster { .. }
+            | EventKind::Settings { .. }
+            | EventKind::Key { .. }
+            | EventKind::Assign { .. } => {
                 continue;
             }
         };
-        let refused = wf
-            .state()
+        let refused = state_seen
             .ignored
             .iter()
             .find(|i| i.event == e.id())
@@ -111,7 +131,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             .unwrap_or_default();
         outln!("  {}  {:<12} {what}{refused}", e.time, e.user)?;
     }
-    if let Some(flow) = wf.state().sample(&a.sample) {
+    if let Some(flow) = state_seen.sample(&a.sample) {
         for c in &flow.conflicts {
             // Named by its mask: two copies of a log can both have an `ann#8`.
             outln!(

@@ -3,10 +3,12 @@
 // First: its macros are used by every file after it.
 #[macro_use]
 pub mod output;
+pub mod assign;
 pub mod clicks;
 mod consent;
 pub mod eval;
 pub mod export;
+pub mod gold;
 pub mod gui;
 pub mod history;
 pub mod import;

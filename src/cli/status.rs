@@ -5,8 +5,12 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use crate::core::project::Project;
+use anyhow::bail;
+
+use crate::core::category::Category;
+use crate::core::project::{Project, Role};
 use crate::core::status::{self, StatusCounts};
+use crate::core::workflow::quality::{self, QualityReport};
 use crate::core::workflow::state::IgnoredEvent;
 use crate::core::workflow::stats::{self, WorkflowStats};
 use crate::core::workflow::{Refusal, Workflow};
@@ -18,6 +22,13 @@ pub struct Args {
     /// Also the review statistics (reads every revision's mask for the IoU).
     #[arg(long)]
     pub stats: bool,
+    /// The quality report: annotators' gold IoU and hits, reviewers' trap catches and
+    /// false alarms, per category, with who is flagged (needs --user, a maintainer).
+    #[arg(long)]
+    pub quality: bool,
+    /// Who asks (for --quality: a maintainer).
+    #[arg(long)]
+    pub user: Option<String>,
     /// Print as JSON.
     #[arg(long)]
     pub json: bool,
@@ -29,6 +40,8 @@ struct StatusJson<'a> {
     counts: &'a StatusCounts,
     #[serde(skip_serializing_if = "Option::is_none")]
     stats: Option<&'a WorkflowStats>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    quality: Option<&'a QualityReport>,
     problems: Vec<String>,
     chain_breaks: Vec<String>,
     refused_events: Vec<String>,
@@ -46,12 +59,25 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let counts = status::of_workflow(project.samples(), &wf);
     let stats = args
         .stats
-        .then(|| stats::compute(wf.state(), Some(wf.masks())));
+        .then(|| stats::compute(wf.true_state(), Some(wf.masks())));
+    let quality = match (args.quality, args.user.as_deref()) {
+        (false, _) => None,
+        (true, Some(u)) if wf.true_state().has_role(u, Role::Maintainer) => {
+            Some(quality::compute(wf.true_state(), wf.masks(), &|t| {
+                wf.category_of(t).unwrap_or(Category::Other)
+            }))
+        }
+        (true, u) => bail!(
+            "--quality is the maintainers' report: name one with --user ({} is not)",
+            u.unwrap_or("nobody")
+        ),
+    };
     let problems: Vec<String> = wf.problems().iter().map(|p| p.to_string()).collect();
     if args.json {
         let out = StatusJson {
             counts: &counts,
             stats: stats.as_ref(),
+            quality: quality.as_ref(),
             problems,
             chain_breaks: wf.chain_breaks().iter().map(|p| p.to_string()).collect(),
             refused_events: wf.state().ignored.iter().map(|i| refused(&wf, i)).collect(),
@@ -88,6 +114,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     if let Some(s) = stats {
         out!("{}", stats_text(&s))?;
+    }
+    if let Some(q) = quality {
+        out!("{}", q.to_text())?;
     }
     Ok(())
 }
@@ -145,6 +174,12 @@ fn stats_text(s: &WorkflowStats) -> String {
         "  conflicting revisions: {}; late votes: {}\n",
         s.conflicts, s.late_votes
     );
+    if s.gold_samples_left_out > 0 || s.trap_votes_left_out > 0 {
+        t += &format!(
+            "  left out: {} reference sample(s) with {} vote(s), {} check vote(s)\n",
+            s.gold_samples_left_out, s.gold_votes_left_out, s.trap_votes_left_out
+        );
+    }
     if !s.preannotated.is_empty() {
         t += "  pre-annotated revisions per annotator (mean share of pixels changed by hand):\n";
         for (who, u) in &s.preannotated {

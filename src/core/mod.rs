@@ -6,6 +6,7 @@ pub mod atomic_file;
 pub mod category;
 pub mod click_region;
 pub mod confine;
+pub mod degrade;
 pub mod drafts;
 pub mod export;
 pub mod glove;
@@ -37,6 +38,8 @@ pub mod stats_report;
 pub mod status;
 pub mod superpixels;
 pub mod talk2car_import;
+pub mod team_queue;
+pub mod team_settings;
 #[cfg(test)]
 pub(crate) mod test_fixtures;
 pub mod text;

@@ -19,6 +19,7 @@ use thiserror::Error;
 use super::atomic_file::{write_atomic, write_atomic_stream};
 use super::mask_store::MaskStore;
 use super::sample::Sample;
+use super::team_settings::TeamSettings;
 use super::{confine, names};
 
 /// The newest `project.json` schema this build reads and writes.
@@ -90,6 +91,9 @@ pub struct Settings {
     /// `models/preannotate.model` if there is one, else the shipped demo model).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub preannotation_model: Option<ModelSetting>,
+    /// Gold rate, quality thresholds, queues (`team_settings.rs`); absent: the defaults.
+    #[serde(default, skip_serializing_if = "TeamSettings::is_default")]
+    pub team: TeamSettings,
 }
 
 fn blind_by_default() -> bool {
@@ -132,7 +136,7 @@ impl Settings {
         if let Some(m) = &self.preannotation_model {
             m.check()?;
         }
-        Ok(())
+        self.team.check()
     }
 }
 
@@ -188,6 +192,7 @@ impl Default for Settings {
             quorum: 2,
             blind_votes: true,
             preannotation_model: None,
+            team: TeamSettings::default(),
         }
     }
 }

@@ -50,7 +50,7 @@ pub fn count(samples: &[Sample], states: &[SampleState], categories: &[Category]
 pub fn of_workflow(samples: &[Sample], wf: &super::workflow::Workflow) -> StatusCounts {
     let states: Vec<_> = samples
         .iter()
-        .map(|s| wf.state().state_of(&s.token))
+        .map(|s| wf.true_state().state_of(&s.token))
         .collect();
     let categories: Vec<_> = samples
         .iter()

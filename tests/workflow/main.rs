@@ -14,6 +14,8 @@ mod crash;
 mod data_home;
 mod disk_full;
 mod full_stdout;
+mod gold;
+mod gold_blind;
 mod hostile;
 mod load;
 mod load_run;

@@ -7,6 +7,7 @@ pub mod charts;
 pub mod export_dialog;
 pub mod model_jobs;
 pub mod model_tab;
+pub mod quality_tab;
 
 use crate::app::counted::counted;
 use std::path::{Path, PathBuf};
@@ -48,6 +49,16 @@ pub enum DashboardAction {
     UseModel {
         path: PathBuf,
     },
+    /// Mark (`on`) or unmark a gold sample.
+    Gold {
+        token: String,
+        on: bool,
+    },
+    /// Make a review trap from a gold sample.
+    Trap {
+        token: String,
+        kinds: Vec<String>,
+    },
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, Default)]
@@ -56,6 +67,7 @@ enum Tab {
     Progress,
     Review,
     Team,
+    Quality,
     Export,
     Model,
 }
@@ -82,12 +94,23 @@ pub struct DashboardView {
     report_dir: String,
     export: ExportDialog,
     model: model_tab::ModelTab,
+    quality: quality_tab::QualityTab,
 }
 
 impl DashboardView {
     /// The statistics as of the last finished computation (for tests and the report).
     pub fn stats(&self) -> Option<&WorkflowStats> {
         self.stats.as_ref().map(|(_, s)| s)
+    }
+
+    /// The Quality tab (for tests).
+    pub fn quality_tab(&self) -> &quality_tab::QualityTab {
+        &self.quality
+    }
+
+    /// Opens the Quality tab (for tests and screenshots).
+    pub fn open_quality_tab(&mut self) {
+        self.tab = Tab::Quality;
     }
 
     /// The Model tab (for tests).
@@ -126,7 +149,7 @@ impl DashboardView {
         // A computation that failed is not retried until the events change.
         let failed = self.stats_error.as_ref().is_some_and(|(n, _)| *n == events);
         if stale && !started && !failed {
-            let state = wf.state().clone();
+            let state = wf.true_state().clone();
             let task = Task::spawn("review-stats", ctx, move |_| {
                 stats::compute(&state, Some(&masks))
             });
@@ -176,6 +199,9 @@ impl DashboardView {
             ui.selectable_value(&mut self.tab, Tab::Progress, "Progress");
             ui.selectable_value(&mut self.tab, Tab::Review, "Review statistics");
             ui.selectable_value(&mut self.tab, Tab::Team, "Team and settings");
+            if maintainer {
+                ui.selectable_value(&mut self.tab, Tab::Quality, "Quality");
+            }
             ui.selectable_value(&mut self.tab, Tab::Export, "Export");
             ui.selectable_value(&mut self.tab, Tab::Model, "Model");
             if !maintainer {
@@ -192,9 +218,14 @@ impl DashboardView {
                 Tab::Progress => self.progress(ui),
                 Tab::Review => self.review_stats(ui, project_name),
                 Tab::Team => self.team(ui, wf, &mut actions),
-                Tab::Export => self
-                    .export
-                    .show(ui, project_root, project.samples(), wf.state()),
+                Tab::Quality if maintainer => {
+                    self.quality.show(ui, wf, project.masks(), &mut actions)
+                }
+                Tab::Quality => {}
+                Tab::Export => {
+                    self.export
+                        .show(ui, project_root, project.samples(), wf.true_state())
+                }
                 Tab::Model => {
                     let info = model_tab::ProjectInfo {
                         root: project_root,

@@ -110,7 +110,9 @@ pub fn select<'a>(
             }
         }
     }
-    let state = wf.state();
+    // The folded state: an export is the same whoever makes it (gold attempts and traps
+    // are never revisions, so they are never in it).
+    let state = wf.true_state();
     let mut notes: Vec<String> = wf
         .problems()
         .iter()

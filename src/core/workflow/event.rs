@@ -127,6 +127,29 @@ pub enum EventKind {
         #[serde(default, skip_serializing_if = "Vec::is_empty")]
         pins: Vec<Pin>,
     },
+    /// A maintainer marks an accepted sample as gold (`mask`: its accepted revision's
+    /// mask, the reference) or unmarks it (`null`); see `gold.rs`.
+    Gold {
+        sample: String,
+        mask: Option<String>,
+    },
+    /// A maintainer's review trap on a gold sample: a degraded copy of the gold mask
+    /// (`mask`), named, with the degradations that made it (`kinds`); see `gold.rs`.
+    Trap {
+        sample: String,
+        name: String,
+        mask: String,
+        kinds: Vec<String>,
+    },
+    /// A maintainer gives samples to a member for a task, or takes them back
+    /// (`remove`); see `assign.rs`.
+    Assign {
+        samples: Vec<String>,
+        member: String,
+        task: super::assign::Task,
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        remove: bool,
+    },
 }
 
 /// The most pins one vote or comment carries: the writer refuses more, the reader does
@@ -171,8 +194,13 @@ impl EventKind {
             | EventKind::Vote { sample, .. }
             | EventKind::Category { sample, .. }
             | EventKind::Reopen { sample, .. }
-            | EventKind::Comment { sample, .. } => Some(sample),
-            EventKind::Roster { .. } | EventKind::Settings { .. } | EventKind::Key { .. } => None,
+            | EventKind::Comment { sample, .. }
+            | EventKind::Gold { sample, .. }
+            | EventKind::Trap { sample, .. } => Some(sample),
+            EventKind::Roster { .. }
+            | EventKind::Settings { .. }
+            | EventKind::Key { .. }
+            | EventKind::Assign { .. } => None,
         }
     }
 
@@ -186,6 +214,9 @@ impl EventKind {
             EventKind::Settings { .. } => "settings",
             EventKind::Key { .. } => "key",
             EventKind::Comment { .. } => "comment",
+            EventKind::Gold { .. } => "gold",
+            EventKind::Trap { .. } => "trap",
+            EventKind::Assign { .. } => "assign",
         }
     }
 }

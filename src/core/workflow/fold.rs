@@ -49,6 +49,7 @@ struct Undo {
     sample: Option<(String, Option<SampleFlow>)>,
     roster: Option<BTreeMap<String, BTreeSet<Role>>>,
     settings: Option<Settings>,
+    assignments: Option<super::assign::Assignments>,
     /// The whole signing state before a `key` event; otherwise only its counters.
     signing: Option<Signing>,
     verified: usize,
@@ -104,6 +105,8 @@ impl Journal {
                 .map(|s| (s.to_string(), state.samples.get(s).cloned())),
             roster: matches!(kind, EventKind::Roster { .. }).then(|| state.roster.clone()),
             settings: matches!(kind, EventKind::Settings { .. }).then(|| state.settings.clone()),
+            assignments: matches!(kind, EventKind::Assign { .. })
+                .then(|| state.assignments.clone()),
             signing: matches!(kind, EventKind::Key { .. }).then(|| state.signing.clone()),
             verified: state.signing.verified,
             unsigned: state.signing.unsigned,
@@ -140,6 +143,9 @@ impl Journal {
             }
             if let Some(s) = u.settings {
                 state.settings = s;
+            }
+            if let Some(a) = u.assignments {
+                state.assignments = a;
             }
             if let Some(s) = u.signing {
                 state.signing = s;
@@ -322,6 +328,11 @@ pub fn apply_signed(
             .history
             .push(e.id());
     }
+    if matches!(landing, Landing::GoldAttempt | Landing::TrapVote) {
+        // Kept with the gold sample; its state and rounds never change.
+        super::gold::apply(state, e, landing);
+        return;
+    }
     let panel = state.settings.panel_size;
     let quorum = state.settings.quorum;
     match &e.kind {
@@ -470,6 +481,8 @@ pub fn apply_signed(
                 state.signing.since = Some(e.id());
             }
         }
+        EventKind::Gold { .. } | EventKind::Trap { .. } => super::gold::apply(state, e, landing),
+        EventKind::Assign { .. } => super::assign::apply(state, e),
         EventKind::Comment {
             sample,
             revision,

@@ -23,6 +23,20 @@ pub enum Landing {
     /// A vote that judged a mask no revision of that number in this state has (cast in
     /// another copy of the project): kept with the revision, not counted, reported.
     OtherMask,
+    /// A submit on a gold sample: an attempt, scored, never a revision (`gold.rs`).
+    GoldAttempt,
+    /// A vote on a review trap: kept with the trap, never with a round (`gold.rs`).
+    TrapVote,
+}
+
+impl Landing {
+    /// Whether the event counts as written (the writer appends only these).
+    pub fn counts(self) -> bool {
+        matches!(
+            self,
+            Landing::Apply | Landing::GoldAttempt | Landing::TrapVote
+        )
+    }
 }
 
 /// Why a new revision of `sample` cannot be submitted in its state, if it cannot.
@@ -86,6 +100,9 @@ pub fn check(
         return Err(WorkflowError::UnknownSample {
             sample: sample.into(),
         });
+    }
+    if let Some(landing) = super::gold::check_served(state, user, kind) {
+        return landing;
     }
     let need = |role: Role, action: &'static str| -> Result<(), WorkflowError> {
         if state.has_role(user, role) {
@@ -263,6 +280,12 @@ pub fn check(
             {
                 return Err(WorkflowError::BadModelSetting { why });
             }
+            if let Err(why) = settings.team.check() {
+                return Err(WorkflowError::BadValue {
+                    field: "settings",
+                    why,
+                });
+            }
             if settings.check().is_err() {
                 return Err(WorkflowError::BadSettings {
                     panel_size: settings.panel_size,
@@ -304,6 +327,10 @@ pub fn check(
             }
             Ok(Landing::Apply)
         }
+        EventKind::Gold { .. } | EventKind::Trap { .. } => {
+            super::gold::check_mark(state, user, kind)
+        }
+        EventKind::Assign { .. } => super::assign::check(state, known, user, kind),
         EventKind::Comment { text, .. } => {
             check_marks(kind)?;
             if text.trim().is_empty() {
@@ -318,7 +345,7 @@ pub fn check(
 
 /// Pins and scribbles must be finite points (where they lie on the image is checked by
 /// the writer, which knows the image's size).
-fn check_marks(kind: &EventKind) -> Result<(), WorkflowError> {
+pub(super) fn check_marks(kind: &EventKind) -> Result<(), WorkflowError> {
     let (pins, scribbles): (&[Pin], &[Scribble]) = match kind {
         EventKind::Vote {
             pins, scribbles, ..

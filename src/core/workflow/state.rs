@@ -112,6 +112,10 @@ pub struct SampleFlow {
     pub reopenings: Vec<Reopening>,
     /// Ids of every event about this sample, in the total order.
     pub history: Vec<String>,
+    /// Set while a maintainer has it marked as gold: the reference mask, the annotators'
+    /// scored attempts, the review traps (`gold.rs`; never shown to annotators and
+    /// reviewers, see `Workflow::state`).
+    pub gold: Option<super::gold::GoldRecord>,
 }
 
 impl SampleFlow {
@@ -124,6 +128,7 @@ impl SampleFlow {
             comments: Vec::new(),
             reopenings: Vec::new(),
             history: Vec::new(),
+            gold: None,
         }
     }
 
@@ -239,6 +244,8 @@ pub struct WorkflowState {
     /// The greatest Lamport clock seen.
     pub max_clock: u64,
     pub events: usize,
+    /// Who has which samples to annotate or review (`assign.rs`).
+    pub assignments: super::assign::Assignments,
 }
 
 impl WorkflowState {
@@ -251,6 +258,7 @@ impl WorkflowState {
             signing: Signing::default(),
             max_clock: 0,
             events: 0,
+            assignments: Default::default(),
         }
     }
 

@@ -56,6 +56,19 @@ pub struct WorkflowStats {
     pub preannotated: BTreeMap<String, ModelUse>,
     /// Pre-annotated first revisions accepted in their first round, of those decided.
     pub preannotated_first_round_acceptance: Rate,
+    /// Gold samples left out of every statistic above, and the votes on them (counted
+    /// and late): their rounds are the reference the quality report measures against.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub gold_samples_left_out: usize,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub gold_votes_left_out: usize,
+    /// Votes on review traps, never part of any round: left out.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub trap_votes_left_out: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// How one annotator used pre-annotation.
@@ -81,6 +94,16 @@ pub fn compute(state: &WorkflowState, masks: Option<&MaskStore>) -> WorkflowStat
     let mut pre_first = (0usize, 0usize);
     for token in tokens {
         let flow = &state.samples[token];
+        if let Some(g) = super::gold::active(flow) {
+            s.gold_samples_left_out += 1;
+            s.gold_votes_left_out += flow
+                .revisions
+                .iter()
+                .map(|r| r.votes.len() + r.late_votes.len())
+                .sum::<usize>();
+            s.trap_votes_left_out += g.traps.iter().map(|t| t.votes.len()).sum::<usize>();
+            continue;
+        }
         s.conflicts += flow.conflicts.len();
         if flow.revisions.is_empty() {
             continue;

@@ -13,6 +13,7 @@ use crate::core::mask::Mask;
 use crate::core::mask_store::MaskStore;
 use crate::core::names;
 use crate::core::project::{Project, Role, Settings};
+use crate::core::sample_state::SampleState;
 
 use super::capped_lines::MAX_LINE;
 use super::error::WorkflowError;
@@ -62,6 +63,9 @@ pub struct Workflow {
     checked: VerifiedCache,
     /// The last events folded, to take back when others' events land just before them.
     journal: Journal,
+    /// The state as the user may see it, where it differs from the folded one (gold
+    /// samples and traps served, marks of gold taken out: `view.rs`).
+    view: Option<super::view::ViewerState>,
 }
 
 /// How many of the last folded events a refresh can take back (see [`Journal`]).
@@ -121,6 +125,7 @@ impl Workflow {
             lines: ReadLines::default(),
             checked,
             journal: Journal::new(JOURNAL),
+            view: None,
         };
         wf.refresh()?;
         // Only a roster member gets a log (and its lock); others stay readers. A name
@@ -139,12 +144,52 @@ impl Workflow {
         Ok(wf)
     }
 
+    /// The state as the user sees it: for a maintainer the folded state; for anyone
+    /// else, gold samples and traps served and every mark of gold taken out (`view.rs`).
     pub fn state(&self) -> &WorkflowState {
+        self.view.as_ref().map_or(&self.state, |v| &v.state)
+    }
+    /// The folded state as it is, gold records included: for the quality report, the
+    /// progress counts and exports, which must not depend on who looks.
+    pub fn true_state(&self) -> &WorkflowState {
         &self.state
+    }
+    /// The gold samples served to the user (an annotator), in the order their queue
+    /// places them (`view::place_gold`).
+    pub fn served_gold(&self) -> &[String] {
+        self.view.as_ref().map_or(&[], |v| &v.served_gold)
+    }
+    /// The samples whose review trap the user (a reviewer) is shown.
+    pub fn served_traps(&self) -> &[String] {
+        self.view.as_ref().map_or(&[], |v| &v.served_traps)
     }
     /// All events in the total order.
     pub fn events(&self) -> &[Event] {
         &self.events
+    }
+    /// The events the user may see, in the total order: all of them for a maintainer;
+    /// for anyone else, none of the `gold` and `trap` events, attempts and trap votes.
+    pub fn visible_events(&self) -> Vec<&Event> {
+        if self.view.is_none() {
+            return self.events.iter().collect();
+        }
+        let hidden = super::gold::hidden_events(&self.state);
+        self.events
+            .iter()
+            .filter(|e| !hidden.contains(e.id().as_str()))
+            .collect()
+    }
+
+    /// Builds the user's view again after the folded state changed.
+    fn rebuild_view(&mut self) {
+        let done = self
+            .state
+            .samples
+            .values()
+            .filter(|f| matches!(f.state, SampleState::InReview | SampleState::Accepted))
+            .count();
+        let todo = self.known.len().saturating_sub(done);
+        self.view = super::view::for_viewer(&self.state, todo, self.user.as_deref());
     }
     pub fn user(&self) -> Option<&str> {
         self.user.as_deref()
@@ -468,6 +513,7 @@ impl Workflow {
             );
         }
         self.checked.save_if_worth_it();
+        self.rebuild_view();
         Ok(())
     }
 
@@ -569,7 +615,7 @@ impl Workflow {
 
     /// The write path: refresh, check the rules, register the user's key if the roster
     /// has none for them, append (signed), fold.
-    fn write(&mut self, kind: EventKind) -> Result<Event, WorkflowError> {
+    pub(super) fn write(&mut self, kind: EventKind) -> Result<Event, WorkflowError> {
         if let Some(why) = self.read_only() {
             return Err(why);
         }
@@ -581,7 +627,7 @@ impl Workflow {
             // Ask the rules first: a refused action writes nothing, not even the key.
             let known = &self.known;
             let is_known = |t: &str| known.contains_key(t);
-            if rules::check(&self.state, &is_known, &user, &kind)? != Landing::Apply {
+            if !rules::check(&self.state, &is_known, &user, &kind)?.counts() {
                 // Late, raced or conflicting: `write_one` says why, writing nothing.
                 return self.write_one(&user, kind);
             }
@@ -610,7 +656,7 @@ impl Workflow {
         let known = &self.known;
         let is_known = |t: &str| known.contains_key(t);
         match rules::check(&self.state, &is_known, &user, &kind)? {
-            Landing::Apply => {}
+            Landing::Apply | Landing::GoldAttempt | Landing::TrapVote => {}
             Landing::LateVote | Landing::VoteOnConflict => {
                 return Err(late_vote_error(&self.state, &kind));
             }
@@ -666,6 +712,7 @@ impl Workflow {
         self.journal.record(&self.state, &event);
         apply_signed(&mut self.state, &is_known, &event, &mut sigs);
         self.events.push(event.clone());
+        self.rebuild_view();
         Ok(event)
     }
 
@@ -707,7 +754,8 @@ impl Workflow {
     }
 
     fn next_revision(&self, sample: &str) -> u32 {
-        self.state
+        // As the user sees it: a gold sample served as to do takes revision 1.
+        self.state()
             .sample(sample)
             .and_then(|f| f.latest())
             .map(|r| r.number + 1)
@@ -855,8 +903,9 @@ impl Workflow {
     ) -> Result<Event, WorkflowError> {
         self.check_on_image(sample, pins.iter().chain(scribbles.iter().flatten()))?;
         // Name the submit seen, so a race with another revision cannot redirect the vote.
+        // As the reviewer sees it: a trap is the revision they were shown.
         let seen = self
-            .state
+            .state()
             .sample(sample)
             .and_then(|f| f.revisions.iter().find(|r| r.number == revision));
         let of = seen.map(|r| r.event.clone());

@@ -1,0 +1,382 @@
+//! Gold samples and review traps (docs/workflow.md, "Gold samples, traps and
+//! assignments"): the rules for the `gold` and `trap` events, and for the submits and
+//! votes that land on a gold sample, and how the fold records them.
+//!
+//! A gold sample is an accepted sample a maintainer marked: its accepted mask becomes
+//! the reference. Annotators are served it as a to-do sample (`view.rs`); what they
+//! submit is an attempt, scored against the reference (`quality.rs`), never a revision.
+//! A trap is a degraded copy of the reference that reviewers are served as a revision in
+//! review; their votes on it are kept with the trap, never with the sample's rounds.
+//! Neither ever changes the sample's state, revisions or rounds, so exports and the
+//! review statistics never see them.
+
+use crate::core::project::Role;
+use crate::core::sample_state::SampleState;
+
+use super::error::WorkflowError;
+use super::event::{Event, EventKind, Verdict};
+use super::rules::Landing;
+use super::state::{VoteRecord, WorkflowState};
+
+/// What a sample being gold adds to its flow.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GoldRecord {
+    /// The reference: the accepted revision's mask when it was marked.
+    pub mask: String,
+    /// That revision's number and author.
+    pub revision: u32,
+    pub author: String,
+    /// The maintainer who marked it, and the `gold` event.
+    pub by: String,
+    pub event: String,
+    pub time: String,
+    /// Annotators' submits on it, one per annotator (their first), in the order.
+    pub attempts: Vec<Attempt>,
+    pub traps: Vec<Trap>,
+    /// Every event about the gold sample that the people served it must not see: the
+    /// `gold` and `trap` events, attempts and trap votes (`view.rs` strips them), kept
+    /// after an unmarking too.
+    pub hidden: Vec<String>,
+    /// Marked now; `false` once unmarked (its attempts and traps then no longer count).
+    pub active: bool,
+}
+
+/// An annotator's submit on a gold sample.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Attempt {
+    pub user: String,
+    pub mask: String,
+    pub event: String,
+    pub time: String,
+    pub time_spent: f64,
+}
+
+/// A review trap: a degraded copy of the gold mask.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trap {
+    pub name: String,
+    pub mask: String,
+    pub kinds: Vec<String>,
+    pub event: String,
+    pub time: String,
+    /// Reviewers' votes on it, one per reviewer, in the order.
+    pub votes: Vec<VoteRecord>,
+}
+
+/// The sample's gold record while it is marked gold.
+pub fn active(flow: &super::state::SampleFlow) -> Option<&GoldRecord> {
+    flow.gold.as_ref().filter(|g| g.active)
+}
+
+fn active_mut(flow: &mut super::state::SampleFlow) -> Option<&mut GoldRecord> {
+    flow.gold.as_mut().filter(|g| g.active)
+}
+
+impl GoldRecord {
+    pub fn attempt_of(&self, user: &str) -> Option<&Attempt> {
+        self.attempts.iter().find(|a| a.user == user)
+    }
+
+    /// The trap whose mask is `mask`.
+    pub fn trap_with_mask(&self, mask: &str) -> Option<&Trap> {
+        self.traps.iter().find(|t| t.mask == mask)
+    }
+}
+
+impl Trap {
+    pub fn vote_of(&self, user: &str) -> Option<&VoteRecord> {
+        self.votes.iter().find(|v| v.user == user)
+    }
+}
+
+fn refused(why: impl Into<String>) -> WorkflowError {
+    WorkflowError::BadValue {
+        field: "gold",
+        why: why.into(),
+    }
+}
+
+fn need_maintainer(
+    state: &WorkflowState,
+    user: &str,
+    action: &'static str,
+) -> Result<(), WorkflowError> {
+    if state.has_role(user, Role::Maintainer) {
+        Ok(())
+    } else {
+        Err(WorkflowError::NotAMaintainer {
+            user: user.into(),
+            action,
+        })
+    }
+}
+
+/// A trap's name: 1 to 64 of `a-z A-Z 0-9 - _ : . +`.
+pub fn check_trap_name(name: &str) -> Result<(), WorkflowError> {
+    let ok = !name.is_empty()
+        && name.len() <= 64
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"-_:.+".contains(&b));
+    if ok {
+        Ok(())
+    } else {
+        Err(refused(format!(
+            "trap name {name:?}: 1 to 64 letters, digits or - _ : . +"
+        )))
+    }
+}
+
+/// The rules for `gold` and `trap` events: only a maintainer writes them; a sample is
+/// marked gold when it is accepted and with its accepted mask, once; a trap needs a
+/// gold sample, a new name and a mask that is neither the gold one nor another trap's
+/// (votes find their trap by the mask they judged).
+pub fn check_mark(
+    state: &WorkflowState,
+    user: &str,
+    kind: &EventKind,
+) -> Result<Landing, WorkflowError> {
+    match kind {
+        EventKind::Gold { sample, mask } => {
+            need_maintainer(state, user, "mark gold samples")?;
+            let flow = state.sample(sample);
+            let gold = flow.and_then(active);
+            match mask {
+                None if gold.is_none() => Err(refused(format!("{sample} is not a gold sample"))),
+                None => Ok(Landing::Apply),
+                Some(_) if gold.is_some() => Err(refused(format!("{sample} is already gold"))),
+                Some(mask) => {
+                    let st = state.state_of(sample);
+                    let latest = flow.and_then(|f| f.latest());
+                    match latest {
+                        Some(rev) if st == SampleState::Accepted && rev.mask == *mask => {
+                            Ok(Landing::Apply)
+                        }
+                        Some(_) if st == SampleState::Accepted => Err(refused(format!(
+                            "{sample}: mask {mask} is not its accepted revision's"
+                        ))),
+                        _ => Err(WorkflowError::WrongState {
+                            sample: sample.clone(),
+                            state: st,
+                            what: "only accepted samples are marked gold",
+                        }),
+                    }
+                }
+            }
+        }
+        EventKind::Trap {
+            sample,
+            name,
+            mask,
+            kinds,
+        } => {
+            need_maintainer(state, user, "make review traps")?;
+            check_trap_name(name)?;
+            let Some(gold) = state.sample(sample).and_then(active) else {
+                return Err(refused(format!(
+                    "{sample} is not a gold sample; traps are made from gold samples"
+                )));
+            };
+            if kinds.is_empty() || kinds.iter().any(|k| k.trim().is_empty() || k.len() > 64) {
+                return Err(refused(
+                    "a trap names the degradations that made it (1 to 64 characters each)",
+                ));
+            }
+            if *mask == gold.mask {
+                return Err(refused(format!(
+                    "trap {name} on {sample}: its mask is the gold mask; degrade it"
+                )));
+            }
+            if let Some(t) = gold
+                .traps
+                .iter()
+                .find(|t| t.name == *name || t.mask == *mask)
+            {
+                return Err(refused(format!(
+                    "{sample} already has trap {} with that name or mask",
+                    t.name
+                )));
+            }
+            Ok(Landing::Apply)
+        }
+        _ => unreachable!("only gold and trap events are marks"),
+    }
+}
+
+/// For a submit or a vote on a gold sample (or a reopen of one): how it lands, or why it
+/// is refused. `None`: not about a gold sample, the ordinary rules decide. Refusals say
+/// what they would say about any sample, so they tell an annotator or a reviewer nothing.
+pub fn check_served(
+    state: &WorkflowState,
+    user: &str,
+    kind: &EventKind,
+) -> Option<Result<Landing, WorkflowError>> {
+    let sample = kind.sample()?;
+    let gold = active(state.sample(sample)?)?;
+    if let Err(e) = super::rules::check_marks(kind) {
+        return Some(Err(e));
+    }
+    Some(match kind {
+        EventKind::Submit {
+            pre_accepted,
+            time_spent,
+            ..
+        } => {
+            if !state.has_role(user, Role::Annotator) {
+                Err(WorkflowError::NotAnAnnotator { user: user.into() })
+            } else if *pre_accepted {
+                Err(WorkflowError::PreAcceptNotAllowed)
+            } else if !time_spent.is_finite() || *time_spent < 0.0 {
+                Err(WorkflowError::BadValue {
+                    field: "time spent",
+                    why: format!("{time_spent} s; it must be a number of seconds, at least 0"),
+                })
+            } else if gold.attempt_of(user).is_some() {
+                Err(WorkflowError::WrongState {
+                    sample: sample.into(),
+                    state: SampleState::InReview,
+                    what: "its revision is being reviewed; wait for the verdict",
+                })
+            } else {
+                Ok(Landing::GoldAttempt)
+            }
+        }
+        EventKind::Vote {
+            revision,
+            mask: Some(mask),
+            verdict,
+            comment,
+            ..
+        } => {
+            let Some(trap) = gold.trap_with_mask(mask) else {
+                // A vote on a real revision: the ordinary rules.
+                return None;
+            };
+            if !state.has_role(user, Role::Reviewer) {
+                Err(WorkflowError::NotAReviewer { user: user.into() })
+            } else if trap.vote_of(user).is_some() {
+                Err(WorkflowError::AlreadyVoted {
+                    user: user.into(),
+                    sample: sample.into(),
+                    revision: *revision,
+                })
+            } else if *verdict == Verdict::SendBack && comment.trim().is_empty() {
+                Err(WorkflowError::SendBackNeedsComment)
+            } else {
+                Ok(Landing::TrapVote)
+            }
+        }
+        EventKind::Reopen { .. } => Err(refused(format!(
+            "{sample} is a gold sample; unmark it (`regseg gold --remove`) before reopening it"
+        ))),
+        _ => return None,
+    })
+}
+
+/// Applies a `gold` or `trap` event, an attempt or a trap vote (the rules let it land).
+pub fn apply(state: &mut WorkflowState, e: &Event, landing: Landing) {
+    let Some(sample) = e.kind.sample() else {
+        return;
+    };
+    let Some(flow) = state.samples.get_mut(sample) else {
+        return;
+    };
+    match &e.kind {
+        EventKind::Gold { mask: None, .. } => {
+            // Unmarked: its attempts and traps go with it; the events stay hidden from
+            // the people who were served them.
+            if let Some(g) = flow.gold.as_mut() {
+                g.active = false;
+                g.attempts.clear();
+                g.traps.clear();
+                g.hidden.push(e.id());
+            }
+        }
+        EventKind::Gold {
+            mask: Some(mask), ..
+        } => {
+            let (revision, author) = flow
+                .latest()
+                .map_or((0, String::new()), |r| (r.number, r.author.clone()));
+            let mut hidden = flow.gold.take().map(|g| g.hidden).unwrap_or_default();
+            hidden.push(e.id());
+            flow.gold = Some(GoldRecord {
+                mask: mask.clone(),
+                revision,
+                author,
+                by: e.user.clone(),
+                event: e.id(),
+                time: e.time.clone(),
+                attempts: Vec::new(),
+                traps: Vec::new(),
+                hidden,
+                active: true,
+            });
+        }
+        EventKind::Trap {
+            name, mask, kinds, ..
+        } => {
+            if let Some(g) = active_mut(flow) {
+                g.traps.push(Trap {
+                    name: name.clone(),
+                    mask: mask.clone(),
+                    kinds: kinds.clone(),
+                    event: e.id(),
+                    time: e.time.clone(),
+                    votes: Vec::new(),
+                });
+                g.hidden.push(e.id());
+            }
+        }
+        EventKind::Submit {
+            mask, time_spent, ..
+        } if landing == Landing::GoldAttempt => {
+            if let Some(g) = active_mut(flow) {
+                g.attempts.push(Attempt {
+                    user: e.user.clone(),
+                    mask: mask.clone(),
+                    event: e.id(),
+                    time: e.time.clone(),
+                    time_spent: *time_spent,
+                });
+                g.hidden.push(e.id());
+            }
+        }
+        EventKind::Vote {
+            mask: Some(mask),
+            verdict,
+            comment,
+            pins,
+            scribbles,
+            ..
+        } if landing == Landing::TrapVote => {
+            if let Some(g) = active_mut(flow) {
+                if let Some(t) = g.traps.iter_mut().find(|t| t.mask == *mask) {
+                    t.votes.push(VoteRecord {
+                        user: e.user.clone(),
+                        verdict: *verdict,
+                        comment: comment.clone(),
+                        pins: pins.clone(),
+                        scribbles: scribbles.clone(),
+                        time: e.time.clone(),
+                        event: e.id(),
+                        mask: Some(mask.clone()),
+                    });
+                }
+                g.hidden.push(e.id());
+            }
+        }
+        _ => {}
+    }
+}
+
+/// The ids of the events about gold samples that only maintainers see (the `gold` and
+/// `trap` events, attempts, trap votes), for `history` and the like.
+pub fn hidden_events(state: &WorkflowState) -> std::collections::HashSet<&str> {
+    state
+        .samples
+        .values()
+        .filter_map(|f| f.gold.as_ref())
+        .flat_map(|g| g.hidden.iter().map(String::as_str))
+        .collect()
+}
