@@ -5,6 +5,7 @@
 mod common;
 
 mod acknowledged;
+mod assign;
 mod bounds;
 mod child_writer;
 mod cli;
