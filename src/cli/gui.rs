@@ -17,9 +17,10 @@ pub struct Args {
     /// else $USER if on the roster, else on the sample project `ana` (an annotator).
     #[arg(long)]
     pub user: Option<String>,
-    /// The view to open in.
-    #[arg(long, value_enum, default_value_t = View::Annotate)]
-    pub view: View,
+    /// The view to open in (default: Review for a reviewer who does not annotate,
+    /// else Annotate).
+    #[arg(long, value_enum)]
+    pub view: Option<View>,
     /// The sample to open on (its command token).
     #[arg(long, value_name = "TOKEN")]
     pub sample: Option<String>,
@@ -99,7 +100,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         Box::new(move |cc| {
             let mut app = RegsegApp::new(&cc.egui_ctx, project, user);
             app.remember_in(prefs_path);
-            app.set_view(view.into());
+            if let Some(view) = view {
+                app.set_view(view.into());
+            }
             if let Some(token) = &sample {
                 app.open_sample(token);
             }

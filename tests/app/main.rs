@@ -20,5 +20,6 @@ mod rounds;
 mod shell;
 mod snapshots;
 mod start;
+mod team;
 mod tools;
 mod window;
