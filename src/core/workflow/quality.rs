@@ -231,7 +231,7 @@ pub fn compute(
     for q in r.annotators.values_mut() {
         if let Some(iou) = q.all.mean_iou.filter(|&m| m < pct(t.min_gold_iou_percent)) {
             q.flags.push(format!(
-                "mean gold IoU {iou:.3} is below {:.2}",
+                "mean gold IoU {iou:.4} is below {:.2}",
                 pct(t.min_gold_iou_percent)
             ));
         }

@@ -143,7 +143,9 @@ fn trap_flow(flow: &SampleFlow, gold: &GoldRecord, trap: &Trap, viewer: &str) ->
         category: real.map_or(crate::core::category::Category::Other, |r| r.category),
         source: real.map_or(super::event::Source::Manual, |r| r.source.clone()),
         time_spent: real.map_or(0.0, |r| r.time_spent),
-        time: trap.time.clone(),
+        // The gold revision's time: a trap sorts among the others in a reviewer's queue
+        // (oldest first), not as the newest of all.
+        time: real.map_or_else(|| trap.time.clone(), |r| r.time.clone()),
         event: real.map(|r| r.event.clone()).unwrap_or_default(),
         pre_accepted: false,
         reply: String::new(),
