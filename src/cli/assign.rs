@@ -42,6 +42,9 @@ pub struct Args {
     /// Take the samples back from the members instead.
     #[arg(long)]
     pub remove: bool,
+    /// Instead of assigning: set whether queues hide the work given to nobody.
+    #[arg(long, value_name = "BOOL")]
+    pub hide_unassigned: Option<bool>,
     #[arg(long)]
     pub json: bool,
 }
@@ -70,6 +73,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         })
         .transpose()?;
     let (project, mut wf) = open_for_writing(&a.project, &a.user)?;
+    if let Some(hide) = a.hide_unassigned {
+        let e = wf.set_team_settings(|t| t.hide_unassigned = hide)?;
+        return super::workflow_common::print_event(&e, a.json);
+    }
     let req = AssignRequest {
         to: a.to.clone(),
         task: Some(task),

@@ -36,6 +36,19 @@ pub struct Args {
     /// List the gold samples and their traps.
     #[arg(long)]
     pub list: bool,
+    /// Set the share of gold among the samples served to annotators (percent, 0-99).
+    #[arg(long, value_name = "PERCENT")]
+    pub rate: Option<u32>,
+    /// Set the thresholds that flag people (percent): mean gold IoU, gold hits, trap
+    /// catches (below: flagged) and false alarms (above: flagged).
+    #[arg(long, value_name = "PERCENT")]
+    pub min_iou: Option<u32>,
+    #[arg(long, value_name = "PERCENT")]
+    pub min_hits: Option<u32>,
+    #[arg(long, value_name = "PERCENT")]
+    pub min_catches: Option<u32>,
+    #[arg(long, value_name = "PERCENT")]
+    pub max_false_alarms: Option<u32>,
     #[arg(long)]
     pub json: bool,
 }
@@ -58,16 +71,37 @@ struct ListedTrap {
 }
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
+    let settings = [
+        a.rate,
+        a.min_iou,
+        a.min_hits,
+        a.min_catches,
+        a.max_false_alarms,
+    ];
     let actions = [
         !a.add.is_empty(),
         !a.remove.is_empty(),
         a.trap.is_some(),
         a.list,
+        settings.iter().any(Option::is_some),
     ];
     if actions.iter().filter(|x| **x).count() != 1 {
-        bail!("say one of --add, --remove, --trap (with --kind) or --list");
+        bail!(
+            "say one of --add, --remove, --trap (with --kind), --list, or the settings (--rate, --min-iou, --min-hits, --min-catches, --max-false-alarms)"
+        );
     }
     let (project, mut wf) = open_for_writing(&a.project, &a.user)?;
+    if actions[4] {
+        let e = wf.set_team_settings(|t| {
+            let set = |field: &mut u32, v: Option<u32>| *field = v.unwrap_or(*field);
+            set(&mut t.gold_rate_percent, a.rate);
+            set(&mut t.min_gold_iou_percent, a.min_iou);
+            set(&mut t.min_gold_hit_percent, a.min_hits);
+            set(&mut t.min_trap_catch_percent, a.min_catches);
+            set(&mut t.max_false_alarm_percent, a.max_false_alarms);
+        })?;
+        return print_event(&e, a.json);
+    }
     if a.list {
         let state = wf.true_state();
         if !state.has_role(&a.user, crate::core::project::Role::Maintainer) {

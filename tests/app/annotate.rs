@@ -300,6 +300,8 @@ fn a_reviewer_who_is_not_an_annotator_cannot_paint_and_is_told_why() {
     );
     let root = project.root().to_path_buf();
     let mut harness = open_app(project, "rev");
+    // A reviewer lands in Review; this is about the Annotate view.
+    harness.state_mut().set_view(regseg::app::View::Annotate);
     wait_for_canvas(&mut harness);
     drag(&mut harness, &[(30.5, 60.5), (120.5, 60.5)]);
     assert_eq!(mask(&harness).count_foreground(), 0, "the reviewer painted");

@@ -23,6 +23,8 @@ fn the_tools_and_undo_say_why_they_are_greyed_out() {
     );
     let root = project.root().to_path_buf();
     let mut harness = open_app(project, "rev");
+    // A reviewer lands in Review; this is about the Annotate view.
+    harness.state_mut().set_view(regseg::app::View::Annotate);
     step_until(&mut harness, "image 160 x 90");
     hover(&mut harness, "Brush");
     assert!(shows(&harness, "rev is not an annotator"), "Brush says why");

@@ -569,3 +569,61 @@ pub fn walk(d: &Path) -> Vec<PathBuf> {
     }
     out
 }
+
+#[test]
+fn the_gold_command_marks_makes_traps_lists_and_sets_the_rate() {
+    let t = Team::new();
+    let mut a1 = t.as_user("a1");
+    for g in ["g0", "g1"] {
+        submit(&mut a1, g, &gold_mask()).unwrap();
+    }
+    drop(a1);
+    for r in ["r1", "r2"] {
+        let mut wf = t.as_user(r);
+        vote(&mut wf, "g0", 1, true).unwrap();
+        vote(&mut wf, "g1", 1, true).unwrap();
+    }
+    let root = t.root.to_str().unwrap().to_string();
+    let run = |args: &[&str]| {
+        let mut all = vec!["gold", root.as_str(), "--user"];
+        all.extend(args);
+        common::regseg_in(&t.home, &all)
+    };
+    common::ok(&run(&["boss", "--add", "g0", "g1"]));
+    common::ok(&run(&[
+        "boss", "--trap", "g0", "--kind", "shift:4", "--kind", "erode:1", "--name", "off",
+    ]));
+    let bad = run(&["boss", "--trap", "g1", "--kind", "blur:3"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown trap kind"));
+    common::ok(&run(&["boss", "--remove", "g1"]));
+    common::ok(&run(&["boss", "--rate", "10", "--min-iou", "75"]));
+    let listed: serde_json::Value =
+        serde_json::from_str(&common::ok(&run(&["boss", "--list", "--json"]))).unwrap();
+    assert_eq!(listed.as_array().unwrap().len(), 1);
+    assert_eq!(listed[0]["sample"], "g0");
+    assert_eq!(listed[0]["traps"][0]["name"], "off");
+    assert_eq!(
+        listed[0]["traps"][0]["kinds"],
+        serde_json::json!(["shift:4", "erode:1"])
+    );
+    let team = t.reader().true_state().settings.team.clone();
+    assert_eq!(
+        (team.gold_rate_percent, team.min_gold_iou_percent),
+        (10, 75)
+    );
+    // Not a maintainer: refused, and the list is the maintainers'.
+    for args in [&["a1", "--add", "g1"][..], &["r1", "--list"]] {
+        assert!(!run(args).status.success(), "{args:?}");
+    }
+    // The trap's mask is the gold mask shifted by 4, then eroded by 1.
+    let wf = t.reader();
+    let trap = &regseg::core::workflow::gold::active(wf.true_state().sample("g0").unwrap())
+        .unwrap()
+        .traps[0];
+    let expected = regseg::core::degrade::apply_all(
+        &gold_mask(),
+        &[Degrade::Shift { dx: 4, dy: 0 }, Degrade::Erode(1)],
+    );
+    assert!(wf.masks().get(&trap.mask).unwrap().as_bytes() == expected.as_bytes());
+}

@@ -21,6 +21,8 @@ pub struct QualityTab {
     computing: Option<(usize, Task<QualityReport>)>,
     gold_token: String,
     trap_kinds: String,
+    /// The team settings being edited (None: as the project has them).
+    editing: Option<crate::core::team_settings::TeamSettings>,
 }
 
 fn share(s: &Share) -> String {
@@ -189,6 +191,8 @@ impl QualityTab {
             ui.label("nobody holds an assignment (regseg assign)");
         }
         ui.add_space(6.0);
+        self.settings(ui, wf, actions);
+        ui.add_space(6.0);
         ui.strong("Gold samples and traps");
         ui.horizontal(|ui| {
             ui.label("sample");
@@ -222,6 +226,44 @@ impl QualityTab {
                 });
             }
         });
+    }
+}
+
+impl QualityTab {
+    /// The gold rate, the thresholds and hiding unassigned work, applied as one
+    /// `settings` event.
+    fn settings(&mut self, ui: &mut Ui, wf: &Workflow, actions: &mut Vec<DashboardAction>) {
+        let current = &wf.true_state().settings;
+        let t = self.editing.get_or_insert_with(|| current.team.clone());
+        ui.strong("Gold rate, thresholds, queues");
+        ui.horizontal_wrapped(|ui| {
+            for (value, label) in [
+                (&mut t.gold_rate_percent, "gold rate %"),
+                (&mut t.min_gold_iou_percent, "min gold IoU %"),
+                (&mut t.min_gold_hit_percent, "min hits %"),
+                (&mut t.min_trap_catch_percent, "min catches %"),
+                (&mut t.max_false_alarm_percent, "max false alarms %"),
+            ] {
+                ui.add(egui::DragValue::new(value).range(0..=99));
+                ui.label(label);
+            }
+            ui.checkbox(&mut t.hide_unassigned, "queues hide unassigned work");
+        });
+        let changed = *t != current.team;
+        if ui
+            .add_enabled(changed, egui::Button::new("Apply"))
+            .clicked()
+        {
+            actions.push(DashboardAction::SetSettings(
+                crate::core::project::Settings {
+                    team: t.clone(),
+                    ..current.clone()
+                },
+            ));
+            self.editing = None;
+        } else if !changed {
+            self.editing = None;
+        }
     }
 }
 

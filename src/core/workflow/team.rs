@@ -90,6 +90,18 @@ impl Workflow {
         })
     }
 
+    /// Changes the project's team settings (gold rate, thresholds, hiding unassigned
+    /// work) by `change`, keeping the rest of the settings: one `settings` event.
+    pub fn set_team_settings(
+        &mut self,
+        change: impl FnOnce(&mut crate::core::team_settings::TeamSettings),
+    ) -> Result<Event, WorkflowError> {
+        self.refresh()?;
+        let mut settings = self.true_state().settings.clone();
+        change(&mut settings.team);
+        self.set_settings(settings)
+    }
+
     /// Gives `samples` to `member` for `task` (or takes them back, `remove`), in events
     /// of at most [`MAX_SAMPLES_PER_EVENT`] samples.
     pub fn assign(
