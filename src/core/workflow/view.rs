@@ -76,12 +76,13 @@ pub fn for_viewer(state: &WorkflowState, todo: usize, viewer: Option<&str>) -> O
             continue;
         };
         let wrote_it = flow.revisions.iter().any(|r| r.author == v);
-        if reviewer && !wrote_it {
-            if let Some(trap) = trap_to_show(&gold, v) {
-                *flow = trap_flow(flow, &gold, trap, v);
-                served_traps.push(token.clone());
-                continue;
-            }
+        if reviewer
+            && !wrote_it
+            && let Some(trap) = trap_to_show(&gold, v)
+        {
+            *flow = trap_flow(flow, &gold, trap, v);
+            served_traps.push(token.clone());
+            continue;
         }
         if annotator {
             if let Some(a) = gold.attempt_of(v) {
