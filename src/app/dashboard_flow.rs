@@ -70,6 +70,23 @@ pub(super) fn panel(
                     Err(e) => (false, format!("no trap made: {e}")),
                 }
             }
+            (D::Assign(req), Ok(wf)) => {
+                match crate::core::workflow::assign_plan::run(&ws.project, wf, &req) {
+                    Ok(out) if out.members.is_empty() => {
+                        (true, "nothing to assign: nobody's samples left".into())
+                    }
+                    Ok(out) => (
+                        true,
+                        out.members
+                            .iter()
+                            .map(|(m, s)| format!("{} to {m}", s.len()))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                            + &format!(" for {}", out.task),
+                    ),
+                    Err(e) => (false, format!("nothing assigned: {e}")),
+                }
+            }
             (D::UseModel { path }, Ok(wf)) => match use_model(ws.project.root(), wf, &path) {
                 Ok(rel) => (true, format!("pre-annotation now uses {rel}")),
                 Err(e) => (false, format!("pre-annotation model not changed: {e}")),

@@ -4,7 +4,6 @@
 use std::path::PathBuf;
 
 use anyhow::bail;
-use serde::Serialize;
 
 use crate::core::degrade::Degrade;
 use crate::core::workflow::gold;
@@ -53,23 +52,6 @@ pub struct Args {
     pub json: bool,
 }
 
-#[derive(Serialize)]
-struct Listed {
-    sample: String,
-    mask: String,
-    revision: u32,
-    attempts: usize,
-    traps: Vec<ListedTrap>,
-}
-
-#[derive(Serialize)]
-struct ListedTrap {
-    name: String,
-    kinds: Vec<String>,
-    mask: String,
-    votes: usize,
-}
-
 pub fn run(a: &Args) -> anyhow::Result<()> {
     let settings = [
         a.rate,
@@ -110,29 +92,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 a.user
             );
         }
-        let listed: Vec<Listed> = project
-            .samples()
-            .iter()
-            .filter_map(|s| {
-                let g = gold::active(state.sample(&s.token)?)?;
-                Some(Listed {
-                    sample: s.token.clone(),
-                    mask: g.mask.clone(),
-                    revision: g.revision,
-                    attempts: g.attempts.len(),
-                    traps: g
-                        .traps
-                        .iter()
-                        .map(|t| ListedTrap {
-                            name: t.name.clone(),
-                            kinds: t.kinds.clone(),
-                            mask: t.mask.clone(),
-                            votes: t.votes.len(),
-                        })
-                        .collect(),
-                })
-            })
-            .collect();
+        let listed = gold::listing(state, project.samples());
         if a.json {
             outln!("{}", serde_json::to_string_pretty(&listed)?)?;
             return Ok(());

@@ -59,6 +59,8 @@ pub enum DashboardAction {
         token: String,
         kinds: Vec<String>,
     },
+    /// Give samples to members (`core::workflow::assign_plan`).
+    Assign(crate::core::workflow::assign_plan::AssignRequest),
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, Default)]

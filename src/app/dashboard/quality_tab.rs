@@ -23,6 +23,11 @@ pub struct QualityTab {
     trap_kinds: String,
     /// The team settings being edited (None: as the project has them).
     editing: Option<crate::core::team_settings::TeamSettings>,
+    /// The assignment being prepared: members (comma-separated; empty: everyone with
+    /// the role), the task, how many samples.
+    assign_to: String,
+    assign_review: bool,
+    assign_count: usize,
 }
 
 fn share(s: &Share) -> String {
@@ -188,8 +193,43 @@ impl QualityTab {
                 }
             });
         if open.is_empty() {
-            ui.label("nobody holds an assignment (regseg assign)");
+            ui.label("nobody holds an assignment");
         }
+        ui.horizontal(|ui| {
+            ui.label("assign");
+            ui.add(egui::DragValue::new(&mut self.assign_count).range(1..=5000));
+            ui.label("samples nobody holds, to");
+            ui.add(
+                egui::TextEdit::singleline(&mut self.assign_to)
+                    .hint_text("everyone with the role")
+                    .desired_width(160.0),
+            );
+            ui.selectable_value(&mut self.assign_review, false, "annotate");
+            ui.selectable_value(&mut self.assign_review, true, "review");
+            if ui
+                .button("Assign")
+                .on_hover_text("several members share them round-robin")
+                .clicked()
+            {
+                actions.push(DashboardAction::Assign(
+                    crate::core::workflow::assign_plan::AssignRequest {
+                        to: self
+                            .assign_to
+                            .split(',')
+                            .map(|m| m.trim().to_string())
+                            .filter(|m| !m.is_empty())
+                            .collect(),
+                        task: Some(if self.assign_review {
+                            Job::Review
+                        } else {
+                            Job::Annotate
+                        }),
+                        count: Some(self.assign_count.max(1)),
+                        ..Default::default()
+                    },
+                ));
+            }
+        });
         ui.add_space(6.0);
         self.settings(ui, wf, actions);
         ui.add_space(6.0);

@@ -370,6 +370,50 @@ pub fn apply(state: &mut WorkflowState, e: &Event, landing: Landing) {
     }
 }
 
+/// One gold sample as `regseg gold --list` shows it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Listing {
+    pub sample: String,
+    pub mask: String,
+    pub revision: u32,
+    pub attempts: usize,
+    pub traps: Vec<TrapListing>,
+}
+
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct TrapListing {
+    pub name: String,
+    pub kinds: Vec<String>,
+    pub mask: String,
+    pub votes: usize,
+}
+
+/// The gold samples in project order, with their attempts and traps counted.
+pub fn listing(state: &WorkflowState, samples: &[crate::core::sample::Sample]) -> Vec<Listing> {
+    samples
+        .iter()
+        .filter_map(|s| {
+            let g = active(state.sample(&s.token)?)?;
+            Some(Listing {
+                sample: s.token.clone(),
+                mask: g.mask.clone(),
+                revision: g.revision,
+                attempts: g.attempts.len(),
+                traps: g
+                    .traps
+                    .iter()
+                    .map(|t| TrapListing {
+                        name: t.name.clone(),
+                        kinds: t.kinds.clone(),
+                        mask: t.mask.clone(),
+                        votes: t.votes.len(),
+                    })
+                    .collect(),
+            })
+        })
+        .collect()
+}
+
 /// The ids of the events about gold samples that only maintainers see (the `gold` and
 /// `trap` events, attempts, trap votes), for `history` and the like.
 pub fn hidden_events(state: &WorkflowState) -> std::collections::HashSet<&str> {
