@@ -358,6 +358,13 @@ impl DashboardView {
             num(s.fleiss_kappa, 3),
             counted(s.kappa_revisions, "revision")
         ));
+        if s.gold_samples_left_out > 0 || s.trap_votes_left_out > 0 {
+            // The same words as `regseg status --stats`.
+            ui.label(format!(
+                "left out: {} reference sample(s) with {} vote(s), {} check vote(s)",
+                s.gold_samples_left_out, s.gold_votes_left_out, s.trap_votes_left_out
+            ));
+        }
         ui.label(format!(
             "IoU between consecutive revisions: {} over {}",
             num(s.mean_iou_consecutive, 3),

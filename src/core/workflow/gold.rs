@@ -424,3 +424,164 @@ pub fn hidden_events(state: &WorkflowState) -> std::collections::HashSet<&str> {
         .flat_map(|g| g.hidden.iter().map(String::as_str))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use std::collections::{BTreeMap, BTreeSet};
+
+    use super::*;
+    use crate::core::category::Category;
+    use crate::core::project::Settings;
+    use crate::core::workflow::assign::Task;
+    use crate::core::workflow::event::{EVENT_VERSION, GENESIS, Source};
+    use crate::core::workflow::fold::{Journal, fold, fold_journaled};
+    use crate::core::workflow::sign::Bare;
+
+    fn events() -> Vec<Event> {
+        let kinds: Vec<(&str, EventKind)> = vec![
+            (
+                "a1",
+                EventKind::Submit {
+                    sample: "s1".into(),
+                    revision: 1,
+                    mask: "m".into(),
+                    category: Category::Turn,
+                    source: Source::Manual,
+                    time_spent: 1.0,
+                    pre_accepted: false,
+                    reply: String::new(),
+                },
+            ),
+            ("r1", vote("m", Verdict::Accept)),
+            ("r2", vote("m", Verdict::Accept)),
+            (
+                "boss",
+                EventKind::Gold {
+                    sample: "s1".into(),
+                    mask: Some("m".into()),
+                },
+            ),
+            (
+                "boss",
+                EventKind::Trap {
+                    sample: "s1".into(),
+                    name: "t".into(),
+                    mask: "t".into(),
+                    kinds: vec!["shift:4".into()],
+                },
+            ),
+            (
+                "a2",
+                EventKind::Submit {
+                    sample: "s1".into(),
+                    revision: 1,
+                    mask: "x".into(),
+                    category: Category::Turn,
+                    source: Source::Manual,
+                    time_spent: 2.0,
+                    pre_accepted: false,
+                    reply: String::new(),
+                },
+            ),
+            ("r3", vote("t", Verdict::SendBack)),
+            (
+                "boss",
+                EventKind::Assign {
+                    samples: vec!["s1".into()],
+                    member: "a2".into(),
+                    task: Task::Annotate,
+                    remove: false,
+                },
+            ),
+            (
+                "boss",
+                EventKind::Gold {
+                    sample: "s1".into(),
+                    mask: None,
+                },
+            ),
+        ];
+        kinds
+            .into_iter()
+            .enumerate()
+            .map(|(i, (user, kind))| Event {
+                v: EVENT_VERSION,
+                user: user.into(),
+                seq: i as u64 + 1,
+                clock: i as u64 + 1,
+                time: "2026-12-24T00:00:00Z".into(),
+                prev: GENESIS.into(),
+                kind,
+            })
+            .collect()
+    }
+
+    fn vote(mask: &str, verdict: Verdict) -> EventKind {
+        EventKind::Vote {
+            sample: "s1".into(),
+            revision: 1,
+            of: None,
+            mask: Some(mask.into()),
+            verdict,
+            comment: "c".into(),
+            pins: vec![],
+            scribbles: vec![],
+        }
+    }
+
+    fn start() -> WorkflowState {
+        let roster: BTreeMap<String, BTreeSet<Role>> = [
+            ("a1", Role::Annotator),
+            ("a2", Role::Annotator),
+            ("r1", Role::Reviewer),
+            ("r2", Role::Reviewer),
+            ("r3", Role::Reviewer),
+            ("boss", Role::Maintainer),
+        ]
+        .into_iter()
+        .map(|(u, r)| (u.to_string(), BTreeSet::from([r])))
+        .collect();
+        WorkflowState::new(roster, Settings::default())
+    }
+
+    #[test]
+    fn attempts_and_trap_votes_never_touch_the_rounds_and_unmarking_drops_them() {
+        let ev = events();
+        let mut state = start();
+        fold(&mut state, &|t| t == "s1", &ev[..8]);
+        assert!(state.ignored.is_empty(), "{:?}", state.ignored);
+        let flow = state.sample("s1").unwrap();
+        assert_eq!(flow.state, SampleState::Accepted);
+        assert_eq!((flow.revisions.len(), flow.conflicts.len()), (1, 0));
+        let g = active(flow).unwrap();
+        assert_eq!(g.attempts[0].user, "a2");
+        assert_eq!(g.traps[0].votes[0].user, "r3");
+        assert_eq!(g.hidden.len(), 4, "gold, trap, attempt, trap vote");
+        assert_eq!(state.assignments.annotate["s1"], "a2");
+        fold(&mut state, &|t| t == "s1", &ev[8..]);
+        let flow = state.sample("s1").unwrap();
+        assert!(active(flow).is_none());
+        assert_eq!(hidden_events(&state).len(), 5, "still hidden once unmarked");
+    }
+
+    #[test]
+    fn taking_gold_events_back_and_folding_again_is_a_fold_from_scratch() {
+        let ev = events();
+        let mut full = start();
+        fold(&mut full, &|t| t == "s1", &ev);
+        for cut in 0..=ev.len() {
+            let mut state = start();
+            let mut journal = Journal::new(100);
+            fold_journaled(&mut state, &|t| t == "s1", &ev, &mut Bare, &mut journal);
+            assert!(journal.undo(&mut state, ev.len() - cut));
+            fold_journaled(
+                &mut state,
+                &|t| t == "s1",
+                &ev[cut..],
+                &mut Bare,
+                &mut journal,
+            );
+            assert_eq!(state, full, "cut at {cut}");
+        }
+    }
+}
