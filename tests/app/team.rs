@@ -10,7 +10,7 @@ use regseg::core::mask::Mask;
 use regseg::core::project::{Project, Role};
 use regseg::core::workflow::{Source, Verdict, Workflow};
 
-use crate::common::app::{open_app, shows, step_until, two_grey_samples};
+use crate::common::app::{make_project, open_app, sample, shows, step_until, two_grey_samples};
 
 const ROSTER: &[(&str, &[Role])] = &[
     ("ann", &[Role::Annotator]),
@@ -95,4 +95,58 @@ fn the_quality_tab_shows_the_report_to_a_maintainer() {
     assert!(shows(&h, "100.0 % (1 of 1"), "rev caught the trap");
     let r = h.state().dashboard().quality_tab().report().unwrap();
     assert_eq!(r.reviewers["rev"].all.catches.count, 1);
+}
+
+#[test]
+fn an_annotator_s_queue_serves_a_gold_sample_as_any_unannotated_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let grey = || image::RgbImage::from_pixel(160, 90, image::Rgb([90, 90, 90]));
+    let project = make_project(
+        dir.path(),
+        &[
+            ("ann", &[Role::Annotator]),
+            ("bea", &[Role::Annotator]),
+            ("rex", &[Role::Reviewer]),
+            ("roy", &[Role::Reviewer]),
+            ("max", &[Role::Maintainer]),
+        ],
+        vec![
+            (sample("s0", "a.jpg", "park behind the grey van"), grey()),
+            (sample("s1", "b.jpg", "follow the white car"), grey()),
+            (sample("s2", "c.jpg", "turn left at the bus"), grey()),
+        ],
+    );
+    let mut ann = Workflow::open(&project, Some("ann")).unwrap();
+    ann.submit("s0", &mask(), Category::StopPark, Source::Manual, 3.0)
+        .unwrap();
+    drop(ann);
+    for r in ["rex", "roy"] {
+        Workflow::open(&project, Some(r))
+            .unwrap()
+            .vote("s0", 1, Verdict::Accept, "", vec![])
+            .unwrap();
+    }
+    let mut max = Workflow::open(&project, Some("max")).unwrap();
+    max.mark_gold("s0").unwrap();
+    max.set_team_settings(|t| t.gold_rate_percent = 50).unwrap();
+    drop(max);
+    // bea did not paint it: served between the two real ones, unannotated as they are.
+    let mut h = open_app(Project::open(project.root()).unwrap(), "bea");
+    step_until(&mut h, "showing 3 of 3 samples");
+    assert_eq!(
+        h.query_all_by_label_contains("unannotated · val · ")
+            .count(),
+        3,
+        "three rows alike"
+    );
+    for cmd in [
+        "park behind the grey van",
+        "follow the white car",
+        "turn left at the bus",
+    ] {
+        assert!(shows(&h, cmd), "{cmd}");
+    }
+    for word in ["gold", "Gold", "accepted"] {
+        assert!(!shows(&h, word), "{word}");
+    }
 }
