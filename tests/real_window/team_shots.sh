@@ -75,7 +75,11 @@ shot() { # user, view or "", sample or "", file, clicks X,Y...
   xdotool windowfocus "$window" 2>/dev/null || true
   sleep "${REGSEG_SETTLE:-8}"
   for xy in "$@"; do
-    xdotool mousemove ${xy/,/ } click 1
+    case "$xy" in
+      # scroll:N: N wheel steps down where the pointer is.
+      scroll:*) xdotool click --repeat "${xy#scroll:}" --delay 50 5 ;;
+      *) xdotool mousemove ${xy/,/ } click 1 ;;
+    esac
     sleep 3
   done
   # The window (1440 x 900) out of the 1600 x 1000 screen.
@@ -86,6 +90,8 @@ shot() { # user, view or "", sample or "", file, clicks X,Y...
 }
 # The Quality tab's button in the 1440 x 900 window (the dashboard's second row of tabs).
 shot max dashboard "" team-quality.png "${QUALITY_TAB_XY:-359,44}"
+# Further down the tab: the chart per category and the open assignments.
+shot max dashboard "" team-quality-chart.png "${QUALITY_TAB_XY:-359,44}" 700,500 scroll:30
 # rev-mo lands in Review; the first trap is opened, among the other revisions.
 shot rev-mo "" "${gold[0]}" team-review-trap.png
-echo "team_shots.sh: $out/team-quality.png $out/team-review-trap.png"
+echo "team_shots.sh: $out/team-quality.png $out/team-quality-chart.png $out/team-review-trap.png"

@@ -320,7 +320,7 @@ fn chart(ui: &mut Ui, r: &QualityReport) {
             .enumerate()
             .filter_map(|(i, c)| {
                 let m = q.by_category.get(c)?.mean_iou?;
-                Some(Bar::new(i as f64 + k as f64 * width - 0.4, m).width(width))
+                Some(Bar::new(i as f64 + (k as f64 + 0.5) * width - 0.4, m).width(width))
             })
             .collect();
         charts.push(BarChart::new(format!("{who} IoU"), bars));
@@ -332,7 +332,7 @@ fn chart(ui: &mut Ui, r: &QualityReport) {
             .enumerate()
             .filter_map(|(i, c)| {
                 let m = q.by_category.get(c)?.catches.rate?;
-                Some(Bar::new(i as f64 + k as f64 * width - 0.4, m).width(width))
+                Some(Bar::new(i as f64 + (k as f64 + 0.5) * width - 0.4, m).width(width))
             })
             .collect();
         charts.push(BarChart::new(format!("{who} catches"), bars));
@@ -342,8 +342,18 @@ fn chart(ui: &mut Ui, r: &QualityReport) {
     Plot::new("quality-chart")
         .legend(Legend::default())
         .height(180.0)
+        .width(150.0 * cats.len() as f32)
+        // A chart, not a canvas: the wheel scrolls the tab.
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .include_x(-0.5)
+        .include_x(cats.len() as f64 - 0.5)
         .include_y(0.0)
         .include_y(1.0)
+        .x_grid_spacer(egui_plot::uniform_grid_spacer(|_| [1.0, 5.0, 10.0]))
+        .y_grid_spacer(egui_plot::uniform_grid_spacer(|_| [0.25, 0.5, 1.0]))
+        .y_axis_formatter(|m, _| format!("{:.2}", m.value))
         .x_axis_formatter(move |m, _| {
             let i = m.value.round();
             if (m.value - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < cats.len() {
