@@ -5,11 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 
-use crate::core::category::Category;
-use crate::core::sample::Split;
-use crate::core::sample_state::SampleState;
-use crate::core::workflow::assign::Task;
-use crate::core::workflow::assign_plan::{self, AssignRequest};
+use regseg_core::category::Category;
+use regseg_core::sample::Split;
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::assign::Task;
+use regseg_workflow::assign_plan::{self, AssignRequest};
 
 use super::workflow_common::open_for_writing;
 

@@ -13,13 +13,13 @@ use anyhow::{Context, bail};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::core::click_region::{self, ClickContext, Prompt, Weights};
-use crate::core::mask::Mask;
-use crate::core::sample::Split;
-use crate::core::scripted_annotator::iou;
-use crate::core::scripted_clicker::next_click;
-use crate::core::superpixels::{self, SlicParams};
-use crate::model::train::data::{DataSource, MaskSource};
+use regseg_core::click_region::{self, ClickContext, Prompt, Weights};
+use regseg_core::mask::Mask;
+use regseg_core::sample::Split;
+use regseg_core::scripted_annotator::iou;
+use regseg_core::scripted_clicker::next_click;
+use regseg_core::superpixels::{self, SlicParams};
+use regseg_model::train::data::{DataSource, MaskSource};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -44,6 +44,15 @@ pub struct Args {
     /// Write each sample's final mask as `<token>.png` into this folder.
     #[arg(long)]
     pub masks: Option<PathBuf>,
+    /// SLIC grid step for the click tool's superpixels.
+    #[arg(long, default_value_t = SlicParams::default().step)]
+    pub slic_step: u32,
+    /// Each click's start is the previous click's answer (not the mask before the first).
+    #[arg(long)]
+    pub sequential: bool,
+    /// With --masks: also the mask after every click, as `<token>_<k>.png`.
+    #[arg(long)]
+    pub every_click: bool,
     /// The engine's weights as JSON (fields of `click_region::Weights`; missing ones
     /// keep their defaults).
     #[arg(long)]
@@ -83,7 +92,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let source = DataSource::Rnr {
         dirs: a.rnr.clone(),
     };
-    let data = super::train::load_data(&source, true)?;
+    let data = super::data_common::load_data(&source, true)?;
     let samples: Vec<_> = data
         .split(split, None)
         .into_iter()
@@ -101,7 +110,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         samples
             .par_iter()
             .map(|s| -> anyhow::Result<SampleJson> {
-                let bytes = crate::core::confine::read_regular(&s.image)
+                let bytes = regseg_core::confine::read_regular(&s.image)
                     .with_context(|| format!("reading image {}", s.image.display()))?;
                 let img = image::load_from_memory(&bytes)
                     .with_context(|| format!("decoding image {}", s.image.display()))?
@@ -120,7 +129,10 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     img.as_raw(),
                     w,
                     h,
-                    SlicParams::default(),
+                    SlicParams {
+                        step: a.slic_step,
+                        ..SlicParams::default()
+                    },
                     &AtomicBool::new(false),
                 )?;
                 let ctx = ClickContext::new(img.as_raw(), Arc::new(sp));
@@ -136,15 +148,27 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     };
                     prompt.clicks.push(c);
                     let t = Instant::now();
-                    mask = click_region::segment_with(&ctx, &prompt, &start, None, &weights);
+                    let base = if a.sequential {
+                        mask.clone()
+                    } else {
+                        start.clone()
+                    };
+                    mask = click_region::segment_with(&ctx, &prompt, &base, None, &weights);
                     ms.push(1000.0 * t.elapsed().as_secs_f64());
                     ious.push(iou(&mask, &gt));
+                    if let (Some(dir), true) = (&a.masks, a.every_click) {
+                        std::fs::create_dir_all(dir)
+                            .with_context(|| format!("creating {}", dir.display()))?;
+                        let p = dir.join(format!("{}_{}.png", s.token, ious.len() - 1));
+                        regseg_core::mask_png::write_png_file(&p, &mask)
+                            .with_context(|| format!("writing {}", p.display()))?;
+                    }
                 }
                 if let Some(dir) = &a.masks {
                     std::fs::create_dir_all(dir)
                         .with_context(|| format!("creating {}", dir.display()))?;
                     let p = dir.join(format!("{}.png", s.token));
-                    crate::core::mask_png::write_png_file(&p, &mask)
+                    regseg_core::mask_png::write_png_file(&p, &mask)
                         .with_context(|| format!("writing {}", p.display()))?;
                 }
                 Ok(SampleJson {

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 
-use crate::core::degrade::Degrade;
-use crate::core::workflow::gold;
+use regseg_core::degrade::Degrade;
+use regseg_workflow::gold;
 
 use super::workflow_common::{open_for_writing, print_event};
 
@@ -86,7 +86,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     }
     if a.list {
         let state = wf.true_state();
-        if !state.has_role(&a.user, crate::core::project::Role::Maintainer) {
+        if !state.has_role(&a.user, regseg_core::project::Role::Maintainer) {
             bail!(
                 "{} is not a maintainer; only maintainers see gold samples",
                 a.user
@@ -121,7 +121,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         if a.kind.is_empty() {
             bail!(
                 "--trap needs at least one --kind ({})",
-                crate::core::degrade::KINDS
+                regseg_core::degrade::KINDS
             );
         }
         let kinds = a

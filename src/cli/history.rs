@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 
-use crate::core::project::{Project, Role};
-use crate::core::workflow::{EventKind, Revision, Verdict, Workflow};
+use regseg_core::project::{Project, Role};
+use regseg_workflow::{EventKind, Revision, Verdict, Workflow};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {

@@ -3,17 +3,16 @@
 
 use std::path::PathBuf;
 
+use anyhow::bail;
 use serde::Serialize;
 
-use anyhow::bail;
-
-use crate::core::category::Category;
-use crate::core::project::{Project, Role};
-use crate::core::status::{self, StatusCounts};
-use crate::core::workflow::quality::{self, QualityReport};
-use crate::core::workflow::state::IgnoredEvent;
-use crate::core::workflow::stats::{self, WorkflowStats};
-use crate::core::workflow::{Refusal, Workflow};
+use regseg_core::category::Category;
+use regseg_core::project::{Project, Role};
+use regseg_workflow::quality::{self, QualityReport};
+use regseg_workflow::state::IgnoredEvent;
+use regseg_workflow::stats::{self, WorkflowStats};
+use regseg_workflow::status::{self, StatusCounts};
+use regseg_workflow::{Refusal, Workflow};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {

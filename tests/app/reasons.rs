@@ -3,8 +3,8 @@
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use regseg::app::RegsegApp;
-use regseg::core::project::Role;
+use regseg_app::RegsegApp;
+use regseg_core::project::Role;
 
 use crate::common::app::{open_app, shows, step_until, two_grey_samples};
 
@@ -24,7 +24,7 @@ fn the_tools_and_undo_say_why_they_are_greyed_out() {
     let root = project.root().to_path_buf();
     let mut harness = open_app(project, "rev");
     // A reviewer lands in Review; this is about the Annotate view.
-    harness.state_mut().set_view(regseg::app::View::Annotate);
+    harness.state_mut().set_view(regseg_app::View::Annotate);
     step_until(&mut harness, "image 160 x 90");
     hover(&mut harness, "Brush");
     assert!(shows(&harness, "rev is not an annotator"), "Brush says why");
@@ -32,7 +32,7 @@ fn the_tools_and_undo_say_why_they_are_greyed_out() {
     assert!(shows(&harness, "rev is not an annotator"), "Undo says why");
     drop(harness);
 
-    let mut harness = open_app(regseg::core::project::Project::open(&root).unwrap(), "ann");
+    let mut harness = open_app(regseg_core::project::Project::open(&root).unwrap(), "ann");
     step_until(&mut harness, "image 160 x 90");
     hover(&mut harness, "Undo");
     assert!(shows(&harness, "nothing to undo"));

@@ -3,12 +3,12 @@
 //! revision; the maintainer's Quality tab shows the report.
 
 use egui_kittest::kittest::Queryable;
-use regseg::app::View;
-use regseg::core::category::Category;
-use regseg::core::degrade::Degrade;
-use regseg::core::mask::Mask;
-use regseg::core::project::{Project, Role};
-use regseg::core::workflow::{Source, Verdict, Workflow};
+use regseg_app::View;
+use regseg_core::category::Category;
+use regseg_core::degrade::Degrade;
+use regseg_core::mask::Mask;
+use regseg_core::project::{Project, Role};
+use regseg_workflow::{Source, Verdict, Workflow};
 
 use crate::common::app::{make_project, open_app, sample, shows, step_until, two_grey_samples};
 

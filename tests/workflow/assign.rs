@@ -2,11 +2,11 @@
 //! by filter and round-robin, queues with a person's own assignments first, work given
 //! to others left out, unassigned work hidden where the project says so, open counts.
 
-use regseg::core::queue::{self, QueueFilter, SampleFacts, StateFilter};
-use regseg::core::review_queue;
-use regseg::core::team_queue;
-use regseg::core::workflow::Workflow;
-use regseg::core::workflow::assign::{Task, open_counts};
+use regseg_core::queue::{self, QueueFilter, SampleFacts, StateFilter};
+use regseg_workflow::Workflow;
+use regseg_workflow::assign::{Task, open_counts};
+use regseg_workflow::review_queue;
+use regseg_workflow::team_queue;
 
 use super::gold::{Team, gold_mask, submit};
 use crate::common;

@@ -8,17 +8,17 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use regseg::core::category::Category;
-use regseg::core::degrade::Degrade;
-use regseg::core::export::{self, ExportOptions, Format, ImageMode, Progress};
-use regseg::core::mask::Mask;
-use regseg::core::project::{Project, Role, Settings};
-use regseg::core::review_queue;
-use regseg::core::sample::{Sample, Split};
-use regseg::core::sample_state::SampleState;
-use regseg::core::workflow::quality::{self, QualityReport, wilson};
-use regseg::core::workflow::verify::verify;
-use regseg::core::workflow::{KeyStore, Source, Verdict, Workflow, WorkflowError, stats};
+use regseg_core::category::Category;
+use regseg_core::degrade::Degrade;
+use regseg_core::mask::Mask;
+use regseg_core::project::{Project, Role, Settings};
+use regseg_core::sample::{Sample, Split};
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::export::{self, ExportOptions, Format, ImageMode, Progress};
+use regseg_workflow::quality::{self, QualityReport, wilson};
+use regseg_workflow::review_queue;
+use regseg_workflow::verify::verify;
+use regseg_workflow::{KeyStore, Source, Verdict, Workflow, WorkflowError, stats};
 
 use crate::common;
 
@@ -164,7 +164,7 @@ pub fn gold_and_traps(t: &Team) {
     drop((r1, r2, r3));
     let mut boss = t.as_user("boss");
     boss.set_settings(Settings {
-        team: regseg::core::team_settings::TeamSettings {
+        team: regseg_core::team_settings::TeamSettings {
             gold_rate_percent: 50,
             ..Default::default()
         },
@@ -618,10 +618,10 @@ fn the_gold_command_marks_makes_traps_lists_and_sets_the_rate() {
     }
     // The trap's mask is the gold mask shifted by 4, then eroded by 1.
     let wf = t.reader();
-    let trap = &regseg::core::workflow::gold::active(wf.true_state().sample("g0").unwrap())
+    let trap = &regseg_workflow::gold::active(wf.true_state().sample("g0").unwrap())
         .unwrap()
         .traps[0];
-    let expected = regseg::core::degrade::apply_all(
+    let expected = regseg_core::degrade::apply_all(
         &gold_mask(),
         &[Degrade::Shift { dx: 4, dy: 0 }, Degrade::Erode(1)],
     );

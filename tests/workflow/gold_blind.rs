@@ -3,11 +3,11 @@
 //! state the workflow gives them), not `status`, not `history`, not exports (in
 //! `gold.rs`). What the logs reveal to a reader of the files is said in the threat model.
 
-use regseg::core::queue::{self, QueueFilter, SampleFacts, StateFilter};
-use regseg::core::review_queue;
-use regseg::core::sample_state::SampleState;
-use regseg::core::team_queue;
-use regseg::core::workflow::{SampleFlow, Workflow};
+use regseg_core::queue::{self, QueueFilter, SampleFacts, StateFilter};
+use regseg_core::sample_state::SampleState;
+use regseg_workflow::review_queue;
+use regseg_workflow::team_queue;
+use regseg_workflow::{SampleFlow, Workflow};
 
 use super::gold::{
     Team, annotators_attempt, gold_and_traps, gold_mask, reviewers_vote_on_traps, submit, vote,
@@ -200,7 +200,7 @@ fn status_and_history_say_nothing_of_gold_or_traps() {
     for i in 0..10 {
         let g = format!("g{i}");
         boss.mark_gold(&g).unwrap();
-        boss.make_trap(&g, None, &[regseg::core::degrade::Degrade::WrongLane])
+        boss.make_trap(&g, None, &[regseg_core::degrade::Degrade::WrongLane])
             .unwrap();
     }
     drop(boss);
