@@ -53,6 +53,8 @@ pub(super) fn inset_from_edges(t: &Terms<'_>, out: &mut [u8]) {
             let cut_left = a > 0 && on_edge(a);
             let cut_right = b < w && on_edge(b);
             if cut_left {
+                // `held` asks by pixel index, so the loop is over indices.
+                #[allow(clippy::needless_range_loop)]
                 for p in row + a..row + (a + dx).min(b) {
                     if held(p) {
                         break;
