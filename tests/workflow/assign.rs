@@ -51,7 +51,7 @@ fn assignments_by_filter_and_round_robin_order_each_queue() {
     assert_eq!(out["members"]["a1"][0], "g0");
     // Not a maintainer: refused, nothing written.
     let refused = common::regseg_in(&t.home, &["assign", &root, "--user", "a1", "--to", "a1"]);
-    assert!(!refused.status.success());
+    assert_eq!(refused.status.code(), Some(2), "an error exits 2");
     let wf = t.reader();
     let open = open_counts(wf.true_state());
     assert_eq!(open["a2"][&Task::Annotate], 4);

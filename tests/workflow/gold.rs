@@ -369,7 +369,7 @@ fn a_scripted_team_gets_the_hand_computed_quality_report() {
     assert!(text.contains("flagged: r3"), "{text}");
     // Only a maintainer asks for it.
     let out = common::regseg_in(&home, &["status", root, "--quality", "--user", "a2"]);
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(2), "an error exits 2");
 }
 
 #[test]
@@ -594,7 +594,7 @@ fn the_gold_command_marks_makes_traps_lists_and_sets_the_rate() {
         "boss", "--trap", "g0", "--kind", "shift:4", "--kind", "erode:1", "--name", "off",
     ]));
     let bad = run(&["boss", "--trap", "g1", "--kind", "blur:3"]);
-    assert!(!bad.status.success());
+    assert_eq!(bad.status.code(), Some(2), "an error exits 2");
     assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown trap kind"));
     common::ok(&run(&["boss", "--remove", "g1"]));
     common::ok(&run(&["boss", "--rate", "10", "--min-iou", "75"]));
@@ -614,7 +614,7 @@ fn the_gold_command_marks_makes_traps_lists_and_sets_the_rate() {
     );
     // Not a maintainer: refused, and the list is the maintainers'.
     for args in [&["a1", "--add", "g1"][..], &["r1", "--list"]] {
-        assert!(!run(args).status.success(), "{args:?}");
+        assert_eq!(run(args).status.code(), Some(2), "{args:?}");
     }
     // The trap's mask is the gold mask shifted by 4, then eroded by 1.
     let wf = t.reader();
