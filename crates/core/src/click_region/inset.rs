@@ -22,9 +22,7 @@ pub(super) fn inset_from_edges(t: &Terms<'_>, out: &mut [u8]) {
     let labels = ctx.sp.labels();
     let step2 = t.w.edge_step * t.w.edge_step;
     let principal = super::context::principal_row(ctx.height);
-    let held = |p: usize| {
-        t.hard[labels[p] as usize] == Some(true) || super::band::click_at(t, p) == Some(true)
-    };
+    let held = |p: usize| t.hard[labels[p] as usize] == Some(true) || t.click_at(p) == Some(true);
     for y in (ctx.horizon as usize).min(h)..h {
         // Lateral metres to pixels at this row: a metre at depth z spans f / z pixels,
         // and z = f * mount / (y - principal row).
@@ -53,22 +51,17 @@ pub(super) fn inset_from_edges(t: &Terms<'_>, out: &mut [u8]) {
             let cut_left = a > 0 && on_edge(a);
             let cut_right = b < w && on_edge(b);
             if cut_left {
-                // `held` asks by pixel index, so the loop is over indices.
-                #[allow(clippy::needless_range_loop)]
-                for p in row + a..row + (a + dx).min(b) {
-                    if held(p) {
-                        break;
-                    }
-                    out[p] = 0;
-                }
+                let end = row + (a + dx).min(b);
+                let stop = (row + a..end).find(|&p| held(p)).unwrap_or(end);
+                out[row + a..stop].fill(0);
             }
             if cut_right {
-                for p in (row + b.saturating_sub(dx).max(a)..row + b).rev() {
-                    if held(p) {
-                        break;
-                    }
-                    out[p] = 0;
-                }
+                let start = row + b.saturating_sub(dx).max(a);
+                let stop = (start..row + b)
+                    .rev()
+                    .find(|&p| held(p))
+                    .map_or(start, |p| p + 1);
+                out[stop..row + b].fill(0);
             }
         }
     }
