@@ -2,114 +2,22 @@
 //! gives samples to a member to annotate or to review (`assign` events), and takes them
 //! back; a person's queue shows their open assignments first.
 
-use std::collections::{BTreeMap, BTreeSet};
-
-use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 use regseg_core::project::Role;
 use regseg_core::sample_state::SampleState;
 
 use super::error::WorkflowError;
 use super::event::{Event, EventKind};
-use super::rules::Landing;
+use super::landing::Landing;
 use super::state::WorkflowState;
-
-/// What a member is given a sample for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Task {
-    Annotate,
-    Review,
-}
-
-impl Task {
-    pub fn id(self) -> &'static str {
-        match self {
-            Task::Annotate => "annotate",
-            Task::Review => "review",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Task> {
-        match s {
-            "annotate" => Some(Task::Annotate),
-            "review" => Some(Task::Review),
-            _ => None,
-        }
-    }
-
-    /// The role the task needs.
-    pub fn role(self) -> Role {
-        match self {
-            Task::Annotate => Role::Annotator,
-            Task::Review => Role::Reviewer,
-        }
-    }
-}
+// The types live with the event and the state they are part of.
+pub use super::event::Task;
+pub use super::state::{Assignments, Holder};
 
 /// The most samples one `assign` event carries (its line stays far under the 1 MiB cap);
 /// the writer splits larger batches.
 pub const MAX_SAMPLES_PER_EVENT: usize = 5000;
-
-/// Who has which sample: one annotator, any number of reviewers.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Assignments {
-    /// Sample -> its annotator.
-    pub annotate: BTreeMap<String, String>,
-    /// Sample -> its reviewers.
-    pub review: BTreeMap<String, BTreeSet<String>>,
-}
-
-impl Assignments {
-    pub fn is_empty(&self) -> bool {
-        self.annotate.is_empty() && self.review.is_empty()
-    }
-
-    /// Whether `sample` is given to someone for `task`, and whether to `user`.
-    pub fn holder(&self, sample: &str, task: Task, user: &str) -> Holder {
-        match task {
-            Task::Annotate => match self.annotate.get(sample) {
-                None => Holder::Nobody,
-                Some(u) if u == user => Holder::Me,
-                Some(_) => Holder::Others,
-            },
-            Task::Review => match self.review.get(sample) {
-                None => Holder::Nobody,
-                Some(us) if us.contains(user) => Holder::Me,
-                Some(us) if us.is_empty() => Holder::Nobody,
-                Some(_) => Holder::Others,
-            },
-        }
-    }
-
-    /// How many samples each member has for `task`.
-    pub fn members(&self, task: Task) -> BTreeMap<&str, Vec<&str>> {
-        let mut m: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
-        match task {
-            Task::Annotate => {
-                for (s, u) in &self.annotate {
-                    m.entry(u).or_default().push(s);
-                }
-            }
-            Task::Review => {
-                for (s, us) in &self.review {
-                    for u in us {
-                        m.entry(u).or_default().push(s);
-                    }
-                }
-            }
-        }
-        m
-    }
-}
-
-/// Who a sample is given to, seen from one person.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Holder {
-    Me,
-    Others,
-    Nobody,
-}
 
 /// Whether `user`'s assignment of `sample` for `task` is still open: a sample to
 /// annotate that is still to do, a sample to review whose latest revision is in review

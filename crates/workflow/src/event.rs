@@ -9,6 +9,8 @@ use serde::{Deserialize, Serialize};
 use regseg_core::category::Category;
 use regseg_core::project::{Role, Settings};
 
+use super::error::WorkflowError;
+
 pub const EVENT_VERSION: u32 = 1;
 /// `prev` of a log's first line.
 pub const GENESIS: &str = "0000000000000000000000000000000000000000000000000000000000000000";
@@ -146,7 +148,7 @@ pub enum EventKind {
     Assign {
         samples: Vec<String>,
         member: String,
-        task: super::assign::Task,
+        task: Task,
         #[serde(default, skip_serializing_if = "std::ops::Not::not")]
         remove: bool,
     },
@@ -262,6 +264,62 @@ impl Event {
     /// A short id for messages: `user#seq`.
     pub fn id(&self) -> String {
         format!("{}#{}", self.user, self.seq)
+    }
+}
+
+/// What a member is given a sample for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Task {
+    Annotate,
+    Review,
+}
+
+impl Task {
+    pub fn id(self) -> &'static str {
+        match self {
+            Task::Annotate => "annotate",
+            Task::Review => "review",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Task> {
+        match s {
+            "annotate" => Some(Task::Annotate),
+            "review" => Some(Task::Review),
+            _ => None,
+        }
+    }
+
+    /// The role the task needs.
+    pub fn role(self) -> Role {
+        match self {
+            Task::Annotate => Role::Annotator,
+            Task::Review => Role::Reviewer,
+        }
+    }
+}
+
+/// Pins and scribbles must be finite points (where they lie on the image is checked by
+/// the writer, which knows the image's size).
+pub(crate) fn check_marks(kind: &EventKind) -> Result<(), WorkflowError> {
+    let (pins, scribbles): (&[Pin], &[Scribble]) = match kind {
+        EventKind::Vote {
+            pins, scribbles, ..
+        } => (pins, scribbles),
+        EventKind::Comment { pins, .. } => (pins, &[]),
+        _ => return Ok(()),
+    };
+    let bad = pins
+        .iter()
+        .chain(scribbles.iter().flatten())
+        .find(|p| !p.x.is_finite() || !p.y.is_finite());
+    match bad {
+        Some(p) => Err(WorkflowError::BadValue {
+            field: "pin",
+            why: format!("({}, {}) is not a point on the image", p.x, p.y),
+        }),
+        None => Ok(()),
     }
 }
 

@@ -15,53 +15,10 @@ use regseg_core::sample_state::SampleState;
 
 use super::error::WorkflowError;
 use super::event::{Event, EventKind, Verdict};
-use super::rules::Landing;
+use super::landing::Landing;
 use super::state::{VoteRecord, WorkflowState};
-
-/// What a sample being gold adds to its flow.
-#[derive(Clone, Debug, PartialEq)]
-pub struct GoldRecord {
-    /// The reference: the accepted revision's mask when it was marked.
-    pub mask: String,
-    /// That revision's number and author.
-    pub revision: u32,
-    pub author: String,
-    /// The maintainer who marked it, and the `gold` event.
-    pub by: String,
-    pub event: String,
-    pub time: String,
-    /// Annotators' submits on it, one per annotator (their first), in the order.
-    pub attempts: Vec<Attempt>,
-    pub traps: Vec<Trap>,
-    /// Every event about the gold sample that the people served it must not see: the
-    /// `gold` and `trap` events, attempts and trap votes (`view.rs` strips them), kept
-    /// after an unmarking too.
-    pub hidden: Vec<String>,
-    /// Marked now; `false` once unmarked (its attempts and traps then no longer count).
-    pub active: bool,
-}
-
-/// An annotator's submit on a gold sample.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Attempt {
-    pub user: String,
-    pub mask: String,
-    pub event: String,
-    pub time: String,
-    pub time_spent: f64,
-}
-
-/// A review trap: a degraded copy of the gold mask.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Trap {
-    pub name: String,
-    pub mask: String,
-    pub kinds: Vec<String>,
-    pub event: String,
-    pub time: String,
-    /// Reviewers' votes on it, one per reviewer, in the order.
-    pub votes: Vec<VoteRecord>,
-}
+// The gold record is part of a sample's state (`state.rs`).
+pub use super::state::{Attempt, GoldRecord, Trap};
 
 /// The sample's gold record while it is marked gold.
 pub fn active(flow: &super::state::SampleFlow) -> Option<&GoldRecord> {
@@ -70,23 +27,6 @@ pub fn active(flow: &super::state::SampleFlow) -> Option<&GoldRecord> {
 
 fn active_mut(flow: &mut super::state::SampleFlow) -> Option<&mut GoldRecord> {
     flow.gold.as_mut().filter(|g| g.active)
-}
-
-impl GoldRecord {
-    pub fn attempt_of(&self, user: &str) -> Option<&Attempt> {
-        self.attempts.iter().find(|a| a.user == user)
-    }
-
-    /// The trap whose mask is `mask`.
-    pub fn trap_with_mask(&self, mask: &str) -> Option<&Trap> {
-        self.traps.iter().find(|t| t.mask == mask)
-    }
-}
-
-impl Trap {
-    pub fn vote_of(&self, user: &str) -> Option<&VoteRecord> {
-        self.votes.iter().find(|v| v.user == user)
-    }
 }
 
 fn refused(why: impl Into<String>) -> WorkflowError {
@@ -213,7 +153,7 @@ pub fn check_served(
 ) -> Option<Result<Landing, WorkflowError>> {
     let sample = kind.sample()?;
     let gold = active(state.sample(sample)?)?;
-    if let Err(e) = super::rules::check_marks(kind) {
+    if let Err(e) = super::event::check_marks(kind) {
         return Some(Err(e));
     }
     Some(match kind {

@@ -9,6 +9,7 @@ pub mod event;
 pub mod fold;
 pub mod gold;
 pub mod keystore;
+mod landing;
 mod lines;
 pub mod log;
 pub mod notes;

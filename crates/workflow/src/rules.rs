@@ -6,38 +6,11 @@ use regseg_core::project::{Role, Settings};
 use regseg_core::sample_state::SampleState;
 
 use super::error::WorkflowError;
-use super::event::{EventKind, Pin, Scribble, Verdict};
+use super::event::{EventKind, Verdict, check_marks};
 use super::state::{KeyState, WorkflowState};
 
-/// How an event that passes the rules lands.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Landing {
-    Apply,
-    /// A vote whose round was decided (or whose revision was superseded) before it arrived.
-    LateVote,
-    /// A submit that lost a race: same revision number as an earlier one in the order, or
-    /// one made while the sample was already back in review or accepted elsewhere.
-    ConflictingRevision,
-    /// A vote on a revision that lost a race: kept with that revision, not counted.
-    VoteOnConflict,
-    /// A vote that judged a mask no revision of that number in this state has (cast in
-    /// another copy of the project): kept with the revision, not counted, reported.
-    OtherMask,
-    /// A submit on a gold sample: an attempt, scored, never a revision (`gold.rs`).
-    GoldAttempt,
-    /// A vote on a review trap: kept with the trap, never with a round (`gold.rs`).
-    TrapVote,
-}
-
-impl Landing {
-    /// Whether the event counts as written (the writer appends only these).
-    pub fn counts(self) -> bool {
-        matches!(
-            self,
-            Landing::Apply | Landing::GoldAttempt | Landing::TrapVote
-        )
-    }
-}
+// Its own leaf module, so gold.rs and assign.rs name it without a cycle through here.
+pub use super::landing::Landing;
 
 /// Why a new revision of `sample` cannot be submitted in its state, if it cannot.
 fn state_refusal(state: &WorkflowState, sample: &str) -> Option<WorkflowError> {
@@ -419,28 +392,5 @@ impl By<'_> {
             });
         }
         Ok(Landing::Apply)
-    }
-}
-
-/// Pins and scribbles must be finite points (where they lie on the image is checked by
-/// the writer, which knows the image's size).
-pub(super) fn check_marks(kind: &EventKind) -> Result<(), WorkflowError> {
-    let (pins, scribbles): (&[Pin], &[Scribble]) = match kind {
-        EventKind::Vote {
-            pins, scribbles, ..
-        } => (pins, scribbles),
-        EventKind::Comment { pins, .. } => (pins, &[]),
-        _ => return Ok(()),
-    };
-    let bad = pins
-        .iter()
-        .chain(scribbles.iter().flatten())
-        .find(|p| !p.x.is_finite() || !p.y.is_finite());
-    match bad {
-        Some(p) => Err(WorkflowError::BadValue {
-            field: "pin",
-            why: format!("({}, {}) is not a point on the image", p.x, p.y),
-        }),
-        None => Ok(()),
     }
 }

@@ -6,7 +6,7 @@ use regseg_core::category::Category;
 use regseg_core::project::{Role, Settings};
 use regseg_core::sample_state::SampleState;
 
-use super::event::{Pin, Scribble, Source, Verdict};
+use super::event::{Pin, Scribble, Source, Task, Verdict};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct VoteRecord {
@@ -115,7 +115,7 @@ pub struct SampleFlow {
     /// Set while a maintainer has it marked as gold: the reference mask, the annotators'
     /// scored attempts, the review traps (`gold.rs`; never shown to annotators and
     /// reviewers, see `Workflow::state`).
-    pub gold: Option<super::gold::GoldRecord>,
+    pub gold: Option<GoldRecord>,
 }
 
 impl SampleFlow {
@@ -245,7 +245,7 @@ pub struct WorkflowState {
     pub max_clock: u64,
     pub events: usize,
     /// Who has which samples to annotate or review (`assign.rs`).
-    pub assignments: super::assign::Assignments,
+    pub assignments: Assignments,
 }
 
 impl WorkflowState {
@@ -292,4 +292,128 @@ impl WorkflowState {
             Vec::new()
         }
     }
+}
+
+// Gold samples (`gold.rs`) and assignments (`assign.rs`): the records the fold keeps.
+
+/// What a sample being gold adds to its flow.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GoldRecord {
+    /// The reference: the accepted revision's mask when it was marked.
+    pub mask: String,
+    /// That revision's number and author.
+    pub revision: u32,
+    pub author: String,
+    /// The maintainer who marked it, and the `gold` event.
+    pub by: String,
+    pub event: String,
+    pub time: String,
+    /// Annotators' submits on it, one per annotator (their first), in the order.
+    pub attempts: Vec<Attempt>,
+    pub traps: Vec<Trap>,
+    /// Every event about the gold sample that the people served it must not see: the
+    /// `gold` and `trap` events, attempts and trap votes (`view.rs` strips them), kept
+    /// after an unmarking too.
+    pub hidden: Vec<String>,
+    /// Marked now; `false` once unmarked (its attempts and traps then no longer count).
+    pub active: bool,
+}
+
+/// An annotator's submit on a gold sample.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Attempt {
+    pub user: String,
+    pub mask: String,
+    pub event: String,
+    pub time: String,
+    pub time_spent: f64,
+}
+
+/// A review trap: a degraded copy of the gold mask.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trap {
+    pub name: String,
+    pub mask: String,
+    pub kinds: Vec<String>,
+    pub event: String,
+    pub time: String,
+    /// Reviewers' votes on it, one per reviewer, in the order.
+    pub votes: Vec<VoteRecord>,
+}
+
+impl GoldRecord {
+    pub fn attempt_of(&self, user: &str) -> Option<&Attempt> {
+        self.attempts.iter().find(|a| a.user == user)
+    }
+
+    /// The trap whose mask is `mask`.
+    pub fn trap_with_mask(&self, mask: &str) -> Option<&Trap> {
+        self.traps.iter().find(|t| t.mask == mask)
+    }
+}
+
+impl Trap {
+    pub fn vote_of(&self, user: &str) -> Option<&VoteRecord> {
+        self.votes.iter().find(|v| v.user == user)
+    }
+}
+
+/// Who has which sample: one annotator, any number of reviewers.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Assignments {
+    /// Sample -> its annotator.
+    pub annotate: BTreeMap<String, String>,
+    /// Sample -> its reviewers.
+    pub review: BTreeMap<String, BTreeSet<String>>,
+}
+
+impl Assignments {
+    pub fn is_empty(&self) -> bool {
+        self.annotate.is_empty() && self.review.is_empty()
+    }
+
+    /// Whether `sample` is given to someone for `task`, and whether to `user`.
+    pub fn holder(&self, sample: &str, task: Task, user: &str) -> Holder {
+        match task {
+            Task::Annotate => match self.annotate.get(sample) {
+                None => Holder::Nobody,
+                Some(u) if u == user => Holder::Me,
+                Some(_) => Holder::Others,
+            },
+            Task::Review => match self.review.get(sample) {
+                None => Holder::Nobody,
+                Some(us) if us.contains(user) => Holder::Me,
+                Some(us) if us.is_empty() => Holder::Nobody,
+                Some(_) => Holder::Others,
+            },
+        }
+    }
+
+    /// How many samples each member has for `task`.
+    pub fn members(&self, task: Task) -> BTreeMap<&str, Vec<&str>> {
+        let mut m: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
+        match task {
+            Task::Annotate => {
+                for (s, u) in &self.annotate {
+                    m.entry(u).or_default().push(s);
+                }
+            }
+            Task::Review => {
+                for (s, us) in &self.review {
+                    for u in us {
+                        m.entry(u).or_default().push(s);
+                    }
+                }
+            }
+        }
+        m
+    }
+}
+
+/// Who a sample is given to, seen from one person.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Holder {
+    Me,
+    Others,
+    Nobody,
 }
