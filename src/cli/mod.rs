@@ -3,11 +3,13 @@
 // First: its macros are used by every file after it.
 #[macro_use]
 pub mod output;
+pub mod assign;
 pub mod clicks;
 mod consent;
 mod data_common;
 pub mod eval;
 pub mod export;
+pub mod gold;
 pub mod gui;
 pub mod history;
 pub mod import;

@@ -7,12 +7,15 @@
 mod common;
 
 mod acknowledged;
+mod assign;
 mod bounds;
 mod cli;
 mod closed_pipe;
 mod data_home;
 mod disk_full;
 mod full_stdout;
+mod gold;
+mod gold_blind;
 mod hostile;
 mod mask_votes;
 mod sigcache;

@@ -7,6 +7,7 @@ pub mod category;
 pub mod click_region;
 pub mod confine;
 pub mod data_home;
+pub mod degrade;
 pub mod drafts;
 pub mod horizon;
 pub mod length_bucket;
@@ -28,6 +29,7 @@ pub mod scripted_annotator;
 pub mod scripted_clicker;
 pub mod superpixels;
 pub mod talk2car_camera;
+pub mod team_settings;
 /// Builders for tests (this crate's, and other crates' with the `testing` feature).
 #[cfg(any(test, feature = "testing"))]
 pub mod test_fixtures;

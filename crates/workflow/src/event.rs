@@ -9,6 +9,8 @@ use serde::{Deserialize, Serialize};
 use regseg_core::category::Category;
 use regseg_core::project::{Role, Settings};
 
+use super::error::WorkflowError;
+
 pub const EVENT_VERSION: u32 = 1;
 /// `prev` of a log's first line.
 pub const GENESIS: &str = "0000000000000000000000000000000000000000000000000000000000000000";
@@ -127,6 +129,29 @@ pub enum EventKind {
         #[serde(default, skip_serializing_if = "Vec::is_empty")]
         pins: Vec<Pin>,
     },
+    /// A maintainer marks an accepted sample as gold (`mask`: its accepted revision's
+    /// mask, the reference) or unmarks it (`null`); see `gold.rs`.
+    Gold {
+        sample: String,
+        mask: Option<String>,
+    },
+    /// A maintainer's review trap on a gold sample: a degraded copy of the gold mask
+    /// (`mask`), named, with the degradations that made it (`kinds`); see `gold.rs`.
+    Trap {
+        sample: String,
+        name: String,
+        mask: String,
+        kinds: Vec<String>,
+    },
+    /// A maintainer gives samples to a member for a task, or takes them back
+    /// (`remove`); see `assign.rs`.
+    Assign {
+        samples: Vec<String>,
+        member: String,
+        task: Task,
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        remove: bool,
+    },
 }
 
 /// The most pins one vote or comment carries: the writer refuses more, the reader does
@@ -171,8 +196,13 @@ impl EventKind {
             | EventKind::Vote { sample, .. }
             | EventKind::Category { sample, .. }
             | EventKind::Reopen { sample, .. }
-            | EventKind::Comment { sample, .. } => Some(sample),
-            EventKind::Roster { .. } | EventKind::Settings { .. } | EventKind::Key { .. } => None,
+            | EventKind::Comment { sample, .. }
+            | EventKind::Gold { sample, .. }
+            | EventKind::Trap { sample, .. } => Some(sample),
+            EventKind::Roster { .. }
+            | EventKind::Settings { .. }
+            | EventKind::Key { .. }
+            | EventKind::Assign { .. } => None,
         }
     }
 
@@ -186,6 +216,9 @@ impl EventKind {
             EventKind::Settings { .. } => "settings",
             EventKind::Key { .. } => "key",
             EventKind::Comment { .. } => "comment",
+            EventKind::Gold { .. } => "gold",
+            EventKind::Trap { .. } => "trap",
+            EventKind::Assign { .. } => "assign",
         }
     }
 }
@@ -231,6 +264,62 @@ impl Event {
     /// A short id for messages: `user#seq`.
     pub fn id(&self) -> String {
         format!("{}#{}", self.user, self.seq)
+    }
+}
+
+/// What a member is given a sample for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Task {
+    Annotate,
+    Review,
+}
+
+impl Task {
+    pub fn id(self) -> &'static str {
+        match self {
+            Task::Annotate => "annotate",
+            Task::Review => "review",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Task> {
+        match s {
+            "annotate" => Some(Task::Annotate),
+            "review" => Some(Task::Review),
+            _ => None,
+        }
+    }
+
+    /// The role the task needs.
+    pub fn role(self) -> Role {
+        match self {
+            Task::Annotate => Role::Annotator,
+            Task::Review => Role::Reviewer,
+        }
+    }
+}
+
+/// Pins and scribbles must be finite points (where they lie on the image is checked by
+/// the writer, which knows the image's size).
+pub(crate) fn check_marks(kind: &EventKind) -> Result<(), WorkflowError> {
+    let (pins, scribbles): (&[Pin], &[Scribble]) = match kind {
+        EventKind::Vote {
+            pins, scribbles, ..
+        } => (pins, scribbles),
+        EventKind::Comment { pins, .. } => (pins, &[]),
+        _ => return Ok(()),
+    };
+    let bad = pins
+        .iter()
+        .chain(scribbles.iter().flatten())
+        .find(|p| !p.x.is_finite() || !p.y.is_finite());
+    match bad {
+        Some(p) => Err(WorkflowError::BadValue {
+            field: "pin",
+            why: format!("({}, {}) is not a point on the image", p.x, p.y),
+        }),
+        None => Ok(()),
     }
 }
 

@@ -6,24 +6,11 @@ use regseg_core::project::{Role, Settings};
 use regseg_core::sample_state::SampleState;
 
 use super::error::WorkflowError;
-use super::event::{EventKind, Pin, Scribble, Verdict};
+use super::event::{EventKind, Verdict, check_marks};
 use super::state::{KeyState, WorkflowState};
 
-/// How an event that passes the rules lands.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Landing {
-    Apply,
-    /// A vote whose round was decided (or whose revision was superseded) before it arrived.
-    LateVote,
-    /// A submit that lost a race: same revision number as an earlier one in the order, or
-    /// one made while the sample was already back in review or accepted elsewhere.
-    ConflictingRevision,
-    /// A vote on a revision that lost a race: kept with that revision, not counted.
-    VoteOnConflict,
-    /// A vote that judged a mask no revision of that number in this state has (cast in
-    /// another copy of the project): kept with the revision, not counted, reported.
-    OtherMask,
-}
+// Its own leaf module, so gold.rs and assign.rs name it without a cycle through here.
+pub use super::landing::Landing;
 
 /// Why a new revision of `sample` cannot be submitted in its state, if it cannot.
 fn state_refusal(state: &WorkflowState, sample: &str) -> Option<WorkflowError> {
@@ -87,6 +74,9 @@ pub fn check(
             sample: sample.into(),
         });
     }
+    if let Some(landing) = super::gold::check_served(state, user, kind) {
+        return landing;
+    }
     let by = By { state, user };
     match kind {
         EventKind::Submit {
@@ -120,6 +110,8 @@ pub fn check(
         EventKind::Roster { member, roles } => by.roster(member, roles),
         EventKind::Settings { settings } => by.settings(settings),
         EventKind::Key { member, public } => by.key(member, public.as_deref()),
+        EventKind::Gold { .. } | EventKind::Trap { .. } => by.gold_mark(kind),
+        EventKind::Assign { .. } => by.assign(known, kind),
         EventKind::Comment { text, .. } => {
             check_marks(kind)?;
             by.comment(text)
@@ -328,6 +320,12 @@ impl By<'_> {
         {
             return Err(WorkflowError::BadModelSetting { why });
         }
+        if let Err(why) = settings.team.check() {
+            return Err(WorkflowError::BadValue {
+                field: "settings",
+                why,
+            });
+        }
         if settings.check().is_err() {
             return Err(WorkflowError::BadSettings {
                 panel_size: settings.panel_size,
@@ -372,6 +370,20 @@ impl By<'_> {
         Ok(Landing::Apply)
     }
 
+    /// A gold mark or a review trap: the rules in `gold.rs`.
+    fn gold_mark(&self, kind: &EventKind) -> Result<Landing, WorkflowError> {
+        super::gold::check_mark(self.state, self.user, kind)
+    }
+
+    /// An assignment: the rules in `assign.rs`.
+    fn assign(
+        &self,
+        known: &dyn Fn(&str) -> bool,
+        kind: &EventKind,
+    ) -> Result<Landing, WorkflowError> {
+        super::assign::check(self.state, known, self.user, kind)
+    }
+
     /// A comment: not empty.
     fn comment(&self, text: &str) -> Result<Landing, WorkflowError> {
         if text.trim().is_empty() {
@@ -380,28 +392,5 @@ impl By<'_> {
             });
         }
         Ok(Landing::Apply)
-    }
-}
-
-/// Pins and scribbles must be finite points (where they lie on the image is checked by
-/// the writer, which knows the image's size).
-fn check_marks(kind: &EventKind) -> Result<(), WorkflowError> {
-    let (pins, scribbles): (&[Pin], &[Scribble]) = match kind {
-        EventKind::Vote {
-            pins, scribbles, ..
-        } => (pins, scribbles),
-        EventKind::Comment { pins, .. } => (pins, &[]),
-        _ => return Ok(()),
-    };
-    let bad = pins
-        .iter()
-        .chain(scribbles.iter().flatten())
-        .find(|p| !p.x.is_finite() || !p.y.is_finite());
-    match bad {
-        Some(p) => Err(WorkflowError::BadValue {
-            field: "pin",
-            why: format!("({}, {}) is not a point on the image", p.x, p.y),
-        }),
-        None => Ok(()),
     }
 }
