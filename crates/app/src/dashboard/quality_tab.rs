@@ -121,12 +121,7 @@ impl QualityTab {
                     let rows = std::iter::once(("all", &q.all))
                         .chain(q.by_category.iter().map(|(c, s)| (*c, s)));
                     for (cat, s) in rows {
-                        if cat == "all" && !q.flags.is_empty() {
-                            ui.colored_label(Color32::from_rgb(255, 110, 110), format!("{who} ⚑"))
-                                .on_hover_text(q.flags.join("; "));
-                        } else {
-                            ui.label(if cat == "all" { who.as_str() } else { "" });
-                        }
+                        person_cell(ui, who, cat == "all", &q.flags);
                         ui.label(cat);
                         ui.label(s.attempts.to_string());
                         ui.label(
@@ -153,12 +148,7 @@ impl QualityTab {
                     let rows = std::iter::once(("all", &q.all))
                         .chain(q.by_category.iter().map(|(c, s)| (*c, s)));
                     for (cat, s) in rows {
-                        if cat == "all" && !q.flags.is_empty() {
-                            ui.colored_label(Color32::from_rgb(255, 110, 110), format!("{who} ⚑"))
-                                .on_hover_text(q.flags.join("; "));
-                        } else {
-                            ui.label(if cat == "all" { who.as_str() } else { "" });
-                        }
+                        person_cell(ui, who, cat == "all", &q.flags);
                         ui.label(cat);
                         ui.label(share(&s.catches));
                         ui.label(share(&s.false_alarms));
@@ -367,4 +357,15 @@ fn chart(ui: &mut Ui, r: &QualityReport) {
                 p.bar_chart(c);
             }
         });
+}
+
+/// A table's first cell: the person's name on their "all" row (red with a flag and the
+/// reasons on hover when flagged), empty on their category rows.
+fn person_cell(ui: &mut egui::Ui, who: &str, first: bool, flags: &[String]) {
+    if first && !flags.is_empty() {
+        ui.colored_label(Color32::from_rgb(255, 110, 110), format!("{who} ⚑"))
+            .on_hover_text(flags.join("; "));
+    } else {
+        ui.label(if first { who } else { "" });
+    }
 }
