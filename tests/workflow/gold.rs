@@ -144,6 +144,13 @@ pub fn vote(wf: &mut Workflow, token: &str, rev: u32, accept: bool) -> Result<()
 /// shift:4 on g0..g4, erode:1 on g5..g9. The gold rate is 50 %, so with ten samples to
 /// do an annotator is served all ten.
 pub fn gold_and_traps(t: &Team) {
+    painted_and_accepted(t);
+    mark_gold_and_traps(t);
+}
+
+/// The rounds before any gold: a1 paints g0..g9; r1 and r2 accept each, r3 sends back
+/// g0 and g1 first.
+pub fn painted_and_accepted(t: &Team) {
     let mut a1 = t.as_user("a1");
     for i in 0..10 {
         submit(&mut a1, &format!("g{i}"), &gold_mask()).unwrap();
@@ -161,7 +168,10 @@ pub fn gold_and_traps(t: &Team) {
         }
         vote(&mut r2, &g, 1, true).unwrap();
     }
-    drop((r1, r2, r3));
+}
+
+/// The maintainer marks g0..g9 gold (rate 50 %) and makes one trap each.
+fn mark_gold_and_traps(t: &Team) {
     let mut boss = t.as_user("boss");
     boss.set_settings(Settings {
         team: regseg_core::team_settings::TeamSettings {

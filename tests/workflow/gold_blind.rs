@@ -10,7 +10,8 @@ use regseg_workflow::team_queue;
 use regseg_workflow::{SampleFlow, Workflow};
 
 use super::gold::{
-    Team, annotators_attempt, gold_and_traps, gold_mask, reviewers_vote_on_traps, submit, vote,
+    Team, annotators_attempt, gold_and_traps, gold_mask, painted_and_accepted,
+    reviewers_vote_on_traps, submit, vote,
 };
 use crate::common;
 
@@ -156,24 +157,7 @@ fn status_and_history_say_nothing_of_gold_or_traps() {
         common::ok(&common::regseg_in(&t.home, &all))
     };
     // Only the work before any gold: the same people's ordinary rounds.
-    let mut a1 = t.as_user("a1");
-    for i in 0..10 {
-        submit(&mut a1, &format!("g{i}"), &gold_mask()).unwrap();
-    }
-    drop(a1);
-    let (mut r1, mut r2, mut r3) = (t.as_user("r1"), t.as_user("r2"), t.as_user("r3"));
-    for i in 0..10 {
-        let g = format!("g{i}");
-        for wf in [&mut r1, &mut r2, &mut r3] {
-            wf.refresh().unwrap();
-        }
-        vote(&mut r1, &g, 1, true).unwrap();
-        if i < 2 {
-            vote(&mut r3, &g, 1, false).unwrap();
-        }
-        vote(&mut r2, &g, 1, true).unwrap();
-    }
-    drop((r1, r2, r3));
+    painted_and_accepted(&t);
     let status = run(&["status"]);
     let history: Vec<String> = ["", "--json"]
         .iter()
