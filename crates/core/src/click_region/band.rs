@@ -141,6 +141,8 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
         }
     }
     super::inset::inset_from_edges(t, &mut out);
+    super::ground_box::snap(t, &mut out);
+    hold_clicked(t, &mut out);
     // The guarantees, whatever the cut said: nothing above the horizon or outside the box.
     for v in out.iter_mut().take(horizon.min(h) * w) {
         *v = 0;
@@ -162,6 +164,22 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
         .unwrap_or_else(|| Mask::new(ctx.width, ctx.height));
     m.mark_dirty(m.full_rect());
     m
+}
+
+/// Clicked superpixels keep their answers over a later stage's (`ground_box`): wholly for
+/// one clicked one way, the clicks' own pixels for one clicked both ways.
+fn hold_clicked(t: &Terms<'_>, out: &mut [u8]) {
+    let labels = t.ctx.sp.labels();
+    for (p, v) in out.iter_mut().enumerate() {
+        match t.hard[labels[p] as usize] {
+            Some(kind) => *v = u8::from(kind),
+            None => {
+                if let Some(kind) = t.click_at(p) {
+                    *v = u8::from(kind);
+                }
+            }
+        }
+    }
 }
 
 /// One pixel's log-odds: the node terms with this pixel's own colour, start and prior

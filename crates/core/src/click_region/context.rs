@@ -152,6 +152,16 @@ pub(super) fn principal_row(height: u32) -> f32 {
     (talk2car_camera::A.cy * height as f64 / talk2car_camera::IMAGE_SIZE.1 as f64) as f32
 }
 
+/// The column of the camera's principal point (where the road's lines meet) at this width.
+pub(super) fn principal_col(width: u32) -> f32 {
+    (talk2car_camera::A.cx * width as f64 / talk2car_camera::IMAGE_SIZE.0 as f64) as f32
+}
+
+/// The camera's focal length in pixels at this image width.
+pub(super) fn focal_px(width: u32) -> f32 {
+    (talk2car_camera::A.focal / talk2car_camera::IMAGE_SIZE.0 as f64) as f32 * width as f32
+}
+
 /// Where pixel (x, y) lies on the ground plane of a level front camera, in camera
 /// heights: (lateral, forward). A step of one pixel near the horizon covers far more road
 /// than one at the bottom of the image, so distances between clicks are measured here:
@@ -159,7 +169,7 @@ pub(super) fn principal_row(height: u32) -> f32 {
 /// or above the horizon are held a few rows below it (they hold no road anyway).
 pub(super) fn ground(width: u32, height: u32, (x, y): (f32, f32)) -> (f32, f32) {
     let below = (y - principal_row(height)).max(4.0 * height as f32 / 900.0);
-    let f = (talk2car_camera::A.focal / talk2car_camera::IMAGE_SIZE.0 as f64) as f32 * width as f32;
+    let f = focal_px(width);
     ((x - width as f32 / 2.0) / below, f / below)
 }
 

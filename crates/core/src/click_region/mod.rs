@@ -13,6 +13,7 @@ mod band;
 mod context;
 mod geodesic;
 mod gmm;
+mod ground_box;
 mod inset;
 pub mod maxflow;
 mod superpixel_cut;

@@ -66,6 +66,14 @@ pub struct Weights {
     /// keeps this many metres inside it (`inset`; 0: none).
     pub margin: f32,
     pub edge_step: f32,
+    /// The least IoU between the cut and the ground boxes fitted to it for the boxes to be
+    /// the answer (`ground_box`; 0: never).
+    pub shape: f32,
+    /// Where a box's end meets an object's edge, the region stops this many metres short.
+    pub end_gap: f32,
+    /// A box adds no pixel the cut left out whose colour is this much (log-likelihood
+    /// ratio) more like the rest than like the region (0: adds every pixel).
+    pub foreign: f32,
 }
 
 impl Default for Weights {
@@ -88,6 +96,9 @@ impl Default for Weights {
             lateral: 6.0,
             margin: 0.15,
             edge_step: 10.0,
+            shape: 0.5,
+            end_gap: 1.5,
+            foreign: 2.0,
         }
     }
 }

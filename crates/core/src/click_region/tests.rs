@@ -266,16 +266,21 @@ fn random_clicks_keep_the_guarantees() {
     }
 }
 
-/// Where the region stops at a lane line it keeps the margin inside it: at row 240 (93
+/// Where the pixel cut stops at a lane line it keeps the margin inside it: at row 240 (93
 /// rows below the principal point at 147.5) 0.15 m is 9 px, so the 9 columns left of the
-/// line at 300 are not region and the tarmac a little further left is.
+/// line at 300 are not region and the tarmac a little further left is. (A line straight
+/// down the image is no line on the ground, so the ground boxes are off here.)
 #[test]
 fn the_region_keeps_a_margin_inside_a_lane_line() {
     let (w, h) = (480, 270);
     let rgb = road(w, h, Some(300), 2);
     let ctx = context(&rgb, w, h);
     let p = prompt(&[click(250.0, 240.0, true)]);
-    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    let cut_only = Weights {
+        shape: 0.0,
+        ..Weights::default()
+    };
+    let m = segment_with(&ctx, &p, &Mask::new(w, h), None, &cut_only);
     let at = |x| m.get(x, 240);
     assert!(
         (292..300).all(|x| !at(x)),
@@ -292,12 +297,105 @@ fn the_region_keeps_a_margin_inside_a_lane_line() {
         None,
         &Weights {
             margin: 0.0,
-            ..Weights::default()
+            ..cut_only
         },
     );
     assert!(
         flush.get(297, 240),
         "without a margin the region reaches the line"
+    );
+}
+
+/// A road as a front camera sees it: like `road`, with lane lines painted on the ground
+/// (in the image they run through the vanishing point, the principal point), each given
+/// by the lateral position of its left face (ground metres over camera height), 0.15 m
+/// wide, and a dark car standing on the road from row `car.0` to `car.1`.
+fn road_in_perspective(w: u32, h: u32, faces: &[f32], car: (u32, u32), seed: u64) -> Vec<u8> {
+    let mut rgb = road(w, h, None, seed);
+    let (cx, cy) = (
+        super::context::principal_col(w),
+        super::context::principal_row(h),
+    );
+    let width = 0.15 / super::context::MOUNT_HEIGHT;
+    for y in horizon_row(h)..h {
+        let below = y as f32 + 0.5 - cy;
+        for x in w / 10..w {
+            let l = (x as f32 + 0.5 - cx) / below;
+            let paint = faces.iter().any(|&f| l >= f && l < f + width);
+            let body = y >= car.0 && y < car.1 && (200..290).contains(&x);
+            let p = ((y * w + x) * 3) as usize;
+            if body {
+                rgb[p..p + 3].copy_from_slice(&[30, 32, 40]);
+            } else if paint {
+                rgb[p..p + 3].copy_from_slice(&[240, 240, 235]);
+            }
+        }
+    }
+    rgb
+}
+
+/// From an empty mask, one click in a lane and one beyond its right line: the region is
+/// a box on the ground (one run per row whose ends lie on two lines through the vanishing
+/// point), a margin inside both lane lines, stopping short of the car ahead.
+#[test]
+fn a_click_in_a_lane_gives_a_box_on_the_ground_between_its_lines() {
+    let (w, h) = (480, 270);
+    let (left, right) = (-0.7, 0.45);
+    let car = (165, 185);
+    let rgb = road_in_perspective(w, h, &[left - 0.1, right], car, 7);
+    let ctx = context(&rgb, w, h);
+    let p = prompt(&[click(240.0, 225.0, true), click(330.0, 250.0, false)]);
+    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    assert_guarantees(&ctx, &p, &m);
+    let (cx, cy) = (
+        super::context::principal_col(w),
+        super::context::principal_row(h),
+    );
+    let mut ends = Vec::new();
+    for y in 0..h {
+        let row: Vec<u32> = (0..w).filter(|&x| m.get(x, y)).collect();
+        let (Some(&a), Some(&b)) = (row.first(), row.last()) else {
+            continue;
+        };
+        assert_eq!(row.len() as u32, b - a + 1, "row {y} is one run");
+        let below = y as f32 + 0.5 - cy;
+        ends.push((
+            y,
+            (a as f32 + 0.5 - cx) / below,
+            (b as f32 + 0.5 - cx) / below,
+        ));
+    }
+    let (top, bottom) = (ends[0].0, ends[ends.len() - 1].0);
+    // Stops short of the car's bottom row (1.5 m there is about 3 rows) ...
+    assert!(
+        top >= car.1 + 2,
+        "the region starts at row {top}, the car ends at {}",
+        car.1
+    );
+    // ... and reaches down to the bottom of the image.
+    assert!(bottom >= h - 2, "the region ends at row {bottom}");
+    // Each side on one line through the vanishing point: within a pixel on every row.
+    for (y, l0, l1) in &ends {
+        let below = *y as f32 + 0.5 - cy;
+        assert!(
+            (l0 - ends[0].1).abs() * below <= 1.5,
+            "row {y}: left side off its line"
+        );
+        assert!(
+            (l1 - ends[0].2).abs() * below <= 1.5,
+            "row {y}: right side off its line"
+        );
+    }
+    // A margin inside both lines (0.15 m: 0.1 in these units), not much more.
+    let margin = 0.15 / super::context::MOUNT_HEIGHT;
+    let (l0, l1) = (ends[ends.len() - 1].1, ends[ends.len() - 1].2);
+    assert!(
+        l1 <= right - 0.5 * margin && l1 >= right - 2.0 * margin,
+        "right side at {l1}"
+    );
+    assert!(
+        l0 >= left + 0.5 * margin && l0 <= left + 2.0 * margin,
+        "left side at {l0}"
     );
 }
 

@@ -1,0 +1,685 @@
+//! The last stage: a navigable region is a stretch of road. On the ground plane it is a
+//! box whose sides run along the road and whose ends cut across it (a turn: two such
+//! boxes, an L). In the image of a front camera the sides are lines through the
+//! vanishing point and the ends are rows. Where such boxes explain the pixel cut's mask
+//! well enough (`Weights::shape`), they are the answer: straight sides where the cut's
+//! are ragged, and a region that runs on under a car standing in it. Each box holds every
+//! positive click it must and no negative one, and is fitted to the cut's mask by the
+//! pixels it gets right less those it gets wrong (so the fit's error is counted in the
+//! same pixels as the IoU).
+
+use super::Click;
+use super::terms::Terms;
+
+/// Side positions tried across the span, and again around each of the two best.
+const COARSE: usize = 120;
+/// Rounds of fitting the sides with the ends held, then the ends with the sides held.
+const ROUNDS: usize = 4;
+/// The cut's extent is read from at most about this many of its pixels.
+const QUANTILE_SAMPLES: usize = 20_000;
+/// At most this many ways of splitting the clicks between two boxes, per order.
+const MAX_SPLITS: usize = 6;
+
+/// The camera's frame: lateral ground coordinate of pixel (x, y) is
+/// `(x + 0.5 - cx) / (y + 0.5 - cy)` (metres per camera height), constant along a line
+/// through the vanishing point (cx, cy).
+#[derive(Clone, Copy)]
+struct Frame {
+    cx: f32,
+    cy: f32,
+    w: usize,
+    h: usize,
+    /// First row that may hold region.
+    top: usize,
+}
+
+impl Frame {
+    fn below(&self, y: usize) -> f32 {
+        y as f32 + 0.5 - self.cy
+    }
+
+    fn lateral(&self, x: f32, y: usize) -> f32 {
+        (x - self.cx) / self.below(y)
+    }
+
+    /// First pixel column whose centre is at lateral `l` or beyond, on row `y`.
+    fn col(&self, l: f32, y: usize) -> usize {
+        let u = (self.cx + l * self.below(y) - 0.5).ceil();
+        u.clamp(0.0, self.w as f32) as usize
+    }
+}
+
+/// Rows `y0..y1` and, on each, the pixels from lateral `l0` up to (not including) `l1`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct GroundBox {
+    l0: f32,
+    l1: f32,
+    y0: usize,
+    y1: usize,
+}
+
+impl GroundBox {
+    fn cols(&self, f: &Frame, y: usize) -> (usize, usize) {
+        (f.col(self.l0, y), f.col(self.l1, y))
+    }
+
+    fn holds(&self, f: &Frame, x: usize, y: usize) -> bool {
+        if y < self.y0 || y >= self.y1 {
+            return false;
+        }
+        let (u0, u1) = self.cols(f, y);
+        x >= u0 && x < u1
+    }
+}
+
+/// Per row, prefix sums of the pixel scores (+1 where the cut says region, -1 where not;
+/// 0 where another box already covers the pixel).
+struct Scores {
+    w: usize,
+    top: usize,
+    prefix: Vec<i32>,
+}
+
+impl Scores {
+    fn new(f: &Frame, cut: &[u8], covered: Option<&GroundBox>) -> Scores {
+        let rows = f.h - f.top;
+        let mut prefix = vec![0i32; rows * (f.w + 1)];
+        for y in f.top..f.h {
+            let span = covered.map(|b| {
+                if y >= b.y0 && y < b.y1 {
+                    b.cols(f, y)
+                } else {
+                    (0, 0)
+                }
+            });
+            let row = &cut[y * f.w..(y + 1) * f.w];
+            let base = (y - f.top) * (f.w + 1);
+            let mut acc = 0i32;
+            for (x, &v) in row.iter().enumerate() {
+                let inside = span.is_some_and(|(u0, u1)| x >= u0 && x < u1);
+                if !inside {
+                    acc += if v != 0 { 1 } else { -1 };
+                }
+                prefix[base + x + 1] = acc;
+            }
+        }
+        Scores {
+            w: f.w,
+            top: f.top,
+            prefix,
+        }
+    }
+
+    /// Sum of the scores of row `y`'s pixels `u0..u1`.
+    fn run(&self, y: usize, u0: usize, u1: usize) -> i32 {
+        let base = (y - self.top) * (self.w + 1);
+        if u1 <= u0 {
+            return 0;
+        }
+        self.prefix[base + u1] - self.prefix[base + u0]
+    }
+
+    fn total(&self, f: &Frame, b: &GroundBox) -> i64 {
+        (b.y0..b.y1)
+            .map(|y| {
+                let (u0, u1) = b.cols(f, y);
+                self.run(y, u0, u1) as i64
+            })
+            .sum()
+    }
+}
+
+/// A click in the frame: its row and lateral position.
+#[derive(Clone, Copy)]
+struct Point {
+    y: usize,
+    x: usize,
+    l: f32,
+}
+
+/// Replaces `out` (the pixel cut, one byte per pixel) by the boxes that explain it when
+/// they do with an IoU of at least `Weights::shape` (0: never). Clicked superpixels keep
+/// their answers (the caller re-applies them), so only the rest moves.
+pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) {
+    let ctx = t.ctx;
+    // Only from an empty start: a painted or proposed mask keeps its shape where no
+    // click is near, so the clicks never reshape what is already there.
+    if t.w.shape <= 0.0 || !t.has_pos || t.start_weight > 0.0 {
+        return;
+    }
+    let f = Frame {
+        cx: super::context::principal_col(ctx.width),
+        cy: super::context::principal_row(ctx.height),
+        w: ctx.width as usize,
+        h: ctx.height as usize,
+        top: (ctx.horizon as usize)
+            .max(super::context::principal_row(ctx.height).ceil() as usize + 1),
+    };
+    if f.top >= f.h || out.len() != f.w * f.h {
+        return;
+    }
+    let points = |positive: bool| -> Vec<Point> {
+        t.seeds
+            .iter()
+            .map(|s| s.click)
+            .filter(|c: &Click| c.positive == positive)
+            .filter_map(|c| {
+                let (x, y) = (c.x as usize, c.y as usize);
+                (y >= f.top && y < f.h && x < f.w).then(|| Point {
+                    y,
+                    x,
+                    l: f.lateral(x as f32 + 0.5, y),
+                })
+            })
+            .collect()
+    };
+    let (pos, neg) = (points(true), points(false));
+    if pos.is_empty() {
+        return;
+    }
+    let cut_count = out[f.top * f.w..].iter().filter(|&&v| v != 0).count();
+    if cut_count == 0 {
+        return;
+    }
+    let Some(mut boxes) = fit_union(&f, out, &pos, &neg) else {
+        return;
+    };
+    for b in &mut boxes {
+        to_lines(t, &f, b, &neg);
+        short_of_objects(t, &f, b, &pos);
+    }
+    if pos
+        .iter()
+        .any(|p| !boxes.iter().any(|b| b.holds(&f, p.x, p.y)))
+    {
+        return;
+    }
+    let (inter, union) = overlap(&f, out, &boxes);
+    if union == 0 || (inter as f32) < t.w.shape * union as f32 {
+        return;
+    }
+    // What the boxes add to the cut, only where it looks like the region's surface: a
+    // box does not run over a parked car the cut left out.
+    let lab = &ctx.lab;
+    let foreign = |p: usize| -> bool {
+        !t.fg.is_empty()
+            && !t.bg.is_empty()
+            && t.fg.log_likelihood(lab[p]) - t.bg.log_likelihood(lab[p]) < -t.w.foreign
+    };
+    let mut row = vec![0u8; f.w];
+    out[..f.top * f.w].fill(0);
+    for y in f.top..f.h {
+        paint_row(&f, &boxes, y, &mut row);
+        for (x, &inside) in row.iter().enumerate() {
+            let p = y * f.w + x;
+            out[p] = u8::from(inside != 0 && (out[p] != 0 || t.w.foreign <= 0.0 || !foreign(p)));
+        }
+    }
+}
+
+/// The boxes that explain the cut: one holding every positive click if one can (without
+/// a negative one), else two (a turn's L), the clicks split between them the way that
+/// explains the cut best (split by lateral position, or by row).
+fn fit_union(f: &Frame, cut: &[u8], pos: &[Point], neg: &[Point]) -> Option<Vec<GroundBox>> {
+    let scores = Scores::new(f, cut, None);
+    if let Some(b) = fit(f, &scores, cut, pos, neg, Start::Cut) {
+        return Some(vec![b]);
+    }
+    if pos.len() < 2 {
+        return None;
+    }
+    let mut best: Option<(i64, Vec<GroundBox>)> = None;
+    let by_lateral = |a: &Point, b: &Point| a.l.total_cmp(&b.l);
+    let by_row = |a: &Point, b: &Point| a.y.cmp(&b.y);
+    let orders: [&dyn Fn(&Point, &Point) -> std::cmp::Ordering; 2] = [&by_lateral, &by_row];
+    for order in orders {
+        let mut sorted = pos.to_vec();
+        sorted.sort_by(order);
+        let n = sorted.len();
+        let step = (n - 1).div_ceil(MAX_SPLITS).max(1);
+        for k in (1..n).step_by(step) {
+            let (a, b) = sorted.split_at(k);
+            let Some(one) = fit(f, &scores, cut, a, neg, Start::Clicks) else {
+                continue;
+            };
+            let rest = Scores::new(f, cut, Some(&one));
+            let Some(two) = fit(f, &rest, cut, b, neg, Start::Clicks) else {
+                continue;
+            };
+            let total = scores.total(f, &one) + rest.total(f, &two);
+            if best.as_ref().is_none_or(|(s, _)| total > *s) {
+                best = Some((total, vec![one, two]));
+            }
+        }
+    }
+    best.map(|(_, boxes)| boxes)
+}
+
+/// Where a fit starts: from the cut's extent, or (when the cut holds more than one box)
+/// from the clicks' own.
+#[derive(Clone, Copy, PartialEq)]
+enum Start {
+    Cut,
+    Clicks,
+}
+
+/// The box best fitted to `scores` holding every point of `pos` and none of `neg`,
+/// starting from the cut's pixels (not in `skip`); None when no box can.
+fn fit(
+    f: &Frame,
+    scores: &Scores,
+    cut: &[u8],
+    pos: &[Point],
+    neg: &[Point],
+    from: Start,
+) -> Option<GroundBox> {
+    let mut b = match from {
+        Start::Cut => start(f, cut, pos)?,
+        Start::Clicks => around_points(f, pos)?,
+    };
+    for _ in 0..ROUNDS {
+        let before = b;
+        if let Some((l0, l1)) = fit_sides(f, scores, &b, pos, neg) {
+            b.l0 = l0;
+            b.l1 = l1;
+        }
+        if let Some((y0, y1)) = fit_ends(f, scores, &b, pos, neg) {
+            b.y0 = y0;
+            b.y1 = y1;
+        }
+        if b == before {
+            break;
+        }
+    }
+    let ok = pos.iter().all(|p| b.holds(f, p.x, p.y))
+        && neg.iter().all(|p| !b.holds(f, p.x, p.y))
+        && b.y1 > b.y0
+        && b.l1 > b.l0;
+    ok.then_some(b)
+}
+
+/// The cut's extent (its 2nd to 98th percentiles of rows and lateral positions), widened
+/// to hold the positive points.
+fn start(f: &Frame, cut: &[u8], pos: &[Point]) -> Option<GroundBox> {
+    // Every pixel's row, but only a sample of lateral positions (sorting them all would
+    // cost more than the rest of the fit).
+    let count = cut[f.top * f.w..].iter().filter(|&&v| v != 0).count();
+    let stride = (count / QUANTILE_SAMPLES).max(1);
+    let mut rows = Vec::new();
+    let mut lats = Vec::new();
+    let mut k = 0usize;
+    for y in f.top..f.h {
+        let row = &cut[y * f.w..(y + 1) * f.w];
+        for (x, &v) in row.iter().enumerate() {
+            if v != 0 {
+                if k % stride == 0 {
+                    rows.push(y);
+                    lats.push(f.lateral(x as f32 + 0.5, y));
+                }
+                k += 1;
+            }
+        }
+    }
+    for p in pos {
+        rows.push(p.y);
+        lats.push(p.l);
+    }
+    if rows.is_empty() {
+        return None;
+    }
+    rows.sort_unstable();
+    lats.sort_unstable_by(f32::total_cmp);
+    let q = |n: usize, share: f32| ((n - 1) as f32 * share).round() as usize;
+    let n = rows.len();
+    let mut b = GroundBox {
+        y0: rows[q(n, 0.02)],
+        y1: rows[q(n, 0.98)] + 1,
+        l0: lats[q(n, 0.02)],
+        l1: lats[q(n, 0.98)],
+    };
+    for p in pos {
+        b.y0 = b.y0.min(p.y);
+        b.y1 = b.y1.max(p.y + 1);
+        b.l0 = b.l0.min(p.l);
+        b.l1 = b.l1.max(p.l + 1e-4);
+    }
+    Some(b)
+}
+
+/// The clicks' extent, a metre wider and a few rows taller: the fit grows it from there.
+fn around_points(f: &Frame, pos: &[Point]) -> Option<GroundBox> {
+    let first = pos.first()?;
+    let pad = 0.5 / super::context::MOUNT_HEIGHT;
+    let mut b = GroundBox {
+        l0: first.l - pad,
+        l1: first.l + pad,
+        y0: first.y.saturating_sub(2).max(f.top),
+        y1: (first.y + 3).min(f.h),
+    };
+    for p in pos {
+        b.l0 = b.l0.min(p.l - pad);
+        b.l1 = b.l1.max(p.l + pad);
+        b.y0 = b.y0.min(p.y.saturating_sub(2).max(f.top));
+        b.y1 = b.y1.max((p.y + 3).min(f.h));
+    }
+    Some(b)
+}
+
+/// Best sides with the ends held: lateral positions `l0 < l1` maximising the box's score.
+/// Coarse candidates over the whole span first, then a fine step (half a pixel on the
+/// box's nearest row) around the two best.
+fn fit_sides(
+    f: &Frame,
+    scores: &Scores,
+    b: &GroundBox,
+    pos: &[Point],
+    neg: &[Point],
+) -> Option<(f32, f32)> {
+    let rows = b.y0..b.y1;
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    for y in rows.clone() {
+        lo = lo.min(f.lateral(0.0, y));
+        hi = hi.max(f.lateral(f.w as f32, y));
+    }
+    // A side moves by at most twice the box's width (or a metre) at a time.
+    let reach = (2.0 * (b.l1 - b.l0)).max(1.0 / super::context::MOUNT_HEIGHT);
+    lo = lo.max(b.l0 - reach);
+    hi = hi.min(b.l1 + reach);
+    if hi <= lo {
+        return None;
+    }
+    let must: Vec<f32> = pos
+        .iter()
+        .filter(|p| rows.contains(&p.y))
+        .map(|p| p.l)
+        .collect();
+    let never: Vec<f32> = neg
+        .iter()
+        .filter(|p| rows.contains(&p.y))
+        .map(|p| p.l)
+        .collect();
+    // The score of the rows' pixels left of lateral position l.
+    let g_at = |l: f32| -> i64 {
+        rows.clone()
+            .map(|y| scores.run(y, 0, f.col(l, y)) as i64)
+            .sum()
+    };
+    let fine = 0.5 / f.below(b.y1.saturating_sub(1)).max(0.5);
+    let coarse = ((hi - lo) / COARSE as f32).max(fine);
+    // The clicks' own positions (and just past them) are candidates too, so a side can
+    // pass right by a click.
+    let by_clicks: Vec<f32> = must
+        .iter()
+        .chain(&never)
+        .flat_map(|&v| [v, v + 0.25 * fine])
+        .collect();
+    let settle = |mut c: Vec<f32>| -> Vec<f32> {
+        c.extend(&by_clicks);
+        c.sort_unstable_by(f32::total_cmp);
+        c.dedup();
+        c
+    };
+    let mut cand = settle(
+        (0..=((hi - lo) / coarse).ceil() as usize)
+            .map(|k| lo + k as f32 * coarse)
+            .collect(),
+    );
+    let g: Vec<i64> = cand.iter().map(|&l| g_at(l)).collect();
+    let (i, j) = best_interval(&cand, &g, &must, &never)?;
+    if coarse <= fine {
+        return Some((cand[i], cand[j]));
+    }
+    let around = |c: f32| -> Vec<f32> {
+        let n = ((2.0 * coarse / fine).ceil() as usize).min(COARSE);
+        let step = 2.0 * coarse / n as f32;
+        (0..=n).map(|k| c - coarse + k as f32 * step).collect()
+    };
+    let (ci, cj) = (cand[i], cand[j]);
+    let mut near = around(ci);
+    near.extend(around(cj));
+    cand = settle(near);
+    let g: Vec<i64> = cand.iter().map(|&l| g_at(l)).collect();
+    best_interval(&cand, &g, &must, &never).map(|(i, j)| (cand[i], cand[j]))
+}
+
+/// Best ends with the sides held: rows `y0 < y1` maximising the box's score.
+fn fit_ends(
+    f: &Frame,
+    scores: &Scores,
+    b: &GroundBox,
+    pos: &[Point],
+    neg: &[Point],
+) -> Option<(usize, usize)> {
+    // Candidate k is row top + k as an end: g[k] is the score of the rows above it.
+    let mut g = vec![0i64; f.h - f.top + 1];
+    for y in f.top..f.h {
+        let (u0, u1) = b.cols(f, y);
+        g[y - f.top + 1] = g[y - f.top] + scores.run(y, u0, u1) as i64;
+    }
+    let cand: Vec<f32> = (0..g.len()).map(|k| (f.top + k) as f32).collect();
+    let inside = |p: &&Point| {
+        let (u0, u1) = b.cols(f, p.y);
+        p.x >= u0 && p.x < u1
+    };
+    // A row r is held by the ends (y0, y1) when y0 <= r < y1: as a point, r + 0.5.
+    let must: Vec<f32> = pos
+        .iter()
+        .filter(inside)
+        .map(|p| p.y as f32 + 0.5)
+        .collect();
+    let never: Vec<f32> = neg
+        .iter()
+        .filter(inside)
+        .map(|p| p.y as f32 + 0.5)
+        .collect();
+    if must.len() < pos.len() {
+        // A positive point beside the sides: the ends cannot help it.
+        return None;
+    }
+    best_interval(&cand, &g, &must, &never).map(|(i, j)| (f.top + i, f.top + j))
+}
+
+/// Indices `i < j` maximising `g[j] - g[i]` such that `cand[i] <= m < cand[j]` for every
+/// `m` in `must` and no `n` in `never` has `cand[i] <= n < cand[j]`.
+fn best_interval(cand: &[f32], g: &[i64], must: &[f32], never: &[f32]) -> Option<(usize, usize)> {
+    let n = cand.len();
+    if n < 2 {
+        return None;
+    }
+    let (lo_must, hi_must) = must
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &m| {
+            (a.min(m), b.max(m))
+        });
+    if must.is_empty() {
+        // The best interval in any stretch free of `never` points (Kadane's, restarting
+        // after each such point), and only if it gains.
+        let mut best: Option<(i64, usize, usize)> = None;
+        let mut min_i = 0usize;
+        for j in 1..n {
+            if never.iter().any(|&v| cand[j - 1] <= v && v < cand[j]) {
+                min_i = j;
+                continue;
+            }
+            if best.is_none_or(|b| g[j] - g[min_i] > b.0) {
+                best = Some((g[j] - g[min_i], min_i, j));
+            }
+            if g[j] < g[min_i] {
+                min_i = j;
+            }
+        }
+        return best.filter(|b| b.0 > 0).map(|b| (b.1, b.2));
+    }
+    // The start at or before every must point, the end beyond them, neither across a
+    // never point: starts after the last never point below lo_must, ends up to the first
+    // never point at or above it.
+    if never.iter().any(|&v| v >= lo_must && v <= hi_must) {
+        return None;
+    }
+    let floor = never
+        .iter()
+        .copied()
+        .filter(|&v| v < lo_must)
+        .fold(f32::NEG_INFINITY, f32::max);
+    let ceil = never
+        .iter()
+        .copied()
+        .filter(|&v| v > hi_must)
+        .fold(f32::INFINITY, f32::min);
+    let i = (0..n)
+        .filter(|&i| cand[i] > floor && cand[i] <= lo_must)
+        .min_by_key(|&i| g[i])?;
+    let j = (0..n)
+        .filter(|&j| cand[j] > hi_must && cand[j] <= ceil)
+        .max_by_key(|&j| g[j])?;
+    (i < j).then_some((i, j))
+}
+
+/// Pixels in the cut and in a box; pixels in either.
+fn overlap(f: &Frame, cut: &[u8], boxes: &[GroundBox]) -> (usize, usize) {
+    let (mut inter, mut union) = (0, 0);
+    let mut row_boxes = vec![0u8; f.w];
+    for y in f.top..f.h {
+        paint_row(f, boxes, y, &mut row_boxes);
+        for (c, b) in cut[y * f.w..(y + 1) * f.w].iter().zip(&row_boxes) {
+            let (c, b) = (*c != 0, *b != 0);
+            inter += usize::from(c && b);
+            union += usize::from(c || b);
+        }
+    }
+    (inter, union)
+}
+
+/// Row `y` of the boxes' mask into `row` (1 inside a box).
+fn paint_row(f: &Frame, boxes: &[GroundBox], y: usize, row: &mut [u8]) {
+    row.fill(0);
+    for b in boxes {
+        if y >= b.y0 && y < b.y1 {
+            let (u0, u1) = b.cols(f, y);
+            row[u0..u1.max(u0)].fill(1);
+        }
+    }
+}
+
+/// How far out (metres) a side looks for the road's line it should follow, and how far in.
+const LINE_OUT: f32 = 1.2;
+const LINE_IN: f32 = 0.6;
+/// The least share of the box's rows with a colour step at a position for it to be a line
+/// (a dashed lane line paints a third of its length).
+const LINE_SUPPORT: f32 = 0.25;
+
+/// Moves each side of `b` to the road's line nearest it, if there is one within reach:
+/// lane lines, kerbs and strip edges are lines through the vanishing point, and a region
+/// keeps `Weights::margin` inside the one that bounds it. A side stays where it is when
+/// the move would take in a negative click.
+fn to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, neg: &[Point]) {
+    if t.w.margin <= 0.0 && t.w.edge_step <= 0.0 {
+        return;
+    }
+    let metre = 1.0 / super::context::MOUNT_HEIGHT;
+    let margin = t.w.margin * metre;
+    let fine = 0.5 / f.below(b.y1.saturating_sub(1)).max(0.5);
+    let step2 = t.w.edge_step * t.w.edge_step;
+    let lab = &t.ctx.lab;
+    let (y0, y1) = (b.y0, b.y1);
+    // Share of the box's rows where the pixels either side of lateral l differ by a step.
+    let support = |l: f32| -> f32 {
+        let (mut hit, mut rows) = (0usize, 0usize);
+        for y in y0..y1 {
+            let u = f.col(l, y);
+            if u < 2 || u + 1 >= f.w {
+                continue;
+            }
+            rows += 1;
+            // Across three pixels: a painted line's or a kerb's edge is a ramp of a few
+            // pixels in a photo (and in a JPEG of our scenes).
+            let p = y * f.w + u;
+            hit += usize::from(super::context::lab_d2(&lab[p - 2], &lab[p + 1]) >= step2);
+        }
+        if rows == 0 {
+            0.0
+        } else {
+            hit as f32 / rows as f32
+        }
+    };
+    // dir: -1 for the left side (the region to its right), +1 for the right side. From a
+    // little inside the side (never past the box's middle), outward: the first step is
+    // the face of the line that bounds the region.
+    let middle = 0.5 * (b.l0 + b.l1);
+    let find = |side: f32, dir: f32| -> Option<f32> {
+        let from = if dir < 0.0 {
+            (side + LINE_IN * metre).min(middle)
+        } else {
+            (side - LINE_IN * metre).max(middle)
+        };
+        let to = side + dir * LINE_OUT * metre;
+        let n = ((to - from).abs() / fine).ceil() as usize;
+        (0..=n)
+            .map(|k| from + dir * k as f32 * fine)
+            .find(|&l| support(l) >= LINE_SUPPORT)
+            .map(|face| face - dir * margin)
+    };
+    let blocked = |c: &GroundBox| neg.iter().any(|p| c.holds(f, p.x, p.y));
+    if let Some(l0) = find(b.l0, -1.0) {
+        let c = GroundBox { l0, ..*b };
+        if c.l1 > c.l0 && !blocked(&c) {
+            *b = c;
+        }
+    }
+    if let Some(l1) = find(b.l1, 1.0) {
+        let c = GroundBox { l1, ..*b };
+        if c.l1 > c.l0 && !blocked(&c) {
+            *b = c;
+        }
+    }
+}
+
+/// The least share of a box's columns with a colour step across its end for the end to
+/// be an object's edge (a car's bottom, a kerb across the road).
+const OBJECT_SUPPORT: f32 = 0.5;
+
+/// Where an end of `b` lies on an object's edge across the box, the region stops
+/// `Weights::end_gap` metres short of it: a car does not drive up to the bumper it parks
+/// behind. An end the clicks put across plain tarmac stays. Never drops a positive click.
+fn short_of_objects(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point]) {
+    if t.w.end_gap <= 0.0 || b.y1 <= b.y0 + 1 {
+        return;
+    }
+    let step2 = t.w.edge_step * t.w.edge_step;
+    let lab = &t.ctx.lab;
+    // Share of the box's columns (on row `inside`) whose colour differs from row `outside`.
+    let across = |inside: usize, outside: usize| -> f32 {
+        let (u0, u1) = b.cols(f, inside);
+        if u1 <= u0 {
+            return 0.0;
+        }
+        let hit = (u0..u1)
+            .filter(|&x| {
+                super::context::lab_d2(&lab[inside * f.w + x], &lab[outside * f.w + x]) >= step2
+            })
+            .count();
+        hit as f32 / (u1 - u0) as f32
+    };
+    // Depth (metres) of a row's centre, and the row at a depth.
+    let focal = super::context::focal_px(t.ctx.width) * super::context::MOUNT_HEIGHT;
+    let depth = |y: usize| focal / f.below(y).max(0.5);
+    let row_at = |z: f32| f.cy + focal / z.max(0.1) - 0.5;
+    let mut c = *b;
+    if b.y0 >= f.top + 3 && across(b.y0 + 1, b.y0 - 2) >= OBJECT_SUPPORT {
+        let z = depth(b.y0) - t.w.end_gap;
+        if z > 0.0 {
+            c.y0 = (row_at(z).ceil() as usize).max(b.y0);
+        }
+    }
+    if b.y1 + 2 < f.h && across(b.y1 - 2, b.y1 + 1) >= OBJECT_SUPPORT {
+        let z = depth(b.y1 - 1) + t.w.end_gap;
+        c.y1 = (row_at(z).floor() as usize + 1).min(b.y1);
+    }
+    if c.y1 > c.y0
+        && pos
+            .iter()
+            .all(|p| !b.holds(f, p.x, p.y) || c.holds(f, p.x, p.y))
+    {
+        *b = c;
+    }
+}
