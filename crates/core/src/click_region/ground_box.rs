@@ -683,3 +683,32 @@ fn short_of_objects(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point]) 
         *b = c;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::best_interval;
+
+    /// Candidates 0..10 with a gain on 3..7: the best interval is that run; a point that
+    /// must be in widens it; one that must not cuts it; both at once may be impossible.
+    #[test]
+    fn the_best_interval_keeps_the_clicks_on_their_sides() {
+        let cand: Vec<f32> = (0..10).map(|k| k as f32).collect();
+        let score = [-1i64, -1, -1, 2, 2, 2, 2, -1, -1];
+        let mut g = vec![0i64];
+        for s in score {
+            g.push(g.last().unwrap() + s);
+        }
+        assert_eq!(best_interval(&cand, &g, &[], &[]), Some((3, 7)));
+        // A must point at 1.5: the start at or before it.
+        assert_eq!(best_interval(&cand, &g, &[1.5], &[]), Some((1, 7)));
+        // A never point at 4.5 splits the run; the larger part wins.
+        assert_eq!(best_interval(&cand, &g, &[], &[4.5]), Some((5, 7)));
+        // Must 3.5 and never 4.5: the interval ends at 4 or before.
+        assert_eq!(best_interval(&cand, &g, &[3.5], &[4.5]), Some((3, 4)));
+        // A never point between two must points: no interval.
+        assert_eq!(best_interval(&cand, &g, &[3.5, 5.5], &[4.5]), None);
+        // Nothing gains: no interval.
+        let flat = vec![0i64; 10];
+        assert_eq!(best_interval(&cand, &flat, &[], &[]), None);
+    }
+}
