@@ -9,7 +9,6 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use regseg_plan as plan;
-use regseg_plan::camera::PlanCamera;
 use regseg_plan::geometry::{OrientedRect, Pose};
 use regseg_plan::grid::{GridSpec, Projection};
 use regseg_plan::parking;
@@ -18,21 +17,6 @@ use regseg_plan::steer::Steering;
 use regseg_plan::world::{Robot, World};
 use regseg_plan::{boxes, goal};
 use regseg_synth as synth;
-
-fn camera(c: &synth::Camera) -> PlanCamera {
-    PlanCamera {
-        name: "synth".into(),
-        width: c.width,
-        height: c.height,
-        fx: c.fx,
-        fy: c.fy,
-        cx: c.cx,
-        cy: c.cy,
-        height_m: c.mount_height,
-        pitch_deg: 0.0,
-        roll_deg: 0.0,
-    }
-}
 
 /// (world, start, goal) for synthetic scenes where the direct motion is not free.
 fn cases(robot: Robot, steering: Steering, n: usize) -> Vec<(World, Pose, Pose)> {
@@ -45,8 +29,8 @@ fn cases(robot: Robot, steering: Steering, n: usize) -> Vec<(World, Pose, Pose)>
         let Some(c) = s.commands.first() else {
             continue;
         };
-        let cam = camera(&s.camera);
-        let projection = Projection::new(GridSpec::default(), &cam);
+        let cam = &s.camera;
+        let projection = Projection::new(GridSpec::default(), cam);
         let extra = if robot == Robot::Point {
             plan::world::CAR_WIDTH / 2.0
         } else {
@@ -61,7 +45,7 @@ fn cases(robot: Robot, steering: Steering, n: usize) -> Vec<(World, Pose, Pose)>
                     size: o.size,
                     rotation: o.rotation,
                 };
-                boxes::footprint(&b, &cam)
+                boxes::footprint(&b, cam)
             })
             .map(|f| f.inflated(plan::DEFAULT_MARGIN + extra))
             .collect();
@@ -194,7 +178,7 @@ fn planners(c: &mut Criterion) {
         })
     });
     let scene = synth::scene_geometry(20_260_016, 0, (1600, 900));
-    let cam = camera(&scene.camera);
+    let cam = &scene.camera;
     let region = scene
         .commands
         .first()
@@ -202,7 +186,7 @@ fn planners(c: &mut Criterion) {
         .unwrap_or_else(|| scene.road.clone());
     g.bench_function("grid_fill_1600x900", |b| {
         b.iter(|| {
-            let p = Projection::new(GridSpec::default(), &cam);
+            let p = Projection::new(GridSpec::default(), cam);
             black_box(p.sample_mask(&region))
         })
     });

@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, anyhow, bail};
 use serde_json::Value;
 
+use regseg_core::camera::Camera;
 use regseg_core::mask::Mask;
 use regseg_core::project::Project;
 use regseg_core::sample::{Box2d, Box3d};
-use regseg_plan::camera::PlanCamera;
 use regseg_plan::{for_sample, scene_file};
 use regseg_workflow::Workflow;
 
@@ -27,7 +27,7 @@ pub struct Source {
     /// Every box of the frame (the referred one included), camera frame.
     pub boxes: Vec<Box3d>,
     /// A camera the folder declares (synthetic splits' `camera.json`).
-    pub camera: Option<PlanCamera>,
+    pub camera: Option<Camera>,
     pub road: Option<PathBuf>,
     /// The region used when none is given.
     pub default_region: Option<DefaultRegion>,
@@ -128,7 +128,7 @@ fn infer_split(dir: &Path) -> anyhow::Result<String> {
 }
 
 /// A synthetic split's `camera.json`, if it has one.
-fn folder_camera(dir: &Path) -> anyhow::Result<Option<PlanCamera>> {
+fn folder_camera(dir: &Path) -> anyhow::Result<Option<Camera>> {
     let path = dir.join("camera.json");
     if !path.is_file() {
         return Ok(None);
@@ -148,7 +148,7 @@ fn folder_camera(dir: &Path) -> anyhow::Result<Option<PlanCamera>> {
                 )
             })
     };
-    let camera = PlanCamera {
+    let camera = Camera {
         name: "synth".to_string(),
         width: u("width")?,
         height: u("height")?,

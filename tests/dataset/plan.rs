@@ -8,11 +8,11 @@ use std::collections::HashMap;
 use std::f64::consts::FRAC_PI_2;
 
 use rayon::prelude::*;
+use regseg_core::camera::Camera;
 use regseg_core::mask::Mask;
 use regseg_core::sample::{Box2d, Box3d};
 use regseg_plan as plan;
 use regseg_plan::calibration::{self, CalibrationChoice, ChosenCamera};
-use regseg_plan::camera::PlanCamera;
 use regseg_plan::geometry::{OrientedRect, Pose};
 use regseg_plan::goal::GoalMode;
 use regseg_plan::grid::{GridSpec, Projection};
@@ -24,22 +24,7 @@ use regseg_plan::{PlanRequest, Region, boxes};
 use regseg_synth as synth;
 use serde_json::Value;
 
-fn synth_camera(c: &synth::Camera) -> PlanCamera {
-    PlanCamera {
-        name: "synth".into(),
-        width: c.width,
-        height: c.height,
-        fx: c.fx,
-        fy: c.fy,
-        cx: c.cx,
-        cy: c.cy,
-        height_m: c.mount_height,
-        pitch_deg: 0.0,
-        roll_deg: 0.0,
-    }
-}
-
-fn chosen(camera: PlanCamera) -> ChosenCamera {
+fn chosen(camera: Camera) -> ChosenCamera {
     ChosenCamera {
         camera,
         residual_px: None,
@@ -48,7 +33,7 @@ fn chosen(camera: PlanCamera) -> ChosenCamera {
 }
 
 fn request<'a>(
-    cam: PlanCamera,
+    cam: Camera,
     region: &'a Mask,
     boxes: Vec<Box3d>,
     road: Option<&'a Mask>,
@@ -68,7 +53,7 @@ fn request<'a>(
 }
 
 /// A ground rectangle rasterised through the camera: pixels whose centre ray hits it.
-fn rasterise(cam: &PlanCamera, x0: f64, x1: f64, z0: f64, z1: f64) -> Mask {
+fn rasterise(cam: &Camera, x0: f64, x1: f64, z0: f64, z1: f64) -> Mask {
     let mut m = Mask::new(cam.width, cam.height);
     for y in 0..cam.height {
         for x in 0..cam.width {
@@ -102,7 +87,7 @@ fn ground_pixel_ground_round_trips_for_both_calibrations() {
 #[test]
 fn a_rasterised_ground_rectangle_gives_back_its_centroid() {
     let cams = [
-        synth_camera(&synth::Camera::for_image(1600, 900)),
+        synth::camera::for_image(1600, 900),
         calibration::talk2car_a(),
         calibration::talk2car_b(),
     ];
@@ -244,7 +229,7 @@ fn with_no_obstacles_the_path_is_the_exact_dubins_path() {
 /// One synthetic case: the first command of a scene, with every object and the road.
 struct Case {
     index: u64,
-    cam: PlanCamera,
+    cam: Camera,
     region: Mask,
     road: Mask,
     boxes: Vec<Box3d>,
@@ -258,7 +243,7 @@ fn cases(n: u64) -> Vec<Case> {
             let c = s.commands.first()?;
             Some(Case {
                 index: i,
-                cam: synth_camera(&s.camera),
+                cam: s.camera.clone(),
                 region: c.region.clone(),
                 road: s.road.clone(),
                 boxes: s
@@ -671,7 +656,7 @@ fn the_same_seed_gives_the_same_plan_json_on_one_or_two_threads() {
 
 #[test]
 fn bad_input_gives_a_status_not_a_panic() {
-    let cam = synth_camera(&synth::Camera::for_image(320, 180));
+    let cam = synth::camera::for_image(320, 180);
     let empty = Mask::new(320, 180);
     let o = plan::plan(&request(
         cam.clone(),

@@ -3,6 +3,7 @@
 //! Nothing in here depends on egui or tch, nor on the workflow (`regseg-workflow`).
 
 pub mod atomic_file;
+pub mod camera;
 pub mod category;
 pub mod click_region;
 pub mod confine;

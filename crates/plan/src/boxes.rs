@@ -1,8 +1,8 @@
 //! Talk2Car 3-D boxes: their eight corners in the camera frame and their footprint on the
 //! ground (the obstacle the planner avoids).
 
-use super::camera::PlanCamera;
 use super::geometry::OrientedRect;
+use regseg_core::camera::Camera;
 use regseg_core::sample::Box3d;
 
 /// Rotates `v` by the unit quaternion (w, x, y, z).
@@ -52,7 +52,7 @@ pub fn corners(b: &Box3d) -> Option<[[f64; 3]; 8]> {
 
 /// The box's footprint on the ground of `cam`'s level frame: its centre and length axis
 /// taken from the corners, so a box tilted with the camera lies flat.
-pub fn footprint(b: &Box3d, cam: &PlanCamera) -> Option<OrientedRect> {
+pub fn footprint(b: &Box3d, cam: &Camera) -> Option<OrientedRect> {
     let q = unit_rotation(b)?;
     let c = cam.to_level(b.translation);
     let axis = cam.to_level(rotate(q, [1.0, 0.0, 0.0]));
@@ -78,8 +78,8 @@ mod tests {
     use super::*;
     use regseg_core::talk2car_camera;
 
-    fn level() -> PlanCamera {
-        PlanCamera {
+    fn level() -> Camera {
+        Camera {
             name: "t".into(),
             width: 1600,
             height: 900,

@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use super::boxes;
-use super::camera::PlanCamera;
+use regseg_core::camera::Camera;
 use regseg_core::sample::{Box2d, Box3d};
 use regseg_core::talk2car_camera;
 
@@ -13,29 +13,14 @@ pub const TALK2CAR_SIZE: (u32, u32) = talk2car_camera::IMAGE_SIZE;
 /// Above this residual the chosen calibration is reported as a poor fit.
 pub const WARN_RESIDUAL_PX: f64 = 3.0;
 
-fn talk2car(c: &talk2car_camera::Calibration) -> PlanCamera {
-    PlanCamera {
-        name: c.name.to_string(),
-        width: TALK2CAR_SIZE.0,
-        height: TALK2CAR_SIZE.1,
-        fx: c.focal,
-        fy: c.focal,
-        cx: c.cx,
-        cy: c.cy,
-        height_m: c.height_m,
-        pitch_deg: c.pitch_deg,
-        roll_deg: 0.0,
-    }
-}
-
 /// Calibration A (1,057 of the test file's records; the synthetic scenes' intrinsics).
-pub fn talk2car_a() -> PlanCamera {
-    talk2car(&talk2car_camera::A)
+pub fn talk2car_a() -> Camera {
+    Camera::talk2car(&talk2car_camera::A)
 }
 
 /// Calibration B (1,390 records): about 22 px higher principal point.
-pub fn talk2car_b() -> PlanCamera {
-    talk2car(&talk2car_camera::B)
+pub fn talk2car_b() -> Camera {
+    Camera::talk2car(&talk2car_camera::B)
 }
 
 /// Which calibration to use for a record.
@@ -62,7 +47,7 @@ impl std::str::FromStr for CalibrationChoice {
 
 /// The largest edge difference, in pixels, between the 2-D box and the image-clipped
 /// bounds of the 3-D box's projected corners; `None` when a corner is behind the camera.
-pub fn box_residual(cam: &PlanCamera, b3: &Box3d, b2: &Box2d) -> Option<f64> {
+pub fn box_residual(cam: &Camera, b3: &Box3d, b2: &Box2d) -> Option<f64> {
     let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
     for c in boxes::corners(b3)? {
         let (u, v) = cam.project_camera(c)?;
@@ -77,7 +62,7 @@ pub fn box_residual(cam: &PlanCamera, b3: &Box3d, b2: &Box2d) -> Option<f64> {
 /// The calibration picked for one record, and why.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ChosenCamera {
-    pub camera: PlanCamera,
+    pub camera: Camera,
     /// The chosen camera's box residual, when the record has both boxes.
     pub residual_px: Option<f64>,
     /// What a reader should know about the choice (no box, poor fit), if anything.
@@ -92,7 +77,7 @@ pub fn choose(
     b2: Option<&Box2d>,
     image_size: (u32, u32),
 ) -> ChosenCamera {
-    let residual = |cam: &PlanCamera| match (b3, b2) {
+    let residual = |cam: &Camera| match (b3, b2) {
         (Some(b3), Some(b2)) => box_residual(cam, b3, &scale_box(b2, image_size)),
         _ => None,
     };

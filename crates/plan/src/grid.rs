@@ -3,7 +3,7 @@
 //! centres (not splatting pixels) leaves no holes at any range; cells whose centre falls
 //! outside the image are unknown.
 
-use super::camera::PlanCamera;
+use regseg_core::camera::Camera;
 use regseg_core::mask::Mask;
 
 pub const CELL: f64 = 0.1;
@@ -79,7 +79,7 @@ pub struct Projection {
 }
 
 impl Projection {
-    pub fn new(spec: GridSpec, cam: &PlanCamera) -> Projection {
+    pub fn new(spec: GridSpec, cam: &Camera) -> Projection {
         let proj = cam.ground_projector();
         let (w, h) = (cam.width as f64, cam.height as f64);
         // The blind strip: nearer than the bottom row's ground line, and no wider than it.

@@ -2,8 +2,8 @@
 //! is put on the ground through the camera, its centre becomes the goal, and RRT* finds a
 //! path for the car around the boxes' footprints. Pure: no egui, no tch.
 //!
-//! `camera` (pinhole with pitch and roll, pixel <-> ground), `calibration` (Talk2Car's
-//! two front cameras, chosen per record), `boxes` (3-D box corners and footprints),
+//! The camera is regseg-core's `camera::Camera` (pinhole with pitch and roll, pixel <->
+//! ground); `calibration` (Talk2Car's two front cameras, chosen per record), `boxes` (3-D box corners and footprints),
 //! `grid` (the 0.1 m ground grid), `goal`, `geometry` (poses, separating axes), `edt`
 //! (distance transform), `world` (what the car may not touch), `steer` (Dubins,
 //! Reeds-Shepp, straight lines), `rrt_star`, `parking` (the Hybrid A* manoeuvre when RRT*
@@ -13,7 +13,6 @@
 
 pub mod boxes;
 pub mod calibration;
-pub mod camera;
 pub mod edt;
 pub mod for_sample;
 pub mod geometry;

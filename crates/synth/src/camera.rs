@@ -1,9 +1,9 @@
-//! The pinhole camera: projection, clipping of ground-plane polygons at the near plane and
-//! to a guard band around the image, and rasterisation of regions into a [`Mask`].
-
-use serde::Serialize;
+//! The scenes' camera (regseg-core's [`Camera`], level): projection, clipping of
+//! ground-plane polygons at the near plane and to a guard band around the image, and
+//! rasterisation of regions into a [`Mask`].
 
 use super::geom::{GroundRect, Vec3};
+use regseg_core::camera::Camera;
 use regseg_core::mask::Mask;
 use regseg_core::talk2car_camera;
 
@@ -17,56 +17,69 @@ const REF: talk2car_camera::Calibration = talk2car_camera::A;
 const REF_WIDTH: f64 = talk2car_camera::IMAGE_SIZE.0 as f64;
 const REF_HEIGHT: f64 = talk2car_camera::IMAGE_SIZE.1 as f64;
 /// Height of the synthetic car's camera over the road, metres (calibration A's fit, 1.511,
-/// to the centimetre); the ground plane is `y = mount_height`.
+/// to the centimetre); the ground plane is `y = height_m`.
 const MOUNT_HEIGHT: f64 = 1.51;
 
-/// A level pinhole camera (no pitch or roll): the horizon is the row `cy`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct Camera {
-    pub width: u32,
-    pub height: u32,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-    /// Metres from the road surface up to the optical centre.
-    pub mount_height: f64,
+/// The scenes' camera: the reference camera scaled to an image size (square pixels, focal
+/// scaled by width), level (no pitch or roll), so its horizon is the row `cy` and the
+/// scenes' level frame is its camera frame. Named `synth`, as `camera.json` reads back.
+pub fn for_image(width: u32, height: u32) -> Camera {
+    let s = width as f64 / REF_WIDTH;
+    Camera {
+        name: "synth".to_string(),
+        width,
+        height,
+        fx: REF.focal * s,
+        fy: REF.focal * s,
+        cx: REF.cx * s,
+        // Scaled as (cy * height) / 900, not cy * (height / 900): the scenes' bytes depend
+        // on the last bit.
+        cy: REF.cy * height as f64 / REF_HEIGHT,
+        height_m: MOUNT_HEIGHT,
+        pitch_deg: 0.0,
+        roll_deg: 0.0,
+    }
 }
 
-impl Camera {
-    /// The reference camera scaled to an image size (square pixels, focal scaled by width).
-    pub fn for_image(width: u32, height: u32) -> Camera {
-        let s = width as f64 / REF_WIDTH;
-        Camera {
-            width,
-            height,
-            fx: REF.focal * s,
-            fy: REF.focal * s,
-            cx: REF.cx * s,
-            cy: REF.cy * height as f64 / REF_HEIGHT,
-            mount_height: MOUNT_HEIGHT,
-        }
-    }
-
+/// What the scenes ask of the camera: level-frame points (x right, y down, z forward,
+/// the road at `y = height_m`) into the image, clipped and rasterised.
+pub trait SceneCamera {
     /// A point `lift` metres above the road at ground position (x, z).
-    pub fn ground(&self, x: f64, z: f64, lift: f64) -> Vec3 {
-        Vec3::new(x, self.mount_height - lift, z)
-    }
-
+    fn ground(&self, x: f64, z: f64, lift: f64) -> Vec3;
     /// Image position of a point in front of the camera (`p.z > 0`).
-    pub fn project(&self, p: Vec3) -> (f64, f64) {
-        (self.cx + self.fx * p.x / p.z, self.cy + self.fy * p.y / p.z)
-    }
-
+    fn project(&self, p: Vec3) -> (f64, f64);
     /// Pixels per metre at depth `z`.
-    pub fn scale_at(&self, z: f64) -> f64 {
-        self.fx / z
-    }
-
+    fn scale_at(&self, z: f64) -> f64;
     /// Projects a planar polygon: clipped at the near plane, projected, then clipped to a
     /// guard band of one image size around the image so painters and rasterisers only
     /// see coordinates of sane magnitude. Empty when nothing is left.
-    pub fn project_polygon(&self, poly: &[Vec3]) -> Vec<(f64, f64)> {
+    fn project_polygon(&self, poly: &[Vec3]) -> Vec<(f64, f64)>;
+    /// Image polygon of a ground rectangle `lift` metres above the road.
+    fn project_ground_rect(&self, r: &GroundRect, lift: f64) -> Vec<(f64, f64)>;
+    /// Adds ground rectangles (on the road surface) to a mask: a pixel is set when its
+    /// centre falls inside one of them.
+    fn fill_ground_rects(&self, mask: &mut Mask, rects: &[GroundRect]);
+    /// The 2-D box `[x, y, w, h]` (ints, top-left origin) of 3-D points all in front of the
+    /// camera, clipped to the image; `None` when nothing of it is inside.
+    fn box_2d(&self, points: &[Vec3]) -> Option<[u32; 4]>;
+}
+
+impl SceneCamera for Camera {
+    fn ground(&self, x: f64, z: f64, lift: f64) -> Vec3 {
+        Vec3::new(x, self.height_m - lift, z)
+    }
+
+    fn project(&self, p: Vec3) -> (f64, f64) {
+        // Through the camera's rotation, the identity for the level camera (exactly so:
+        // the scenes stay byte-identical).
+        self.pixel_of(self.to_camera([p.x, p.y, p.z]))
+    }
+
+    fn scale_at(&self, z: f64) -> f64 {
+        self.fx / z
+    }
+
+    fn project_polygon(&self, poly: &[Vec3]) -> Vec<(f64, f64)> {
         let front = clip_near(poly);
         if front.len() < 3 {
             return Vec::new();
@@ -76,8 +89,7 @@ impl Camera {
         clip_rect(&pts, (-w, -h), (2.0 * w, 2.0 * h))
     }
 
-    /// Image polygon of a ground rectangle `lift` metres above the road.
-    pub fn project_ground_rect(&self, r: &GroundRect, lift: f64) -> Vec<(f64, f64)> {
+    fn project_ground_rect(&self, r: &GroundRect, lift: f64) -> Vec<(f64, f64)> {
         let poly: Vec<Vec3> = r
             .corners()
             .iter()
@@ -86,17 +98,13 @@ impl Camera {
         self.project_polygon(&poly)
     }
 
-    /// Adds ground rectangles (on the road surface) to a mask: a pixel is set when its
-    /// centre falls inside one of them.
-    pub fn fill_ground_rects(&self, mask: &mut Mask, rects: &[GroundRect]) {
+    fn fill_ground_rects(&self, mask: &mut Mask, rects: &[GroundRect]) {
         for r in rects {
             fill_polygon(mask, &self.project_ground_rect(r, 0.0));
         }
     }
 
-    /// The 2-D box `[x, y, w, h]` (ints, top-left origin) of 3-D points all in front of the
-    /// camera, clipped to the image; `None` when nothing of it is inside.
-    pub fn box_2d(&self, points: &[Vec3]) -> Option<[u32; 4]> {
+    fn box_2d(&self, points: &[Vec3]) -> Option<[u32; 4]> {
         let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
         for p in points {
             if p.z <= NEAR {
@@ -212,7 +220,7 @@ mod tests {
     fn reference_camera_matches_a_real_talk2car_record() {
         // test_commands.json record 0: translation [3.132, -1.593, 79.452], 2d_box
         // [847, 448, 36, 35]: the centre projects to the box centre within a pixel.
-        let cam = Camera::for_image(1600, 900);
+        let cam = for_image(1600, 900);
         let (u, v) = cam.project(Vec3::new(3.1321602, -1.5933224, 79.452099));
         assert!((u - (847.0 + 18.0)).abs() < 1.5, "{u}");
         assert!((v - (448.0 + 17.5)).abs() < 1.5, "{v}");
@@ -228,7 +236,7 @@ mod tests {
 
     #[test]
     fn road_ahead_is_clipped_at_near_plane_and_ends_below_horizon() {
-        let cam = Camera::for_image(160, 90);
+        let cam = for_image(160, 90);
         let mut m = Mask::new(160, 90);
         cam.fill_ground_rects(&mut m, &[GroundRect::new(-1.8, 1.8, 0.0, 100.0)]);
         let horizon = cam.cy.floor() as u32;
@@ -244,7 +252,7 @@ mod tests {
 
     #[test]
     fn box_2d_is_clipped_to_the_image() {
-        let cam = Camera::for_image(1600, 900);
+        let cam = for_image(1600, 900);
         let pts = [Vec3::new(-30.0, 1.5, 5.0), Vec3::new(1.0, -1.0, 10.0)];
         let b = cam.box_2d(&pts).unwrap();
         assert_eq!(b[0], 0);

@@ -2,11 +2,12 @@
 //! templates that phrase it, and the ground-truth region it means, as rectangles on the road
 //! surface (rasterised later by the camera). Then the choice of 2 to 5 per scene.
 
-use super::camera::Camera;
+use super::camera::SceneCamera;
 use super::draw::Coverage;
 use super::geom::GroundRect;
 use super::layout::{Kind, Object, Spot, World};
 use super::road::{Road, Side};
+use regseg_core::camera::Camera;
 use regseg_core::mask::Mask;
 use regseg_core::rng::Rng;
 

@@ -1,11 +1,12 @@
 //! The street itself (sky, ground, sidewalks, road, curbs, markings, facades), painted with
 //! the `painter`'s primitives; objects are painted by `props`, far to near.
 
-use super::camera::Camera;
+use super::camera::SceneCamera;
 use super::geom::{Block, Face, FaceQuad, GroundRect, Vec3};
 use super::layout::{Kind, Wall, World};
 use super::props;
 use super::road::{CURB_HEIGHT, ROAD_FAR, SIDE_FAR, Side};
+use regseg_core::camera::Camera;
 use regseg_core::mask::Mask;
 use regseg_core::rng::Rng;
 
@@ -281,7 +282,7 @@ impl Coverage {
                 }
                 _ => o.block(),
             };
-            let Some([x, y, w, h]) = cam.box_2d(&block.corners(cam.mount_height)) else {
+            let Some([x, y, w, h]) = cam.box_2d(&block.corners(cam.height_m)) else {
                 continue;
             };
             for cy in y / cell..(y + h).div_ceil(cell).min(gh) {

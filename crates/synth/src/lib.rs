@@ -7,7 +7,7 @@
 //! Talk2Car and RNR layouts. Everything derives from (seed, scene index) through a PRNG of
 //! our own (`rng`), so a seed always gives byte-identical files.
 
-mod camera;
+pub mod camera;
 mod commands;
 pub mod demo_project;
 pub mod demo_team;
@@ -27,11 +27,12 @@ use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 
-pub use camera::Camera;
 pub use commands::{CATEGORIES, Category};
 pub use overlay::overlay;
 
+use camera::SceneCamera;
 use layout::World;
+use regseg_core::camera::Camera;
 use regseg_core::mask::Mask;
 use regseg_core::rng::Rng;
 
@@ -261,7 +262,7 @@ pub fn scene_geometry(seed: u64, index: u64, size: (u32, u32)) -> Scene {
 
 fn compose_scene(seed: u64, index: u64, size: (u32, u32), paint: bool) -> Scene {
     let (width, height) = size;
-    let cam = Camera::for_image(width, height);
+    let cam = camera::for_image(width, height);
     let mut rng = Rng::for_stream(seed, index, 0);
     let attempt = |rng: &mut Rng| {
         let world = layout::build(rng);
@@ -298,7 +299,7 @@ fn compose_scene(seed: u64, index: u64, size: (u32, u32), paint: bool) -> Scene 
         (
             [
                 round4(o.foot.x),
-                round4(cam.mount_height - o.height / 2.0),
+                round4(cam.height_m - o.height / 2.0),
                 round4(o.foot.z),
             ],
             [
@@ -373,7 +374,7 @@ fn referable(
         .zip(visible)
         .map(|(o, v)| {
             let name = o.kind.obj_name()?;
-            let b = cam.box_2d(&o.block().corners(cam.mount_height))?;
+            let b = cam.box_2d(&o.block().corners(cam.height_m))?;
             (b[2] as u64 * b[3] as u64 >= min_area && v >= 0.4).then_some((name, b))
         })
         .collect()

@@ -6,8 +6,9 @@ use tiny_skia::{
     RadialGradient, Shader, SpreadMode, Transform,
 };
 
-use super::camera::Camera;
+use super::camera::SceneCamera;
 use super::geom::{Block, Face, FaceQuad, GroundRect, Vec3};
+use regseg_core::camera::Camera;
 
 /// A unit 12-gon, written out so discs never depend on the platform's sin/cos.
 const UNIT_12: [(f64, f64); 12] = [
@@ -160,7 +161,7 @@ impl<'a> Painter<'a> {
 
     /// A shaded box with decals on its visible faces.
     pub fn block(&mut self, b: &Block, rgb: [u8; 3], decals: &[Decal]) {
-        let faces = b.visible_faces(self.cam.mount_height);
+        let faces = b.visible_faces(self.cam.height_m);
         for f in &faces {
             let s = self.shade(f.normal);
             let pts = self.cam.project_polygon(&f.quad);

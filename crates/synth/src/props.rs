@@ -2,6 +2,7 @@
 //! pedestrians, bins, cones, trees, street lights and traffic lights, each grounded by a
 //! shadow. Moving vehicles have their lights on at night; parked ones do not.
 
+use super::camera::SceneCamera;
 use super::geom::{Block, Footprint, Heading};
 use super::layout::{Kind, Object, Spot, World};
 use super::painter::{Decal, DecalShape, On, Painter, scale};

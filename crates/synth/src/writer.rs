@@ -239,7 +239,7 @@ pub fn write_dataset(
         let d = out.join(dir);
         fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
     }
-    let camera = super::Camera::for_image(w, h);
+    let camera = super::camera::for_image(w, h);
     let cam_json = serde_json::to_vec_pretty(&serde_json::json!({
         "width": w,
         "height": h,
@@ -247,7 +247,7 @@ pub fn write_dataset(
         "fy": camera.fy,
         "cx": camera.cx,
         "cy": camera.cy,
-        "camera_height_m": camera.mount_height,
+        "camera_height_m": camera.height_m,
         "frame": "camera: x right, y down, z forward, metres; level camera, ground plane y = camera_height_m",
         "seed": config.seed,
         "split": split,

@@ -1,5 +1,7 @@
-//! The planner's camera: a pinhole with pitch and roll over a flat road. Pixels go to the
-//! ground plane and back; a ray at or above the horizon never meets the ground.
+//! The one camera type: a pinhole with pitch and roll over a flat road. Pixels go to the
+//! ground plane and back; a ray at or above the horizon never meets the ground. The
+//! planner uses it with Talk2Car's calibrations (`Camera::talk2car`), the synthetic scenes
+//! with their level camera (regseg-synth's `camera::for_image`: pitch = roll = 0).
 //!
 //! Frames: the camera frame is the tilted camera's own (x right, y down, z along the optical
 //! axis), the one Talk2Car's 3-D boxes are given in. The level frame has the same origin
@@ -8,12 +10,14 @@
 
 use serde::Serialize;
 
+use crate::talk2car_camera;
+
 /// Rays whose downward component is below this never reach the ground in practice (the
 /// hit would be kilometres away): treated as at the horizon.
 const MIN_DOWN: f64 = 1e-6;
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct PlanCamera {
+pub struct Camera {
     /// Which calibration this is (`talk2car_a`, `synth`, ...), for the record.
     pub name: String,
     pub width: u32,
@@ -43,7 +47,23 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-impl PlanCamera {
+impl Camera {
+    /// One of Talk2Car's calibrations at its image size ([`talk2car_camera::IMAGE_SIZE`]).
+    pub fn talk2car(c: &talk2car_camera::Calibration) -> Camera {
+        Camera {
+            name: c.name.to_string(),
+            width: talk2car_camera::IMAGE_SIZE.0,
+            height: talk2car_camera::IMAGE_SIZE.1,
+            fx: c.focal,
+            fy: c.focal,
+            cx: c.cx,
+            cy: c.cy,
+            height_m: c.height_m,
+            pitch_deg: c.pitch_deg,
+            roll_deg: 0.0,
+        }
+    }
+
     /// Refuses a camera no image was taken with, naming the field: a focal length that is
     /// not positive (every pixel would map to one ground point), a mounting height at or
     /// under the road, a tilt of 90 degrees or more, a principal point that is not a
@@ -104,10 +124,10 @@ impl PlanCamera {
 
     /// The same camera for an image of another size (focal scaled by width, the principal
     /// point by each axis), as the synthetic scenes scale the reference camera.
-    pub fn scaled_to(&self, width: u32, height: u32) -> PlanCamera {
+    pub fn scaled_to(&self, width: u32, height: u32) -> Camera {
         let sx = width as f64 / self.width as f64;
         let sy = height as f64 / self.height as f64;
-        PlanCamera {
+        Camera {
             width,
             height,
             fx: self.fx * sx,
@@ -136,12 +156,16 @@ impl PlanCamera {
 
     /// Image position of a camera-frame point; `None` behind (or at) the camera.
     pub fn project_camera(&self, p: [f64; 3]) -> Option<(f64, f64)> {
-        (p[2] > 1e-6).then(|| {
-            (
-                self.cx + self.fx * p[0] / p[2],
-                self.cy + self.fy * p[1] / p[2],
-            )
-        })
+        (p[2] > 1e-6).then(|| self.pixel_of(p))
+    }
+
+    /// Image position of a camera-frame point the caller knows to be in front of the
+    /// camera (clipped at a near plane): the pinhole itself, unchecked.
+    pub fn pixel_of(&self, p: [f64; 3]) -> (f64, f64) {
+        (
+            self.cx + self.fx * p[0] / p[2],
+            self.cy + self.fy * p[1] / p[2],
+        )
     }
 
     /// Image position of the ground point (x, z); `None` when it is behind the camera.
@@ -199,8 +223,8 @@ impl GroundToPixel {
 mod tests {
     use super::*;
 
-    fn cam(pitch: f64, roll: f64) -> PlanCamera {
-        PlanCamera {
+    fn cam(pitch: f64, roll: f64) -> Camera {
+        Camera {
             name: "test".into(),
             width: 1600,
             height: 900,
