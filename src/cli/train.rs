@@ -6,16 +6,13 @@
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use anyhow::{Context, bail};
 use serde::Serialize;
 
 use super::output::OutputError;
-use regseg_core::sample::Split;
-use regseg_model::model_file::Model;
-use regseg_model::train::data::DataSource;
+use regseg_model::train::command::{TrainCommand, TrainReporter, TrainSettings};
+use regseg_model::train::data::{DataSource, Dataset};
 use regseg_model::train::{
-    self, EpochRecord, RunFile, ScheduleKind, Start, TrainData, TrainEvent, TrainOptions,
-    TrainOutcome,
+    self, EpochRecord, ScheduleKind, TrainEvent, TrainOptions, TrainOutcome,
 };
 
 #[derive(clap::Args, Debug, Default)]
@@ -112,7 +109,7 @@ extern "C" fn on_signal(_: libc::c_int) {
 }
 
 /// Ctrl+C (and SIGTERM) set the flag the training loop checks between batches.
-pub fn install_interrupt_handler() -> &'static AtomicBool {
+fn install_interrupt_handler() {
     #[cfg(unix)]
     // SAFETY: the handler only touches an atomic and calls async-signal-safe functions.
     unsafe {
@@ -120,7 +117,6 @@ pub fn install_interrupt_handler() -> &'static AtomicBool {
         libc::signal(libc::SIGINT, handler);
         libc::signal(libc::SIGTERM, handler);
     }
-    &INTERRUPTED
 }
 
 fn source_of(a: &Args) -> Option<DataSource> {
@@ -133,27 +129,30 @@ fn source_of(a: &Args) -> Option<DataSource> {
     }
 }
 
-fn options_from_args(a: &Args) -> TrainOptions {
-    let schedule = a.schedule.unwrap_or(ScheduleKind::Plateau);
-    let (lr, wd) = schedule.default_lr_wd();
-    let reference = TrainOptions::reference();
-    let early = a.early_stop.unwrap_or(match schedule {
-        ScheduleKind::Plateau => 8,
-        ScheduleKind::Poly => 0,
-    });
-    TrainOptions {
-        epochs: a.epochs.unwrap_or(reference.epochs),
-        batch: a.batch.unwrap_or(reference.batch),
-        lr: a.lr.unwrap_or(lr),
-        weight_decay: a.weight_decay.unwrap_or(wd),
-        schedule,
-        grayscale: a.grayscale.unwrap_or(reference.grayscale),
-        seed: a.seed.unwrap_or(0),
-        early_stop: (early > 0).then_some(early),
-        threshold: a.threshold.unwrap_or(reference.threshold),
-        keep: a.keep.unwrap_or(0),
-        prefetch: reference.prefetch,
-        feature_cache_mib: a.feature_cache.unwrap_or(reference.feature_cache_mib),
+/// The flags as the library's command.
+fn command_of(a: &Args) -> TrainCommand {
+    TrainCommand {
+        out: a.out.clone(),
+        resume: a.resume,
+        source: source_of(a),
+        preset: a.preset.clone(),
+        init: a.init.clone(),
+        glove: a.glove.clone(),
+        backbone_weights: a.backbone_weights.clone(),
+        max_samples: a.max_samples,
+        settings: TrainSettings {
+            epochs: a.epochs,
+            batch: a.batch,
+            lr: a.lr,
+            weight_decay: a.weight_decay,
+            schedule: a.schedule,
+            grayscale: a.grayscale,
+            seed: a.seed,
+            early_stop: a.early_stop,
+            threshold: a.threshold,
+            keep: a.keep,
+            feature_cache_mib: a.feature_cache,
+        },
     }
 }
 
@@ -186,219 +185,173 @@ fn print_epoch(r: &EpochRecord, epochs: u64) -> Result<(), OutputError> {
     )
 }
 
-pub fn run(a: &Args) -> anyhow::Result<()> {
-    regseg_model::device::set_threads(a.threads);
-    let device = regseg_model::device::choose().map_err(anyhow::Error::msg)?;
-    let (options, source, max_samples) = if a.resume {
-        let run = RunFile::read(&a.out)?;
-        for (given, what) in [
-            (a.preset.is_some(), "--preset"),
-            (a.init.is_some(), "--init"),
-            (a.glove.is_some(), "--glove"),
-            (a.backbone_weights.is_some(), "--backbone-weights"),
-            (a.batch.is_some(), "--batch"),
-            (a.lr.is_some(), "--lr"),
-            (a.weight_decay.is_some(), "--weight-decay"),
-            (a.schedule.is_some(), "--schedule"),
-            (a.grayscale.is_some(), "--grayscale"),
-            (a.seed.is_some(), "--seed"),
-            (a.early_stop.is_some(), "--early-stop"),
-            (a.max_samples.is_some(), "--max-samples"),
-        ] {
-            if given {
-                bail!(
-                    "{what} cannot change on --resume: the run keeps its settings ({}); only \
-                     --epochs, --threshold, --keep, --feature-cache and the data folders' \
-                     paths may be given",
-                    a.out.join(train::RUN_FILE).display()
-                );
-            }
-        }
-        let mut options = run.options.clone();
-        if let Some(e) = a.epochs {
-            options.epochs = e;
-        }
-        if let Some(t) = a.threshold {
-            options.threshold = t;
-        }
-        if let Some(k) = a.keep {
-            options.keep = k;
-        }
-        if let Some(m) = a.feature_cache {
-            options.feature_cache_mib = m;
-        }
-        let source = source_of(a).unwrap_or(run.source.clone());
-        (options, source, run.max_samples)
-    } else {
-        let source = source_of(a).context("give --project DIR or --rnr DIR")?;
-        (options_from_args(a), source, a.max_samples)
-    };
-    options.validate()?;
-    let data = super::data_common::load_data(&source, a.json)?;
-    let train_set = data.split(Split::Train, max_samples);
-    let val_set = data.split(Split::Val, max_samples);
-    if train_set.is_empty() {
-        bail!(
-            "{} has no training samples with a mask{}",
-            source.describe(),
-            match source {
-                DataSource::Project { .. } => " (accepted samples of the train split)",
-                DataSource::Rnr { .. } => "",
-            }
-        );
-    }
-    let start = if a.resume {
-        Start::Resume
-    } else {
-        let model = match &a.init {
-            Some(path) => Model::load(path, device)?,
-            None => train::new_model(
-                &train::NewModel {
-                    preset: a.preset.as_deref().unwrap_or("demo"),
-                    glove: a.glove.as_deref(),
-                    backbone_weights: a.backbone_weights.as_deref(),
-                },
-                options.seed,
-                &train_set,
-                &val_set,
-                device,
-            )?,
-        };
-        Start::Fresh(Box::new(model))
-    };
-    let data = TrainData {
-        source: &source,
-        max_samples,
-        train: train_set,
-        val: val_set,
-    };
-    let has_val = !data.val.is_empty();
-    let cancel = install_interrupt_handler();
-    let mut bar: Option<indicatif::ProgressBar> = None;
-    let mut loss_sum = 0.0;
-    let mut loss_n = 0u64;
-    let json = a.json;
-    let epochs = options.epochs;
-    // The first output error stops the printing; the run goes on and it is returned after.
-    let mut out_err: Option<OutputError> = None;
-    let mut on_event = |e: &TrainEvent<'_>| {
-        if json || out_err.is_some() {
-            return;
-        }
-        let mut print = || -> Result<(), OutputError> {
-            match e {
-                TrainEvent::Started {
-                    epoch,
-                    batch,
-                    epochs,
-                    batches,
-                    train,
-                    val,
-                    trainable,
-                } => {
-                    if *epoch > *epochs {
-                        outln!(
-                            "{} has finished its {epochs} epoch(s); give a larger --epochs to go on",
-                            a.out.display()
-                        )?;
-                        return Ok(());
-                    }
+/// What the run prints as it goes: the start line, an epoch's progress bar, each epoch's
+/// line, the backbone's cache, an interruption (nothing under --json).
+struct Printer<'a> {
+    out: &'a std::path::Path,
+    json: bool,
+    device: tch::Device,
+    /// The run's batch size and epochs, once settled.
+    batch: usize,
+    epochs: u64,
+    bar: Option<indicatif::ProgressBar>,
+    loss_sum: f64,
+    loss_n: u64,
+    /// The first output error stops the printing; the run goes on and it is returned after.
+    out_err: Option<OutputError>,
+}
+
+impl Printer<'_> {
+    fn print(&mut self, e: &TrainEvent<'_>) -> Result<(), OutputError> {
+        let epochs = self.epochs;
+        match e {
+            TrainEvent::Started {
+                epoch,
+                batch,
+                epochs,
+                batches,
+                train,
+                val,
+                trainable,
+            } => {
+                if *epoch > *epochs {
                     outln!(
-                        "training {} ({train} training, {val} validation samples; {batches} batches \
-                     of {} an epoch; {trainable} trainable parameters) on {device:?}; epoch \
-                     {epoch}/{epochs}{}",
-                        a.out.display(),
-                        options.batch,
-                        if *batch > 0 {
-                            format!(", from batch {}", batch + 1)
-                        } else {
-                            String::new()
-                        }
+                        "{} has finished its {epochs} epoch(s); give a larger --epochs to go on",
+                        self.out.display()
                     )?;
+                    return Ok(());
                 }
-                TrainEvent::EpochStarted {
-                    epoch,
-                    batches,
-                    first_batch,
-                } => {
-                    let b = indicatif::ProgressBar::new(*batches as u64);
-                    b.set_style(
+                outln!(
+                    "training {} ({train} training, {val} validation samples; {batches} batches \
+                 of {} an epoch; {trainable} trainable parameters) on {:?}; epoch \
+                 {epoch}/{epochs}{}",
+                    self.out.display(),
+                    self.batch,
+                    self.device,
+                    if *batch > 0 {
+                        format!(", from batch {}", batch + 1)
+                    } else {
+                        String::new()
+                    }
+                )?;
+            }
+            TrainEvent::EpochStarted {
+                epoch,
+                batches,
+                first_batch,
+            } => {
+                let b = indicatif::ProgressBar::new(*batches as u64);
+                b.set_style(
                     indicatif::ProgressStyle::with_template(
                         "{prefix} [{bar:30}] {pos}/{len} batches · {msg} · {elapsed} · ETA {eta}",
                     )
                     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
                     .progress_chars("=> "),
                 );
-                    b.set_prefix(format!("epoch {epoch}/{epochs}"));
-                    b.set_position(*first_batch as u64);
-                    b.reset_eta();
-                    loss_sum = 0.0;
-                    loss_n = 0;
-                    bar = Some(b);
-                }
-                TrainEvent::Batch {
-                    batch, loss, lr, ..
-                } => {
-                    loss_sum += loss;
-                    loss_n += 1;
-                    if let Some(b) = &bar {
-                        b.set_position(*batch as u64);
-                        b.set_message(format!(
-                            "loss {loss:.4} (mean {:.4}) · lr {lr:.2e}",
-                            loss_sum / loss_n as f64
-                        ));
-                    }
-                }
-                TrainEvent::Validating { samples, .. } => {
-                    if let Some(b) = &bar {
-                        b.set_message(format!("validating on {samples} samples"));
-                    }
-                }
-                TrainEvent::Epoch(r) => {
-                    if let Some(b) = bar.take() {
-                        b.finish_and_clear();
-                    }
-                    print_epoch(r, epochs)?;
-                }
-                TrainEvent::Features {
-                    hits,
-                    misses,
-                    bytes,
-                } => {
-                    outln!(
-                        "  backbone: {misses} image(s) computed, {hits} from the feature cache ({:.0} MiB held)",
-                        *bytes as f64 / (1 << 20) as f64
-                    )?;
-                }
-                TrainEvent::Interrupted {
-                    epoch,
-                    batch,
-                    checkpoint,
-                } => {
-                    if let Some(b) = bar.take() {
-                        b.finish_and_clear();
-                    }
-                    outln!(
-                        "interrupted at epoch {epoch}, batch {batch}: checkpoint {}; continue with \
-                     `regseg train --out {} --resume`",
-                        checkpoint.display(),
-                        a.out.display()
-                    )?;
+                b.set_prefix(format!("epoch {epoch}/{epochs}"));
+                b.set_position(*first_batch as u64);
+                b.reset_eta();
+                self.loss_sum = 0.0;
+                self.loss_n = 0;
+                self.bar = Some(b);
+            }
+            TrainEvent::Batch {
+                batch, loss, lr, ..
+            } => {
+                self.loss_sum += loss;
+                self.loss_n += 1;
+                if let Some(b) = &self.bar {
+                    b.set_position(*batch as u64);
+                    b.set_message(format!(
+                        "loss {loss:.4} (mean {:.4}) · lr {lr:.2e}",
+                        self.loss_sum / self.loss_n as f64
+                    ));
                 }
             }
-            Ok(())
-        };
-        if let Err(err) = print() {
-            out_err = Some(err);
+            TrainEvent::Validating { samples, .. } => {
+                if let Some(b) = &self.bar {
+                    b.set_message(format!("validating on {samples} samples"));
+                }
+            }
+            TrainEvent::Epoch(r) => {
+                if let Some(b) = self.bar.take() {
+                    b.finish_and_clear();
+                }
+                print_epoch(r, epochs)?;
+            }
+            TrainEvent::Features {
+                hits,
+                misses,
+                bytes,
+            } => {
+                outln!(
+                    "  backbone: {misses} image(s) computed, {hits} from the feature cache ({:.0} MiB held)",
+                    *bytes as f64 / (1 << 20) as f64
+                )?;
+            }
+            TrainEvent::Interrupted {
+                epoch,
+                batch,
+                checkpoint,
+            } => {
+                if let Some(b) = self.bar.take() {
+                    b.finish_and_clear();
+                }
+                outln!(
+                    "interrupted at epoch {epoch}, batch {batch}: checkpoint {}; continue with \
+                 `regseg train --out {} --resume`",
+                    checkpoint.display(),
+                    self.out.display()
+                )?;
+            }
         }
+        Ok(())
+    }
+}
+
+impl TrainReporter for Printer<'_> {
+    fn data_loaded(&mut self, source: &DataSource, data: &Dataset) {
+        super::data_common::report_left_out(source, data, self.json);
+    }
+
+    fn training_starts(&mut self, options: &TrainOptions) {
+        self.batch = options.batch;
+        self.epochs = options.epochs;
+        install_interrupt_handler();
+    }
+
+    fn event(&mut self, e: &TrainEvent<'_>) {
+        if self.json || self.out_err.is_some() {
+            return;
+        }
+        if let Err(err) = self.print(e) {
+            self.out_err = Some(err);
+        }
+    }
+}
+
+pub fn run(a: &Args) -> anyhow::Result<()> {
+    regseg_model::device::set_threads(a.threads);
+    let device = regseg_model::device::choose().map_err(anyhow::Error::msg)?;
+    let mut printer = Printer {
+        out: &a.out,
+        json: a.json,
+        device,
+        batch: 0,
+        epochs: 0,
+        bar: None,
+        loss_sum: 0.0,
+        loss_n: 0,
+        out_err: None,
     };
-    let outcome = train::train(&a.out, start, &data, &options, cancel, &mut on_event)?;
-    if let Some(err) = out_err {
+    let run = train::command::run_command(&command_of(a), device, &INTERRUPTED, &mut printer)?;
+    if let Some(err) = printer.out_err {
         return Err(err.into());
     }
-    if let Some(b) = bar.take() {
+    if let Some(b) = printer.bar.take() {
         b.finish_and_clear();
     }
+    let outcome = run.outcome;
     if a.json {
         let j = TrainJson {
             run: a.out.clone(),
@@ -419,7 +372,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             outcome.epochs,
             outcome
                 .best
-                .map(|(e, v)| if has_val {
+                .map(|(e, v)| if run.has_val {
                     format!(" (best epoch {e}: val PGM {v:.2}%)")
                 } else {
                     format!(" (best epoch {e}: train loss {v:.4}; no validation samples)")

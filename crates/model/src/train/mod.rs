@@ -5,7 +5,8 @@
 //!
 //! One concept a file: [`data`] (samples with ground truth, the batch loader thread),
 //! [`optim`] (AdamW with its state in the open), [`seeds`] (the seeded streams), [`run`]
-//! (the run folder's files), `session` (a run's steps: open or resume, one epoch,
+//! (the run folder's files), [`command`] (what `regseg train` does with its flags: new or
+//! resumed settings, data, first model), `session` (a run's steps: open or resume, one epoch,
 //! validation, the end of an epoch and its checkpoint); this file holds the options, the
 //! events and [`train`], which strings the steps together.
 //!
@@ -15,6 +16,7 @@
 // The samples and the batch loader, the backbone features: shared with `eval`.
 pub use crate::{data, features};
 
+pub mod command;
 mod init;
 pub mod optim;
 pub mod run;
