@@ -8,12 +8,10 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 
-use regseg_core::metrics::{PaperSplit, ReportOptions};
 use regseg_core::sample::Split;
-use regseg_model::eval::{self, EvalOptions, EvalResult};
-use regseg_model::eval_language;
-use regseg_model::model_file::Model;
-use regseg_model::train::data::DataSource;
+use regseg_model::data::{DataSource, Dataset};
+use regseg_model::eval_command::{EvalCommand, EvalPhase, EvalReporter};
+use regseg_model::torchscript::CodeConsent;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -66,6 +64,61 @@ pub struct Args {
     pub plan: bool,
 }
 
+/// The progress bars of the stages (hidden under --json) and what was left out.
+struct Progress {
+    json: bool,
+    allow_torchscript: bool,
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl EvalReporter for Progress {
+    fn data_loaded(&mut self, source: &DataSource, data: &Dataset) {
+        super::data_common::report_left_out(source, data, self.json);
+    }
+
+    fn consent(&mut self, model: &std::path::Path) -> anyhow::Result<CodeConsent> {
+        super::consent::for_model(model, self.allow_torchscript)
+    }
+
+    fn phase_started(&mut self, phase: EvalPhase, samples: usize) {
+        let template = match phase {
+            EvalPhase::Evaluating => "eval [{bar:30}] {pos}/{len} samples · {per_sec} · ETA {eta}",
+            EvalPhase::ScriptedAnnotator => {
+                "scripted annotator [{bar:30}] {pos}/{len} samples · ETA {eta}"
+            }
+            EvalPhase::Planning => "planning [{bar:30}] {pos}/{len} samples · ETA {eta}",
+        };
+        self.bar = Some(progress_bar(self.json, samples, template));
+    }
+
+    fn progress(&mut self, done: usize) {
+        if let Some(b) = &self.bar {
+            b.set_position(done as u64);
+        }
+    }
+
+    fn phase_finished(&mut self) {
+        if let Some(b) = self.bar.take() {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// A progress bar over `len` samples (hidden under --json).
+fn progress_bar(json: bool, len: usize, template: &str) -> indicatif::ProgressBar {
+    let bar = if json {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(len as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar
+}
+
 pub fn run(a: &Args) -> anyhow::Result<()> {
     regseg_model::device::set_threads(a.threads);
     if let Some(t) = a.threshold {
@@ -85,157 +138,28 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         },
         (None, true) => bail!("give --project DIR or --rnr DIR"),
     };
-    let data = super::data_common::load_data(&source, a.json)?;
-    let samples = data.split(split, a.max_samples);
-    if samples.is_empty() {
-        bail!(
-            "{} has no {split} samples with a mask{}",
-            source.describe(),
-            match source {
-                DataSource::Project { .. } => " (accepted ones)",
-                DataSource::Rnr { .. } => "",
-            }
-        );
-    }
-    let groups = eval_language::same_image_groups(&samples)?;
-    let mut swapped_out = None;
-    let samples = if a.swap_commands {
-        let (swapped, left_out) = eval_language::swap_commands(&samples, &groups);
-        anyhow::ensure!(
-            !swapped.is_empty(),
-            "--swap-commands: no image of the split has two different commands"
-        );
-        swapped_out = Some(left_out);
-        swapped
-    } else {
-        samples
+    let cmd = EvalCommand {
+        model: a.model.clone(),
+        source,
+        split,
+        threshold: a.threshold,
+        out: a.out.clone(),
+        max_samples: a.max_samples,
+        batch: a.batch,
+        swap_commands: a.swap_commands,
+        noc: a.noc,
+        plan: a.plan,
     };
-    let groups = if a.swap_commands {
-        eval_language::same_image_groups(&samples)?
-    } else {
-        groups
+    let mut progress = Progress {
+        json: a.json,
+        allow_torchscript: a.allow_torchscript,
+        bar: None,
     };
-    let device = regseg_model::device::choose().map_err(anyhow::Error::msg)?;
-    let consent = consent(a)?;
-    let bar = progress_bar(
-        a.json,
-        samples.len(),
-        "eval [{bar:30}] {pos}/{len} samples · {per_sec} · ETA {eta}",
-    );
-    let mut progress = |done: usize, _: usize| bar.set_position(done as u64);
-    let (result, name): (EvalResult, String) =
-        if regseg_model::torchscript::is_torchscript(&a.model) {
-            let seg = regseg_model::predict::open(&a.model, device, &consent)?;
-            let threshold = a.threshold.unwrap_or(seg.threshold() as f32);
-            let opts = EvalOptions {
-                batch: a.batch,
-                threshold,
-                ..Default::default()
-            };
-            (
-                eval::evaluate_segmenter(seg.as_ref(), &samples, &opts, &mut progress)?,
-                seg.describe(),
-            )
-        } else {
-            let model = Model::load(&a.model, device)?;
-            let threshold = a.threshold.unwrap_or(model.net.config().threshold as f32);
-            let opts = EvalOptions {
-                batch: a.batch,
-                threshold,
-                ..Default::default()
-            };
-            let c = model.net.config();
-            let name = format!("{} ({:?})", c.preset, c.arch);
-            (
-                eval::evaluate_model(&model, &samples, &opts, &mut progress)?,
-                name,
-            )
-        };
-    bar.finish_and_clear();
-    let noc = if a.noc {
-        Some(noc_study(a, &samples, device, &consent)?)
-    } else {
-        None
-    };
-    let plan = if a.plan {
-        Some(plan_study(a, &samples, device, &consent)?)
-    } else {
-        None
-    };
-    let paper = PaperSplit::for_split(split);
-    let pairs = eval_language::two_command_pairs(&samples, &groups, &result.outcomes);
-    let worst = eval::worst_first(&result, &samples);
-    let mut json = report_json(&result, &a.model, &source, split, paper)?;
-    if let serde_json::Value::Object(m) = &mut json {
-        m.insert("two_command_pairs".into(), serde_json::to_value(&pairs)?);
-        m.insert("worst_samples".into(), serde_json::to_value(&worst)?);
-        if let Some(n) = &noc {
-            m.insert("noc".into(), serde_json::to_value(n)?);
-        }
-        if let Some(p) = &plan {
-            m.insert("plan".into(), serde_json::to_value(p)?);
-        }
-        if let Some(n) = swapped_out {
-            m.insert("swapped_commands".into(), true.into());
-            m.insert("left_out_without_another_command".into(), n.into());
-        }
-    }
-    let json = serde_json::to_string_pretty(&json)?;
-    let markdown = result.report.to_markdown(&ReportOptions {
-        model: name,
-        split: paper,
-    });
-    let pair_line = match pairs.rate {
-        Some(r) => format!(
-            "Two commands on one image with different regions: both maxima each in its own region in {} of {} pairs ({:.1} %).\n",
-            pairs.both_separated,
-            pairs.pairs,
-            100.0 * r
-        ),
-        None => "No image has two commands with different regions.\n".into(),
-    };
-    let swap_line = match swapped_out {
-        Some(n) => format!(
-            "Commands swapped for another command of the same image ({n} samples without one left out).\n"
-        ),
-        None => String::new(),
-    };
-    let noc_md = noc
-        .as_ref()
-        .map(|n| format!("\n{}", n.to_markdown()))
-        .unwrap_or_default();
-    let plan_md = plan
-        .as_ref()
-        .map(|p| {
-            let pgm = result.report.overall.pgm.unwrap_or(f64::NAN);
-            format!("\n{}", p.to_markdown(pgm))
-        })
-        .unwrap_or_default();
-    let markdown = format!(
-        "## Evaluation of {} on {} ({split})\n\n{swap_line}{markdown}\n{pair_line}{noc_md}{plan_md}{} samples in {:.1} s ({:.2} samples/s){}.\n",
-        a.model.display(),
-        source.describe(),
-        result.samples,
-        result.seconds,
-        result.samples_per_second(),
-        if result.loss.is_finite() {
-            format!("; mean BCE loss {:.4}", result.loss)
-        } else {
-            String::new()
-        }
-    );
-    if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        for (name, text) in [("eval.json", &json), ("eval.md", &markdown)] {
-            let p = dir.join(name);
-            regseg_core::atomic_file::write_atomic(&p, text.as_bytes())
-                .with_context(|| format!("writing {}", p.display()))?;
-        }
-    }
+    let report = regseg_model::eval_command::run_command(&cmd, &mut progress)?;
     if a.json {
-        outln!("{json}")?;
+        outln!("{}", report.json)?;
     } else {
-        out!("{markdown}")?;
+        out!("{}", report.markdown)?;
         if let Some(dir) = &a.out {
             outln!(
                 "Wrote {} and {}.",
@@ -245,100 +169,4 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         }
     }
     Ok(())
-}
-
-/// The report's JSON (with the paper's numbers for val and Test-RegSeg) and what was
-/// evaluated: model, data, split, loss, timing.
-fn report_json(
-    r: &EvalResult,
-    model: &std::path::Path,
-    source: &DataSource,
-    split: Split,
-    paper: Option<PaperSplit>,
-) -> anyhow::Result<serde_json::Value> {
-    let mut v: serde_json::Value = serde_json::from_str(&r.report.to_json(paper))?;
-    if let serde_json::Value::Object(m) = &mut v {
-        m.insert("model".into(), model.display().to_string().into());
-        m.insert("data".into(), serde_json::to_value(source)?);
-        m.insert("split".into(), split.as_str().into());
-        m.insert(
-            "loss".into(),
-            if r.loss.is_finite() {
-                r.loss.into()
-            } else {
-                serde_json::Value::Null
-            },
-        );
-        m.insert("seconds".into(), r.seconds.into());
-        m.insert("samples_per_second".into(), r.samples_per_second().into());
-    }
-    Ok(v)
-}
-
-/// The scripted annotator over `samples` with the model's proposals, a progress bar as
-/// it goes.
-fn noc_study(
-    a: &Args,
-    samples: &[regseg_model::train::data::DataSample],
-    device: tch::Device,
-    consent: &regseg_model::torchscript::CodeConsent,
-) -> anyhow::Result<regseg_model::noc_study::NocReport> {
-    let mut pre = regseg_model::preannotate::Preannotator::open(&a.model, device, consent)?;
-    let threshold = a.threshold.unwrap_or(pre.threshold() as f32);
-    let bar = progress_bar(
-        a.json,
-        samples.len(),
-        "scripted annotator [{bar:30}] {pos}/{len} samples · ETA {eta}",
-    );
-    let report = regseg_model::noc_study::run(
-        &mut pre,
-        samples,
-        threshold,
-        &regseg_core::scripted_annotator::Script::default(),
-        &mut |done, _| bar.set_position(done as u64),
-    )?;
-    bar.finish_and_clear();
-    Ok(report)
-}
-
-/// A progress bar over `len` samples (hidden under --json).
-fn progress_bar(json: bool, len: usize, template: &str) -> indicatif::ProgressBar {
-    let bar = if json {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(len as u64)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(template)
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar
-}
-
-/// The planner over each sample's predicted map and its ground truth, a progress bar as
-/// it goes.
-fn plan_study(
-    a: &Args,
-    samples: &[regseg_model::train::data::DataSample],
-    device: tch::Device,
-    consent: &regseg_model::torchscript::CodeConsent,
-) -> anyhow::Result<regseg_model::plan_study::PlanStudy> {
-    let mut pre = regseg_model::preannotate::Preannotator::open(&a.model, device, consent)?;
-    let threshold = a.threshold.unwrap_or(pre.threshold() as f32);
-    let bar = progress_bar(
-        a.json,
-        samples.len(),
-        "planning [{bar:30}] {pos}/{len} samples · ETA {eta}",
-    );
-    let study = regseg_model::plan_study::run(&mut pre, samples, threshold, &mut |done, _| {
-        bar.set_position(done as u64)
-    })?;
-    bar.finish_and_clear();
-    Ok(study)
-}
-
-/// The consent to load --model when it is a TorchScript module (said once, on stderr).
-fn consent(a: &Args) -> anyhow::Result<regseg_model::torchscript::CodeConsent> {
-    super::consent::for_model(&a.model, a.allow_torchscript)
 }

@@ -18,6 +18,7 @@ pub mod baseline;
 pub mod data;
 pub mod device;
 pub mod eval;
+pub mod eval_command;
 pub mod eval_language;
 pub mod feature_cache;
 pub mod features;
