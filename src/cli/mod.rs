@@ -16,7 +16,6 @@ pub mod import;
 pub mod key;
 pub mod model;
 pub mod plan;
-mod plan_source;
 pub mod preannotate;
 pub mod predict;
 pub mod reopen;

@@ -29,6 +29,8 @@ pub mod level_convs;
 pub mod model_file;
 pub mod net;
 pub mod noc_study;
+pub mod plan_command;
+pub mod plan_source;
 pub mod plan_study;
 pub mod posenc;
 pub mod preannotate;

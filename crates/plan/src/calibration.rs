@@ -112,6 +112,34 @@ pub fn choose(
     }
 }
 
+/// The camera of a record whose folder may declare one (synthetic splits' `camera.json`):
+/// the declared camera at the image's size unless a calibration is asked for, else
+/// Talk2Car's calibration `choice` (`auto` when none is asked for).
+pub fn for_record(
+    choice: Option<CalibrationChoice>,
+    declared: Option<&Camera>,
+    b3: Option<&Box3d>,
+    b2: Option<&Box2d>,
+    image_size: (u32, u32),
+) -> ChosenCamera {
+    match (choice, declared) {
+        (None, Some(cam)) => ChosenCamera {
+            residual_px: match (b3, b2) {
+                (Some(b3), Some(b2)) => box_residual(cam, b3, b2),
+                _ => None,
+            },
+            camera: cam.scaled_to(image_size.0, image_size.1),
+            note: None,
+        },
+        (choice, _) => choose(
+            choice.unwrap_or(CalibrationChoice::Auto),
+            b3,
+            b2,
+            image_size,
+        ),
+    }
+}
+
 /// A 2-D box given on an image of `size` in Talk2Car's 1600 x 900 pixels (the 3-D box
 /// projects there).
 fn scale_box(b: &Box2d, size: (u32, u32)) -> Box2d {

@@ -7,7 +7,8 @@
 //! `grid` (the 0.1 m ground grid), `goal`, `geometry` (poses, separating axes), `edt`
 //! (distance transform), `world` (what the car may not touch), `steer` (Dubins,
 //! Reeds-Shepp, straight lines), `rrt_star`, `parking` (the Hybrid A* manoeuvre when RRT*
-//! leaves the goal unreached), `report` (`plan.json`), `render` (the path
+//! leaves the goal unreached), `report` (`plan.json`), `map_file` (a probability map
+//! file at the image's size), `render` (the path
 //! on the image and from above), `for_sample` (a project sample's frame boxes and the
 //! default request the app, `regseg plan` and `regseg eval --plan` share).
 
@@ -18,6 +19,7 @@ pub mod for_sample;
 pub mod geometry;
 pub mod goal;
 pub mod grid;
+pub mod map_file;
 pub mod parking;
 pub mod render;
 pub mod report;
