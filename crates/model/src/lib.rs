@@ -8,7 +8,8 @@
 //! `import_reference`, `predict`, `torchscript`; training and evaluation: `train` (the
 //! loop, checkpoints, resume; in it `train::data`: samples with ground truth and the batch
 //! loader thread, `train::optim`: AdamW with its state in the open, `train::run`: the run
-//! folder, `train::seeds`: the seeded streams), `eval` (the paper's metrics).
+//! folder, `train::seeds`: the seeded streams), `eval` (the paper's metrics); and what the
+//! commands do: `train::command`, `eval_command`, `plan_command` (over `plan_source`).
 
 // The tch-free parts, from regseg-text (the fuzzers build them without libtorch).
 pub use regseg_text::{config, model_header, vocab};

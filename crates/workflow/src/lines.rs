@@ -1,6 +1,6 @@
 //! Every counted event's line (its log, line number, signature and hash), by user and
 //! seq, and the signature checks over them: what the fold asks (`LineSigs`) and the
-//! parallel check ahead of it (`preverify`). `store.rs` fills it as it reads the logs.
+//! parallel check ahead of it (`preverify`). `store/read.rs` fills it as it reads the logs.
 
 use std::collections::HashMap;
 use std::path::Path;
