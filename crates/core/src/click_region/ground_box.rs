@@ -229,12 +229,13 @@ fn fit_union(f: &Frame, cut: &[u8], pos: &[Point], neg: &[Point]) -> Option<Vec<
         return None;
     }
     let mut best: Option<(i64, Vec<GroundBox>)> = None;
-    let by_lateral = |a: &Point, b: &Point| a.l.total_cmp(&b.l);
-    let by_row = |a: &Point, b: &Point| a.y.cmp(&b.y);
-    let orders: [&dyn Fn(&Point, &Point) -> std::cmp::Ordering; 2] = [&by_lateral, &by_row];
-    for order in orders {
+    for by_row in [false, true] {
         let mut sorted = pos.to_vec();
-        sorted.sort_by(order);
+        if by_row {
+            sorted.sort_by_key(|p| p.y);
+        } else {
+            sorted.sort_by(|a, b| a.l.total_cmp(&b.l));
+        }
         let n = sorted.len();
         let step = (n - 1).div_ceil(MAX_SPLITS).max(1);
         for k in (1..n).step_by(step) {
@@ -312,7 +313,7 @@ fn start(f: &Frame, cut: &[u8], pos: &[Point]) -> Option<GroundBox> {
         let row = &cut[y * f.w..(y + 1) * f.w];
         for (x, &v) in row.iter().enumerate() {
             if v != 0 {
-                if k % stride == 0 {
+                if k.is_multiple_of(stride) {
                     rows.push(y);
                     lats.push(f.lateral(x as f32 + 0.5, y));
                 }
