@@ -4,7 +4,8 @@
 //!   frozen, BatchNorm buffers), the config, vocabulary and provenance.
 //! - `new --preset demo --out MODEL [--seed S]`: a randomly initialised model file.
 //! - `import-reference --backbone FILE --head FILE [--glove FILE] --out MODEL`: the
-//!   reference implementation's safetensors -> one model file.
+//!   reference implementation's files (as `torch.save` wrote them, or safetensors) -> one
+//!   model file.
 //! - `export-torchscript --model FILE --out MODEL.pt`: a traced module + JSON + vocabulary.
 
 use std::collections::HashSet;
@@ -33,7 +34,8 @@ pub enum ModelCommand {
     Info(InfoArgs),
     /// Write a randomly initialised model file (a test fixture or a training start).
     New(NewArgs),
-    /// Reference-format safetensors (backbone + head) -> one model file.
+    /// The reference's state dicts (backbone + head; torch.save files or safetensors) -> one
+    /// model file.
     ImportReference(ImportArgs),
     /// Trace a model file into TorchScript (+ a JSON and a vocabulary file beside it).
     ExportTorchscript(ExportArgs),
@@ -95,11 +97,14 @@ pub struct NewArgs {
 
 #[derive(clap::Args, Debug)]
 pub struct ImportArgs {
-    /// The backbone's state dict (conv1.*, bn1.*, layer1..4.*).
+    /// The backbone's state dict (conv1.*, bn1.*, layer1..4.*): a torch.save file (zip or
+    /// legacy; a whole DeepLab checkpoint such as deeplab-resnet.pth.tar gives its
+    /// backbone.* tensors) or safetensors.
     #[arg(long)]
     pub backbone: PathBuf,
     /// Everything else (text_encoder.*, conv_3x3.*, transformer_encoder.*, conv_fuse.*,
-    /// aspp_decoder.*, conv_upsample.*).
+    /// aspp_decoder.*, conv_upsample.*): the joint model's .pth (bare or under
+    /// state_dict, module. prefixes stripped) or safetensors.
     #[arg(long)]
     pub head: PathBuf,
     /// GloVe vectors (text format, streamed, or a regseg vocabulary file).
@@ -385,8 +390,11 @@ fn import(a: &ImportArgs) -> anyhow::Result<()> {
     let (model, report) =
         import_reference::import_reference(&a.backbone, &a.head, vocab, &opts, tch::Device::Cpu)?;
     model.save(&a.out)?;
+    for (file, notes) in &report.notes {
+        outln!("{file}: {}", notes.join("; "))?;
+    }
     for n in &report.ignored {
-        eprintln!("regseg: ignored unexpected tensor {n}");
+        eprintln!("regseg: ignored tensor {n}");
     }
     outln!(
         "wrote {}: {} backbone + {} head tensors, {} words; nothing missing or unexpected{}",

@@ -1,4 +1,4 @@
-//! The RNR model: model files, reference import, prediction and TorchScript; training and
+//! The RNR model: model files, reference import (safetensors and torch.save files), prediction and TorchScript; training and
 //! evaluation; the GloVe subset cache.
 
 #[path = "../common/mod.rs"]
@@ -9,4 +9,5 @@ mod hostile_models;
 mod model_files;
 mod preannotate;
 mod reference_torch;
+mod torch_files;
 mod train;

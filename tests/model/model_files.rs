@@ -18,7 +18,7 @@ use tch::{Device, Kind, Tensor};
 use crate::common::{ok, regseg, regseg_in};
 use crate::reference_torch;
 
-fn fails(out: &Output) -> String {
+pub(crate) fn fails(out: &Output) -> String {
     assert!(
         !out.status.success(),
         "expected a failure; stdout: {}",
@@ -85,7 +85,7 @@ fn write_reference_files(dir: &Path) -> (PathBuf, PathBuf) {
     (backbone, head)
 }
 
-fn test_image(dir: &Path, w: u32, h: u32) -> PathBuf {
+pub(crate) fn test_image(dir: &Path, w: u32, h: u32) -> PathBuf {
     let img = image::RgbImage::from_fn(w, h, |x, y| {
         image::Rgb([
             (x * 255 / w) as u8,

@@ -1,7 +1,9 @@
-//! `regseg model import-reference`: the reference implementation's weights, saved as two
-//! safetensors files (the backbone's state dict and the rest: text encoder, level convs,
-//! transformer, fusion, head) with exactly the names and shapes of
-//! `tests/data/reference/rnr_{backbone,tbm}_state_dict.tsv`, become one model file.
+//! `regseg model import-reference`: the reference implementation's weights, two state
+//! dicts (the backbone's and the rest: text encoder, level convs, transformer, fusion,
+//! head) with exactly the names and shapes of
+//! `tests/data/reference/rnr_{backbone,tbm}_state_dict.tsv`, become one model file. Each
+//! is a file as the authors published it (`torch.save`, zip or legacy, in the layouts of
+//! [`super::reference_files`]) or safetensors.
 //!
 //! Every name and shape is checked: a missing tensor, a wrong shape or dtype, and (unless
 //! allowed) an unexpected tensor refuse the import, naming the tensors. Float tensors in
@@ -17,6 +19,7 @@ use tch::Device;
 use super::layers::InitMode;
 use super::model_file::{self, Model, Provenance};
 use super::net::{Net, VarSpec, is_backbone_name};
+use super::reference_files::{self, Role};
 use regseg_text::config::{Embedding, ModelConfig};
 use regseg_text::vocab::Vocabulary;
 
@@ -40,8 +43,11 @@ impl Default for ImportOptions {
 pub struct ImportReport {
     pub backbone_tensors: usize,
     pub head_tensors: usize,
-    /// Tensors ignored under `allow_unexpected`.
+    /// Tensors ignored: by the layout rules (a DeepLab checkpoint's ASPP and decoder) and
+    /// under `allow_unexpected`.
     pub ignored: Vec<String>,
+    /// Per file (its path): what it was and which of its entries were taken.
+    pub notes: Vec<(String, Vec<String>)>,
 }
 
 /// Reads word vectors: a regseg vocabulary file (safetensors, as `model export` or a
@@ -159,27 +165,33 @@ pub fn read_word_list(path: &Path) -> anyhow::Result<Vec<String>> {
 }
 
 /// Reads a file and compares its tensors with `expected`; the problems, if any, as one
-/// line naming the file and the tensors.
+/// line naming the file and the tensors. Returns the tensors as safetensors bytes.
 fn read_checked(
     path: &Path,
-    role: &str,
+    role: Role,
     expected: &[VarSpec],
     allow_unexpected: bool,
-    ignored: &mut Vec<String>,
+    report: &mut ImportReport,
 ) -> anyhow::Result<Result<Vec<u8>, String>> {
-    let bytes = model_file::read_file(path)?;
-    let st = model_file::parse(&bytes, path)?;
+    let file = reference_files::read(path, role)?;
+    report.ignored.extend(file.ignored);
+    report.notes.push((path.display().to_string(), file.notes));
+    let st = model_file::parse(&file.safetensors, path)?;
     let mut m = model_file::check(expected, &st, &[]);
     if allow_unexpected {
-        ignored.append(&mut m.unexpected);
+        report.ignored.append(&mut m.unexpected);
     }
     if !m.is_empty() {
+        let role = match role {
+            Role::Backbone => "backbone",
+            Role::Head => "head",
+        };
         return Ok(Err(format!(
             "{} ({role}) does not match the reference names and shapes: {m}",
             path.display()
         )));
     }
-    Ok(Ok(bytes))
+    Ok(Ok(file.safetensors))
 }
 
 /// Imports the two reference files into a model (on `device`).
@@ -199,24 +211,28 @@ pub fn import_reference(
         .into_iter()
         .partition(|v| is_backbone_name(&v.name));
     // Both files are checked before anything is copied, so one run reports every problem.
-    let mut ignored = Vec::new();
-    let files = [(backbone, "backbone", &bb), (head, "head", &rest)];
+    let mut report = ImportReport {
+        backbone_tensors: bb.len(),
+        head_tensors: rest.len(),
+        ignored: Vec::new(),
+        notes: Vec::new(),
+    };
+    let files = [(backbone, Role::Backbone, &bb), (head, Role::Head, &rest)];
     let mut checked = Vec::new();
     let mut problems = Vec::new();
     for (path, role, expected) in files {
-        match read_checked(path, role, expected, opts.allow_unexpected, &mut ignored)? {
-            Ok(bytes) => checked.push((path, role, expected, bytes)),
+        match read_checked(path, role, expected, opts.allow_unexpected, &mut report)? {
+            Ok(bytes) => checked.push((path, expected, bytes)),
             Err(p) => problems.push(p),
         }
     }
     if !problems.is_empty() {
         bail!("{}", problems.join("\n"));
     }
-    for (path, role, expected, bytes) in checked {
+    for (path, expected, bytes) in checked {
         let st = model_file::parse(&bytes, path)?;
         let names: Vec<&str> = expected.iter().map(|v| v.name.as_str()).collect();
-        model_file::copy_into(&net, &st, &names)
-            .with_context(|| format!("{} ({role})", path.display()))?;
+        model_file::copy_into(&net, &st, &names).with_context(|| path.display().to_string())?;
     }
     let provenance = Provenance::now(
         "import-reference",
@@ -227,27 +243,26 @@ pub fn import_reference(
         ],
     );
     let model = Model::new(net, vocab, provenance)?;
-    Ok((
-        model,
-        ImportReport {
-            backbone_tensors: bb.len(),
-            head_tensors: rest.len(),
-            ignored,
-        },
-    ))
+    Ok((model, report))
 }
 
-/// Loads backbone weights (e.g. an ImageNet ResNet converted to safetensors with
-/// torchvision names) into a network; tensors outside the backbone (`fc.*`) are ignored.
+/// Loads backbone weights (e.g. an ImageNet ResNet as torchvision publishes it, or
+/// converted to safetensors, with torchvision names) into a network; tensors outside the
+/// backbone (`fc.*`) are ignored.
 pub fn load_backbone_weights(net: &Net, path: &Path) -> anyhow::Result<usize> {
     let bb: Vec<VarSpec> = net
         .var_specs()
         .into_iter()
         .filter(|v| is_backbone_name(&v.name))
         .collect();
-    let mut ignored = Vec::new();
+    let mut report = ImportReport {
+        backbone_tensors: bb.len(),
+        head_tensors: 0,
+        ignored: Vec::new(),
+        notes: Vec::new(),
+    };
     let bytes =
-        read_checked(path, "backbone", &bb, true, &mut ignored)?.map_err(anyhow::Error::msg)?;
+        read_checked(path, Role::Backbone, &bb, true, &mut report)?.map_err(anyhow::Error::msg)?;
     let st = model_file::parse(&bytes, path)?;
     let names: Vec<&str> = bb.iter().map(|v| v.name.as_str()).collect();
     model_file::copy_into(net, &st, &names)?;

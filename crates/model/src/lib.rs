@@ -5,7 +5,8 @@
 //! `level_convs`, `text_encoder`, `posenc`, `tbm`, `baseline`, `head`, `net` (the whole
 //! forward, the loss, parameter counts); `vocab` (tokeniser, word vectors),
 //! `preprocess`, `model_file` (one file: weights + config + vocabulary + provenance),
-//! `import_reference`, `predict`, `torchscript`; training and evaluation: `train` (the
+//! `import_reference` (over `reference_files`: the authors' files, `torch.save`'s
+//! included), `predict`, `torchscript`; training and evaluation: `train` (the
 //! loop, checkpoints, resume; in it `train::data`: samples with ground truth and the batch
 //! loader thread, `train::optim`: AdamW with its state in the open, `train::run`: the run
 //! folder, `train::seeds`: the seeded streams), `eval` (the paper's metrics).
@@ -33,6 +34,7 @@ pub mod posenc;
 pub mod preannotate;
 pub mod predict;
 pub mod preprocess;
+pub mod reference_files;
 pub mod segmenter;
 pub mod tbm;
 pub mod text_encoder;
