@@ -456,3 +456,15 @@ pub fn glove(data: &[u8]) {
         assert_eq!(back.words(), subset.words());
     }
 }
+
+/// A file `torch.save` wrote (zip or legacy pickle), as `model import-reference` reads
+/// it: the bounded pickle reader, the archive layouts, every tensor taken out of its
+/// storage.
+pub fn torch_file(data: &[u8]) {
+    let _ = regseg_text::torch_file::format_of(data);
+    if let Ok(sd) = regseg_text::torch_file::state_dict(data) {
+        for (name, t) in &sd.tensors {
+            let _ = (name.len(), t.shape.len(), t.data.len());
+        }
+    }
+}

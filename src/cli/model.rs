@@ -3,9 +3,9 @@
 //! - `info (--preset P | --model FILE) [--json]`: parameter counts per module (trainable,
 //!   frozen, BatchNorm buffers), the config, vocabulary and provenance.
 //! - `new --preset demo --out MODEL [--seed S]`: a randomly initialised model file.
-//! - `import-reference --backbone FILE --head FILE [--glove FILE] --out MODEL`: the
-//!   reference implementation's files (as `torch.save` wrote them, or safetensors) -> one
-//!   model file.
+//! - `import-reference --backbone FILE --head FILE [--glove FILE [--vocab-from PROJECT]]
+//!   --out MODEL`: the reference implementation's files (as `torch.save` wrote them, or
+//!   safetensors) -> one model file.
 //! - `export-torchscript --model FILE --out MODEL.pt`: a traced module + JSON + vocabulary.
 
 use std::collections::HashSet;
@@ -111,8 +111,12 @@ pub struct ImportArgs {
     #[arg(long)]
     pub glove: Option<PathBuf>,
     /// One word a line: keep only these words of --glove.
-    #[arg(long, requires = "glove")]
+    #[arg(long, requires = "glove", conflicts_with = "vocab_from")]
     pub vocab: Option<PathBuf>,
+    /// Keep only the words of this project's commands (every token, as the model splits
+    /// them) of --glove.
+    #[arg(long, requires = "glove")]
+    pub vocab_from: Option<PathBuf>,
     /// The architecture the files were trained as.
     #[arg(long, default_value = "rnr")]
     pub preset: String,
@@ -367,12 +371,26 @@ fn import(a: &ImportArgs) -> anyhow::Result<()> {
     let dim = config.word_dim as usize;
     let vocab = match &a.glove {
         Some(g) => {
-            let keep: Option<HashSet<String>> = a
+            let mut keep: Option<HashSet<String>> = a
                 .vocab
                 .as_deref()
                 .map(import_reference::read_word_list)
                 .transpose()?
                 .map(|w| w.into_iter().collect());
+            if let Some(p) = &a.vocab_from {
+                let project = regseg_core::project::Project::open(p)
+                    .with_context(|| format!("opening the project {}", p.display()))?;
+                let pre = &config.preprocessing;
+                keep = Some(
+                    project
+                        .samples()
+                        .iter()
+                        .flat_map(|s| {
+                            regseg_text::vocab::tokenize(&s.command, pre.tokenizer, pre.lowercase)
+                        })
+                        .collect(),
+                );
+            }
             import_reference::load_word_vectors(g, dim, keep.as_ref())?
         }
         None => {

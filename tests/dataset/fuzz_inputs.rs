@@ -12,7 +12,7 @@ mod targets;
 
 type Target = fn(&[u8]);
 
-const TARGETS: [(&str, Target); 13] = [
+const TARGETS: [(&str, Target); 14] = [
     ("event_line", targets::event_line),
     ("log_line_caps", targets::log_line_caps),
     ("event_log", targets::event_log),
@@ -24,6 +24,7 @@ const TARGETS: [(&str, Target); 13] = [
     ("rle", targets::rle),
     ("manifest", targets::manifest),
     ("model_header", targets::model_header),
+    ("torch_file", targets::torch_file),
     ("model_config", targets::model_config),
     ("glove", targets::glove),
 ];

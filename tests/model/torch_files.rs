@@ -123,6 +123,29 @@ fn torch_save_files_import_as_the_safetensors_path_does() {
         assert_eq!(predict_map(&d.join(m), &image, &npy), map, "{m}");
     }
 
+    // The words of a project's commands, kept from a GloVe file.
+    let glove = d.join("glove.txt");
+    let row = |w: &str| format!("{w} {}\n", vec!["0.5"; 300].join(" "));
+    std::fs::write(&glove, ["the", "van", ".", "zebra"].map(row).concat()).unwrap();
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("dataset/sample");
+    let out = ok(&regseg(&[
+        "model",
+        "import-reference",
+        "--preset",
+        "demo",
+        "--backbone",
+        d.join("deeplab-resnet.pth.tar").to_str().unwrap(),
+        "--head",
+        d.join("rnr-joint.pth").to_str().unwrap(),
+        "--glove",
+        glove.to_str().unwrap(),
+        "--vocab-from",
+        sample.to_str().unwrap(),
+        "--out",
+        d.join("words.model").to_str().unwrap(),
+    ]));
+    assert!(out.contains("101 head tensors, 3 words"), "{out}");
+
     // A pickle that would run a command is refused, naming the file; nothing ran.
     let err = fails(&import("hostile.pth", "rnr-joint.pth", "x.model"));
     assert!(

@@ -59,3 +59,79 @@ pub fn is_torch_file(bytes: &[u8]) -> bool {
         Format::Zip | Format::Legacy | Format::OldTar
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fuzzer's seeds: small files torch 2.13 wrote (`fuzz/seeds/torch_file/`).
+    fn seed(name: &str) -> Vec<u8> {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fuzz/seeds/torch_file")
+            .join(name);
+        std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+    }
+
+    #[test]
+    fn reads_what_torch_save_wrote_in_both_formats_alike() {
+        let (zip, legacy) = (seed("bare_zip.pth"), seed("checkpoint_legacy.pth"));
+        let a = state_dict(&zip).unwrap();
+        let b = state_dict(&legacy).unwrap();
+        assert_eq!((a.format, b.format), (Format::Zip, Format::Legacy));
+        assert_eq!(a.module_prefixes, 4);
+        assert!(a.checkpoint_keys.is_empty());
+        assert_eq!(b.checkpoint_keys, ["epoch", "best_pred"]);
+        let names: Vec<&str> = a.tensors.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "conv1.weight",
+                "bn1.running_var",
+                "bn1.num_batches_tracked",
+                "fc.weight"
+            ]
+        );
+        // The same tensors, whichever format; the transposed view comes out row-major.
+        assert_eq!(a.tensors, b.tensors);
+        let (_, fc) = &a.tensors[3];
+        assert_eq!((fc.dtype, fc.shape.as_slice()), (Dtype::F32, &[4, 3][..]));
+        let (_, count) = &a.tensors[2];
+        assert_eq!(count.dtype, Dtype::I64);
+        assert_eq!(count.data.as_ref(), 3i64.to_le_bytes());
+        let deeplab = seed("deeplab_zip.pth.tar");
+        let d = state_dict(&deeplab).unwrap();
+        let dtypes: Vec<Dtype> = d.tensors.iter().map(|(_, t)| t.dtype).collect();
+        assert_eq!(dtypes, [Dtype::F16, Dtype::F64]);
+        assert_eq!(d.tensors[0].0, "backbone.conv1.weight");
+    }
+
+    #[test]
+    fn refuses_other_files_and_cut_ones_with_a_reason() {
+        let e = state_dict(b"{\"not\": \"torch\"}").err().unwrap();
+        assert!(e.contains("not a file torch.save wrote"), "{e}");
+        let zip = seed("bare_zip.pth");
+        let e = state_dict(&zip[..zip.len() - 30]).err().unwrap();
+        assert!(e.starts_with("zip"), "{e}");
+        let legacy = seed("checkpoint_legacy.pth");
+        for cut in [10, 200, legacy.len() - 5] {
+            assert!(state_dict(&legacy[..cut]).is_err(), "cut at {cut}");
+        }
+    }
+
+    proptest::proptest! {
+        /// Real files with bytes changed: errors, never a panic.
+        #[test]
+        fn changed_files_never_panic(
+            which in 0usize..3,
+            edits in proptest::collection::vec((proptest::num::usize::ANY, proptest::num::u8::ANY), 1..8),
+        ) {
+            let name = ["bare_zip.pth", "checkpoint_legacy.pth", "deeplab_zip.pth.tar"][which];
+            let mut bytes = seed(name);
+            let n = bytes.len();
+            for (at, b) in edits {
+                bytes[at % n] = b;
+            }
+            let _ = state_dict(&bytes);
+        }
+    }
+}
