@@ -296,6 +296,10 @@ fn info(a: &InfoArgs) -> anyhow::Result<()> {
         for d in &p.details {
             outln!("  {d}")?;
         }
+        outln!(
+            "trained on: {}",
+            regseg_text::model_header::describe_trained_on(p.trained_on.as_deref())
+        )?;
     }
     Ok(())
 }
@@ -351,7 +355,9 @@ fn new(a: &NewArgs) -> anyhow::Result<()> {
     if let Some(g) = &a.glove {
         details.push(format!("word vectors: {}", g.display()));
     }
-    let model = Model::new(net, vocab, Provenance::now("new", details))?;
+    let mut provenance = Provenance::now("new", details);
+    provenance.trained_on = Some(Vec::new());
+    let model = Model::new(net, vocab, provenance)?;
     model.save(&a.out)?;
     let (t, f) = model.net.parameter_totals();
     outln!(

@@ -311,3 +311,70 @@ fn the_proposal_message_goes_with_its_undo() {
         0
     );
 }
+
+/// The project's model, saying it learned from `imagery` alone; the project's record of
+/// its own images set to `project_imagery`.
+fn honest_setup(
+    dir: &Path,
+    model_imagery: regseg_core::imagery::Imagery,
+    project_imagery: regseg_core::imagery::Imagery,
+) -> Project {
+    use regseg_model::model_file::Model;
+    use regseg_text::model_header::TrainedOn;
+    let project = project(dir);
+    let root = project.root().to_path_buf();
+    write_model(&root);
+    let path = root.join("models/preannotate.model");
+    let mut model = Model::load(&path, tch::Device::Cpu).unwrap();
+    model.provenance.trained_on = Some(vec![TrainedOn {
+        data: "RNR folders synth-train".into(),
+        imagery: Some(model_imagery),
+    }]);
+    model.save(&path).unwrap();
+    let file = root.join("project.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    json["imagery"] = serde_json::to_value(project_imagery).unwrap();
+    std::fs::write(&file, json.to_string()).unwrap();
+    Project::open(&root).unwrap()
+}
+
+const SYNTHETIC_ONLY: &str = "This model learned only from synthetic scenes";
+
+#[test]
+fn a_synthetic_only_model_on_a_photo_project_says_so_with_its_proposals() {
+    use regseg_core::imagery::Imagery;
+    let dir = tempfile::tempdir().unwrap();
+    let project = honest_setup(dir.path(), Imagery::Synthetic, Imagery::Photos);
+    let mut harness = app(project, &dir.path().join("proposals"));
+    step_until(&mut harness, "image 160 x 90");
+    assert!(!shows(&harness, SYNTHETIC_ONLY));
+    harness.key_press(Key::M);
+    step_until(&mut harness, SYNTHETIC_ONLY);
+    assert!(shows(&harness, "this project's images are photos"));
+    assert!(shows(
+        &harness,
+        "synthetic scenes (RNR folders synth-train)"
+    ));
+    step_until(&mut harness, "proposal ready");
+}
+
+#[test]
+fn no_notice_where_the_model_has_seen_such_images() {
+    use regseg_core::imagery::Imagery;
+    for (model, project_imagery) in [
+        (Imagery::Synthetic, Imagery::Synthetic),
+        (Imagery::Photos, Imagery::Photos),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let project = honest_setup(dir.path(), model, project_imagery);
+        let mut harness = app(project, &dir.path().join("proposals"));
+        step_until(&mut harness, "image 160 x 90");
+        harness.key_press(Key::M);
+        step_until(&mut harness, "proposal ready");
+        assert!(
+            !shows(&harness, SYNTHETIC_ONLY),
+            "{model:?} on {project_imagery:?}"
+        );
+    }
+}

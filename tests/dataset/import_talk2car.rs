@@ -353,6 +353,8 @@ fn cli_import_then_status_json() {
     let p = Project::open(&project).unwrap();
     assert_eq!(p.samples().len(), 2955);
     assert_eq!(p.file.roster[0].name, "maint");
+    // Talk2Car's frames: the project records photos (what the model bar checks).
+    assert_eq!(p.file.imagery, Some(regseg_core::imagery::Imagery::Photos));
 
     let out = regseg()
         .args(["status", "--json"])

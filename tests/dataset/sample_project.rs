@@ -151,6 +151,11 @@ fn a_tiny_demo_project_has_every_state() {
     assert!(summary.synth.commands >= 8, "{:?}", summary.synth);
     let (project, _) = open_clean(&dir);
     assert_eq!(project.samples().len(), summary.synth.commands);
+    // Rendered by the generator: the project records synthetic scenes.
+    assert_eq!(
+        project.file.imagery,
+        Some(regseg_core::imagery::Imagery::Synthetic)
+    );
     // Every command names its scene's one image, copied into the project.
     let images: BTreeSet<_> = project.samples().iter().map(|s| &s.image).collect();
     assert_eq!(images.len(), config.scenes);

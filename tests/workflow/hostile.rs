@@ -49,6 +49,7 @@ impl Fixture {
         })
         .collect();
         let file = ProjectFile {
+            imagery: None,
             schema_version: SCHEMA_VERSION,
             name: "hostile".into(),
             created: "2026-12-17T00:00:00Z".into(),

@@ -501,7 +501,9 @@ impl AnnotateFlow {
                 ui.label("This project has no samples.");
                 return;
             };
-            pre_action = self.pre.toolbar(ui, &sample.token, block.as_deref());
+            pre_action =
+                self.pre
+                    .toolbar(ui, &sample.token, block.as_deref(), ws.project.file.imagery);
             let size = self.view.editing.as_ref().map(|e| {
                 let m = e.session.mask();
                 [m.width(), m.height()]

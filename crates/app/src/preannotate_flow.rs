@@ -18,10 +18,12 @@ use egui::{TextureHandle, TextureOptions};
 use super::annotate::outline::outline_pixels;
 
 use regseg_core::data_home::data_home;
+use regseg_core::imagery::Imagery;
 use regseg_core::mask::Mask;
 use regseg_core::project::Settings;
 use regseg_core::project_models::{self, ModelChoice};
 use regseg_core::proposal_cache::ProbabilityMap;
+use regseg_model::model_header::{describe_trained_on, synthetic_only};
 use regseg_model::torchscript::CodeConsent;
 use regseg_workflow::Source;
 use regseg_workflow::trusted_code::TrustedCode;
@@ -296,6 +298,7 @@ impl PreannotateFlow {
         ui: &mut egui::Ui,
         token: &str,
         block: Option<&str>,
+        imagery: Option<Imagery>,
     ) -> PreAction {
         let mut action = PreAction::None;
         // A TorchScript module (the project's own included) waits for the user's yes.
@@ -322,6 +325,13 @@ impl PreannotateFlow {
                 }
             });
             return action;
+        }
+        if let Some(notice) = self
+            .proposals
+            .as_ref()
+            .and_then(|p| mismatch_notice(p, imagery))
+        {
+            ui.colored_label(egui::Color32::from_rgb(255, 190, 80), notice);
         }
         ui.horizontal(|ui| {
             let state = self.proposal(token).cloned();
@@ -402,4 +412,21 @@ impl PreannotateFlow {
         });
         action
     }
+}
+
+/// What the model bar says when the loaded model learned only from synthetic scenes and
+/// the project's images are photos: its proposals will not be of use there.
+fn mismatch_notice(p: &Proposals, imagery: Option<Imagery>) -> Option<String> {
+    p.digest.as_ref()?;
+    let photos = matches!(imagery, Some(Imagery::Photos | Imagery::Mixed));
+    if !photos || synthetic_only(p.trained_on.as_deref()) != Some(true) {
+        return None;
+    }
+    Some(format!(
+        "This model learned only from synthetic scenes ({}), and this project's images are \
+         {}: expect its proposals to miss. Fine-tune it on the accepted samples (Dashboard, \
+         Model tab) or import the authors' weights (regseg model import-reference).",
+        describe_trained_on(p.trained_on.as_deref()),
+        imagery.map_or("photos", Imagery::describe),
+    ))
 }

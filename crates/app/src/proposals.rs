@@ -21,6 +21,7 @@ use regseg_core::proposal_cache::{ProbabilityMap, ProposalCache};
 use regseg_model::preannotate::{Preannotator, image_hash};
 use regseg_model::preprocess::load_image;
 use regseg_model::torchscript::{CodeConsent, NotConsented};
+use regseg_text::model_header::TrainedOn;
 
 use super::task::{Reporter, Task, Wake};
 
@@ -35,10 +36,12 @@ pub struct Request {
 /// What the worker says.
 #[derive(Clone, Debug)]
 pub enum Answer {
-    /// The model is loaded: its file's SHA-256 and its default threshold.
+    /// The model is loaded: its file's SHA-256, its default threshold and what it
+    /// learned from.
     Model {
         digest: String,
         threshold: f64,
+        trained_on: Option<Vec<TrainedOn>>,
     },
     /// The model could not be loaded (every request fails until another is chosen).
     ModelFailed(String),
@@ -104,6 +107,8 @@ pub struct Proposals {
     /// The loaded model's digest and default threshold, once known.
     pub digest: Option<String>,
     pub default_threshold: Option<f64>,
+    /// What the loaded model learned from (`None`: not recorded, or not loaded yet).
+    pub trained_on: Option<Vec<TrainedOn>>,
     pub model_error: Option<String>,
     /// Set when the model is a TorchScript module waiting for the user's yes.
     pub needs_yes: Option<String>,
@@ -150,6 +155,7 @@ impl Proposals {
             by_token: HashMap::new(),
             digest: None,
             default_threshold: None,
+            trained_on: None,
             model_error: None,
             needs_yes: None,
         }
@@ -228,9 +234,14 @@ impl Proposals {
         for a in answers {
             let asks_yes = matches!(a, Answer::NeedsYes(_));
             match a {
-                Answer::Model { digest, threshold } => {
+                Answer::Model {
+                    digest,
+                    threshold,
+                    trained_on,
+                } => {
                     self.digest = Some(digest);
                     self.default_threshold = Some(threshold);
+                    self.trained_on = trained_on;
                     self.model_error = None;
                 }
                 Answer::ModelFailed(m) | Answer::NeedsYes(m) => {
@@ -352,6 +363,7 @@ fn work(
                     r.progress(Answer::Model {
                         digest: p.digest().to_string(),
                         threshold: p.threshold(),
+                        trained_on: p.trained_on(),
                     });
                 }
                 Err(e) if asks => {

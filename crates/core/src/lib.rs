@@ -10,6 +10,7 @@ pub mod data_home;
 pub mod degrade;
 pub mod drafts;
 pub mod horizon;
+pub mod imagery;
 pub mod length_bucket;
 pub mod mask;
 pub mod mask_png;

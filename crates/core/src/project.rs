@@ -233,6 +233,10 @@ pub struct ProjectFile {
     /// Named image folders; a sample's `image` is relative to one of them (`main` unless
     /// the sample says otherwise). Relative folders are relative to the project folder.
     pub image_roots: BTreeMap<String, String>,
+    /// What the images are, as the import found them (`None`: not known, a project made
+    /// before regseg recorded it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imagery: Option<super::imagery::Imagery>,
 }
 
 impl ProjectFile {
@@ -241,6 +245,7 @@ impl ProjectFile {
     /// rest with struct update syntax: `ProjectFile { settings, ..ProjectFile::new(…) }`.
     pub fn new(name: impl Into<String>, roster: Vec<Member>) -> ProjectFile {
         ProjectFile {
+            imagery: None,
             schema_version: SCHEMA_VERSION,
             name: name.into(),
             created: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true),

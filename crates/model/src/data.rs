@@ -19,6 +19,7 @@ use anyhow::Context;
 use image::RgbImage;
 use image::imageops::FilterType;
 use rayon::prelude::*;
+use regseg_core::imagery::Imagery;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use tch::Tensor;
@@ -96,6 +97,17 @@ impl DataSource {
             DataSource::Rnr { dirs } => {
                 let d: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
                 format!("RNR {}", d.join(", "))
+            }
+        }
+    }
+
+    /// What the images are: the project's record, or the folders' marks; `None`: not
+    /// known (a project made before regseg recorded it).
+    pub fn imagery(&self) -> Option<Imagery> {
+        match self {
+            DataSource::Project { dir } => Project::open(dir).ok()?.file.imagery,
+            DataSource::Rnr { dirs } => {
+                Imagery::combine(dirs.iter().map(|d| Imagery::of_folder(d)))
             }
         }
     }

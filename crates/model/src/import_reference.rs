@@ -242,6 +242,8 @@ pub fn import_reference(
             format!("vocabulary: {} words", vocab.len()),
         ],
     );
+    let mut provenance = provenance;
+    provenance.trained_on = Some(vec![regseg_text::model_header::rnr_release()]);
     let model = Model::new(net, vocab, provenance)?;
     Ok((model, report))
 }

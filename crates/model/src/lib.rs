@@ -6,7 +6,8 @@
 //! forward, the loss, parameter counts); `vocab` (tokeniser, word vectors),
 //! `preprocess`, `model_file` (one file: weights + config + vocabulary + provenance),
 //! `import_reference` (over `reference_files`: the authors' files, `torch.save`'s
-//! included), `predict`, `torchscript`; training and evaluation: `train` (the
+//! included), `predict`, `torchscript`, `trained_on` (what an
+//! older file learned from, when known); training and evaluation: `train` (the
 //! loop, checkpoints, resume; in it `train::data`: samples with ground truth and the batch
 //! loader thread, `train::optim`: AdamW with its state in the open, `train::run`: the run
 //! folder, `train::seeds`: the seeded streams), `eval` (the paper's metrics).
@@ -40,3 +41,4 @@ pub mod tbm;
 pub mod text_encoder;
 pub mod torchscript;
 pub mod train;
+pub mod trained_on;

@@ -432,6 +432,10 @@ impl Model {
         }
         let names: Vec<&str> = expected.iter().map(|v| v.name.as_str()).collect();
         copy_into(&net, &st, &names)?;
+        let mut provenance = provenance;
+        if provenance.trained_on.is_none() {
+            provenance.trained_on = super::trained_on::known(&bytes);
+        }
         Model::new(net, vocab, provenance).with_context(|| path.display().to_string())
     }
 }

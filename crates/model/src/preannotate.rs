@@ -80,6 +80,14 @@ impl Preannotator {
         })
     }
 
+    /// What the model learned from (`None`: not recorded, or a TorchScript module).
+    pub fn trained_on(&self) -> Option<Vec<regseg_text::model_header::TrainedOn>> {
+        match &self.kind {
+            Kind_::Native { model, .. } => model.provenance.trained_on.clone(),
+            Kind_::Script(_) => None,
+        }
+    }
+
     /// SHA-256 of the model file.
     pub fn digest(&self) -> &str {
         &self.digest

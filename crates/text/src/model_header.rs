@@ -11,6 +11,7 @@ use safetensors::tensor::SafeTensors;
 use serde::{Deserialize, Serialize};
 
 use super::config::ModelConfig;
+use regseg_core::imagery::Imagery;
 
 pub const FORMAT: &str = "regseg-model";
 pub const FORMAT_VERSION: u32 = 1;
@@ -36,6 +37,59 @@ pub struct Provenance {
     /// Set by the training loop: data, schedule, epochs, best metrics.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub training: Option<serde_json::Value>,
+    /// What the weights learned from, a fine-tuned model's parent's first; empty for
+    /// random weights; `None` in files from before regseg recorded it (not known).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trained_on: Option<Vec<TrainedOn>>,
+}
+
+/// One source a model's weights learned from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainedOn {
+    /// What it was: `the RNR release`, `project NAME`, `RNR folders DIRS`, ...
+    pub data: String,
+    /// What its images were; `None` when not known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imagery: Option<Imagery>,
+}
+
+/// The authors' weights (`model import-reference`): trained on Talk2Car's photos.
+pub fn rnr_release() -> TrainedOn {
+    TrainedOn {
+        data: "the RNR release (the authors' weights, trained on Talk2Car)".into(),
+        imagery: Some(Imagery::Photos),
+    }
+}
+
+/// Whether a model learned from synthetic scenes alone (`None`: not known).
+pub fn synthetic_only(trained_on: Option<&[TrainedOn]>) -> Option<bool> {
+    let t = trained_on?;
+    if t.iter()
+        .any(|s| matches!(s.imagery, Some(Imagery::Photos | Imagery::Mixed)))
+    {
+        return Some(false);
+    }
+    if t.iter().any(|s| s.imagery.is_none()) {
+        return None;
+    }
+    Some(!t.is_empty())
+}
+
+/// What a model learned from, in words: "nothing (random weights)", "synthetic scenes
+/// (RNR folders a, b)", ..., "not recorded".
+pub fn describe_trained_on(trained_on: Option<&[TrainedOn]>) -> String {
+    match trained_on {
+        None => "not recorded".into(),
+        Some([]) => "nothing (random weights)".into(),
+        Some(t) => t
+            .iter()
+            .map(|s| match s.imagery {
+                Some(i) => format!("{} ({})", i.describe(), s.data),
+                None => format!("{} (images not known)", s.data),
+            })
+            .collect::<Vec<_>>()
+            .join(", then "),
+    }
 }
 
 impl Provenance {
@@ -46,6 +100,7 @@ impl Provenance {
             source: source.to_string(),
             details,
             training: None,
+            trained_on: None,
         }
     }
 }
@@ -130,5 +185,44 @@ impl Header {
             provenance,
             vocab,
         })
+    }
+}
+
+#[cfg(test)]
+mod trained_on_tests {
+    use super::*;
+
+    fn src(imagery: Option<Imagery>) -> TrainedOn {
+        TrainedOn {
+            data: "d".into(),
+            imagery,
+        }
+    }
+
+    #[test]
+    fn only_synthetic_sources_make_a_synthetic_only_model() {
+        use Imagery::*;
+        assert_eq!(synthetic_only(None), None);
+        assert_eq!(synthetic_only(Some(&[])), Some(false));
+        assert_eq!(synthetic_only(Some(&[src(Some(Synthetic))])), Some(true));
+        // Fine-tuned on photos: no longer synthetic only.
+        let tuned = [src(Some(Synthetic)), src(Some(Photos))];
+        assert_eq!(synthetic_only(Some(&tuned)), Some(false));
+        assert_eq!(
+            synthetic_only(Some(&[src(Some(Synthetic)), src(None)])),
+            None
+        );
+    }
+
+    #[test]
+    fn an_old_provenance_without_the_field_reads_as_not_recorded() {
+        let p: Provenance = serde_json::from_str(
+            r#"{"created_by": "regseg 0.1.0", "created_at": "2026-12-22T04:03:42Z", "source": "train"}"#,
+        )
+        .unwrap();
+        assert_eq!(p.trained_on, None);
+        assert_eq!(describe_trained_on(p.trained_on.as_deref()), "not recorded");
+        let back = serde_json::to_string(&p).unwrap();
+        assert!(!back.contains("trained_on"), "{back}");
     }
 }

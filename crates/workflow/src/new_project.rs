@@ -123,6 +123,12 @@ pub fn create_from(
         });
     }
     let file = ProjectFile {
+        // What the images are, from the folders of the files imported (the generator's marks).
+        imagery: regseg_core::imagery::Imagery::combine(
+            req.commands
+                .iter()
+                .map(|c| regseg_core::imagery::Imagery::of_file(c)),
+        ),
         schema_version: SCHEMA_VERSION,
         name: req.name.clone().unwrap_or_else(|| {
             req.out

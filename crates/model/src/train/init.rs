@@ -69,5 +69,7 @@ pub fn new_model(
         let n = crate::import_reference::load_backbone_weights(&net, w)?;
         details.push(format!("backbone weights: {} ({n} tensors)", w.display()));
     }
-    Model::new(net, vocab, Provenance::now("new", details))
+    let mut provenance = Provenance::now("new", details);
+    provenance.trained_on = Some(Vec::new());
+    Model::new(net, vocab, provenance)
 }

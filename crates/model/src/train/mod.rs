@@ -302,7 +302,9 @@ pub fn fresh_model(
             vocab.len() - 2
         ),
     ];
-    Model::new(net, vocab, Provenance::now("new", details))
+    let mut provenance = Provenance::now("new", details);
+    provenance.trained_on = Some(Vec::new());
+    Model::new(net, vocab, provenance)
 }
 
 /// Trains into `run_dir` until the run's epochs are done, early stopping ends it, or

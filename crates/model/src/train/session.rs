@@ -37,6 +37,7 @@ use crate::eval::{self, EvalOptions, EvalResult};
 use crate::model_file::{Model, Provenance};
 use crate::net::bce_with_logits_loss;
 use crate::preprocess::{self, EncodedCommand};
+use regseg_text::model_header::TrainedOn;
 use regseg_text::train_schedule::{EpochMetrics, TrainSchedule};
 
 /// A run in progress: the model, the optimiser, the position and the history.
@@ -429,6 +430,18 @@ impl<'a> Session<'a> {
             "options": options,
             "init": self.model.provenance.clone(),
         }));
+        // What it learned from: its starting model's data, then this run's.
+        let mut trained_on = self.model.provenance.trained_on.clone().unwrap_or_else(|| {
+            vec![TrainedOn {
+                data: "the starting model's data (not recorded)".into(),
+                imagery: None,
+            }]
+        });
+        trained_on.push(TrainedOn {
+            data: data.source.describe(),
+            imagery: data.source.imagery(),
+        });
+        provenance.trained_on = Some(trained_on);
         save_best(self.run_dir, &mut self.model, provenance)
     }
 
