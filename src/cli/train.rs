@@ -1,5 +1,7 @@
 //! `regseg train`: train an RNR model on a project's accepted samples or on RNR-layout
 //! folders, into a run folder (checkpoints every epoch, `best.model`, `history.jsonl`).
+//! `--from MODEL --val-share F [--splits ...]` fine-tunes a model on a project's own
+//! accepted samples with a share held out to validate (`regseg_model::train::holdout`).
 //! Ctrl+C writes a checkpoint and stops (a second Ctrl+C quits at once); `--resume`
 //! continues exactly where the run stopped.
 
@@ -34,8 +36,8 @@ pub struct Args {
     /// demo-colour-baseline, rnr or rnr-baseline.
     #[arg(long, conflicts_with = "init")]
     pub preset: Option<String>,
-    /// Start from a model file (its config, vocabulary and weights).
-    #[arg(long)]
+    /// Start from a model file (its config, vocabulary and weights): fine-tune it.
+    #[arg(long, visible_alias = "from")]
     pub init: Option<PathBuf>,
     /// With --preset: GloVe vectors (text, or a regseg vocabulary file) for the data's
     /// words. Without it a preset gets a learned embedding over the training words.
@@ -82,6 +84,14 @@ pub struct Args {
     /// Use at most N samples of each split.
     #[arg(long)]
     pub max_samples: Option<usize>,
+    /// Fine-tune on a project's own samples: hold out this share (0-1) of the accepted
+    /// samples of --splits to validate, instead of the val split. A sample's side depends
+    /// only on --seed and its token; give the same on --resume.
+    #[arg(long)]
+    pub val_share: Option<f64>,
+    /// With --val-share: the splits whose accepted samples make the pool (default train).
+    #[arg(long, value_delimiter = ',', value_parser = parse_split, requires = "val_share")]
+    pub splits: Vec<Split>,
     /// CPU threads for libtorch and the image decoders.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -93,6 +103,10 @@ pub struct Args {
     /// Print the outcome and history as JSON (no progress bar).
     #[arg(long)]
     pub json: bool,
+}
+
+fn parse_split(s: &str) -> Result<Split, String> {
+    Split::parse(s).ok_or_else(|| format!("unknown split {s:?} (train, val, test, regseg_test)"))
 }
 
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -235,8 +249,20 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     };
     options.validate()?;
     let data = super::data_common::load_data(&source, a.json)?;
-    let train_set = data.split(Split::Train, max_samples);
-    let val_set = data.split(Split::Val, max_samples);
+    let (train_set, val_set) = match a.val_share {
+        Some(share) => {
+            let splits = if a.splits.is_empty() {
+                vec![Split::Train]
+            } else {
+                a.splits.clone()
+            };
+            train::holdout::hold_out(&data, &splits, share, options.seed, max_samples)?
+        }
+        None => (
+            data.split(Split::Train, max_samples),
+            data.split(Split::Val, max_samples),
+        ),
+    };
     if train_set.is_empty() {
         bail!(
             "{} has no training samples with a mask{}",

@@ -6,7 +6,7 @@
 //! oracle scores 100), `regseg train` / `regseg eval` on a project's accepted samples, and
 //! a real SIGINT to `regseg train` leaving a checkpoint that resumes.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, MutexGuard};
@@ -880,4 +880,108 @@ fn ctrl_c_writes_a_checkpoint_that_resumes() {
         "1",
     ]));
     assert_eq!(train::history(&run).unwrap().len(), done + 1);
+}
+
+/// `regseg train --project P --from MODEL --val-share`: fine-tuning on the accepted
+/// samples of the chosen splits with a share held out to validate; the best model names
+/// its parent, the project's state it learned from and the samples used.
+#[test]
+fn fine_tuning_holds_out_a_share_and_records_its_parent_state_and_samples() {
+    use sha2::Digest;
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let (project, init, data) = project_with_tiny_model(root);
+    let run = root.join("run");
+    let args = |share: &str| {
+        vec![
+            "train",
+            "--project",
+            s(&project),
+            "--out",
+            s(&run),
+            "--from",
+            s(&init),
+            "--val-share",
+            share,
+            "--splits",
+            "train,val",
+            "--epochs",
+            "1",
+            "--batch",
+            "2",
+            "--threads",
+            "1",
+            "--json",
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>()
+    };
+    let a = args("0.5");
+    let j: serde_json::Value = serde_json::from_str(&ok(&regseg(
+        &a.iter().map(String::as_str).collect::<Vec<_>>(),
+    )))
+    .unwrap();
+    let pool: BTreeSet<&str> = data
+        .samples
+        .iter()
+        .filter(|x| matches!(x.split, Split::Train | Split::Val))
+        .map(|x| x.token.as_str())
+        .collect();
+    let best = Model::load(&run.join("best.model"), Device::Cpu).unwrap();
+    let t = best.provenance.training.as_ref().unwrap();
+    let side = |k: &str| -> BTreeSet<String> {
+        t[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap().to_string())
+            .collect()
+    };
+    let (train, val) = (side("train_tokens"), side("val_tokens"));
+    assert!(!train.is_empty() && !val.is_empty(), "{train:?} {val:?}");
+    assert!(train.is_disjoint(&val));
+    let used: BTreeSet<&str> = train.iter().chain(&val).map(String::as_str).collect();
+    assert_eq!(
+        used, pool,
+        "every accepted train and val sample, on one side"
+    );
+    // The state digests are the ones run.json checks on resume.
+    let runfile: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
+    assert_eq!(runfile["train_samples"], train.len());
+    assert_eq!(runfile["val_samples"], val.len());
+    assert!(j["history"][0]["val_pgm"].is_number());
+    assert_eq!(t["train_digest"], runfile["train_digest"]);
+    assert_eq!(t["val_digest"], runfile["val_digest"]);
+    let parent = hex::encode(sha2::Sha256::digest(
+        std::fs::read(run.join("init.model")).unwrap(),
+    ));
+    assert_eq!(t["init_model_sha256"], parent.as_str());
+    assert_eq!(t["source"]["kind"], "project");
+    // What it learned from: the parent's data (not recorded for this tiny one), then the
+    // project's samples.
+    let trained_on = best.provenance.trained_on.as_ref().unwrap();
+    assert_eq!(trained_on.len(), 2, "{trained_on:?}");
+    assert!(trained_on[0].data.contains("not recorded"));
+    assert!(trained_on[1].data.starts_with("project "), "{trained_on:?}");
+    // Another share is other data: the resume is refused, naming why.
+    let err = regseg(&[
+        "train",
+        "--project",
+        s(&project),
+        "--out",
+        s(&run),
+        "--resume",
+        "--val-share",
+        "0.3",
+        "--splits",
+        "train,val",
+    ]);
+    assert!(!err.status.success());
+    assert!(
+        String::from_utf8_lossy(&err.stderr).contains("the data differs from the run's"),
+        "{}",
+        String::from_utf8_lossy(&err.stderr)
+    );
 }

@@ -17,6 +17,10 @@ use regseg_model::train::data::{DataSample, Dataset};
 use regseg_model::train::{self, EpochRecord, Start, TrainData, TrainEvent, TrainOutcome};
 use regseg_text::config::ModelConfig;
 
+/// The share of accepted training samples held out to validate when the val split has
+/// none accepted.
+const HELD_OUT_SHARE: f64 = 0.2;
+
 /// Where the evaluated samples come from.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum EvalData {
@@ -158,8 +162,14 @@ pub fn train_on_project(
         dir: project.to_path_buf(),
     };
     let data = Dataset::load(&source)?;
-    let train_set = data.split(Split::Train, None);
-    let val_set = data.split(Split::Val, None);
+    let mut train_set = data.split(Split::Train, None);
+    let mut val_set = data.split(Split::Val, None);
+    if val_set.is_empty() {
+        // No accepted validation sample: a share of the training ones is held out, so the
+        // best checkpoint is still chosen by PGM on samples it did not train on.
+        (train_set, val_set) =
+            train::holdout::hold_out(&data, &[Split::Train], HELD_OUT_SHARE, 0, None)?;
+    }
     if train_set.len() < 2 {
         bail!(
             "{} has {} accepted training sample(s): at least 2 are needed",

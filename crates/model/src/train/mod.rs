@@ -4,6 +4,7 @@
 //! model by validation PGM, early stopping, and exact resume.
 //!
 //! One concept a file: [`data`] (samples with ground truth, the batch loader thread),
+//! [`holdout`] (a project's pool of accepted samples, a share held out to validate),
 //! [`optim`] (AdamW with its state in the open), [`seeds`] (the seeded streams), [`run`]
 //! (the run folder's files), `session` (a run's steps: open or resume, one epoch,
 //! validation, the end of an epoch and its checkpoint); this file holds the options, the
@@ -15,6 +16,7 @@
 // The samples and the batch loader, the backbone features: shared with `eval`.
 pub use crate::{data, features};
 
+pub mod holdout;
 mod init;
 pub mod optim;
 pub mod run;

@@ -429,6 +429,13 @@ impl<'a> Session<'a> {
             "source": data.source,
             "options": options,
             "init": self.model.provenance.clone(),
+            // The parent as the run holds it, the state trained on (the digests `run.json`
+            // checks on resume) and the samples used.
+            "init_model_sha256": file_sha256(&self.run_dir.join(INIT_MODEL)),
+            "train_digest": data::digest(&data.train),
+            "val_digest": data::digest(&data.val),
+            "train_tokens": data.train.iter().map(|s| s.token.as_str()).collect::<Vec<_>>(),
+            "val_tokens": data.val.iter().map(|s| s.token.as_str()).collect::<Vec<_>>(),
         }));
         // What it learned from: its starting model's data, then this run's.
         let mut trained_on = self.model.provenance.trained_on.clone().unwrap_or_else(|| {
@@ -515,4 +522,11 @@ fn start_fresh(
     )
     .with_context(|| format!("writing {}", run_dir.join(RUN_FILE).display()))?;
     write_history(run_dir, &[])
+}
+
+/// The SHA-256 of a file's bytes, `None` when it cannot be read.
+fn file_sha256(path: &Path) -> Option<String> {
+    use sha2::{Digest, Sha256};
+    let bytes = std::fs::read(path).ok()?;
+    Some(hex::encode(Sha256::digest(bytes)))
 }
