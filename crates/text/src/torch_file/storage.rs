@@ -152,7 +152,7 @@ pub fn tensor_data<'a>(
         .get(&s.key)
         .ok_or_else(|| format!("storage {} is not in the file", s.key))?;
     let have = data.len() / el;
-    if data.len() % el != 0 || have < s.numel {
+    if !data.len().is_multiple_of(el) || have < s.numel {
         return Err(format!(
             "storage {} holds {} bytes, not {} elements of {:?}",
             s.key,
