@@ -314,7 +314,7 @@ fn the_proposal_message_goes_with_its_undo() {
 
 /// The project's model, saying it learned from `imagery` alone; the project's record of
 /// its own images set to `project_imagery`.
-fn honest_setup(
+pub(crate) fn honest_setup(
     dir: &Path,
     model_imagery: regseg_core::imagery::Imagery,
     project_imagery: regseg_core::imagery::Imagery,

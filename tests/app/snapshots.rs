@@ -187,3 +187,32 @@ fn preannotation_heatmap_and_the_model_tab() {
         &egui_kittest::SnapshotOptions::new().max_failed_pixels(800),
     );
 }
+
+/// The model bar's notice: a model that learned only from synthetic scenes, proposing on a
+/// project of photos.
+#[test]
+fn the_notice_of_a_synthetic_only_model_on_photos() {
+    use regseg_core::imagery::Imagery;
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let project = crate::preannotate::honest_setup(dir.path(), Imagery::Synthetic, Imagery::Photos);
+    let cache = dir.path().join("proposals");
+    let mut harness = crate::common::app::builder()
+        .with_size(egui::vec2(1440.0, 900.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            let mut app = RegsegApp::new(&cc.egui_ctx, project, "ann".into());
+            app.set_proposal_cache(cache);
+            app
+        });
+    step_until(&mut harness, "image 160 x 90");
+    wait_for_superpixels(&mut harness);
+    harness.key_press(egui::Key::M);
+    step_until(&mut harness, "proposal ready");
+    harness.run_steps(3);
+    // "proposal ready (0.46 s)": the time's digits may differ.
+    harness.snapshot_options(
+        "annotate_synthetic_model_on_photos",
+        &egui_kittest::SnapshotOptions::new().max_failed_pixels(800),
+    );
+}

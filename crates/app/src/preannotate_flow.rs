@@ -23,7 +23,7 @@ use regseg_core::mask::Mask;
 use regseg_core::project::Settings;
 use regseg_core::project_models::{self, ModelChoice};
 use regseg_core::proposal_cache::ProbabilityMap;
-use regseg_model::model_header::{describe_trained_on, synthetic_only};
+use regseg_model::model_header::synthetic_only;
 use regseg_model::torchscript::CodeConsent;
 use regseg_workflow::Source;
 use regseg_workflow::trusted_code::TrustedCode;
@@ -426,7 +426,12 @@ fn mismatch_notice(p: &Proposals, imagery: Option<Imagery>) -> Option<String> {
         "This model learned only from synthetic scenes ({}), and this project's images are \
          {}: expect its proposals to miss. Fine-tune it on the accepted samples (Dashboard, \
          Model tab) or import the authors' weights (regseg model import-reference).",
-        describe_trained_on(p.trained_on.as_deref()),
+        p.trained_on
+            .iter()
+            .flatten()
+            .map(|s| s.data.as_str())
+            .collect::<Vec<_>>()
+            .join("; then "),
         imagery.map_or("photos", Imagery::describe),
     ))
 }
