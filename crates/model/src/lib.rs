@@ -10,7 +10,8 @@
 //! older file learned from, when known); training and evaluation: `train` (the
 //! loop, checkpoints, resume; in it `train::data`: samples with ground truth and the batch
 //! loader thread, `train::optim`: AdamW with its state in the open, `train::run`: the run
-//! folder, `train::seeds`: the seeded streams), `eval` (the paper's metrics).
+//! folder, `train::seeds`: the seeded streams), `eval` (the paper's metrics); and what the
+//! commands do: `train::command`, `eval_command`, `plan_command` (over `plan_source`).
 
 // The tch-free parts, from regseg-text (the fuzzers build them without libtorch).
 pub use regseg_text::{config, model_header, vocab};
@@ -20,6 +21,7 @@ pub mod baseline;
 pub mod data;
 pub mod device;
 pub mod eval;
+pub mod eval_command;
 pub mod eval_language;
 pub mod feature_cache;
 pub mod features;
@@ -30,6 +32,8 @@ pub mod level_convs;
 pub mod model_file;
 pub mod net;
 pub mod noc_study;
+pub mod plan_command;
+pub mod plan_source;
 pub mod plan_study;
 pub mod posenc;
 pub mod preannotate;

@@ -6,7 +6,8 @@
 //! One concept a file: [`data`] (samples with ground truth, the batch loader thread),
 //! [`holdout`] (a project's pool of accepted samples, a share held out to validate),
 //! [`optim`] (AdamW with its state in the open), [`seeds`] (the seeded streams), [`run`]
-//! (the run folder's files), `session` (a run's steps: open or resume, one epoch,
+//! (the run folder's files), [`command`] (what `regseg train` does with its flags: new or
+//! resumed settings, data, first model), `session` (a run's steps: open or resume, one epoch,
 //! validation, the end of an epoch and its checkpoint); this file holds the options, the
 //! events and [`train`], which strings the steps together.
 //!
@@ -16,6 +17,7 @@
 // The samples and the batch loader, the backbone features: shared with `eval`.
 pub use crate::{data, features};
 
+pub mod command;
 pub mod holdout;
 mod init;
 pub mod optim;
