@@ -3,8 +3,9 @@
 //! - `info (--preset P | --model FILE) [--json]`: parameter counts per module (trainable,
 //!   frozen, BatchNorm buffers), the config, vocabulary and provenance.
 //! - `new --preset demo --out MODEL [--seed S]`: a randomly initialised model file.
-//! - `import-reference --backbone FILE --head FILE [--glove FILE] --out MODEL`: the
-//!   reference implementation's safetensors -> one model file.
+//! - `import-reference --backbone FILE --head FILE [--glove FILE [--vocab-from PROJECT]]
+//!   --out MODEL`: the reference implementation's files (as `torch.save` wrote them, or
+//!   safetensors) -> one model file.
 //! - `export-torchscript --model FILE --out MODEL.pt`: a traced module + JSON + vocabulary.
 
 use std::collections::HashSet;
@@ -33,7 +34,8 @@ pub enum ModelCommand {
     Info(InfoArgs),
     /// Write a randomly initialised model file (a test fixture or a training start).
     New(NewArgs),
-    /// Reference-format safetensors (backbone + head) -> one model file.
+    /// The reference's state dicts (backbone + head; torch.save files or safetensors) -> one
+    /// model file.
     ImportReference(ImportArgs),
     /// Trace a model file into TorchScript (+ a JSON and a vocabulary file beside it).
     ExportTorchscript(ExportArgs),
@@ -95,19 +97,26 @@ pub struct NewArgs {
 
 #[derive(clap::Args, Debug)]
 pub struct ImportArgs {
-    /// The backbone's state dict (conv1.*, bn1.*, layer1..4.*).
+    /// The backbone's state dict (conv1.*, bn1.*, layer1..4.*): a torch.save file (zip or
+    /// legacy; a whole DeepLab checkpoint such as deeplab-resnet.pth.tar gives its
+    /// backbone.* tensors) or safetensors.
     #[arg(long)]
     pub backbone: PathBuf,
     /// Everything else (text_encoder.*, conv_3x3.*, transformer_encoder.*, conv_fuse.*,
-    /// aspp_decoder.*, conv_upsample.*).
+    /// aspp_decoder.*, conv_upsample.*): the joint model's .pth (bare or under
+    /// state_dict, module. prefixes stripped) or safetensors.
     #[arg(long)]
     pub head: PathBuf,
     /// GloVe vectors (text format, streamed, or a regseg vocabulary file).
     #[arg(long)]
     pub glove: Option<PathBuf>,
     /// One word a line: keep only these words of --glove.
-    #[arg(long, requires = "glove")]
+    #[arg(long, requires = "glove", conflicts_with = "vocab_from")]
     pub vocab: Option<PathBuf>,
+    /// Keep only the words of this project's commands (every token, as the model splits
+    /// them) of --glove.
+    #[arg(long, requires = "glove")]
+    pub vocab_from: Option<PathBuf>,
     /// The architecture the files were trained as.
     #[arg(long, default_value = "rnr")]
     pub preset: String,
@@ -287,6 +296,10 @@ fn info(a: &InfoArgs) -> anyhow::Result<()> {
         for d in &p.details {
             outln!("  {d}")?;
         }
+        outln!(
+            "trained on: {}",
+            regseg_text::model_header::describe_trained_on(p.trained_on.as_deref())
+        )?;
     }
     Ok(())
 }
@@ -342,7 +355,9 @@ fn new(a: &NewArgs) -> anyhow::Result<()> {
     if let Some(g) = &a.glove {
         details.push(format!("word vectors: {}", g.display()));
     }
-    let model = Model::new(net, vocab, Provenance::now("new", details))?;
+    let mut provenance = Provenance::now("new", details);
+    provenance.trained_on = Some(Vec::new());
+    let model = Model::new(net, vocab, provenance)?;
     model.save(&a.out)?;
     let (t, f) = model.net.parameter_totals();
     outln!(
@@ -362,12 +377,26 @@ fn import(a: &ImportArgs) -> anyhow::Result<()> {
     let dim = config.word_dim as usize;
     let vocab = match &a.glove {
         Some(g) => {
-            let keep: Option<HashSet<String>> = a
+            let mut keep: Option<HashSet<String>> = a
                 .vocab
                 .as_deref()
                 .map(import_reference::read_word_list)
                 .transpose()?
                 .map(|w| w.into_iter().collect());
+            if let Some(p) = &a.vocab_from {
+                let project = regseg_core::project::Project::open(p)
+                    .with_context(|| format!("opening the project {}", p.display()))?;
+                let pre = &config.preprocessing;
+                keep = Some(
+                    project
+                        .samples()
+                        .iter()
+                        .flat_map(|s| {
+                            regseg_text::vocab::tokenize(&s.command, pre.tokenizer, pre.lowercase)
+                        })
+                        .collect(),
+                );
+            }
             import_reference::load_word_vectors(g, dim, keep.as_ref())?
         }
         None => {
@@ -385,8 +414,11 @@ fn import(a: &ImportArgs) -> anyhow::Result<()> {
     let (model, report) =
         import_reference::import_reference(&a.backbone, &a.head, vocab, &opts, tch::Device::Cpu)?;
     model.save(&a.out)?;
+    for (file, notes) in &report.notes {
+        outln!("{file}: {}", notes.join("; "))?;
+    }
     for n in &report.ignored {
-        eprintln!("regseg: ignored unexpected tensor {n}");
+        eprintln!("regseg: ignored tensor {n}");
     }
     outln!(
         "wrote {}: {} backbone + {} head tensors, {} words; nothing missing or unexpected{}",

@@ -1,5 +1,7 @@
 //! `regseg train`: train an RNR model on a project's accepted samples or on RNR-layout
 //! folders, into a run folder (checkpoints every epoch, `best.model`, `history.jsonl`).
+//! `--from MODEL --val-share F [--splits ...]` fine-tunes a model on a project's own
+//! accepted samples with a share held out to validate (`regseg_model::train::holdout`).
 //! Ctrl+C writes a checkpoint and stops (a second Ctrl+C quits at once); `--resume`
 //! continues exactly where the run stopped.
 
@@ -9,6 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use serde::Serialize;
 
 use super::output::OutputError;
+use regseg_core::sample::Split;
 use regseg_model::train::command::{TrainCommand, TrainReporter, TrainSettings};
 use regseg_model::train::data::{DataSource, Dataset};
 use regseg_model::train::{
@@ -31,8 +34,8 @@ pub struct Args {
     /// demo-colour-baseline, rnr or rnr-baseline.
     #[arg(long, conflicts_with = "init")]
     pub preset: Option<String>,
-    /// Start from a model file (its config, vocabulary and weights).
-    #[arg(long)]
+    /// Start from a model file (its config, vocabulary and weights): fine-tune it.
+    #[arg(long, visible_alias = "from")]
     pub init: Option<PathBuf>,
     /// With --preset: GloVe vectors (text, or a regseg vocabulary file) for the data's
     /// words. Without it a preset gets a learned embedding over the training words.
@@ -79,6 +82,14 @@ pub struct Args {
     /// Use at most N samples of each split.
     #[arg(long)]
     pub max_samples: Option<usize>,
+    /// Fine-tune on a project's own samples: hold out this share (0-1) of the accepted
+    /// samples of --splits to validate, instead of the val split. A sample's side depends
+    /// only on --seed and its token; give the same on --resume.
+    #[arg(long)]
+    pub val_share: Option<f64>,
+    /// With --val-share: the splits whose accepted samples make the pool (default train).
+    #[arg(long, value_delimiter = ',', value_parser = parse_split, requires = "val_share")]
+    pub splits: Vec<Split>,
     /// CPU threads for libtorch and the image decoders.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -130,6 +141,10 @@ fn source_of(a: &Args) -> Option<DataSource> {
 }
 
 /// The flags as the library's command.
+fn parse_split(s: &str) -> Result<Split, String> {
+    Split::parse(s).ok_or_else(|| format!("unknown split {s:?} (train, val, test, regseg_test)"))
+}
+
 fn command_of(a: &Args) -> TrainCommand {
     TrainCommand {
         out: a.out.clone(),
@@ -140,6 +155,8 @@ fn command_of(a: &Args) -> TrainCommand {
         glove: a.glove.clone(),
         backbone_weights: a.backbone_weights.clone(),
         max_samples: a.max_samples,
+        val_share: a.val_share,
+        splits: a.splits.clone(),
         settings: TrainSettings {
             epochs: a.epochs,
             batch: a.batch,

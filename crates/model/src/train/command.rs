@@ -49,6 +49,10 @@ pub struct TrainCommand {
     pub glove: Option<PathBuf>,
     pub backbone_weights: Option<PathBuf>,
     pub max_samples: Option<usize>,
+    /// Fine-tuning on a project's own samples: this share of the accepted samples of
+    /// `splits` (default train) validates, instead of the val split ([`super::holdout`]).
+    pub val_share: Option<f64>,
+    pub splits: Vec<Split>,
     pub settings: TrainSettings,
 }
 
@@ -190,11 +194,25 @@ pub fn run_command(
     options.validate()?;
     let dataset = Dataset::load(&source)?;
     reporter.data_loaded(&source, &dataset);
+    let (train_set, val_set) = match cmd.val_share {
+        Some(share) => {
+            let splits = if cmd.splits.is_empty() {
+                vec![Split::Train]
+            } else {
+                cmd.splits.clone()
+            };
+            super::holdout::hold_out(&dataset, &splits, share, options.seed, max_samples)?
+        }
+        None => (
+            dataset.split(Split::Train, max_samples),
+            dataset.split(Split::Val, max_samples),
+        ),
+    };
     let data = TrainData {
         source: &source,
         max_samples,
-        train: dataset.split(Split::Train, max_samples),
-        val: dataset.split(Split::Val, max_samples),
+        train: train_set,
+        val: val_set,
     };
     if data.train.is_empty() {
         bail!(

@@ -4,6 +4,7 @@
 //! model by validation PGM, early stopping, and exact resume.
 //!
 //! One concept a file: [`data`] (samples with ground truth, the batch loader thread),
+//! [`holdout`] (a project's pool of accepted samples, a share held out to validate),
 //! [`optim`] (AdamW with its state in the open), [`seeds`] (the seeded streams), [`run`]
 //! (the run folder's files), [`command`] (what `regseg train` does with its flags: new or
 //! resumed settings, data, first model), `session` (a run's steps: open or resume, one epoch,
@@ -17,6 +18,7 @@
 pub use crate::{data, features};
 
 pub mod command;
+pub mod holdout;
 mod init;
 pub mod optim;
 pub mod run;
@@ -304,7 +306,9 @@ pub fn fresh_model(
             vocab.len() - 2
         ),
     ];
-    Model::new(net, vocab, Provenance::now("new", details))
+    let mut provenance = Provenance::now("new", details);
+    provenance.trained_on = Some(Vec::new());
+    Model::new(net, vocab, provenance)
 }
 
 /// Trains into `run_dir` until the run's epochs are done, early stopping ends it, or

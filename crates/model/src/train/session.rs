@@ -37,6 +37,7 @@ use crate::eval::{self, EvalOptions, EvalResult};
 use crate::model_file::{Model, Provenance};
 use crate::net::bce_with_logits_loss;
 use crate::preprocess::{self, EncodedCommand};
+use regseg_text::model_header::TrainedOn;
 use regseg_text::train_schedule::{EpochMetrics, TrainSchedule};
 
 /// A run in progress: the model, the optimiser, the position and the history.
@@ -428,7 +429,26 @@ impl<'a> Session<'a> {
             "source": data.source,
             "options": options,
             "init": self.model.provenance.clone(),
+            // The parent as the run holds it, the state trained on (the digests `run.json`
+            // checks on resume) and the samples used.
+            "init_model_sha256": file_sha256(&self.run_dir.join(INIT_MODEL)),
+            "train_digest": data::digest(&data.train),
+            "val_digest": data::digest(&data.val),
+            "train_tokens": data.train.iter().map(|s| s.token.as_str()).collect::<Vec<_>>(),
+            "val_tokens": data.val.iter().map(|s| s.token.as_str()).collect::<Vec<_>>(),
         }));
+        // What it learned from: its starting model's data, then this run's.
+        let mut trained_on = self.model.provenance.trained_on.clone().unwrap_or_else(|| {
+            vec![TrainedOn {
+                data: "the starting model's data (not recorded)".into(),
+                imagery: None,
+            }]
+        });
+        trained_on.push(TrainedOn {
+            data: data.source.describe(),
+            imagery: data.source.imagery(),
+        });
+        provenance.trained_on = Some(trained_on);
         save_best(self.run_dir, &mut self.model, provenance)
     }
 
@@ -502,4 +522,11 @@ fn start_fresh(
     )
     .with_context(|| format!("writing {}", run_dir.join(RUN_FILE).display()))?;
     write_history(run_dir, &[])
+}
+
+/// The SHA-256 of a file's bytes, `None` when it cannot be read.
+fn file_sha256(path: &Path) -> Option<String> {
+    use sha2::{Digest, Sha256};
+    let bytes = std::fs::read(path).ok()?;
+    Some(hex::encode(Sha256::digest(bytes)))
 }
