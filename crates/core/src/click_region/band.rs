@@ -141,8 +141,9 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
         }
     }
     super::inset::inset_from_edges(t, &mut out);
-    super::ground_box::snap(t, &mut out);
-    hold_clicked(t, &mut out);
+    if super::ground_box::snap(t, &mut out) {
+        hold_clicked(t, &mut out);
+    }
     // The guarantees, whatever the cut said: nothing above the horizon or outside the box.
     for v in out.iter_mut().take(horizon.min(h) * w) {
         *v = 0;
@@ -169,13 +170,24 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
 /// Clicked superpixels keep their answers over a later stage's (`ground_box`): wholly for
 /// one clicked one way, the clicks' own pixels for one clicked both ways.
 fn hold_clicked(t: &Terms<'_>, out: &mut [u8]) {
-    let labels = t.ctx.sp.labels();
-    for (p, v) in out.iter_mut().enumerate() {
-        match t.hard[labels[p] as usize] {
-            Some(kind) => *v = u8::from(kind),
-            None => {
-                if let Some(kind) = t.click_at(p) {
-                    *v = u8::from(kind);
+    let sp = &t.ctx.sp;
+    let (w, labels) = (t.ctx.width as usize, sp.labels());
+    for (i, hard) in t.hard.iter().enumerate() {
+        let kind = match hard {
+            Some(kind) => Some(*kind),
+            None if t.split[i] => None,
+            None => continue,
+        };
+        let [x0, y0, x1, y1] = sp.bounds(i as u32).map(|v| v as usize);
+        // (Rows above the horizon are cleared after this anyway.)
+        for y in y0.max(t.ctx.horizon as usize)..y1 {
+            for x in x0..x1 {
+                let p = y * w + x;
+                if labels[p] as usize != i {
+                    continue;
+                }
+                if let Some(v) = kind.or_else(|| t.click_at(p)) {
+                    out[p] = u8::from(v);
                 }
             }
         }

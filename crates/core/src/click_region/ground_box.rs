@@ -15,6 +15,8 @@ use super::terms::Terms;
 const COARSE: usize = 120;
 /// Rounds of fitting the sides with the ends held, then the ends with the sides held.
 const ROUNDS: usize = 4;
+/// Rows a side's score or a line's support is read on, at most (evenly spread).
+const ROW_SAMPLES: usize = 96;
 /// The cut's extent is read from at most about this many of its pixels.
 const QUANTILE_SAMPLES: usize = 20_000;
 /// At most this many ways of splitting the clicks between two boxes, per order.
@@ -138,14 +140,14 @@ struct Point {
 }
 
 /// Replaces `out` (the pixel cut, one byte per pixel) by the boxes that explain it when
-/// they do with an IoU of at least `Weights::shape` (0: never). Clicked superpixels keep
-/// their answers (the caller re-applies them), so only the rest moves.
-pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) {
+/// they do with an IoU of at least `Weights::shape` (0: never); whether it did. Clicked
+/// superpixels keep their answers (the caller re-applies them), so only the rest moves.
+pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
     let ctx = t.ctx;
     // Only from an empty start: a painted or proposed mask keeps its shape where no
     // click is near, so the clicks never reshape what is already there.
     if t.w.shape <= 0.0 || !t.has_pos || t.start_weight > 0.0 {
-        return;
+        return false;
     }
     let f = Frame {
         cx: super::context::principal_col(ctx.width),
@@ -156,7 +158,7 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) {
             .max(super::context::principal_row(ctx.height).ceil() as usize + 1),
     };
     if f.top >= f.h || out.len() != f.w * f.h {
-        return;
+        return false;
     }
     let points = |positive: bool| -> Vec<Point> {
         t.seeds
@@ -175,46 +177,58 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) {
     };
     let (pos, neg) = (points(true), points(false));
     if pos.is_empty() {
-        return;
+        return false;
     }
     let cut_count = out[f.top * f.w..].iter().filter(|&&v| v != 0).count();
     if cut_count == 0 {
-        return;
+        return false;
     }
     let Some(mut boxes) = fit_union(&f, out, &pos, &neg) else {
-        return;
+        return false;
     };
     for b in &mut boxes {
         to_lines(t, &f, b, &neg);
         short_of_objects(t, &f, b, &pos);
     }
+
     if pos
         .iter()
         .any(|p| !boxes.iter().any(|b| b.holds(&f, p.x, p.y)))
     {
-        return;
+        return false;
     }
     let (inter, union) = overlap(&f, out, &boxes);
+
     if union == 0 || (inter as f32) < t.w.shape * union as f32 {
-        return;
+        return false;
     }
     // What the boxes add to the cut, only where it looks like the region's surface: a
-    // box does not run over a parked car the cut left out.
-    let lab = &ctx.lab;
-    let foreign = |p: usize| -> bool {
-        !t.fg.is_empty()
-            && !t.bg.is_empty()
-            && t.fg.log_likelihood(lab[p]) - t.bg.log_likelihood(lab[p]) < -t.w.foreign
+    // box does not run over a parked car the cut left out. Judged per superpixel (its
+    // mean colour), once: per pixel it would cost more than the whole fit.
+    let sp = &ctx.sp;
+    let colours_known = t.w.foreign > 0.0 && !t.fg.is_empty() && !t.bg.is_empty();
+    let foreign_node: Vec<bool> = if colours_known {
+        (0..sp.count() as u32)
+            .map(|i| {
+                let lab = sp.mean_lab(i);
+                t.fg.log_likelihood(lab) - t.bg.log_likelihood(lab) < -t.w.foreign
+            })
+            .collect()
+    } else {
+        Vec::new()
     };
+    let labels = sp.labels();
+    let foreign = |p: usize| colours_known && foreign_node[labels[p] as usize];
     let mut row = vec![0u8; f.w];
     out[..f.top * f.w].fill(0);
     for y in f.top..f.h {
         paint_row(&f, &boxes, y, &mut row);
         for (x, &inside) in row.iter().enumerate() {
             let p = y * f.w + x;
-            out[p] = u8::from(inside != 0 && (out[p] != 0 || t.w.foreign <= 0.0 || !foreign(p)));
+            out[p] = u8::from(inside != 0 && (out[p] != 0 || !foreign(p)));
         }
     }
+    true
 }
 
 /// The boxes that explain the cut: one holding every positive click if one can (without
@@ -399,9 +413,12 @@ fn fit_sides(
         .filter(|p| rows.contains(&p.y))
         .map(|p| p.l)
         .collect();
-    // The score of the rows' pixels left of lateral position l.
+    // The score of the rows' pixels left of lateral position l (on a tall box, of every
+    // few rows: the sides' best places barely move, and the fit costs a fraction).
+    let stride = (rows.len() / ROW_SAMPLES).max(1);
     let g_at = |l: f32| -> i64 {
         rows.clone()
+            .step_by(stride)
             .map(|y| scores.run(y, 0, f.col(l, y)) as i64)
             .sum()
     };
@@ -583,10 +600,11 @@ fn to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, neg: &[Point]) {
     let step2 = t.w.edge_step * t.w.edge_step;
     let lab = &t.ctx.lab;
     let (y0, y1) = (b.y0, b.y1);
-    // Share of the box's rows where the pixels either side of lateral l differ by a step.
+    let stride = ((y1 - y0) / ROW_SAMPLES).max(1);
+    // Share of the box's rows (every few on a tall box) where the pixels either side of lateral l differ by a step.
     let support = |l: f32| -> f32 {
         let (mut hit, mut rows) = (0usize, 0usize);
-        for y in y0..y1 {
+        for y in (y0..y1).step_by(stride) {
             let u = f.col(l, y);
             if u < 2 || u + 1 >= f.w {
                 continue;
