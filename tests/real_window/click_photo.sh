@@ -8,6 +8,9 @@
 #
 #   SHOTS=DIR tests/real_window/click_photo.sh [x,y,+|- ...]
 #
+# With PREANNOTATE=1 it first asks for the model's proposal (key M) and takes
+# model-bar-photo.png: the Model bar's notice that a model of synthetic scenes proposes on
+# a photo.
 # Default clicks: "region" behind the silver car, then "not region" on the road nearer
 # us (the screenshot in README.md and docs/click_region.md). REGSEG_BIN picks the binary (default
 # target/debug/regseg). The window is 1440 x 900 at the screen's corner and the canvas
@@ -52,6 +55,13 @@ app_pid=$!
 window="$(xdotool search --sync --onlyvisible --pid "$app_pid" --name regseg | head -1)"
 xdotool windowfocus "$window" 2>/dev/null || true
 sleep "${REGSEG_SETTLE:-8}"
+if [ "${PREANNOTATE:-0}" = 1 ]; then
+  # The model's proposal first: the shipped model learned only from synthetic scenes and
+  # this project's image is a photo, so the Model bar says so (issue 27).
+  xdotool key m
+  sleep "${REGSEG_MODEL_WAIT:-20}"
+  import -window root "$shots/model-bar-photo.png"
+fi
 xdotool key c
 sleep 2
 import -window root "$shots/click-photo-0.png"
