@@ -179,8 +179,7 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
     if pos.is_empty() {
         return false;
     }
-    let cut_count = out[f.top * f.w..].iter().filter(|&&v| v != 0).count();
-    if cut_count == 0 {
+    if out[f.top * f.w..].iter().all(|&v| v == 0) {
         return false;
     }
     let Some(mut boxes) = fit_union(&f, out, &pos, &neg) else {
@@ -190,7 +189,6 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
         to_lines(t, &f, b, &neg);
         short_of_objects(t, &f, b, &pos);
     }
-
     if pos
         .iter()
         .any(|p| !boxes.iter().any(|b| b.holds(&f, p.x, p.y)))
@@ -198,7 +196,6 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
         return false;
     }
     let (inter, union) = overlap(&f, out, &boxes);
-
     if union == 0 || (inter as f32) < t.w.shape * union as f32 {
         return false;
     }
