@@ -15,6 +15,7 @@ pub mod history;
 pub mod import;
 pub mod key;
 pub mod model;
+pub mod model_compare;
 pub mod plan;
 pub mod preannotate;
 pub mod predict;

@@ -7,6 +7,8 @@
 //!   --out MODEL`: the reference implementation's files (as `torch.save` wrote them, or
 //!   safetensors) -> one model file.
 //! - `export-torchscript --model FILE --out MODEL.pt`: a traced module + JSON + vocabulary.
+//! - `half --model FILE --out FILE`: fp16 storage.
+//! - `compare --project P [--split S] [--runs DIR] [--json]`: `model_compare`.
 
 use std::collections::HashSet;
 use std::path::PathBuf;
@@ -42,6 +44,9 @@ pub enum ModelCommand {
     /// Store a model file's float tensors in fp16 (half the size; it loads as f32, so
     /// evaluate the half file, not the original).
     Half(HalfArgs),
+    /// Every model the project can use on the same accepted samples: PGM and IoU overall
+    /// and per action category.
+    Compare(super::model_compare::CompareArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -145,6 +150,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         ModelCommand::ImportReference(a) => import(a),
         ModelCommand::ExportTorchscript(a) => export(a),
         ModelCommand::Half(a) => half(a),
+        ModelCommand::Compare(a) => super::model_compare::run(a),
     }
 }
 

@@ -393,3 +393,163 @@ fn train_from_the_tab_cancel_resume_and_use_it() {
         std::fs::read(run_dirs[0].join("best.model")).unwrap()
     );
 }
+
+/// The comparison lists the shipped model, the project's models/ and its training runs'
+/// best models, each row's numbers those of `regseg model compare --json` (which are
+/// `regseg eval`'s); the leader is named against the shipped model, and a row's "Use for
+/// pre-annotation" installs that model.
+#[test]
+fn the_comparison_shows_every_available_model_as_regseg_model_compare_does() {
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let (root, own) = project(dir.path());
+    let runs = dir.path().join("runs");
+    let project_runs = regseg_model::compare::project_runs(&runs, "project");
+    let best = project_runs.join("20261224-120000/best.model");
+    write_tiny_model(&best, &["park", "the", "car", "behind", "left"], 22);
+    let project = Project::open(&root).unwrap();
+    let mut harness = crate::common::app::builder()
+        .with_size(egui::vec2(1400.0, 2400.0))
+        .build_eframe(move |cc| RegsegApp::new(&cc.egui_ctx, project, "max".into()));
+    harness
+        .state_mut()
+        .dashboard_mut()
+        .model_tab_mut()
+        .set_runs_root(runs);
+    harness.state_mut().set_view(View::Dashboard);
+    harness.run_steps(2);
+    harness.get_by_label("Model").click();
+    harness.run_steps(2);
+    harness
+        .get_by_label("Compare them on the accepted val samples")
+        .click();
+    harness.run_steps(1);
+    step_while(&mut harness, |app| {
+        app.dashboard().model_tab().comparison().busy()
+    });
+    harness.run_steps(2);
+    let rows = harness
+        .state()
+        .dashboard()
+        .model_tab()
+        .comparison()
+        .rows()
+        .expect("the comparison finished")
+        .to_vec();
+    let paths: Vec<PathBuf> = rows.iter().map(|r| r.candidate.path.clone()).collect();
+    assert_eq!(
+        paths,
+        [
+            regseg_model::preannotate::shipped_demo_model(),
+            own.clone(),
+            best.clone()
+        ]
+    );
+    assert_eq!(rows[2].candidate.found, "training run 20261224-120000");
+    assert!(rows.iter().all(|r| r.error.is_none()), "{rows:?}");
+    assert_eq!(rows[0].synthetic_only, Some(true));
+
+    let json = ok(&regseg(&[
+        "model",
+        "compare",
+        "--project",
+        s(&root),
+        "--split",
+        "val",
+        "--runs",
+        s(&project_runs),
+        "--json",
+    ]));
+    let cli: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let models = cli["models"].as_array().unwrap();
+    assert_eq!(models.len(), 3);
+    for (r, m) in rows.iter().zip(models) {
+        assert_eq!(m["candidate"]["path"], s(&r.candidate.path));
+        // Through text both ways: serde_json's parser may round the last digit of a float.
+        let ours: serde_json::Value =
+            serde_json::from_str(&serde_json::to_string(&r.report).unwrap()).unwrap();
+        assert_eq!(m["report"], ours, "{}", r.candidate.path.display());
+    }
+    let best_row = cli["best"].as_u64().unwrap() as usize;
+    assert_eq!(
+        regseg_model::compare::best(&rows),
+        Some(best_row),
+        "the same leader"
+    );
+    for r in &rows {
+        let pgm = format!("{:.2}", r.report.as_ref().unwrap().overall.pgm.unwrap());
+        assert!(
+            harness.query_all_by_label(&pgm).next().is_some(),
+            "the table shows PGM {pgm}"
+        );
+    }
+    assert!(crate::common::app::shows(&harness, "pre-annotates now"));
+    let lead = if best_row == 0 {
+        "The shipped demo model leads".to_string()
+    } else {
+        format!(
+            "leads: PGM {:.2} % against the shipped model's",
+            rows[best_row].report.as_ref().unwrap().overall.pgm.unwrap()
+        )
+    };
+    assert!(crate::common::app::shows(&harness, &lead), "{lead}");
+
+    // The run's row (the second button: the project's own model pre-annotates now).
+    harness
+        .get_all_by_label("Use for pre-annotation")
+        .nth(1)
+        .unwrap()
+        .click();
+    harness.run_steps(2);
+    let project = Project::open(&root).unwrap();
+    let wf = Workflow::open(&project, None).unwrap();
+    let setting = wf.state().settings.preannotation_model.clone().unwrap();
+    assert_eq!(
+        std::fs::read(root.join(&setting.path)).unwrap(),
+        std::fs::read(&best).unwrap()
+    );
+}
+
+/// A shared models/ folder may hold anything: a file that is no model gets its error on
+/// its row, naming it, the other models are still compared, and the command exits 1.
+#[test]
+fn a_broken_model_in_the_project_fails_its_row_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let (root, _) = project(dir.path());
+    std::fs::write(root.join("models/broken.model"), b"not a model").unwrap();
+    let out = regseg(&[
+        "model",
+        "compare",
+        "--project",
+        s(&root),
+        "--split",
+        "val",
+        "--runs",
+        s(&dir.path().join("no-runs")),
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let cli: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let models = cli["models"].as_array().unwrap();
+    assert_eq!(models.len(), 3);
+    let broken = models
+        .iter()
+        .find(|m| {
+            m["candidate"]["path"]
+                .as_str()
+                .unwrap()
+                .ends_with("broken.model")
+        })
+        .unwrap();
+    assert!(broken["report"].is_null());
+    assert!(
+        broken["error"].as_str().unwrap().contains("broken.model"),
+        "{broken}"
+    );
+    assert_eq!(models.iter().filter(|m| m["report"].is_object()).count(), 2);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("1 model(s) could not be evaluated"),
+        "{stderr}"
+    );
+}

@@ -10,7 +10,7 @@
 //! older file learned from, when known); training and evaluation: `train` (the
 //! loop, checkpoints, resume; in it `train::data`: samples with ground truth and the batch
 //! loader thread, `train::optim`: AdamW with its state in the open, `train::run`: the run
-//! folder, `train::seeds`: the seeded streams), `eval` (the paper's metrics); and what the
+//! folder, `train::seeds`: the seeded streams), `eval` (the paper's metrics), `compare` (the models a project can use, side by side); and what the
 //! commands do: `train::command`, `eval_command`, `plan_command` (over `plan_source`).
 
 // The tch-free parts, from regseg-text (the fuzzers build them without libtorch).
@@ -18,6 +18,7 @@ pub use regseg_text::{config, model_header, vocab};
 
 pub mod backbone;
 pub mod baseline;
+pub mod compare;
 pub mod data;
 pub mod device;
 pub mod eval;

@@ -5,7 +5,8 @@
 
 pub mod charts;
 pub mod export_dialog;
-pub mod model_jobs;
+pub mod model_compare;
+mod model_jobs;
 pub mod model_tab;
 pub mod quality_tab;
 

@@ -226,16 +226,6 @@ pub fn train_on_project(
 /// A new run folder for `project` under `runs` (the data home's `runs/`):
 /// `<runs>/<project>/<UTC time>`.
 pub fn new_run_dir(runs: &Path, project_name: &str) -> PathBuf {
-    let safe: String = project_name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    runs.join(safe)
+    regseg_model::compare::project_runs(runs, project_name)
         .join(chrono::Utc::now().format("%Y%m%d-%H%M%S").to_string())
 }

@@ -1,4 +1,5 @@
-//! The Model tab: evaluate a model (two side by side) on a split of the project's
+//! The Model tab: every model the project can use compared on its accepted samples
+//! (`model_compare`); evaluate a model (two side by side) on a split of the project's
 //! accepted samples or of an RNR folder, on a worker with progress and Cancel; overall
 //! PGM, Recall@k, IoU and the centre baseline, PGM per action category and per command
 //! length as charts and tables, the paper's rows beside ours where the split matches; the
@@ -21,6 +22,7 @@ use regseg_workflow::trusted_code::TrustedCode;
 
 use super::super::task::Task;
 use super::DashboardAction;
+use super::model_compare::ModelComparison;
 use super::model_jobs::{self, EvalData, Evaluated, TrainProgress, TrainStart};
 
 /// One model's column: its path, the evaluation running or done.
@@ -81,6 +83,7 @@ pub struct ModelTab {
     runs_root: Option<PathBuf>,
     /// Where yeses to TorchScript modules are kept (default: the data home's).
     trusted: Option<TrustedCode>,
+    compare: ModelComparison,
 }
 
 impl Default for ModelTab {
@@ -94,6 +97,7 @@ impl Default for ModelTab {
             trainer: Trainer::default(),
             runs_root: None,
             trusted: None,
+            compare: ModelComparison::default(),
         }
     }
 }
@@ -117,8 +121,14 @@ impl ModelTab {
         self.slots.get(i)?.result.as_ref()
     }
 
+    /// The comparison of the available models (for tests).
+    pub fn comparison(&self) -> &ModelComparison {
+        &self.compare
+    }
+
     /// Takes the workers' answers (every frame, whatever tab is shown).
     pub fn poll(&mut self) {
+        self.compare.poll();
         for slot in &mut self.slots {
             if let Some(task) = &mut slot.task
                 && let Some(answer) = task.poll()
@@ -191,7 +201,9 @@ impl ModelTab {
 
     /// Whether a worker runs (the caller keeps frames coming for the progress).
     pub fn busy(&self) -> bool {
-        self.slots.iter().any(|s| s.task.is_some()) || self.trainer.task.is_some()
+        self.slots.iter().any(|s| s.task.is_some())
+            || self.trainer.task.is_some()
+            || self.compare.busy()
     }
 
     pub fn show(
@@ -212,6 +224,20 @@ impl ModelTab {
         ui.label(format!("Pre-annotation uses {current}"));
         ui.add_space(4.0);
         self.data_row(ui);
+        let runs = self
+            .runs_root()
+            .ok()
+            .map(|r| regseg_model::compare::project_runs(&r, info.name));
+        self.compare.show(
+            ui,
+            info.root,
+            runs,
+            self.split,
+            &info.preannotation_model,
+            actions,
+        );
+        ui.separator();
+        ui.strong("Evaluate a model in detail");
         for i in 0..2 {
             self.slot_row(ui, i, info, actions);
         }
@@ -221,6 +247,14 @@ impl ModelTab {
         self.worst(ui, actions);
         ui.separator();
         self.training(ui, info, actions);
+    }
+
+    /// Where training runs go: the data home's `runs/` unless a test said otherwise.
+    fn runs_root(&self) -> Result<PathBuf, regseg_core::data_home::DataHomeError> {
+        match &self.runs_root {
+            Some(dir) => Ok(dir.clone()),
+            None => regseg_core::data_home::data_home().map(|home| home.join("runs")),
+        }
     }
 
     fn data_row(&mut self, ui: &mut Ui) {
@@ -539,10 +573,7 @@ impl ModelTab {
         actions: &mut Vec<DashboardAction>,
     ) {
         ui.strong("Train on the accepted samples");
-        let runs_root = match &self.runs_root {
-            Some(dir) => Ok(dir.clone()),
-            None => regseg_core::data_home::data_home().map(|home| home.join("runs")),
-        };
+        let runs_root = self.runs_root();
         let t = &mut self.trainer;
         let running = t.task.is_some();
         ui.horizontal(|ui| {
