@@ -323,6 +323,7 @@ fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
         Some(Prior {
             map: &stored,
             weight: DEFAULT_PRIOR_WEIGHT,
+            start_is_proposal: false,
         }),
     );
     assert_eq!(mask(&harness).as_bytes(), want.as_bytes());
@@ -331,6 +332,48 @@ fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
     // ignores it.
     let without = click_region::segment(&ctx, &prompt, &Mask::new(W, H), None);
     assert_ne!(want.as_bytes(), without.as_bytes());
+
+    // The proposal taken as the mask (U), then a click: the click session starts from
+    // the proposal as taken, which the clicks may reshape (`start_is_proposal`).
+    undo(&mut harness);
+    harness.key_press(Key::U);
+    settle(&mut harness);
+    let taken = regseg_core::proposal_cache::mask_from(&stored, 0.5, W, H);
+    assert_eq!(mask(&harness).as_bytes(), taken.as_bytes());
+    click(&mut harness, 60.0, 70.0, PointerButton::Primary);
+    settle(&mut harness);
+    let at = harness.state().click_prompt().unwrap().clicks[0];
+    let prompt = Prompt {
+        clicks: vec![Click {
+            positive: true,
+            ..at
+        }],
+        bbox: None,
+    };
+    let want = click_region::segment(
+        &ctx,
+        &prompt,
+        &taken,
+        Some(Prior {
+            map: &stored,
+            weight: DEFAULT_PRIOR_WEIGHT,
+            start_is_proposal: true,
+        }),
+    );
+    assert!(mask(&harness).as_bytes() == want.as_bytes());
+    assert_eq!(harness.state().click_starts_from_proposal(), Some(true));
+
+    // Painted over, the proposal is someone's work: a new click session keeps its shape.
+    undo(&mut harness);
+    harness.key_press(Key::B);
+    harness.step();
+    drag(&mut harness, (20.0, 80.0), (40.0, 80.0));
+    settle(&mut harness);
+    harness.key_press(Key::C);
+    harness.step();
+    click(&mut harness, 60.0, 70.0, PointerButton::Primary);
+    settle(&mut harness);
+    assert_eq!(harness.state().click_starts_from_proposal(), Some(false));
 }
 
 /// What the core lasso fills for `points`.

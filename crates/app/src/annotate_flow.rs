@@ -512,6 +512,7 @@ impl AnnotateFlow {
             self.view.heatmap = proposal.map(|p| p.0);
             self.view.proposal_outline = proposal.map(|p| p.1);
             self.view.prior = self.pre.ready_map(&sample.token).cloned();
+            self.view.proposal_taken = self.pre.taken_mask(&sample.token);
             let category = ws
                 .workflow
                 .as_ref()

@@ -442,6 +442,13 @@ impl RegsegApp {
         e.click.shown(&e.session).map(|c| &c.prompt)
     }
 
+    /// Whether the shown click session started from the model's proposal as taken (for
+    /// tests: such a start the clicks may reshape).
+    pub fn click_starts_from_proposal(&self) -> Option<bool> {
+        let e = self.annotate.view.editing.as_ref()?;
+        e.click.shown(&e.session).map(|c| c.start_is_proposal)
+    }
+
     /// Whether the click tool can be used (its context is built) and has no click in flight.
     pub fn click_idle(&self) -> bool {
         self.annotate.view.editing.as_ref().is_some_and(|e| {

@@ -35,7 +35,7 @@ use super::task::waker;
 struct Taken {
     digest: String,
     threshold: f32,
-    mask: Mask,
+    mask: std::sync::Arc<Mask>,
 }
 
 /// The shown proposal's textures, for one sample at one threshold.
@@ -255,10 +255,18 @@ impl PreannotateFlow {
             Taken {
                 digest,
                 threshold: self.threshold,
-                mask: mask.clone(),
+                mask: std::sync::Arc::new(mask.clone()),
             },
         );
         Some(mask)
+    }
+
+    /// The proposal as it was taken as `token`'s mask, if it was (the click tool may
+    /// reshape a start that is still this).
+    pub(super) fn taken_mask(&self, token: &str) -> Option<std::sync::Arc<Mask>> {
+        self.taken
+            .get(token)
+            .map(|t| std::sync::Arc::clone(&t.mask))
     }
 
     /// Where a submitted mask came from: the model, if its proposal was taken for this

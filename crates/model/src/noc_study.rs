@@ -283,9 +283,11 @@ fn tools(
             };
             let outcome = match tool {
                 "click" => {
+                    // The model start is the proposal as taken: the clicks may reshape it.
                     let prior = (start_name == "model").then_some(Prior {
                         map,
                         weight: DEFAULT_PRIOR_WEIGHT,
+                        start_is_proposal: true,
                     });
                     let t = scripted_clicker::run(&ctx, start, gt, prior, script.target_iou, limit);
                     ToolOutcome {

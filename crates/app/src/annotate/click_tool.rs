@@ -24,6 +24,9 @@ use super::session::EditSession;
 pub struct ClickSession {
     pub prompt: Prompt,
     pub start: Arc<Mask>,
+    /// The start is the model's proposal as taken (Use as mask), untouched since: the
+    /// clicks may reshape it (`click_region::Prior::start_is_proposal`).
+    pub start_is_proposal: bool,
 }
 
 /// The model's map for this sample and the weight it is given, when a proposal exists.
@@ -31,6 +34,8 @@ pub struct ClickSession {
 pub struct PriorInput {
     pub map: Arc<ProbabilityMap>,
     pub weight: f32,
+    /// The proposal as it was taken as the mask, if it was.
+    pub taken: Option<Arc<Mask>>,
 }
 
 enum ContextSlot {
@@ -175,12 +180,15 @@ impl ClickTool {
 
     /// The session the next click builds on: the one shown, or a new one that starts
     /// from the mask as it is now.
-    fn next_session(&self, session: &EditSession) -> ClickSession {
+    fn next_session(&self, session: &EditSession, prior: Option<&PriorInput>) -> ClickSession {
         self.shown(session)
             .cloned()
             .unwrap_or_else(|| ClickSession {
                 prompt: Prompt::default(),
                 start: Arc::new(session.mask().clone()),
+                start_is_proposal: prior
+                    .and_then(|p| p.taken.as_ref())
+                    .is_some_and(|t| t.as_bytes() == session.mask().as_bytes()),
             })
     }
 
@@ -196,7 +204,7 @@ impl ClickTool {
         reach: f32,
         prior: Option<PriorInput>,
     ) -> bool {
-        let mut next = self.next_session(session);
+        let mut next = self.next_session(session, prior.as_ref());
         match point_at(&next.prompt.clicks, at, reach) {
             Some(i) => {
                 next.prompt.clicks.remove(i);
@@ -218,7 +226,7 @@ impl ClickTool {
         bbox: PixelRect,
         prior: Option<PriorInput>,
     ) -> bool {
-        let mut next = self.next_session(session);
+        let mut next = self.next_session(session, prior.as_ref());
         next.prompt.bbox = Some(bbox);
         self.spawn(ctx, session, next, prior)
     }
@@ -239,9 +247,10 @@ impl ClickTool {
             .back()
             .map_or(session.edits(), |p| p.base_edits + 1);
         let (prompt, start) = (next.prompt.clone(), Arc::clone(&next.start));
+        let start_is_proposal = next.start_is_proposal;
         let task = Task::spawn("click region", ctx, move |_| {
             let began = Instant::now();
-            let mask = region(&context, &prompt, &start, prior.as_ref());
+            let mask = region(&context, &prompt, &start, start_is_proposal, prior.as_ref());
             (mask, began.elapsed().as_secs_f64() * 1e3)
         });
         self.pending.push_back(Pending {
@@ -259,6 +268,7 @@ fn region(
     context: &ClickContext,
     prompt: &Prompt,
     start: &Mask,
+    start_is_proposal: bool,
     prior: Option<&PriorInput>,
 ) -> Mask {
     if prompt.clicks.is_empty() && prompt.bbox.is_none() {
@@ -267,6 +277,7 @@ fn region(
     let prior = prior.map(|p| Prior {
         map: &p.map,
         weight: p.weight,
+        start_is_proposal,
     });
     click_region::segment(context, prompt, start, prior)
 }

@@ -529,6 +529,7 @@ mod tests {
                 bbox: None,
             },
             start: Arc::new(start.clone()),
+            start_is_proposal: false,
         }
     }
 

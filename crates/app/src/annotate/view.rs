@@ -191,6 +191,8 @@ pub struct AnnotateView {
     /// The model's map for the shown sample, when a proposal exists (set by the shell):
     /// the click tool weighs it in.
     pub prior: Option<Arc<ProbabilityMap>>,
+    /// The proposal as taken as the shown sample's mask (set by the shell), if it was.
+    pub proposal_taken: Option<Arc<Mask>>,
     /// The tool in hand last frame: choosing another ends the lasso polygon's editing.
     last_tool: Option<Tool>,
 }
@@ -509,6 +511,7 @@ impl AnnotateView {
                         prior: self.prior.clone().map(|map| PriorInput {
                             map,
                             weight: self.tools.prior_weight,
+                            taken: self.proposal_taken.clone(),
                         }),
                     },
                     &mut editing.session,

@@ -133,17 +133,23 @@ fn pct(v: Option<f64>) -> String {
     v.map(|v| format!("{v:.2}")).unwrap_or_else(|| "n/a".into())
 }
 
-/// A model's name as a teammate finds it: its path in the project, else its file name.
+/// A model's name as a teammate finds it: its path in the project, a run's folder and
+/// file (every run's file is `best.model`), else its file name.
 fn shown(root: &Path, c: &compare::Candidate) -> String {
-    c.path
-        .strip_prefix(root)
-        .map(|r| r.display().to_string())
-        .unwrap_or_else(|_| {
-            c.path
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        })
+    if let Ok(r) = c.path.strip_prefix(root) {
+        return r.display().to_string();
+    }
+    let file = |p: &Path| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    match c.path.parent() {
+        Some(run) if file(&c.path) == regseg_model::train::BEST_MODEL => {
+            format!("{}/{}", file(run), file(&c.path))
+        }
+        _ => file(&c.path),
+    }
 }
 
 /// What a model learned from, in two words (the whole story on hover).

@@ -144,9 +144,9 @@ struct Point {
 /// superpixels keep their answers (the caller re-applies them), so only the rest moves.
 pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
     let ctx = t.ctx;
-    // Only from an empty start: a painted or proposed mask keeps its shape where no
-    // click is near, so the clicks never reshape what is already there.
-    if t.w.shape <= 0.0 || !t.has_pos || t.start_weight > 0.0 {
+    // Only from an empty start or the model's proposal as taken: a painted mask keeps
+    // its shape where no click is near, so the clicks never reshape someone's work.
+    if t.w.shape <= 0.0 || !t.has_pos || !t.reshapes_start {
         return false;
     }
     let f = Frame {

@@ -46,6 +46,10 @@ pub struct Prompt {
 pub struct Prior<'a> {
     pub map: &'a ProbabilityMap,
     pub weight: f32,
+    /// The start mask is this map's proposal as proposed (taken, not painted over): the
+    /// clicks may then reshape it as they shape an empty start (the boxes on the ground,
+    /// `ground_box`); a mask someone painted keeps its shape where no click is near.
+    pub start_is_proposal: bool,
 }
 
 /// The prior's weight per unit of the map's log-odds, against a click's 3 at distance 0

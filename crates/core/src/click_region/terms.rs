@@ -132,6 +132,9 @@ pub(super) struct Terms<'a> {
     pub start: &'a Mask,
     /// The start's weight: none for a start without region (an empty mask says nothing).
     pub start_weight: f32,
+    /// The clicks may reshape the start: it is empty, or the model's proposal as taken
+    /// (`Prior::start_is_proposal`), not a mask someone painted.
+    pub reshapes_start: bool,
     pub prior: Option<Prior<'a>>,
     pub bbox: Option<PixelRect>,
     pub fg: Gmm,
@@ -237,6 +240,7 @@ impl<'a> Terms<'a> {
             start_share,
             prior_mean,
             prior_weight: prior.as_ref().map_or(0.0, |p| p.weight.max(0.0)),
+            reshapes_start: start_weight == 0.0 || prior.is_some_and(|p| p.start_is_proposal),
             start_weight,
             start,
             prior,

@@ -245,6 +245,7 @@ fn random_clicks_keep_the_guarantees() {
         let prior = (round % 4 == 3).then_some(Prior {
             map: &map,
             weight: DEFAULT_PRIOR_WEIGHT,
+            start_is_proposal: rng.chance(0.5),
         });
         let clicks: Vec<Click> = (0..1 + rng.below(8))
             .map(|_| {
@@ -337,16 +338,11 @@ fn road_in_perspective(w: u32, h: u32, faces: &[f32], car: (u32, u32), seed: u64
 /// From an empty mask, one click in a lane and one beyond its right line: the region is
 /// a box on the ground (one run per row whose ends lie on two lines through the vanishing
 /// point), a margin inside both lane lines, stopping short of the car ahead.
-#[test]
-fn a_click_in_a_lane_gives_a_box_on_the_ground_between_its_lines() {
-    let (w, h) = (480, 270);
-    let (left, right) = (-0.7, 0.45);
-    let car = (165, 185);
-    let rgb = road_in_perspective(w, h, &[left - 0.1, right], car, 7);
-    let ctx = context(&rgb, w, h);
-    let p = prompt(&[click(240.0, 225.0, true), click(330.0, 250.0, false)]);
-    let m = segment(&ctx, &p, &Mask::new(w, h), None);
-    assert_guarantees(&ctx, &p, &m);
+/// Per row of the region: the row, and its first and last pixel's lateral position (the
+/// column's offset from the principal point over the row's depth below it), each row
+/// asserted to be one run.
+fn row_ends(m: &Mask) -> Vec<(u32, f32, f32)> {
+    let (w, h) = (m.width(), m.height());
     let (cx, cy) = (
         super::context::principal_col(w),
         super::context::principal_row(h),
@@ -365,6 +361,72 @@ fn a_click_in_a_lane_gives_a_box_on_the_ground_between_its_lines() {
             (b as f32 + 0.5 - cx) / below,
         ));
     }
+    ends
+}
+
+/// The model's proposal taken as the start is reshaped by a click as an empty start is
+/// (a box on the ground: each side on one line through the vanishing point); the same
+/// mask painted by hand keeps its ragged outline away from the click.
+#[test]
+fn a_taken_proposal_becomes_a_box_on_the_ground_and_a_painted_mask_does_not() {
+    let (w, h) = (480, 270);
+    let (left, right) = (-0.7, 0.45);
+    let rgb = road_in_perspective(w, h, &[left - 0.1, right], (165, 185), 7);
+    let ctx = context(&rgb, w, h);
+    // A blob in the lane with a ragged outline, as a model's proposal has.
+    let mut start = Mask::new(w, h);
+    for y in 205..265u32 {
+        let wobble = ((y * 7) % 11) as u32;
+        start.fill_span(y, 200 + wobble, 280 - wobble / 2, true);
+    }
+    let map = ProbabilityMap {
+        size: 8,
+        values: vec![0.5; 64],
+    };
+    let p = prompt(&[click(240.0, 225.0, true), click(330.0, 250.0, false)]);
+    // The share of rows whose left end lies within 1.5 px of one line through the
+    // vanishing point (the median row's).
+    let on_a_line = |m: &Mask| {
+        let ends = row_ends(m);
+        let cy = super::context::principal_row(h);
+        let mut l: Vec<f32> = ends.iter().map(|e| e.1).collect();
+        l.sort_by(f32::total_cmp);
+        let mid = l[l.len() / 2];
+        let near = ends
+            .iter()
+            .filter(|(y, l0, _)| (l0 - mid).abs() * (*y as f32 + 0.5 - cy) <= 1.5)
+            .count();
+        near as f32 / ends.len() as f32
+    };
+    for taken in [true, false] {
+        let prior = Prior {
+            map: &map,
+            weight: DEFAULT_PRIOR_WEIGHT,
+            start_is_proposal: taken,
+        };
+        let m = segment(&ctx, &p, &start, Some(prior));
+        assert_guarantees(&ctx, &p, &m);
+        let share = on_a_line(&m);
+        if taken {
+            assert!(share >= 0.9, "the proposal became a box: {share}");
+        } else {
+            assert!(share < 0.5, "the painted mask kept its outline: {share}");
+        }
+    }
+}
+
+#[test]
+fn a_click_in_a_lane_gives_a_box_on_the_ground_between_its_lines() {
+    let (w, h) = (480, 270);
+    let (left, right) = (-0.7, 0.45);
+    let car = (165, 185);
+    let rgb = road_in_perspective(w, h, &[left - 0.1, right], car, 7);
+    let ctx = context(&rgb, w, h);
+    let p = prompt(&[click(240.0, 225.0, true), click(330.0, 250.0, false)]);
+    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    assert_guarantees(&ctx, &p, &m);
+    let ends = row_ends(&m);
+    let cy = super::context::principal_row(h);
     let (top, bottom) = (ends[0].0, ends[ends.len() - 1].0);
     // Stops short of the car's bottom row (1.5 m there is about 3 rows) ...
     assert!(
