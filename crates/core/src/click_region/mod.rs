@@ -53,8 +53,10 @@ pub struct Prior<'a> {
 }
 
 /// The prior's weight per unit of the map's log-odds, against a click's 3 at distance 0
-/// and the start mask's 1 (see `Weights`).
-pub const DEFAULT_PRIOR_WEIGHT: f32 = 0.5;
+/// and the start mask's 1 (see `Weights`). Low: the proposal taken as the start already
+/// carries the map, and from it a higher weight costs clicks on synth-test
+/// (docs/click_region.md).
+pub const DEFAULT_PRIOR_WEIGHT: f32 = 0.1;
 
 /// The region for these clicks. `start`: the mask before the first click of this click
 /// session (empty, the model's proposal, or what was painted): where no click says

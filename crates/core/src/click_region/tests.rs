@@ -376,7 +376,7 @@ fn a_taken_proposal_becomes_a_box_on_the_ground_and_a_painted_mask_does_not() {
     // A blob in the lane with a ragged outline, as a model's proposal has.
     let mut start = Mask::new(w, h);
     for y in 205..265u32 {
-        let wobble = ((y * 7) % 11) as u32;
+        let wobble = (y * 7) % 11;
         start.fill_span(y, 200 + wobble, 280 - wobble / 2, true);
     }
     let map = ProbabilityMap {
