@@ -186,7 +186,7 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
         return false;
     };
     for b in &mut boxes {
-        to_lines(t, &f, b, &neg);
+        to_lines(t, &f, b, &pos, &neg);
         short_of_objects(t, &f, b, &pos);
     }
     if pos
@@ -586,8 +586,9 @@ const LINE_SUPPORT: f32 = 0.25;
 /// Moves each side of `b` to the road's line nearest it, if there is one within reach:
 /// lane lines, kerbs and strip edges are lines through the vanishing point, and a region
 /// keeps `Weights::margin` inside the one that bounds it. A side stays where it is when
-/// the move would take in a negative click.
-fn to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, neg: &[Point]) {
+/// the move would take in a negative click or leave out a positive one (a click just
+/// past a line says the region runs on over it).
+fn to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point], neg: &[Point]) {
     if t.w.margin <= 0.0 && t.w.edge_step <= 0.0 {
         return;
     }
@@ -635,7 +636,9 @@ fn to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, neg: &[Point]) {
             .find(|&l| support(l) >= LINE_SUPPORT)
             .map(|face| face - dir * margin)
     };
-    let blocked = |c: &GroundBox| neg.iter().any(|p| c.holds(f, p.x, p.y));
+    let blocked = |c: &GroundBox| {
+        neg.iter().any(|p| c.holds(f, p.x, p.y)) || pos.iter().any(|p| !c.holds(f, p.x, p.y))
+    };
     if let Some(l0) = find(b.l0, -1.0) {
         let c = GroundBox { l0, ..*b };
         if c.l1 > c.l0 && !blocked(&c) {

@@ -431,3 +431,66 @@ fn clicks_of_both_kinds_on_one_superpixel_split_it() {
         assert_guarantees(&ctx, &p, &m);
     }
 }
+
+/// The ends of each painted row of `m` as lateral positions on the ground (camera
+/// heights), with the row: (row, left, right); asserts each row is one run.
+fn row_runs(m: &Mask) -> Vec<(u32, f32, f32)> {
+    let (w, h) = (m.width(), m.height());
+    let (cx, cy) = (
+        super::context::principal_col(w),
+        super::context::principal_row(h),
+    );
+    let mut ends = Vec::new();
+    for y in 0..h {
+        let row: Vec<u32> = (0..w).filter(|&x| m.get(x, y)).collect();
+        let (Some(&a), Some(&b)) = (row.first(), row.last()) else {
+            continue;
+        };
+        assert_eq!(row.len() as u32, b - a + 1, "row {y} is one run");
+        let below = y as f32 + 0.5 - cy;
+        ends.push((
+            y,
+            (a as f32 + 0.5 - cx) / below,
+            (b as f32 + 0.5 - cx) / below,
+        ));
+    }
+    ends
+}
+
+/// A positive click just beyond a lane line, in the strip beside the lane: the box that
+/// holds both clicks keeps its side where the fit put it rather than moving in to the
+/// line the click lies past, so the answer is still a box on the ground (a straight
+/// side through the vanishing point), not the cut's ragged outline.
+#[test]
+fn a_side_does_not_move_to_a_line_past_a_positive_click() {
+    let (w, h) = (480, 270);
+    let (left, right, outer) = (-0.7, 0.45, 0.95);
+    let rgb = road_in_perspective(w, h, &[left - 0.1, right, outer], (0, 0), 7);
+    let ctx = context(&rgb, w, h);
+    let (cx, cy) = (
+        super::context::principal_col(w),
+        super::context::principal_row(h),
+    );
+    let y = 225.0;
+    let beyond = cx + (right + 0.2) * (y + 0.5 - cy);
+    let outside = cx + (outer + 0.4) * (250.5 - cy);
+    let p = prompt(&[
+        click(240.0, y, true),
+        click(outside, 250.0, false),
+        click(beyond, y, true),
+    ]);
+    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    assert_guarantees(&ctx, &p, &m);
+    assert!(m.get(beyond as u32, y as u32));
+    // (No line bounds the left, so only the right side is read.)
+    let ends = row_runs(&m);
+    // (Read against the bottom row, where a pixel is the least lateral distance.)
+    let line = ends[ends.len() - 1].2;
+    for (y, _, l1) in &ends {
+        let below = *y as f32 + 0.5 - cy;
+        assert!(
+            (l1 - line).abs() * below <= 1.5,
+            "row {y}: right side off its line"
+        );
+    }
+}
