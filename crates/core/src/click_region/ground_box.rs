@@ -636,9 +636,8 @@ fn to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point], neg: &[P
             .find(|&l| support(l) >= LINE_SUPPORT)
             .map(|face| face - dir * margin)
     };
-    let blocked = |c: &GroundBox| {
-        neg.iter().any(|p| c.holds(f, p.x, p.y)) || pos.iter().any(|p| !c.holds(f, p.x, p.y))
-    };
+    let before = *b;
+    let blocked = |c: &GroundBox| !keeps_clicks(f, &before, c, pos, neg);
     if let Some(l0) = find(b.l0, -1.0) {
         let c = GroundBox { l0, ..*b };
         if c.l1 > c.l0 && !blocked(&c) {
@@ -651,6 +650,22 @@ fn to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point], neg: &[P
             *b = c;
         }
     }
+}
+
+/// Whether `after`, a move of `before`'s side, takes in no negative click and leaves out no
+/// positive one that `before` held (a positive click the other box of two holds is not
+/// this one's to keep).
+fn keeps_clicks(
+    f: &Frame,
+    before: &GroundBox,
+    after: &GroundBox,
+    pos: &[Point],
+    neg: &[Point],
+) -> bool {
+    !neg.iter().any(|p| after.holds(f, p.x, p.y))
+        && pos
+            .iter()
+            .all(|p| !before.holds(f, p.x, p.y) || after.holds(f, p.x, p.y))
 }
 
 /// The least share of a box's columns with a colour step across its end for the end to
@@ -705,7 +720,44 @@ fn short_of_objects(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point]) 
 
 #[cfg(test)]
 mod tests {
-    use super::best_interval;
+    use super::{Frame, GroundBox, Point, best_interval, keeps_clicks};
+
+    /// A side's move keeps the box's own positive clicks and takes in no negative one; a
+    /// positive click outside the box (the other box's of a turn's two) does not hold it.
+    #[test]
+    fn a_side_moves_unless_it_drops_its_own_positive_click() {
+        let f = Frame {
+            cx: 50.0,
+            cy: 0.0,
+            w: 100,
+            h: 100,
+            top: 1,
+        };
+        let at = |x: usize, y: usize| Point {
+            x,
+            y,
+            l: f.lateral(x as f32 + 0.5, y),
+        };
+        // Rows 40..80, laterals -0.5..0.5 (columns 30..70 on row 40).
+        let before = GroundBox {
+            l0: -0.5,
+            l1: 0.5,
+            y0: 40,
+            y1: 80,
+        };
+        let narrower = GroundBox { l0: -0.2, ..before };
+        let wider = GroundBox { l0: -1.0, ..before };
+        let own = at(35, 50);
+        let elsewhere = at(10, 20);
+        // Moving in past its own positive click: refused.
+        assert!(!keeps_clicks(&f, &before, &narrower, &[own], &[]));
+        // A positive click no box side move concerns (the other box's): allowed.
+        assert!(keeps_clicks(&f, &before, &narrower, &[elsewhere], &[]));
+        // Moving out over a negative click: refused; without it, allowed.
+        let negative = at(25, 50);
+        assert!(!keeps_clicks(&f, &before, &wider, &[own], &[negative]));
+        assert!(keeps_clicks(&f, &before, &wider, &[own, elsewhere], &[]));
+    }
 
     /// Candidates 0..10 with a gain on 3..7: the best interval is that run; a point that
     /// must be in widens it; one that must not cuts it; both at once may be impossible.
