@@ -10,6 +10,7 @@ use std::sync::atomic::AtomicBool;
 use anyhow::Context;
 use serde::Serialize;
 
+use regseg_core::metrics::report::pct;
 use regseg_core::project::Project;
 use regseg_core::sample::Split;
 use regseg_model::compare::{self, Compared};
@@ -99,10 +100,6 @@ pub fn run(a: &CompareArgs) -> anyhow::Result<()> {
         .into());
     }
     Ok(())
-}
-
-fn pct(v: Option<f64>) -> String {
-    v.map(|v| format!("{v:.2}")).unwrap_or_else(|| "n/a".into())
 }
 
 /// A path in the project relative to it, others whole.

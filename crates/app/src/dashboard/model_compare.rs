@@ -11,6 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use egui::{Color32, RichText, Ui};
 
+use regseg_core::metrics::report::pct;
 use regseg_core::sample::Split;
 use regseg_model::compare::{self, Compared};
 
@@ -127,10 +128,6 @@ impl ModelComparison {
             })
         }));
     }
-}
-
-fn pct(v: Option<f64>) -> String {
-    v.map(|v| format!("{v:.2}")).unwrap_or_else(|| "n/a".into())
 }
 
 /// A model's name as a teammate finds it: its path in the project, a run's folder and

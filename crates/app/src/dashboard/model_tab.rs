@@ -14,6 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use egui::{Color32, RichText, Ui};
 use egui_plot::{Bar, BarChart, Legend, Line, Plot, PlotPoints};
 
+use regseg_core::metrics::report::pct;
 use regseg_core::metrics::{GroupScores, PaperReference, PaperSplit, paper::paper_reference};
 use regseg_core::sample::Split;
 use regseg_model::torchscript::{CodeConsent, NotConsented, RUNS_CODE, is_torchscript};
@@ -704,10 +705,6 @@ fn shown_path(root: &std::path::Path, p: &std::path::Path) -> String {
     p.strip_prefix(root)
         .map(|r| r.display().to_string())
         .unwrap_or_else(|_| p.display().to_string())
-}
-
-fn pct(v: Option<f64>) -> String {
-    v.map(|v| format!("{v:.2}")).unwrap_or_else(|| "n/a".into())
 }
 
 /// Overall PGM, Recall@k, IoU and the centre baseline: one column per model, then the

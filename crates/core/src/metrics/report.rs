@@ -322,8 +322,8 @@ impl EvalReport {
     }
 }
 
-/// Our value: "n/a" when undefined.
-fn pct(v: Option<f64>) -> String {
+/// A metric's value as every report prints it: two decimals, "n/a" when undefined.
+pub fn pct(v: Option<f64>) -> String {
     v.map_or_else(|| "n/a".to_string(), |v| format!("{v:.2}"))
 }
 
