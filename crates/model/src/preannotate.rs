@@ -23,9 +23,12 @@ use super::text_encoder::Words;
 pub const DEFAULT_CACHE_BYTES: usize = 256 << 20;
 
 /// The demo model shipped with regseg (`assets/models/demo.model`), what pre-annotation
-/// uses when a project names none.
+/// uses when a project names none; without the `..` of the crate's folder where the file
+/// is there (the Model tab shows this path).
 pub fn shipped_demo_model() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/demo.model")
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/demo.model");
+    std::fs::canonicalize(&path).unwrap_or(path)
 }
 
 /// A loaded model ready to propose masks.
