@@ -8,6 +8,7 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
 use regseg_app::RegsegApp;
 use regseg_app::annotate::tools::Tool;
+use regseg_core::click_region::{Click, Prompt};
 use regseg_core::horizon::horizon_row;
 use regseg_core::mask::Mask;
 use regseg_core::paint::lasso;
@@ -253,9 +254,7 @@ fn a_dragged_box_gives_a_region_inside_the_box_only() {
 
 #[test]
 fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
-    use regseg_core::click_region::{
-        self, Click, ClickContext, DEFAULT_PRIOR_WEIGHT, Prior, Prompt,
-    };
+    use regseg_core::click_region::{self, ClickContext, DEFAULT_PRIOR_WEIGHT, Prior};
     use regseg_core::proposal_cache::{ProbabilityMap, ProposalCache};
     use regseg_core::superpixels::{self, SlicParams};
 
@@ -308,14 +307,7 @@ fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
     let rgb = road_scene().into_raw();
     let sp = superpixels::compute(&rgb, W, H, SlicParams::default(), &Default::default()).unwrap();
     let ctx = ClickContext::new(&rgb, std::sync::Arc::new(sp));
-    let at = harness.state().click_prompt().unwrap().clicks[0];
-    let prompt = Prompt {
-        clicks: vec![Click {
-            positive: true,
-            ..at
-        }],
-        bbox: None,
-    };
+    let prompt = first_click_positive(&harness);
     let want = click_region::segment(
         &ctx,
         &prompt,
@@ -342,14 +334,7 @@ fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
     assert_eq!(mask(&harness).as_bytes(), taken.as_bytes());
     click(&mut harness, 60.0, 70.0, PointerButton::Primary);
     settle(&mut harness);
-    let at = harness.state().click_prompt().unwrap().clicks[0];
-    let prompt = Prompt {
-        clicks: vec![Click {
-            positive: true,
-            ..at
-        }],
-        bbox: None,
-    };
+    let prompt = first_click_positive(&harness);
     let want = click_region::segment(
         &ctx,
         &prompt,
@@ -374,6 +359,18 @@ fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
     click(&mut harness, 60.0, 70.0, PointerButton::Primary);
     settle(&mut harness);
     assert_eq!(harness.state().click_starts_from_proposal(), Some(false));
+}
+
+/// The shown click session's first click, as "region".
+fn first_click_positive(harness: &Harness<'_, RegsegApp>) -> Prompt {
+    let at = harness.state().click_prompt().unwrap().clicks[0];
+    Prompt {
+        clicks: vec![Click {
+            positive: true,
+            ..at
+        }],
+        bbox: None,
+    }
 }
 
 /// What the core lasso fills for `points`.

@@ -58,6 +58,21 @@ pub(crate) fn project(root: &Path) -> (PathBuf, PathBuf) {
     (project, model)
 }
 
+/// `regseg model compare --json` on the val split of `root`, its runs in `runs`.
+fn model_compare(root: &Path, runs: &Path) -> std::process::Output {
+    regseg(&[
+        "model",
+        "compare",
+        "--project",
+        s(root),
+        "--split",
+        "val",
+        "--runs",
+        s(runs),
+        "--json",
+    ])
+}
+
 fn step_while(harness: &mut Harness<'_, RegsegApp>, busy: impl Fn(&RegsegApp) -> bool) {
     for _ in 0..3000 {
         harness.step();
@@ -449,17 +464,7 @@ fn the_comparison_shows_every_available_model_as_regseg_model_compare_does() {
     assert!(rows.iter().all(|r| r.error.is_none()), "{rows:?}");
     assert_eq!(rows[0].synthetic_only, Some(true));
 
-    let json = ok(&regseg(&[
-        "model",
-        "compare",
-        "--project",
-        s(&root),
-        "--split",
-        "val",
-        "--runs",
-        s(&project_runs),
-        "--json",
-    ]));
+    let json = ok(&model_compare(&root, &project_runs));
     let cli: serde_json::Value = serde_json::from_str(&json).unwrap();
     let models = cli["models"].as_array().unwrap();
     assert_eq!(models.len(), 3);
@@ -517,17 +522,7 @@ fn a_broken_model_in_the_project_fails_its_row_only() {
     let dir = tempfile::tempdir().unwrap();
     let (root, _) = project(dir.path());
     std::fs::write(root.join("models/broken.model"), b"not a model").unwrap();
-    let out = regseg(&[
-        "model",
-        "compare",
-        "--project",
-        s(&root),
-        "--split",
-        "val",
-        "--runs",
-        s(&dir.path().join("no-runs")),
-        "--json",
-    ]);
+    let out = model_compare(&root, &dir.path().join("no-runs"));
     assert_eq!(out.status.code(), Some(1), "{out:?}");
     let cli: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let models = cli["models"].as_array().unwrap();

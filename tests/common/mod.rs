@@ -85,8 +85,14 @@ pub fn write_tiny_model(path: &std::path::Path, words: &[&str], seed: i64) -> St
     c.embedding = Embedding::Learned {
         vocab_size: vocab.len() as i64,
     };
-    tch::manual_seed(seed);
-    let net = Net::new(&c, tch::Device::Cpu, InitMode::Random).unwrap();
+    // libtorch's generator is one per process: two tests seeding it at once would each
+    // draw the other's numbers, so the seeded weights are made one model at a time.
+    static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let net = {
+        let _one = SEEDED.lock().unwrap_or_else(|e| e.into_inner());
+        tch::manual_seed(seed);
+        Net::new(&c, tch::Device::Cpu, InitMode::Random).unwrap()
+    };
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).unwrap();
     }

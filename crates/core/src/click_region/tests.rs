@@ -335,9 +335,6 @@ fn road_in_perspective(w: u32, h: u32, faces: &[f32], car: (u32, u32), seed: u64
     rgb
 }
 
-/// From an empty mask, one click in a lane and one beyond its right line: the region is
-/// a box on the ground (one run per row whose ends lie on two lines through the vanishing
-/// point), a margin inside both lane lines, stopping short of the car ahead.
 /// Per row of the region: the row, and its first and last pixel's lateral position (the
 /// column's offset from the principal point over the row's depth below it), each row
 /// asserted to be one run.
@@ -415,6 +412,9 @@ fn a_taken_proposal_becomes_a_box_on_the_ground_and_a_painted_mask_does_not() {
     }
 }
 
+/// From an empty mask, one click in a lane and one beyond its right line: the region is
+/// a box on the ground (one run per row whose ends lie on two lines through the vanishing
+/// point), a margin inside both lane lines, stopping short of the car ahead.
 #[test]
 fn a_click_in_a_lane_gives_a_box_on_the_ground_between_its_lines() {
     let (w, h) = (480, 270);
@@ -494,31 +494,6 @@ fn clicks_of_both_kinds_on_one_superpixel_split_it() {
     }
 }
 
-/// The ends of each painted row of `m` as lateral positions on the ground (camera
-/// heights), with the row: (row, left, right); asserts each row is one run.
-fn row_runs(m: &Mask) -> Vec<(u32, f32, f32)> {
-    let (w, h) = (m.width(), m.height());
-    let (cx, cy) = (
-        super::context::principal_col(w),
-        super::context::principal_row(h),
-    );
-    let mut ends = Vec::new();
-    for y in 0..h {
-        let row: Vec<u32> = (0..w).filter(|&x| m.get(x, y)).collect();
-        let (Some(&a), Some(&b)) = (row.first(), row.last()) else {
-            continue;
-        };
-        assert_eq!(row.len() as u32, b - a + 1, "row {y} is one run");
-        let below = y as f32 + 0.5 - cy;
-        ends.push((
-            y,
-            (a as f32 + 0.5 - cx) / below,
-            (b as f32 + 0.5 - cx) / below,
-        ));
-    }
-    ends
-}
-
 /// A positive click just beyond a lane line, in the strip beside the lane: the box that
 /// holds both clicks keeps its side where the fit put it rather than moving in to the
 /// line the click lies past, so the answer is still a box on the ground (a straight
@@ -545,7 +520,7 @@ fn a_side_does_not_move_to_a_line_past_a_positive_click() {
     assert_guarantees(&ctx, &p, &m);
     assert!(m.get(beyond as u32, y as u32));
     // (No line bounds the left, so only the right side is read.)
-    let ends = row_runs(&m);
+    let ends = row_ends(&m);
     // (Read against the bottom row, where a pixel is the least lateral distance.)
     let line = ends[ends.len() - 1].2;
     for (y, _, l1) in &ends {
