@@ -112,7 +112,11 @@ impl KeyStore {
             "{}.key",
             fingerprint(key.verifying_key().as_bytes())
         ));
-        let tmp = dir.join(format!(".{}.tmp", std::process::id()));
+        // One temporary name per call, not per process: two threads storing a key for
+        // one user (two tests, two workers) must not write, link and remove each other's.
+        static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let tmp = dir.join(format!(".{}-{call}.tmp", std::process::id()));
         let mut opts = fs::OpenOptions::new();
         opts.write(true).create(true).truncate(true);
         #[cfg(unix)]
@@ -228,6 +232,29 @@ mod tests {
     }
 
     /// A stray or broken file beside a user's key does not hide the key.
+    #[test]
+    fn threads_storing_keys_for_one_user_at_once_all_succeed_and_agree() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = KeyStore::at(dir.path().join("keys"));
+        let keys: Vec<SigningKey> = std::thread::scope(|s| {
+            let handles: Vec<_> = (0..8)
+                .map(|_| s.spawn(|| store.current_or_new("roy").unwrap()))
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        let current = store.current_or_new("roy").unwrap();
+        // Each call returned a key this machine holds; the one current key is among them.
+        for k in &keys {
+            assert!(
+                store
+                    .find("roy", k.verifying_key().as_bytes())
+                    .unwrap()
+                    .is_some()
+            );
+        }
+        assert!(keys.iter().any(|k| k.to_bytes() == current.to_bytes()));
+    }
+
     #[test]
     fn a_bad_file_beside_a_key_does_not_hide_it() {
         let dir = tempfile::tempdir().unwrap();
