@@ -19,6 +19,8 @@ const ROUNDS: usize = 4;
 const ROW_SAMPLES: usize = 96;
 /// The cut's extent is read from at most about this many of its pixels.
 const QUANTILE_SAMPLES: usize = 20_000;
+/// One box whose IoU with the cut is below this is weighed against two.
+const TWO_BELOW: f32 = 0.5;
 /// At most this many ways of splitting the clicks between two boxes, per order.
 const MAX_SPLITS: usize = 6;
 
@@ -185,18 +187,24 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
     let Some(mut boxes) = fit_union(&f, out, &pos, &neg) else {
         return false;
     };
+    // The gate reads the boxes as fitted to the cut: the lines they then move to are the
+    // image's evidence where the cut's is weakest (a strip the cut made too tall).
+    let (inter, union) = overlap(&f, out, &boxes);
+    if union == 0 || (inter as f32) < t.w.shape * union as f32 {
+        return false;
+    }
     for b in &mut boxes {
-        to_lines(t, &f, b, &pos, &neg);
-        short_of_objects(t, &f, b, &pos);
+        if runs_across(t, &f, b) {
+            rows_to_lines(t, &f, b, &pos, &neg);
+        } else {
+            to_lines(t, &f, b, &pos, &neg);
+            short_of_objects(t, &f, b, &pos);
+        }
     }
     if pos
         .iter()
         .any(|p| !boxes.iter().any(|b| b.holds(&f, p.x, p.y)))
     {
-        return false;
-    }
-    let (inter, union) = overlap(&f, out, &boxes);
-    if union == 0 || (inter as f32) < t.w.shape * union as f32 {
         return false;
     }
     // What the boxes add to the cut, only where it looks like the region's surface: a
@@ -233,13 +241,20 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
 /// explains the cut best (split by lateral position, or by row).
 fn fit_union(f: &Frame, cut: &[u8], pos: &[Point], neg: &[Point]) -> Option<Vec<GroundBox>> {
     let scores = Scores::new(f, cut, None);
-    if let Some(b) = fit(f, &scores, cut, pos, neg, Start::Cut) {
-        return Some(vec![b]);
+    let one = fit(f, &scores, cut, pos, neg, Start::Cut);
+    // One box that explains the cut well is the answer; one that does not (a turn's L
+    // whose clicks one wide box can hold) is weighed against two.
+    let mut best: Option<(i64, Vec<GroundBox>)> = None;
+    if let Some(b) = one {
+        let (inter, union) = overlap(f, cut, &[b]);
+        if union == 0 || inter as f32 >= TWO_BELOW * union as f32 {
+            return Some(vec![b]);
+        }
+        best = Some((scores.total(f, &b), vec![b]));
     }
     if pos.len() < 2 {
-        return None;
+        return best.map(|(_, boxes)| boxes);
     }
-    let mut best: Option<(i64, Vec<GroundBox>)> = None;
     for by_row in [false, true] {
         let mut sorted = pos.to_vec();
         if by_row {
@@ -666,6 +681,102 @@ fn keeps_clicks(
         && pos
             .iter()
             .all(|p| !before.holds(f, p.x, p.y) || after.holds(f, p.x, p.y))
+}
+
+/// A box this many times wider on the ground than it is deep runs across our view: a
+/// turn's stretch along a side road, whose sides are rows (the side road's kerb and
+/// centre line) and whose ends are lines through the vanishing point.
+const ACROSS: f32 = 1.5;
+
+/// Depth (metres) of row `y`'s centre on the ground plane.
+fn depth(t: &Terms<'_>, f: &Frame, y: usize) -> f32 {
+    super::context::focal_px(t.ctx.width) * super::context::MOUNT_HEIGHT / f.below(y).max(0.5)
+}
+
+/// Whether `b` runs across our view (`ACROSS`).
+fn runs_across(t: &Terms<'_>, f: &Frame, b: &GroundBox) -> bool {
+    if b.y1 <= b.y0 + 1 {
+        return false;
+    }
+    let width = (b.l1 - b.l0) * super::context::MOUNT_HEIGHT;
+    let deep = depth(t, f, b.y0) - depth(t, f, b.y1 - 1);
+    width > ACROSS * deep
+}
+
+/// How many columns of a row a line's support is read on, at most (evenly spread).
+const COL_SAMPLES: usize = 256;
+
+/// For a box that runs across our view: moves its top and bottom rows to the road's lines
+/// nearest the clicks it holds (the side road's kerb below, its centre line above),
+/// `Weights::margin` inside each, as `to_lines` does for the sides of a box along the
+/// road. From the clicks' rows outwards (the cut's strip can be several times too tall
+/// there: far up the road a metre is a few rows), up to `LINE_OUT` metres past the end.
+/// An end stays where it is when the move would take in a negative click or leave out
+/// a positive one.
+fn rows_to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point], neg: &[Point]) {
+    if t.w.margin <= 0.0 && t.w.edge_step <= 0.0 {
+        return;
+    }
+    let step2 = t.w.edge_step * t.w.edge_step;
+    let lab = &t.ctx.lab;
+    let cols = *b;
+    // Share of the box's columns on row y whose colour two rows above differs from one
+    // row below (a line's face is a ramp of a few pixels, as in `to_lines`).
+    let support = |y: usize| -> f32 {
+        if y < f.top + 2 || y + 1 >= f.h {
+            return 0.0;
+        }
+        let (u0, u1) = cols.cols(f, y);
+        if u1 <= u0 {
+            return 0.0;
+        }
+        let stride = ((u1 - u0) / COL_SAMPLES).max(1);
+        let (mut hit, mut n) = (0usize, 0usize);
+        for x in (u0..u1).step_by(stride) {
+            n += 1;
+            hit += usize::from(
+                super::context::lab_d2(&lab[(y - 2) * f.w + x], &lab[(y + 1) * f.w + x]) >= step2,
+            );
+        }
+        hit as f32 / n as f32
+    };
+    let held: Vec<usize> = pos
+        .iter()
+        .filter(|p| b.holds(f, p.x, p.y))
+        .map(|p| p.y)
+        .collect();
+    let middle = (b.y0 + b.y1) / 2;
+    let (first, last) = (
+        held.iter().copied().min().unwrap_or(middle),
+        held.iter().copied().max().unwrap_or(middle),
+    );
+    // Rows per metre of depth at row y, and `margin` in rows there.
+    let focal = super::context::focal_px(t.ctx.width) * super::context::MOUNT_HEIGHT;
+    let rows_of = |y: usize, metres: f32| -> usize {
+        let below = f.below(y).max(0.5);
+        (metres * below * below / focal).round() as usize
+    };
+    let before = *b;
+    let blocked = |c: &GroundBox| !keeps_clicks(f, &before, c, pos, neg);
+    let top_limit = b
+        .y0
+        .saturating_sub(rows_of(b.y0, LINE_OUT).max(1))
+        .max(f.top + 2);
+    if let Some(hit) = (top_limit..first).rev().find(|&y| support(y) >= LINE_SUPPORT) {
+        let y0 = (hit - 1 + rows_of(hit, t.w.margin)).min(first);
+        let c = GroundBox { y0, ..*b };
+        if c.y1 > c.y0 && !blocked(&c) {
+            *b = c;
+        }
+    }
+    let bottom_limit = (b.y1 + rows_of(b.y1, LINE_OUT).max(1)).min(f.h - 1);
+    if let Some(hit) = (last + 1..bottom_limit).find(|&y| support(y) >= LINE_SUPPORT) {
+        let y1 = (hit + 1).saturating_sub(rows_of(hit, t.w.margin)).max(last + 1);
+        let c = GroundBox { y1, ..*b };
+        if c.y1 > c.y0 && !blocked(&c) {
+            *b = c;
+        }
+    }
 }
 
 /// The least share of a box's columns with a colour step across its end for the end to

@@ -38,8 +38,12 @@ pub struct Weights {
     pub reach_max: f32,
     /// Pull of the nearest click at distance 0.
     pub click: f32,
-    /// Weight of log(d_not / d_region) where both kinds of click are near.
+    /// Weight of log(d_not / d_region) where both kinds of click are near, when the clicks
+    /// may reshape the start (it is empty or the model's proposal as taken) ...
     pub ratio: f32,
+    /// ... and on a mask someone painted: lower, so the clicks mend it where they are and
+    /// its outline holds elsewhere.
+    pub ratio_painted: f32,
     /// The start mask, where no click is near.
     pub start: f32,
     /// Colour log-likelihood ratio where it says "not region" ...
@@ -83,9 +87,10 @@ impl Default for Weights {
             reach_min: 0.5,
             reach_max: 3.0,
             click: 3.0,
-            ratio: 1.5,
+            ratio: 3.0,
+            ratio_painted: 1.5,
             start: 1.0,
-            colour_against: 0.5,
+            colour_against: 0.25,
             colour_for: 0.1,
             bbox: 1.5,
             pairwise: 1.5,
@@ -270,7 +275,12 @@ impl<'a> Terms<'a> {
         let near = e_pos.max(e_neg);
         let clicks = if self.has_pos && self.has_neg {
             let r = (d_neg.max(NEAR) / d_pos.max(NEAR)).ln();
-            w.ratio * r.clamp(-RATIO_CLAMP, RATIO_CLAMP) * near
+            let ratio = if self.reshapes_start {
+                w.ratio
+            } else {
+                w.ratio_painted
+            };
+            ratio * r.clamp(-RATIO_CLAMP, RATIO_CLAMP) * near
         } else {
             w.click * (e_pos - e_neg)
         };

@@ -531,3 +531,60 @@ fn a_side_does_not_move_to_a_line_past_a_positive_click() {
         );
     }
 }
+
+/// A turn's stretch along a side road that crosses our view: tarmac from row `far` to row
+/// `near` (the kerb, sidewalk below it), a white centre line two rows tall at `centre`,
+/// and the same tarmac beyond it up to `far`. Clicks in the near half, spread along the
+/// side road: the region runs between the kerb and the centre line, a margin inside
+/// each (the stretch is a box whose sides are rows), not over the line into the far
+/// half nor onto the sidewalk.
+#[test]
+fn a_stretch_along_a_side_road_runs_between_its_kerb_and_its_centre_line() {
+    let (w, h) = (480, 270);
+    let (far, centre, near) = (190u32, 205u32, 226u32);
+    let mut rgb = road(w, h, None, 8);
+    for y in horizon_row(h)..h {
+        for x in 0..w {
+            let px: Option<[u8; 3]> = if y < far {
+                Some([60, 140, 50])
+            } else if y >= near {
+                Some([175, 172, 165])
+            } else if (centre..centre + 2).contains(&y) {
+                Some([240, 240, 235])
+            } else if x < w / 10 {
+                Some([110, 110, 112])
+            } else {
+                None
+            };
+            if let Some(px) = px {
+                let p = ((y * w + x) * 3) as usize;
+                rgb[p..p + 3].copy_from_slice(&px);
+            }
+        }
+    }
+    let ctx = context(&rgb, w, h);
+    let y = 0.5 * (centre + 2 + near) as f32;
+    let p = prompt(&[
+        click(60.0, y, true),
+        click(240.0, y, true),
+        click(420.0, y, true),
+    ]);
+    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    assert_guarantees(&ctx, &p, &m);
+    let rows: Vec<u32> = (0..h).filter(|&r| m.row(r).iter().any(|&v| v != 0)).collect();
+    let (top, bottom) = (rows[0], rows[rows.len() - 1]);
+    assert!(
+        (centre + 2..=centre + 4).contains(&top),
+        "the region starts at row {top}; the centre line ends at row {}",
+        centre + 1
+    );
+    assert!(
+        (near - 3..near).contains(&bottom),
+        "the region ends at row {bottom}; the kerb is at row {near}"
+    );
+    // Along the side road: most of every row between, not a blob around the clicks.
+    for r in top + 1..bottom - 1 {
+        let n = m.row(r).iter().filter(|&&v| v != 0).count();
+        assert!(n as u32 >= w * 8 / 10, "row {r} holds {n} pixels");
+    }
+}
