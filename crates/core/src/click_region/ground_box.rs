@@ -758,11 +758,13 @@ fn rows_to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point], neg
     };
     let before = *b;
     let blocked = |c: &GroundBox| !keeps_clicks(f, &before, c, pos, neg);
-    let top_limit = b
-        .y0
-        .saturating_sub(rows_of(b.y0, LINE_OUT).max(1))
-        .max(f.top + 2);
-    if let Some(hit) = (top_limit..first).rev().find(|&y| support(y) >= LINE_SUPPORT) {
+    let top_limit =
+        b.y0.saturating_sub(rows_of(b.y0, LINE_OUT).max(1))
+            .max(f.top + 2);
+    if let Some(hit) = (top_limit..first)
+        .rev()
+        .find(|&y| support(y) >= LINE_SUPPORT)
+    {
         let y0 = (hit - 1 + rows_of(hit, t.w.margin)).min(first);
         let c = GroundBox { y0, ..*b };
         if c.y1 > c.y0 && !blocked(&c) {
@@ -771,7 +773,9 @@ fn rows_to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point], neg
     }
     let bottom_limit = (b.y1 + rows_of(b.y1, LINE_OUT).max(1)).min(f.h - 1);
     if let Some(hit) = (last + 1..bottom_limit).find(|&y| support(y) >= LINE_SUPPORT) {
-        let y1 = (hit + 1).saturating_sub(rows_of(hit, t.w.margin)).max(last + 1);
+        let y1 = (hit + 1)
+            .saturating_sub(rows_of(hit, t.w.margin))
+            .max(last + 1);
         let c = GroundBox { y1, ..*b };
         if c.y1 > c.y0 && !blocked(&c) {
             *b = c;

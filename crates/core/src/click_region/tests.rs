@@ -571,7 +571,9 @@ fn a_stretch_along_a_side_road_runs_between_its_kerb_and_its_centre_line() {
     ]);
     let m = segment(&ctx, &p, &Mask::new(w, h), None);
     assert_guarantees(&ctx, &p, &m);
-    let rows: Vec<u32> = (0..h).filter(|&r| m.row(r).iter().any(|&v| v != 0)).collect();
+    let rows: Vec<u32> = (0..h)
+        .filter(|&r| m.row(r).iter().any(|&v| v != 0))
+        .collect();
     let (top, bottom) = (rows[0], rows[rows.len() - 1]);
     assert!(
         (centre + 2..=centre + 4).contains(&top),
