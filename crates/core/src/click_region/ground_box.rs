@@ -233,7 +233,63 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
             out[p] = u8::from(inside != 0 && (out[p] != 0 || !foreign(p)));
         }
     }
+    drop_stray_pieces(&f, out, &pos);
     true
+}
+
+/// A piece of the boxes that an object cut off from the rest and that holds no positive
+/// click is dropped when it is under this share of the region (a tyre's grey rim inside
+/// a box's far corner, behind the parked car the box stops at).
+const STRAY: f32 = 0.05;
+
+/// Drops the small 4-connected pieces of `out` (below the horizon) that hold no positive
+/// click (`STRAY`): a region is one stretch of road, not flecks around it.
+fn drop_stray_pieces(f: &Frame, out: &mut [u8], pos: &[Point]) {
+    const SEEN: u8 = 2;
+    let mut pieces: Vec<(Vec<usize>, bool)> = Vec::new();
+    let mut stack = Vec::new();
+    let mut total = 0usize;
+    let mut clicks: Vec<usize> = pos.iter().map(|c| c.y * f.w + c.x).collect();
+    clicks.sort_unstable();
+    for start in f.top * f.w..f.h * f.w {
+        if out[start] != 1 {
+            continue;
+        }
+        let mut members = Vec::new();
+        out[start] = SEEN;
+        stack.push(start);
+        while let Some(p) = stack.pop() {
+            members.push(p);
+            let (x, y) = (p % f.w, p / f.w);
+            let mut visit = |q: usize| {
+                if out[q] == 1 {
+                    out[q] = SEEN;
+                    stack.push(q);
+                }
+            };
+            if x > 0 {
+                visit(p - 1);
+            }
+            if x + 1 < f.w {
+                visit(p + 1);
+            }
+            if y > f.top {
+                visit(p - f.w);
+            }
+            if y + 1 < f.h {
+                visit(p + f.w);
+            }
+        }
+        total += members.len();
+        let clicked = members.iter().any(|p| clicks.binary_search(p).is_ok());
+        pieces.push((members, clicked));
+    }
+    for (members, clicked) in &pieces {
+        let keep = *clicked || members.len() as f32 >= STRAY * total as f32;
+        for &p in members {
+            out[p] = u8::from(keep);
+        }
+    }
 }
 
 /// The boxes that explain the cut: one holding every positive click if one can (without
@@ -835,7 +891,51 @@ fn short_of_objects(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point]) 
 
 #[cfg(test)]
 mod tests {
-    use super::{Frame, GroundBox, Point, best_interval, keeps_clicks};
+    use super::{Frame, GroundBox, Point, best_interval, drop_stray_pieces, keeps_clicks};
+
+    /// A fleck cut off from the clicked region (under 5 % of it) is dropped; a piece as
+    /// large as a fifth of the region is kept without a click, and so is the clicked one.
+    #[test]
+    fn small_pieces_without_a_click_are_dropped() {
+        let f = Frame {
+            cx: 50.0,
+            cy: 0.0,
+            w: 100,
+            h: 100,
+            top: 10,
+        };
+        let mut out = vec![0u8; 100 * 100];
+        let mut paint = |x0: usize, x1: usize, y0: usize, y1: usize| {
+            for y in y0..y1 {
+                out[y * 100 + x0..y * 100 + x1].fill(1);
+            }
+        };
+        paint(10, 50, 40, 80); // the clicked piece: 1,600 px
+        paint(70, 90, 40, 60); // an unclicked piece of 400 px: a fifth, kept
+        paint(95, 98, 90, 93); // a fleck of 9 px, dropped
+        paint(0, 3, 0, 3); // above the first row that may hold region: not read
+        let click = Point {
+            x: 20,
+            y: 50,
+            l: f.lateral(20.5, 50),
+        };
+        drop_stray_pieces(&f, &mut out, &[click]);
+        let count = |x0: usize, x1: usize, y0: usize, y1: usize| -> usize {
+            (y0..y1)
+                .map(|y| {
+                    out[y * 100 + x0..y * 100 + x1]
+                        .iter()
+                        .filter(|&&v| v == 1)
+                        .count()
+                })
+                .sum()
+        };
+        assert_eq!(count(10, 50, 40, 80), 1600);
+        assert_eq!(count(70, 90, 40, 60), 400);
+        assert_eq!(count(95, 98, 90, 93), 0);
+        assert_eq!(count(0, 3, 0, 3), 9);
+        assert!(out.iter().all(|&v| v <= 1), "no mark left behind");
+    }
 
     /// A side's move keeps the box's own positive clicks and takes in no negative one; a
     /// positive click outside the box (the other box's of a turn's two) does not hold it.
