@@ -349,6 +349,7 @@ pub fn apply_signed(
                 source: source.clone(),
                 time_spent: *time_spent,
                 time: e.time.clone(),
+                clock: e.clock,
                 event: e.id(),
                 pre_accepted: *pre_accepted,
                 reply: reply.clone(),

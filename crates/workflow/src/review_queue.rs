@@ -14,6 +14,8 @@ pub struct ReviewItem {
     pub author: String,
     /// When the revision was submitted (RFC 3339), the queue's order: oldest first.
     pub submitted: String,
+    /// The submit's Lamport clock, for two submits within one millisecond.
+    pub clock: u64,
 }
 
 /// Samples in review whose latest revision `reviewer` did not write and has not voted on,
@@ -50,9 +52,13 @@ pub fn in_review(
                 revision: rev.number,
                 author: rev.author.clone(),
                 submitted: rev.time.clone(),
+                clock: rev.clock,
             })
         })
         .collect();
-    items.sort_by(|a, b| a.submitted.cmp(&b.submitted).then(a.index.cmp(&b.index)));
+    // Two submits in one millisecond: the Lamport clock keeps their order.
+    items.sort_by(|a, b| {
+        (a.submitted.as_str(), a.clock, a.index).cmp(&(b.submitted.as_str(), b.clock, b.index))
+    });
     items
 }

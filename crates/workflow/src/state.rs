@@ -45,6 +45,8 @@ pub struct Revision {
     pub source: Source,
     pub time_spent: f64,
     pub time: String,
+    /// The submit event's Lamport clock: orders two submits within one millisecond.
+    pub clock: u64,
     pub event: String,
     pub pre_accepted: bool,
     /// The annotator's reply to the previous round's notes ("" for none).

@@ -147,6 +147,7 @@ fn trap_flow(flow: &SampleFlow, gold: &GoldRecord, trap: &Trap, viewer: &str) ->
         // The gold revision's time: a trap sorts among the others in a reviewer's queue
         // (oldest first), not as the newest of all.
         time: real.map_or_else(|| trap.time.clone(), |r| r.time.clone()),
+        clock: real.map_or(0, |r| r.clock),
         event: real.map(|r| r.event.clone()).unwrap_or_default(),
         pre_accepted: false,
         reply: String::new(),
@@ -175,6 +176,7 @@ fn attempt_flow(flow: &SampleFlow, a: &super::gold::Attempt) -> SampleFlow {
         source: super::event::Source::Manual,
         time_spent: a.time_spent,
         time: a.time.clone(),
+        clock: 0,
         event: a.event.clone(),
         pre_accepted: false,
         reply: String::new(),
