@@ -865,9 +865,9 @@ fn short_of_objects(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point]) 
             .count();
         hit as f32 / (u1 - u0) as f32
     };
-    // Depth (metres) of a row's centre, and the row at a depth.
+    // The row at a depth (metres): `depth`'s inverse.
     let focal = super::context::focal_px(t.ctx.width) * super::context::MOUNT_HEIGHT;
-    let depth = |y: usize| focal / f.below(y).max(0.5);
+    let depth = |y: usize| depth(t, f, y);
     let row_at = |z: f32| f.cy + focal / z.max(0.1) - 0.5;
     let mut c = *b;
     if b.y0 >= f.top + 3 && across(b.y0 + 1, b.y0 - 2) >= OBJECT_SUPPORT {
