@@ -19,6 +19,7 @@ pub mod mask_store;
 pub mod metrics;
 pub mod names;
 pub mod paint;
+pub mod pieces;
 pub mod project;
 pub mod project_models;
 pub mod proposal_cache;

@@ -319,51 +319,23 @@ pub(crate) fn largest_error(mask: &Mask, gt: &Mask, rect: PixelRect) -> Option<R
             };
         }
     }
-    let mut label = vec![0u32; rw * rh];
-    let mut best: Option<(u32, usize, u8)> = None;
-    let mut next = 0u32;
-    let mut stack = Vec::new();
-    for start in 0..rw * rh {
-        if err[start] == 0 || label[start] != 0 {
-            continue;
-        }
-        next += 1;
-        let kind = err[start];
-        let mut size = 0;
-        label[start] = next;
-        stack.push(start);
-        while let Some(i) = stack.pop() {
-            size += 1;
-            let (x, y) = (i % rw, i / rw);
-            let mut visit = |j: usize| {
-                if err[j] == kind && label[j] == 0 {
-                    label[j] = next;
-                    stack.push(j);
-                }
-            };
-            if x > 0 {
-                visit(i - 1);
-            }
-            if x + 1 < rw {
-                visit(i + 1);
-            }
-            if y > 0 {
-                visit(i - rw);
-            }
-            if y + 1 < rh {
-                visit(i + rw);
-            }
-        }
-        if best.is_none_or(|(_, s, _)| size > s) {
-            best = Some((next, size, kind));
-        }
+    // The first of the largest, in scan order.
+    let best = crate::pieces::pieces(&err, rw).into_iter().fold(
+        None::<Vec<usize>>,
+        |best, p| match best {
+            Some(b) if b.len() >= p.len() => Some(b),
+            _ => Some(p),
+        },
+    )?;
+    let mut pixels = vec![0u8; rw * rh];
+    for &i in &best {
+        pixels[i] = 1;
     }
-    let (id, size, kind) = best?;
     Some(Region {
         rect,
-        pixels: label.iter().map(|&l| u8::from(l == id)).collect(),
-        paint: kind == 1,
-        size,
+        pixels,
+        paint: err[best[0]] == 1,
+        size: best.len(),
     })
 }
 

@@ -165,43 +165,12 @@ impl GroundGrid {
     /// The 4-connected components of cells at or above `threshold`, largest first (ties by
     /// first cell), each as its cell indices in ascending order.
     pub fn components(&self, threshold: f32) -> Vec<Vec<usize>> {
-        let (nx, nz) = (self.spec.nx, self.spec.nz);
-        let on = |i: usize| self.values[i] >= threshold;
-        let mut seen = vec![false; self.values.len()];
-        let mut out = Vec::new();
-        let mut stack = Vec::new();
-        for start in 0..self.values.len() {
-            if seen[start] || !on(start) {
-                continue;
-            }
-            let mut comp = Vec::new();
-            seen[start] = true;
-            stack.push(start);
-            while let Some(i) = stack.pop() {
-                comp.push(i);
-                let (ix, iz) = (i % nx, i / nx);
-                let mut visit = |j: usize| {
-                    if !seen[j] && on(j) {
-                        seen[j] = true;
-                        stack.push(j);
-                    }
-                };
-                if ix > 0 {
-                    visit(i - 1);
-                }
-                if ix + 1 < nx {
-                    visit(i + 1);
-                }
-                if iz > 0 {
-                    visit(i - nx);
-                }
-                if iz + 1 < nz {
-                    visit(i + nx);
-                }
-            }
-            comp.sort_unstable();
-            out.push(comp);
-        }
+        let on: Vec<u8> = self
+            .values
+            .iter()
+            .map(|&v| u8::from(v >= threshold))
+            .collect();
+        let mut out = regseg_core::pieces::pieces(&on, self.spec.nx);
         out.sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
         out
     }

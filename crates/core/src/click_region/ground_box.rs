@@ -245,49 +245,16 @@ const STRAY: f32 = 0.05;
 /// Drops the small 4-connected pieces of `out` (below the horizon) that hold no positive
 /// click (`STRAY`): a region is one stretch of road, not flecks around it.
 fn drop_stray_pieces(f: &Frame, out: &mut [u8], pos: &[Point]) {
-    const SEEN: u8 = 2;
-    let mut pieces: Vec<(Vec<usize>, bool)> = Vec::new();
-    let mut stack = Vec::new();
-    let mut total = 0usize;
-    let mut clicks: Vec<usize> = pos.iter().map(|c| c.y * f.w + c.x).collect();
-    clicks.sort_unstable();
-    for start in f.top * f.w..f.h * f.w {
-        if out[start] != 1 {
-            continue;
-        }
-        let mut members = Vec::new();
-        out[start] = SEEN;
-        stack.push(start);
-        while let Some(p) = stack.pop() {
-            members.push(p);
-            let (x, y) = (p % f.w, p / f.w);
-            let mut visit = |q: usize| {
-                if out[q] == 1 {
-                    out[q] = SEEN;
-                    stack.push(q);
-                }
-            };
-            if x > 0 {
-                visit(p - 1);
+    let below = f.top * f.w;
+    let found = crate::pieces::pieces(&out[below..], f.w);
+    let total: usize = found.iter().map(Vec::len).sum();
+    let clicks: Vec<usize> = pos.iter().map(|c| c.y * f.w + c.x - below).collect();
+    for piece in &found {
+        let clicked = clicks.iter().any(|c| piece.binary_search(c).is_ok());
+        if !clicked && (piece.len() as f32) < STRAY * total as f32 {
+            for &p in piece {
+                out[below + p] = 0;
             }
-            if x + 1 < f.w {
-                visit(p + 1);
-            }
-            if y > f.top {
-                visit(p - f.w);
-            }
-            if y + 1 < f.h {
-                visit(p + f.w);
-            }
-        }
-        total += members.len();
-        let clicked = members.iter().any(|p| clicks.binary_search(p).is_ok());
-        pieces.push((members, clicked));
-    }
-    for (members, clicked) in &pieces {
-        let keep = *clicked || members.len() as f32 >= STRAY * total as f32;
-        for &p in members {
-            out[p] = u8::from(keep);
         }
     }
 }
