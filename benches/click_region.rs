@@ -61,16 +61,19 @@ fn click_bench(c: &mut Criterion) {
                 x: 800.0,
                 y: 820.0,
                 positive: true,
+                gap: None,
             },
             Click {
                 x: 800.0,
                 y: 600.0,
                 positive: false,
+                gap: None,
             },
             Click {
                 x: 1100.0,
                 y: 760.0,
                 positive: true,
+                gap: None,
             },
         ];
         bench_image(c, "talk2car_1600x900", img.as_raw(), w, h, &clicks);

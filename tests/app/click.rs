@@ -367,6 +367,7 @@ fn first_click_positive(harness: &Harness<'_, RegsegApp>) -> Prompt {
     Prompt {
         clicks: vec![Click {
             positive: true,
+            gap: None,
             ..at
         }],
         bbox: None,

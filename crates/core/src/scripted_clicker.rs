@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use super::click_region::{Click, ClickContext, Prior, Prompt, segment};
+use super::click_region::{Click, ClickContext, Prior, Prompt, gap, segment};
 use super::mask::Mask;
 use super::scripted_annotator::{bounds, innermost, iou_in, largest_error};
 
@@ -49,10 +49,12 @@ pub fn next_click(mask: &Mask, gt: &Mask) -> Option<Click> {
     let rect = bounds(mask).union(&bounds(gt));
     let region = largest_error(mask, gt, rect)?;
     let (x, y) = innermost(&region);
+    let (x, y) = (x as f32 + 0.5, y as f32 + 0.5);
     Some(Click {
-        x: x as f32 + 0.5,
-        y: y as f32 + 0.5,
+        x,
+        y,
         positive: region.paint,
+        gap: gap(mask, x, y, region.paint),
     })
 }
 

@@ -213,6 +213,8 @@ impl ClickTool {
                 x: at.0,
                 y: at.1,
                 positive,
+                // Read off the answer on screen, which this click corrects.
+                gap: click_region::gap(session.mask(), at.0, at.1, positive),
             }),
         }
         self.spawn(ctx, session, next, prior)
@@ -366,17 +368,38 @@ mod tests {
     }
 
     #[test]
+    fn a_click_keeps_its_gap_to_the_answer_on_screen() {
+        let ctx = egui::Context::default();
+        let (mut tool, mut s) = ready_tool(&ctx);
+        let idle = |t: &ClickTool| t.pending.is_empty();
+        assert!(tool.click(&ctx, &s, (20.5, 40.5), true, 1.0, None));
+        wait(&mut tool, &mut s, idle);
+        // The first click had no answer to correct.
+        assert_eq!(s.click_session().unwrap().prompt.clicks[0].gap, None);
+        let answer = s.mask().clone();
+        assert!(answer.get(50, 40), "the road is region");
+        assert!(tool.click(&ctx, &s, (50.5, 40.5), false, 1.0, None));
+        wait(&mut tool, &mut s, idle);
+        let second = s.click_session().unwrap().prompt.clicks[1];
+        let expected = click_region::gap(&answer, 50.5, 40.5, false);
+        assert!(expected.is_some());
+        assert_eq!(second.gap, expected, "read off the answer it corrected");
+    }
+
+    #[test]
     fn the_nearest_point_within_reach_is_found() {
         let clicks = [
             Click {
                 x: 10.0,
                 y: 10.0,
                 positive: true,
+                gap: None,
             },
             Click {
                 x: 14.0,
                 y: 10.0,
                 positive: false,
+                gap: None,
             },
         ];
         assert_eq!(point_at(&clicks, (13.0, 10.0), 3.0), Some(1));

@@ -524,6 +524,7 @@ mod tests {
                         x: i as f32,
                         y: 1.0,
                         positive: true,
+                        gap: None,
                     })
                     .collect(),
                 bbox: None,

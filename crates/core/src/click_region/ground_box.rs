@@ -162,30 +162,78 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
     if f.top >= f.h || out.len() != f.w * f.h {
         return false;
     }
+    let clicks: Vec<Click> = t.seeds.iter().map(|s| s.click).collect();
+    let point = |x: f32, y: f32| -> Option<Point> {
+        if x < 0.0 || y < 0.0 {
+            return None;
+        }
+        let (x, y) = (x as usize, (y as usize).max(f.top));
+        (y < f.h && x < f.w).then(|| Point {
+            y,
+            x,
+            l: f.lateral(x as f32 + 0.5, y),
+        })
+    };
     let points = |positive: bool| -> Vec<Point> {
-        t.seeds
+        clicks
             .iter()
-            .map(|s| s.click)
-            .filter(|c: &Click| c.positive == positive)
-            .filter_map(|c| {
-                let (x, y) = (c.x as usize, c.y as usize);
-                (y >= f.top && y < f.h && x < f.w).then(|| Point {
-                    y,
-                    x,
-                    l: f.lateral(x as f32 + 0.5, y),
-                })
-            })
+            .filter(|c| c.positive == positive)
+            .filter_map(|c| point(c.x, c.y))
             .collect()
     };
-    let (pos, neg) = (points(true), points(false));
+    // A click sits in the middle of the part it said was wrong, so about as far past it,
+    // away from the answer it corrected, is that part's other edge (`gap`). The boxes
+    // hold (or leave out) three points `gap_share` of the way there: on the line from
+    // the click and as far to either side along that edge, so that a side cannot dodge
+    // them by passing right by one. None that a click of the other kind lies within half
+    // the gap of (it says otherwise).
+    let gap_ends = |positive: bool| -> Vec<Point> {
+        let mut ends = Vec::new();
+        for (i, c) in clicks.iter().enumerate() {
+            let Some([dx, dy]) = c.gap.filter(|_| c.positive == positive) else {
+                continue;
+            };
+            let (s, gap) = (t.w.gap_share, dx.hypot(dy));
+            if s * gap < 1.0 {
+                continue;
+            }
+            for along in [-1.0, 0.0, 1.0] {
+                let (ex, ey) = (c.x - s * (dx + along * dy), c.y - s * (dy - along * dx));
+                let contradicted = clicks.iter().enumerate().any(|(j, o)| {
+                    j != i && o.positive != positive && (o.x - ex).hypot(o.y - ey) <= 0.5 * gap
+                });
+                if !contradicted {
+                    ends.extend(point(ex, ey));
+                }
+            }
+        }
+        ends
+    };
+    let (mut pos, mut neg) = (points(true), points(false));
     if pos.is_empty() {
         return false;
     }
     if out[f.top * f.w..].iter().all(|&v| v == 0) {
         return false;
     }
-    let Some(mut boxes) = fit_union(&f, out, &pos, &neg) else {
-        return false;
+    let (gap_pos, gap_neg) = (gap_ends(true), gap_ends(false));
+    let with_gaps = if gap_pos.is_empty() && gap_neg.is_empty() {
+        None
+    } else {
+        let p: Vec<Point> = pos.iter().chain(&gap_pos).copied().collect();
+        let n: Vec<Point> = neg.iter().chain(&gap_neg).copied().collect();
+        fit_union(&f, out, &p, &n).map(|b| (b, p, n))
+    };
+    // Where the gaps cannot all be had, the clicks alone.
+    let mut boxes = match with_gaps {
+        Some((b, p, n)) => {
+            (pos, neg) = (p, n);
+            b
+        }
+        None => match fit_union(&f, out, &pos, &neg) {
+            Some(b) => b,
+            None => return false,
+        },
     };
     // The gate reads the boxes as fitted to the cut: the lines they then move to are the
     // image's evidence where the cut's is weakest (a strip the cut made too tall).
@@ -323,29 +371,60 @@ fn fit(
     neg: &[Point],
     from: Start,
 ) -> Option<GroundBox> {
-    let mut b = match from {
+    let first = match from {
         Start::Cut => start(f, cut, pos)?,
         Start::Clicks => around_points(f, pos)?,
     };
+    // Sides first, and ends first: a negative point inside the first box is left out by
+    // whichever moves first, and the other order may leave it out at less cost (an end
+    // moved past it rather than two sides squeezed around a positive one beside it).
+    [false, true]
+        .into_iter()
+        .filter_map(|ends_first| {
+            let b = settle(f, scores, first, pos, neg, ends_first);
+            let ok = pos.iter().all(|p| b.holds(f, p.x, p.y))
+                && neg.iter().all(|p| !b.holds(f, p.x, p.y))
+                && b.y1 > b.y0
+                && b.l1 > b.l0;
+            ok.then_some(b)
+        })
+        .max_by_key(|b| scores.total(f, b))
+}
+
+/// Rounds of fitting the sides with the ends held and the ends with the sides held (or
+/// the other way round), from `b`, until it no longer moves.
+fn settle(
+    f: &Frame,
+    scores: &Scores,
+    mut b: GroundBox,
+    pos: &[Point],
+    neg: &[Point],
+    ends_first: bool,
+) -> GroundBox {
+    let sides = |b: &mut GroundBox| {
+        if let Some((l0, l1)) = fit_sides(f, scores, b, pos, neg) {
+            (b.l0, b.l1) = (l0, l1);
+        }
+    };
+    let ends = |b: &mut GroundBox| {
+        if let Some((y0, y1)) = fit_ends(f, scores, b, pos, neg) {
+            (b.y0, b.y1) = (y0, y1);
+        }
+    };
     for _ in 0..ROUNDS {
         let before = b;
-        if let Some((l0, l1)) = fit_sides(f, scores, &b, pos, neg) {
-            b.l0 = l0;
-            b.l1 = l1;
-        }
-        if let Some((y0, y1)) = fit_ends(f, scores, &b, pos, neg) {
-            b.y0 = y0;
-            b.y1 = y1;
+        if ends_first {
+            ends(&mut b);
+            sides(&mut b);
+        } else {
+            sides(&mut b);
+            ends(&mut b);
         }
         if b == before {
             break;
         }
     }
-    let ok = pos.iter().all(|p| b.holds(f, p.x, p.y))
-        && neg.iter().all(|p| !b.holds(f, p.x, p.y))
-        && b.y1 > b.y0
-        && b.l1 > b.l0;
-    ok.then_some(b)
+    b
 }
 
 /// The cut's extent (its 2nd to 98th percentiles of rows and lateral positions), widened

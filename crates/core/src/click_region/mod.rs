@@ -11,6 +11,7 @@
 
 mod band;
 mod context;
+mod gap;
 mod geodesic;
 mod gmm;
 mod ground_box;
@@ -20,6 +21,7 @@ mod superpixel_cut;
 mod terms;
 
 pub use context::ClickContext;
+pub use gap::{GAP_MAX, gap};
 pub use terms::Weights;
 
 use crate::mask::{Mask, PixelRect};
@@ -31,6 +33,9 @@ pub struct Click {
     pub x: f32,
     pub y: f32,
     pub positive: bool,
+    /// The offset (pixels) from the click to the nearest edge of the answer it corrected,
+    /// read when it was made (`gap`): None for a click on an empty answer or far from it.
+    pub gap: Option<[f32; 2]>,
 }
 
 /// What the annotator said about one image so far.

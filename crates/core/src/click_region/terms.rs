@@ -36,6 +36,9 @@ pub struct Weights {
     pub reach_factor: f32,
     pub reach_min: f32,
     pub reach_max: f32,
+    /// The reach of a click where the start holds nothing of its kind (a click "region"
+    /// on an empty start): a stretch of its lane a few metres long, not the whole road.
+    pub reach_empty: f32,
     /// Pull of the nearest click at distance 0.
     pub click: f32,
     /// Weight of log(d_not / d_region) where both kinds of click are near, when the clicks
@@ -78,6 +81,10 @@ pub struct Weights {
     /// A box adds no pixel the cut left out whose colour is this much (log-likelihood
     /// ratio) more like the rest than like the region (0: adds every pixel).
     pub foreign: f32,
+    /// A click's gap (`gap`): the boxes hold (a click "region") or leave out ("not
+    /// region") the points this share of it past the click, away from the answer it
+    /// corrected (`ground_box`; 0: clicks are points).
+    pub gap_share: f32,
 }
 
 impl Default for Weights {
@@ -86,6 +93,7 @@ impl Default for Weights {
             reach_factor: 2.0,
             reach_min: 0.5,
             reach_max: 3.0,
+            reach_empty: 1.5,
             click: 3.0,
             ratio: 3.0,
             ratio_painted: 1.5,
@@ -104,6 +112,7 @@ impl Default for Weights {
             shape: 0.5,
             end_gap: 1.5,
             foreign: 2.0,
+            gap_share: 0.7,
         }
     }
 }
@@ -225,7 +234,11 @@ impl<'a> Terms<'a> {
                     .filter(|&i| (start_share[i] >= 0.5) == c.positive)
                     .map(|i| dist[i])
                     .fold(f32::INFINITY, f32::min);
-                let reach = (w.reach_factor * own).clamp(w.reach_min, w.reach_max.max(w.reach_min));
+                let reach = if own.is_finite() {
+                    (w.reach_factor * own).clamp(w.reach_min, w.reach_max.max(w.reach_min))
+                } else {
+                    w.reach_empty
+                };
                 Seed {
                     click: c,
                     reach: reach.max(1e-3),

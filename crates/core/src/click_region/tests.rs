@@ -37,7 +37,12 @@ fn context(rgb: &[u8], w: u32, h: u32) -> ClickContext {
 }
 
 fn click(x: f32, y: f32, positive: bool) -> Click {
-    Click { x, y, positive }
+    Click {
+        x,
+        y,
+        positive,
+        gap: None,
+    }
 }
 
 fn prompt(clicks: &[Click]) -> Prompt {
@@ -112,7 +117,7 @@ fn iou(a: &Mask, b: &Mask) -> f64 {
 
 /// On a flat road, one click of each kind one above the other: the region holds the
 /// positive click's side and ends between them, where the two are equally far on the
-/// ground (row 184: the rows 170 and 250 lie 22.5 and 102.5 rows below the principal
+/// ground (row 217: the rows 200 and 250 lie 52.5 and 102.5 rows below the principal
 /// point at 147.5, and the ground's depth goes as one over that), in a cut straight
 /// across the lane (the boundary row barely changes from column to column).
 #[test]
@@ -120,7 +125,7 @@ fn a_negative_click_cuts_a_flat_road_straight_across_between_the_clicks() {
     let (w, h) = (480, 270);
     let rgb = road(w, h, None, 1);
     let ctx = context(&rgb, w, h);
-    let p = prompt(&[click(240.0, 250.0, true), click(240.0, 170.0, false)]);
+    let p = prompt(&[click(240.0, 250.0, true), click(240.0, 200.0, false)]);
     let m = segment(&ctx, &p, &Mask::new(w, h), None);
     assert_guarantees(&ctx, &p, &m);
     // The top of the region in each column of the click's lane (one click reaches along
@@ -133,7 +138,7 @@ fn a_negative_click_cuts_a_flat_road_straight_across_between_the_clicks() {
     let lo = *tops.iter().min().unwrap();
     let hi = *tops.iter().max().unwrap();
     assert!(
-        lo >= 178 && hi <= 194,
+        lo >= 211 && hi <= 223,
         "the cut lies between the clicks: rows {lo}..{hi}"
     );
     assert!(
@@ -589,4 +594,37 @@ fn a_stretch_along_a_side_road_runs_between_its_kerb_and_its_centre_line() {
         let n = m.row(r).iter().filter(|&&v| v != 0).count();
         assert!(n as u32 >= w * 8 / 10, "row {r} holds {n} pixels");
     }
+}
+
+/// A click "not region" in the middle of a stretch the answer ran too far: the region
+/// ends short of the click by `gap_share` of how far that answer ran past it (the click's
+/// gap), not where both clicks are equally far on the ground.
+#[test]
+fn a_correction_ends_the_region_short_of_it_by_its_gap() {
+    let (w, h) = (480, 270);
+    let (left, right) = (-0.7, 0.45);
+    let rgb = road_in_perspective(w, h, &[left - 0.1, right], (0, 0), 7);
+    let ctx = context(&rgb, w, h);
+    let top = |gap: Option<[f32; 2]>| {
+        let not = Click {
+            gap,
+            ..click(240.0, 200.5, false)
+        };
+        let p = prompt(&[click(240.0, 250.0, true), not]);
+        let m = segment(&ctx, &p, &Mask::new(w, h), None);
+        assert_guarantees(&ctx, &p, &m);
+        row_ends(&m)[0].0
+    };
+    // The answer corrected ended 30 rows above the click (row 170): the click says the
+    // rows from there to about row 230 are not region, and the region now starts
+    // 0.7 x 30 = 21 rows below the click.
+    let with_gap = top(Some([0.0, -30.0]));
+    assert!(
+        (221..=224).contains(&with_gap),
+        "the region starts at row {with_gap}"
+    );
+    // Without the gap it starts where both clicks are equally far on the ground, about
+    // row 217.
+    let without = top(None);
+    assert!(without <= 219, "the region starts at row {without}");
 }
