@@ -64,6 +64,8 @@ struct ClickJson {
     x: f32,
     y: f32,
     positive: bool,
+    /// Offset to the answer it corrected (`click_region::gap`).
+    gap: Option<[f32; 2]>,
 }
 
 #[derive(Serialize)]
@@ -189,6 +191,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                             x: c.x,
                             y: c.y,
                             positive: c.positive,
+                            gap: c.gap,
                         })
                         .collect(),
                     ious,
