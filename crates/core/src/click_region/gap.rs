@@ -70,9 +70,7 @@ mod tests {
     fn a_click_reads_its_distance_to_the_answer_of_the_other_kind() {
         let mut m = Mask::new(100, 80);
         for y in 20..40 {
-            for x in 10..60 {
-                m.set(x, y, true);
-            }
+            m.fill_span(y, 10, 60, true);
         }
         // 10.5 rows below the answer's last row (39, centre 39.5).
         assert_eq!(gap(&m, 30.5, 50.0, true), Some([0.0, -10.5]));
