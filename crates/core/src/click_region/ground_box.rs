@@ -163,6 +163,7 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
         return false;
     }
     let clicks: Vec<Click> = t.seeds.iter().map(|s| s.click).collect();
+    // A point in the frame; one above its first row (a gap's end) on that row.
     let point = |x: f32, y: f32| -> Option<Point> {
         if x < 0.0 || y < 0.0 {
             return None;
@@ -177,7 +178,7 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
     let points = |positive: bool| -> Vec<Point> {
         clicks
             .iter()
-            .filter(|c| c.positive == positive)
+            .filter(|c| c.positive == positive && c.y >= f.top as f32)
             .filter_map(|c| point(c.x, c.y))
             .collect()
     };
