@@ -7,25 +7,45 @@ pub fn pieces(values: &[u8], width: usize) -> Vec<Vec<usize>> {
     if width == 0 {
         return Vec::new();
     }
-    let height = values.len() / width;
-    let n = width * height;
-    let mut seen = vec![false; n];
-    let mut out = Vec::new();
+    let n = values.len() / width * width;
+    // Label by flood, then gather each label's indices in one scan: ascending without a
+    // sort (a region of a few hundred thousand pixels sorted cost more than the flood).
+    let (label, sizes) = labels(&values[..n], width);
+    let mut out: Vec<Vec<usize>> = sizes.iter().map(|&s| Vec::with_capacity(s)).collect();
+    for (i, &l) in label.iter().enumerate() {
+        if l != NO_PIECE {
+            out[l as usize].push(i);
+        }
+    }
+    out
+}
+
+/// No piece (a zero value) in [`labels`].
+pub const NO_PIECE: u32 = u32::MAX;
+
+/// The pieces of [`pieces`] as a label per index: its piece (numbered in the order of their first index; `NO_PIECE` for a
+/// zero), and each piece's size.
+pub fn labels(values: &[u8], width: usize) -> (Vec<u32>, Vec<usize>) {
+    let n = values.len();
+    let height = n / width;
+    let mut label = vec![NO_PIECE; n];
+    let mut sizes = Vec::new();
     let mut stack = Vec::new();
     for start in 0..n {
         let kind = values[start];
-        if kind == 0 || seen[start] {
+        if kind == 0 || label[start] != NO_PIECE {
             continue;
         }
-        let mut piece = Vec::new();
-        seen[start] = true;
+        let id = sizes.len() as u32;
+        let mut size = 0;
+        label[start] = id;
         stack.push(start);
         while let Some(i) = stack.pop() {
-            piece.push(i);
+            size += 1;
             let (x, y) = (i % width, i / width);
             let mut visit = |j: usize| {
-                if !seen[j] && values[j] == kind {
-                    seen[j] = true;
+                if label[j] == NO_PIECE && values[j] == kind {
+                    label[j] = id;
                     stack.push(j);
                 }
             };
@@ -42,10 +62,9 @@ pub fn pieces(values: &[u8], width: usize) -> Vec<Vec<usize>> {
                 visit(i + width);
             }
         }
-        piece.sort_unstable();
-        out.push(piece);
+        sizes.push(size);
     }
-    out
+    (label, sizes)
 }
 
 #[cfg(test)]

@@ -9,8 +9,11 @@ use super::maxflow::MaxFlow;
 use super::superpixel_cut::HARD;
 use super::terms::Terms;
 use crate::mask::Mask;
+use rayon::prelude::*;
 
 const NONE: u32 = u32::MAX;
+/// About the most pixels the band holds (`band_width`).
+const BAND_NODES: usize = 20_000;
 
 /// The mask for a superpixel labelling `region`, refined along its outline.
 pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
@@ -51,7 +54,7 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
     }
     frontier.sort_unstable();
     frontier.dedup();
-    let band = t.w.band as usize;
+    let band = band_width(t.w.band as usize, frontier.len());
     if !frontier.is_empty() && band > 0 {
         // The band: within `band` steps (8-connected) of the outline, inside a box.
         let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
@@ -100,26 +103,35 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
         for (k, &p) in members.iter().enumerate() {
             index[local(p)] = k as u32;
         }
+        // The terms per member, on every core (most of the build's time): its log-odds
+        // (or a click's answer on its own pixel) and the pair term to each 4-neighbour.
+        let terms: Vec<(Result<f64, bool>, [Option<(usize, f64)>; 4])> = members
+            .par_iter()
+            .map_init(Vec::new, |buf, &p| {
+                let u = match t.click_at(p) {
+                    Some(kind) => Err(kind),
+                    None => Ok(pixel(t, p, buf) as f64),
+                };
+                let (x, y) = (p % w, p / w);
+                let around = [
+                    (x > 0).then(|| p - 1),
+                    (x + 1 < w).then(|| p + 1),
+                    (y > 0).then(|| p - w),
+                    (y + 1 < h).then(|| p + w),
+                ];
+                let pairs =
+                    around.map(|q| q.map(|q| (q, t.pair(lab_d2(&ctx.lab[p], &ctx.lab[q])) as f64)));
+                (u, pairs)
+            })
+            .collect();
         let mut g = MaxFlow::new(members.len(), members.len() * 2);
-        let mut buf = Vec::new();
-        for (k, &p) in members.iter().enumerate() {
-            match t.click_at(p) {
-                Some(true) => g.add_terminal(k, HARD, 0.0),
-                Some(false) => g.add_terminal(k, 0.0, HARD),
-                None => {
-                    let u = pixel(t, p, &mut buf) as f64;
-                    g.add_terminal(k, u.max(0.0), (-u).max(0.0));
-                }
+        for (k, (u, pairs)) in terms.iter().enumerate() {
+            match *u {
+                Err(true) => g.add_terminal(k, HARD, 0.0),
+                Err(false) => g.add_terminal(k, 0.0, HARD),
+                Ok(u) => g.add_terminal(k, u.max(0.0), (-u).max(0.0)),
             }
-            let (x, y) = (p % w, p / w);
-            let around = [
-                (x > 0).then(|| p - 1),
-                (x + 1 < w).then(|| p + 1),
-                (y > 0).then(|| p - w),
-                (y + 1 < h).then(|| p + w),
-            ];
-            for q in around.into_iter().flatten() {
-                let c = t.pair(lab_d2(&ctx.lab[p], &ctx.lab[q])) as f64;
+            for &(q, c) in pairs.iter().flatten() {
                 let inside = (q % w) >= x0 && (q % w) < x1 && (q / w) >= y0 && (q / w) < y1;
                 let j = if inside { index[local(q)] } else { NONE };
                 if j == NONE {
@@ -165,6 +177,14 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
         .unwrap_or_else(|| Mask::new(ctx.width, ctx.height));
     m.mark_dirty(m.full_rect());
     m
+}
+
+/// The band's half-width along an outline of `outline` pixels: `band`, narrowed along a
+/// long outline so that the band holds about `BAND_NODES` pixels at most and a click's
+/// time stays bounded whatever the image (the max-flow's work grows faster than its
+/// nodes; a region filling a photo's road has an outline of some 2,500 pixels). 0: none.
+fn band_width(band: usize, outline: usize) -> usize {
+    band.min((BAND_NODES / outline.max(1)).saturating_sub(1) / 2)
 }
 
 /// Clicked superpixels keep their answers over a later stage's (`ground_box`): wholly for
@@ -231,4 +251,27 @@ fn pixel(t: &Terms<'_>, p: usize, buf: &mut Vec<f32>) -> f32 {
     });
     let (u, pull) = t.click_and_start(buf, s);
     u + t.colour(ctx.lab[p], pull) + t.prior_term(prior) + t.box_term(x, y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{BAND_NODES, band_width};
+
+    /// A short outline gets the whole band; a long one a narrower band whose pixels stay
+    /// within `BAND_NODES`; one too long for any, none (the superpixel cut stands).
+    #[test]
+    fn the_band_narrows_along_a_long_outline() {
+        assert_eq!(band_width(5, 400), 5);
+        assert_eq!(band_width(5, 1_500), 5);
+        for outline in [2_000, 2_512, 4_000, 6_000] {
+            let b = band_width(5, outline);
+            assert!(b < 5 && b >= 1, "outline {outline}: band {b}");
+            assert!(
+                (2 * b + 1) * outline <= BAND_NODES,
+                "outline {outline}: band {b}"
+            );
+        }
+        assert_eq!(band_width(5, BAND_NODES), 0);
+        assert_eq!(band_width(5, 0), 5);
+    }
 }

@@ -85,25 +85,15 @@ struct Scores {
 }
 
 impl Scores {
-    fn new(f: &Frame, cut: &[u8], covered: Option<&GroundBox>) -> Scores {
+    fn new(f: &Frame, cut: &[u8]) -> Scores {
         let rows = f.h - f.top;
         let mut prefix = vec![0i32; rows * (f.w + 1)];
         for y in f.top..f.h {
-            let span = covered.map(|b| {
-                if y >= b.y0 && y < b.y1 {
-                    b.cols(f, y)
-                } else {
-                    (0, 0)
-                }
-            });
             let row = &cut[y * f.w..(y + 1) * f.w];
             let base = (y - f.top) * (f.w + 1);
             let mut acc = 0i32;
             for (x, &v) in row.iter().enumerate() {
-                let inside = span.is_some_and(|(u0, u1)| x >= u0 && x < u1);
-                if !inside {
-                    acc += if v != 0 { 1 } else { -1 };
-                }
+                acc += if v != 0 { 1 } else { -1 };
                 prefix[base + x + 1] = acc;
             }
         }
@@ -112,6 +102,26 @@ impl Scores {
             top: f.top,
             prefix,
         }
+    }
+
+    /// These scores with box `b`'s pixels at 0 (another box covers them): only its rows
+    /// change.
+    fn without(&self, f: &Frame, b: &GroundBox) -> Scores {
+        let mut prefix = self.prefix.clone();
+        for y in b.y0.max(f.top)..b.y1.min(f.h) {
+            let (u0, u1) = b.cols(f, y);
+            if u1 <= u0 {
+                continue;
+            }
+            let base = (y - f.top) * (f.w + 1);
+            let row = &mut prefix[base..base + f.w + 1];
+            let (at0, removed) = (row[u0], row[u1] - row[u0]);
+            row[u0 + 1..=u1].fill(at0);
+            for v in &mut row[u1 + 1..] {
+                *v -= removed;
+            }
+        }
+        Scores { prefix, ..*self }
     }
 
     /// Sum of the scores of row `y`'s pixels `u0..u1`.
@@ -218,12 +228,13 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
         return false;
     }
     let (gap_pos, gap_neg) = (gap_ends(true), gap_ends(false));
+    let scores = Scores::new(&f, out);
     let with_gaps = if gap_pos.is_empty() && gap_neg.is_empty() {
         None
     } else {
         let p: Vec<Point> = pos.iter().chain(&gap_pos).copied().collect();
         let n: Vec<Point> = neg.iter().chain(&gap_neg).copied().collect();
-        fit_union(&f, out, &p, &n).map(|b| (b, p, n))
+        fit_union(&f, out, &scores, &p, &n).map(|b| (b, p, n))
     };
     // Where the gaps cannot all be had, the clicks alone.
     let mut boxes = match with_gaps {
@@ -231,7 +242,7 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
             (pos, neg) = (p, n);
             b
         }
-        None => match fit_union(&f, out, &pos, &neg) {
+        None => match fit_union(&f, out, &scores, &pos, &neg) {
             Some(b) => b,
             None => return false,
         },
@@ -294,16 +305,24 @@ const STRAY: f32 = 0.05;
 /// Drops the small 4-connected pieces of `out` (below the horizon) that hold no positive
 /// click (`STRAY`): a region is one stretch of road, not flecks around it.
 fn drop_stray_pieces(f: &Frame, out: &mut [u8], pos: &[Point]) {
+    use crate::pieces::{NO_PIECE, labels};
     let below = f.top * f.w;
-    let found = crate::pieces::pieces(&out[below..], f.w);
-    let total: usize = found.iter().map(Vec::len).sum();
-    let clicks: Vec<usize> = pos.iter().map(|c| c.y * f.w + c.x - below).collect();
-    for piece in &found {
-        let clicked = clicks.iter().any(|c| piece.binary_search(c).is_ok());
-        if !clicked && (piece.len() as f32) < STRAY * total as f32 {
-            for &p in piece {
-                out[below + p] = 0;
-            }
+    let (label, sizes) = labels(&out[below..], f.w);
+    let total: usize = sizes.iter().sum();
+    let mut keep: Vec<bool> = sizes
+        .iter()
+        .map(|&s| s as f32 >= STRAY * total as f32)
+        .collect();
+    for c in pos {
+        if let Some(&l) = label.get(c.y * f.w + c.x - below)
+            && l != NO_PIECE
+        {
+            keep[l as usize] = true;
+        }
+    }
+    for (v, &l) in out[below..].iter_mut().zip(&label) {
+        if l != NO_PIECE && !keep[l as usize] {
+            *v = 0;
         }
     }
 }
@@ -311,9 +330,14 @@ fn drop_stray_pieces(f: &Frame, out: &mut [u8], pos: &[Point]) {
 /// The boxes that explain the cut: one holding every positive click if one can (without
 /// a negative one), else two (a turn's L), the clicks split between them the way that
 /// explains the cut best (split by lateral position, or by row).
-fn fit_union(f: &Frame, cut: &[u8], pos: &[Point], neg: &[Point]) -> Option<Vec<GroundBox>> {
-    let scores = Scores::new(f, cut, None);
-    let one = fit(f, &scores, cut, pos, neg, Start::Cut);
+fn fit_union(
+    f: &Frame,
+    cut: &[u8],
+    scores: &Scores,
+    pos: &[Point],
+    neg: &[Point],
+) -> Option<Vec<GroundBox>> {
+    let one = fit(f, scores, cut, pos, neg, Start::Cut);
     // One box that explains the cut well is the answer; one that does not (a turn's L
     // whose clicks one wide box can hold) is weighed against two.
     let mut best: Option<(i64, Vec<GroundBox>)> = None;
@@ -338,10 +362,10 @@ fn fit_union(f: &Frame, cut: &[u8], pos: &[Point], neg: &[Point]) -> Option<Vec<
         let step = (n - 1).div_ceil(MAX_SPLITS).max(1);
         for k in (1..n).step_by(step) {
             let (a, b) = sorted.split_at(k);
-            let Some(one) = fit(f, &scores, cut, a, neg, Start::Clicks) else {
+            let Some(one) = fit(f, scores, cut, a, neg, Start::Clicks) else {
                 continue;
             };
-            let rest = Scores::new(f, cut, Some(&one));
+            let rest = scores.without(f, &one);
             let Some(two) = fit(f, &rest, cut, b, neg, Start::Clicks) else {
                 continue;
             };
