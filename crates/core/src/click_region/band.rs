@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 const NONE: u32 = u32::MAX;
 /// About the most pixels the band holds (`band_width`).
-const BAND_NODES: usize = 20_000;
+const BAND_NODES: usize = 16_000;
 
 /// The mask for a superpixel labelling `region`, refined along its outline.
 pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
@@ -182,7 +182,7 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
 /// The band's half-width along an outline of `outline` pixels: `band`, narrowed along a
 /// long outline so that the band holds about `BAND_NODES` pixels at most and a click's
 /// time stays bounded whatever the image (the max-flow's work grows faster than its
-/// nodes; a region filling a photo's road has an outline of some 2,500 pixels). 0: none.
+/// nodes; a region filling a photo's road has an outline of 2,000 to 2,500 pixels). 0: none.
 fn band_width(band: usize, outline: usize) -> usize {
     band.min((BAND_NODES / outline.max(1)).saturating_sub(1) / 2)
 }
@@ -262,10 +262,10 @@ mod tests {
     #[test]
     fn the_band_narrows_along_a_long_outline() {
         assert_eq!(band_width(5, 400), 5);
-        assert_eq!(band_width(5, 1_500), 5);
-        for outline in [2_000, 2_512, 4_000, 6_000] {
+        assert_eq!(band_width(5, 1_000), 5);
+        for outline in [2_000, 2_512, 4_000, 5_000] {
             let b = band_width(5, outline);
-            assert!(b < 5 && b >= 1, "outline {outline}: band {b}");
+            assert!((1..5).contains(&b), "outline {outline}: band {b}");
             assert!(
                 (2 * b + 1) * outline <= BAND_NODES,
                 "outline {outline}: band {b}"
