@@ -741,19 +741,25 @@ fn to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point], neg: &[P
     let lab = &t.ctx.lab;
     let (y0, y1) = (b.y0, b.y1);
     let stride = ((y1 - y0) / ROW_SAMPLES).max(1);
+    // Per sampled row, the last column read and whether it held a step: the positions
+    // tried are half a pixel apart on the box's lowest row, so most rows' column repeats.
+    let mut seen: Vec<(usize, bool)> = vec![(usize::MAX, false); (y1 - y0).div_ceil(stride)];
     // Share of the box's rows (every few on a tall box) where the pixels either side of lateral l differ by a step.
-    let support = |l: f32| -> f32 {
+    let mut support = |l: f32| -> f32 {
         let (mut hit, mut rows) = (0usize, 0usize);
-        for y in (y0..y1).step_by(stride) {
+        for (y, last) in (y0..y1).step_by(stride).zip(seen.iter_mut()) {
             let u = f.col(l, y);
             if u < 2 || u + 1 >= f.w {
                 continue;
             }
             rows += 1;
-            // Across three pixels: a painted line's or a kerb's edge is a ramp of a few
-            // pixels in a photo (and in a JPEG of our scenes).
-            let p = y * f.w + u;
-            hit += usize::from(super::context::lab_d2(&lab[p - 2], &lab[p + 1]) >= step2);
+            if last.0 != u {
+                // Across three pixels: a painted line's or a kerb's edge is a ramp of a
+                // few pixels in a photo (and in a JPEG of our scenes).
+                let p = y * f.w + u;
+                *last = (u, super::context::lab_d2(&lab[p - 2], &lab[p + 1]) >= step2);
+            }
+            hit += usize::from(last.1);
         }
         if rows == 0 {
             0.0
@@ -765,7 +771,7 @@ fn to_lines(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point], neg: &[P
     // little inside the side (never past the box's middle), outward: the first step is
     // the face of the line that bounds the region.
     let middle = 0.5 * (b.l0 + b.l1);
-    let find = |side: f32, dir: f32| -> Option<f32> {
+    let mut find = |side: f32, dir: f32| -> Option<f32> {
         let from = if dir < 0.0 {
             (side + LINE_IN * metre).min(middle)
         } else {
