@@ -15,6 +15,13 @@ const NONE: u32 = u32::MAX;
 /// About the most pixels the band holds (`band_width`).
 const BAND_NODES: usize = 16_000;
 
+/// One band pixel's terms: its log-odds (`Err`: a click's answer on its own pixel) and,
+/// per 4-neighbour, the neighbour and the pair term to it.
+struct MemberTerms {
+    u: Result<f64, bool>,
+    pairs: [Option<(usize, f64)>; 4],
+}
+
 /// The mask for a superpixel labelling `region`, refined along its outline.
 pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
     let ctx = t.ctx;
@@ -105,7 +112,7 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
         }
         // The terms per member, on every core (most of the build's time): its log-odds
         // (or a click's answer on its own pixel) and the pair term to each 4-neighbour.
-        let terms: Vec<(Result<f64, bool>, [Option<(usize, f64)>; 4])> = members
+        let terms: Vec<MemberTerms> = members
             .par_iter()
             .map_init(Vec::new, |buf, &p| {
                 let u = match t.click_at(p) {
@@ -121,11 +128,11 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
                 ];
                 let pairs =
                     around.map(|q| q.map(|q| (q, t.pair(lab_d2(&ctx.lab[p], &ctx.lab[q])) as f64)));
-                (u, pairs)
+                MemberTerms { u, pairs }
             })
             .collect();
         let mut g = MaxFlow::new(members.len(), members.len() * 2);
-        for (k, (u, pairs)) in terms.iter().enumerate() {
+        for (k, MemberTerms { u, pairs }) in terms.iter().enumerate() {
             match *u {
                 Err(true) => g.add_terminal(k, HARD, 0.0),
                 Err(false) => g.add_terminal(k, 0.0, HARD),
