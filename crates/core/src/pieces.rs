@@ -1,5 +1,7 @@
 //! The 4-connected pieces of a grid: the one flood the click tool's stray pieces, the
-//! scripted annotator's error regions and the planner's ground grid share.
+//! scripted annotator's error regions and the planner's ground grid share; and the
+//! 4-neighbourhood itself, which SLIC's connectivity pass and the click tool's pixel band
+//! read too.
 
 /// The 4-connected pieces of equal nonzero value in `values` (row-major, `width` wide),
 /// each as its indices in ascending order, the pieces in the order of their first index.
@@ -18,6 +20,18 @@ pub fn pieces(values: &[u8], width: usize) -> Vec<Vec<usize>> {
         }
     }
     out
+}
+
+/// The 4-neighbours of index `p` in a grid `width` x `height` (row-major): left, right,
+/// up, down, None past an edge.
+pub fn neighbours(p: usize, width: usize, height: usize) -> [Option<usize>; 4] {
+    let (x, y) = (p % width, p / width);
+    [
+        (x > 0).then(|| p - 1),
+        (x + 1 < width).then(|| p + 1),
+        (y > 0).then(|| p - width),
+        (y + 1 < height).then(|| p + width),
+    ]
 }
 
 /// No piece (a zero value) in [`labels`].
@@ -42,24 +56,11 @@ pub fn labels(values: &[u8], width: usize) -> (Vec<u32>, Vec<usize>) {
         stack.push(start);
         while let Some(i) = stack.pop() {
             size += 1;
-            let (x, y) = (i % width, i / width);
-            let mut visit = |j: usize| {
+            for j in neighbours(i, width, height).into_iter().flatten() {
                 if label[j] == NO_PIECE && values[j] == kind {
                     label[j] = id;
                     stack.push(j);
                 }
-            };
-            if x > 0 {
-                visit(i - 1);
-            }
-            if x + 1 < width {
-                visit(i + 1);
-            }
-            if y > 0 {
-                visit(i - width);
-            }
-            if y + 1 < height {
-                visit(i + width);
             }
         }
         sizes.push(size);

@@ -292,14 +292,7 @@ fn enforce_connectivity(labels: &[u32], w: usize, h: usize, min_size: usize) -> 
         while at < piece.len() {
             let p = piece[at];
             at += 1;
-            let (px, py) = (p % w, p / w);
-            let around = [
-                (px > 0).then(|| p - 1),
-                (px + 1 < w).then(|| p + 1),
-                (py > 0).then(|| p - w),
-                (py + 1 < h).then(|| p + w),
-            ];
-            for q in around.into_iter().flatten() {
+            for q in crate::pieces::neighbours(p, w, h).into_iter().flatten() {
                 if out[q] == UNSET && labels[q] == old {
                     out[q] = next;
                     piece.push(q);

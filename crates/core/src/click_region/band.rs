@@ -119,15 +119,8 @@ pub(super) fn refine(t: &Terms<'_>, region: &[bool]) -> Mask {
                     Some(kind) => Err(kind),
                     None => Ok(pixel(t, p, buf) as f64),
                 };
-                let (x, y) = (p % w, p / w);
-                let around = [
-                    (x > 0).then(|| p - 1),
-                    (x + 1 < w).then(|| p + 1),
-                    (y > 0).then(|| p - w),
-                    (y + 1 < h).then(|| p + w),
-                ];
-                let pairs =
-                    around.map(|q| q.map(|q| (q, t.pair(lab_d2(&ctx.lab[p], &ctx.lab[q])) as f64)));
+                let pairs = crate::pieces::neighbours(p, w, h)
+                    .map(|q| q.map(|q| (q, t.pair(lab_d2(&ctx.lab[p], &ctx.lab[q])) as f64)));
                 MemberTerms { u, pairs }
             })
             .collect();
