@@ -247,13 +247,24 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
             None => return false,
         },
     };
+    // A turn's second box on a side road becomes its stretch there (`side_road_stretch`).
+    let clicked = points(true);
+    let turn = side_road_stretch(t, &f, &boxes, &pos, &clicked, &neg)
+        .or_else(|| turn_from_clicks(t, &f, (&scores, out), &pos, &clicked, &neg));
+    if let Some(turn) = &turn {
+        boxes = vec![turn.lead_in, turn.stretch];
+        pos.retain(|p| !turn.dropped.contains(&(p.x, p.y)));
+    }
+    let stretch = turn.as_ref().map(|turn| turn.stretch);
     // The gate reads the boxes as fitted to the cut: the lines they then move to are the
     // image's evidence where the cut's is weakest (a strip the cut made too tall).
-    let (inter, union) = overlap(&f, out, &boxes);
+    let (inter, union) = overlap(&f, out, &boxes, turn.as_ref().map(|turn| &turn.beside));
     if union == 0 || (inter as f32) < t.w.shape * union as f32 {
         return false;
     }
-    for b in &mut boxes {
+    // The stretch stays where its clicks put it: far up the road a line's support a
+    // metre past its rows is the buildings behind the corner.
+    for b in boxes.iter_mut().filter(|b| Some(**b) != stretch) {
         if runs_across(t, &f, b) {
             rows_to_lines(t, &f, b, &pos, &neg);
         } else {
@@ -284,13 +295,17 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
     };
     let labels = sp.labels();
     let foreign = |p: usize| colours_known && foreign_node[labels[p] as usize];
+    // A side road's stretch runs on behind the corner's buildings and whatever stands
+    // there: its clicks, not its colour, say where it is.
+    let behind = stretch;
     let mut row = vec![0u8; f.w];
     out[..f.top * f.w].fill(0);
     for y in f.top..f.h {
         paint_row(&f, &boxes, y, &mut row);
         for (x, &inside) in row.iter().enumerate() {
             let p = y * f.w + x;
-            out[p] = u8::from(inside != 0 && (out[p] != 0 || !foreign(p)));
+            let runs_behind = behind.is_some_and(|b| b.holds(&f, x, y));
+            out[p] = u8::from(inside != 0 && (out[p] != 0 || runs_behind || !foreign(p)));
         }
     }
     drop_stray_pieces(&f, out, &pos);
@@ -342,7 +357,7 @@ fn fit_union(
     // whose clicks one wide box can hold) is weighed against two.
     let mut best: Option<(i64, Vec<GroundBox>)> = None;
     if let Some(b) = one {
-        let (inter, union) = overlap(f, cut, &[b]);
+        let (inter, union) = overlap(f, cut, &[b], None);
         if union == 0 || inter as f32 >= TWO_BELOW * union as f32 {
             return Some(vec![b]);
         }
@@ -692,13 +707,20 @@ fn best_interval(cand: &[f32], g: &[i64], must: &[f32], never: &[f32]) -> Option
     (i < j).then_some((i, j))
 }
 
-/// Pixels in the cut and in a box; pixels in either.
-fn overlap(f: &Frame, cut: &[u8], boxes: &[GroundBox]) -> (usize, usize) {
+/// Pixels in the cut and in a box; pixels in either (none that `skip` holds).
+fn overlap(f: &Frame, cut: &[u8], boxes: &[GroundBox], skip: Option<&GroundBox>) -> (usize, usize) {
     let (mut inter, mut union) = (0, 0);
     let mut row_boxes = vec![0u8; f.w];
     for y in f.top..f.h {
         paint_row(f, boxes, y, &mut row_boxes);
+        if let Some(s) = skip.filter(|s| y >= s.y0 && y < s.y1) {
+            let (u0, u1) = s.cols(f, y);
+            row_boxes[u0..u1.max(u0)].fill(2);
+        }
         for (c, b) in cut[y * f.w..(y + 1) * f.w].iter().zip(&row_boxes) {
+            if *b == 2 {
+                continue;
+            }
             let (c, b) = (*c != 0, *b != 0);
             inter += usize::from(c && b);
             union += usize::from(c || b);
@@ -814,6 +836,205 @@ fn keeps_clicks(
         && pos
             .iter()
             .all(|p| !before.holds(f, p.x, p.y) || after.holds(f, p.x, p.y))
+}
+
+/// A turn read as its lead-in and its stretch along a side road (`side_road_stretch`).
+struct Turn {
+    lead_in: GroundBox,
+    stretch: GroundBox,
+    /// The lead-in's side past its far side, which the gate leaves out: there the cut is
+    /// blots around clicks on a strip it cannot see.
+    beside: GroundBox,
+    /// Gap points of the stretch's clicks that a negative click took out of it.
+    dropped: Vec<(usize, usize)>,
+}
+
+/// Where two boxes are a turn's L whose second box holds only clicks beside the first
+/// box's far end (within `Weights::stretch_depth` of it) and out to one side of it (all
+/// past its middle, one past its side), that box becomes the side road's stretch: that
+/// depth deep around its clicks' rows (an annotator clicks a strip in its middle),
+/// touching the lead-in's far end, and from the lead-in's far side out to the farthest
+/// of its clicks and their gap points (or the fitted box's side, or the image's edge when
+/// that click is within the stretch's height of it); the lead-in ends where the turn
+/// leaves it. Far up the road a side road is a few rows tall and runs behind the
+/// corner's buildings: the cut cannot say where it is, the clicks can. A negative point
+/// in it moves the end or side it lies past the clicks; None when one lies between them.
+/// `pos`: the positive points (clicks and gap points), `clicks` the clicks alone.
+fn side_road_stretch(
+    t: &Terms<'_>,
+    f: &Frame,
+    boxes: &[GroundBox],
+    pos: &[Point],
+    clicks: &[Point],
+    neg: &[Point],
+) -> Option<Turn> {
+    let d = t.w.stretch_depth;
+    if boxes.len() != 2 || d <= 0.0 {
+        return None;
+    }
+    // The lead-in holds the lowest click.
+    let lowest = |b: &GroundBox| {
+        clicks
+            .iter()
+            .filter(|p| b.holds(f, p.x, p.y))
+            .map(|p| p.y)
+            .max()
+    };
+    let (near, other) = if lowest(&boxes[0]) >= lowest(&boxes[1]) {
+        (boxes[0], boxes[1])
+    } else {
+        (boxes[1], boxes[0])
+    };
+    let its = |points: &[Point]| -> Vec<Point> {
+        points
+            .iter()
+            .filter(|p| other.holds(f, p.x, p.y) && !near.holds(f, p.x, p.y))
+            .copied()
+            .collect()
+    };
+    let (own, extent) = (its(clicks), its(pos));
+    stretch_beside(t, f, near, Some(&other), &own, &extent, neg)
+}
+
+/// Positive clicks along one row across our view (within `Weights::stretch_depth` of
+/// the farthest one, spread sideways by more than that depth) are a side road's when two
+/// boxes did not say so (one box held the whole corner): the rest are the lead-in's,
+/// fitted as a box, and these its stretch (`stretch_beside`).
+fn turn_from_clicks(
+    t: &Terms<'_>,
+    f: &Frame,
+    (scores, cut): (&Scores, &[u8]),
+    pos: &[Point],
+    clicks: &[Point],
+    neg: &[Point],
+) -> Option<Turn> {
+    let d = t.w.stretch_depth;
+    let farthest = clicks.iter().map(|p| depth(t, f, p.y)).fold(0.0, f32::max);
+    let along = |p: &Point| depth(t, f, p.y) >= farthest - d;
+    let own: Vec<Point> = clicks.iter().filter(|p| along(p)).copied().collect();
+    let (low, high) = own
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p.l), b.max(p.l)));
+    if d <= 0.0 || own.len() < 2 || (high - low) * super::context::MOUNT_HEIGHT <= d {
+        return None;
+    }
+    let (extent, rest): (Vec<Point>, Vec<Point>) = pos.iter().partition(|p| along(p));
+    let lead_in = fit(f, scores, cut, &rest, neg, Start::Clicks)?;
+    stretch_beside(t, f, lead_in, None, &own, &extent, neg)
+}
+
+/// The stretch along a side road that the clicks `own` (with their gap points, `extent`)
+/// make beside the lead-in `near`, or None where they are not beside its far end and out
+/// to one side (`side_road_stretch`). `fitted`: the box the fit gave them, whose far
+/// side the stretch reaches at least.
+fn stretch_beside(
+    t: &Terms<'_>,
+    f: &Frame,
+    mut near: GroundBox,
+    fitted: Option<&GroundBox>,
+    own: &[Point],
+    extent: &[Point],
+    neg: &[Point],
+) -> Option<Turn> {
+    let d = t.w.stretch_depth;
+    if own.is_empty() {
+        return None;
+    }
+    let middle_l = 0.5 * (near.l0 + near.l1);
+    let right = own.iter().all(|p| p.l >= middle_l) && own.iter().any(|p| p.l >= near.l1);
+    let left = own.iter().all(|p| p.l < middle_l) && own.iter().any(|p| p.l < near.l0);
+    // Within `d` of the lead-in's far end; clicks along a row (no fitted box) may lie
+    // beside a lead-in that runs on past them: it ends at the stretch.
+    let far_end = depth(t, f, near.y0);
+    let beside_end = |p: &Point| {
+        let past = depth(t, f, p.y) - far_end;
+        past <= d && (fitted.is_none() || past >= -d)
+    };
+    if !(right || left) || !own.iter().all(beside_end) {
+        return None;
+    }
+    let middle = own.iter().map(|p| depth(t, f, p.y)).sum::<f32>() / own.len() as f32;
+    let focal = super::context::focal_px(t.ctx.width) * super::context::MOUNT_HEIGHT;
+    let row_at = |z: f32| (focal / z.max(0.1) + f.cy - 0.5).round().max(f.top as f32) as usize;
+    let rows = |points: &[Point]| -> Option<(usize, usize)> {
+        Some((
+            points.iter().map(|p| p.y).min()?,
+            points.iter().map(|p| p.y).max()?,
+        ))
+    };
+    let (first, last) = rows(extent)?;
+    let y0 = row_at(middle + 0.5 * d).min(first);
+    let y1 = row_at(middle - 0.5 * d).max(last + 1).max(near.y0).min(f.h);
+    let height = (y1 - y0) as f32;
+    let mut s = GroundBox { y0, y1, ..near };
+    let lateral = |p: &&Point| p.l;
+    if right {
+        let far = extent
+            .iter()
+            .max_by(|p, q| lateral(p).total_cmp(&lateral(q)))?;
+        s.l1 = if far.x as f32 + height >= f.w as f32 {
+            f.lateral(f.w as f32, y0)
+        } else {
+            far.l + 1e-4
+        }
+        .max(fitted.map_or(f32::MIN, |b| b.l1));
+    } else {
+        let far = extent
+            .iter()
+            .min_by(|p, q| lateral(p).total_cmp(&lateral(q)))?;
+        s.l0 = if (far.x as f32) < height {
+            f.lateral(0.0, y0)
+        } else {
+            far.l
+        }
+        .min(fitted.map_or(f32::MAX, |b| b.l0));
+    }
+    let (click_first, click_last) = rows(own)?;
+    for p in neg {
+        if !s.holds(f, p.x, p.y) {
+            continue;
+        }
+        if p.y < click_first {
+            s.y0 = p.y + 1;
+        } else if p.y > click_last {
+            s.y1 = p.y;
+        } else if right && own.iter().all(|c| c.l < p.l) {
+            s.l1 = p.l;
+        } else if left && own.iter().all(|c| c.l > p.l) {
+            s.l0 = p.l + 1e-4;
+        } else {
+            return None;
+        }
+    }
+    let beside = GroundBox {
+        y0: f.top,
+        y1: f.h,
+        ..if right {
+            GroundBox {
+                l0: near.l1,
+                l1: f32::MAX,
+                ..near
+            }
+        } else {
+            GroundBox {
+                l0: f32::MIN,
+                l1: near.l0,
+                ..near
+            }
+        }
+    };
+    near.y0 = near.y0.max(s.y0).min(near.y1 - 1);
+    let dropped = extent
+        .iter()
+        .filter(|p| !s.holds(f, p.x, p.y) && !near.holds(f, p.x, p.y))
+        .map(|p| (p.x, p.y))
+        .collect();
+    Some(Turn {
+        lead_in: near,
+        stretch: s,
+        beside,
+        dropped,
+    })
 }
 
 /// A box this many times wider on the ground than it is deep runs across our view: a

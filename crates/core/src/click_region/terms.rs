@@ -85,6 +85,9 @@ pub struct Weights {
     /// region") the points this share of it past the click, away from the answer it
     /// corrected (`ground_box`; 0: clicks are points).
     pub gap_share: f32,
+    /// Depth (metres) of a turn's stretch along a side road built from its clicks
+    /// (`ground_box::side_road_stretch`; 0: none).
+    pub stretch_depth: f32,
 }
 
 impl Default for Weights {
@@ -113,6 +116,7 @@ impl Default for Weights {
             end_gap: 1.5,
             foreign: 2.0,
             gap_share: 0.7,
+            stretch_depth: 3.5,
         }
     }
 }

@@ -628,3 +628,111 @@ fn a_correction_ends_the_region_short_of_it_by_its_gap() {
     let without = top(None);
     assert!(without <= 219, "the region starts at row {without}");
 }
+
+/// A right turn whose side road runs behind the corner's building: our lane between its
+/// lines, the side road's tarmac out to the building's face and a brown facade from
+/// there to the image's edge, its windows in rows. Two clicks in our lane and two on the
+/// side road, one on its tarmac and one on the facade near the image's edge: the region
+/// is the lead-in and a stretch `stretch_depth` deep around the side road clicks' rows,
+/// running on over the facade to the edge (the road goes on behind it); without the
+/// stretch the facade gets a blot around the click. With the far click halfway out
+/// instead, the stretch ends there.
+#[test]
+fn a_side_road_stretch_runs_on_behind_the_corner_building() {
+    let (w, h) = (960, 540);
+    let (left, right) = (-1.0, 1.2);
+    let mut rgb = road_in_perspective(w, h, &[left - 0.1, right], (0, 0), 11);
+    let (cx, cy) = (
+        super::context::principal_col(w),
+        super::context::principal_row(h),
+    );
+    let focal = super::context::focal_px(w) * super::context::MOUNT_HEIGHT;
+    let row = |z: f32| focal / z + cy;
+    // The side road from 14 to 22 m ahead; the corner building's wall 3 camera heights
+    // to our right, up to the side road's near edge (in view from there out to the
+    // image's edge), the sidewalk in front of it.
+    let (near_z, far_z) = (14.0, 22.0);
+    let face = (cx + 3.0 * (row(near_z) - cy)) as u32;
+    for y in horizon_row(h)..h {
+        for x in 0..w {
+            let below = y as f32 + 0.5 - cy;
+            let l = (x as f32 + 0.5 - cx) / below;
+            let on_side_road = (row(far_z)..row(near_z)).contains(&(y as f32));
+            let window = (x / 24) % 2 == 0 && (y / 18) % 2 == 0;
+            let wall = x >= face && l >= 3.0;
+            let px: Option<[u8; 3]> = if wall && window {
+                Some([60, 70, 90])
+            } else if wall {
+                Some([150, 110, 80])
+            } else if l > right + 0.1 && !on_side_road {
+                Some([175, 172, 165])
+            } else {
+                None
+            };
+            if let Some(px) = px {
+                let p = ((y * w + x) * 3) as usize;
+                rgb[p..p + 3].copy_from_slice(&px);
+            }
+        }
+    }
+    let ctx = context(&rgb, w, h);
+    let lane = |z: f32| (cx + 0.1 * (row(z) - cy), row(z));
+    let (x1, y1) = lane(8.0);
+    let (x2, y2) = lane(11.0);
+    let side_y = row(16.0);
+    let clicks_to = |far_x: f32| {
+        vec![
+            click(x1, y1, true),
+            click(x2, y2, true),
+            click(cx + 1.8 * (side_y - cy), side_y, true),
+            click(far_x, side_y, true),
+        ]
+    };
+    let depth = Weights::default().stretch_depth;
+    let (top, bottom) = (row(16.0 + 0.5 * depth), row(16.0 - 0.5 * depth));
+    let p = prompt(&clicks_to(w as f32 - 4.0));
+    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    assert_guarantees(&ctx, &p, &m);
+    // On the side road clicks' row, from our lane out to the edge, over the facade.
+    let lane_left = (cx + left * (side_y - cy)) as u32 + 4;
+    let y = side_y as u32;
+    let held_on = |m: &Mask, xs: std::ops::Range<u32>| xs.filter(|&x| m.get(x, y)).count();
+    let across = held_on(&m, lane_left..w);
+    assert!(
+        across as u32 >= (w - lane_left) * 95 / 100,
+        "row {y}: {across} of {} pixels out to the edge",
+        w - lane_left
+    );
+    // Over the facade, away from the clicked superpixels (whole in the region), only the
+    // stretch's rows (a row either side for rounding).
+    let column = w - 60;
+    let rows: Vec<u32> = (0..h).filter(|&y| m.get(column, y)).collect();
+    assert!(
+        !rows.is_empty()
+            && rows[0] as f32 >= top - 1.5
+            && rows[rows.len() - 1] as f32 <= bottom + 1.5,
+        "column {column} holds rows {rows:?}; the stretch is rows {top:.1} to {bottom:.1}"
+    );
+    // Without the stretch, a blot around each click on the facade.
+    let off = Weights {
+        stretch_depth: 0.0,
+        ..Weights::default()
+    };
+    let blots = segment_with(&ctx, &p, &Mask::new(w, h), None, &off);
+    let without = held_on(&blots, lane_left..w);
+    assert!(
+        without < across * 8 / 10,
+        "without the stretch the row holds {without} pixels"
+    );
+    // The far click halfway out on the facade: the stretch ends there.
+    let halfway = (face + w) / 2;
+    let p = prompt(&clicks_to(halfway as f32));
+    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    assert_guarantees(&ctx, &p, &m);
+    assert!(
+        held_on(&m, face..halfway) as u32 >= (halfway - face) * 95 / 100,
+        "the stretch runs out to its far click"
+    );
+    let past = held_on(&m, halfway + 40..w);
+    assert!(past == 0, "{past} pixels past the far click");
+}
