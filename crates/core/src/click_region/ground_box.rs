@@ -853,10 +853,10 @@ struct Turn {
 /// box's far end (within `Weights::stretch_depth` of it) and out to one side of it (all
 /// past its middle, one past its side), that box becomes the side road's stretch: that
 /// depth deep around its clicks' rows (an annotator clicks a strip in its middle),
-/// touching the lead-in's far end, and from the lead-in's far side out to the farthest
-/// of its clicks and their gap points (or the fitted box's side, or the image's edge when
-/// that click is within the stretch's height of it); the lead-in ends where the turn
-/// leaves it. Far up the road a side road is a few rows tall and runs behind the
+/// touching the lead-in's far end, and across the lead-in's width on out to the
+/// farthest of its clicks and their gap points (or the fitted box's side, or the image's
+/// edge when that click is within the stretch's height of it); the lead-in ends where the
+/// turn leaves it. Far up the road a side road is a few rows tall and runs behind the
 /// corner's buildings: the cut cannot say where it is, the clicks can. A negative point
 /// in it moves the end or side it lies past the clicks; None when one lies between them.
 /// `pos`: the positive points (clicks and gap points), `clicks` the clicks alone.
