@@ -30,6 +30,18 @@ fn road(w: u32, h: u32, line_x: Option<u32>, seed: u64) -> Vec<u8> {
     rgb
 }
 
+/// Paints the pixels below the horizon that `colour` gives a colour (None: as they are).
+fn repaint(rgb: &mut [u8], w: u32, h: u32, colour: impl Fn(u32, u32) -> Option<[u8; 3]>) {
+    for y in horizon_row(h)..h {
+        for x in 0..w {
+            if let Some(px) = colour(x, y) {
+                let p = ((y * w + x) * 3) as usize;
+                rgb[p..p + 3].copy_from_slice(&px);
+            }
+        }
+    }
+}
+
 fn context(rgb: &[u8], w: u32, h: u32) -> ClickContext {
     let sp = superpixels::compute(rgb, w, h, SlicParams::default(), &AtomicBool::new(false))
         .expect("the test image has its size");
@@ -323,20 +335,17 @@ fn road_in_perspective(w: u32, h: u32, faces: &[f32], car: (u32, u32), seed: u64
         super::context::principal_row(h),
     );
     let width = 0.15 / super::context::MOUNT_HEIGHT;
-    for y in horizon_row(h)..h {
-        let below = y as f32 + 0.5 - cy;
-        for x in w / 10..w {
-            let l = (x as f32 + 0.5 - cx) / below;
-            let paint = faces.iter().any(|&f| l >= f && l < f + width);
-            let body = y >= car.0 && y < car.1 && (200..290).contains(&x);
-            let p = ((y * w + x) * 3) as usize;
-            if body {
-                rgb[p..p + 3].copy_from_slice(&[30, 32, 40]);
-            } else if paint {
-                rgb[p..p + 3].copy_from_slice(&[240, 240, 235]);
-            }
+    repaint(&mut rgb, w, h, |x, y| {
+        let l = (x as f32 + 0.5 - cx) / (y as f32 + 0.5 - cy);
+        let paint = x >= w / 10 && faces.iter().any(|&f| l >= f && l < f + width);
+        if y >= car.0 && y < car.1 && (200..290).contains(&x) {
+            Some([30, 32, 40])
+        } else if paint {
+            Some([240, 240, 235])
+        } else {
+            None
         }
-    }
+    });
     rgb
 }
 
@@ -548,25 +557,19 @@ fn a_stretch_along_a_side_road_runs_between_its_kerb_and_its_centre_line() {
     let (w, h) = (480, 270);
     let (far, centre, near) = (190u32, 205u32, 226u32);
     let mut rgb = road(w, h, None, 8);
-    for y in horizon_row(h)..h {
-        for x in 0..w {
-            let px: Option<[u8; 3]> = if y < far {
-                Some([60, 140, 50])
-            } else if y >= near {
-                Some([175, 172, 165])
-            } else if (centre..centre + 2).contains(&y) {
-                Some([240, 240, 235])
-            } else if x < w / 10 {
-                Some([110, 110, 112])
-            } else {
-                None
-            };
-            if let Some(px) = px {
-                let p = ((y * w + x) * 3) as usize;
-                rgb[p..p + 3].copy_from_slice(&px);
-            }
+    repaint(&mut rgb, w, h, |x, y| {
+        if y < far {
+            Some([60, 140, 50])
+        } else if y >= near {
+            Some([175, 172, 165])
+        } else if (centre..centre + 2).contains(&y) {
+            Some([240, 240, 235])
+        } else if x < w / 10 {
+            Some([110, 110, 112])
+        } else {
+            None
         }
-    }
+    });
     let ctx = context(&rgb, w, h);
     let y = 0.5 * (centre + 2 + near) as f32;
     let p = prompt(&[
@@ -653,28 +656,21 @@ fn a_side_road_stretch_runs_on_behind_the_corner_building() {
     // image's edge), the sidewalk in front of it.
     let (near_z, far_z) = (14.0, 22.0);
     let face = (cx + 3.0 * (row(near_z) - cy)) as u32;
-    for y in horizon_row(h)..h {
-        for x in 0..w {
-            let below = y as f32 + 0.5 - cy;
-            let l = (x as f32 + 0.5 - cx) / below;
-            let on_side_road = (row(far_z)..row(near_z)).contains(&(y as f32));
-            let window = (x / 24) % 2 == 0 && (y / 18) % 2 == 0;
-            let wall = x >= face && l >= 3.0;
-            let px: Option<[u8; 3]> = if wall && window {
-                Some([60, 70, 90])
-            } else if wall {
-                Some([150, 110, 80])
-            } else if l > right + 0.1 && !on_side_road {
-                Some([175, 172, 165])
-            } else {
-                None
-            };
-            if let Some(px) = px {
-                let p = ((y * w + x) * 3) as usize;
-                rgb[p..p + 3].copy_from_slice(&px);
-            }
+    repaint(&mut rgb, w, h, |x, y| {
+        let l = (x as f32 + 0.5 - cx) / (y as f32 + 0.5 - cy);
+        let on_side_road = (row(far_z)..row(near_z)).contains(&(y as f32));
+        let window = (x / 24) % 2 == 0 && (y / 18) % 2 == 0;
+        let wall = x >= face && l >= 3.0;
+        if wall && window {
+            Some([60, 70, 90])
+        } else if wall {
+            Some([150, 110, 80])
+        } else if l > right + 0.1 && !on_side_road {
+            Some([175, 172, 165])
+        } else {
+            None
         }
-    }
+    });
     let ctx = context(&rgb, w, h);
     let lane = |z: f32| (cx + 0.1 * (row(z) - cy), row(z));
     let (x1, y1) = lane(8.0);
