@@ -297,14 +297,13 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
     let foreign = |p: usize| colours_known && foreign_node[labels[p] as usize];
     // A side road's stretch runs on behind the corner's buildings and whatever stands
     // there: its clicks, not its colour, say where it is.
-    let behind = stretch;
     let mut row = vec![0u8; f.w];
     out[..f.top * f.w].fill(0);
     for y in f.top..f.h {
         paint_row(&f, &boxes, y, &mut row);
         for (x, &inside) in row.iter().enumerate() {
             let p = y * f.w + x;
-            let runs_behind = behind.is_some_and(|b| b.holds(&f, x, y));
+            let runs_behind = stretch.is_some_and(|b| b.holds(&f, x, y));
             out[p] = u8::from(inside != 0 && (out[p] != 0 || runs_behind || !foreign(p)));
         }
     }
