@@ -953,8 +953,7 @@ fn stretch_beside(
         return None;
     }
     let middle = own.iter().map(|p| depth(t, f, p.y)).sum::<f32>() / own.len() as f32;
-    let focal = super::context::focal_px(t.ctx.width) * super::context::MOUNT_HEIGHT;
-    let row_at = |z: f32| (focal / z.max(0.1) + f.cy - 0.5).round().max(f.top as f32) as usize;
+    let row = |z: f32| row_at(t, f, z).round().max(f.top as f32) as usize;
     let rows = |points: &[Point]| -> Option<(usize, usize)> {
         Some((
             points.iter().map(|p| p.y).min()?,
@@ -962,15 +961,12 @@ fn stretch_beside(
         ))
     };
     let (first, last) = rows(extent)?;
-    let y0 = row_at(middle + 0.5 * d).min(first);
-    let y1 = row_at(middle - 0.5 * d).max(last + 1).max(near.y0).min(f.h);
+    let y0 = row(middle + 0.5 * d).min(first);
+    let y1 = row(middle - 0.5 * d).max(last + 1).max(near.y0).min(f.h);
     let height = (y1 - y0) as f32;
     let mut s = GroundBox { y0, y1, ..near };
-    let lateral = |p: &&Point| p.l;
     if right {
-        let far = extent
-            .iter()
-            .max_by(|p, q| lateral(p).total_cmp(&lateral(q)))?;
+        let far = extent.iter().max_by(|p, q| p.l.total_cmp(&q.l))?;
         s.l1 = if far.x as f32 + height >= f.w as f32 {
             f.lateral(f.w as f32, y0)
         } else {
@@ -978,9 +974,7 @@ fn stretch_beside(
         }
         .max(fitted.map_or(f32::MIN, |b| b.l1));
     } else {
-        let far = extent
-            .iter()
-            .min_by(|p, q| lateral(p).total_cmp(&lateral(q)))?;
+        let far = extent.iter().min_by(|p, q| p.l.total_cmp(&q.l))?;
         s.l0 = if (far.x as f32) < height {
             f.lateral(0.0, y0)
         } else {
@@ -1005,22 +999,16 @@ fn stretch_beside(
             return None;
         }
     }
+    let (l0, l1) = if right {
+        (near.l1, f32::MAX)
+    } else {
+        (f32::MIN, near.l0)
+    };
     let beside = GroundBox {
+        l0,
+        l1,
         y0: f.top,
         y1: f.h,
-        ..if right {
-            GroundBox {
-                l0: near.l1,
-                l1: f32::MAX,
-                ..near
-            }
-        } else {
-            GroundBox {
-                l0: f32::MIN,
-                l1: near.l0,
-                ..near
-            }
-        }
     };
     near.y0 = near.y0.max(s.y0).min(near.y1 - 1);
     let dropped = extent
@@ -1044,6 +1032,11 @@ const ACROSS: f32 = 1.5;
 /// Depth (metres) of row `y`'s centre on the ground plane.
 fn depth(t: &Terms<'_>, f: &Frame, y: usize) -> f32 {
     super::context::focal_px(t.ctx.width) * super::context::MOUNT_HEIGHT / f.below(y).max(0.5)
+}
+
+/// The row (unrounded) whose centre lies `z` metres ahead: `depth`'s inverse.
+fn row_at(t: &Terms<'_>, f: &Frame, z: f32) -> f32 {
+    f.cy + super::context::focal_px(t.ctx.width) * super::context::MOUNT_HEIGHT / z.max(0.1) - 0.5
 }
 
 /// Whether `b` runs across our view (`ACROSS`).
@@ -1162,10 +1155,8 @@ fn short_of_objects(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point]) 
             .count();
         hit as f32 / (u1 - u0) as f32
     };
-    // The row at a depth (metres): `depth`'s inverse.
-    let focal = super::context::focal_px(t.ctx.width) * super::context::MOUNT_HEIGHT;
     let depth = |y: usize| depth(t, f, y);
-    let row_at = |z: f32| f.cy + focal / z.max(0.1) - 0.5;
+    let row_at = |z: f32| row_at(t, f, z);
     let mut c = *b;
     if b.y0 >= f.top + 3 && across(b.y0 + 1, b.y0 - 2) >= OBJECT_SUPPORT {
         let z = depth(b.y0) - t.w.end_gap;
