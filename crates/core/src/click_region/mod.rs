@@ -17,6 +17,7 @@ mod gmm;
 mod ground_box;
 mod inset;
 pub mod maxflow;
+mod rejected;
 mod superpixel_cut;
 mod terms;
 
@@ -87,7 +88,14 @@ pub fn segment_with(
     prior: Option<Prior<'_>>,
     weights: &Weights,
 ) -> Mask {
-    let mut t = terms::Terms::new(ctx, prompt, start, prior, *weights);
+    let rejected = prior
+        .filter(|p| p.start_is_proposal && weights.reject_pieces)
+        .and_then(|_| rejected::rejected(start, prompt));
+    let (start, void) = match &rejected {
+        Some(r) => (&r.start, Some(&r.pieces)),
+        None => (start, None),
+    };
+    let mut t = terms::Terms::new(ctx, prompt, (start, void), prior, *weights);
     let region = superpixel_cut::solve(&mut t);
     band::refine(&t, &region)
 }

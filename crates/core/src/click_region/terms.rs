@@ -88,6 +88,9 @@ pub struct Weights {
     /// Depth (metres) of a turn's stretch along a side road built from its clicks
     /// (`ground_box::side_road_stretch`; 0: none).
     pub stretch_depth: f32,
+    /// A negative click on a piece of the taken proposal that no positive click is in
+    /// drops the piece from the start (`rejected`).
+    pub reject_pieces: bool,
 }
 
 impl Default for Weights {
@@ -117,6 +120,7 @@ impl Default for Weights {
             foreign: 2.0,
             gap_share: 0.7,
             stretch_depth: 3.5,
+            reject_pieces: true,
         }
     }
 }
@@ -154,6 +158,8 @@ pub(super) struct Terms<'a> {
     /// (`Prior::start_is_proposal`), not a mask someone painted.
     pub reshapes_start: bool,
     pub prior: Option<Prior<'a>>,
+    /// Where the prior says nothing: the proposal's pieces a click rejected (`rejected`).
+    pub prior_void: Option<&'a Mask>,
     pub bbox: Option<PixelRect>,
     pub fg: Gmm,
     pub bg: Gmm,
@@ -173,7 +179,7 @@ impl<'a> Terms<'a> {
     pub fn new(
         ctx: &'a ClickContext,
         prompt: &Prompt,
-        start: &'a Mask,
+        (start, prior_void): (&'a Mask, Option<&'a Mask>),
         prior: Option<Prior<'a>>,
         w: Weights,
     ) -> Terms<'a> {
@@ -222,7 +228,7 @@ impl<'a> Terms<'a> {
             }
         }
         let lengths = geodesic::edge_lengths(ctx, w.lateral);
-        let (start_share, prior_mean) = node_shares(ctx, start, prior.as_ref());
+        let (start_share, prior_mean) = node_shares(ctx, start, prior.as_ref(), prior_void);
         let start_weight = if start_share.iter().any(|&v| v > 0.0) {
             w.start
         } else {
@@ -266,6 +272,7 @@ impl<'a> Terms<'a> {
             start_weight,
             start,
             prior,
+            prior_void,
             bbox,
             fg: Gmm::default(),
             bg: Gmm::default(),
@@ -405,15 +412,18 @@ fn node_shares(
     ctx: &ClickContext,
     start: &Mask,
     prior: Option<&Prior<'_>>,
+    void: Option<&Mask>,
 ) -> (Vec<f32>, Vec<f32>) {
     let sp = &ctx.sp;
     let n = sp.count();
     let (w, h) = (ctx.width as usize, ctx.height as usize);
     let mut inside = vec![0u32; n];
     let mut psum = vec![0f32; n];
+    let mut pcount = vec![0u32; n];
     let labels = sp.labels();
     let same_size = start.width() == ctx.width && start.height() == ctx.height;
     let bytes = start.as_bytes();
+    let void = void.filter(|v| v.width() == ctx.width && v.height() == ctx.height);
     // A map of the wrong length is no prior (never a panic).
     let valid =
         prior.is_some_and(|p| p.map.size > 0 && p.map.values.len() == p.map.size * p.map.size);
@@ -433,8 +443,12 @@ fn node_shares(
         if let Some(p) = prior.filter(|_| valid) {
             let my = ((y * p.map.size) / h.max(1)).min(p.map.size - 1);
             let prow = &p.map.values[my * p.map.size..(my + 1) * p.map.size];
+            let vrow = void.map(|v| &v.as_bytes()[y * w..(y + 1) * w]);
             for (x, l) in row.iter().enumerate() {
-                psum[*l as usize] += prow[cols[x]];
+                if vrow.is_none_or(|v| v[x] == 0) {
+                    psum[*l as usize] += prow[cols[x]];
+                    pcount[*l as usize] += 1;
+                }
             }
         }
     }
@@ -443,8 +457,8 @@ fn node_shares(
         .collect();
     let mean = (0..n)
         .map(|i| {
-            if valid {
-                psum[i] / sp.size(i as u32).max(1) as f32
+            if valid && pcount[i] > 0 {
+                psum[i] / pcount[i] as f32
             } else {
                 f32::NAN
             }

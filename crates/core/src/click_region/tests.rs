@@ -732,3 +732,62 @@ fn a_side_road_stretch_runs_on_behind_the_corner_building() {
     let past = held_on(&m, halfway + 40..w);
     assert!(past == 0, "{past} pixels past the far click");
 }
+
+/// A "not region" click on a piece of the taken proposal that no "region" click is in
+/// drops that piece whole, and the map that proposed it no longer pulls it back; the
+/// proposal's other piece stands. On the same mask painted by hand the click mends part of
+/// the piece, and a "region" click in the piece keeps it.
+#[test]
+fn a_negative_click_rejects_the_piece_of_the_proposal_it_lands_on() {
+    let (w, h) = (480, 270);
+    let rgb = road(w, h, None, 11);
+    let ctx = context(&rgb, w, h);
+    let (near, far) = ((150..300u32, 215..265u32), (300..380u32, 150..172u32));
+    let mut start = Mask::new(w, h);
+    for (xs, ys) in [&near, &far] {
+        for y in ys.clone() {
+            start.fill_span(y, xs.start, xs.end, true);
+        }
+    }
+    let share = |m: &Mask, (xs, ys): &(std::ops::Range<u32>, std::ops::Range<u32>)| {
+        let on = ys
+            .clone()
+            .map(|y| xs.clone().filter(|&x| m.get(x, y)).count())
+            .sum::<usize>();
+        on as f32 / (xs.len() * ys.len()) as f32
+    };
+    // A confident map over the whole image: it said region on both pieces.
+    let map = ProbabilityMap {
+        size: 8,
+        values: vec![0.95; 64],
+    };
+    let no = click(225.0, 240.0, false);
+    for taken in [true, false] {
+        let prior = Prior {
+            map: &map,
+            weight: DEFAULT_PRIOR_WEIGHT,
+            start_is_proposal: taken,
+        };
+        let p = prompt(&[no]);
+        let m = segment(&ctx, &p, &start, Some(prior));
+        assert_guarantees(&ctx, &p, &m);
+        let (left, other) = (share(&m, &near), share(&m, &far));
+        if taken {
+            assert!(left <= 0.01, "the rejected piece is gone: {left}");
+            assert!(other >= 0.9, "the other piece stands: {other}");
+        } else {
+            assert!(
+                left >= 0.15,
+                "a painted piece is mended, not dropped: {left}"
+            );
+        }
+        let with_yes = prompt(&[no, click(160.0, 225.0, true)]);
+        let m = segment(&ctx, &with_yes, &start, Some(prior));
+        assert_guarantees(&ctx, &with_yes, &m);
+        let kept = share(&m, &near);
+        assert!(
+            kept >= 0.1,
+            "a piece with a region click is not rejected: {kept}"
+        );
+    }
+}

@@ -1,0 +1,62 @@
+//! A "not region" click on a piece of the model's proposal (taken as the start, not
+//! painted over) that holds no "region" click rejects that piece whole: the proposal put
+//! the region in the wrong place, as a SAM tool's negative click drops the mask it lands
+//! on. Chipping at it a click at a time left most of it standing (docs/click_region.md).
+
+use super::Prompt;
+use crate::mask::Mask;
+use crate::pieces::{NO_PIECE, labels};
+
+/// The start less its rejected pieces, and those pieces (where the map is no prior).
+pub(super) struct Rejected {
+    pub start: Mask,
+    pub pieces: Mask,
+}
+
+/// `start` less its 4-connected pieces that a negative click lies in and no positive
+/// one does; None when there is none (the start stands as it is).
+pub(super) fn rejected(start: &Mask, prompt: &Prompt) -> Option<Rejected> {
+    let (w, h) = (start.width() as usize, start.height() as usize);
+    let at = |x: f32, y: f32| -> Option<usize> {
+        (x >= 0.0 && y >= 0.0 && (x as usize) < w && (y as usize) < h)
+            .then(|| y as usize * w + x as usize)
+    };
+    if !prompt
+        .clicks
+        .iter()
+        .any(|c| !c.positive && at(c.x, c.y).is_some_and(|p| start.as_bytes()[p] != 0))
+    {
+        return None;
+    }
+    let (label, sizes) = labels(start.as_bytes(), w);
+    let mut kept = vec![false; sizes.len()];
+    let mut rejected = vec![false; sizes.len()];
+    for c in &prompt.clicks {
+        let Some(l) = at(c.x, c.y).map(|p| label[p]).filter(|&l| l != NO_PIECE) else {
+            continue;
+        };
+        if c.positive {
+            kept[l as usize] = true;
+        } else {
+            rejected[l as usize] = true;
+        }
+    }
+    let drop: Vec<bool> = rejected.iter().zip(&kept).map(|(&r, &k)| r && !k).collect();
+    if !drop.iter().any(|&d| d) {
+        return None;
+    }
+    let dropped: Vec<u8> = label
+        .iter()
+        .map(|&l| u8::from(l != NO_PIECE && drop[l as usize]))
+        .collect();
+    let kept: Vec<u8> = start
+        .as_bytes()
+        .iter()
+        .zip(&dropped)
+        .map(|(&v, &d)| u8::from(v != 0 && d == 0))
+        .collect();
+    Some(Rejected {
+        start: Mask::from_vec(start.width(), start.height(), kept)?,
+        pieces: Mask::from_vec(start.width(), start.height(), dropped)?,
+    })
+}
