@@ -250,7 +250,8 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
     // A turn's second box on a side road becomes its stretch there (`side_road_stretch`).
     let clicked = points(true);
     let turn = side_road_stretch(t, &f, &boxes, &pos, &clicked, &neg)
-        .or_else(|| turn_from_clicks(t, &f, (&scores, out), &pos, &clicked, &neg));
+        .or_else(|| turn_from_clicks(t, &f, (&scores, out), &pos, &clicked, &neg))
+        .or_else(|| turn_from_proposal(t, &f, &pos, &clicked, &neg));
     if let Some(turn) = &turn {
         boxes = vec![turn.lead_in, turn.stretch];
         pos.retain(|p| !turn.dropped.contains(&(p.x, p.y)));
@@ -919,6 +920,38 @@ fn turn_from_clicks(
     }
     let (extent, rest): (Vec<Point>, Vec<Point>) = pos.iter().partition(|p| along(p));
     let lead_in = fit(f, scores, cut, &rest, neg, Start::Clicks)?;
+    stretch_beside(t, f, lead_in, None, &own, &extent, neg)
+}
+
+/// Positive clicks outside the model's proposal (taken as the start), beside its far end
+/// and out to one side, are a side road's when the proposal holds our lane and not the
+/// turn: the box fitted to the proposal is the lead-in, and these clicks its stretch
+/// (`stretch_beside`). Without this each click on the strip added a few pixels.
+fn turn_from_proposal(
+    t: &Terms<'_>,
+    f: &Frame,
+    pos: &[Point],
+    clicks: &[Point],
+    neg: &[Point],
+) -> Option<Turn> {
+    let start = t.start.as_bytes();
+    let taken = t.prior.is_some_and(|p| p.start_is_proposal) && t.start_weight > 0.0;
+    if !taken || start.len() != f.w * f.h {
+        return None;
+    }
+    let outside = |p: &&Point| start[p.y * f.w + p.x] == 0;
+    let own: Vec<Point> = clicks.iter().filter(outside).copied().collect();
+    let (extent, rest): (Vec<Point>, Vec<Point>) = pos.iter().partition(outside);
+    let proposal = Scores::new(f, start);
+    let lead_in = fit(f, &proposal, start, &rest, neg, Start::Cut)?;
+    // Beside its far end, not beside our lane short of it (the near road's other lane).
+    let far_end = depth(t, f, lead_in.y0);
+    if own
+        .iter()
+        .any(|p| depth(t, f, p.y) < far_end - t.w.stretch_depth)
+    {
+        return None;
+    }
     stretch_beside(t, f, lead_in, None, &own, &extent, neg)
 }
 

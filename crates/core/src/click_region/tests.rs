@@ -639,7 +639,8 @@ fn a_correction_ends_the_region_short_of_it_by_its_gap() {
 /// is the lead-in and a stretch `stretch_depth` deep around the side road clicks' rows,
 /// running on over the facade to the edge (the road goes on behind it); without the
 /// stretch the facade gets a blot around the click. With the far click halfway out
-/// instead, the stretch ends there.
+/// instead, the stretch ends there. From the model's proposal of our lane, taken, one
+/// click at the edge is the stretch (not from the same lane painted).
 #[test]
 fn a_side_road_stretch_runs_on_behind_the_corner_building() {
     let (w, h) = (960, 540);
@@ -731,6 +732,40 @@ fn a_side_road_stretch_runs_on_behind_the_corner_building() {
     );
     let past = held_on(&m, halfway + 40..w);
     assert!(past == 0, "{past} pixels past the far click");
+    // The model's proposal, taken, holds our lane up to the side road: one click at the
+    // image's edge on the side road's row is the stretch; on a painted lane it is a blot.
+    let mut lane_mask = Mask::new(w, h);
+    for y in row(15.0).ceil() as u32..h {
+        let below = y as f32 + 0.5 - cy;
+        let (a, b) = (cx + (left + 0.1) * below, cx + (right - 0.1) * below);
+        lane_mask.fill_span(y, a.max(0.0) as u32, (b as u32).min(w), true);
+    }
+    let map = ProbabilityMap {
+        size: 8,
+        values: vec![0.5; 64],
+    };
+    let p = prompt(&[click(w as f32 - 4.0, side_y, true)]);
+    for taken in [true, false] {
+        let prior = Prior {
+            map: &map,
+            weight: DEFAULT_PRIOR_WEIGHT,
+            start_is_proposal: taken,
+        };
+        let m = segment(&ctx, &p, &lane_mask, Some(prior));
+        assert_guarantees(&ctx, &p, &m);
+        let held = held_on(&m, lane_left..w);
+        if taken {
+            assert!(
+                held as u32 >= (w - lane_left) * 95 / 100,
+                "from the proposal the row holds {held} pixels"
+            );
+        } else {
+            assert!(
+                held < across * 8 / 10,
+                "the painted lane's row holds {held}"
+            );
+        }
+    }
 }
 
 /// A "not region" click on a piece of the taken proposal that no "region" click is in
