@@ -740,8 +740,10 @@ fn paint_row(f: &Frame, boxes: &[GroundBox], y: usize, row: &mut [u8]) {
     }
 }
 
-/// How far out (metres) a side looks for the road's line it should follow, and how far in.
-const LINE_OUT: f32 = 1.2;
+/// How far out (metres) a side looks for the road's line it should follow, and how far in:
+/// out about a lane's width less the first click's cut, as that click often lies near
+/// one of the lane's lines (it goes anywhere along the region's middle row).
+const LINE_OUT: f32 = 2.0;
 const LINE_IN: f32 = 0.6;
 /// The least share of the box's rows with a colour step at a position for it to be a line
 /// (a dashed lane line paints a third of its length).
