@@ -265,12 +265,19 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
     }
     // The stretch stays where its clicks put it: far up the road a line's support a
     // metre past its rows is the buildings behind the corner.
+    let lone = match clicked.as_slice() {
+        [c] if neg.is_empty() && t.start_weight == 0.0 && t.w.mirror => Some(*c),
+        _ => None,
+    };
     for b in boxes.iter_mut().filter(|b| Some(**b) != stretch) {
         if runs_across(t, &f, b) {
             rows_to_lines(t, &f, b, &pos, &neg);
         } else {
             to_lines(t, &f, b, &pos, &neg);
-            short_of_objects(t, &f, b, &pos);
+            let ends = short_of_objects(t, &f, b, &pos);
+            if let Some(c) = &lone {
+                mirror_end(&f, b, c, ends);
+            }
         }
     }
     if pos
@@ -1171,9 +1178,10 @@ const OBJECT_SUPPORT: f32 = 0.5;
 /// Where an end of `b` lies on an object's edge across the box, the region stops
 /// `Weights::end_gap` metres short of it: a car does not drive up to the bumper it parks
 /// behind. An end the clicks put across plain tarmac stays. Never drops a positive click.
-fn short_of_objects(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point]) {
+/// Which ends (far, near) lay on an object's edge.
+fn short_of_objects(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point]) -> [bool; 2] {
     if t.w.end_gap <= 0.0 || b.y1 <= b.y0 + 1 {
-        return;
+        return [false; 2];
     }
     let step2 = t.w.edge_step * t.w.edge_step;
     let lab = &t.ctx.lab;
@@ -1193,13 +1201,15 @@ fn short_of_objects(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point]) 
     let depth = |y: usize| depth(t, f, y);
     let row_at = |z: f32| row_at(t, f, z);
     let mut c = *b;
-    if b.y0 >= f.top + 3 && across(b.y0 + 1, b.y0 - 2) >= OBJECT_SUPPORT {
+    let far = b.y0 >= f.top + 3 && across(b.y0 + 1, b.y0 - 2) >= OBJECT_SUPPORT;
+    if far {
         let z = depth(b.y0) - t.w.end_gap;
         if z > 0.0 {
             c.y0 = (row_at(z).ceil() as usize).max(b.y0);
         }
     }
-    if b.y1 + 2 < f.h && across(b.y1 - 2, b.y1 + 1) >= OBJECT_SUPPORT {
+    let near = b.y1 + 2 < f.h && across(b.y1 - 2, b.y1 + 1) >= OBJECT_SUPPORT;
+    if near {
         let z = depth(b.y1 - 1) + t.w.end_gap;
         c.y1 = (row_at(z).floor() as usize + 1).min(b.y1);
     }
@@ -1209,6 +1219,23 @@ fn short_of_objects(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point]) 
             .all(|p| !b.holds(f, p.x, p.y) || c.holds(f, p.x, p.y))
     {
         *b = c;
+        return [far, near];
+    }
+    [false; 2]
+}
+
+/// A lone first click sits in the middle of the region the annotator means (the
+/// scripted clicker's: the interior point farthest from its edge), so where one end of
+/// its box stops short of an object and the other is only where the cut ran out, that
+/// other end mirrors the first about the click's row. Without it a click behind a
+/// parked car took the lane 10 m and more towards us.
+fn mirror_end(f: &Frame, b: &mut GroundBox, click: &Point, [far, near]: [bool; 2]) {
+    if far && !near && f.h - click.y > 2 * (click.y - b.y0) {
+        let last = (2 * click.y).saturating_sub(b.y0).max(click.y);
+        b.y1 = b.y1.min(last + 1).min(f.h);
+    } else if near && !far {
+        let first = (2 * click.y + 1).saturating_sub(b.y1).min(click.y);
+        b.y0 = b.y0.max(first).max(f.top);
     }
 }
 

@@ -91,6 +91,9 @@ pub struct Weights {
     /// A negative click on a piece of the taken proposal that no positive click is in
     /// drops the piece from the start (`rejected`).
     pub reject_pieces: bool,
+    /// A lone first click's box mirrors the end it stops short of an object at about the
+    /// click's row (`ground_box::mirror_end`).
+    pub mirror: bool,
 }
 
 impl Default for Weights {
@@ -121,6 +124,7 @@ impl Default for Weights {
             gap_share: 0.7,
             stretch_depth: 3.5,
             reject_pieces: true,
+            mirror: true,
         }
     }
 }

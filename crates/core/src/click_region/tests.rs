@@ -475,6 +475,39 @@ fn a_click_in_a_lane_gives_a_box_on_the_ground_between_its_lines() {
     );
 }
 
+/// A lone click behind the car ahead, well up from the image's bottom: the region stops
+/// short of the car and its near end mirrors that far end about the click's row (the
+/// click sits in the middle of what is meant); without the mirror it runs on towards us.
+#[test]
+fn a_lone_click_behind_a_car_ends_as_far_below_it_as_the_far_end_is_above() {
+    let (w, h) = (480, 270);
+    let car = (165, 185);
+    let rgb = road_in_perspective(w, h, &[-0.8, 0.45], car, 7);
+    let ctx = context(&rgb, w, h);
+    let y = 205.0;
+    let p = prompt(&[click(240.0, y, true)]);
+    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    assert_guarantees(&ctx, &p, &m);
+    let ends = row_ends(&m);
+    let (top, bottom) = (ends[0].0, ends[ends.len() - 1].0);
+    assert!(top > car.1, "the region starts at row {top}, below the car");
+    let mirrored = 2 * y as u32 - top;
+    assert!(
+        bottom.abs_diff(mirrored) <= 2,
+        "the region ends at row {bottom}, the mirror of row {top} is {mirrored}"
+    );
+    let off = Weights {
+        mirror: false,
+        ..Weights::default()
+    };
+    let m = segment_with(&ctx, &p, &Mask::new(w, h), None, &off);
+    let last = (0..h).rev().find(|&r| m.row(r).contains(&1)).unwrap_or(0);
+    assert!(
+        last >= mirrored + 10,
+        "without the mirror it ends at row {last}"
+    );
+}
+
 /// A region narrower than a superpixel: clicks of both kinds on one superpixel each keep
 /// their own pixel (the superpixel is cut at pixel level), and so do both again when
 /// the order is swapped.
