@@ -266,7 +266,7 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
     // The stretch stays where its clicks put it: far up the road a line's support a
     // metre past its rows is the buildings behind the corner.
     let lone = match clicked.as_slice() {
-        [c] if neg.is_empty() && t.start_weight == 0.0 && t.w.mirror => Some(*c),
+        [c] if t.start_weight == 0.0 && t.w.mirror => Some(*c),
         _ => None,
     };
     for b in boxes.iter_mut().filter(|b| Some(**b) != stretch) {
@@ -276,7 +276,7 @@ pub(super) fn snap(t: &Terms<'_>, out: &mut [u8]) -> bool {
             to_lines(t, &f, b, &pos, &neg);
             let ends = short_of_objects(t, &f, b, &pos);
             if let Some(c) = &lone {
-                mirror_end(&f, b, c, ends);
+                mirror_end(&f, b, c, &neg, ends);
             }
         }
     }
@@ -1224,16 +1224,22 @@ fn short_of_objects(t: &Terms<'_>, f: &Frame, b: &mut GroundBox, pos: &[Point]) 
     [false; 2]
 }
 
-/// A lone first click sits in the middle of the region the annotator means (the
+/// A lone positive click sits in the middle of the region the annotator means (the
 /// scripted clicker's: the interior point farthest from its edge), so where one end of
-/// its box stops short of an object and the other is only where the cut ran out, that
-/// other end mirrors the first about the click's row. Without it a click behind a
+/// its box stops short of an object and the other is only where the cut ran out (no
+/// negative point past the click on that side), that other end mirrors the first about
+/// the click's row; not where the image's bottom is nearer than the mirror's span (the
+/// click then sits between the far end and the bottom). Without it a click behind a
 /// parked car took the lane 10 m and more towards us.
-fn mirror_end(f: &Frame, b: &mut GroundBox, click: &Point, [far, near]: [bool; 2]) {
-    if far && !near && f.h - click.y > 2 * (click.y - b.y0) {
+fn mirror_end(f: &Frame, b: &mut GroundBox, click: &Point, neg: &[Point], [far, near]: [bool; 2]) {
+    let free = |below: bool| {
+        !neg.iter()
+            .any(|p| (p.y > click.y) == below && p.y != click.y)
+    };
+    if far && !near && free(true) && f.h - click.y > 2 * (click.y - b.y0) {
         let last = (2 * click.y).saturating_sub(b.y0).max(click.y);
         b.y1 = b.y1.min(last + 1).min(f.h);
-    } else if near && !far {
+    } else if near && !far && free(false) {
         let first = (2 * click.y + 1).saturating_sub(b.y1).min(click.y);
         b.y0 = b.y0.max(first).max(f.top);
     }
