@@ -1236,7 +1236,8 @@ fn mirror_end(f: &Frame, b: &mut GroundBox, click: &Point, neg: &[Point], [far, 
         !neg.iter()
             .any(|p| (p.y > click.y) == below && p.y != click.y)
     };
-    if far && !near && free(true) && f.h - click.y > 2 * (click.y - b.y0) {
+    if far && !near && free(true) && f.h.saturating_sub(click.y) > 2 * click.y.saturating_sub(b.y0)
+    {
         let last = (2 * click.y).saturating_sub(b.y0).max(click.y);
         b.y1 = b.y1.min(last + 1).min(f.h);
     } else if near && !far && free(false) {
