@@ -804,7 +804,8 @@ fn a_side_road_stretch_runs_on_behind_the_corner_building() {
 /// A "not region" click on a piece of the taken proposal that no "region" click is in
 /// drops that piece whole, and the map that proposed it no longer pulls it back; the
 /// proposal's other piece stands. On the same mask painted by hand the click mends part of
-/// the piece, and a "region" click in the piece keeps it.
+/// the piece, and a "region" click in the piece keeps it. Once all the proposal is
+/// rejected the map's prior is off: a click then gives what it gives from empty.
 #[test]
 fn a_negative_click_rejects_the_piece_of_the_proposal_it_lands_on() {
     let (w, h) = (480, 270);
@@ -858,4 +859,29 @@ fn a_negative_click_rejects_the_piece_of_the_proposal_it_lands_on() {
             "a piece with a region click is not rejected: {kept}"
         );
     }
+    // A photo: the map near 0 all over the road and its one proposed piece on the wrong
+    // stretch. Once that piece is rejected the map says nothing, and a click elsewhere
+    // gives what it gives from an empty mask.
+    let mut wrong = Mask::new(w, h);
+    for y in near.1.clone() {
+        wrong.fill_span(y, near.0.start, near.0.end, true);
+    }
+    let photo_map = ProbabilityMap {
+        size: 8,
+        values: vec![0.02; 64],
+    };
+    let prior = Prior {
+        map: &photo_map,
+        weight: DEFAULT_PRIOR_WEIGHT,
+        start_is_proposal: true,
+    };
+    let p = prompt(&[no, click(340.0, 180.0, true)]);
+    let m = segment(&ctx, &p, &wrong, Some(prior));
+    let from_empty = segment(&ctx, &p, &Mask::new(w, h), None);
+    assert!(m.count_foreground() > 0);
+    assert_eq!(
+        m.count_foreground(),
+        from_empty.count_foreground(),
+        "after the rejection the click's region is as from an empty mask"
+    );
 }
