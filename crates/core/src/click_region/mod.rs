@@ -92,17 +92,9 @@ pub fn segment_with(
         .filter(|p| p.start_is_proposal && weights.reject_pieces)
         .and_then(|_| rejected::rejected(start, prompt));
     let (start, void) = match &rejected {
-        Some(r) => (&r.start, Some(&r.pieces)),
+        Some(r) => (&r.start, Some(&r.void)),
         None => (start, None),
     };
-    // Once every piece the map proposed is rejected, the map is no evidence anywhere: on a
-    // photo the shipped model's map is near 0 all over the road, and its prior held a
-    // click's region to a few pixels around the click.
-    let all_rejected = void.is_some() && start.count_foreground() == 0;
-    let prior = prior.map(|p| Prior {
-        weight: if all_rejected { 0.0 } else { p.weight },
-        ..p
-    });
     let mut t = terms::Terms::new(ctx, prompt, (start, void), prior, *weights);
     let region = superpixel_cut::solve(&mut t);
     band::refine(&t, &region)

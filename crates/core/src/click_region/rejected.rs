@@ -2,15 +2,19 @@
 //! painted over) that holds no "region" click rejects that piece whole: the proposal put
 //! the region in the wrong place, as a SAM tool's negative click drops the mask it lands
 //! on. Chipping at it a click at a time left most of it standing (docs/click_region.md).
+//! The map's prior then counts only over the pieces that stand.
 
 use super::Prompt;
 use crate::mask::Mask;
 use crate::pieces::{NO_PIECE, labels};
 
-/// The start less its rejected pieces, and those pieces (where the map is no prior).
+/// The start less its rejected pieces, and where the map is no prior: everywhere but
+/// the pieces that stand (the map proposed the rejected ones, and it said "not region"
+/// where the annotator now clicks; on a photo the shipped model's map is near 0 all over
+/// the road, and its prior held a click's region there to a few pixels).
 pub(super) struct Rejected {
     pub start: Mask,
-    pub pieces: Mask,
+    pub void: Mask,
 }
 
 /// `start` less its 4-connected pieces that a negative click lies in and no positive
@@ -45,18 +49,13 @@ pub(super) fn rejected(start: &Mask, prompt: &Prompt) -> Option<Rejected> {
     if !drop.iter().any(|&d| d) {
         return None;
     }
-    let dropped: Vec<u8> = label
+    let kept: Vec<u8> = label
         .iter()
-        .map(|&l| u8::from(l != NO_PIECE && drop[l as usize]))
+        .map(|&l| u8::from(l != NO_PIECE && !drop[l as usize]))
         .collect();
-    let kept: Vec<u8> = start
-        .as_bytes()
-        .iter()
-        .zip(&dropped)
-        .map(|(&v, &d)| u8::from(v != 0 && d == 0))
-        .collect();
+    let void: Vec<u8> = kept.iter().map(|&k| 1 - k).collect();
     Some(Rejected {
         start: Mask::from_vec(start.width(), start.height(), kept)?,
-        pieces: Mask::from_vec(start.width(), start.height(), dropped)?,
+        void: Mask::from_vec(start.width(), start.height(), void)?,
     })
 }

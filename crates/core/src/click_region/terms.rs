@@ -162,7 +162,8 @@ pub(super) struct Terms<'a> {
     /// (`Prior::start_is_proposal`), not a mask someone painted.
     pub reshapes_start: bool,
     pub prior: Option<Prior<'a>>,
-    /// Where the prior says nothing: the proposal's pieces a click rejected (`rejected`).
+    /// Where the prior says nothing: once a click rejected a piece of the proposal, all but
+    /// the pieces that stand (`rejected`).
     pub prior_void: Option<&'a Mask>,
     pub bbox: Option<PixelRect>,
     pub fg: Gmm,
