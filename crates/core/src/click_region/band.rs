@@ -237,10 +237,8 @@ fn pixel(t: &Terms<'_>, p: usize, buf: &mut Vec<f32>) -> f32 {
     } else {
         0.0
     };
-    let void = t
-        .prior_void
-        .is_some_and(|v| v.as_bytes().get(p).is_some_and(|&b| b != 0));
-    let prior = t.prior.as_ref().filter(|_| !void).map_or(f32::NAN, |pr| {
+    let prior = t.prior.as_ref().filter(|_| !t.prior_in_start || s != 0.0);
+    let prior = prior.map_or(f32::NAN, |pr| {
         if pr.map.size > 0 && pr.map.values.len() == pr.map.size * pr.map.size {
             pr.map.at_image(
                 p as u32 % ctx.width,

@@ -91,11 +91,11 @@ pub fn segment_with(
     let rejected = prior
         .filter(|p| p.start_is_proposal && weights.reject_pieces)
         .and_then(|_| rejected::rejected(start, prompt));
-    let (start, void) = match &rejected {
-        Some(r) => (&r.start, Some(&r.void)),
-        None => (start, None),
+    let (start, prior_in_start) = match &rejected {
+        Some(kept) => (kept, true),
+        None => (start, false),
     };
-    let mut t = terms::Terms::new(ctx, prompt, (start, void), prior, *weights);
+    let mut t = terms::Terms::new(ctx, prompt, (start, prior_in_start), prior, *weights);
     let region = superpixel_cut::solve(&mut t);
     band::refine(&t, &region)
 }

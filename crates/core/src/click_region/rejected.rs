@@ -2,24 +2,18 @@
 //! painted over) that holds no "region" click rejects that piece whole: the proposal put
 //! the region in the wrong place, as a SAM tool's negative click drops the mask it lands
 //! on. Chipping at it a click at a time left most of it standing (docs/click_region.md).
-//! The map's prior then counts only over the pieces that stand.
+//! The map's prior then counts only over the pieces that stand (`Terms::prior_in_start`):
+//! the map proposed the rejected ones, and it said "not region" where the annotator now
+//! clicks; on a photo the shipped model's map is near 0 all over the road, and its prior
+//! held a click's region there to a few pixels.
 
 use super::Prompt;
 use crate::mask::Mask;
 use crate::pieces::{NO_PIECE, labels};
 
-/// The start less its rejected pieces, and where the map is no prior: everywhere but
-/// the pieces that stand (the map proposed the rejected ones, and it said "not region"
-/// where the annotator now clicks; on a photo the shipped model's map is near 0 all over
-/// the road, and its prior held a click's region there to a few pixels).
-pub(super) struct Rejected {
-    pub start: Mask,
-    pub void: Mask,
-}
-
 /// `start` less its 4-connected pieces that a negative click lies in and no positive
 /// one does; None when there is none (the start stands as it is).
-pub(super) fn rejected(start: &Mask, prompt: &Prompt) -> Option<Rejected> {
+pub(super) fn rejected(start: &Mask, prompt: &Prompt) -> Option<Mask> {
     let (w, h) = (start.width() as usize, start.height() as usize);
     let at = |x: f32, y: f32| -> Option<usize> {
         (x >= 0.0 && y >= 0.0 && (x as usize) < w && (y as usize) < h)
@@ -53,9 +47,5 @@ pub(super) fn rejected(start: &Mask, prompt: &Prompt) -> Option<Rejected> {
         .iter()
         .map(|&l| u8::from(l != NO_PIECE && !drop[l as usize]))
         .collect();
-    let void: Vec<u8> = kept.iter().map(|&k| 1 - k).collect();
-    Some(Rejected {
-        start: Mask::from_vec(start.width(), start.height(), kept)?,
-        void: Mask::from_vec(start.width(), start.height(), void)?,
-    })
+    Mask::from_vec(start.width(), start.height(), kept)
 }

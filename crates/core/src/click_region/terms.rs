@@ -162,9 +162,9 @@ pub(super) struct Terms<'a> {
     /// (`Prior::start_is_proposal`), not a mask someone painted.
     pub reshapes_start: bool,
     pub prior: Option<Prior<'a>>,
-    /// Where the prior says nothing: once a click rejected a piece of the proposal, all but
-    /// the pieces that stand (`rejected`).
-    pub prior_void: Option<&'a Mask>,
+    /// The prior counts only inside the start: a click rejected a piece of the proposal,
+    /// and the pieces that stand are all the map is still evidence for (`rejected`).
+    pub prior_in_start: bool,
     pub bbox: Option<PixelRect>,
     pub fg: Gmm,
     pub bg: Gmm,
@@ -184,7 +184,7 @@ impl<'a> Terms<'a> {
     pub fn new(
         ctx: &'a ClickContext,
         prompt: &Prompt,
-        (start, prior_void): (&'a Mask, Option<&'a Mask>),
+        (start, prior_in_start): (&'a Mask, bool),
         prior: Option<Prior<'a>>,
         w: Weights,
     ) -> Terms<'a> {
@@ -233,7 +233,7 @@ impl<'a> Terms<'a> {
             }
         }
         let lengths = geodesic::edge_lengths(ctx, w.lateral);
-        let (start_share, prior_mean) = node_shares(ctx, start, prior.as_ref(), prior_void);
+        let (start_share, prior_mean) = node_shares(ctx, start, prior.as_ref(), prior_in_start);
         let start_weight = if start_share.iter().any(|&v| v > 0.0) {
             w.start
         } else {
@@ -277,7 +277,7 @@ impl<'a> Terms<'a> {
             start_weight,
             start,
             prior,
-            prior_void,
+            prior_in_start,
             bbox,
             fg: Gmm::default(),
             bg: Gmm::default(),
@@ -417,7 +417,7 @@ fn node_shares(
     ctx: &ClickContext,
     start: &Mask,
     prior: Option<&Prior<'_>>,
-    void: Option<&Mask>,
+    in_start: bool,
 ) -> (Vec<f32>, Vec<f32>) {
     let sp = &ctx.sp;
     let n = sp.count();
@@ -428,7 +428,6 @@ fn node_shares(
     let labels = sp.labels();
     let same_size = start.width() == ctx.width && start.height() == ctx.height;
     let bytes = start.as_bytes();
-    let void = void.filter(|v| v.width() == ctx.width && v.height() == ctx.height);
     // A map of the wrong length is no prior (never a panic).
     let valid =
         prior.is_some_and(|p| p.map.size > 0 && p.map.values.len() == p.map.size * p.map.size);
@@ -448,9 +447,8 @@ fn node_shares(
         if let Some(p) = prior.filter(|_| valid) {
             let my = ((y * p.map.size) / h.max(1)).min(p.map.size - 1);
             let prow = &p.map.values[my * p.map.size..(my + 1) * p.map.size];
-            let vrow = void.map(|v| &v.as_bytes()[y * w..(y + 1) * w]);
             for (x, l) in row.iter().enumerate() {
-                if vrow.is_none_or(|v| v[x] == 0) {
+                if !in_start || (same_size && bytes[y * w + x] != 0) {
                     psum[*l as usize] += prow[cols[x]];
                     pcount[*l as usize] += 1;
                 }
