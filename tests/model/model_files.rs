@@ -748,9 +748,13 @@ fn reference_pytorch_agrees() {
         );
         assert!(diff <= 1e-4 * scale, "{name}: {diff} (scale {scale})");
         assert!(text_scale > 0.0, "{name}: the command changes nothing");
+        // The text path is a difference of logits, so it also carries their f32 rounding:
+        // where the command moves the output little (the random baseline: 1e-5 on logits
+        // of 8e-2), a few ulps of the logits would otherwise fail it.
+        let rounding = 8.0 * f64::from(f32::EPSILON) * scale;
         assert!(
-            text_diff <= 1e-3 * text_scale,
-            "{name}: text path {text_diff} (scale {text_scale})"
+            text_diff <= 1e-3 * text_scale + rounding,
+            "{name}: text path {text_diff} (scale {text_scale}, rounding {rounding:.3e})"
         );
     }
 }
