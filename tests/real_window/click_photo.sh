@@ -14,7 +14,8 @@
 # Default clicks: "region" behind the silver car, then "not region" on the road nearer
 # us (the screenshot in README.md and docs/click_region.md). REGSEG_BIN picks the binary (default
 # target/debug/regseg). The window is 1440 x 900 at the screen's corner and the canvas
-# shows the image at 70 %: image (x, y) is at screen (311 + 0.7 x, 206 + 0.7 y).
+# shows the image at 70 %: image (x, y) is at screen (311 + 0.7 x, 206 + 0.7 y), 20 px lower under the
+# Model bar's notice.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
@@ -55,12 +56,15 @@ app_pid=$!
 window="$(xdotool search --sync --onlyvisible --pid "$app_pid" --name regseg | head -1)"
 xdotool windowfocus "$window" 2>/dev/null || true
 sleep "${REGSEG_SETTLE:-8}"
+top=206
 if [ "${PREANNOTATE:-0}" = 1 ]; then
   # The model's proposal first: the shipped model learned only from synthetic scenes and
   # this project's image is a photo, so the Model bar says so (issue 27).
   xdotool key m
   sleep "${REGSEG_MODEL_WAIT:-20}"
   import -window root "$shots/model-bar-photo.png"
+  # The notice's two lines push the canvas down 20 px.
+  top=226
 fi
 xdotool key c
 sleep 2
@@ -69,7 +73,7 @@ k=0
 for c in "${clicks[@]}"; do
   IFS=, read -r x y kind <<<"$c"
   sx=$(python3 -c "print(round(311 + 0.7 * $x))")
-  sy=$(python3 -c "print(round(206 + 0.7 * $y))")
+  sy=$(python3 -c "print(round($top + 0.7 * $y))")
   xdotool mousemove "$sx" "$sy"
   if [ "$kind" = "+" ]; then xdotool click 1; else xdotool click 3; fi
   k=$((k + 1))
