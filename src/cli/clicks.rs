@@ -13,7 +13,7 @@ use anyhow::{Context, bail};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use regseg_core::click_region::{self, ClickContext, Prompt, Weights};
+use regseg_core::click_region::{self, ClickContext, Prompt, Start, Weights};
 use regseg_core::mask::Mask;
 use regseg_core::sample::Split;
 use regseg_core::scripted_annotator::iou;
@@ -47,9 +47,6 @@ pub struct Args {
     /// SLIC grid step for the click tool's superpixels.
     #[arg(long, default_value_t = SlicParams::default().step)]
     pub slic_step: u32,
-    /// Each click's start is the previous click's answer (not the mask before the first).
-    #[arg(long)]
-    pub sequential: bool,
     /// With --masks: also the mask after every click, as `<token>_<k>.png`.
     #[arg(long)]
     pub every_click: bool,
@@ -150,12 +147,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                     };
                     prompt.clicks.push(c);
                     let t = Instant::now();
-                    let base = if a.sequential {
-                        mask.clone()
-                    } else {
-                        start.clone()
-                    };
-                    mask = click_region::segment_with(&ctx, &prompt, &base, None, &weights);
+                    // Each click corrects the answer before it, as in the app.
+                    let base = Start::first(&start, false).next(&mask);
+                    mask = click_region::segment_with(&ctx, &prompt, base, None, &weights);
                     ms.push(1000.0 * t.elapsed().as_secs_f64());
                     ious.push(iou(&mask, &gt));
                     if let (Some(dir), true) = (&a.masks, a.every_click) {

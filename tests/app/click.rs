@@ -254,7 +254,7 @@ fn a_dragged_box_gives_a_region_inside_the_box_only() {
 
 #[test]
 fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
-    use regseg_core::click_region::{self, ClickContext, DEFAULT_PRIOR_WEIGHT, Prior};
+    use regseg_core::click_region::{self, ClickContext, DEFAULT_PRIOR_WEIGHT, Prior, Start};
     use regseg_core::proposal_cache::{ProbabilityMap, ProposalCache};
     use regseg_core::superpixels::{self, SlicParams};
 
@@ -311,22 +311,21 @@ fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
     let want = click_region::segment(
         &ctx,
         &prompt,
-        &Mask::new(W, H),
+        Start::first(&Mask::new(W, H), false),
         Some(Prior {
             map: &stored,
             weight: DEFAULT_PRIOR_WEIGHT,
-            start_is_proposal: false,
         }),
     );
     assert_eq!(mask(&harness).as_bytes(), want.as_bytes());
     // And the map does change the region here (it says "not region" over the road
     // away from the pavement): the equality above is the prior at work, not a cut that
     // ignores it.
-    let without = click_region::segment(&ctx, &prompt, &Mask::new(W, H), None);
+    let without = click_region::segment(&ctx, &prompt, Start::first(&Mask::new(W, H), false), None);
     assert_ne!(want.as_bytes(), without.as_bytes());
 
     // The proposal taken as the mask (U), then a click: the click session starts from
-    // the proposal as taken, which the clicks may reshape (`start_is_proposal`).
+    // the proposal as taken, which the clicks may reshape (`Start::reshapes`).
     undo(&mut harness);
     harness.key_press(Key::U);
     settle(&mut harness);
@@ -338,11 +337,10 @@ fn with_a_model_proposal_the_click_weighs_in_its_map_at_the_weight_shown() {
     let want = click_region::segment(
         &ctx,
         &prompt,
-        &taken,
+        Start::first(&taken, true),
         Some(Prior {
             map: &stored,
             weight: DEFAULT_PRIOR_WEIGHT,
-            start_is_proposal: true,
         }),
     );
     assert!(mask(&harness).as_bytes() == want.as_bytes());

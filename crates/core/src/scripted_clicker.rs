@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use super::click_region::{Click, ClickContext, Prior, Prompt, gap, segment};
+use super::click_region::{Click, ClickContext, Prior, Prompt, Start, gap, segment};
 use super::mask::Mask;
 use super::scripted_annotator::{bounds, innermost, iou_in, largest_error};
 
@@ -59,17 +59,18 @@ pub fn next_click(mask: &Mask, gt: &Mask) -> Option<Click> {
 }
 
 /// Clicks from `start` towards `gt` until the IoU reaches `stop_at` or `max_clicks`
-/// clicks were placed.
+/// clicks were placed; each click starts from the answer before it as the app's do
+/// (`Start::next`).
 pub fn run(
     ctx: &ClickContext,
-    start: &Mask,
+    start: Start<'_>,
     gt: &Mask,
     prior: Option<Prior<'_>>,
     stop_at: f64,
     max_clicks: u32,
 ) -> ClickTrace {
     let full = gt.full_rect();
-    let mut mask = start.clone();
+    let mut mask = start.mask.clone();
     let mut prompt = Prompt::default();
     let mut trace = ClickTrace {
         clicks: Vec::new(),
@@ -84,7 +85,7 @@ pub fn run(
         };
         prompt.clicks.push(c);
         let t0 = Instant::now();
-        mask = segment(ctx, &prompt, start, prior);
+        mask = segment(ctx, &prompt, start.next(&mask), prior);
         trace.seconds.push(t0.elapsed().as_secs_f64());
         trace.clicks.push(c);
         trace.ious.push(iou_in(&mask, gt, full));
@@ -151,7 +152,14 @@ mod tests {
         for y in 140..h {
             gt.fill_span(y, 0, w, true);
         }
-        let t = run(&ctx, &Mask::new(w, h), &gt, None, 0.9, MAX_CLICKS);
+        let t = run(
+            &ctx,
+            Start::first(&Mask::new(w, h), false),
+            &gt,
+            None,
+            0.9,
+            MAX_CLICKS,
+        );
         assert_eq!(t.ious[0], 0.0);
         assert_eq!(t.ious.len(), t.clicks.len() + 1);
         assert!(t.reached(0.9), "{:?}", t.ious);

@@ -15,7 +15,7 @@ use serde::Serialize;
 use super::preannotate::{Preannotator, image_hash};
 use super::train::data::DataSample;
 use regseg_core::category::Category;
-use regseg_core::click_region::{ClickContext, DEFAULT_PRIOR_WEIGHT, Prior};
+use regseg_core::click_region::{ClickContext, DEFAULT_PRIOR_WEIGHT, Prior, Start};
 use regseg_core::horizon::horizon_row;
 use regseg_core::mask::Mask;
 use regseg_core::paint::superpixel;
@@ -287,8 +287,8 @@ fn tools(
                     let prior = (start_name == "model").then_some(Prior {
                         map,
                         weight: DEFAULT_PRIOR_WEIGHT,
-                        start_is_proposal: true,
                     });
+                    let start = Start::first(start, start_name == "model");
                     let t = scripted_clicker::run(&ctx, start, gt, prior, script.target_iou, limit);
                     ToolOutcome {
                         tool,

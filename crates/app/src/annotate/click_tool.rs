@@ -5,14 +5,17 @@
 //!
 //! The prompt in force lives in the session's history (`EditSession::click_session`), so
 //! an undo takes the click's point back with its region; a click still being computed is
-//! drawn from here until its answer lands.
+//! drawn from here until its answer lands. Each click corrects the answer on screen
+//! (`click_region::Start::next`); a click made while earlier ones are still computed
+//! computes their answers first on its own worker, and removing a point recomputes the
+//! rest from the session's start.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::Instant;
 
 use crate::task::Task;
-use regseg_core::click_region::{self, Click, ClickContext, Prior, Prompt};
+use regseg_core::click_region::{self, Click, ClickContext, Prior, Prompt, Start};
 use regseg_core::mask::{Mask, PixelRect};
 use regseg_core::proposal_cache::ProbabilityMap;
 use regseg_core::superpixels::Superpixels;
@@ -46,10 +49,22 @@ enum ContextSlot {
     Failed(String),
 }
 
+/// One click (or a removed point, or a box) to answer: its prompt and what it starts from.
+#[derive(Clone)]
+struct Step {
+    prompt: Prompt,
+    /// From the session's start, not the answer before (a point was removed).
+    from_start: bool,
+}
+
 /// A click whose region is being computed.
 struct Pending {
     task: Task<(Mask, f64)>,
     session: ClickSession,
+    /// The mask on screen when the first click still in flight was made, and the steps
+    /// from it to this one's answer (those of the clicks in flight before it, then its own).
+    base: Arc<Mask>,
+    steps: Vec<Step>,
     /// The session's edit count the answer must find: anything else done to the mask
     /// meanwhile (a stroke, an undo) makes the answer stale.
     base_edits: u64,
@@ -205,19 +220,23 @@ impl ClickTool {
         prior: Option<PriorInput>,
     ) -> bool {
         let mut next = self.next_session(session, prior.as_ref());
-        match point_at(&next.prompt.clicks, at, reach) {
+        let from_start = match point_at(&next.prompt.clicks, at, reach) {
             Some(i) => {
                 next.prompt.clicks.remove(i);
+                true
             }
-            None => next.prompt.clicks.push(Click {
-                x: at.0,
-                y: at.1,
-                positive,
-                // Read off the answer on screen, which this click corrects.
-                gap: click_region::gap(session.mask(), at.0, at.1, positive),
-            }),
-        }
-        self.spawn(ctx, session, next, prior)
+            None => {
+                next.prompt.clicks.push(Click {
+                    x: at.0,
+                    y: at.1,
+                    positive,
+                    // Read off the answer on screen, which this click corrects.
+                    gap: click_region::gap(session.mask(), at.0, at.1, positive),
+                });
+                false
+            }
+        };
+        self.spawn(ctx, session, next, from_start, prior)
     }
 
     /// A box dragged with the tool: outside it is "not region"; it replaces an earlier box.
@@ -230,7 +249,7 @@ impl ClickTool {
     ) -> bool {
         let mut next = self.next_session(session, prior.as_ref());
         next.prompt.bbox = Some(bbox);
-        self.spawn(ctx, session, next, prior)
+        self.spawn(ctx, session, next, false, prior)
     }
 
     fn spawn(
@@ -238,49 +257,76 @@ impl ClickTool {
         ctx: &egui::Context,
         session: &EditSession,
         next: ClickSession,
+        from_start: bool,
         prior: Option<PriorInput>,
     ) -> bool {
         let ContextSlot::Ready(context) = &self.context else {
             return false;
         };
         let context = Arc::clone(context);
-        let base_edits = self
-            .pending
-            .back()
-            .map_or(session.edits(), |p| p.base_edits + 1);
-        let (prompt, start) = (next.prompt.clone(), Arc::clone(&next.start));
-        let start_is_proposal = next.start_is_proposal;
+        let step = Step {
+            prompt: next.prompt.clone(),
+            from_start,
+        };
+        let (base, steps, base_edits) = match self.pending.back() {
+            Some(p) => {
+                let mut steps = p.steps.clone();
+                steps.push(step);
+                (Arc::clone(&p.base), steps, p.base_edits + 1)
+            }
+            None => (
+                Arc::new(session.mask().clone()),
+                vec![step],
+                session.edits(),
+            ),
+        };
+        let (first, taken) = (Arc::clone(&next.start), next.start_is_proposal);
+        let (task_base, task_steps) = (Arc::clone(&base), steps.clone());
         let task = Task::spawn("click region", ctx, move |_| {
-            let began = Instant::now();
-            let mask = region(&context, &prompt, &start, start_is_proposal, prior.as_ref());
-            (mask, began.elapsed().as_secs_f64() * 1e3)
+            let mut shown = Arc::unwrap_or_clone(task_base);
+            let mut ms = 0.0;
+            for step in &task_steps {
+                let began = Instant::now();
+                shown = region(&context, step, (&first, taken), &shown, prior.as_ref());
+                ms = began.elapsed().as_secs_f64() * 1e3;
+            }
+            (shown, ms)
         });
         self.pending.push_back(Pending {
             task,
             session: next,
+            base,
+            steps,
             base_edits,
         });
         true
     }
 }
 
-/// The region for a prompt; with every point and the box removed, the mask goes back to
-/// what it was before the first click. The one call into the engine.
+/// The region for one step, given the session's first start (and whether it is the
+/// proposal as taken) and the answer on screen before it; with every point and the box
+/// removed, the mask goes back to the session's start. The one call into the engine.
 fn region(
     context: &ClickContext,
-    prompt: &Prompt,
-    start: &Mask,
-    start_is_proposal: bool,
+    step: &Step,
+    (first, taken): (&Mask, bool),
+    shown: &Mask,
     prior: Option<&PriorInput>,
 ) -> Mask {
+    let prompt = &step.prompt;
     if prompt.clicks.is_empty() && prompt.bbox.is_none() {
-        return start.clone();
+        return first.clone();
     }
     let prior = prior.map(|p| Prior {
         map: &p.map,
         weight: p.weight,
-        start_is_proposal,
     });
+    let start = Start::first(first, taken);
+    let start = if step.from_start {
+        start
+    } else {
+        start.next(shown)
+    };
     click_region::segment(context, prompt, start, prior)
 }
 
@@ -365,6 +411,65 @@ mod tests {
         assert!(!tool.undo_pending());
         wait(&mut tool, &mut s, idle);
         assert_eq!(s.mask().as_bytes(), painted.as_bytes());
+    }
+
+    /// The second click corrects the first one's answer, also when it is made before that
+    /// answer lands; removing a point recomputes the others from the session's start.
+    #[test]
+    fn each_click_corrects_the_answer_before_it_and_a_removed_point_restarts() {
+        let ctx = egui::Context::default();
+        let (mut tool, mut s) = ready_tool(&ctx);
+        let ContextSlot::Ready(context) = &tool.context else {
+            unreachable!("the tool is ready")
+        };
+        let context = Arc::clone(context);
+        let idle = |t: &ClickTool| t.pending.is_empty();
+        let empty = Mask::new(W, H);
+        let (a, b) = ((20.5, 40.5), (50.5, 44.5));
+        assert!(tool.click(&ctx, &s, a, true, 1.0, None));
+        assert!(tool.click(&ctx, &s, b, false, 1.0, None));
+        wait(&mut tool, &mut s, idle);
+        let prompt = |clicks: &[Click]| Prompt {
+            clicks: clicks.to_vec(),
+            bbox: None,
+        };
+        let clicks = s.click_session().unwrap().prompt.clicks.clone();
+        let first = click_region::segment(
+            &context,
+            &prompt(&clicks[..1]),
+            Start::first(&empty, false),
+            None,
+        );
+        let second = click_region::segment(
+            &context,
+            &prompt(&clicks),
+            Start::first(&empty, false).next(&first),
+            None,
+        );
+        assert_eq!(s.mask().as_bytes(), second.as_bytes());
+        let from_scratch = click_region::segment(
+            &context,
+            &prompt(&clicks),
+            Start::first(&empty, false),
+            None,
+        );
+        assert_ne!(
+            second.as_bytes(),
+            from_scratch.as_bytes(),
+            "the chain is what is checked, not a cut that ignores the start"
+        );
+
+        // Removing the first point: the second alone, from the empty start.
+        assert!(tool.click(&ctx, &s, a, true, 1.0, None));
+        wait(&mut tool, &mut s, idle);
+        let rest = click_region::segment(
+            &context,
+            &prompt(&clicks[1..]),
+            Start::first(&empty, false),
+            None,
+        );
+        assert_eq!(s.click_session().unwrap().prompt.clicks, clicks[1..]);
+        assert_eq!(s.mask().as_bytes(), rest.as_bytes());
     }
 
     #[test]

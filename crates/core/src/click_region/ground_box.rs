@@ -932,10 +932,11 @@ fn turn_from_clicks(
     stretch_beside(t, f, lead_in, None, &own, &extent, neg)
 }
 
-/// Positive clicks outside the model's proposal (taken as the start), beside its far end
-/// and out to one side, are a side road's when the proposal holds our lane and not the
-/// turn: the box fitted to the proposal is the lead-in, and these clicks its stretch
-/// (`stretch_beside`). Without this each click on the strip added a few pixels.
+/// Positive clicks outside a start the clicks reshape (the model's proposal as taken, or
+/// the tool's answer to the earlier clicks), beside its far end and out to one side, are a
+/// side road's when the start holds our lane and not the turn: the box fitted to the start
+/// is the lead-in, and these clicks its stretch (`stretch_beside`). Without this each
+/// click on the strip added a few pixels.
 fn turn_from_proposal(
     t: &Terms<'_>,
     f: &Frame,
@@ -944,7 +945,7 @@ fn turn_from_proposal(
     neg: &[Point],
 ) -> Option<Turn> {
     let start = t.start.as_bytes();
-    let taken = t.prior.is_some_and(|p| p.start_is_proposal) && t.start_weight > 0.0;
+    let taken = t.reshapes_start && t.start_weight > 0.0;
     if !taken || start.len() != f.w * f.h {
         return None;
     }

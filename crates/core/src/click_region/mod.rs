@@ -47,15 +47,51 @@ pub struct Prompt {
     pub bbox: Option<PixelRect>,
 }
 
+/// The mask a click starts from.
+#[derive(Clone, Copy, Debug)]
+pub struct Start<'a> {
+    pub mask: &'a Mask,
+    /// The clicks may reshape it (the boxes on the ground, `ground_box`; a negative click
+    /// rejects a piece of it, `rejected`): it is empty, the model's proposal as taken, or
+    /// the tool's answer to the session's earlier clicks from one of those. A mask someone
+    /// painted keeps its shape where no click is near.
+    pub reshapes: bool,
+}
+
+impl<'a> Start<'a> {
+    /// A click session's first start: `taken` when it is the model's proposal as taken
+    /// (Use as mask) and untouched since.
+    pub fn first(mask: &'a Mask, taken: bool) -> Start<'a> {
+        Start {
+            mask,
+            reshapes: taken || mask.count_foreground() == 0,
+        }
+    }
+
+    /// The start of the session's next click, given the answer on screen: that answer
+    /// where the clicks reshape the start, as RITM and SAM feed the previous mask back
+    /// (a click then corrects what is shown, and the region no longer jumps when one more
+    /// click re-weighs them all: docs/click_region.md); a painted start stays as it was.
+    pub fn next<'b>(self, shown: &'b Mask) -> Start<'b>
+    where
+        'a: 'b,
+    {
+        if self.reshapes {
+            Start {
+                mask: shown,
+                reshapes: true,
+            }
+        } else {
+            self
+        }
+    }
+}
+
 /// The model's probability map as a prior, only where a proposal exists.
 #[derive(Clone, Copy, Debug)]
 pub struct Prior<'a> {
     pub map: &'a ProbabilityMap,
     pub weight: f32,
-    /// The start mask is this map's proposal as proposed (taken, not painted over): the
-    /// clicks may then reshape it as they shape an empty start (the boxes on the ground,
-    /// `ground_box`); a mask someone painted keeps its shape where no click is near.
-    pub start_is_proposal: bool,
 }
 
 /// The prior's weight per unit of the map's log-odds, against a click's 3 at distance 0
@@ -64,17 +100,16 @@ pub struct Prior<'a> {
 /// (docs/click_region.md).
 pub const DEFAULT_PRIOR_WEIGHT: f32 = 0.1;
 
-/// The region for these clicks. `start`: the mask before the first click of this click
-/// session (empty, the model's proposal, or what was painted): where no click says
-/// otherwise the result stays close to it (a `start` of another size counts as empty).
-/// Nothing above the horizon (`core::horizon::horizon_row`); a positive click's superpixel
-/// is always in the region and a negative one's never (below the horizon and inside the
-/// box; on one superpixel the later click wins). Returns a mask of the image's size with
-/// its dirty rectangle marked (all of it).
+/// The region for these clicks. `start`: the mask the click starts from (see `Start`):
+/// where no click says otherwise the result stays close to it (a `start` of another size
+/// counts as empty). Nothing above the horizon (`core::horizon::horizon_row`); a positive
+/// click's superpixel is always in the region and a negative one's never (below the
+/// horizon and inside the box; on one superpixel the later click wins). Returns a mask of
+/// the image's size with its dirty rectangle marked (all of it).
 pub fn segment(
     ctx: &ClickContext,
     prompt: &Prompt,
-    start: &Mask,
+    start: Start<'_>,
     prior: Option<Prior<'_>>,
 ) -> Mask {
     segment_with(ctx, prompt, start, prior, &Weights::default())
@@ -84,18 +119,22 @@ pub fn segment(
 pub fn segment_with(
     ctx: &ClickContext,
     prompt: &Prompt,
-    start: &Mask,
+    start: Start<'_>,
     prior: Option<Prior<'_>>,
     weights: &Weights,
 ) -> Mask {
-    let rejected = prior
-        .filter(|p| p.start_is_proposal && weights.reject_pieces)
-        .and_then(|_| rejected::rejected(start, prompt));
-    let (start, prior_in_start) = match &rejected {
+    let rejected = (start.reshapes && weights.reject_pieces)
+        .then(|| rejected::rejected(start.mask, prompt))
+        .flatten();
+    let (mask, prior_in_start) = match &rejected {
         Some(kept) => (kept, true),
-        None => (start, false),
+        None => (start.mask, false),
     };
-    let mut t = terms::Terms::new(ctx, prompt, (start, prior_in_start), prior, *weights);
+    let start = Start {
+        mask,
+        reshapes: start.reshapes,
+    };
+    let mut t = terms::Terms::new(ctx, prompt, start, prior_in_start, prior, *weights);
     let region = superpixel_cut::solve(&mut t);
     band::refine(&t, &region)
 }

@@ -1,7 +1,8 @@
-//! A "not region" click on a piece of the model's proposal (taken as the start, not
-//! painted over) that holds no "region" click rejects that piece whole: the proposal put
-//! the region in the wrong place, as a SAM tool's negative click drops the mask it lands
-//! on. Chipping at it a click at a time left most of it standing (docs/click_region.md).
+//! A "not region" click on a piece of a start the clicks reshape (`Start::reshapes`: the
+//! model's proposal as taken, or the tool's answer to the earlier clicks; not a painted
+//! mask) that holds no "region" click rejects that piece whole: the proposal put the
+//! region in the wrong place, as a SAM tool's negative click drops the mask it lands on.
+//! Chipping at it a click at a time left most of it standing (docs/click_region.md).
 //! The map's prior then counts only over the pieces that stand (`Terms::prior_in_start`):
 //! the map proposed the rejected ones, and it said "not region" where the annotator now
 //! clicks; on a photo the shipped model's map is near 0 all over the road, and its prior

@@ -23,7 +23,7 @@
 use super::context::ClickContext;
 use super::geodesic;
 use super::gmm::Gmm;
-use super::{Click, Prior, Prompt};
+use super::{Click, Prior, Prompt, Start};
 use crate::mask::{Mask, PixelRect};
 
 /// The terms' weights (per pixel; see the module comment).
@@ -158,8 +158,7 @@ pub(super) struct Terms<'a> {
     pub start: &'a Mask,
     /// The start's weight: none for a start without region (an empty mask says nothing).
     pub start_weight: f32,
-    /// The clicks may reshape the start: it is empty, or the model's proposal as taken
-    /// (`Prior::start_is_proposal`), not a mask someone painted.
+    /// The clicks may reshape the start (`Start::reshapes`; or it is empty).
     pub reshapes_start: bool,
     pub prior: Option<Prior<'a>>,
     /// The prior counts only inside the start: a click rejected a piece of the proposal,
@@ -184,7 +183,8 @@ impl<'a> Terms<'a> {
     pub fn new(
         ctx: &'a ClickContext,
         prompt: &Prompt,
-        (start, prior_in_start): (&'a Mask, bool),
+        start: Start<'a>,
+        prior_in_start: bool,
         prior: Option<Prior<'a>>,
         w: Weights,
     ) -> Terms<'a> {
@@ -233,7 +233,8 @@ impl<'a> Terms<'a> {
             }
         }
         let lengths = geodesic::edge_lengths(ctx, w.lateral);
-        let (start_share, prior_mean) = node_shares(ctx, start, prior.as_ref(), prior_in_start);
+        let (start_share, prior_mean) =
+            node_shares(ctx, start.mask, prior.as_ref(), prior_in_start);
         let start_weight = if start_share.iter().any(|&v| v > 0.0) {
             w.start
         } else {
@@ -273,9 +274,9 @@ impl<'a> Terms<'a> {
             start_share,
             prior_mean,
             prior_weight: prior.as_ref().map_or(0.0, |p| p.weight.max(0.0)),
-            reshapes_start: start_weight == 0.0 || prior.is_some_and(|p| p.start_is_proposal),
+            reshapes_start: start_weight == 0.0 || start.reshapes,
             start_weight,
-            start,
+            start: start.mask,
             prior,
             prior_in_start,
             bbox,

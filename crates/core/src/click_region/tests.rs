@@ -138,7 +138,7 @@ fn a_negative_click_cuts_a_flat_road_straight_across_between_the_clicks() {
     let rgb = road(w, h, None, 1);
     let ctx = context(&rgb, w, h);
     let p = prompt(&[click(240.0, 250.0, true), click(240.0, 200.0, false)]);
-    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
     assert_guarantees(&ctx, &p, &m);
     // The top of the region in each column of the click's lane (one click reaches along
     // the road more than across it: `Weights::lateral`).
@@ -167,7 +167,7 @@ fn a_lane_line_and_a_colour_edge_bound_the_region() {
     let rgb = road(w, h, Some(300), 2);
     let ctx = context(&rgb, w, h);
     let p = prompt(&[click(200.0, 220.0, true)]);
-    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
     assert_guarantees(&ctx, &p, &m);
     let right_of_line = (150..h)
         .map(|y| (310..w).filter(|&x| m.get(x, y)).count())
@@ -195,10 +195,10 @@ fn the_start_mask_holds_where_no_click_is_near() {
     for y in 180..260 {
         start.fill_span(y, 120, 280, true);
     }
-    let none = segment(&ctx, &Prompt::default(), &start, None);
+    let none = segment(&ctx, &Prompt::default(), Start::first(&start, false), None);
     assert!(iou(&none, &start) > 0.95, "{}", iou(&none, &start));
     let p = prompt(&[click(200.0, 200.0, false)]);
-    let m = segment(&ctx, &p, &start, None);
+    let m = segment(&ctx, &p, Start::first(&start, false), None);
     assert_guarantees(&ctx, &p, &m);
     assert!(!m.get(200, 200));
     assert!(m.count_foreground() < start.count_foreground());
@@ -220,7 +220,7 @@ fn a_box_bounds_the_region() {
         clicks: vec![],
         bbox: Some(bbox),
     };
-    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
     for y in 0..h {
         for x in 0..w {
             if m.get(x, y) {
@@ -262,8 +262,8 @@ fn random_clicks_keep_the_guarantees() {
         let prior = (round % 4 == 3).then_some(Prior {
             map: &map,
             weight: DEFAULT_PRIOR_WEIGHT,
-            start_is_proposal: rng.chance(0.5),
         });
+        let taken = prior.is_some() && rng.chance(0.5);
         let clicks: Vec<Click> = (0..1 + rng.below(8))
             .map(|_| {
                 click(
@@ -274,12 +274,12 @@ fn random_clicks_keep_the_guarantees() {
             })
             .collect();
         let p = prompt(&clicks);
-        let m = segment(&ctx, &p, &start, prior);
+        let m = segment(&ctx, &p, Start::first(&start, taken), prior);
         assert_eq!((m.width(), m.height()), (w, h));
         assert!(m.dirty().is_some());
         assert_guarantees(&ctx, &p, &m);
         // A start of the wrong size counts as empty, never a panic.
-        let odd = segment(&ctx, &p, &Mask::new(3, 3), None);
+        let odd = segment(&ctx, &p, Start::first(&Mask::new(3, 3), false), None);
         assert_guarantees(&ctx, &p, &odd);
     }
 }
@@ -298,7 +298,13 @@ fn the_region_keeps_a_margin_inside_a_lane_line() {
         shape: 0.0,
         ..Weights::default()
     };
-    let m = segment_with(&ctx, &p, &Mask::new(w, h), None, &cut_only);
+    let m = segment_with(
+        &ctx,
+        &p,
+        Start::first(&Mask::new(w, h), false),
+        None,
+        &cut_only,
+    );
     let at = |x| m.get(x, 240);
     assert!(
         (292..300).all(|x| !at(x)),
@@ -311,7 +317,7 @@ fn the_region_keeps_a_margin_inside_a_lane_line() {
     let flush = segment_with(
         &ctx,
         &p,
-        &Mask::new(w, h),
+        Start::first(&Mask::new(w, h), false),
         None,
         &Weights {
             margin: 0.0,
@@ -413,9 +419,8 @@ fn a_taken_proposal_becomes_a_box_on_the_ground_and_a_painted_mask_does_not() {
         let prior = Prior {
             map: &map,
             weight: DEFAULT_PRIOR_WEIGHT,
-            start_is_proposal: taken,
         };
-        let m = segment(&ctx, &p, &start, Some(prior));
+        let m = segment(&ctx, &p, Start::first(&start, taken), Some(prior));
         assert_guarantees(&ctx, &p, &m);
         let share = on_a_line(&m);
         if taken {
@@ -437,7 +442,7 @@ fn a_click_in_a_lane_gives_a_box_on_the_ground_between_its_lines() {
     let rgb = road_in_perspective(w, h, &[left - 0.1, right], car, 7);
     let ctx = context(&rgb, w, h);
     let p = prompt(&[click(240.0, 225.0, true), click(330.0, 250.0, false)]);
-    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
     assert_guarantees(&ctx, &p, &m);
     let ends = row_ends(&m);
     let cy = super::context::principal_row(h);
@@ -486,7 +491,7 @@ fn a_lone_click_behind_a_car_ends_as_far_below_it_as_the_far_end_is_above() {
     let ctx = context(&rgb, w, h);
     let y = 205.0;
     let p = prompt(&[click(240.0, y, true)]);
-    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
     assert_guarantees(&ctx, &p, &m);
     let ends = row_ends(&m);
     let (top, bottom) = (ends[0].0, ends[ends.len() - 1].0);
@@ -500,7 +505,7 @@ fn a_lone_click_behind_a_car_ends_as_far_below_it_as_the_far_end_is_above() {
         mirror: false,
         ..Weights::default()
     };
-    let m = segment_with(&ctx, &p, &Mask::new(w, h), None, &off);
+    let m = segment_with(&ctx, &p, Start::first(&Mask::new(w, h), false), None, &off);
     let last = (0..h).rev().find(|&r| m.row(r).contains(&1)).unwrap_or(0);
     assert!(
         last >= mirrored + 10,
@@ -534,7 +539,7 @@ fn clicks_of_both_kinds_on_one_superpixel_split_it() {
             clicks.reverse();
         }
         let p = prompt(&clicks);
-        let m = segment(&ctx, &p, &Mask::new(w, h), None);
+        let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
         assert!(m.get(x, y), "the positive click's pixel (swap {swap})");
         assert!(!m.get(ox, oy), "the negative click's pixel (swap {swap})");
         assert_guarantees(&ctx, &p, &m);
@@ -563,7 +568,7 @@ fn a_side_does_not_move_to_a_line_past_a_positive_click() {
         click(outside, 250.0, false),
         click(beyond, y, true),
     ]);
-    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
     assert_guarantees(&ctx, &p, &m);
     assert!(m.get(beyond as u32, y as u32));
     // (No line bounds the left, so only the right side is read.)
@@ -610,7 +615,7 @@ fn a_stretch_along_a_side_road_runs_between_its_kerb_and_its_centre_line() {
         click(240.0, y, true),
         click(420.0, y, true),
     ]);
-    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
     assert_guarantees(&ctx, &p, &m);
     let rows: Vec<u32> = (0..h)
         .filter(|&r| m.row(r).iter().any(|&v| v != 0))
@@ -647,7 +652,7 @@ fn a_correction_ends_the_region_short_of_it_by_its_gap() {
             ..click(240.0, 200.5, false)
         };
         let p = prompt(&[click(240.0, 250.0, true), not]);
-        let m = segment(&ctx, &p, &Mask::new(w, h), None);
+        let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
         assert_guarantees(&ctx, &p, &m);
         row_ends(&m)[0].0
     };
@@ -721,7 +726,7 @@ fn a_side_road_stretch_runs_on_behind_the_corner_building() {
     let depth = Weights::default().stretch_depth;
     let (top, bottom) = (row(16.0 + 0.5 * depth), row(16.0 - 0.5 * depth));
     let p = prompt(&clicks_to(w as f32 - 4.0));
-    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
     assert_guarantees(&ctx, &p, &m);
     // On the side road clicks' row, from our lane out to the edge, over the facade.
     let lane_left = (cx + left * (side_y - cy)) as u32 + 4;
@@ -748,7 +753,7 @@ fn a_side_road_stretch_runs_on_behind_the_corner_building() {
         stretch_depth: 0.0,
         ..Weights::default()
     };
-    let blots = segment_with(&ctx, &p, &Mask::new(w, h), None, &off);
+    let blots = segment_with(&ctx, &p, Start::first(&Mask::new(w, h), false), None, &off);
     let without = held_on(&blots, lane_left..w);
     assert!(
         without < across * 8 / 10,
@@ -757,7 +762,7 @@ fn a_side_road_stretch_runs_on_behind_the_corner_building() {
     // The far click halfway out on the facade: the stretch ends there.
     let halfway = (face + w) / 2;
     let p = prompt(&clicks_to(halfway as f32));
-    let m = segment(&ctx, &p, &Mask::new(w, h), None);
+    let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
     assert_guarantees(&ctx, &p, &m);
     assert!(
         held_on(&m, face..halfway) as u32 >= (halfway - face) * 95 / 100,
@@ -782,9 +787,8 @@ fn a_side_road_stretch_runs_on_behind_the_corner_building() {
         let prior = Prior {
             map: &map,
             weight: DEFAULT_PRIOR_WEIGHT,
-            start_is_proposal: taken,
         };
-        let m = segment(&ctx, &p, &lane_mask, Some(prior));
+        let m = segment(&ctx, &p, Start::first(&lane_mask, taken), Some(prior));
         assert_guarantees(&ctx, &p, &m);
         let held = held_on(&m, lane_left..w);
         if taken {
@@ -835,10 +839,9 @@ fn a_negative_click_rejects_the_piece_of_the_proposal_it_lands_on() {
         let prior = Prior {
             map: &map,
             weight: DEFAULT_PRIOR_WEIGHT,
-            start_is_proposal: taken,
         };
         let p = prompt(&[no]);
-        let m = segment(&ctx, &p, &start, Some(prior));
+        let m = segment(&ctx, &p, Start::first(&start, taken), Some(prior));
         assert_guarantees(&ctx, &p, &m);
         let (left, other) = (share(&m, &near), share(&m, &far));
         if taken {
@@ -851,7 +854,7 @@ fn a_negative_click_rejects_the_piece_of_the_proposal_it_lands_on() {
             );
         }
         let with_yes = prompt(&[no, click(160.0, 225.0, true)]);
-        let m = segment(&ctx, &with_yes, &start, Some(prior));
+        let m = segment(&ctx, &with_yes, Start::first(&start, taken), Some(prior));
         assert_guarantees(&ctx, &with_yes, &m);
         let kept = share(&m, &near);
         assert!(
@@ -873,11 +876,10 @@ fn a_negative_click_rejects_the_piece_of_the_proposal_it_lands_on() {
     let prior = Prior {
         map: &photo_map,
         weight: DEFAULT_PRIOR_WEIGHT,
-        start_is_proposal: true,
     };
     let p = prompt(&[no, click(340.0, 180.0, true)]);
-    let m = segment(&ctx, &p, &wrong, Some(prior));
-    let from_empty = segment(&ctx, &p, &Mask::new(w, h), None);
+    let m = segment(&ctx, &p, Start::first(&wrong, true), Some(prior));
+    let from_empty = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
     assert!(m.count_foreground() > 0);
     assert_eq!(
         m.count_foreground(),
