@@ -28,7 +28,7 @@ pub struct ClickSession {
     pub prompt: Prompt,
     pub start: Arc<Mask>,
     /// The start is the model's proposal as taken (Use as mask), untouched since: the
-    /// clicks may reshape it (`click_region::Prior::start_is_proposal`).
+    /// clicks may reshape it (`click_region::Start::first`).
     pub start_is_proposal: bool,
 }
 
