@@ -121,7 +121,7 @@ impl Default for Weights {
             shape: 0.5,
             end_gap: 1.5,
             foreign: 2.0,
-            gap_share: 0.7,
+            gap_share: 0.6,
             stretch_depth: 3.5,
             reject_pieces: true,
             mirror: true,

@@ -656,12 +656,12 @@ fn a_correction_ends_the_region_short_of_it_by_its_gap() {
         assert_guarantees(&ctx, &p, &m);
         row_ends(&m)[0].0
     };
-    // The answer corrected ended 30 rows above the click (row 170): the click says the
-    // rows from there to about row 230 are not region, and the region now starts
-    // 0.7 x 30 = 21 rows below the click.
-    let with_gap = top(Some([0.0, -30.0]));
+    // The answer corrected ended 40 rows above the click (row 160): the click says the
+    // rows from there to about row 240 are not region, and the region now starts
+    // 0.6 x 40 = 24 rows below the click.
+    let with_gap = top(Some([0.0, -40.0]));
     assert!(
-        (221..=224).contains(&with_gap),
+        (224..=227).contains(&with_gap),
         "the region starts at row {with_gap}"
     );
     // Without the gap it starts where both clicks are equally far on the ground, about
