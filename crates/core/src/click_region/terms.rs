@@ -161,7 +161,7 @@ pub(super) struct Terms<'a> {
     /// The clicks may reshape the start (`Start::reshapes`; or it is empty).
     pub reshapes_start: bool,
     pub prior: Option<Prior<'a>>,
-    /// The prior counts only inside the start: a click rejected a piece of the proposal,
+    /// The prior counts only inside the start: a click rejected a piece of the start,
     /// and the pieces that stand are all the map is still evidence for (`rejected`).
     pub prior_in_start: bool,
     pub bbox: Option<PixelRect>,
