@@ -38,6 +38,12 @@ pub struct Args {
     /// Clicks per sample.
     #[arg(long, default_value_t = 10)]
     pub clicks: u32,
+    /// Stop a sample's clicks once its IoU reaches this (NoC studies; default: never).
+    #[arg(long)]
+    pub stop_at: Option<f64>,
+    /// Only these samples (tokens).
+    #[arg(long, value_delimiter = ',')]
+    pub tokens: Vec<String>,
     /// Samples at once (1: timings without contention).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
@@ -50,6 +56,14 @@ pub struct Args {
     /// With --masks: also the mask after every click, as `<token>_<k>.png`.
     #[arg(long)]
     pub every_click: bool,
+    /// Start from this model's proposal (as taken, its map as the prior) instead of an
+    /// empty mask, as `eval --noc`'s "model" start does.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// With --model: keep each sample's probability map in this folder and read it from
+    /// there next time (`<token>.map`).
+    #[arg(long, requires = "model")]
+    pub maps: Option<PathBuf>,
     /// The engine's weights as JSON (fields of `click_region::Weights`; missing ones
     /// keep their defaults).
     #[arg(long)]
@@ -95,12 +109,21 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let samples: Vec<_> = data
         .split(split, None)
         .into_iter()
+        .filter(|s| a.tokens.is_empty() || a.tokens.contains(&s.token))
         .step_by(a.every)
         .take(a.max_samples.unwrap_or(usize::MAX))
         .collect();
     if samples.is_empty() {
         bail!("{} has no {split} samples with a mask", source.describe());
     }
+    // The model's maps and threshold, as `eval --noc`'s "model" start takes them.
+    let (maps, threshold) = match &a.model {
+        Some(path) => {
+            let (m, t) = proposal_maps(a, path, &samples)?;
+            (Some(m), t)
+        }
+        None => (None, 0.5),
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.max(1))
         .build()
@@ -108,7 +131,8 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     let out: Vec<SampleJson> = pool.install(|| {
         samples
             .par_iter()
-            .map(|s| -> anyhow::Result<SampleJson> {
+            .enumerate()
+            .map(|(i, s)| -> anyhow::Result<SampleJson> {
                 let bytes = regseg_core::confine::read_regular(&s.image)
                     .with_context(|| format!("reading image {}", s.image.display()))?;
                 let img = image::load_from_memory(&bytes)
@@ -136,20 +160,33 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 )?;
                 let ctx = ClickContext::new(img.as_raw(), Arc::new(sp));
                 let prepare_ms = 1000.0 * t0.elapsed().as_secs_f64();
-                let start = Mask::new(w, h);
+                let map = maps.as_ref().map(|m| &m[i]);
+                let start = match map {
+                    Some(m) => regseg_core::proposal_cache::mask_from(m, threshold, w, h),
+                    None => Mask::new(w, h),
+                };
+                let prior = map.map(|map| click_region::Prior {
+                    map,
+                    weight: click_region::DEFAULT_PRIOR_WEIGHT,
+                });
                 let mut mask = start.clone();
                 let mut prompt = Prompt::default();
                 let mut ious = vec![iou(&mask, &gt)];
                 let mut ms = Vec::new();
                 for _ in 0..a.clicks {
+                    if a.stop_at
+                        .is_some_and(|t| ious.last().is_some_and(|&v| v >= t))
+                    {
+                        break;
+                    }
                     let Some(c) = next_click(&mask, &gt) else {
                         break;
                     };
                     prompt.clicks.push(c);
                     let t = Instant::now();
                     // Each click corrects the answer before it, as in the app.
-                    let base = Start::first(&start, false).next(&mask);
-                    mask = click_region::segment_with(&ctx, &prompt, base, None, &weights);
+                    let base = Start::first(&start, map.is_some()).next(&mask);
+                    mask = click_region::segment_with(&ctx, &prompt, base, prior, &weights);
                     ms.push(1000.0 * t.elapsed().as_secs_f64());
                     ious.push(iou(&mask, &gt));
                     if let (Some(dir), true) = (&a.masks, a.every_click) {
@@ -202,4 +239,42 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         }))?
     );
     Ok(())
+}
+
+/// Each sample's probability map from `model` and its threshold, read from and kept in `--maps` when given.
+fn proposal_maps(
+    a: &Args,
+    model: &std::path::Path,
+    samples: &[regseg_model::train::data::DataSample],
+) -> anyhow::Result<(Vec<regseg_core::proposal_cache::ProbabilityMap>, f32)> {
+    use regseg_core::proposal_cache::ProbabilityMap;
+    let device = regseg_model::device::choose().map_err(anyhow::Error::msg)?;
+    let consent = super::consent::for_model(model, false)?;
+    let mut pre = regseg_model::preannotate::Preannotator::open(model, device, &consent)
+        .with_context(|| format!("loading the model {}", model.display()))?;
+    let mut out = Vec::with_capacity(samples.len());
+    for s in samples {
+        let file = a.maps.as_ref().map(|d| d.join(format!("{}.map", s.token)));
+        if let Some(bytes) = file.as_ref().and_then(|f| std::fs::read(f).ok()) {
+            let values: Vec<f32> = bytes
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect();
+            let size = (values.len() as f64).sqrt() as usize;
+            if size * size == values.len() && size > 0 {
+                out.push(ProbabilityMap { size, values });
+                continue;
+            }
+        }
+        let (_, _, map) = regseg_model::noc_study::image_truth_and_map(&mut pre, s)?;
+        if let Some(f) = &file {
+            if let Some(d) = f.parent() {
+                std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+            }
+            let bytes: Vec<u8> = map.values.iter().flat_map(|v| v.to_le_bytes()).collect();
+            std::fs::write(f, bytes).with_context(|| format!("writing {}", f.display()))?;
+        }
+        out.push(map);
+    }
+    Ok((out, pre.threshold() as f32))
 }

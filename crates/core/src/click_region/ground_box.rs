@@ -67,6 +67,12 @@ impl GroundBox {
         (f.col(self.l0, y), f.col(self.l1, y))
     }
 
+    /// Its sides lie either side of the camera's own line (lateral 0): the box is on
+    /// our own lane.
+    fn holds_our_path(&self) -> bool {
+        self.l0 < 0.0 && self.l1 > 0.0
+    }
+
     fn holds(&self, f: &Frame, x: usize, y: usize) -> bool {
         if y < self.y0 || y >= self.y1 {
             return false;
@@ -949,10 +955,26 @@ fn turn_from_proposal(
     if !taken || start.len() != f.w * f.h {
         return None;
     }
-    let outside = |p: &&Point| start[p.y * f.w + p.x] == 0;
-    let own: Vec<Point> = clicks.iter().filter(outside).copied().collect();
-    let (extent, rest): (Vec<Point>, Vec<Point>) = pos.iter().partition(outside);
     let proposal = Scores::new(f, start);
+    let outside = |p: &&Point| start[p.y * f.w + p.x] == 0;
+    let (own, extent, rest) = if clicks.iter().any(|p| outside(&p)) {
+        let own: Vec<Point> = clicks.iter().filter(outside).copied().collect();
+        let (extent, rest): (Vec<Point>, Vec<Point>) = pos.iter().partition(outside);
+        (own, extent, rest)
+    } else {
+        // Every click inside: the answer before may hold the turn already (its L), and a
+        // click on its lead-in must not drop the stretch. Its lead-in is then the box
+        // fitted to it alone, when that is our own lane (`holds_our_path`), and the
+        // clicks outside that box are the stretch's.
+        let alone = fit(f, &proposal, start, &[], neg, Start::Cut)?;
+        if !alone.holds_our_path() {
+            return None;
+        }
+        let outside = |p: &&Point| !alone.holds(f, p.x, p.y);
+        let own: Vec<Point> = clicks.iter().filter(outside).copied().collect();
+        let (extent, rest): (Vec<Point>, Vec<Point>) = pos.iter().partition(outside);
+        (own, extent, rest)
+    };
     let lead_in = fit(f, &proposal, start, &rest, neg, Start::Cut)?;
     // Beside its far end, not beside our lane short of it (the near road's other lane).
     let far_end = depth(t, f, lead_in.y0);
@@ -1007,10 +1029,16 @@ fn stretch_beside(
     let y0 = row(middle + 0.5 * d).min(first);
     let y1 = row(middle - 0.5 * d).max(last + 1).max(near.y0).min(f.h);
     let height = (y1 - y0) as f32;
+    // A turn from our own lane runs into the side road for a few car lengths (10 to 16
+    // m past its kerb in our scenes): far up the road, where a side road is a strip a
+    // few rows tall, that is out of view, so the stretch runs to the image's edge and a
+    // negative click brings its end back. Clicks beside another lane's far end (a far
+    // slot of a lane change or a parking strip) keep it at the farthest click.
+    let to_edge = near.holds_our_path();
     let mut s = GroundBox { y0, y1, ..near };
     if right {
         let far = extent.iter().max_by(|p, q| p.l.total_cmp(&q.l))?;
-        s.l1 = if far.x as f32 + height >= f.w as f32 {
+        s.l1 = if to_edge || far.x as f32 + height >= f.w as f32 {
             f.lateral(f.w as f32, y0)
         } else {
             far.l + 1e-4
@@ -1018,7 +1046,7 @@ fn stretch_beside(
         .max(fitted.map_or(f32::MIN, |b| b.l1));
     } else {
         let far = extent.iter().min_by(|p, q| p.l.total_cmp(&q.l))?;
-        s.l0 = if (far.x as f32) < height {
+        s.l0 = if to_edge || (far.x as f32) < height {
             f.lateral(0.0, y0)
         } else {
             far.l

@@ -677,8 +677,10 @@ fn a_correction_ends_the_region_short_of_it_by_its_gap() {
 /// is the lead-in and a stretch `stretch_depth` deep around the side road clicks' rows,
 /// running on over the facade to the edge (the road goes on behind it); without the
 /// stretch the facade gets a blot around the click. With the far click halfway out
-/// instead, the stretch ends there. From the model's proposal of our lane, taken, one
-/// click at the edge is the stretch (not from the same lane painted).
+/// instead, a turn from our lane still runs to the edge, and a click "not region" past
+/// it ends it there. From the model's proposal of our lane, taken, one click at the edge
+/// is the stretch (not from the same lane painted), and the next click, on the lead-in,
+/// keeps it.
 #[test]
 fn a_side_road_stretch_runs_on_behind_the_corner_building() {
     let (w, h) = (960, 540);
@@ -759,17 +761,31 @@ fn a_side_road_stretch_runs_on_behind_the_corner_building() {
         without < across * 8 / 10,
         "without the stretch the row holds {without} pixels"
     );
-    // The far click halfway out on the facade: the stretch ends there.
+    // The far click halfway out on the facade: a turn from our lane still runs on to the
+    // edge (a side road that far up runs out of view)...
     let halfway = (face + w) / 2;
     let p = prompt(&clicks_to(halfway as f32));
+    let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
+    assert_guarantees(&ctx, &p, &m);
+    let on = held_on(&m, face..w);
+    assert!(
+        on as u32 >= (w - face) * 95 / 100,
+        "the stretch holds {on} of the {} pixels out to the edge",
+        w - face
+    );
+    // ... until a click "not region" past the far click ends it there.
+    let end = halfway + 60;
+    let mut clicks = clicks_to(halfway as f32);
+    clicks.push(click(end as f32, side_y, false));
+    let p = prompt(&clicks);
     let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
     assert_guarantees(&ctx, &p, &m);
     assert!(
         held_on(&m, face..halfway) as u32 >= (halfway - face) * 95 / 100,
         "the stretch runs out to its far click"
     );
-    let past = held_on(&m, halfway + 40..w);
-    assert!(past == 0, "{past} pixels past the far click");
+    let past = held_on(&m, end..w);
+    assert!(past == 0, "{past} pixels past the click \"not region\"");
     // The model's proposal, taken, holds our lane up to the side road: one click at the
     // image's edge on the side road's row is the stretch; on a painted lane it is a blot.
     let mut lane_mask = Mask::new(w, h);
@@ -795,6 +811,18 @@ fn a_side_road_stretch_runs_on_behind_the_corner_building() {
             assert!(
                 held as u32 >= (w - lane_left) * 95 / 100,
                 "from the proposal the row holds {held} pixels"
+            );
+            // The next click, on the lead-in the answer holds, keeps the stretch: the
+            // answer's own lead-in is the box fitted to it alone. Before, with every click
+            // inside the answer, the stretch fell back to a blot.
+            let next = prompt(&[p.clicks[0], click(x2, y2, true)]);
+            let start = Start::first(&lane_mask, true).next(&m);
+            let again = segment(&ctx, &next, start, Some(prior));
+            assert_guarantees(&ctx, &next, &again);
+            let kept = held_on(&again, lane_left..w);
+            assert!(
+                kept as u32 >= (w - lane_left) * 95 / 100,
+                "after a click on the lead-in the row holds {kept} pixels"
             );
         } else {
             assert!(
