@@ -915,3 +915,42 @@ fn a_negative_click_rejects_the_piece_of_the_proposal_it_lands_on() {
         "after the rejection the click's region is as from an empty mask"
     );
 }
+
+/// Our lane between a solid line on its left and a dashed one on its right, whose dashes
+/// cover a fifth of the rows (near us a box's rows often hold one dash), the next lane
+/// beyond: one click in our lane gives a region whose right side follows the dashed line
+/// in the rows between its dashes too, not the next lane's far line.
+#[test]
+fn a_side_follows_a_dashed_lane_line() {
+    let (w, h) = (960, 540);
+    let (left, dashed, next) = (-0.9, 0.5, 1.9);
+    let mut rgb = road_in_perspective(w, h, &[left, next], (0, 0), 13);
+    let (cx, cy) = (
+        super::context::principal_col(w),
+        super::context::principal_row(h),
+    );
+    let width = 0.15 / super::context::MOUNT_HEIGHT;
+    let dash = |y: u32| (y / 12) % 5 == 0;
+    repaint(&mut rgb, w, h, |x, y| {
+        let l = (x as f32 + 0.5 - cx) / (y as f32 + 0.5 - cy);
+        (dash(y) && l >= dashed && l < dashed + width).then_some([240, 240, 235])
+    });
+    let ctx = context(&rgb, w, h);
+    let y = 0.8 * h as f32;
+    let x = cx + 0.5 * (left + dashed) * (y - cy);
+    let p = prompt(&[click(x, y, true)]);
+    let m = segment(&ctx, &p, Start::first(&Mask::new(w, h), false), None);
+    assert_guarantees(&ctx, &p, &m);
+    let gaps: Vec<(u32, f32, f32)> = row_ends(&m)
+        .into_iter()
+        .filter(|&(r, _, _)| !dash(r) && r as f32 > cy + 20.0)
+        .collect();
+    assert!(gaps.len() >= 20, "{} rows between dashes", gaps.len());
+    let over = gaps.iter().filter(|&&(_, _, r)| r > dashed + 0.05).count();
+    assert!(
+        over * 10 <= gaps.len(),
+        "{over} of {} rows between the dashes run past the dashed line: {:?}",
+        gaps.len(),
+        gaps.iter().map(|g| g.2).collect::<Vec<_>>()
+    );
+}
