@@ -930,7 +930,7 @@ fn a_side_follows_a_dashed_lane_line() {
         super::context::principal_row(h),
     );
     let width = 0.15 / super::context::MOUNT_HEIGHT;
-    let dash = |y: u32| (y / 12) % 5 == 0;
+    let dash = |y: u32| (y / 12).is_multiple_of(5);
     repaint(&mut rgb, w, h, |x, y| {
         let l = (x as f32 + 0.5 - cx) / (y as f32 + 0.5 - cy);
         (dash(y) && l >= dashed && l < dashed + width).then_some([240, 240, 235])
