@@ -963,25 +963,26 @@ fn turn_from_proposal(
         return None;
     }
     let proposal = Scores::new(f, start);
-    let outside = |p: &&Point| start[p.y * f.w + p.x] == 0;
-    let (own, extent, rest) = if clicks.iter().any(|p| outside(&p)) {
-        let own: Vec<Point> = clicks.iter().filter(outside).copied().collect();
-        let (extent, rest): (Vec<Point>, Vec<Point>) = pos.iter().partition(outside);
-        (own, extent, rest)
-    } else {
-        // Every click inside: the answer before may hold the turn already (its L), and a
-        // click on its lead-in must not drop the stretch. Its lead-in is then the box
-        // fitted to it alone, when that is our own lane (`holds_our_path`), and the
-        // clicks outside that box are the stretch's.
-        let alone = fit(f, &proposal, start, &[], neg, Start::Cut)?;
-        if !alone.holds_our_path() {
+    // Every click inside the start: the answer before may hold the turn already (its L),
+    // and a click on its lead-in must not drop the stretch. Its lead-in is then the box
+    // fitted to it alone, when that is our own lane (`holds_our_path`), and the clicks
+    // outside that box are the stretch's.
+    let in_start = |p: &Point| start[p.y * f.w + p.x] != 0;
+    let alone = if clicks.iter().all(in_start) {
+        let b = fit(f, &proposal, start, &[], neg, Start::Cut)?;
+        if !b.holds_our_path() {
             return None;
         }
-        let outside = |p: &&Point| !alone.holds(f, p.x, p.y);
-        let own: Vec<Point> = clicks.iter().filter(outside).copied().collect();
-        let (extent, rest): (Vec<Point>, Vec<Point>) = pos.iter().partition(outside);
-        (own, extent, rest)
+        Some(b)
+    } else {
+        None
     };
+    let outside = |p: &&Point| match &alone {
+        Some(b) => !b.holds(f, p.x, p.y),
+        None => !in_start(p),
+    };
+    let own: Vec<Point> = clicks.iter().filter(outside).copied().collect();
+    let (extent, rest): (Vec<Point>, Vec<Point>) = pos.iter().partition(outside);
     let lead_in = fit(f, &proposal, start, &rest, neg, Start::Cut)?;
     // Beside its far end, not beside our lane short of it (the near road's other lane).
     let far_end = depth(t, f, lead_in.y0);
