@@ -117,12 +117,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         bail!("{} has no {split} samples with a mask", source.describe());
     }
     // The model's maps and threshold, as `eval --noc`'s "model" start takes them.
-    let (maps, threshold) = match &a.model {
-        Some(path) => {
-            let (m, t) = proposal_maps(a, path, &samples)?;
-            (Some(m), t)
-        }
-        None => (None, 0.5),
+    let maps = match &a.model {
+        Some(path) => Some(proposal_maps(a, path, &samples)?),
+        None => None,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.max(1))
@@ -160,9 +157,11 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 )?;
                 let ctx = ClickContext::new(img.as_raw(), Arc::new(sp));
                 let prepare_ms = 1000.0 * t0.elapsed().as_secs_f64();
-                let map = maps.as_ref().map(|m| &m[i]);
-                let start = match map {
-                    Some(m) => regseg_core::proposal_cache::mask_from(m, threshold, w, h),
+                let map = maps.as_ref().map(|(m, _)| &m[i]);
+                let start = match &maps {
+                    Some((m, threshold)) => {
+                        regseg_core::proposal_cache::mask_from(&m[i], *threshold, w, h)
+                    }
                     None => Mask::new(w, h),
                 };
                 let prior = map.map(|map| click_region::Prior {
@@ -241,7 +240,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Each sample's probability map from `model` and its threshold, read from and kept in `--maps` when given.
+/// Each sample's probability map from `model` and its threshold, read from and kept in
+/// `--maps` when given. Kept as the model's f32 values, not the app's 8-bit proposal cache
+/// (`core::proposal_cache`), so a run from the kept maps gives what `eval --noc` gives.
 fn proposal_maps(
     a: &Args,
     model: &std::path::Path,
@@ -255,7 +256,10 @@ fn proposal_maps(
     let mut out = Vec::with_capacity(samples.len());
     for s in samples {
         let file = a.maps.as_ref().map(|d| d.join(format!("{}.map", s.token)));
-        if let Some(bytes) = file.as_ref().and_then(|f| std::fs::read(f).ok()) {
+        if let Some(bytes) = file
+            .as_ref()
+            .and_then(|f| regseg_core::confine::read_regular(f).ok())
+        {
             let values: Vec<f32> = bytes
                 .chunks_exact(4)
                 .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
@@ -272,7 +276,8 @@ fn proposal_maps(
                 std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
             }
             let bytes: Vec<u8> = map.values.iter().flat_map(|v| v.to_le_bytes()).collect();
-            std::fs::write(f, bytes).with_context(|| format!("writing {}", f.display()))?;
+            regseg_core::atomic_file::write_atomic(f, &bytes)
+                .with_context(|| format!("writing {}", f.display()))?;
         }
         out.push(map);
     }
